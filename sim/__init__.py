@@ -10,12 +10,19 @@ module           what it holds
 ``fields``       light fields with one API: ``value(x, y, heading)`` (noiseless),
                  ``sample(x, y, heading, xi)``, ``peak``, ``describe()``
 ``profile``      measured profile -> natural cubic spline + Gaussian tail; CSV load
-``world``        the world (pose, walls, watchdog) and the port adapters: clock,
-                 drive, sensor, pose, hazards
-``scenarios``    the four named scenarios, their starts and ``--param`` settings
+``zones``        the study's capture and crossing radii (thesis 5.1)
+``scenarios``    the four named scenarios as data (field, starts, arena, sensor
+                 model, zones), their ``--param`` settings
+``world``        the physics (pose, walls, watchdog) and the port adapters: clock,
+                 drive, sensor, pose, hazards, built together as ``SimPorts``
+``stereo``       two sensors on the robot and their sensor model (``StereoModel``)
 ``metrics``      arrival, crossing, retention, closest approach (exact along arcs),
                  action-0 share by heading-error bin, summaries
-``engine``       a run = ``Job`` -> result dict; engines take a list of jobs
+``controllers``  every controller by name (learner, variants, baselines), built
+                 on a run's seeded streams; its sensor model and interval
+``engine``       ``simulate``: the one place a run is assembled; a run =
+                 ``Job`` -> result row; engines take a list of jobs
+``compare``      controllers side by side, bootstrap medians, tables
 ``batch``,       the numpy batch engine: N robots per numpy step, the same fields,
 ``batch_*``      kinematics, metrics and learner arithmetic; its own per-robot
                  random streams (``get_engine("batch")``)
@@ -42,16 +49,23 @@ API in five lines::
   sits ``scen.sensor_offset`` m ahead of its centre, so a robot at ``(x, y, h)``
   reads ``value(x + off cos h, y + off sin h, h)``
   (:meth:`sim.world.SimSensor.point`).
-* **One run**: :func:`sim.engine.run` builds a :class:`~sim.world.World`, the
-  port adapters (:func:`sim.world.ports`), the learner and motion on their own
-  seeded streams (``minitaxis.seeding.stream(seed, "learner"|"motion"|"world")``)
-  and calls :func:`minitaxis.loop.run_loop` - the very loop a robot runs. Pass
-  ``controller=`` to run another controller (a baseline) the same way.
+* **One run**: :func:`sim.engine.simulate` ``(scen, pose, controller, seed,
+  duration_s, interval_s, recorders=(), sensor_model=None, *, start_index,
+  watchdog_s, action_bins) -> result row`` is the one place a run is assembled:
+  it builds the metrics observer, the :class:`~sim.world.World`, the ports
+  (:func:`sim.engine.sim_ports`, a :class:`~sim.world.SimPorts`) and the
+  recorders, and calls :func:`minitaxis.loop.run_loop` - the very loop a robot
+  runs. :func:`sim.controllers.build` ``(name, seed, learner_settings,
+  motion_settings, baseline_settings)`` makes any controller on the run's
+  seeded streams (``minitaxis.seeding.stream(seed, "learner"|"motion")``; the
+  world's noise is ``stream(seed, "world")``), and
+  :func:`sim.controllers.sensor_model` the sensor model it needs (two sensors
+  for Braitenberg 2b). :func:`sim.engine.run` does the same from a ``Job``.
 * **Many runs**: :func:`sim.engine.run_jobs` (the ``"scalar"`` engine) takes a
   list of :class:`~sim.engine.Job` (scenario, start_index, seed, duration_s,
-  interval_s, learner/motion/scenario_settings dicts, optional start/heading
-  override, trace_path, action_bins, watchdog_s); :func:`sim.engine.get_engine`
-  resolves an engine by name. Every engine is
+  interval_s, learner_settings/motion_settings/scenario_settings dicts, optional
+  start/heading override, trace_path, action_bins, watchdog_s);
+  :func:`sim.engine.get_engine` resolves an engine by name. Every engine is
   ``engine(jobs, progress=None) -> [result]``, results in job order.
 * **Randomness**: per run, ``stream(seed, "learner")`` (three uniforms per
   decision), ``stream(seed, "motion")`` (two per decision) and

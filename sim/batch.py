@@ -47,6 +47,7 @@ from sim.batch_learner import VARIANT_KEYS, BatchLearner, _per_robot
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Words, keys, normal_pair, word
 from sim.batch_world import BatchSensor, BatchWorld
+from sim.engine import result_row
 
 __all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "MAX_ROBOTS"]
 
@@ -201,10 +202,10 @@ def _learner_params(jobs, cache=None):
     cache = {} if cache is None else cache
     out = []
     for j in jobs:
-        key = _settings_key(j.learner)
+        key = _settings_key(j.learner_settings)
         p = cache.get(key)
         if p is None:
-            p = cache[key] = Params(**dict(j.learner))
+            p = cache[key] = Params(**dict(j.learner_settings))
         out.append(p)
     return out
 
@@ -213,10 +214,10 @@ def _motions(jobs):
     cache = {}
     out = []
     for j in jobs:
-        key = _settings_key(j.motion)
+        key = _settings_key(j.motion_settings)
         m = cache.get(key)
         if m is None:
-            m = cache[key] = Motion(None, **dict(j.motion))
+            m = cache[key] = Motion(None, **dict(j.motion_settings))
         out.append(m)
     return out
 
@@ -301,14 +302,11 @@ def run_batch(jobs, scen=None, record=False, _params=None):
     arrival, crossing, closest, retention = metrics.columns()
     name = scen.name
     for i, job in enumerate(jobs):
-        px, py, ph = poses[i]
-        out = {"scenario": name, "start_index": job.start_index, "start": [px, py],
-               "heading_deg": ph, "seed": job.seed, "arrival_s": arrival[i],
-               "crossing_s": crossing[i], "closest_m": closest[i], "retention": retention[i],
-               "decisions": decisions[i], "bumps": bumps[i], "final": [fx[i], fy[i], fh[i]]}
-        if want_bins[i]:
-            out["action_bins"] = bins.result(i)
-        results.append(out)
+        metrics_i = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],
+                     "retention": retention[i]}
+        results.append(result_row(name, job.start_index, job.seed, poses[i], metrics_i,
+                                  decisions[i], bumps[i], (fx[i], fy[i], fh[i]),
+                                  bins.result(i) if want_bins[i] else None))
     if rec is not None:
         rec.finish(learner.q, times)
         return results, rec

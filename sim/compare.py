@@ -1,21 +1,8 @@
 """Controllers side by side: the same scenarios, starts and seeds for each, medians with CIs.
 
-Controllers (:data:`CONTROLLERS`, in table order):
-
-========================== ================================================================
-name                       what runs
-========================== ================================================================
-``learner``                the thesis's learner (``learner.md``) and motion primitives
-``learner:<variant>``      the learner with a reward-design variant of
-                           :mod:`minitaxis.variants` (``active-penalty``, ``filter``,
-                           ``decay``, ``stay-explore``)
-``run-tumble``             :mod:`minitaxis.baselines.run_tumble`, the non-learning twin
-``extremum-seeking``       :mod:`minitaxis.baselines.extremum`, at its own 0.1 s interval
-``braitenberg``            :mod:`minitaxis.baselines.braitenberg` over two sensors
-                           (:class:`sim.stereo.StereoSensor`, 0.14 m out at +-45 deg),
-                           at its own 0.5 s interval
-``random-walk``            :mod:`minitaxis.baselines.random_walk`, the floor
-========================== ================================================================
+Controllers (:data:`CONTROLLERS`, in table order): ``learner``, its variants
+``learner:<variant>`` and the baselines, built by :mod:`sim.controllers` (which
+lists them).
 
 Runs: every controller runs every scenario from each of its starts ``seeds``
 times, run ``k`` from start ``i`` with seed ``seed + i*seeds + k`` (the layout
@@ -24,8 +11,8 @@ fixes the world's noise stream (``minitaxis.seeding.stream(seed, "world")``)
 for every controller; the learner draws from ``"learner"`` and the motion from
 ``"motion"``, and the baselines that share the motion primitives draw their
 motion from the same ``"motion"`` stream (the random walk its switch from
-``"learner"``). Each run goes through :func:`sim.engine.run`, i.e. the core's
-``run_loop``.
+``"learner"``). Each run goes through :func:`sim.engine.simulate`, i.e. the
+core's ``run_loop``.
 
 Summary per scenario and controller (:func:`summarize`):
 
@@ -48,21 +35,16 @@ import math
 import random
 import statistics
 
-from minitaxis import variants
 from minitaxis.baselines import NAMES as BASELINE_NAMES, make as make_baseline, setting_names
-from minitaxis.baselines.braitenberg import PairReading
 from minitaxis.errors import BadParameter
-from minitaxis.learner import Learner
-from minitaxis.loop import DEFAULT_INTERVAL_S, LearnerController
+from minitaxis.loop import DEFAULT_INTERVAL_S
 from minitaxis.motion import Motion
-from minitaxis.params import Params
-from minitaxis.robot import SENSOR_OFFSET_M
-from minitaxis.seeding import stream
+from sim import controllers as _controllers
+from sim.controllers import CONTROLLERS, check_controller
 
 __all__ = ["CONTROLLERS", "controller_names", "check_controller", "plan", "run_comparison",
            "bootstrap_median", "summarize", "summaries", "format_tables", "DEFAULT_BOOTSTRAP"]
 
-CONTROLLERS = ("learner",) + tuple("learner:" + v for v in variants.NAMES) + BASELINE_NAMES
 DEFAULT_BOOTSTRAP = 2000  # resamples per interval
 LEVEL = 0.95
 
@@ -70,14 +52,6 @@ LEVEL = 0.95
 def controller_names():
     """Every controller name, in table order."""
     return CONTROLLERS
-
-
-def check_controller(name):
-    """``name`` if it is a controller, else :class:`BadParameter` listing them."""
-    if name not in CONTROLLERS:
-        raise BadParameter("unknown controller %r: expected one of %s"
-                           % (name, ", ".join(CONTROLLERS)))
-    return name
 
 
 # -- building the runs --------------------------------------------------------------------
@@ -105,13 +79,9 @@ def trace_name(job):
 
 
 def learner_settings(controller, learner):
-    """The Params settings of a learner ``controller``: defaults <- variant <- ``learner``."""
-    out = {}
-    if controller.startswith("learner:"):
-        out.update(variants.settings(controller.split(":", 1)[1]))
-    out.update(learner)
-    Params(**out)  # validate now, with the message naming the bad value
-    return out
+    """The Params settings of a learner ``controller``: defaults <- variant <- ``learner``
+    (:func:`sim.controllers.learner_settings`)."""
+    return _controllers.learner_settings(controller, learner)
 
 
 def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=DEFAULT_INTERVAL_S,
@@ -143,18 +113,17 @@ def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=DEFAULT
     runs = []
     for controller in controllers:
         check_controller(controller)
-        is_learner = controller.startswith("learner")
-        own_learner = learner_settings(controller, learner) if is_learner else {}
+        is_learner = _controllers.is_learner(controller)
+        own_learner = _controllers.learner_settings(controller, learner) if is_learner else {}
         own_base = dict(baseline_settings.get(controller, {}))
-        step = interval
-        if not is_learner:  # a baseline with a decision interval of its own runs at it
-            step = getattr(make_baseline(controller, own_base), "interval", interval)
+        # a baseline with a decision interval of its own runs at it
+        step = _controllers.decision_interval(controller, interval, own_base)
         for name, scen in scenarios.items():
             for i in range(len(scen.starts)):
                 for k in range(seeds):
                     job = Job(name, start_index=i, seed=seed + i * seeds + k,
                               duration_s=float(duration), interval_s=float(step),
-                              learner=own_learner, motion=motion,
+                              learner_settings=own_learner, motion_settings=motion,
                               scenario_settings=dict(scenario_settings.get(name, {})))
                     if out is not None:
                         job = dataclasses.replace(job, trace_path=os.path.join(
@@ -163,91 +132,21 @@ def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=DEFAULT
     return runs
 
 
-class _Paired:
-    """A two-sensor controller for the engine: it reads its own pair sensor, bound when
-    the engine builds the world (see :class:`_PairedScenario`)."""
-
-    def __init__(self, inner):
-        self.inner = inner
-        self.pair = None
-        self.linear = 0.0
-        self.angular = 0.0
-
-    def bind(self, pair):
-        self.pair = pair
-        self.inner.reset()
-
-    def act(self, reading):
-        left, right = self.pair.read_pair()
-        inner = self.inner
-        inner.act(PairReading(left, right))
-        self.linear = inner.linear
-        self.angular = inner.angular
-
-    @property
-    def phase(self):
-        return self.inner.phase
-
-    @property
-    def state(self):
-        return self.inner.state
-
-    @property
-    def action(self):
-        return self.inner.action
-
-    @property
-    def reward(self):
-        return self.inner.reward
-
-
-class _PairedScenario:
-    """``scen`` as :func:`sim.engine.run` sees it, except that building the world also
-    builds the two sensors on it and hands them to the controller."""
-
-    def __init__(self, scen, controller, seed):
-        self._scen = scen
-        self._controller = controller
-        self._seed = seed
-
-    def __getattr__(self, name):
-        return getattr(self._scen, name)
-
-    def world(self, x, y, heading_deg, observer=None, watchdog=None):
-        from sim.stereo import StereoSensor
-
-        scen = self._scen
-        world = scen.world(x, y, heading_deg, observer=observer, watchdog=watchdog)
-        self._controller.bind(StereoSensor(world, scen.field, offset=SENSOR_OFFSET_M,
-                                           noise=scen.sensor_noise, quantum=scen.quantum,
-                                           rng=stream(self._seed, "world")))
-        return world
-
-
 def make_controller(run):
-    """The controller of ``run`` on its seeded streams."""
+    """The controller of ``run`` on its seeded streams (:func:`sim.controllers.build`;
+    kept for a release)."""
     job = run.job
-    motion = Motion(stream(job.seed, "motion").random, **dict(job.motion))
-    if run.controller.startswith("learner"):
-        learner = Learner(Params(**dict(job.learner)), stream(job.seed, "learner").random)
-        return LearnerController(learner, motion)
-    return make_baseline(run.controller, run.baseline_settings,
-                         rng=stream(job.seed, "learner").random, motion=motion)
+    return _controllers.build(run.controller, job.seed, job.learner_settings,
+                             job.motion_settings, run.baseline_settings)
 
 
 def run_one(run, scen):
-    """Run one :class:`Run` through :func:`sim.engine.run`; the result has ``controller``."""
-    from sim.engine import run as engine_run
+    """Run one :class:`Run` through :func:`sim.engine.simulate` (its trace to
+    ``job.trace_path`` when set); the result has ``controller``."""
+    from sim.engine import run_job
 
-    controller = make_controller(run)
-    if run.controller == "braitenberg":
-        controller = _Paired(controller)
-        scen = _PairedScenario(scen, controller, run.job.seed)
-    if run.job.trace_path:
-        with open(run.job.trace_path, "w", encoding="utf-8", newline="") as f:
-            result = engine_run(run.job, scen, controller=controller, trace=f)
-    else:
-        result = engine_run(run.job, scen, controller=controller)
+    result = run_job(run.job, scen, controller=make_controller(run),
+                     sensor_model=_controllers.sensor_model(run.controller))
     result["controller"] = run.controller
     return result
 
@@ -260,7 +159,7 @@ def run_comparison(runs, scenarios, progress=None, engine=None):
     total = len(runs)
     done = 0
     if engine is not None:
-        idx = [i for i, r in enumerate(runs) if r.controller.startswith("learner")]
+        idx = [i for i, r in enumerate(runs) if _controllers.is_learner(r.controller)]
         if idx:
             out = engine([runs[i].job for i in idx])
             for i, res in zip(idx, out):

@@ -1,5 +1,10 @@
 """The scalar engine: one simulated run = one call of the core's ``run_loop``.
 
+:func:`simulate` is the one place a simulated run is assembled (scenario,
+start pose, controller, seed, duration, interval, recorders, optional sensor
+model -> result row); :func:`run` does it for a :class:`Job`, and ``compare``
+and tuning call it with controllers from :mod:`sim.controllers`.
+
 A run is described by a :class:`Job` (scenario, start, seed, duration and the
 settings); an *engine* is a function ``engine(jobs, progress=None) -> results``
 taking a list of jobs and returning one result dict per job, in order. This
@@ -12,7 +17,8 @@ the learner (three uniforms per decision), ``"motion"`` the motion primitives
 (two per decision), ``"world"`` the field's and the sensor's noise (in that
 order, one normal each per reading when that noise is on).
 
-Result dict (JSON-compatible): ``scenario``, ``start_index``, ``start``
+Result dict, the *result row* of both engines (JSON-compatible,
+:func:`result_row`, keys :data:`RESULT_KEYS`): ``scenario``, ``start_index``, ``start``
 ``[x, y]``, ``heading_deg``, ``seed``, ``arrival_s``, ``crossing_s``,
 ``closest_m``, ``retention`` (see :mod:`sim.metrics`), ``decisions``,
 ``bumps``, ``final`` ``[x, y, heading_deg]``, and ``action_bins`` when the job
@@ -21,34 +27,40 @@ asks for them.
 
 import dataclasses
 import importlib
-from typing import Any, Callable, Mapping, Optional
+import math
+from typing import Any, Callable, Iterable, Mapping, Optional
 
-from minitaxis.learner import Learner
-from minitaxis.loop import DEFAULT_INTERVAL_S, LearnerController, run_loop
-from minitaxis.motion import Motion
-from minitaxis.params import Params
+from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
+from sim import controllers
 from sim.metrics import ActionBins, Metrics
 from sim.scenarios import Scenario, scenario as build_scenario
-from sim.world import ports
+from sim.world import SimPorts, World, ports
 
-__all__ = ["Job", "run", "run_jobs", "make_controller", "get_engine", "ENGINES",
-           "DEFAULT_DURATION_S", "RowRecorder"]
+__all__ = ["Job", "simulate", "sim_ports", "result_row", "RESULT_KEYS", "trace_recorder",
+           "rows_recorder", "run", "run_job", "run_jobs", "make_controller", "get_engine",
+           "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
 
 DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
 
+# The result row of one run, in this order (both engines): see the module docstring.
+RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arrival_s",
+               "crossing_s", "closest_m", "retention", "decisions", "bumps", "final")
 
-@dataclasses.dataclass(frozen=True)
+
+@dataclasses.dataclass(frozen=True, init=False)
 class Job:
     """Everything that determines one run (two equal jobs give the same result, bit for bit).
 
     ``start_index`` picks one of the scenario's starts; ``start`` and
-    ``heading_deg`` override it when given. ``learner``, ``motion`` and
-    ``scenario_settings`` hold only the settings that differ from the
-    defaults. ``trace_path``: write the trace CSV there. ``action_bins``:
-    also count action 0 by heading-error bin. ``watchdog_s``: enable the
-    drive watchdog (None: off, as in the study).
+    ``heading_deg`` override it when given. ``learner_settings``,
+    ``motion_settings`` and ``scenario_settings`` hold only the settings that
+    differ from the defaults (``learner=`` and ``motion=``, and the attributes
+    ``.learner`` and ``.motion``, are their old names, kept for a release).
+    ``trace_path``: write the trace CSV there. ``action_bins``: also count
+    action 0 by heading-error bin. ``watchdog_s``: enable the drive watchdog
+    (None: off, as in the study).
     """
 
     scenario: str
@@ -56,14 +68,36 @@ class Job:
     seed: int = 0
     duration_s: float = DEFAULT_DURATION_S
     interval_s: float = DEFAULT_INTERVAL_S
-    learner: Mapping[str, Any] = dataclasses.field(default_factory=dict)
-    motion: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    learner_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    motion_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     scenario_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     start: Optional[tuple] = None
     heading_deg: Optional[float] = None
     trace_path: Optional[str] = None
     action_bins: bool = False
     watchdog_s: Optional[float] = None
+
+    def __init__(self, scenario, start_index=0, seed=0, duration_s=DEFAULT_DURATION_S,
+                 interval_s=DEFAULT_INTERVAL_S, learner_settings=None, motion_settings=None,
+                 scenario_settings=None, start=None, heading_deg=None, trace_path=None,
+                 action_bins=False, watchdog_s=None, *, learner=None, motion=None):
+        learner_settings = _renamed("learner", learner, learner_settings)
+        motion_settings = _renamed("motion", motion, motion_settings)
+        values = (scenario, start_index, seed, duration_s, interval_s, learner_settings,
+                  motion_settings, {} if scenario_settings is None else scenario_settings, start,
+                  heading_deg, trace_path, action_bins, watchdog_s)
+        for f, value in zip(dataclasses.fields(self), values):
+            object.__setattr__(self, f.name, value)
+
+    @property
+    def learner(self) -> Mapping[str, Any]:
+        """Old name of :attr:`learner_settings` (kept for a release)."""
+        return self.learner_settings
+
+    @property
+    def motion(self) -> Mapping[str, Any]:
+        """Old name of :attr:`motion_settings` (kept for a release)."""
+        return self.motion_settings
 
     def build_scenario(self) -> Scenario:
         """The job's :class:`~sim.scenarios.Scenario`."""
@@ -77,6 +111,15 @@ class Job:
         if self.heading_deg is not None:
             h = self.heading_deg
         return float(x), float(y), float(h)
+
+
+def _renamed(old, old_value, new_value):
+    if old_value is None:
+        return {} if new_value is None else new_value
+    if new_value is not None:
+        raise TypeError("Job() got both %s= and its old name %s=: give %s_settings= only"
+                        % (old + "_settings", old, old))
+    return old_value
 
 
 class RowRecorder:
@@ -105,54 +148,131 @@ class _Fanout:
             r(t, reading, controller, hazard)
 
 
-def make_controller(job: Job) -> LearnerController:
-    """The thesis's controller for ``job``: learner and motion on their own seeded streams."""
-    learner = Learner(Params(**dict(job.learner)), stream(job.seed, "learner").random)
-    motion = Motion(stream(job.seed, "motion").random, **dict(job.motion))
-    return LearnerController(learner, motion)
+def trace_recorder(file) -> Callable[[SimPorts], Callable]:
+    """A recorder factory for :func:`simulate`: the trace CSV into the open text ``file``
+    (the core's :class:`~minitaxis.trace.CsvTrace`)."""
+    return lambda sim: CsvTrace(file, pose=sim.pose, flush=False)
+
+
+def rows_recorder(rows: list) -> Callable[[SimPorts], Callable]:
+    """A recorder factory for :func:`simulate`: the trace rows appended to ``rows`` as
+    tuples (:class:`RowRecorder`)."""
+    return lambda sim: RowRecorder(sim.pose, rows)
+
+
+def sim_ports(world: World, scen: Scenario, seed: int, sensor_model=None) -> SimPorts:
+    """The run's ports over ``world`` (:class:`~sim.world.SimPorts`): the scenario's
+    sensor (its field, offset, noise and quantum) on ``stream(seed, "world")``, or
+    what ``sensor_model.sensor(world, scen, front, rng)`` makes of it, ``rng`` a fresh
+    copy of that stream (:class:`sim.stereo.StereoModel`: two sensors)."""
+    sim = ports(world, scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum,
+                stream(seed, "world"))
+    if sensor_model is not None:
+        sim.sensor = sensor_model.sensor(world, scen, sim.sensor, stream(seed, "world"))
+    return sim
+
+
+def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metrics: Mapping,
+               decisions: int, bumps: int, final, action_bins: Optional[dict] = None) -> dict:
+    """One run's result row, :data:`RESULT_KEYS` in order (both engines build it here).
+
+    ``pose``: the start ``(x, y, heading_deg)``; ``metrics``: the
+    :meth:`sim.metrics.Metrics.result` keys; ``final``: ``(x, y, heading_deg)``
+    at the end; ``action_bins`` (:meth:`sim.metrics.ActionBins.result`) is added
+    when given.
+    """
+    x, y, h = pose
+    out = {"scenario": scenario, "start_index": start_index, "start": [x, y], "heading_deg": h,
+           "seed": seed, "arrival_s": metrics["arrival_s"], "crossing_s": metrics["crossing_s"],
+           "closest_m": metrics["closest_m"], "retention": metrics["retention"],
+           "decisions": decisions, "bumps": bumps, "final": list(final)}
+    if action_bins is not None:
+        out["action_bins"] = action_bins
+    return out
+
+
+def simulate(scen: Scenario, pose: tuple, controller, seed: int,
+             duration_s: float = DEFAULT_DURATION_S, interval_s: float = DEFAULT_INTERVAL_S,
+             recorders: Iterable[Callable[[SimPorts], Callable]] = (), sensor_model=None, *,
+             start_index: Optional[int] = None, watchdog_s: Optional[float] = None,
+             action_bins: bool = False) -> dict:
+    """Simulate one run and return its result row: the one place a simulated run is assembled.
+
+    ``scen``: a :class:`~sim.scenarios.Scenario` (field, arena, sensor model,
+    zones); ``pose``: the start ``(x, y, heading_deg)``; ``controller``: any
+    controller for :func:`minitaxis.loop.run_loop` (:func:`sim.controllers.build`
+    makes one by name on the seeded streams); ``seed``: the run's seed, which
+    fixes the world's noise, ``stream(seed, "world")``; ``duration_s``,
+    ``interval_s``: the run's length and decision interval; ``recorders``:
+    factories ``make(ports) -> recorder`` (:func:`trace_recorder`,
+    :func:`rows_recorder`, or your own given the run's
+    :class:`~sim.world.SimPorts`); ``sensor_model``: None for the scenario's
+    single sensor, else see :func:`sim_ports` (:func:`sim.controllers.sensor_model`
+    gives a controller's). Keyword-only: ``start_index`` (copied into the row),
+    ``watchdog_s`` (the drive watchdog, None off), ``action_bins`` (count action
+    0 by heading-error bin into the row).
+
+    Builds the :class:`~sim.metrics.Metrics` observer, the
+    :class:`~sim.world.World` at ``pose`` inside the scenario's arena, the ports
+    (:func:`sim_ports`) and the recorders, runs the core's ``run_loop`` and
+    returns :func:`result_row`. Deterministic: the same arguments give the same
+    row, bit for bit.
+    """
+    x, y, h = pose
+    metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
+    world = World(x, y, math.radians(h), arena=scen.arena, observer=metrics, watchdog=watchdog_s)
+    sim = sim_ports(world, scen, seed, sensor_model)
+    chain = [make(sim) for make in recorders]
+    bins = None
+    if action_bins:
+        bins = ActionBins(sim.pose, scen.peak)
+        chain.append(bins)
+    recorder = None if not chain else chain[0] if len(chain) == 1 else _Fanout(chain)
+    decisions = run_loop(controller, sim.sensor, sim.drive, sim.clock, interval_s,
+                         duration=duration_s, hazards=sim.hazards, recorder=recorder)
+    return result_row(scen.name, start_index, seed, (x, y, h), metrics.result(), decisions,
+                      world.bumps, (world.x, world.y, heading_deg(world.heading)),
+                      None if bins is None else bins.result())
+
+
+def make_controller(job: Job):
+    """The thesis's controller for ``job`` (:func:`sim.controllers.build` of ``"learner"``;
+    kept for a release)."""
+    return controllers.build(controllers.LEARNER, job.seed, job.learner_settings,
+                             job.motion_settings)
 
 
 def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
-        rows: Optional[list] = None) -> dict:
-    """Run ``job`` once through :func:`minitaxis.loop.run_loop`; return its result dict.
+        rows: Optional[list] = None, sensor_model=None) -> dict:
+    """Run ``job`` once through :func:`simulate`; return its result dict.
 
     ``scen``: the job's scenario, already built (saves re-reading a profile);
-    ``controller``: any controller (default: the thesis's, :func:`make_controller`);
-    ``trace``: an open text file for the trace CSV; ``rows``: a list that receives
-    the trace rows as tuples (:class:`RowRecorder`).
+    ``controller``: any controller (default: the thesis's learner on the job's
+    settings and seed); ``trace``: an open text file for the trace CSV; ``rows``:
+    a list that receives the trace rows as tuples (:class:`RowRecorder`);
+    ``sensor_model``: as for :func:`simulate`.
     """
     if scen is None:
         scen = job.build_scenario()
     if controller is None:
         controller = make_controller(job)
-    x, y, h = job.pose(scen)
-    metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
-    world = scen.world(x, y, h, observer=metrics, watchdog=job.watchdog_s)
-    clock, drive, sensor, pose, hazards = ports(
-        world, scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum,
-        stream(job.seed, "world"))
     recorders = []
-    bins = None
     if trace is not None:
-        recorders.append(CsvTrace(trace, pose=pose, flush=False))
+        recorders.append(trace_recorder(trace))
     if rows is not None:
-        recorders.append(RowRecorder(pose, rows))
-    if job.action_bins:
-        bins = ActionBins(pose, scen.peak)
-        recorders.append(bins)
-    recorder = None if not recorders else recorders[0] if len(recorders) == 1 \
-        else _Fanout(recorders)
-    decisions = run_loop(controller, sensor, drive, clock, job.interval_s, duration=job.duration_s,
-                         hazards=hazards, recorder=recorder)
-    out = {"scenario": scen.name, "start_index": job.start_index, "start": [x, y],
-           "heading_deg": h, "seed": job.seed}
-    out.update(metrics.result())
-    out["decisions"] = decisions
-    out["bumps"] = world.bumps
-    out["final"] = [world.x, world.y, heading_deg(world.heading)]
-    if bins is not None:
-        out["action_bins"] = bins.result()
-    return out
+        recorders.append(rows_recorder(rows))
+    return simulate(scen, job.pose(scen), controller, job.seed, job.duration_s, job.interval_s,
+                    recorders, sensor_model, start_index=job.start_index,
+                    watchdog_s=job.watchdog_s, action_bins=job.action_bins)
+
+
+def run_job(job: Job, scen: Optional[Scenario] = None, controller=None,
+            sensor_model=None) -> dict:
+    """:func:`run`, writing the trace CSV to ``job.trace_path`` when it is set."""
+    if not job.trace_path:
+        return run(job, scen, controller=controller, sensor_model=sensor_model)
+    with open(job.trace_path, "w", encoding="utf-8", newline="") as f:
+        return run(job, scen, controller=controller, trace=f, sensor_model=sensor_model)
 
 
 def _scenario_key(job):
@@ -170,11 +290,7 @@ def run_jobs(jobs, progress: Optional[Callable[[int, int, Job], None]] = None) -
         scen = cache.get(key)
         if scen is None:
             scen = cache[key] = job.build_scenario()
-        if job.trace_path:
-            with open(job.trace_path, "w", encoding="utf-8", newline="") as f:
-                results.append(run(job, scen, trace=f))
-        else:
-            results.append(run(job, scen))
+        results.append(run_job(job, scen))
         if progress is not None:
             progress(i + 1, len(jobs), job)
     return results

@@ -36,12 +36,10 @@ import math
 import statistics
 
 from sim.kinematics import arc
+from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
 __all__ = ["Metrics", "ActionBins", "from_trace", "summarize", "CAPTURE_RADIUS_M",
            "CROSSING_RADIUS_M"]
-
-CAPTURE_RADIUS_M = 1.0  # capture zone (thesis 5.1)
-CROSSING_RADIUS_M = 0.1  # "exact" goal crossing (thesis 5.1)
 
 _TWO_PI = 2.0 * math.pi
 _LINE_RADIUS_M = 1e4  # arcs flatter than this are treated as straight segments

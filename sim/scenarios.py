@@ -58,9 +58,8 @@ import os
 from minitaxis.errors import BadParameter
 from minitaxis.robot import SENSOR_OFFSET_M
 from sim.fields import GaussianField, LampField, ProfileField
-from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 from sim.profile import EXAMPLE_PROFILE, load_profile
-from sim.world import World
+from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
 __all__ = ["Scenario", "scenario", "NAMES", "SETTINGS", "THESIS_STARTS", "LAMP_STARTS",
            "ARENA_M", "setting_names", "DESCRIPTIONS"]
@@ -203,7 +202,11 @@ class Scenario:
         return self.starts[index]
 
     def world(self, x, y, heading_deg, observer=None, watchdog=None):
-        """A :class:`~sim.world.World` at ``(x, y, heading_deg)`` with this scenario's walls."""
+        """Deprecated, kept for a release: a :class:`~sim.world.World` at ``(x, y,
+        heading_deg)`` with this scenario's walls. A scenario is data; a run's world is
+        built where the run is assembled, :func:`sim.engine.simulate`."""
+        from sim.world import World
+
         return World(x, y, math.radians(heading_deg), arena=self.arena, observer=observer,
                      watchdog=watchdog)
 

@@ -59,7 +59,7 @@ from minitaxis.robot import BODY_RADIUS_M, MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
 from sim.kinematics import arc, wrap_angle
 
 __all__ = ["World", "SimClock", "SimDrive", "SimSensor", "SimPose", "SimHazards", "Normals",
-           "ports"]
+           "SimPorts", "ports"]
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -423,9 +423,32 @@ class SimHazards:
         return None
 
 
+class SimPorts:
+    """The five ports :func:`minitaxis.loop.run_loop` needs, over one :class:`World`.
+
+    Attributes: ``world``, ``clock`` (:class:`SimClock`), ``drive``
+    (:class:`SimDrive`), ``sensor`` (:class:`SimSensor`, or what a sensor model
+    put in its place), ``pose`` (:class:`SimPose`) and ``hazards``
+    (:class:`SimHazards`, None when the world has no walls: nothing can pause the
+    run). Iterating gives ``(clock, drive, sensor, pose, hazards)``, the tuple
+    :func:`ports` used to return (kept for a release).
+    """
+
+    __slots__ = ("world", "clock", "drive", "sensor", "pose", "hazards")
+
+    def __init__(self, world, sensor):
+        self.world = world
+        self.clock = SimClock(world)
+        self.drive = SimDrive(world)
+        self.sensor = sensor
+        self.pose = SimPose(world)
+        self.hazards = SimHazards(world) if world.arena is not None else None
+
+    def __iter__(self):
+        return iter((self.clock, self.drive, self.sensor, self.pose, self.hazards))
+
+
 def ports(world, field, offset=0.0, noise=0.0, quantum=0.0, rng=None):
-    """``(clock, drive, sensor, pose, hazards)`` over ``world``; ``hazards`` is None
-    when the world has no walls (nothing can pause the run)."""
-    hazards = SimHazards(world) if world.arena is not None else None
-    return (SimClock(world), SimDrive(world), SimSensor(world, field, offset, noise, quantum, rng),
-            SimPose(world), hazards)
+    """The :class:`SimPorts` over ``world``, its sensor a :class:`SimSensor` reading
+    ``field`` (``offset``, ``noise``, ``quantum`` and ``rng`` as for SimSensor)."""
+    return SimPorts(world, SimSensor(world, field, offset, noise, quantum, rng))

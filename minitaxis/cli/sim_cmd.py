@@ -168,9 +168,9 @@ def plan(args):
                 if args.out:
                     trace = os.path.join(args.out, "%s-start%d-seed%d.csv" % (name, i + 1, s))
                 jobs.append(Job(name, start_index=i, seed=s, duration_s=duration,
-                                interval_s=float(interval), learner=dict(learner),
-                                motion=dict(motion), scenario_settings=own, trace_path=trace,
-                                action_bins=bool(args.out)))
+                                interval_s=float(interval), learner_settings=dict(learner),
+                                motion_settings=dict(motion), scenario_settings=own,
+                                trace_path=trace, action_bins=bool(args.out)))
     used = {"seed": seed, "seeds": seeds, "duration_s": duration, "interval_s": float(interval),
             "learner": params.to_dict(), "motion": motion_used, "engine": args.engine}
     return jobs, built, used
