@@ -74,7 +74,7 @@ API in five lines::
   one for the field's own noise (when ``field.noisy``) and then one for the
   additive sensor noise (when ``sensor_noise > 0``).
 * **Metrics**: :class:`sim.metrics.Metrics` is the world's observer: it gets
-  every arc of motion and solves crossings in closed form.
+  every piece of motion (``add_motion``) and solves crossings in closed form.
   :func:`sim.metrics.from_trace` computes the same from trace rows;
   :func:`sim.metrics.summarize` summarises a list of results.
 * **Trace rows**: ``run(job, scen, trace=open_file)`` writes the trace CSV

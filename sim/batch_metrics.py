@@ -182,7 +182,7 @@ class BatchMetrics:
     """:class:`sim.metrics.Metrics` for N robots sharing one peak and radii.
 
     ``BatchMetrics(peak, x, y, capture_radius, crossing_radius)`` with the
-    start positions; the world calls :meth:`piece` for every piece of motion
+    start positions; the world calls :meth:`add_motion` for every piece of motion
     (all robots at once) and :meth:`result` gives per-robot values.
 
     The exact solutions are deferred, as :class:`sim.metrics.Metrics` defers
@@ -225,8 +225,8 @@ class BatchMetrics:
         self.queue_limit = max(self.QUEUE, 2 * self.n)  # queued pieces that trigger a solve
         self._lists = None  # per-robot values as lists, made by result()
 
-    def piece(self, t0, x0, y0, h0, v, w, dt, x1, y1, d1, dot0, dot1, idx=None, c0=None,
-              s0=None):
+    def add_motion(self, t0, x0, y0, h0, v, w, dt, x1, y1, d1, dot0, dot1, idx=None, c0=None,
+                   s0=None):
         """Pieces of motion: ``(v, w)`` held ``dt`` from ``(x0, y0, h0)`` at ``t0`` to
         ``(x1, y1)``; ``d1`` their end distances to the peak; ``dot0``, ``dot1`` the
         heading dotted with (position - peak) at the start and end; ``c0``, ``s0``
@@ -293,6 +293,8 @@ class BatchMetrics:
             self.all_crossed = bool(self.crossed.all())
         if self._queued >= self.queue_limit:
             self.solve()
+
+    piece = add_motion  # the method's old name, kept for a release
 
     @staticmethod
     def _turns(w, dt):

@@ -42,8 +42,9 @@ from minitaxis.motion import Motion
 from sim import controllers as _controllers
 from sim.controllers import CONTROLLERS, check_controller
 
-__all__ = ["CONTROLLERS", "controller_names", "check_controller", "plan", "run_comparison",
-           "bootstrap_median", "summarize", "summaries", "format_tables", "DEFAULT_BOOTSTRAP"]
+__all__ = ["CONTROLLERS", "controller_names", "check_controller", "ComparisonRun", "plan",
+           "run_one", "run_comparison", "bootstrap_median", "summarize", "summaries",
+           "format_tables", "DEFAULT_BOOTSTRAP"]
 
 DEFAULT_BOOTSTRAP = 2000  # resamples per interval
 LEVEL = 0.95
@@ -56,9 +57,11 @@ def controller_names():
 
 # -- building the runs --------------------------------------------------------------------
 
-class Run:
-    """One run of the comparison: a controller name and the engine's :class:`~sim.engine.Job`
-    (whose ``trace_path``, when set, receives the run's trace CSV)."""
+class ComparisonRun:
+    """One planned run of the comparison: a controller name, the engine's
+    :class:`~sim.engine.Job` (whose ``trace_path``, when set, receives the run's trace
+    CSV) and the baseline's own settings. (Not :class:`sim.report.Run`, a run loaded
+    for the figures.)"""
 
     __slots__ = ("controller", "job", "baseline_settings")
 
@@ -66,6 +69,9 @@ class Run:
         self.controller = controller
         self.job = job
         self.baseline_settings = baseline_settings or {}
+
+
+Run = ComparisonRun  # the old name, kept for a release
 
 
 def trace_dir_name(controller):
@@ -86,7 +92,7 @@ def learner_settings(controller, learner):
 
 def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=DEFAULT_INTERVAL_S,
          learner=None, motion=None, scenario_settings=None, baseline_settings=None, out=None):
-    """The list of :class:`Run` for ``controllers`` x ``scenarios`` (dict name -> Scenario).
+    """The list of :class:`ComparisonRun` for ``controllers`` x ``scenarios`` (dict name -> Scenario).
 
     ``learner``/``motion``: settings applied to every learner (under the variant's
     own) and to every controller that uses the motion primitives;
@@ -128,7 +134,7 @@ def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=DEFAULT
                     if out is not None:
                         job = dataclasses.replace(job, trace_path=os.path.join(
                             out, trace_dir_name(controller), trace_name(job)))
-                    runs.append(Run(controller, job, own_base))
+                    runs.append(ComparisonRun(controller, job, own_base))
     return runs
 
 
@@ -141,7 +147,7 @@ def make_controller(run):
 
 
 def run_one(run, scen):
-    """Run one :class:`Run` through :func:`sim.engine.simulate` (its trace to
+    """Run one :class:`ComparisonRun` through :func:`sim.engine.simulate` (its trace to
     ``job.trace_path`` when set); the result has ``controller``."""
     from sim.engine import run_job
 

@@ -16,7 +16,7 @@ action bins    per heading-error bin (heading minus bearing to the peak, deg), t
 Resolution: nothing is sampled. Between decisions the robot holds a constant
 command, so it moves along a circle arc (or a straight segment, or stays put);
 :class:`Metrics` receives every such piece from the world
-(``observer.arc(...)``) and solves each question in closed form on it: the
+(``observer.add_motion(...)``) and solves each question in closed form on it: the
 distance to the peak along an arc is ``d^2 = |D|^2 + R^2 + 2R|D| sin(phi - b)``
 (``D`` the arc centre minus the peak, ``R`` the signed radius), so the first
 entry into a disc, the time inside it and the minimum are found from the
@@ -163,7 +163,7 @@ class Metrics:
     """Arrival, crossing, retention and closest approach of one run, exactly.
 
     ``Metrics(peak, start=(x, y), capture_radius=1.0, crossing_radius=0.1)``;
-    the world calls :meth:`arc` for every piece of motion; :meth:`result`
+    the world calls :meth:`add_motion` for every piece of motion; :meth:`result`
     gives the metrics as a dict. The closest approach inside a piece is worked
     out lazily: pieces that might hold a minimum below every end point are kept
     (with their lower bound) and solved in :meth:`result`, cheapest first.
@@ -186,7 +186,7 @@ class Metrics:
         self.crossing = t0 if d <= self.crossing_radius else None
         self.inside = 0.0  # time inside the capture zone since arrival
 
-    def arc(self, t0, x0, y0, h0, v, w, dt, x1, y1):
+    def add_motion(self, t0, x0, y0, h0, v, w, dt, x1, y1):
         """One piece of motion: constant ``(v, w)`` for ``dt`` from ``(x0, y0, h0)`` at ``t0``."""
         d0 = self._d
         d1 = math.hypot(x1 - self.px, y1 - self.py)
@@ -222,6 +222,8 @@ class Metrics:
             if piece is None:
                 piece = _Piece(x0, y0, h0, v, w, dt, self.px, self.py)
             self.inside += piece.time_within(rc)
+
+    arc = add_motion  # the method's old name, kept for a release
 
     @property
     def closest(self):
@@ -327,10 +329,10 @@ def from_trace(rows, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROS
         if dt <= 0.0:
             raise ValueError("trace time goes from %r to %r: expected increasing t" % (ta, tb))
         dist = math.hypot(xb - xa, yb - ya)
-        m.arc(ta, xa, ya, math.atan2(yb - ya, xb - xa), dist / dt, 0.0, dt, xb, yb)
+        m.add_motion(ta, xa, ya, math.atan2(yb - ya, xb - xa), dist / dt, 0.0, dt, xb, yb)
     tl, xl, yl = poses[-1]
     if duration is not None and duration > tl:
-        m.arc(tl, xl, yl, 0.0, 0.0, 0.0, duration - tl, xl, yl)
+        m.add_motion(tl, xl, yl, 0.0, 0.0, 0.0, duration - tl, xl, yl)
     out = m.result()
     out["action_bins"] = bins.result()
     return out

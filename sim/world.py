@@ -18,6 +18,9 @@ pose           :class:`SimPose`        the true pose (for the trace and metrics)
 hazards        :class:`SimHazards`     ``"bump"`` once after the robot met a wall
 ============== ======================= =========================================
 
+:func:`ports` builds the five together as a :class:`SimPorts` (named
+attributes); :func:`sim.engine.sim_ports` does it for a scenario and a seed.
+
 World state (:class:`World`), all public attributes: ``x``, ``y`` (m),
 ``heading`` (rad, kept in (-pi, pi]), ``t`` (s), the held command ``v``, ``w``
 and the time it was given, ``command_t``.
@@ -46,10 +49,11 @@ Watchdog: with ``watchdog=s`` (the Create 3 firmware: 0.5 s,
 seconds after it was given. Off by default in the study, because the robot's
 adapter re-sends the command to keep it alive; a digital twin can enable it.
 
-Observer: ``observer.arc(t0, x0, y0, h0, v, w, dt, x1, y1)`` is called for
+Observer: ``observer.add_motion(t0, x0, y0, h0, v, w, dt, x1, y1)`` is called for
 every piece of motion (constant ``v``, ``w`` over ``dt`` from pose
 ``(x0, y0, h0)`` at ``t0`` to ``(x1, y1)``); :class:`sim.metrics.Metrics`
-uses it to find crossings between decisions exactly.
+uses it to find crossings between decisions exactly. (An observer with only
+the method's old name, ``arc``, is still called through it, for a release.)
 """
 
 import math
@@ -75,7 +79,7 @@ class World:
     """
 
     __slots__ = ("x", "y", "heading", "t", "v", "w", "command_t", "arena", "body_radius",
-                 "watchdog", "observer", "bumped", "bumps", "_box", "_simple")
+                 "watchdog", "_observer", "_observe", "bumped", "bumps", "_box", "_simple")
 
     def __init__(self, x=0.0, y=0.0, heading=0.0, arena=None, body_radius=BODY_RADIUS_M,
                  watchdog=None, observer=None):
@@ -108,6 +112,22 @@ class World:
                                    "radius %r m" % (x, y, self.arena, r))
         self._simple = self._box is None and self.watchdog is None
 
+    @property
+    def observer(self):
+        """The object told of every piece of motion (``add_motion``), or None."""
+        return self._observer
+
+    @observer.setter
+    def observer(self, observer):
+        observe = None
+        if observer is not None:
+            observe = getattr(observer, "add_motion", None) or getattr(observer, "arc", None)
+            if not callable(observe):
+                raise BadParameter("observer=%r is invalid: expected an object with "
+                                   "add_motion(t0, x0, y0, h0, v, w, dt, x1, y1)" % (observer,))
+        self._observer = observer
+        self._observe = observe
+
     # -- physics -----------------------------------------------------------------
     def advance(self, t):
         """Integrate the held command from :attr:`t` to ``t`` (no-op if ``t <= self.t``)."""
@@ -137,9 +157,9 @@ class World:
         h1 = h + w * dt
         if h1 > _PI or h1 <= -_PI:
             h1 = wrap_angle(h1)
-        obs = self.observer
-        if obs is not None:
-            obs.arc(self.t, x, y, h, v, w, dt, x1, y1)
+        observe = self._observe
+        if observe is not None:
+            observe(self.t, x, y, h, v, w, dt, x1, y1)
         self.x = x1
         self.y = y1
         self.heading = h1
@@ -174,9 +194,9 @@ class World:
             y1 = by0 if y1 < by0 else by1 if y1 > by1 else y1
         if h1 > _PI or h1 <= -_PI:
             h1 = wrap_angle(h1)
-        obs = self.observer
-        if tau > 0.0 and obs is not None:
-            obs.arc(t0, x, y, h, v, w, tau, x1, y1)
+        observe = self._observe
+        if tau > 0.0 and observe is not None:
+            observe(t0, x, y, h, v, w, tau, x1, y1)
         self.x, self.y, self.heading, self.t = x1, y1, h1, t0 + tau
         if contact:
             self.bumped = True
@@ -185,8 +205,8 @@ class World:
             self.w = 0.0
             rest = dt - tau
             if rest > 0.0:
-                if obs is not None:
-                    obs.arc(self.t, x1, y1, h1, 0.0, 0.0, rest, x1, y1)
+                if observe is not None:
+                    observe(self.t, x1, y1, h1, 0.0, 0.0, rest, x1, y1)
                 self.t = t0 + dt
 
     def _contact(self, x, y, h, v, w, dt):

@@ -147,3 +147,45 @@ def test_scenarios_are_data_world_and_metrics_are_not_imported_at_module_level()
     assert "sim.world" not in top and "sim.metrics" not in top
     assert "sim.compare" not in _imports(ROOT / "sim" / "engine.py")
     assert math.isclose(scenario("light-profile").capture_radius, 1.0)
+
+
+# -- names that explain themselves, and their old names (kept for a release) ---------------
+
+def test_the_world_tells_its_observer_add_motion_or_the_old_arc():
+    from sim.metrics import Metrics
+
+    class New:
+        def __init__(self):
+            self.pieces = []
+
+        def add_motion(self, *args):
+            self.pieces.append(args)
+
+    class Old:
+        def __init__(self):
+            self.pieces = []
+
+        def arc(self, *args):
+            self.pieces.append(args)
+
+    new, old = New(), Old()
+    for obs in (new, old):
+        world = World(0.0, 0.0, 0.0, observer=obs)
+        world.v, world.w = 0.3, 0.1
+        world.advance(2.0)
+        assert world.observer is obs
+    assert new.pieces == old.pieces and len(new.pieces) == 1
+    with pytest.raises(BadParameter, match="add_motion"):
+        World(observer=object())
+    assert Metrics.arc is Metrics.add_motion
+
+
+def test_old_names_are_the_new_ones():
+    from sim import compare
+
+    assert compare.Run is compare.ComparisonRun
+    assert compare.CONTROLLERS is controllers.CONTROLLERS
+    pytest.importorskip("numpy")
+    from sim.batch_metrics import BatchMetrics
+
+    assert BatchMetrics.piece is BatchMetrics.add_motion
