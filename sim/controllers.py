@@ -58,13 +58,18 @@ def is_learner(name: str) -> bool:
     return name.startswith(LEARNER)
 
 
-def learner_settings(name: str, settings: Optional[Mapping[str, Any]] = None) -> dict:
-    """The Params settings of learner controller ``name``: defaults <- variant <- ``settings``
-    (validated now, the message naming the bad value)."""
+def _with_variant(name, settings):
     out = {}
     if name.startswith("learner:"):
         out.update(variants.settings(name.split(":", 1)[1]))
     out.update(settings or {})
+    return out
+
+
+def learner_settings(name: str, settings: Optional[Mapping[str, Any]] = None) -> dict:
+    """The Params settings of learner controller ``name``: defaults <- variant <- ``settings``
+    (validated now, the message naming the bad value)."""
+    out = _with_variant(name, settings)
     Params(**out)
     return out
 
@@ -75,15 +80,17 @@ def build(name: str, seed: int, learner_settings: Optional[Mapping[str, Any]] = 
     """Controller ``name`` for the run with ``seed``, on that run's seeded streams.
 
     ``learner_settings``: the :class:`~minitaxis.params.Params` settings of a
-    learner controller, used as given (a variant's own settings are added by
-    :func:`learner_settings`, not here); ``motion_settings``: the motion
-    primitives' (for the learner, run-tumble and random-walk);
+    learner controller, over its variant's own (``learner:filter`` is the
+    filter variant whatever you pass; :func:`learner_settings` gives the merged
+    settings, and passing those again changes nothing); ``motion_settings``: the
+    motion primitives' (for the learner, run-tumble and random-walk);
     ``baseline_settings``: a baseline's own settings.
     """
     check_controller(name)
     motion = Motion(stream(seed, "motion").random, **dict(motion_settings or {}))
     if is_learner(name):
-        learner = Learner(Params(**dict(learner_settings or {})), stream(seed, "learner").random)
+        params = Params(**_with_variant(name, learner_settings))
+        learner = Learner(params, stream(seed, "learner").random)
         return LearnerController(learner, motion)
     return make_baseline(name, dict(baseline_settings or {}), rng=stream(seed, "learner").random,
                          motion=motion)

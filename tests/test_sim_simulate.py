@@ -107,6 +107,21 @@ def test_controllers_by_name():
         controllers.build("nope", 1)
     with pytest.raises(BadParameter, match="epsilon"):
         controllers.learner_settings("learner", {"epsilon": 2.0})
+    # a variant by name is the variant, with or without its settings passed again
+    from minitaxis import variants
+
+    plain = controllers.build("learner", 2, variants.settings("filter"))
+    named = controllers.build("learner:filter", 2)
+    again = controllers.build("learner:filter", 2, controllers.learner_settings("learner:filter"))
+    unfiltered = controllers.build("learner", 2)
+    logs = {id(c): [] for c in (plain, named, again, unfiltered)}
+    for k in range(60):
+        reading = 10.0 + (k * 7919 % 13) * 0.5
+        for c in (plain, named, again, unfiltered):
+            c.act(reading)
+            logs[id(c)].append((c.phase, c.state, c.action, c.reward, c.linear, c.angular))
+    assert logs[id(plain)] == logs[id(named)] == logs[id(again)]
+    assert logs[id(unfiltered)] != logs[id(named)]  # the variant is not the plain learner
     # same name and seed: the same controller, decision for decision
     a, b = controllers.build("random-walk", 4), controllers.build("random-walk", 4)
     for reading in (1.0, 2.0, 1.5, 3.0):
