@@ -23,6 +23,7 @@ COMMANDS = (
     "minitaxis.cli.report_cmd",
     "minitaxis.cli.run_cmd",
     "minitaxis.cli.probe_cmd",
+    "minitaxis.cli.profile_cmd",
     "minitaxis.cli.twin_cmd",
     "minitaxis.cli.publish_cmd",
 )
