@@ -13,13 +13,22 @@ file                  content
 ``*-trajectories``    the paths over the field as a heat map (the reading facing the
                       source, when the field is known), the source, the 1 m capture zone
                       and 0.1 m disc, start markers pointing along the start heading;
-                      legend below the map, colourbar ticks along the whole bar
+                      beside it a zoom on the 0.5 m around the source (the 0.1 m disc and
+                      the last metres of every path); the key below both
 ``*-xy``              x(t) and y(t) of every run, the peak's coordinates dashed
-``*-bars``            per run (labelled start, heading, seed): arrival in the 1 m zone,
-                      first 0.1 m crossing (bars marked "n.r." when never), retention
+``*-bars``            per run (labelled start, heading, seed up to 40 runs): arrival in
+                      the 1 m zone, first 0.1 m crossing (marked "n.r." when never),
+                      retention
 ``*-actions``         share of decisions choosing action 0, by heading-error bin
-                      (heading minus bearing to the peak), with the decision counts
+                      (heading minus bearing to the peak), with the decision counts; not
+                      drawn for a controller without actions (:data:`NO_ACTIONS`)
 ===================== ===================================================================
+
+The key stays short at any number of runs: up to :data:`MAX_RUN_KEYS` runs it
+names each run; beyond that it names each start, ``(x, y) heading° (n runs)``,
+and every run from one start is drawn in that start's colour
+(:func:`run_groups`). Keys sit outside the plots, where they hide no data and
+no axis label.
 
 Metrics: for a simulator directory, arrival, crossing, closest approach and
 retention are the simulator's exact values from ``summary.json``; the action
@@ -40,7 +49,7 @@ from minitaxis.trace import COLUMNS
 from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace, summarize
 
 __all__ = ["ReportError", "load_sim_dir", "load_log", "write_report", "field_from_description",
-           "FIGURES"]
+           "FIGURES", "figures_of"]
 
 FIGURES = ("trajectories", "xy", "bars", "actions")
 _EXACT = ("arrival_s", "crossing_s", "closest_m", "retention")  # taken from summary.json
@@ -48,6 +57,10 @@ DPI = 110
 HEAT_CELLS = 160  # heat-map resolution per axis
 HEAT_GAMMA = 0.5  # the heat map's PowerNorm exponent: spreads out the low readings
 COLORBAR_TICKS = 6  # ticks on the heat map's colourbar, evenly spaced along the bar
+MAX_RUN_KEYS = 10  # up to this many runs the figures' key names each run, beyond it each start
+MAX_BAR_LABELS = 40  # up to this many runs the bars are labelled one by one
+ZOOM_CROSSINGS = 5.0  # the zoom panel spans the crossing radius times this, each side
+NO_ACTIONS = ("extremum-seeking", "braitenberg")  # controllers whose action is always 0
 _COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
            "#7f7f7f", "#bcbd22", "#17becf")
 
@@ -89,7 +102,8 @@ class Study:
     """One scenario's runs and what is known about its world."""
 
     def __init__(self, name, description, peak, capture_radius, crossing_radius, runs,
-                 field=None, arena=None, starts=None, summary=None, duration=None):
+                 field=None, arena=None, starts=None, summary=None, duration=None,
+                 controller="learner"):
         self.name = name
         self.description = description
         self.peak = peak
@@ -101,6 +115,15 @@ class Study:
         self.starts = starts or []
         self.summary = summary
         self.duration = duration
+        self.controller = controller
+
+
+def figures_of(study):
+    """The figure kinds drawn for ``study``: every one of :data:`FIGURES`, except the
+    action panel for a controller without actions (:data:`NO_ACTIONS`)."""
+    if study.controller in NO_ACTIONS:
+        return tuple(kind for kind in FIGURES if kind != "actions")
+    return FIGURES
 
 
 def read_trace(path):
@@ -178,7 +201,8 @@ def load_sim_dir(directory):
                 field = None
             studies.append(Study(name, desc.get("description", name), peak, rc, rx, loaded,
                                  field, desc.get("arena"), desc.get("starts"),
-                                 doc.get("summary", {}).get(name), duration))
+                                 doc.get("summary", {}).get(name), duration,
+                                 doc.get("settings", {}).get("controller") or "learner"))
     except (KeyError, TypeError, IndexError) as e:
         raise ReportError("%r is malformed (%r missing or wrong): expected the summary.json "
                           "of 'minitaxis sim --out DIR'" % (path, e))
@@ -276,8 +300,8 @@ def run_label(run):
     return "(%g,%g) %g° s%d" % (start[0], start[1], m.get("heading_deg", 0.0), seed)
 
 
-def _figure(Figure, Canvas, size):
-    fig = Figure(figsize=size, dpi=DPI)
+def _figure(Figure, Canvas, size, constrained=False):
+    fig = Figure(figsize=size, dpi=DPI, layout="constrained" if constrained else None)
     Canvas(fig)
     return fig
 
@@ -286,38 +310,70 @@ def _color(i):
     return _COLORS[i % len(_COLORS)]
 
 
-def trajectories_figure(study, size=(6.4, 6.4)):
-    """Paths over the heat map, source, zones and starts; the legend below the map."""
-    Figure, Canvas = _matplotlib()
+def _start_key(run):
+    """``"(x, y) heading°"`` of a simulated run's start; a robot log's own label."""
+    m = run.meta
+    start = m.get("start")
+    if start is None:
+        return run.label
+    return "(%g, %g) %g°" % (start[0], start[1], m.get("heading_deg", 0.0))
+
+
+def run_groups(study):
+    """``[(label, colour, [run indices])]``: what the figures colour and name in their key.
+
+    Up to :data:`MAX_RUN_KEYS` runs, one entry per run (its own label and colour);
+    beyond that one entry per start, ``"(x, y) heading° (n runs)"``, every run
+    from that start in its colour, so the key stays short at any number of runs.
+    """
+    runs = study.runs
+    if len(runs) <= MAX_RUN_KEYS:
+        return [(run.label, _color(i), [i]) for i, run in enumerate(runs)]
+    by_start = {}
+    for i, run in enumerate(runs):
+        by_start.setdefault(_start_key(run), []).append(i)
+    return [("%s (%d run%s)" % (key, len(idx), "" if len(idx) == 1 else "s"), _color(k), idx)
+            for k, (key, idx) in enumerate(by_start.items())]
+
+
+def _line_alpha(count):
+    """Line opacity for ``count`` overlaid runs of one colour: they stay distinguishable."""
+    return 0.9 if count <= 1 else max(0.12, min(0.9, 3.0 / count))
+
+
+def _key(handles, labels, ax, ncol):
+    """The figure's key in ``ax`` (an axes of its own below the plots, frame and ticks off)."""
+    ax.set_axis_off()
+    if handles:
+        ax.legend(handles, labels, loc="upper center", ncol=ncol, fontsize=7, frameon=False,
+                  borderaxespad=0.0, handlelength=1.6, columnspacing=1.2)
+
+
+def _draw_map(ax, study, extent, groups, norm, zoom=False):
+    """Heat map, paths, start markers, zones and source on ``ax`` over ``extent``; the image."""
     from matplotlib.patches import Circle, Rectangle
 
-    fig = _figure(Figure, Canvas, size)
-    ax = fig.add_subplot(1, 1, 1)
-    extent = _extent(study)
+    im = None
     if study.field is not None:
-        from matplotlib.colors import PowerNorm
-
-        grid = _heat(study.field, study.peak, extent)
-        vmin, vmax, ticks = colour_scale(grid)
-        im = ax.imshow(grid, origin="lower", extent=extent, cmap="magma", alpha=0.85,
-                       aspect="equal", interpolation="bilinear",
-                       norm=PowerNorm(gamma=HEAT_GAMMA, vmin=vmin, vmax=vmax))
-        fig.colorbar(im, ax=ax, shrink=0.8, label="reading facing the source", ticks=ticks,
-                     format="%g")
-    for i, run in enumerate(study.runs):
-        ax.plot(run.x, run.y, color=_color(i), linewidth=1.0, alpha=0.9, label=run.label)
-        if run.x:
-            h = math.radians(float(run.rows[0]["heading"] or 0.0))
-            ax.plot(run.x[0], run.y[0], marker=(3, 0, math.degrees(h) - 90.0), markersize=10,
-                    color=_color(i), markeredgecolor="white", linestyle="none")
+        im = ax.imshow(_heat(study.field, study.peak, extent), origin="lower", extent=extent,
+                       cmap="magma", alpha=0.85, aspect="equal", interpolation="bilinear",
+                       norm=norm)
+    for _, colour, idx in groups:
+        alpha = _line_alpha(len(idx))
+        for i in idx:
+            run = study.runs[i]
+            ax.plot(run.x, run.y, color=colour, linewidth=0.8 if zoom else 1.0, alpha=alpha)
+            if run.x and not zoom:
+                h = math.radians(float(run.rows[0]["heading"] or 0.0))
+                ax.plot(run.x[0], run.y[0], marker=(3, 0, math.degrees(h) - 90.0), markersize=10,
+                        color=colour, markeredgecolor="white", linestyle="none")
     on_map = study.field is not None  # light lines on the dark map, dark ones on white
     ax.add_patch(Circle(study.peak, study.capture_radius, fill=False,
-                        color="white" if on_map else "black", linestyle="--", linewidth=1.5,
-                        label="%g m zone" % study.capture_radius))
-    ax.add_patch(Circle(study.peak, study.crossing_radius, fill=False,
-                        color="cyan" if on_map else "#008080", linewidth=1.0))
-    ax.plot(*study.peak, marker="*", markersize=15, color="yellow", markeredgecolor="black",
-            linestyle="none", label="source")
+                        color="white" if on_map else "black", linestyle="--", linewidth=1.5))
+    ax.add_patch(Circle(study.peak, study.crossing_radius, fill=False, zorder=6,
+                        color="cyan" if on_map else "#008080", linewidth=1.8 if zoom else 1.0))
+    ax.plot(*study.peak, marker="*", markersize=6 if zoom else 15, color="yellow", zorder=7,
+            markeredgecolor="black", markeredgewidth=0.5 if zoom else 1.0, linestyle="none")
     if study.arena:
         x0, y0, x1, y1 = study.arena
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, color="black",
@@ -327,77 +383,153 @@ def trajectories_figure(study, size=(6.4, 6.4)):
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title("%s: trajectories" % study.name)
-    if len(study.runs) <= 10:  # outside the map, where it hides no start or path
-        from matplotlib.lines import Line2D
+    return im
 
-        handles, labels = ax.get_legend_handles_labels()
-        zone = Line2D([], [], color="black", linestyle="--", linewidth=1.5)  # white on white
-        handles = [zone if isinstance(h, Circle) else h for h in handles]
-        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3,
-                  fontsize=7, frameon=False)
-    fig.tight_layout()
+
+def zoom_extent(study):
+    """The zoom panel's square around the source: :data:`ZOOM_CROSSINGS` crossing radii each
+    side (0.5 m by default), so the 0.1 m disc is a fifth of its width."""
+    half = ZOOM_CROSSINGS * study.crossing_radius
+    px, py = study.peak
+    return px - half, px + half, py - half, py + half
+
+
+def trajectories_figure(study, size=(11.0, 6.4)):
+    """Paths over the heat map, source, zones and starts, beside a zoom on the source (the
+    0.1 m disc and the last metres); the key below both, one entry per run or per start."""
+    Figure, Canvas = _matplotlib()
+    from matplotlib.lines import Line2D
+
+    groups = run_groups(study)
+    ncol = 3 if len(groups) + 3 > 4 else len(groups) + 3
+    rows = -(-(len(groups) + 3) // ncol)
+    extent = _extent(study)
+    height = size[1] if (extent[3] - extent[2]) >= 0.8 * (extent[1] - extent[0]) \
+        else 0.75 * size[1]  # a wide map (a robot's log): no empty band above and below
+    fig = _figure(Figure, Canvas, (size[0], height + 0.17 * rows), constrained=True)
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.55, 1.0),
+                            height_ratios=(height, 0.2 + 0.17 * rows))
+    ax = fig.add_subplot(grid[0, 0])
+    norm = ticks = None
+    if study.field is not None:
+        from matplotlib.colors import PowerNorm
+
+        vmin, vmax, ticks = colour_scale(_heat(study.field, study.peak, extent))
+        norm = PowerNorm(gamma=HEAT_GAMMA, vmin=vmin, vmax=vmax)
+    im = _draw_map(ax, study, extent, groups, norm)
+    ax.set_title("%s: trajectories" % study.name)
+    zoom = fig.add_subplot(grid[0, 1])
+    _draw_map(zoom, study, zoom_extent(study), groups, norm, zoom=True)
+    zoom.set_title("within %g m of the source: the %g m disc"
+                   % (ZOOM_CROSSINGS * study.crossing_radius, study.crossing_radius), fontsize=9)
+    if im is not None:
+        fig.colorbar(im, ax=[ax, zoom], shrink=0.8, label="reading facing the source",
+                     ticks=ticks, format="%g")
+    on_map = study.field is not None
+    handles = [Line2D([], [], color=colour, linewidth=1.5) for _, colour, _ in groups]
+    handles += [Line2D([], [], color="black", linestyle="--", linewidth=1.5),
+                Line2D([], [], color="cyan" if on_map else "#008080", linewidth=1.0),
+                Line2D([], [], marker="*", markersize=10, color="yellow",
+                       markeredgecolor="black", linestyle="none")]
+    labels = [label for label, _, _ in groups]
+    labels += ["%g m zone" % study.capture_radius, "%g m disc" % study.crossing_radius, "source"]
+    _key(handles, labels, fig.add_subplot(grid[1, :]), ncol)
     return fig
 
 
 def xy_figure(study, size=(8.6, 5.0)):
-    """x(t) and y(t) with the peak's coordinates dashed."""
+    """x(t) and y(t) with the peak's coordinates dashed; the key right of the plots."""
     Figure, Canvas = _matplotlib()
-    fig = _figure(Figure, Canvas, size)
-    axes = [fig.add_subplot(2, 1, k) for k in (1, 2)]
+    from matplotlib.lines import Line2D
+
+    fig = _figure(Figure, Canvas, size, constrained=True)
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 0.36))
+    axes = [fig.add_subplot(grid[k, 0]) for k in (0, 1)]
+    groups = run_groups(study)
     for ax, coord, target in ((axes[0], "x", study.peak[0]), (axes[1], "y", study.peak[1])):
-        for i, run in enumerate(study.runs):
-            ax.plot(run.t, getattr(run, coord), color=_color(i), linewidth=1.0, label=run.label)
-        ax.axhline(target, color="black", linestyle="--", linewidth=1.2,
-                   label="peak %s = %g m" % (coord, target))
+        for _, colour, idx in groups:
+            alpha = _line_alpha(len(idx))
+            for i in idx:
+                run = study.runs[i]
+                ax.plot(run.t, getattr(run, coord), color=colour, linewidth=1.0, alpha=alpha)
+        ax.axhline(target, color="black", linestyle="--", linewidth=1.2)
         ax.set_ylabel("%s (m)" % coord)
         ax.grid(alpha=0.3)
     axes[0].set_title("%s: position over time" % study.name)
     axes[1].set_xlabel("t (s)")
-    if len(study.runs) <= 10:
-        axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7,
-                       framealpha=0.8)
-    fig.tight_layout()
+    handles = [Line2D([], [], color=colour, linewidth=1.5) for _, colour, _ in groups]
+    handles.append(Line2D([], [], color="black", linestyle="--", linewidth=1.2))
+    labels = [label for label, _, _ in groups]
+    labels.append("peak (%g, %g) m" % study.peak)
+    key = fig.add_subplot(grid[:, 1])
+    key.set_axis_off()
+    key.legend(handles, labels, loc="upper left", fontsize=7, frameon=False, borderaxespad=0.0)
     return fig
 
 
 def bars_figure(study, size=(8.0, 6.0)):
     """Arrival, first crossing and retention per run (labelled with start, heading and
-    seed); never-reached runs marked."""
+    seed up to :data:`MAX_BAR_LABELS` runs; coloured by start past :data:`MAX_RUN_KEYS`);
+    never-reached runs marked."""
     Figure, Canvas = _matplotlib()
-    labels = [run_label(run) for run in study.runs]
+    from matplotlib.patches import Patch
+
+    groups = run_groups(study)
+    order = [i for _, _, idx in groups for i in idx]  # runs of one start side by side
+    colour_of = dict((i, colour) for _, colour, idx in groups for i in idx)
+    runs = [study.runs[i] for i in order]
+    labels = [run_label(run) for run in runs]
     ticks = list(range(len(labels)))
+    named = len(labels) <= MAX_BAR_LABELS
     longest = max([len(t) for t in labels] + [1])
-    rotate = len(labels) * longest * 0.06 > 0.85 * size[0]  # ~0.06 in per 7 pt character
+    rotate = named and len(labels) * longest * 0.06 > 0.85 * size[0]  # ~0.06 in per character
     if rotate:
         size = (size[0], size[1] + 0.055 * longest)
-    fig = _figure(Figure, Canvas, size)
+    grouped = len(study.runs) > MAX_RUN_KEYS
+    if grouped:
+        size = (size[0], size[1] + 0.2 * -(-len(groups) // 3))
+    fig = _figure(Figure, Canvas, size, constrained=True)
+    key_rows = -(-len(groups) // 3) if grouped else 0
+    grid = fig.add_gridspec(4 if grouped else 3, 1,
+                            height_ratios=(1, 1, 1, 0.12 * key_rows) if grouped else (1, 1, 1))
+    if grouped:  # made first, so fig.axes[-1] stays the last panel
+        _key([Patch(color=colour) for _, colour, _ in groups], [label for label, _, _ in groups],
+             fig.add_subplot(grid[3, 0]), 3)
     panels = (("arrival_s", "arrival in %g m zone (s)" % study.capture_radius, 1.0),
               ("crossing_s", "first %g m crossing (s)" % study.crossing_radius, 1.0),
               ("retention", "retention after arrival (%)", 100.0))
+    width = 0.8 if len(runs) <= 60 else 1.0  # many runs: bars touch, no gaps to alias
+    axes = []
     for k, (key, title, scale) in enumerate(panels):
-        ax = fig.add_subplot(3, 1, k + 1)
-        values = [run.metrics[key] for run in study.runs]
+        ax = fig.add_subplot(grid[k, 0])
+        axes.append(ax)
+        values = [run.metrics[key] for run in runs]
         heights = [0.0 if v is None else v * scale for v in values]
-        ax.bar(ticks, heights, color=[_color(i) for i in ticks], edgecolor="black",
-               linewidth=0.5)
+        ax.bar(ticks, heights, width=width, color=[colour_of[i] for i in order],
+               edgecolor="black" if len(runs) <= 60 else "none", linewidth=0.5)
         top = max(heights + [1.0])
-        for i, v in enumerate(values):
-            if v is None:
+        never = [i for i, v in enumerate(values) if v is None]
+        if never and named:
+            for i in never:
                 ax.text(i, 0.02 * top, "n.r.", ha="center", va="bottom", fontsize=7,
                         rotation=90)
+        elif never:
+            ax.plot(never, [0.0] * len(never), linestyle="none", marker="|", markersize=6,
+                    color="black", clip_on=False)
         ax.set_ylabel(title, fontsize=8)
-        ax.set_xticks(ticks)
-        if k == len(panels) - 1 and len(labels) <= 40:  # the labels once, under the last
+        ax.set_xlim(-0.5, len(runs) - 0.5)
+        ax.set_xticks(ticks if named else [])
+        if k == len(panels) - 1 and named:  # the labels once, under the last
             ax.set_xticklabels(labels, fontsize=7, rotation=60 if rotate else 0,
                                ha="right" if rotate else "center", rotation_mode="anchor")
-        else:
+        elif named:
             ax.set_xticklabels([""] * len(labels))
         ax.set_ylim(0, 105 if key == "retention" else 1.05 * top)  # no negative times
         ax.grid(axis="y", alpha=0.3)
-    fig.axes[0].set_title("%s: per run (n.r. = never)" % study.name)
-    fig.axes[-1].set_xlabel("run: start (x,y), heading, seed")
-    fig.tight_layout()
+    axes[0].set_title("%s: per run (%s = never)" % (study.name,
+                                                     "n.r." if named else "tick at 0"))
+    axes[-1].set_xlabel("run: start (x,y), heading, seed" if named else
+                        "%d runs, grouped by start" % len(runs))
     return fig
 
 
@@ -416,9 +548,10 @@ def action_bins(study):
 
 
 def actions_figure(study, size=(7.0, 4.2)):
-    """Action-0 share per heading-error bin (and the number of decisions per bin)."""
+    """Action-0 share per heading-error bin (and the number of decisions per bin); the key
+    above the plot, where no bar can reach."""
     Figure, Canvas = _matplotlib()
-    fig = _figure(Figure, Canvas, size)
+    fig = _figure(Figure, Canvas, size, constrained=True)
     ax = fig.add_subplot(1, 1, 1)
     width, n, action0 = action_bins(study)
     centres = [-180.0 + (i + 0.5) * width for i in range(len(n))]
@@ -435,9 +568,12 @@ def actions_figure(study, size=(7.0, 4.2)):
     twin.plot(centres, n, color="#d62728", linewidth=1.2, marker=".", label="decisions")
     twin.set_ylabel("decisions per bin", color="#d62728")
     twin.set_ylim(0, max(n + [1]) * 1.1)
-    ax.set_title("%s: action use by heading error" % study.name)
-    ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
+    ax.set_title("%s: action use by heading error (%d run%s)"
+                 % (study.name, len(study.runs), "" if len(study.runs) == 1 else "s"))
+    lines = ax.get_legend_handles_labels()
+    more = twin.get_legend_handles_labels()
+    ax.legend(lines[0] + more[0], lines[1] + more[1], loc="lower center", ncol=2, fontsize=8,
+              bbox_to_anchor=(0.5, 1.07), frameon=False, borderaxespad=0.0)  # above, on no bar
     return fig
 
 
@@ -481,7 +617,7 @@ def _study_html(study, images):
                                 "-" if m["retention"] is None else "%.1f" % (100 * m["retention"]),
                                 m["closest_m"]))
     parts.append("</table>")
-    for kind in FIGURES:
+    for kind in figures_of(study):
         src = images[kind]
         parts.append("<figure><img src='%s' alt='%s %s'><figcaption>%s</figcaption></figure>"
                      % (e(src), e(study.name), kind, e(_CAPTIONS[kind])))
@@ -522,7 +658,7 @@ def write_report(studies, out_dir, title="minitaxis report"):
     images = {}
     for study in studies:
         images[study.name] = {}
-        for kind in FIGURES:
+        for kind in figures_of(study):
             fig = _MAKERS[kind](study)
             name = "%s-%s.png" % (study.name, kind)
             path = os.path.join(out_dir, name)
