@@ -60,6 +60,7 @@ COLORBAR_TICKS = 6  # ticks on the heat map's colourbar, evenly spaced along the
 MAX_RUN_KEYS = 10  # up to this many runs the figures' key names each run, beyond it each start
 MAX_BAR_LABELS = 40  # up to this many runs the bars are labelled one by one
 ZOOM_CROSSINGS = 5.0  # the zoom panel spans the crossing radius times this, each side
+DISC_ON_MAP = "#39ff14"  # the 0.1 m disc on the heat map: a green no run colour is near
 NO_ACTIONS = ("extremum-seeking", "braitenberg")  # controllers whose action is always 0
 _COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
            "#7f7f7f", "#bcbd22", "#17becf")
@@ -359,10 +360,10 @@ def _draw_map(ax, study, extent, groups, norm, zoom=False):
                        cmap="magma", alpha=0.85, aspect="equal", interpolation="bilinear",
                        norm=norm)
     for _, colour, idx in groups:
-        alpha = _line_alpha(len(idx))
+        alpha = _line_alpha(len(idx)) * (0.6 if zoom else 1.0)  # the zoom: many crossings
         for i in idx:
             run = study.runs[i]
-            ax.plot(run.x, run.y, color=colour, linewidth=0.8 if zoom else 1.0, alpha=alpha)
+            ax.plot(run.x, run.y, color=colour, linewidth=0.6 if zoom else 1.0, alpha=alpha)
             if run.x and not zoom:
                 h = math.radians(float(run.rows[0]["heading"] or 0.0))
                 ax.plot(run.x[0], run.y[0], marker=(3, 0, math.degrees(h) - 90.0), markersize=10,
@@ -371,7 +372,7 @@ def _draw_map(ax, study, extent, groups, norm, zoom=False):
     ax.add_patch(Circle(study.peak, study.capture_radius, fill=False,
                         color="white" if on_map else "black", linestyle="--", linewidth=1.5))
     ax.add_patch(Circle(study.peak, study.crossing_radius, fill=False, zorder=6,
-                        color="cyan" if on_map else "#008080", linewidth=1.8 if zoom else 1.0))
+                        color=DISC_ON_MAP if on_map else "#008080", linewidth=2.0 if zoom else 1.0))
     ax.plot(*study.peak, marker="*", markersize=6 if zoom else 15, color="yellow", zorder=7,
             markeredgecolor="black", markeredgewidth=0.5 if zoom else 1.0, linestyle="none")
     if study.arena:
@@ -428,7 +429,7 @@ def trajectories_figure(study, size=(11.0, 6.4)):
     on_map = study.field is not None
     handles = [Line2D([], [], color=colour, linewidth=1.5) for _, colour, _ in groups]
     handles += [Line2D([], [], color="black", linestyle="--", linewidth=1.5),
-                Line2D([], [], color="cyan" if on_map else "#008080", linewidth=1.0),
+                Line2D([], [], color=DISC_ON_MAP if on_map else "#008080", linewidth=1.5),
                 Line2D([], [], marker="*", markersize=10, color="yellow",
                        markeredgecolor="black", linestyle="none")]
     labels = [label for label, _, _ in groups]

@@ -368,8 +368,13 @@ def core_decision(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
             step(x)
     timed = median_ns_per_decision(dict(impls), readings, args.repeats)
     base = timed[impls[0][0]][0]
+    REFERENCE["probe_ns"] = probe = timed[impls[3][0]][0]
+    REFERENCE["numpy_ns"] = timed[impls[1][0]][0]
+    ratio = base / probe
     targets = {
-        impls[0][0]: ("target < 1,000 ns: %s" % _verdict(base < 1000.0, base / 1000.0 - 1.0)),
+        impls[0][0]: ("%.2fx the probe; target <= %.1fx the probe: %s"
+                      % (ratio, CORE_TARGET_X_PROBE,
+                         _verdict(ratio <= CORE_TARGET_X_PROBE, ratio / CORE_TARGET_X_PROBE - 1.0))),
         impls[1][0]: ("target >= 5x: %s" % _verdict(timed[impls[1][0]][0] >= 5 * base)),
         impls[2][0]: ("target >= 1.2x: %s" % _verdict(timed[impls[2][0]][0] >= 1.2 * base)),
         impls[3][0]: "the rule without variants or counters: what it costs here",
@@ -389,6 +394,24 @@ def core_decision(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
         % (args.repeats, "{:,}".format(checked), visited),
     ]
     return rows, notes
+
+
+# The targets, as ratios to references measured in the same run, so that a verdict does not
+# depend on the machine. They were set as absolute figures (decision < 1 us, scalar >= 50,000x
+# real time, batch >= 10 M robot-s/s) on a machine where the hand-tuned probe took 0.5 us and
+# the numpy 4x2 table 9 us per decision; divided by those, they are these ratios.
+REFERENCE_PROBE_NS = 500.0  # the probe's time on the machine the absolute targets were set on
+REFERENCE_NUMPY_NS = 9000.0  # the numpy 4x2 table's there
+CORE_TARGET_X_PROBE = 1000.0 / REFERENCE_PROBE_NS  # Learner.step <= 2x the probe
+REFERENCE: dict[str, float] = {}  # this run's probe_ns and numpy_ns (see reference_ns)
+
+
+def reference_ns(args: argparse.Namespace) -> dict[str, float]:
+    """This run's per-decision times of the hand-tuned probe and the numpy 4x2 table, the
+    yardsticks of every verdict; measured by the core group (run now if it was not)."""
+    if not REFERENCE:
+        core_decision(args)
+    return REFERENCE
 
 
 def _verdict(met: bool, short_by: float | None = None) -> str:
@@ -438,10 +461,11 @@ def scalar_simulator(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
         speed = DEFAULT_DURATION_S / wall
         if not rows:
             first = speed
-            note = "%.1f ms per run; target >= %s x (< %.0f ms): %s" % (
-                wall * 1e3, "{:,}".format(SCALAR_TARGET_X), 1e3 * DEFAULT_DURATION_S
-                / SCALAR_TARGET_X, _verdict(speed >= SCALAR_TARGET_X,
-                                             1.0 - speed / SCALAR_TARGET_X))
+            limit = 1e9 * DEFAULT_DURATION_S / SCALAR_TARGET_X / REFERENCE_PROBE_NS
+            probes = wall * 1e9 / reference_ns(args)["probe_ns"]
+            note = ("%.1f ms per run = %s probe decisions; target <= %s: %s" % (
+                wall * 1e3, "{:,.0f}".format(probes), "{:,.0f}".format(limit),
+                _verdict(probes <= limit, probes / limit - 1.0)))
         else:
             note = "%.1f ms per run" % (wall * 1e3)
         label = "%s, 800 s%s" % (scen_name, ", trace CSV to memory" if trace else "")
@@ -493,8 +517,10 @@ def batch_engine(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
         note = "%s decisions/s; %.3f s wall" % (format_value(rate), wall)
         if not rows:
             first = speed
-            note += "; target >= 10 M robot-s/s: %s" % _verdict(
-                speed >= BATCH_TARGET, 1.0 - speed / BATCH_TARGET)
+            per_numpy = speed * reference_ns(args)["numpy_ns"] * 1e-9
+            want = BATCH_TARGET * REFERENCE_NUMPY_NS * 1e-9
+            note += ("; %.1f robot-s per numpy-table decision; target >= %.0f: %s"
+                     % (per_numpy, want, _verdict(per_numpy >= want, 1.0 - per_numpy / want)))
         label = "N = %s, %s, %.0f s" % ("{:,}".format(n), name, duration)
         rows.append(Row("batch engine", label, speed, "robot-s/s",
                         speed / first if rows else None, note))
@@ -659,7 +685,13 @@ def main(argv: list[str] | None = None) -> int:
         notes += group_notes
     print(format_table(rows))
     print()
-    for note in ['"x first row": the figure divided by its group\'s first row.'] + notes:
+    verdicts = ("verdicts: each target is a ratio to a reference measured in this run (the "
+                "hand-tuned probe for the core decision and the scalar simulator, the numpy 4x2 "
+                "table for the batch engine), derived from the absolute targets and the "
+                "references' times (probe %.0f ns, numpy table %.0f ns) on the machine they "
+                "were set on; the absolute figures above are this machine's only."
+                % (REFERENCE_PROBE_NS, REFERENCE_NUMPY_NS))
+    for note in ['"x first row": the figure divided by its group\'s first row.', verdicts] + notes:
         print(textwrap.fill(note, width=100))
     print("(%.1f s)" % (time.perf_counter() - start))
     return 0

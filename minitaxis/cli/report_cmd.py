@@ -17,9 +17,12 @@ _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpForm
 
 _EPILOG = """\
 figures per scenario (PNG): NAME-trajectories (paths over the field's heat
-map, source, 1 m zone, starts), NAME-xy (x(t), y(t), peak dashed), NAME-bars
-(arrival, first 0.1 m crossing, retention per run), NAME-actions (action-0
-share by heading-error bin); index.html shows them with the summary tables.
+map, source, 1 m zone, starts, and a zoom on the 0.5 m around the source with
+the 0.1 m disc), NAME-xy (x(t), y(t), peak dashed), NAME-bars (arrival, first
+0.1 m crossing, retention per run), NAME-actions (action-0 share by
+heading-error bin; not for braitenberg or extremum-seeking, which have no
+actions); index.html shows them with the summary tables. Past 10 runs the
+figures' key names each start (with its number of runs) instead of each run.
 
 exit status: 0 written, 1 an I/O error while writing, 2 a usage error
 (missing or malformed input, matplotlib not installed)."""
