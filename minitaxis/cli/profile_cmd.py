@@ -40,6 +40,7 @@ import time
 from typing import Callable, List, Optional, Sequence, TextIO
 
 from minitaxis.cli.options import UsageError, int_option, seconds_option
+from minitaxis.cli.run_cmd import Terminated  # SIGTERM as an exception, as in run
 
 DEFAULT_READINGS = 10
 HEADER = "distance_m,reading"
@@ -67,10 +68,6 @@ sensor specs: %s.
 exit status: 0 written; 1 a sensor fault or I/O error (nothing written);
 2 usage error or an optional package missing (one line; also stdin closing
 before the last distance); 130 Ctrl-C; 143 SIGTERM."""
-
-
-class Terminated(BaseException):
-    """SIGTERM arrived (a BaseException, so no ``except Exception`` swallows it)."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
