@@ -58,6 +58,7 @@ HEAT_CELLS = 160  # heat-map resolution per axis
 HEAT_GAMMA = 0.5  # the heat map's PowerNorm exponent: spreads out the low readings
 COLORBAR_TICKS = 6  # ticks on the heat map's colourbar, evenly spaced along the bar
 MAX_RUN_KEYS = 10  # up to this many runs the figures' key names each run, beyond it each start
+MIN_BAR_SLOTS = 6  # the bars' axis spans at least this many runs' width
 MAX_BAR_LABELS = 40  # up to this many runs the bars are labelled one by one
 ZOOM_CROSSINGS = 5.0  # the zoom panel spans the crossing radius times this, each side
 DISC_ON_MAP = "#39ff14"  # the 0.1 m disc on the heat map: a green no run colour is near
@@ -518,7 +519,8 @@ def bars_figure(study, size=(8.0, 6.0)):
             ax.plot(never, [0.0] * len(never), linestyle="none", marker="|", markersize=6,
                     color="black", clip_on=False)
         ax.set_ylabel(title, fontsize=8)
-        ax.set_xlim(-0.5, len(runs) - 0.5)
+        pad = max(0.5, (MIN_BAR_SLOTS - len(runs)) / 2.0)  # a few runs: narrow bars, centred
+        ax.set_xlim(-pad, len(runs) - 1 + pad)
         ax.set_xticks(ticks if named else [])
         if k == len(panels) - 1 and named:  # the labels once, under the last
             ax.set_xticklabels(labels, fontsize=7, rotation=60 if rotate else 0,
