@@ -246,3 +246,17 @@ def test_a_signal_halfway_writes_nothing_and_shows_what_was_recorded(tmp_path, s
     assert recorded[1].split()[:2] == ["distance_m", "n"]
     assert [l.split()[0] for l in recorded[2:4]] == ["0.000", "0.500"]
     assert out == ""
+
+
+def test_help_explains_every_option_the_noise_rule_and_ctrl_c(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["profile", "--help"])
+    assert e.value.code == 0
+    text = capsys.readouterr()[0]
+    for option, words in (("--sensor SPEC", "sensor"), ("--distances D1,D2,...", "metres"),
+                          ("--readings N", "per distance"), ("--out FILE.csv", "write"),
+                          ("--every S", "seconds")):
+        at = text.index(option, text.index("options:"))
+        assert words in text[at:at + 300], option
+    assert "pool-adjacent-violators" in text and "writes nothing" in text
+    assert "130 Ctrl-C" in text and "143 SIGTERM" in text
