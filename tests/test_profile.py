@@ -260,3 +260,44 @@ def test_help_explains_every_option_the_noise_rule_and_ctrl_c(capsys):
         assert words in text[at:at + 300], option
     assert "pool-adjacent-violators" in text and "writes nothing" in text
     assert "130 Ctrl-C" in text and "143 SIGTERM" in text
+
+
+class MovingStdin:
+    """stdin fed one Enter per distance; before each Enter the 'sensor is moved': the emulated
+    chip (built by the CLI itself) is lit with that distance's illuminance."""
+
+    def __init__(self, chips, lux):
+        self.chips = chips
+        self.lux = list(lux)
+
+    def readline(self):
+        if not self.lux:
+            return ""
+        self.chips[-1].illuminance = self.lux.pop(0)
+        return "\n"
+
+
+def test_the_cli_pools_a_noisy_rise_from_the_emulated_chip(tmp_path, capsys, monkeypatch):
+    import hal.emulated_tsl2591 as emulated
+
+    chips = []
+    real_init = emulated.EmulatedTSL2591.__init__
+
+    def init(self, *args, **kwargs):
+        real_init(self, *args, **kwargs)
+        chips.append(self)
+
+    monkeypatch.setattr(emulated.EmulatedTSL2591, "__init__", init)
+    monkeypatch.setattr("sys.stdin", MovingStdin(chips, [300.0, 120.0, 130.0, 40.0]))
+    out = tmp_path / "noisy.csv"
+    status = main(["profile", "--sensor", "tsl2591:emulated", "--distances", "0,0.5,1,2",
+                   "--readings", "2", "--out", str(out)])
+    stdout, stderr = capsys.readouterr()
+    assert status == 0, stderr
+    assert len(chips) == 1 and stderr.count("then press Enter") == 4
+    rows = [l.split() for l in stdout.splitlines()[1:5]]
+    assert [r[-1] == "pooled" for r in rows] == [False, True, True, False]
+    curve = load_profile(str(out))
+    assert curve.readings[1] == curve.readings[2] == pytest.approx(125.0, rel=0.01)
+    assert curve.readings[0] == pytest.approx(300.0, rel=0.01)
+    sim_accepts(out, capsys)
