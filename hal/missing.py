@@ -1,48 +1,10 @@
-"""An optional package that is not installed: one kind of error, one message form, one exit status.
+"""Old name of :mod:`hal.optional_packages` (an optional package that is not installed), kept as an alias.
 
-The adapters need packages the core does not: ``smbus2`` and ``pyserial``
-(extra ``hal``), ``cyclonedds`` (extra ``dds``), ``rclpy`` (a sourced ROS 2
-installation, not installable with pip). When one is missing they raise
-:class:`SensorPackageMissing` or :class:`DrivePackageMissing` (still a
-``SensorError`` / ``DriveError``), whose message names the package and how to
-get it, and the commands ``run``, ``probe``, ``twin`` and ``publish-light``
-exit with :data:`EXIT_STATUS`: a setup problem, like a usage error, not a
-fault of the hardware.
+Importing this module gives that very module (one set of names, one source of
+truth); new code imports :mod:`hal.optional_packages`.
 """
 
-from typing import Optional
+import importlib
+import sys
 
-from minitaxis.errors import DriveError, MinitaxisError, SensorError
-
-EXIT_STATUS = 2
-"""Exit status of a command that cannot run because an optional package is missing."""
-
-
-def install_hint(extra: str) -> str:
-    """How to install ``extra``, for an installed package and for a clone of the repository."""
-    return ("pip install 'minitaxis[%s]' (or pip install -e '.[%s]' in a clone of the "
-            "repository)" % (extra, extra))
-
-
-def needs(what: str, package: str, extra: str) -> str:
-    """``"<what> needs the <package> package, which is not installed: pip install ..."``."""
-    return "%s needs the %s package, which is not installed: %s" % (
-        what, package, install_hint(extra))
-
-
-class PackageMissing(MinitaxisError):
-    """An optional package is missing; ``package`` is its import name, ``extra`` the pip
-    extra that installs it (None when pip cannot, as for rclpy)."""
-
-    def __init__(self, message: str, package: str, extra: Optional[str] = None) -> None:
-        super().__init__(message)
-        self.package = package
-        self.extra = extra
-
-
-class SensorPackageMissing(PackageMissing, SensorError):
-    """A sensor adapter's package is missing."""
-
-
-class DrivePackageMissing(PackageMissing, DriveError):
-    """A drive or middleware package is missing."""
+sys.modules[__name__] = importlib.import_module("hal.optional_packages")

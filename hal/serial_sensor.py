@@ -88,7 +88,7 @@ class SerialSensor(Sensor):
         try:
             import serial
         except ImportError:
-            from hal.missing import SensorPackageMissing, needs
+            from hal.optional_packages import SensorPackageMissing, needs
 
             raise SensorPackageMissing(needs("the serial sensor", "pyserial", "hal"), "pyserial",
                                        "hal") from None

@@ -32,8 +32,7 @@ import sys
 from types import ModuleType
 from typing import Any, Optional, TextIO, Tuple
 
-from minitaxis.cli.options import UsageError
-from minitaxis.errors import BadParameter
+from minitaxis.errors import BadParameter, UsageError
 from minitaxis.ports import NullDrive
 
 SENSOR_FORMS = "tsl2591[:BUS[:ADDRESS]], tsl2591:emulated[=LUX], serial:PORT[@BAUD], ros:TOPIC"
@@ -75,7 +74,7 @@ def ros2_plugin(what: str) -> ModuleType:
     try:
         plugin = importlib.import_module(PLUGIN)
     except ImportError as e:
-        from hal.missing import install_hint
+        from hal.optional_packages import install_hint
 
         raise UsageError(
             "%s is not available: the ROS 2 adapter could not be loaded (%s); it needs "

@@ -148,7 +148,7 @@ def _open_bus(bus):
     try:
         import smbus2
     except ImportError:
-        from hal.missing import SensorPackageMissing, needs
+        from hal.optional_packages import SensorPackageMissing, needs
 
         raise SensorPackageMissing(needs("the TSL2591 driver", "smbus2", "hal"), "smbus2",
                                    "hal") from None

@@ -38,6 +38,12 @@ DriveError = type("DriveError", _OS, {
     "__doc__": "The drive could not be commanded or did not answer."})
 
 
+class UsageError(MinitaxisError):
+    """A usage error (a malformed option, spec or setting): the commands print it as one
+    line and exit with status 2. Here, not in the CLI, so that adapters (``hal``) can raise
+    it without importing the CLI; ``minitaxis.cli.options.UsageError`` is the same class."""
+
+
 class SensorNotFound(SensorError):
     """No sensor (or the wrong chip) answered where one was expected."""
 

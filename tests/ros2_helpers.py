@@ -11,6 +11,11 @@
   adapter and holds the command (to be killed by a test).
 - :func:`hide`: make packages unimportable in this process, as if not installed;
   ``cli(..., hidden=("cyclonedds",))`` does the same in the child process.
+- :data:`LOOPBACK_ENV`: the same for rclpy (Fast DDS: ``ROS_AUTOMATIC_DISCOVERY_RANGE=
+  LOCALHOST``) and its log files out of ``~/.ros``; set in this process on import
+  (so every rclpy the tests start stays on loopback) and in every child's environment.
+- :data:`STAND_IN`, :func:`start_stand_in`: a Create 3 stand-in written on real rclpy
+  (not on minitaxis), for the dds transport to drive across vendors.
 - :func:`require` / :func:`require_tool`: a module or command the tests need;
   missing, the tests skip, except under CI (``$CI`` set, as CI services do),
   where they fail: a broken install must not turn CI green by skipping.
@@ -23,6 +28,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
@@ -36,10 +42,19 @@ LOOPBACK_URI = (
     "<Peers><Peer Address='127.0.0.1'/></Peers></Discovery>"
     "</Domain></CycloneDDS>")
 
+LOOPBACK_ENV = {
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",  # rclpy (Jazzy): discovery on this host only
+    "ROS_LOG_DIR": os.path.join(tempfile.gettempdir(), "minitaxis-tests-ros-log"),
+}
+for _name, _value in LOOPBACK_ENV.items():
+    os.environ[_name] = _value
+os.environ.pop("ROS_LOCALHOST_ONLY", None)  # Jazzy warns about it; the range above replaces it
+
 MAIN = "import sys; from minitaxis.cli import main; sys.exit(main(sys.argv[1:]))"
 HIDING_MAIN = ("import sys; sys.modules.update(dict.fromkeys(%r)); "
                "from minitaxis.cli import main; sys.exit(main(sys.argv[1:]))")
-_USERS = {"cyclonedds": ("hal.ros2.dds", "hal.ros2.msgs")}  # our modules importing a package
+_USERS = {"cyclonedds": ("hal.ros2.dds", "hal.ros2.msgs", "hal.ros2.dds_types"),
+          "rclpy": ("hal.ros2.rclpy_transport",)}  # our modules importing a package
 _offsets = itertools.count()
 
 
@@ -79,7 +94,7 @@ def domain_id():
 
 def env(domain=None):
     """The environment for a child process: loopback DDS, the domain id, unbuffered output."""
-    out = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_URI, PYTHONUNBUFFERED="1")
+    out = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_URI, PYTHONUNBUFFERED="1", **LOOPBACK_ENV)
     out.pop("RMW_IMPLEMENTATION", None)
     if domain is not None:
         out["ROS_DOMAIN_ID"] = str(domain)
@@ -91,14 +106,23 @@ def use_loopback(monkeypatch):
     monkeypatch.setenv("CYCLONEDDS_URI", LOOPBACK_URI)
 
 
-def cli(*argv, domain, timeout=120, hidden=(), **kw):
+def cli(*argv, domain, timeout=120, hidden=(), extra_env=None, **kw):
     """``minitaxis ARGV`` in a child process, waited for; a CompletedProcess.
 
-    ``hidden``: packages the child cannot import (as if they were not installed).
+    ``hidden``: packages the child cannot import (as if they were not installed);
+    ``extra_env``: variables added to the child's environment.
     """
     main = HIDING_MAIN % (list(hidden),) if hidden else MAIN
-    return subprocess.run([sys.executable, "-c", main] + [str(a) for a in argv], env=env(domain),
-                          capture_output=True, text=True, timeout=timeout, **kw)
+    return subprocess.run([sys.executable, "-c", main] + [str(a) for a in argv],
+                          env=dict(env(domain), **(extra_env or {})), capture_output=True,
+                          text=True, timeout=timeout, **kw)
+
+
+def spawn(*argv, domain):
+    """``minitaxis ARGV`` started in a child process (not waited for): a Popen."""
+    return subprocess.Popen([sys.executable, "-c", MAIN] + [str(a) for a in argv],
+                            env=env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
 
 
 def hide(monkeypatch, *packages):
@@ -116,13 +140,13 @@ def hide(monkeypatch, *packages):
 class TwinProcess:
     """``minitaxis twin`` running in another process; read its record with :meth:`events`."""
 
-    def __init__(self, tmp_path, domain, *extra, name="twin"):
+    def __init__(self, tmp_path, domain, *extra, name="twin", transport="dds"):
         self.domain = domain
         self.record = tmp_path / ("%s-record.csv" % name)
         self.stderr_path = tmp_path / ("%s-stderr.txt" % name)
         self._stderr = open(self.stderr_path, "w")
         self.proc = subprocess.Popen(
-            [sys.executable, "-c", MAIN, "twin", "--transport", "dds", "--domain-id", str(domain),
+            [sys.executable, "-c", MAIN, "twin", "--transport", transport, "--domain-id", str(domain),
              "--record", str(self.record)] + [str(a) for a in extra],
             env=env(domain), stdout=subprocess.PIPE, stderr=self._stderr, text=True)
         self.stdout = None
@@ -179,20 +203,107 @@ import sys, time
 from hal.ros2 import transport
 from hal.ros2.create3 import Create3Drive
 domain, ns, v, w = int(sys.argv[1]), sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
-drive = Create3Drive(transport.open_transport("dds", domain), ns)
+drive = Create3Drive(transport.open_transport(sys.argv[5], domain), ns)
 drive.command(v, w)
 print("moving", flush=True)
 time.sleep(120)  # the keep-alive holds the command until this process is killed
 """
 
 
-def start_controller(domain, namespace, linear, angular):
-    """A process driving the twin at ``(linear, angular)``; returns once it is moving."""
+def start_controller(domain, namespace, linear, angular, transport="dds"):
+    """A process driving the twin at ``(linear, angular)`` over ``transport``; returns once
+    it is moving."""
     proc = subprocess.Popen([sys.executable, "-c", CONTROLLER, str(domain), namespace or "/",
-                             str(linear), str(angular)], env=env(domain),
+                             str(linear), str(angular), transport], env=env(domain),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     if line.strip() != "moving":
         proc.kill()
         raise RuntimeError("controller failed: %s %s" % (line, proc.stderr.read()))
     return proc
+
+
+STAND_IN = """
+import sys, threading, time
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+
+WATCHDOG_S = 0.5
+domain, ns, record = int(sys.argv[1]), sys.argv[2].rstrip("/"), open(sys.argv[3], "w")
+context = Context()
+rclpy.init(context=context, domain_id=domain)
+node = Node("create3_stand_in", context=context)
+state = {"v": 0.0, "w": 0.0, "at": None, "x": 0.0, "t": time.monotonic()}
+lock = threading.Lock()
+
+
+def log(t, event, v, w):
+    record.write("%.6f,%s,%r,%r\\n" % (t, event, v, w))
+    record.flush()
+
+
+def on_cmd(msg):
+    now = time.monotonic()
+    with lock:
+        state.update(v=msg.linear.x, w=msg.angular.z, at=now)
+        log(now, "cmd", msg.linear.x, msg.angular.z)
+
+
+def tick():
+    now = time.monotonic()
+    with lock:
+        if state["at"] is not None and now - state["at"] > WATCHDOG_S and state["v"]:
+            log(state["at"] + WATCHDOG_S, "watchdog", 0.0, 0.0)
+            state.update(v=0.0, w=0.0)
+        state["x"] += state["v"] * (now - state["t"])
+        state["t"] = now
+        msg = Odometry()
+        msg.header.frame_id, msg.child_frame_id = "odom", "base_link"
+        msg.header.stamp = node.get_clock().now().to_msg()
+        msg.pose.pose.position.x = state["x"]
+        msg.twist.twist.linear.x, msg.twist.twist.angular.z = state["v"], state["w"]
+    odom.publish(msg)
+
+
+node.create_subscription(Twist, ns + "/cmd_vel", on_cmd, 10)
+odom = node.create_publisher(Odometry, ns + "/odom", qos_profile_sensor_data)
+node.create_timer(0.05, tick)
+executor = SingleThreadedExecutor(context=context)
+executor.add_node(node)
+print("ready", flush=True)
+while context.ok():
+    executor.spin_once(timeout_sec=0.05)
+"""
+"""A Create 3 stand-in on plain rclpy (Fast DDS): subscribes ``<ns>/cmd_vel``, publishes
+``<ns>/odom`` at 20 Hz, stops 0.5 s after the last command (the robot's watchdog), and
+records ``time,event,linear,angular`` rows (``cmd``, ``watchdog``) in a file."""
+
+
+def start_stand_in(domain, namespace, record):
+    """The :data:`STAND_IN` process, once it is ready; read ``record`` with :func:`rows`."""
+    proc = subprocess.Popen([sys.executable, "-c", STAND_IN, str(domain), namespace or "/",
+                             str(record)], env=env(domain), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    if line.strip() != "ready":
+        proc.kill()
+        raise RuntimeError("the stand-in failed: %s %s" % (line, proc.stderr.read()))
+    return proc
+
+
+def rows(record, kind=None):
+    """The stand-in's record as ``(time, event, linear, angular)`` tuples."""
+    if not os.path.exists(record):
+        return []
+    out = []
+    with open(record) as f:
+        for line in f:
+            parts = line.strip().split(",")
+            if len(parts) == 4 and (kind is None or parts[1] == kind):
+                out.append((float(parts[0]), parts[1], float(parts[2]), float(parts[3])))
+    return out

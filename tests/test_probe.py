@@ -127,6 +127,8 @@ def test_probe_drive_without_cyclonedds_is_one_line_and_exit_2(transport, capsys
     import ros2_helpers
 
     ros2_helpers.hide(monkeypatch, "cyclonedds")
+    if transport == "auto":  # else auto picks the real rclpy that the test extra installs
+        ros2_helpers.hide(monkeypatch, "rclpy")
     status, out, err = cli(["probe", "--drive", "create3", "--transport", transport], capsys)
     assert status == 2, (out, err)
     assert out.splitlines() == [

@@ -78,8 +78,9 @@ def test_bad_options_are_usage_errors(loopback, argv, needle):
 ])
 def test_without_cyclonedds_every_command_says_which_extra_and_exits_2(argv):
     """One exit status (2, a setup problem) for a missing optional package, in every command,
-    with one line naming the package and both ways to install it; never a traceback."""
-    result = helpers.cli(*argv, domain=helpers.domain_id(), hidden=("cyclonedds",))
+    with one line naming the package and both ways to install it; never a traceback.
+    rclpy is hidden too: with it (the test extra installs it) auto would pick rclpy."""
+    result = helpers.cli(*argv, domain=helpers.domain_id(), hidden=("cyclonedds", "rclpy"))
     text = result.stdout + result.stderr
     assert result.returncode == 2, text
     assert "Traceback" not in text

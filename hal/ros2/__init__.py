@@ -4,18 +4,26 @@
 module               job
 ==================== ===========================================================
 ``names``            namespaces, topic names, DDS topic names, the domain id
-``values``           transport-neutral message values, hazard codes, stamps
-``msgs``             ROS 2 message types as Cyclone DDS structs (no ROS needed)
-``transport``        the transport interface, QoS profiles, ``open_transport``
+``messages``         transport-neutral message values, hazard codes, stamps, the
+                     ROS 2 type of each kind (old name: ``values``)
+``dds_types``        ROS 2 message types as Cyclone DDS structs, no ROS needed
+                     (old name: ``msgs``)
+``contract``         what a transport must do; QoS profiles; transport names
+``transport``        the factory: ``open_transport``, what ``auto`` picks and why
 ``dds``              the ``dds`` transport (``cyclonedds`` package)
-``rclpy_transport``  the ``rclpy`` transport (ROS 2 sourced)
+``rclpy_transport``  the ``rclpy`` transport (ROS 2's client)
+``memory``           the ``memory`` transport: one process, no middleware (tests)
 ``create3``          the Create 3 as drive, pose and hazard source
 ``light``            light readings over ROS 2 (subscriber sensor, publisher)
 ``twin``             the simulator served as a Create-3-like endpoint
+``session``          specs, options and the one transport a command shares
 ``probe``            the report of ``minitaxis probe --drive create3``
 ``plugin``           what ``minitaxis run`` / ``probe`` call
 ==================== ===========================================================
 
+Imports go one way: ``contract`` and ``messages`` import no transport; the
+transports import ``contract``; ``transport`` (the factory) imports them;
+``session`` uses the factory; ``probe`` and ``plugin`` use ``session``.
 Nothing here is imported by the core; the middleware packages are imported
 only by the modules that need them.
 """

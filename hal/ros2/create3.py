@@ -13,8 +13,11 @@ port                      how
                           survive a lost message); halts the keep-alive
 ``pose()``                ``(x, y, heading)`` of the newest ``<ns>/odom``
 ``hazard()``              ``"bump"``, ``"cliff"``, ``"wheel_drop"`` while the
-                          newest ``<ns>/hazard_detection`` lists one, else None;
-                          raises ``DriveError`` once odometry has stopped
+                          newest ``<ns>/hazard_detection`` lists one, else None
+                          (always None when the transport cannot carry hazards:
+                          ``hazards_missing`` says why; ``hazards="required"``
+                          refuses instead); raises ``DriveError`` once odometry
+                          has stopped
 ``battery()``             newest ``<ns>/battery_state`` or None
 ========================= ===================================================
 
@@ -38,7 +41,9 @@ import time
 from minitaxis import robot
 from minitaxis.errors import BadParameter, DriveError
 from minitaxis.ports import Drive
-from hal.ros2 import names, transport as _transport, values
+from hal.optional_packages import DrivePackageMissing
+from hal.ros2 import contract as _transport, names
+from hal.ros2 import messages as values
 
 KEEPALIVE_HZ = 20.0  # >= 10 Hz (issue 4): 10 messages inside the robot's 0.5 s watchdog
 STOP_REPEATS = 3  # zero commands sent by stop()
@@ -65,12 +70,32 @@ def what_to_check(transport, namespace: str) -> str:
             % (shown, transport.domain_id, _transport.rmw_hint(transport.name)))
 
 
+NOT_READ = "is not read (the Create 3's own reflexes still act)"
+
+
+def hazard_policy(transport, hazards: str, topic: str, outcome: str = NOT_READ) -> str | None:
+    """None if ``transport`` carries hazards; else, for ``hazards="auto"``, the one line
+    saying that ``topic`` ``outcome`` and which package would bring it, or, for
+    ``"required"``, DrivePackageMissing."""
+    if hazards not in _transport.HAZARD_POLICIES:
+        raise BadParameter("hazards=%r is invalid: expected one of %s"
+                           % (hazards, ", ".join(_transport.HAZARD_POLICIES)))
+    unavailable = getattr(transport, "unavailable", None)  # duck-typed transports carry all
+    why = unavailable(values.HAZARDS) if unavailable is not None else None
+    if why is None:
+        return None
+    package = values.ROS_TYPES[values.HAZARDS][0]
+    if hazards == _transport.HAZARDS_REQUIRED:
+        raise DrivePackageMissing("--hazards required, but %s" % why, package)
+    return "hazards: %s %s: %s" % (topic, outcome, why)
+
+
 class Create3Drive(Drive):
     """A Create 3 behind ``transport`` (see the module docstring)."""
 
     def __init__(self, transport, namespace: str = "", odom_timeout_s: float = ODOM_TIMEOUT_S,
                  keepalive_hz: float = KEEPALIVE_HZ, owns_transport: bool = False,
-                 wait: bool = True):
+                 wait: bool = True, hazards: str = _transport.HAZARDS_AUTO):
         self.namespace = names.namespace(namespace)
         self.odom_timeout_s = _finite(odom_timeout_s, "odom_timeout_s")
         if not self.odom_timeout_s > 0:
@@ -99,15 +124,9 @@ class Create3Drive(Drive):
         self._battery = None
         self.topics = dict((name, names.topic(name, self.namespace))
                            for name in ("cmd_vel", "odom", "hazard_detection", "battery_state"))
+        self.hazards_missing = None  # why the hazard topic is not read, or None
         try:
-            self._cmd = transport.publisher(self.topics["cmd_vel"], values.TWIST,
-                                            _transport.RELIABLE)
-            transport.subscribe(self.topics["odom"], values.ODOMETRY, _transport.SENSOR,
-                                self._on_odom)
-            transport.subscribe(self.topics["hazard_detection"], values.HAZARDS,
-                                _transport.SENSOR, self._on_hazards)
-            transport.subscribe(self.topics["battery_state"], values.BATTERY,
-                                _transport.SENSOR, self._on_battery)
+            self._connect(transport, hazards)
             self._stop_event = threading.Event()
             self._thread = threading.Thread(target=self._keepalive, daemon=True,
                                             name="create3-keepalive")
@@ -118,10 +137,25 @@ class Create3Drive(Drive):
             self.close()
             raise
 
+    def _connect(self, transport, hazards):
+        """The endpoints; the hazard topic only if the transport can carry it (see
+        :func:`hazard_policy`)."""
+        self._cmd = transport.publisher(self.topics["cmd_vel"], values.TWIST,
+                                        _transport.RELIABLE)
+        transport.subscribe(self.topics["odom"], values.ODOMETRY, _transport.SENSOR,
+                            self._on_odom)
+        self.hazards_missing = hazard_policy(transport, hazards, self.topics["hazard_detection"])
+        if self.hazards_missing is None:
+            transport.subscribe(self.topics["hazard_detection"], values.HAZARDS,
+                                _transport.SENSOR, self._on_hazards)
+        transport.subscribe(self.topics["battery_state"], values.BATTERY,
+                            _transport.SENSOR, self._on_battery)
+
     def describe(self) -> str:
         """One line for the run's log."""
-        return "Create 3 (namespace %s) over %s, keep-alive %.0f Hz" % (
-            self.namespace or "none", self.transport.describe(), 1.0 / self._period)
+        return "Create 3 (namespace %s) over %s, keep-alive %.0f Hz%s" % (
+            self.namespace or "none", self.transport.describe(), 1.0 / self._period,
+            ", hazards not read" if self.hazards_missing else "")
 
     # -- incoming ---------------------------------------------------------------
 

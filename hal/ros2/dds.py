@@ -1,7 +1,7 @@
 """The ``dds`` transport: ROS 2 topics spoken with the ``cyclonedds`` package, no ROS needed.
 
 A ROS 2 topic ``/ns/name`` is the DDS topic ``rt/ns/name`` with the message
-types of :mod:`hal.ros2.msgs`; samples are XCDR1 (the only encoding ROS 2 Humble
+types of :mod:`hal.ros2.dds_types`; samples are XCDR1 (the only encoding ROS 2 Humble
 speaks), which the writers and readers here request explicitly. This
 interoperates with a robot whose ``RMW_IMPLEMENTATION`` is ``rmw_cyclonedds_cpp``
 on the same domain id.
@@ -18,15 +18,17 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-from hal.ros2 import msgs, names, transport, values
+from hal.ros2 import contract, names
+from hal.ros2 import dds_types as msgs
+from hal.ros2 import messages as values
 
 _XCDR1 = Policy.DataRepresentation(use_cdrv0_representation=True)
 _QOS = {
-    transport.RELIABLE: Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
-                            Policy.History.KeepLast(transport.RELIABLE_DEPTH),
+    contract.RELIABLE: Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
+                            Policy.History.KeepLast(contract.RELIABLE_DEPTH),
                             Policy.Durability.Volatile, _XCDR1),
-    transport.SENSOR: Qos(Policy.Reliability.BestEffort,
-                          Policy.History.KeepLast(transport.SENSOR_DEPTH),
+    contract.SENSOR: Qos(Policy.Reliability.BestEffort,
+                          Policy.History.KeepLast(contract.SENSOR_DEPTH),
                           Policy.Durability.Volatile, _XCDR1),
 }
 _TAKE_BATCH = 16
@@ -111,10 +113,10 @@ class _Publisher:
         self._writer.write(self._encode(value))
 
 
-class DdsTransport(transport.Transport):
+class DdsTransport(contract.Transport):
     """ROS 2 over Cyclone DDS directly (one domain participant)."""
 
-    name = transport.DDS
+    name = contract.DDS
 
     def __init__(self, domain_id):
         super().__init__(domain_id)

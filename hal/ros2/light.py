@@ -18,7 +18,8 @@ import time
 
 from minitaxis.errors import BadParameter, BadReading, StaleReading
 from minitaxis.ports import Sensor
-from hal.ros2 import names, transport as _transport, values
+from hal.ros2 import contract as _transport, names
+from hal.ros2 import messages as values
 
 MAX_AGE_S = 1.0  # default: a reading older than this is stale (the twin publishes at 20 Hz)
 FIRST_TIMEOUT_S = 5.0  # the first reading may wait for discovery

@@ -21,38 +21,36 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
 from minitaxis.errors import DriveError
-from hal.ros2 import transport, values
+from hal.optional_packages import DrivePackageMissing
+from hal.ros2 import contract
+from hal.ros2 import messages as values
 
 _SPIN_TIMEOUT_S = 0.05  # how often the spin thread checks whether to stop
 _names = itertools.count()
 
-_TYPES = {
-    values.TWIST: ("geometry_msgs.msg", "Twist"),
-    values.ODOMETRY: ("nav_msgs.msg", "Odometry"),
-    values.ILLUMINANCE: ("sensor_msgs.msg", "Illuminance"),
-    values.HAZARDS: ("irobot_create_msgs.msg", "HazardDetectionVector"),
-    values.BATTERY: ("sensor_msgs.msg", "BatteryState"),
-}
-_PACKAGE_HINTS = {"irobot_create_msgs": "sudo apt install ros-humble-irobot-create-msgs"}
 
 
 def _message_class(kind, module=None, name=None):
-    module, name = (module, name) if module else _TYPES[kind]
+    """The rclpy message class of ``kind``; DrivePackageMissing naming the package if absent."""
+    if not module:
+        package, name = values.ROS_TYPES[kind]
+        module = package + ".msg"
     try:
         return getattr(importlib.import_module(module), name)
     except ImportError as e:
         package = module.split(".")[0]
-        hint = _PACKAGE_HINTS.get(package, "install the ROS 2 package %s" % package)
-        raise DriveError("ROS 2 message package %r is missing (%s): %s"
-                         % (package, e, hint)) from e
+        hint = values.PACKAGE_HINTS.get(package, "install the ROS 2 package %s" % package)
+        raise DrivePackageMissing("the ROS 2 message package %r is missing, so the rclpy "
+                                  "transport cannot carry %s: %s (or --transport dds)"
+                                  % (package, kind, hint), package) from e
 
 
 def _qos(profile):
-    if profile == transport.RELIABLE:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=transport.RELIABLE_DEPTH,
+    if profile == contract.RELIABLE:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=contract.RELIABLE_DEPTH,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=transport.SENSOR_DEPTH,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=contract.SENSOR_DEPTH,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
 
@@ -130,17 +128,23 @@ class _Publisher:
         self._publisher.publish(_encode(self._kind, self._cls, value))
 
 
-class RclpyTransport(transport.Transport):
+class RclpyTransport(contract.Transport):
     """ROS 2 through rclpy: a private context, one node, a spin thread."""
 
-    name = transport.RCLPY
+    name = contract.RCLPY
 
     def __init__(self, domain_id):
         super().__init__(domain_id)
         self._context = Context()
-        rclpy.init(context=self._context, domain_id=domain_id)
-        self._node = Node("minitaxis_%d_%d" % (os.getpid(), next(_names)),
-                          context=self._context)
+        try:
+            rclpy.init(context=self._context, domain_id=domain_id)
+            self._node = Node("minitaxis_%d_%d" % (os.getpid(), next(_names)),
+                              context=self._context)
+        except Exception as e:  # rclpy's RCLError and friends: one line, not a traceback
+            self._context.try_shutdown()
+            raise DriveError("rclpy could not start on ROS domain %d (%s: %s): check "
+                             "RMW_IMPLEMENTATION and the ROS 2 installation"
+                             % (domain_id, type(e).__name__, e)) from e
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
         self._closed = threading.Event()
@@ -155,6 +159,15 @@ class RclpyTransport(transport.Transport):
                 if self._closed.is_set():
                     return
                 print("minitaxis ros2: rclpy spin failed: %r" % (e,), file=sys.stderr)
+
+    def unavailable(self, kind):
+        try:
+            _message_class(kind)
+            if kind == values.HAZARDS:
+                _message_class(kind, "irobot_create_msgs.msg", "HazardDetection")
+        except DriveError as e:
+            return str(e)
+        return None
 
     def publisher(self, topic, kind, qos):
         cls = _message_class(kind)

@@ -14,7 +14,8 @@ subscribes ``<ns>/cmd_vel``         the same; each command is clipped to the rob
 publishes ``<ns>/odom`` at 20 Hz    the world's pose and held velocity, in the
                                     arena's frame (a robot's odom starts at its boot
                                     pose instead)
-``<ns>/hazard_detection``           at 20 Hz; ``BUMP`` from the moment the body meets
+``<ns>/hazard_detection``           at 20 Hz (if the transport carries it); ``BUMP``
+                                    from the moment the body meets
                                     an arena wall until the bump reflex has backed it
                                     off (``REFLEX_SPEED_M_S`` for ``REFLEX_S``; cmd_vel
                                     is ignored meanwhile, as during a robot's reflex)
@@ -41,7 +42,9 @@ import time
 from minitaxis import seeding
 from minitaxis.robot import WATCHDOG_S
 from sim.world import SimDrive, SimSensor, World
-from hal.ros2 import names, transport as _transport, values
+from hal.ros2 import contract as _transport, names
+from hal.ros2.create3 import hazard_policy
+from hal.ros2 import messages as values
 
 ODOM_HZ = 20.0  # the Create 3's odom rate (create3_docs, Odometry)
 BATTERY_HZ = 1.0
@@ -60,7 +63,7 @@ class Twin:
 
     def __init__(self, transport, scen, pose: tuple[float, float, float], namespace: str = "",
                  light_topic: str = "/light", seed: int = 0, arena="scenario", record=None,
-                 clock=time.monotonic):
+                 clock=time.monotonic, hazards: str = _transport.HAZARDS_AUTO):
         self.scenario = scen
         self.namespace = names.namespace(namespace)
         self.transport = transport
@@ -87,8 +90,11 @@ class Twin:
                            for name in ("cmd_vel", "odom", "hazard_detection", "battery_state"))
         self.topics["light"] = names.topic(light_topic)
         self._odom = transport.publisher(self.topics["odom"], values.ODOMETRY, _transport.SENSOR)
-        self._hazards = transport.publisher(self.topics["hazard_detection"], values.HAZARDS,
-                                            _transport.SENSOR)
+        self.hazards_missing = hazard_policy(transport, hazards, self.topics["hazard_detection"],
+                                             "is not published (the twin's bump reflex still "
+                                             "acts)")
+        self._hazards = None if self.hazards_missing else transport.publisher(
+            self.topics["hazard_detection"], values.HAZARDS, _transport.SENSOR)
         self._battery = transport.publisher(self.topics["battery_state"], values.BATTERY,
                                             _transport.SENSOR)
         self._light = transport.publisher(self.topics["light"], values.ILLUMINANCE,
@@ -189,7 +195,8 @@ class Twin:
             reading = self._sensor.read()
             hazards = values.Hazards(None, self.hazard_types())
         self._odom.publish(odom)
-        self._hazards.publish(hazards)
+        if self._hazards is not None:
+            self._hazards.publish(hazards)
         self._light.publish(values.Light(None, reading, 0.0))
         if tick % int(ODOM_HZ / BATTERY_HZ) == 0:
             self._battery.publish(FULL_BATTERY)

@@ -9,15 +9,12 @@ import json
 import math
 
 from minitaxis import motion, params
+from minitaxis.errors import UsageError  # noqa: F401 (defined there so hal can raise it too)
 
 LOOP_NAMES = ("interval",)
 
 # Groups every command that runs the learner understands.
 LEARNER_GROUPS = (("learner", params.NAMES), ("motion", motion.NAMES), ("loop", LOOP_NAMES))
-
-
-class UsageError(Exception):
-    """A usage error: printed as one line, exit status 2."""
 
 
 def parse_value(text):

@@ -96,7 +96,7 @@ def spread_lines(s: dict, decimals: int, unit: str) -> List[str]:
 def probe_sensor(spec: str, args: argparse.Namespace, out: TextIO) -> int:
     """Open, describe and read the sensor; the exit status."""
     from hal import specs
-    from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
+    from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
     from minitaxis.errors import SensorError, SensorNotFound
 
     try:
@@ -148,7 +148,7 @@ def probe_sensor(spec: str, args: argparse.Namespace, out: TextIO) -> int:
 def probe_drive(spec: str, args: argparse.Namespace, out: TextIO) -> int:
     """Ask the ROS 2 plugin about the drive; any drive or sensor error is one line."""
     from hal import specs
-    from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
+    from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
     from minitaxis.errors import DriveError, SensorError
 
     plugin = specs.ros2_plugin("drive %r" % spec)

@@ -61,8 +61,8 @@ def handle(args):
     """Publish until the duration is over or a signal; returns the exit status."""
     from hal import specs
     from minitaxis.errors import BadParameter, BadReading, MinitaxisError, SensorError
-    from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
-    from hal.ros2 import names, transport
+    from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
+    from hal.ros2 import messages, names, transport
     from hal.ros2.light import LightPublisher
 
     if not (0.0 < args.rate <= MAX_RATE_HZ):
@@ -89,10 +89,12 @@ def handle(args):
             raise UsageError("--rate %g Hz is faster than the sensor's integration time allows "
                              "(%g s): use --rate %g or less" % (args.rate, minimum, 1.0 / minimum))
         try:
-            tr = transport.open_transport(args.transport, domain)
+            tr = transport.open_transport(args.transport, domain, (messages.ILLUMINANCE,))
         except MinitaxisError as e:
             print("minitaxis publish-light: %s" % e, file=err)
             return EXIT_MISSING if isinstance(e, PackageMissing) else 1
+        if transport.choice_line(tr):
+            print("minitaxis publish-light: %s" % transport.choice_line(tr), file=err, flush=True)
         try:
             publisher = LightPublisher(tr, topic)
             describe = getattr(sensor, "describe", None)

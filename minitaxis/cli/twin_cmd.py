@@ -56,7 +56,7 @@ def register(subparsers):
     add_setting_options(p, 'scenario')
     from hal.ros2 import plugin
 
-    plugin.add_arguments(p, sensor=False, drive=False)
+    plugin.add_arguments(p, sensor=False, drive=False, hazards=True)
     p.set_defaults(func=handle)
 
 
@@ -101,18 +101,46 @@ def build(args):
     return scen, pose, arena
 
 
+def _serve(args, domain, hazards, scen, pose, arena, record):
+    """``(transport, twin)`` opened; the transport auto chose and a hazard topic it cannot
+    carry are said on stderr. A DriveError (the transport's package missing, ...) closes
+    what was opened."""
+    from minitaxis.errors import BadParameter
+    from hal.ros2 import messages, transport
+    from hal.ros2.twin import Twin
+
+    required = tuple(k for k in messages.KINDS
+                     if k != messages.HAZARDS or hazards == transport.HAZARDS_REQUIRED)
+    tr = transport.open_transport(args.transport, domain, messages.KINDS, required)
+    try:
+        chosen = transport.choice_line(tr)
+        if chosen:
+            print("minitaxis twin: %s" % chosen, file=sys.stderr, flush=True)
+        twin = Twin(tr, scen, pose, namespace=args.namespace, light_topic=args.light_topic,
+                    seed=args.seed, arena=arena, record=record, hazards=hazards)
+    except BadParameter as e:
+        tr.close()
+        raise UsageError(str(e))
+    except BaseException:
+        tr.close()
+        raise
+    if twin.hazards_missing:
+        print("minitaxis twin: %s" % twin.hazards_missing, file=sys.stderr, flush=True)
+    return tr, twin
+
+
 def handle(args):
     """Serve the twin; returns the exit status."""
     from minitaxis.errors import BadParameter, DriveError
-    from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
-    from hal.ros2 import names, transport
-    from hal.ros2.twin import Twin
+    from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
+    from hal.ros2 import names, session
 
     scen, pose, arena = build(args)
     try:
         names.namespace(args.namespace)
         names.topic(args.light_topic)
         domain = names.domain_id(args.domain_id)
+        hazards = session.hazards(args)
     except BadParameter as e:
         raise UsageError(str(e))
     if args.duration is not None and not args.duration > 0:
@@ -127,17 +155,11 @@ def handle(args):
     stop = signals.event
     try:
         try:
-            tr = transport.open_transport(args.transport, domain)
+            tr, twin = _serve(args, domain, hazards, scen, pose, arena, record)
         except DriveError as e:
             print("minitaxis twin: %s" % e, file=sys.stderr)
             return EXIT_MISSING if isinstance(e, PackageMissing) else 1
         try:
-            try:
-                twin = Twin(tr, scen, pose, namespace=args.namespace,
-                            light_topic=args.light_topic, seed=args.seed, arena=arena,
-                            record=record)
-            except BadParameter as e:
-                raise UsageError(str(e))
             print("minitaxis twin: %s from (%g, %g, %g deg), arena %s; cmd_vel on %s, odom on "
                   "%s, light on %s; %s; %s" % (
                       scen.name, pose[0], pose[1], pose[2],

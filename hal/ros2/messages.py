@@ -1,0 +1,105 @@
+"""Transport-neutral message values and the conversions both transports share.
+
+Each transport (``dds``, ``rclpy``) turns its own message objects into these
+named tuples and back, so the drive, the light sensor and the twin never see
+a middleware type. Stamps are float seconds since the epoch (``header.stamp``);
+headings are radians, counter-clockwise from the odometry frame's x axis.
+
+====================== ======================================= ===================
+kind                   value                                   ROS 2 type
+====================== ======================================= ===================
+``TWIST``              ``Velocity(linear, angular)``           geometry_msgs/Twist
+``ODOMETRY``           ``Odom(stamp, x, y, heading, linear,    nav_msgs/Odometry
+                       angular)``
+``ILLUMINANCE``        ``Light(stamp, lux, variance)``         sensor_msgs/Illuminance
+``HAZARDS``            ``Hazards(stamp, types)``               irobot_create_msgs/
+                                                               HazardDetectionVector
+``BATTERY``            ``Battery(stamp, percentage, voltage)`` sensor_msgs/BatteryState
+====================== ======================================= ===================
+"""
+
+import math
+import time
+from collections import namedtuple
+
+TWIST = "twist"
+ODOMETRY = "odometry"
+ILLUMINANCE = "illuminance"
+HAZARDS = "hazards"
+BATTERY = "battery"
+KINDS = (TWIST, ODOMETRY, ILLUMINANCE, HAZARDS, BATTERY)
+
+ROS_TYPES = {
+    TWIST: ("geometry_msgs", "Twist"),
+    ODOMETRY: ("nav_msgs", "Odometry"),
+    ILLUMINANCE: ("sensor_msgs", "Illuminance"),
+    HAZARDS: ("irobot_create_msgs", "HazardDetectionVector"),
+    BATTERY: ("sensor_msgs", "BatteryState"),
+}
+"""kind -> (ROS 2 package, message name): the type is ``<package>/msg/<name>``."""
+PACKAGE_HINTS = {"irobot_create_msgs": "sudo apt install ros-humble-irobot-create-msgs"}
+"""How to install a ROS 2 message package that a ROS 2 installation may lack."""
+
+Velocity = namedtuple("Velocity", "linear angular")
+Velocity.__doc__ = "A velocity command: linear.x (m/s) and angular.z (rad/s) of a Twist."
+Odom = namedtuple("Odom", "stamp x y heading linear angular")
+Odom.__doc__ = "Odometry: planar pose (m, m, rad) and body velocity (m/s, rad/s)."
+Light = namedtuple("Light", "stamp lux variance")
+Light.__doc__ = "One light reading (lux; variance 0 means unknown)."
+Hazards = namedtuple("Hazards", "stamp types")
+Hazards.__doc__ = "The hazards detected now: a tuple of HazardDetection type codes."
+Battery = namedtuple("Battery", "stamp percentage voltage")
+Battery.__doc__ = "Battery state: charge as a fraction 0..1 and voltage (V)."
+
+# irobot_create_msgs/msg/HazardDetection type codes (HazardDetection.msg).
+BACKUP_LIMIT = 0
+BUMP = 1
+CLIFF = 2
+STALL = 3
+WHEEL_DROP = 4
+OBJECT_PROXIMITY = 5
+HAZARD_NAMES = {BACKUP_LIMIT: "backup_limit", BUMP: "bump", CLIFF: "cliff", STALL: "stall",
+                WHEEL_DROP: "wheel_drop", OBJECT_PROXIMITY: "object_proximity"}
+PAUSING_HAZARDS = (BUMP, CLIFF, WHEEL_DROP)
+"""Hazards that pause the run (the robot's reflexes deal with them meanwhile)."""
+
+# Frames the Create 3 uses in its odometry (create3_docs, "ROS 2 Coordinate System").
+ODOM_FRAME = "odom"
+BASE_FRAME = "base_link"
+
+
+def now_stamp() -> float:
+    """The current time as a stamp (ROS 2 stamps messages with the system clock)."""
+    return time.time()
+
+
+def split_stamp(stamp: float) -> tuple[int, int]:
+    """Float seconds -> ``(sec, nanosec)`` of a builtin_interfaces/Time."""
+    sec = math.floor(stamp)
+    nanosec = int(round((stamp - sec) * 1e9))
+    if nanosec >= 1000000000:
+        sec, nanosec = sec + 1, nanosec - 1000000000
+    return int(sec), nanosec
+
+
+def join_stamp(sec: int, nanosec: int) -> float:
+    """``(sec, nanosec)`` -> float seconds."""
+    return sec + nanosec * 1e-9
+
+
+def yaw_to_quaternion(heading: float) -> tuple[float, float, float, float]:
+    """A rotation of ``heading`` rad about z as ``(x, y, z, w)``."""
+    return 0.0, 0.0, math.sin(heading / 2.0), math.cos(heading / 2.0)
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """The rotation about z (rad, -pi..pi) of a unit quaternion."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def pausing_hazard(types) -> str | None:
+    """The name of the first hazard in ``types`` that pauses the run, or None."""
+    for code in types:
+        if code in PAUSING_HAZARDS:
+            return HAZARD_NAMES[code]
+    return None
