@@ -1,4 +1,5 @@
-"""Old name of :mod:`hal.optional_packages` (an optional package that is not installed), kept as an alias.
+"""Old name of :mod:`hal.optional_packages` (an optional package that is not installed),
+kept as an alias.
 
 Importing this module gives that very module (one set of names, one source of
 truth); new code imports :mod:`hal.optional_packages`.

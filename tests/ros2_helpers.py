@@ -146,7 +146,8 @@ class TwinProcess:
         self.stderr_path = tmp_path / ("%s-stderr.txt" % name)
         self._stderr = open(self.stderr_path, "w")
         self.proc = subprocess.Popen(
-            [sys.executable, "-c", MAIN, "twin", "--transport", transport, "--domain-id", str(domain),
+            [sys.executable, "-c", MAIN, "twin", "--transport", transport,
+             "--domain-id", str(domain),
              "--record", str(self.record)] + [str(a) for a in extra],
             env=env(domain), stdout=subprocess.PIPE, stderr=self._stderr, text=True)
         self.stdout = None

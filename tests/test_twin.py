@@ -1,8 +1,10 @@
 """The digital twin's physics, on a clock the test sets: watchdog, clipping, walls, reflex.
 
-The twin (``hal.ros2.twin.Twin``) is given a real DDS transport (loopback) but
-a hand-driven clock, and commands are handed to ``receive`` exactly as its
-cmd_vel subscription does; so every number below is exact, not timed.
+The twin (``hal.ros2.twin.Twin``) is given the in-memory transport (its logic
+needs no middleware; over real DDS it is tested in test_ros2_twin.py and
+test_ros2_cross_vendor.py) and a hand-driven clock, and commands are handed to
+``receive`` exactly as its cmd_vel subscription does; so every number below is
+exact, not timed.
 """
 
 import io
@@ -12,7 +14,6 @@ import pytest
 
 import ros2_helpers as helpers  # noqa: E402
 
-helpers.require("cyclonedds")
 helpers.require("sim.world")
 from minitaxis import robot  # noqa: E402
 from hal.ros2 import transport, values  # noqa: E402
@@ -29,12 +30,11 @@ class Clock:
 
 
 @pytest.fixture
-def make(monkeypatch):
-    helpers.use_loopback(monkeypatch)
+def make():
     opened = []
 
     def make(pose=(1.0, 3.0, 0.0), name="angled-lamp"):
-        tr = transport.open_transport("dds", helpers.domain_id())
+        tr = transport.open_transport("memory", helpers.domain_id())
         opened.append(tr)
         clock = Clock()
         record = io.StringIO()
@@ -125,6 +125,7 @@ def test_open_plane_scenarios_have_no_walls(make):
 def test_the_command_line_twin_ends_on_sigterm_with_143_and_a_summary(tmp_path, monkeypatch):
     import json
 
+    helpers.require("cyclonedds")
     helpers.use_loopback(monkeypatch)
     twin = helpers.TwinProcess(tmp_path, helpers.domain_id(), "--scenario", "light-profile",
                                "--start", "3")

@@ -1,4 +1,5 @@
-"""Old name of :mod:`hal.ros2.dds_types` (ROS 2 message types as Cyclone DDS structs), kept as an alias.
+"""Old name of :mod:`hal.ros2.dds_types` (ROS 2 message types as Cyclone DDS structs),
+kept as an alias.
 
 Importing this module gives that very module (one set of names, one source of
 truth); new code imports :mod:`hal.ros2.dds_types`.
