@@ -117,8 +117,8 @@ def _kill_and_measure(controller, moving, last_command, stopped):
         controller.wait()
     assert wait_until(lambda: stopped(t_kill) is not None)
     last, stop = last_command(), stopped(t_kill)
-    print("kill -> last command %.3f s, last command -> stopped %.3f s"
-          % (last - t_kill, stop - last))
+    print("kill -> last command %.3f s, last command -> stopped %.3f s, kill -> stopped %.3f s"
+          % (last - t_kill, stop - last, stop - t_kill))
     return last - t_kill, stop - last, stop - t_kill
 
 
