@@ -1,8 +1,11 @@
-"""An optional package that is not installed: one kind of error, one message form, one exit status.
+"""An optional package that is not installed: one kind of error, one message form, one exit
+status (formerly ``hal.missing``, kept as an alias).
 
 The adapters need packages the core does not: ``smbus2`` and ``pyserial``
 (extra ``hal``), ``cyclonedds`` (extra ``dds``), ``rclpy`` (a sourced ROS 2
-installation, not installable with pip). When one is missing they raise
+installation; on x86_64 Linux with CPython 3.10-3.12 also the ROS 2 Jazzy
+wheels of extra ``ros2``) and ROS 2 message packages such as
+``irobot_create_msgs`` (apt only). When one is missing they raise
 :class:`SensorPackageMissing` or :class:`DrivePackageMissing` (still a
 ``SensorError`` / ``DriveError``), whose message names the package and how to
 get it, and the commands ``run``, ``probe``, ``twin`` and ``publish-light``

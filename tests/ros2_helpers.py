@@ -5,6 +5,7 @@
   network and never talk to (or disturb) a robot on the LAN.
 - :func:`domain_id`: a domain id of this test run's own (derived from the pid),
   so parallel runs do not see each other's robots.
+- :func:`serving_twin`: a twin served by a thread of this process, on a given transport.
 - :class:`TwinProcess`: ``minitaxis twin`` in another process, with its event
   record (``--record``) parsed for assertions.
 - :func:`start_controller`: a process that drives the robot with the real
@@ -16,11 +17,13 @@
   (so every rclpy the tests start stays on loopback) and in every child's environment.
 - :data:`STAND_IN`, :func:`start_stand_in`: a Create 3 stand-in written on real rclpy
   (not on minitaxis), for the dds transport to drive across vendors.
+- :func:`wait_until`: poll a condition with a timeout (no fixed sleeps in tests).
 - :func:`require` / :func:`require_tool`: a module or command the tests need;
   missing, the tests skip, except under CI (``$CI`` set, as CI services do),
   where they fail: a broken install must not turn CI green by skipping.
 """
 
+import contextlib
 import csv
 import importlib
 import itertools
@@ -29,6 +32,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import pytest
@@ -85,6 +89,34 @@ def require_tool(path, name, hint):
     if path is None:
         missing("the `%s` command is missing (%s)" % (name, hint))
     return path
+
+
+def wait_until(predicate, timeout=10.0, step=0.01):
+    """Poll ``predicate`` until it holds (True) or ``timeout`` seconds pass (False)."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(step)
+    return True
+
+
+@contextlib.contextmanager
+def serving_twin(tr, pose=(0.6, 3.0, 180.0), namespace="/robot_1", scenario="angled-lamp"):
+    """A :class:`hal.ros2.twin.Twin` on transport ``tr`` served by a thread of this process
+    while the ``with`` lasts (the transport stays the caller's to close)."""
+    from sim.scenarios import scenario as make_scenario
+    from hal.ros2.twin import Twin
+
+    served = Twin(tr, make_scenario(scenario), pose, namespace=namespace)
+    stop = threading.Event()
+    thread = threading.Thread(target=served.run, kwargs={"stop": stop}, daemon=True)
+    thread.start()
+    try:
+        yield served
+    finally:
+        stop.set()
+        thread.join(5)
 
 
 def domain_id():

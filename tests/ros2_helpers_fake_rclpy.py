@@ -1,9 +1,10 @@
 """A small stand-in for ``rclpy`` and the ROS 2 message packages, for tests only.
 
-Why it exists: ROS 2 cannot be installed on the machines that run these tests
-(no apt repository for it, no PyPI wheels of rclpy), yet the adapter's rclpy
-transport must be exercised. This module reproduces the part of rclpy's API
-the transport uses, with the behaviour that matters for its wiring:
+Why it exists: the test extra installs the real rclpy (ROS 2 Jazzy wheels), and
+every rclpy-transport test runs against it, but the hazard messages' package
+``irobot_create_msgs`` is not on the package index, so no real client here can
+carry them. The hazard test uses this fake instead. It reproduces the part of
+rclpy's API the transport uses, with the behaviour that matters for its wiring:
 
 - ``rclpy.init(context=, domain_id=)``, ``Context.ok()/try_shutdown()``;
 - ``Node.create_publisher/create_subscription`` with ROS 2 name resolution

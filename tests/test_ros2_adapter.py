@@ -206,11 +206,7 @@ class BreakableTransport:
         pass
 
 
-def wait_until(predicate, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    return predicate()
+wait_until = helpers.wait_until
 
 
 def odometry_flowing(dds, drive):

@@ -44,12 +44,7 @@ def loopback(monkeypatch):
 
 
 def wait_until(predicate, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
+    return helpers.wait_until(predicate, timeout, 0.02)
 
 
 def test_run_over_rclpy_drives_the_twin_on_dds_without_hazards(tmp_path):

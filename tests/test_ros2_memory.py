@@ -7,7 +7,6 @@ run here unchanged and fast. What travels on a real wire is tested against
 Cyclone DDS and real rclpy in test_ros2_twin.py and test_ros2_rclpy.py.
 """
 
-import threading
 import time
 
 import pytest
@@ -24,12 +23,7 @@ from hal.ros2.memory import MemoryTransport  # noqa: E402
 
 
 def wait_until(predicate, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.005)
-    return True
+    return ros2_helpers.wait_until(predicate, timeout, 0.005)
 
 
 @pytest.fixture
@@ -48,16 +42,8 @@ def bus():
 
 @pytest.fixture
 def twin(bus):
-    from sim.scenarios import scenario
-    from hal.ros2.twin import Twin
-
-    served = Twin(bus(), scenario("angled-lamp"), (0.6, 3.0, 180.0), namespace="/robot_1")
-    stop = threading.Event()
-    thread = threading.Thread(target=served.run, kwargs={"stop": stop}, daemon=True)
-    thread.start()
-    yield served
-    stop.set()
-    thread.join(5)
+    with ros2_helpers.serving_twin(bus()) as served:
+        yield served
 
 
 def test_the_factory_opens_it_by_name():

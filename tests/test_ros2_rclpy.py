@@ -13,8 +13,6 @@ processes) see test_ros2_cross_vendor.py.
 
 import argparse
 import sys
-import threading
-import time
 
 import pytest
 
@@ -32,13 +30,7 @@ from hal.ros2 import create3, light, messages, session, transport  # noqa: E402
 DRIVE_KINDS = session.DRIVE_KINDS
 
 
-def wait_until(predicate, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
-    return True
+wait_until = helpers.wait_until
 
 
 def test_auto_picks_rclpy_only_when_it_carries_what_the_command_uses(monkeypatch):
@@ -73,18 +65,12 @@ def domain():
 
 @pytest.fixture
 def twin_over_rclpy(domain):
-    from sim.scenarios import scenario
-    from hal.ros2.twin import Twin
-
     tr = transport.open_transport("rclpy", domain)
-    twin = Twin(tr, scenario("angled-lamp"), (0.6, 3.0, 180.0), namespace="/robot_1")
-    stop = threading.Event()
-    thread = threading.Thread(target=twin.run, kwargs={"stop": stop}, daemon=True)
-    thread.start()
-    yield twin
-    stop.set()
-    thread.join(5)
-    tr.close()
+    try:
+        with helpers.serving_twin(tr) as twin:
+            yield twin
+    finally:
+        tr.close()
 
 
 def test_endpoints_have_the_create3_names_types_and_qos(domain):

@@ -55,12 +55,7 @@ def commands_since(twin, t):
 
 
 def wait_until(predicate, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
+    return helpers.wait_until(predicate, timeout, 0.02)
 
 
 def test_commands_arrive_with_their_values_and_are_kept_alive(twin, drive):
