@@ -45,6 +45,10 @@ def test_auto_picks_rclpy_only_when_it_carries_what_the_command_uses(monkeypatch
     assert chosen == "rclpy" and why.endswith("cyclonedds is not installed either, so rclpy "
                                               "without it")
     assert transport.choose("auto", DRIVE_KINDS)[0] == "dds"  # hazards required: refuse there
+    with pytest.raises(PackageMissing, match="no transport can serve this command: rclpy "
+                                             "cannot carry hazards: .* and transport 'dds' "
+                                             "needs the cyclonedds package"):
+        transport.open_transport("auto", helpers.domain_id(), DRIVE_KINDS)
 
 
 def test_a_missing_rmw_is_found_before_rcl_would_end_the_process(monkeypatch):

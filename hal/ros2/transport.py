@@ -113,11 +113,16 @@ def _open_rclpy(domain):
     return RclpyTransport(domain)
 
 
-def _open_dds(domain):
+def _open_dds(domain, rclpy_cannot_because=None):
     try:
         from hal.ros2.dds import DdsTransport
     except ImportError as e:
         if getattr(e, "name", None) and e.name.split(".")[0] == "cyclonedds":
+            if rclpy_cannot_because and rclpy_available():  # auto, and rclpy falls short too
+                raise DrivePackageMissing(
+                    "no transport can serve this command: %s; and %s"
+                    % (rclpy_cannot_because, _needs("transport 'dds'", "cyclonedds", "dds")),
+                    "cyclonedds", "dds") from e
             raise DrivePackageMissing(
                 _needs("transport 'dds'", "cyclonedds", "dds") + "; or source a ROS 2 "
                 "installation and use rclpy (--transport rclpy)", "cyclonedds", "dds") from e
@@ -141,7 +146,7 @@ def open_transport(kind: str = AUTO, domain_id: int | None = None, needs=KINDS,
     elif chosen == RCLPY:
         opened = _open_rclpy(domain)
     else:
-        opened = _open_dds(domain)
+        opened = _open_dds(domain, why)
     opened.chosen_because = why
     return opened
 
