@@ -321,3 +321,21 @@ def test_a_broken_cyclonedds_install_fails_ci_instead_of_skipping(ci):
     else:
         assert result.returncode == 5, result.stdout  # pytest's "no tests ran": all skipped
         assert "1 skipped" in result.stdout and "cyclonedds cannot be imported" in result.stdout
+
+
+def test_old_module_names_are_the_new_modules():
+    """Renamed modules keep their old import paths (aliases for users' code)."""
+    import importlib
+
+    from minitaxis import errors
+    from minitaxis.cli import options
+
+    assert options.UsageError is errors.UsageError
+    assert issubclass(errors.UsageError, errors.MinitaxisError)
+    for old, new in (("hal.missing", "hal.optional_packages"),
+                     ("hal.serial_device", "hal.emulated_serial"),
+                     ("hal.ros2.values", "hal.ros2.messages")):
+        assert importlib.import_module(old) is importlib.import_module(new), old
+    from hal.ros2 import contract, transport  # the factory re-exports the contract's names
+
+    assert transport.Transport is contract.Transport and transport.SENSOR == contract.SENSOR
