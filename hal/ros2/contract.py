@@ -87,8 +87,8 @@ def rmw_hint(transport_name: str) -> str:
     """What to check about the middleware, for error messages."""
     if transport_name == DDS:
         return ("the robot's middleware: in the Create 3 web app, Application > "
-                "Configuration, RMW_IMPLEMENTATION must be rmw_cyclonedds_cpp "
-                "(then Restart Application)")
+                "Configuration, RMW_IMPLEMENTATION should be rmw_cyclonedds_cpp, the DDS "
+                "this transport speaks (then Restart Application)")
     rmw = os.environ.get("RMW_IMPLEMENTATION", "") or "the ROS 2 default"
     return ("the middleware: RMW_IMPLEMENTATION here is %s and must match the robot's "
             "(Create 3 web app, Application > Configuration)" % rmw)
