@@ -7,8 +7,6 @@ run here unchanged and fast. What travels on a real wire is tested against
 Cyclone DDS and real rclpy in test_ros2_twin.py and test_ros2_rclpy.py.
 """
 
-import time
-
 import pytest
 
 import ros2_helpers

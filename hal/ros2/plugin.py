@@ -22,6 +22,8 @@ from hal.ros2 import contract, create3, light, probe, session
 from hal.ros2.session import (DRIVE_NAME, SENSOR_PREFIX, drive_namespace,  # noqa: F401
                               sensor_topic, shared_transport)
 
+__all__ = ["DRIVE_NAME", "SENSOR_PREFIX", "add_arguments", "drive_namespace", "open_drive",
+           "open_sensor", "probe_drive", "sensor_topic", "shared_transport"]
 PROBE_WINDOW_S = probe.PROBE_WINDOW_S
 _shared = session._shared  # the process's open transports (tests check it empties)
 

@@ -24,6 +24,15 @@ from hal.ros2.contract import (AUTO, DDS, HAZARD_POLICIES, HAZARDS_AUTO,  # noqa
 from hal.ros2.messages import KINDS, PACKAGE_HINTS, ROS_TYPES
 from minitaxis.errors import DriveError
 
+__all__ = [
+    # the contract's names, re-exported (old import paths)
+    "AUTO", "DDS", "HAZARD_POLICIES", "HAZARDS_AUTO", "HAZARDS_REQUIRED", "MEMORY",
+    "QOS_PROFILES", "RCLPY", "RELIABLE", "RELIABLE_DEPTH", "SENSOR", "SENSOR_DEPTH",
+    "TRANSPORTS", "Transport", "rmw_hint",
+    # the factory
+    "choice_line", "choose", "open_transport", "rclpy_available", "rclpy_cannot", "resolve",
+    "rmw_missing",
+]
 RMW_ENV = "RMW_IMPLEMENTATION"
 
 
