@@ -28,12 +28,19 @@ Update (``(s, a)`` the previous state and action)::
 Each decision draws exactly three uniforms, ``u_explore, u_action,
 u_switch``, in that order, whatever branch follows.
 
-Reward-design variants (RQ2), selected by :class:`Params` and specified
-exactly in :mod:`minitaxis.variants`: ``reward_rule = "active-penalty"``
-(an active step that did not improve gets ``passive_penalty``),
-``filter_window = w`` (``r`` compares sliding-window means of ``w``
-readings), ``epsilon_schedule = "decay"`` or ``"stay-explore"``. At their
-defaults the learner is exactly ``learner.md``.
+The draws are taken right after the reading is validated, before any state
+changes; nothing else in a decision depends on them earlier, so the order
+is the specified one and a bad random source is found before it can leave
+the learner half-updated. The first draw is checked (a float in [0, 1),
+else ``BadParameter`` naming the source); after it the source is called
+directly, with no per-decision check.
+
+This class holds the thesis rule alone. The reward-design variants (RQ2),
+selected by :class:`Params` (``reward_rule``, ``filter_window``,
+``epsilon_schedule``), live in one :class:`minitaxis.variants.Variants`
+object built once from the parameters, which holds their code, their exact
+specification and their state; at the defaults there is none
+(``variants is None``) and the learner is exactly the rule above.
 
 A decision allocates nothing that outlives it: the Q-table is a flat,
 preallocated list of eight floats, the filter a preallocated ring of ``w``
@@ -42,10 +49,13 @@ The module runs unchanged under MicroPython.
 """
 
 from minitaxis.errors import BadParameter, BadReading
-from minitaxis.params import Params
+from minitaxis.params import Q_BOUND, Params, as_integer, as_number, is_bool
+from minitaxis import variants as variants_module
 
 _FORMAT = 1  # version of the to_dict() layout
-_MAX_FLOAT = 1.7976931348623157e308  # largest finite double: the window mean never overflows
+_STATE_KEYS = ("format", "params", "q", "phase", "state", "action", "reward", "memory",
+               "previous_reading", "steps", "filter_readings", "epsilon_next", "epsilon_used",
+               "best_reading")
 
 
 def _default_rng():
@@ -54,14 +64,20 @@ def _default_rng():
     if hasattr(random, "Random"):
         return random.Random(0).random
     # MicroPython: no random.Random; a stream of this object's own, not the
-    # module-wide generator that a learner and a motion would share.
-    from minitaxis.prng import WichmannHill
+    # module-wide generator that a learner and a motion would share; one
+    # small-int xorshift step and one float per draw.
+    from minitaxis.prng import XorShift32
 
-    return WichmannHill(0).random
+    return XorShift32(0).random
 
 
-def _as_float(reading):
-    """``reading`` as a finite float, or ``BadReading``; never changes state."""
+def as_reading(reading):
+    """``reading`` as a finite float, or ``BadReading`` (one line); never changes state.
+
+    Ints, floats and numpy scalars (``float32``, ``int64``...) are accepted, as
+    :class:`Params` accepts them; bools (numpy's too), ``None``, strings, NaN,
+    infinities and ints beyond the float range are not.
+    """
     t = type(reading)
     if t is float:
         x = reading
@@ -71,7 +87,7 @@ def _as_float(reading):
         except OverflowError:
             raise BadReading("reading %r is out of the float range" % (reading,))
     else:
-        if t is bool or reading is None or not hasattr(reading, "__float__"):
+        if reading is None or is_bool(reading) or not hasattr(reading, "__float__"):
             raise BadReading(
                 "reading %r (%s) is not a number: expected a finite float" % (reading, t.__name__)
             )
@@ -84,23 +100,48 @@ def _as_float(reading):
     return x
 
 
+_as_float = as_reading  # the old private name, kept for code that imported it
+
+
+class FirstDrawCheck:
+    """A learner's random source until its first draw: checks the value, then steps aside.
+
+    The draw must be a float in [0, 1) (``BadParameter`` naming the source
+    otherwise); after the first good one the learner calls the source itself,
+    so later decisions pay nothing for the check.
+    """
+
+    __slots__ = ("_owner", "_source")
+
+    def __init__(self, owner, source):
+        self._owner = owner
+        self._source = source
+
+    def __call__(self):
+        u = self._source()
+        if not isinstance(u, float) or not 0.0 <= u < 1.0:
+            raise BadParameter("rng %r returned %r: expected a float in [0, 1)"
+                               % (self._source, u))
+        self._owner._random = self._source
+        return u
+
+
 class Learner:
     """The thesis's four-state, two-action epsilon-greedy Q-learner.
 
     ``Learner(params=None, rng=None)``: ``params`` a :class:`Params` (defaults
     if ``None``); ``rng`` a zero-argument callable returning floats in [0, 1)
     (default ``random.Random(0).random``; on MicroPython, which has no
-    ``random.Random``, ``minitaxis.prng.WichmannHill(0).random``). Call
+    ``random.Random``, ``minitaxis.prng.XorShift32(0).random``). Call
     :meth:`step` with each reading; it returns the phase (0 passive, 1 active)
     for the next interval.
     """
 
     __slots__ = (
-        "_params", "_rng", "_q", "_lr", "_gamma", "_eps", "_p10", "_p01", "_pen",
-        "_phase", "_state", "_action", "_reward", "_memory", "_prev", "_steps",
-        # variants (minitaxis.variants)
-        "_rule", "_w", "_buf", "_nbuf", "_head", "_sched", "_eps_k", "_eps_floor", "_decay",
-        "_eps_x", "_margin", "_best", "_eps_used",
+        "_params", "_random", "_q", "_learning_rate", "_discount", "_epsilon",
+        "_p_active_to_passive", "_p_passive_to_active", "_penalty",
+        "_phase", "_state", "_action", "_reward", "_memory", "_previous", "_steps",
+        "_variants",  # a minitaxis.variants.Variants, or None: the thesis rule alone
     )
 
     def __init__(self, params=None, rng=None):
@@ -113,22 +154,15 @@ class Learner:
         elif not callable(rng):
             raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
         self._params = params
-        self._rng = rng
-        self._lr = params.learning_rate
-        self._gamma = params.discount
-        self._eps = params.epsilon
-        self._p10 = params.p_active_to_passive
-        self._p01 = params.p_passive_to_active
-        self._pen = params.passive_penalty
+        self._random = FirstDrawCheck(self, rng)
+        self._learning_rate = params.learning_rate
+        self._discount = params.discount
+        self._epsilon = params.epsilon
+        self._p_active_to_passive = params.p_active_to_passive
+        self._p_passive_to_active = params.p_passive_to_active
+        self._penalty = params.passive_penalty
         self._q = [0.0] * 8
-        self._rule = 1 if params.reward_rule == "active-penalty" else 0
-        self._w = params.filter_window
-        self._buf = [0.0] * self._w
-        self._sched = ("static", "decay", "stay-explore").index(params.epsilon_schedule)
-        self._decay = params.epsilon_decay
-        self._eps_floor = params.epsilon_min if params.epsilon_min < self._eps else self._eps
-        self._eps_x = params.epsilon_explore
-        self._margin = 1.0 - params.stay_fraction
+        self._variants = variants_module.build(params)
         self.reset()
 
     def reset(self):
@@ -141,36 +175,35 @@ class Learner:
         self._action = 0
         self._reward = 0.0
         self._memory = 0.0
-        self._prev = None
+        self._previous = None
         self._steps = 0
-        buf = self._buf
-        for i in range(self._w):
-            buf[i] = 0.0
-        self._nbuf = 0
-        self._head = 0
-        self._eps_k = self._eps
-        self._best = None
-        self._eps_used = self._eps
+        if self._variants is not None:
+            self._variants.reset()
 
     def step(self, reading):
         """Consume one reading; return the phase for the next interval."""
         x = reading  # 1. validate before touching anything (inline: a finite float)
         if type(x) is not float or x - x != 0.0:
-            x = _as_float(x)
-        if self._w > 1:  # variant: compare the mean of the last w readings
-            x = self._window_mean(x)
+            x = as_reading(x)
+        rng = self._random  # 5. exactly three draws, in order (taken first: see the docstring)
+        u_explore = rng()
+        u_action = rng()
+        u_switch = rng()
+        variants = self._variants
+        if variants is not None:
+            x = variants.compared(x)  # variant filter_window: the window mean
         f = self._phase
         q = self._q
-        prev = self._prev
+        prev = self._previous
         if prev is None:  # first step: r = 0, R = 0, m untouched, no update
             r = 0
             reward = 0.0
         else:
             r = 1 if x > prev else 0  # 2.
             if f == 0:  # 3. passive
-                reward = 0.0 if r == 1 else self._pen
-            elif r == 0 and self._rule == 1:  # variant active-penalty: active, no gain
-                reward = self._pen
+                reward = 0.0 if r == 1 else self._penalty
+            elif r == 0 and variants is not None and variants.active_penalty:
+                reward = self._penalty  # variant active-penalty: active, no gain
             else:  # active: the memory halves
                 reward = self._memory / 2
             self._memory = reward
@@ -181,22 +214,17 @@ class Learner:
             a0 = q[j]
             a1 = q[j + 1]
             best = a1 if a1 > a0 else a0  # max(a0, a1), as Python's max
-            q[i] += self._lr * (reward + self._gamma * best - q[i])
-        rng = self._rng  # 5. exactly three draws, in order
-        u_explore = rng()
-        u_action = rng()
-        u_switch = rng()
-        eps = self._eps if self._sched == 0 else self._scheduled_epsilon(x)
-        self._eps_used = eps
+            q[i] += self._learning_rate * (reward + self._discount * best - q[i])
+        eps = self._epsilon if variants is None else variants.epsilon(x)
         if u_explore < eps:  # 6.
             a = 1 if u_action < 0.5 else 0
         else:
             a = 1 if q[j + 1] > q[j] else 0  # argmax, tie to 0
         if a == 1:  # 7.
             f = 1 - f
-        elif u_switch < (self._p10 if f == 1 else self._p01):
+        elif u_switch < (self._p_active_to_passive if f == 1 else self._p_passive_to_active):
             f = 1 - f
-        self._prev = x  # 8.
+        self._previous = x  # 8.
         self._state = s2
         self._action = a
         self._reward = reward
@@ -204,66 +232,15 @@ class Learner:
         self._steps += 1
         return f
 
-    def _window_mean(self, x):
-        """Variant filter_window: ``x`` enters the ring; the mean of the last w readings."""
-        w = self._w
-        buf = self._buf
-        head = self._head
-        buf[head] = x
-        head += 1
-        if head == w:
-            head = 0
-        n = self._nbuf
-        if n < w:
-            n += 1
-        first = head - n
-        if first < 0:
-            first += w
-        total = 0.0
-        i = first
-        j = 0
-        while j < n:  # oldest first, one addition at a time (variants.py)
-            total += buf[i]
-            i += 1
-            if i == w:
-                i = 0
-            j += 1
-        self._head = head
-        self._nbuf = n
-        if total - total == 0.0:
-            return total / n
-        total = 0.0  # the sum overflowed: add x_i / n instead, then clamp (variants.py)
-        i = first
-        j = 0
-        while j < n:
-            total += buf[i] / n
-            i += 1
-            if i == w:
-                i = 0
-            j += 1
-        if total > _MAX_FLOAT:
-            return _MAX_FLOAT
-        if total < -_MAX_FLOAT:
-            return -_MAX_FLOAT
-        return total
-
-    def _scheduled_epsilon(self, x):
-        """Variant epsilon_schedule: the epsilon of this decision (decay or stay-explore)."""
-        if self._sched == 1:  # decay: e_k, then e_{k+1} = max(floor, e_k * decay)
-            eps = self._eps_k
-            nxt = eps * self._decay
-            self._eps_k = nxt if nxt > self._eps_floor else self._eps_floor
-            return eps
-        best = self._best  # stay-explore: stay near the best reading so far, explore below it
-        if best is None or x > best:
-            best = x
-            self._best = x
-        return self._eps if x >= best - self._margin * abs(best) else self._eps_x
-
     @property
     def params(self):
         """The :class:`Params` this learner runs with."""
         return self._params
+
+    @property
+    def variants(self):
+        """The :class:`minitaxis.variants.Variants` in use, or ``None`` (the thesis rule)."""
+        return self._variants
 
     @property
     def phase(self):
@@ -293,7 +270,8 @@ class Learner:
     @property
     def epsilon_used(self):
         """The epsilon of the last decision (the schedule's value; ``epsilon`` if static)."""
-        return self._eps_used
+        v = self._variants
+        return self._epsilon if v is None else v.epsilon_used
 
     @property
     def steps(self):
@@ -304,16 +282,7 @@ class Learner:
     def previous_reading(self):
         """The last reading compared (the window mean if ``filter_window > 1``),
         or ``None`` before the first step."""
-        return self._prev
-
-    def _filter_readings(self):
-        """The readings in the filter window, oldest first (empty if ``w == 1``)."""
-        w = self._w
-        if w == 1:
-            return []
-        n = self._nbuf
-        i = (self._head - n) % w
-        return [self._buf[(i + j) % w] for j in range(n)]
+        return self._previous
 
     @property
     def q(self):
@@ -323,6 +292,7 @@ class Learner:
 
     def to_dict(self):
         """The learner's full state as a JSON-compatible dict (not the rng)."""
+        v = self._variants
         return {
             "format": _FORMAT,
             "params": self._params.to_dict(),
@@ -332,90 +302,159 @@ class Learner:
             "action": self._action,
             "reward": self._reward,
             "memory": self._memory,
-            "previous_reading": self._prev,
+            "previous_reading": self._previous,
             "steps": self._steps,
-            "filter_readings": self._filter_readings(),
-            "epsilon_next": self._eps_k,
-            "epsilon_used": self._eps_used,
-            "best_reading": self._best,
+            "filter_readings": [] if v is None else v.filter_readings(),
+            "epsilon_next": self._epsilon if v is None else v.epsilon_next,
+            "epsilon_used": self.epsilon_used,
+            "best_reading": None if v is None else v.best,
         }
 
     @classmethod
     def from_dict(cls, d, rng=None):
         """A learner restored from :meth:`to_dict`; it continues exactly as the
-        original would, given the same continuation of the random stream."""
-        try:
-            if d.get("format") != _FORMAT:
-                raise BadParameter("learner format %r is not supported: expected %r"
-                                   % (d.get("format"), _FORMAT))
-            learner = cls(Params.from_dict(d["params"]), rng)
-            q = d["q"]
-            if len(q) != 4 or any(len(row) != 2 for row in q):
-                raise BadParameter("q=%r is invalid: expected 4 rows of 2 numbers" % (q,))
-            flat = [_as_float(v) for row in q for v in row]
-            phase, state, action = d["phase"], d["state"], d["action"]
-            if phase not in (0, 1) or action not in (0, 1) or state not in (0, 1, 2, 3):
-                raise BadParameter("phase/state/action %r/%r/%r are invalid: expected 0..1/0..3/0..1"
-                                   % (phase, state, action))
-            reward = _as_float(d["reward"])
-            memory = _as_float(d["memory"])
-            prev = d["previous_reading"]
-            prev = None if prev is None else _as_float(prev)
-            steps = d["steps"]
-            if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
-                raise BadParameter("steps=%r is invalid: expected an integer >= 0" % (steps,))
-            variant = _variant_state(learner, d, steps)
-        except (KeyError, TypeError, AttributeError) as e:
-            raise BadParameter("learner state is incomplete or malformed: %r" % (e,))
-        except BadReading as e:
-            raise BadParameter("learner state holds a non-finite number: %s" % (e,))
+        original would, given the same continuation of the random stream.
+
+        Every field is checked (type, range, finiteness, consistency with the
+        parameters and the other fields); a bad one raises ``BadParameter``
+        naming it, in one line.
+        """
+        params = _checked_params(d)
+        learner = cls(params, rng)
+        state = _checked_core_state(d, params)
+        q, learner._phase, learner._state, learner._action, learner._reward, \
+            learner._memory, learner._previous, learner._steps = state
         for i in range(8):
-            learner._q[i] = flat[i]
-        learner._phase = int(phase)
-        learner._state = int(state)
-        learner._action = int(action)
-        learner._reward = reward
-        learner._memory = memory
-        learner._prev = prev
-        learner._steps = steps
-        window, learner._eps_k, learner._eps_used, learner._best = variant
-        for j in range(len(window)):
-            learner._buf[j] = window[j]
-        learner._nbuf = len(window)
-        learner._head = len(window) % learner._w
+            learner._q[i] = q[i]
+        v = learner._variants
+        restored = _checked_variant_state(d, params, learner._steps, learner._previous)
+        if v is not None:
+            v.restore(*restored)
         return learner
 
     def __repr__(self):
         return "Learner(steps=%d, phase=%d, state=%d)" % (self._steps, self._phase, self._state)
 
 
-def _variant_state(learner, d, steps):
-    """The variants' state from ``d`` (missing keys allowed where unused), validated."""
-    p = learner._params
-    w = learner._w
+# -- from_dict: every field checked -------------------------------------------------------
+
+def _bad(field, value, expected):
+    return BadParameter("learner state: %s=%r is invalid: expected %s" % (field, value, expected))
+
+
+def _checked_params(d):
+    """The format and the :class:`Params` of a state dict, checked."""
+    if not isinstance(d, dict):
+        raise BadParameter("learner state %r is invalid: expected a dict from Learner.to_dict()"
+                           % (type(d).__name__,))
+    for key in d:
+        if key not in _STATE_KEYS:
+            raise BadParameter("learner state: unknown field %r: expected only %s"
+                               % (key, ", ".join(_STATE_KEYS)))
+    fmt = d.get("format")
+    if is_bool(fmt) or fmt != _FORMAT:
+        raise BadParameter("learner format %r is not supported: expected %r" % (fmt, _FORMAT))
+    for key in _STATE_KEYS[:10]:
+        if key not in d:
+            raise BadParameter("learner state is incomplete: %s is missing" % (key,))
+    p = d["params"]
+    if not isinstance(p, dict):
+        raise _bad("params", p, "a dict of learner parameters")
+    return Params.from_dict(p)
+
+
+def _finite(field, value, low=None, high=None, expected="a finite number"):
+    """``value`` as a finite float within ``[low, high]``, or a one-line ``BadParameter``."""
+    x = as_number(value)
+    if x is not None and x - x != 0.0:
+        raise BadParameter("learner state: %s=%r is non-finite: expected %s"
+                           % (field, value, expected))
+    if x is None or (low is not None and x < low) or (high is not None and x > high):
+        raise _bad(field, value, expected)
+    return x
+
+
+def _choice(field, value, allowed):
+    n = as_integer(value)
+    if n is None or n not in allowed:
+        raise _bad(field, value, "one of %s" % (", ".join("%d" % a for a in allowed),))
+    return n
+
+
+def _checked_core_state(d, params):
+    """The thesis rule's state from ``d``: Q, phase, state, action, reward, memory,
+    previous reading and steps, each checked."""
+    pen = params.passive_penalty
+    rows = d["q"]
+    if not isinstance(rows, (list, tuple)) or len(rows) != 4:
+        raise _bad("q", rows, "4 rows of 2 numbers")
+    flat = []
+    for k in range(4):
+        row = rows[k]
+        if not isinstance(row, (list, tuple)) or len(row) != 2:
+            raise _bad("q[%d]" % k, row, "a list of 2 numbers")
+        for a in range(2):
+            flat.append(_finite("q[%d][%d]" % (k, a), row[a], -Q_BOUND, Q_BOUND,
+                                "a finite number, |x| <= %r (so no update overflows)"
+                                % (Q_BOUND,)))
+    phase = _choice("phase", d["phase"], (0, 1))
+    state = _choice("state", d["state"], (0, 1, 2, 3))
+    action = _choice("action", d["action"], (0, 1))
+    in_penalty = "a finite number in [passive_penalty, 0] = [%r, 0]" % (pen,)
+    reward = _finite("reward", d["reward"], pen, 0.0, in_penalty)
+    memory = _finite("memory", d["memory"], pen, 0.0, in_penalty)
+    steps = as_integer(d["steps"])
+    if steps is None or steps < 0:
+        raise _bad("steps", d["steps"], "an integer >= 0")
+    prev = d["previous_reading"]
+    if prev is not None:
+        prev = _finite("previous_reading", prev)
+    if (prev is None) != (steps == 0):
+        raise _bad("previous_reading", prev, "null exactly when steps == 0 (steps=%d)" % steps)
+    return flat, phase, state, action, reward, memory, prev, steps
+
+
+def _checked_variant_state(d, p, steps, prev):
+    """The variants' state from ``d`` (missing keys allowed where unused), checked:
+    ``(window, epsilon_next, epsilon_used, best)``."""
+    w = p.filter_window
     window = d.get("filter_readings", [])
     if not isinstance(window, list):
-        raise BadParameter("filter_readings=%r is invalid: expected a list" % (window,))
+        raise _bad("filter_readings", window, "a list")
     want = 0 if w == 1 else min(steps, w)
     if len(window) != want:
-        raise BadParameter("filter_readings holds %d readings: expected %d (filter_window=%d, "
-                           "steps=%d)" % (len(window), want, w, steps))
-    window = [_as_float(v) for v in window]
+        raise BadParameter("learner state: filter_readings holds %d readings: expected %d "
+                           "(filter_window=%d, steps=%d)" % (len(window), want, w, steps))
+    window = [_finite("filter_readings[%d]" % i, window[i], expected="a finite number "
+                      "(non-finite readings are never held)") for i in range(len(window))]
+    schedule = p.epsilon_schedule
+    eps = p.epsilon
+    floor = p.epsilon_min if p.epsilon_min < eps else eps
     eps_next = d.get("epsilon_next")
     if eps_next is None:
-        if p.epsilon_schedule == "decay" and steps > 0:
+        if schedule == variants_module.DECAY and steps > 0:
             raise BadParameter("learner state is incomplete: epsilon_next is missing")
-        eps_next = p.epsilon
-    eps_next = _as_float(eps_next)
-    if not 0.0 <= eps_next <= 1.0:
-        raise BadParameter("epsilon_next=%r is invalid: expected 0 <= x <= 1" % (eps_next,))
-    eps_used = _as_float(d.get("epsilon_used", p.epsilon))
-    if not 0.0 <= eps_used <= 1.0:
-        raise BadParameter("epsilon_used=%r is invalid: expected 0 <= x <= 1" % (eps_used,))
-    best = d.get("best_reading")
-    if best is None:
-        if p.epsilon_schedule == "stay-explore" and steps > 0:
-            raise BadParameter("learner state is incomplete: best_reading is missing")
+        eps_next = eps
+    if schedule == variants_module.DECAY:
+        eps_next = _finite("epsilon_next", eps_next, floor, eps,
+                           "%r <= x <= %r (epsilon_min .. epsilon)" % (floor, eps))
+        eps_used = _finite("epsilon_used", d.get("epsilon_used", eps), floor, eps,
+                           "%r <= x <= %r (epsilon_min .. epsilon)" % (floor, eps))
     else:
-        best = _as_float(best)
+        eps_next = _finite("epsilon_next", eps_next, eps, eps, "%r (epsilon: no decay)" % eps)
+        allowed = (eps, p.epsilon_explore) if schedule == variants_module.STAY_EXPLORE \
+            else (eps,)
+        eps_used = _finite("epsilon_used", d.get("epsilon_used", eps), expected="one of %s"
+                           % ", ".join("%r" % e for e in allowed))
+        if eps_used not in allowed:
+            raise _bad("epsilon_used", d.get("epsilon_used"), "one of %s"
+                       % ", ".join("%r" % e for e in allowed))
+    best = d.get("best_reading")
+    if schedule == variants_module.STAY_EXPLORE and steps > 0:
+        if best is None:
+            raise BadParameter("learner state is incomplete: best_reading is missing")
+        best = _finite("best_reading", best, prev, None,
+                       "a finite number >= previous_reading (%r)" % (prev,))
+    elif best is not None:
+        raise _bad("best_reading", best, "null (only stay-explore, after a step, keeps one)")
     return window, eps_next, eps_used, best

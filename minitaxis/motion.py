@@ -19,6 +19,7 @@ tumbles turning at 1.5-1.9 rad/s (near the robot's 1.9 rad/s maximum) in place.
 """
 
 from minitaxis.errors import BadParameter
+from minitaxis.params import check_number
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
 
 # name -> (default, low, high, unit); the one source of the motion defaults.
@@ -39,10 +40,11 @@ def _default_rng():
     if hasattr(random, "Random"):
         return random.Random(1).random
     # MicroPython: no random.Random; a stream of this object's own, not the
-    # module-wide generator that a learner and a motion would share.
-    from minitaxis.prng import WichmannHill
+    # module-wide generator that a learner and a motion would share; one
+    # small-int xorshift step and one float per draw.
+    from minitaxis.prng import XorShift32
 
-    return WichmannHill(1).random
+    return XorShift32(1).random
 
 
 class Motion:
@@ -60,12 +62,9 @@ class Motion:
                 raise BadParameter("unknown motion setting %r: expected one of %s"
                                    % (key, ", ".join(NAMES)))
         for name, default, low, high, unit in SPEC:
-            value = settings.get(name, default)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or value - value != 0.0 or value < low or value > high:
-                raise BadParameter("%s=%r is invalid: expected a number in [%r, %r] %s"
-                                   % (name, value, low, high, unit))
-            setattr(self, name, float(value))
+            setattr(self, name, check_number(name, settings.get(name, default), low, high,
+                                             expected="a number in [%r, %r] %s"
+                                             % (low, high, unit)))
         if self.turn_rate_min > self.turn_rate_max:
             raise BadParameter("turn_rate_min=%r is above turn_rate_max=%r: expected min <= max"
                                % (self.turn_rate_min, self.turn_rate_max))

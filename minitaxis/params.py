@@ -63,38 +63,115 @@ NAMES = tuple(row[0] for row in _SPEC)
 DEFAULTS = dict((row[0], row[1]) for row in _SPEC)
 
 
+def is_bool(value):
+    """True for ``True``/``False`` and numpy's booleans: never a number here."""
+    return isinstance(value, bool) or type(value).__name__ in ("bool_", "bool")
+
+
+def as_number(value):
+    """``value`` as a float if it is a real number (int, float, or a numpy scalar), else
+    ``None``. Bools, ``None`` and strings are not numbers. May return inf or NaN; an int
+    beyond the float range gives ``inf`` (the caller reports it as not finite)."""
+    t = type(value)
+    if t is float:
+        return value
+    if t is int:
+        try:
+            return float(value)
+        except OverflowError:
+            return float("inf")
+    if value is None or is_bool(value) or isinstance(value, str) \
+            or not hasattr(value, "__float__"):
+        return None
+    try:
+        return float(value)  # numpy float32/int64, Fraction, Decimal...
+    except OverflowError:
+        return float("inf")
+    except (TypeError, ValueError):
+        return None
+
+
+def as_integer(value):
+    """``value`` as an int if it is an integer (int or a numpy integer), else ``None``."""
+    if type(value) is int:
+        return value
+    if value is None or is_bool(value) or isinstance(value, (str, float)) \
+            or not hasattr(value, "__index__"):
+        return None
+    try:
+        return int(value.__index__())
+    except (TypeError, ValueError):
+        return None
+
+
+def check_number(name, value, low=None, high=None, low_open=False, high_open=False,
+                 expected=None):
+    """``value`` as a finite float within the range, or ``BadParameter`` (one line).
+
+    The one numeric range check of the core, used by :class:`Params`,
+    :class:`minitaxis.Motion` and the baselines' settings. ``low``/``high`` are
+    the bounds (``None``: unbounded), closed unless ``low_open``/``high_open``;
+    ``expected`` describes the range in the message (default: built from the
+    bounds). Accepts ints, floats and numpy scalars, as :meth:`Learner.step`
+    does; rejects bools, ``None``, strings, NaN, infinities and ints beyond the
+    float range, naming ``name`` and the value.
+    """
+    if expected is None:
+        expected = _range_text(low, high, low_open, high_open)
+    x = as_number(value)
+    if x is None:
+        raise BadParameter("%s=%r is invalid: expected a number, %s" % (name, value, expected))
+    if x - x != 0.0:
+        raise BadParameter("%s=%s is invalid: expected a finite number, %s"
+                           % (name, _short(value), expected))
+    bad = False
+    if low is not None:
+        bad = x <= low if low_open else x < low
+    if high is not None and not bad:
+        bad = x >= high if high_open else x > high
+    if bad:
+        raise BadParameter("%s=%s is out of range: expected %s" % (name, _short(value), expected))
+    return x
+
+
+def _range_text(low, high, low_open, high_open):
+    left = "" if low is None else "%r %s " % (low, "<" if low_open else "<=")
+    right = "" if high is None else " %s %r" % ("<" if high_open else "<=", high)
+    return left + "x" + right
+
+
+def _short(value):
+    """``repr(value)``, cut to one readable line for huge ints (``10**400``)."""
+    text = repr(value)
+    if len(text) > 40:
+        text = text[:20] + "...(%d digits)" % len(text)
+    return text
+
+
 def check_phase(value, name="initial_phase"):
     """``value`` as a phase, 0 or 1, or ``BadParameter`` naming ``name`` and the value."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in (0, 1):
-        raise BadParameter("%s=%r is invalid: expected 0 or 1" % (name, value))
-    return int(value)
+    x = as_integer(value)
+    if x is None and not is_bool(value):
+        f = as_number(value)
+        x = int(f) if f is not None and f in (0.0, 1.0) else None
+    if x not in (0, 1):
+        raise BadParameter("%s=%s is invalid: expected 0 or 1" % (name, _short(value)))
+    return x
 
 
 def _check(name, value, low, high, low_open, high_open, rng):
     if name == "initial_phase":
         return check_phase(value, name)
     if name in CHOICES:
-        if value not in CHOICES[name] or not isinstance(value, str):
+        if not isinstance(value, str) or value not in CHOICES[name]:
             raise BadParameter("%s=%r is invalid: expected %s" % (name, value, rng))
         return value
     if name == "filter_window":
-        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-            raise BadParameter("%s=%r is invalid: expected %s" % (name, value, rng))
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise BadParameter("%s=%r is invalid: expected a number, %s" % (name, value, rng))
-    given = value
-    value = float(value)
-    if value - value != 0.0:
-        raise BadParameter("%s=%r is invalid: expected a finite number, %s" % (name, given, rng))
-    bad = False
-    if low is not None:
-        bad = value <= low if low_open else value < low
-    if high is not None and not bad:
-        bad = value >= high if high_open else value > high
-    if bad:
-        raise BadParameter("%s=%r is out of range: expected %s" % (name, given, rng))
-    return value
+        n = as_integer(value)
+        if n is None or not low <= n <= high:
+            raise BadParameter("%s=%s is invalid: expected %s" % (name, _short(value), rng))
+        return n
+    return check_number(name, value, low, high, low_open, high_open, rng)
 
 
 # Q stays within [passive_penalty / (1 - discount), 0] (learner.md); keep that

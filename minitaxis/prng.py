@@ -34,3 +34,65 @@ class WichmannHill:
         self._y = (172 * self._y) % 30307
         self._z = (170 * self._z) % 30323
         return (self._x / 30269.0 + self._y / 30307.0 + self._z / 30323.0) % 1.0
+
+
+class XorShift32:
+    """Marsaglia's xorshift32 (13, 17, 5) with its 32-bit state held as two 16-bit halves.
+
+    ``XorShift32(seed)``: ``next24()`` returns the next int in [0, 2**24) (the
+    high 24 bits of the 32-bit state), ``random()`` the same as a float,
+    ``next24() / 2**24`` (one float per call). Every intermediate is an int
+    below 2**29, a MicroPython small int even on 32-bit ports, so a draw
+    allocates nothing (``next24``) and every port gives the same sequence.
+    Period 2**32 - 1.
+
+    Seeding: the 32-bit state is ``seed`` folded to 32 bits (xor of its 32-bit
+    words), xored with ``0x9E3779B9``; a zero state becomes 1. Eight steps are
+    then discarded, so that small neighbouring seeds give unrelated streams.
+
+    Reference: G. Marsaglia, "Xorshift RNGs", Journal of Statistical Software
+    8(14), 2003. Good enough for exploration noise, not for cryptography.
+    """
+
+    __slots__ = ("_hi", "_lo")
+
+    def __init__(self, seed=0):
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError("seed=%r is invalid: expected an integer >= 0" % (seed,))
+        hi = 0x9E37
+        lo = 0x79B9
+        while seed:  # fold 16 bits at a time: small ints only, any seed size
+            lo ^= seed & 0xFFFF
+            seed >>= 16
+            hi ^= seed & 0xFFFF
+            seed >>= 16
+        if hi == 0 and lo == 0:
+            lo = 1
+        self._hi = hi
+        self._lo = lo
+        for _ in range(8):
+            self.next24()
+
+    def next24(self):
+        """The next int in [0, 2**24)."""
+        hi = self._hi
+        lo = self._lo
+        # x ^= x << 13
+        hi ^= ((hi << 13) | (lo >> 3)) & 0xFFFF
+        lo ^= (lo << 13) & 0xFFFF
+        # x ^= x >> 17
+        lo ^= hi >> 1
+        # x ^= x << 5
+        hi ^= ((hi << 5) | (lo >> 11)) & 0xFFFF
+        lo ^= (lo << 5) & 0xFFFF
+        self._hi = hi
+        self._lo = lo
+        return (hi << 8) | (lo >> 8)
+
+    def random(self):
+        """The next float in [0, 1): ``next24() / 2**24``, exact in any float format."""
+        return self.next24() / 16777216.0
+
+    def state(self):
+        """The state as one int in [1, 2**32) (for checkpoints and tests)."""
+        return (self._hi << 16) | self._lo

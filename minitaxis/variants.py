@@ -67,6 +67,17 @@ far (for non-negative readings: at least ``stay_fraction`` of it) the robot
 explores little; well below it, it explores more. The threshold is relative
 to the robot's own readings, so it needs no knowledge of the field's units.
 
+Where the code is
+-----------------
+
+:class:`Variants` below is that code: one object, built once from
+:class:`~minitaxis.Params` by :func:`build`, holding the variants' settings
+and state. :func:`build` returns ``None`` at the defaults, so the thesis
+rule in :class:`minitaxis.Learner` runs alone, with no variant test beyond
+``variants is None``. The learner calls three hooks, one per step above:
+:meth:`Variants.compared` (2), :attr:`Variants.active_penalty` (1) and
+:meth:`Variants.epsilon` (3).
+
 State and reproducibility
 -------------------------
 
@@ -87,6 +98,157 @@ least), ``epsilon_decay`` 0.995 (of 0.99, 0.995, 0.998 with ``epsilon_min``
 0 or 0.02: no difference beyond noise; 0.995 reaches the floor within a run),
 ``epsilon_explore`` 0.2 with ``stay_fraction`` 0.8 (of 0.2, 0.3 x 0.5, 0.8, 0.9).
 """
+
+_MAX_FLOAT = 1.7976931348623157e308  # largest finite double: the window mean never overflows
+
+# The epsilon schedules, by name (Params.epsilon_schedule).
+STATIC = "static"
+DECAY = "decay"
+STAY_EXPLORE = "stay-explore"
+
+
+def is_thesis_rule(params):
+    """True when ``params`` select no variant: the learner is exactly the thesis rule."""
+    return (params.reward_rule == "thesis" and params.filter_window == 1
+            and params.epsilon_schedule == STATIC)
+
+
+def build(params):
+    """The :class:`Variants` of ``params``, or ``None`` at the defaults (the thesis rule)."""
+    if is_thesis_rule(params):
+        return None
+    return Variants(params)
+
+
+class Variants:
+    """The reward-design variants selected by one :class:`~minitaxis.Params`, with their state.
+
+    Hooks for :meth:`minitaxis.Learner.step`, one per changed step (see the
+    module docstring): ``compared(x)`` is the value ``r`` compares (the
+    window mean, or ``x``); ``active_penalty`` is true when an active step
+    that did not improve earns ``passive_penalty``; ``epsilon(y)`` is the
+    threshold of this decision. No hook allocates or draws.
+    """
+
+    __slots__ = (
+        "active_penalty", "window", "_ring", "_held", "_next_slot",
+        "schedule", "_epsilon", "_epsilon_floor", "_decay", "epsilon_next",
+        "_epsilon_explore", "_stay_margin", "best", "epsilon_used",
+    )
+
+    def __init__(self, params):
+        self.active_penalty = params.reward_rule == "active-penalty"
+        self.window = params.filter_window
+        self._ring = [0.0] * self.window
+        self.schedule = params.epsilon_schedule
+        self._epsilon = params.epsilon
+        self._decay = params.epsilon_decay
+        self._epsilon_floor = params.epsilon_min if params.epsilon_min < params.epsilon \
+            else params.epsilon
+        self._epsilon_explore = params.epsilon_explore
+        self._stay_margin = 1.0 - params.stay_fraction
+        self.reset()
+
+    def reset(self):
+        """Back to the start: an empty ring, ``e_0 = epsilon``, no best reading."""
+        ring = self._ring
+        for i in range(self.window):
+            ring[i] = 0.0
+        self._held = 0  # readings in the ring
+        self._next_slot = 0  # where the next reading goes
+        self.epsilon_next = self._epsilon  # decay: e_k of the coming decision
+        self.best = None  # stay-explore: the best compared value so far
+        self.epsilon_used = self._epsilon
+
+    def compared(self, x):
+        """Step 2: ``x`` enters the ring; the mean of the last ``w`` readings (``x`` if w = 1)."""
+        w = self.window
+        if w == 1:
+            return x
+        ring = self._ring
+        slot = self._next_slot
+        ring[slot] = x
+        slot += 1
+        if slot == w:
+            slot = 0
+        n = self._held
+        if n < w:
+            n += 1
+        oldest = slot - n
+        if oldest < 0:
+            oldest += w
+        self._next_slot = slot
+        self._held = n
+        total = 0.0
+        i = oldest
+        j = 0
+        while j < n:  # oldest first, one addition at a time
+            total += ring[i]
+            i += 1
+            if i == w:
+                i = 0
+            j += 1
+        if total - total == 0.0:
+            return total / n
+        return self._mean_of_parts(oldest, n)
+
+    def _mean_of_parts(self, oldest, n):
+        """The sum overflowed: add ``x_i / n`` instead, then clamp to the float range."""
+        w = self.window
+        ring = self._ring
+        total = 0.0
+        i = oldest
+        j = 0
+        while j < n:
+            total += ring[i] / n
+            i += 1
+            if i == w:
+                i = 0
+            j += 1
+        if total > _MAX_FLOAT:
+            return _MAX_FLOAT
+        if total < -_MAX_FLOAT:
+            return -_MAX_FLOAT
+        return total
+
+    def epsilon(self, y):
+        """Step 3: the epsilon of this decision, given the compared value ``y``."""
+        schedule = self.schedule
+        if schedule == STATIC:
+            eps = self._epsilon
+        elif schedule == DECAY:  # e_k, then e_{k+1} = max(floor, e_k * decay)
+            eps = self.epsilon_next
+            nxt = eps * self._decay
+            self.epsilon_next = nxt if nxt > self._epsilon_floor else self._epsilon_floor
+        else:  # stay-explore: stay near the best reading so far, explore below it
+            best = self.best
+            if best is None or y > best:
+                best = y
+                self.best = y
+            eps = self._epsilon if y >= best - self._stay_margin * abs(best) \
+                else self._epsilon_explore
+        self.epsilon_used = eps
+        return eps
+
+    def filter_readings(self):
+        """The readings in the ring, oldest first (empty if ``w == 1``)."""
+        w = self.window
+        if w == 1:
+            return []
+        n = self._held
+        i = (self._next_slot - n) % w
+        return [self._ring[(i + j) % w] for j in range(n)]
+
+    def restore(self, window, epsilon_next, epsilon_used, best):
+        """The state written by :meth:`filter_readings` and the attributes, validated elsewhere."""
+        for j in range(len(window)):
+            self._ring[j] = window[j]
+        self._held = len(window)
+        self._next_slot = len(window) % self.window
+        self.epsilon_next = epsilon_next
+        self.epsilon_used = epsilon_used
+        self.best = best
+
 
 VARIANTS = {
     "active-penalty": {"reward_rule": "active-penalty"},

@@ -34,6 +34,7 @@ import pytest
 
 from minitaxis import Learner, LearnerController, Motion, Params, run_loop
 from minitaxis import learner as learner_module
+from minitaxis.variants import Variants
 from minitaxis.ports import ManualClock, NullDrive
 
 WARMUP = 2_000  # decisions before measuring (specialisation, free lists, first-step branch)
@@ -310,8 +311,9 @@ def container_builds(func, only_loop_body=False):
 
 def test_per_decision_code_builds_no_container():
     hits = []
-    for func in (Learner.step, Learner._window_mean, Learner._scheduled_epsilon,
-                 learner_module._as_float, Motion.command, LearnerController.act):
+    for func in (Learner.step, Variants.compared, Variants._mean_of_parts, Variants.epsilon,
+                 learner_module.as_reading, learner_module.FirstDrawCheck.__call__,
+                 Motion.command, LearnerController.act):
         hits += container_builds(func)
     hits += container_builds(run_loop, only_loop_body=True)
     assert hits == []

@@ -31,8 +31,8 @@ from ros2_helpers import require_tool
 
 ROOT = Path(__file__).resolve().parent.parent
 REPLAY = ROOT / "tools" / "mp_replay.py"
-BOARD_FILES = ("__init__", "errors", "params", "learner", "motion", "loop", "robot", "ports",
-               "prng")
+BOARD_FILES = ("__init__", "errors", "params", "variants", "learner", "motion", "loop", "robot",
+               "ports", "prng")
 CPYTHON_ONLY = ("minitaxis.trace", "minitaxis.seeding", "minitaxis.cli")
 TIMEOUT_S = 120
 
@@ -285,7 +285,7 @@ def test_board_files_are_exactly_what_the_core_imports(board):
     code = ("import sys\nsys.path.insert(0, '.')\nimport minitaxis, minitaxis.ports\n"
             "from minitaxis import Params, Learner, Motion, LearnerController, run_loop\n"
             "from minitaxis.ports import MonotonicClock, NullDrive\n"
-            "LearnerController()\n"  # default sources: the board's WichmannHill
+            "LearnerController()\n"  # default sources: the board's XorShift32
             "print(' '.join(sorted(k for k in sys.modules if k.startswith('minitaxis'))))\n")
     loaded = run_micropython(board, ["-c", code])[-1].split()
     expected = sorted("minitaxis" if n == "__init__" else "minitaxis." + n for n in BOARD_FILES)
@@ -294,7 +294,7 @@ def test_board_files_are_exactly_what_the_core_imports(board):
 
 
 def test_core_default_sources_work_under_micropython(board):
-    """No rng given: the defaults (WichmannHill streams on MicroPython, which lacks random.Random)."""
+    """No rng given: the defaults (XorShift32 streams on MicroPython, which lacks random.Random)."""
     code = ("import sys\nsys.path.insert(0, '.')\nfrom minitaxis import LearnerController\n"
             "c = LearnerController()\nfor k in range(200):\n    c.act(float(k % 7))\n"
             "print(c.learner.steps, c.phase in (0, 1), -1.9 <= c.angular <= 1.9)\n")

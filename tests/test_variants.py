@@ -394,3 +394,15 @@ def test_step_builds_no_container():
 def test_every_variant_allocates_nothing_per_decision(extra):
     lrn = Learner(Params(**dict(extra, epsilon=0.2)), random.Random(8).random)
     assert_allocation_free(learner_run(lrn), few=3_000, many=12_000)
+
+
+def test_the_default_learner_holds_no_variant_object():
+    """The seam: at the defaults the thesis rule runs alone (variants is None); any
+    variant builds one Variants object, once, that holds the variants' state."""
+    assert Learner().variants is None
+    assert variants.build(Params()) is None
+    for name in variants.NAMES:
+        lrn = Learner(Params(**variants.settings(name)))
+        assert isinstance(lrn.variants, variants.Variants), name
+    v = Learner(Params(reward_rule="active-penalty")).variants
+    assert v.active_penalty and v.window == 1 and v.schedule == variants.STATIC

@@ -2,10 +2,12 @@
 
 Each baseline declares ``SPEC``: rows ``(name, default, low, high, unit)``
 with the closed range ``[low, high]``; :func:`apply` checks keyword settings
-against it and sets them as float attributes, like :class:`minitaxis.Motion`.
+against it with the core's one range check (:func:`minitaxis.params.check_number`) and
+sets them as float attributes, like :class:`minitaxis.Motion`.
 """
 
 from minitaxis.errors import BadParameter
+from minitaxis.params import check_number
 
 
 def apply(obj, spec, settings, what):
@@ -16,12 +18,8 @@ def apply(obj, spec, settings, what):
             raise BadParameter("unknown %s setting %r: expected one of %s"
                                % (what, key, ", ".join(names)))
     for name, default, low, high, unit in spec:
-        value = settings.get(name, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or value - value != 0.0 or value < low or value > high:
-            raise BadParameter("%s=%r is invalid: expected a number in [%r, %r] %s"
-                               % (name, value, low, high, unit))
-        setattr(obj, name, float(value))
+        setattr(obj, name, check_number(name, settings.get(name, default), low, high,
+                                        expected="a number in [%r, %r] %s" % (low, high, unit)))
 
 
 def as_dict(obj, spec):

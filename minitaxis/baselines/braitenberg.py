@@ -53,7 +53,7 @@ reading rose); ``action`` always 0; ``reward`` always 0.0.
 
 from minitaxis.baselines import _settings
 from minitaxis.errors import BadReading
-from minitaxis.learner import _as_float
+from minitaxis.learner import as_reading
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S, WHEEL_BASE_M, clip
 
 SPEC = (
@@ -69,8 +69,8 @@ class PairReading(float):
     __slots__ = ("left", "right")
 
     def __new__(cls, left, right):
-        left = _as_float(left)
-        right = _as_float(right)
+        left = as_reading(left)
+        right = as_reading(right)
         self = float.__new__(cls, 0.5 * left + 0.5 * right)
         self.left = left
         self.right = right
@@ -129,8 +129,8 @@ class Braitenberg2b:
                                  "two-sensor reading (wrap the sensor in PairSensor, or pass "
                                  "(left, right))" % (reading,))
             left, right = reading
-        left = _as_float(left)
-        right = _as_float(right)
+        left = as_reading(left)
+        right = as_reading(right)
         total = left + right
         if total > 0.0:
             diff = (left - right) / total  # n_L - n_R

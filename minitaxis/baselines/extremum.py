@@ -75,7 +75,7 @@ with ``r = 1`` if the reading rose; ``action`` always 0; ``reward`` always
 import math
 
 from minitaxis.baselines import _settings
-from minitaxis.learner import _as_float
+from minitaxis.learner import as_reading
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S, clip
 
 SPEC = (
@@ -122,7 +122,7 @@ class ExtremumSeeking:
 
     def act(self, reading):
         """One decision at ``t_k = k*interval``: washout, dither, demodulation."""
-        x = _as_float(reading)
+        x = as_reading(reading)
         eta = x if self._eta is None else self._eta
         xi = x - eta
         if self.relative == 1.0:

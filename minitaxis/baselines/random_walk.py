@@ -35,7 +35,7 @@ Logged attributes: ``phase``; ``state = 2*f + r`` (observed, unused);
 
 from minitaxis.baselines import _settings
 from minitaxis.errors import BadParameter
-from minitaxis.learner import _as_float
+from minitaxis.learner import as_reading
 from minitaxis.motion import Motion
 from minitaxis.params import check_phase
 
@@ -85,7 +85,7 @@ class RandomWalk:
 
     def act(self, reading):
         """One decision: one uniform, the Markov switch, the motion primitive."""
-        x = _as_float(reading)
+        x = as_reading(reading)
         prev = self._prev
         r = 0 if prev is None else (1 if x > prev else 0)
         f = self.phase

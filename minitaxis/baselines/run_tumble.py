@@ -24,7 +24,7 @@ always 0.0 (nothing is learned). The motion draws its two uniforms per
 decision from its own stream, exactly as under the learner.
 """
 
-from minitaxis.learner import _as_float
+from minitaxis.learner import as_reading
 from minitaxis.motion import Motion
 from minitaxis.params import check_phase
 
@@ -55,7 +55,7 @@ class RunAndTumble:
 
     def act(self, reading):
         """One decision: compare with the previous reading, set the command."""
-        x = _as_float(reading)
+        x = as_reading(reading)
         f = self.phase
         prev = self._prev
         if prev is None:
