@@ -184,7 +184,12 @@ class Params:
 
     ``Params(epsilon=0.1)`` keeps every other value at its default. Invalid
     values raise :class:`~minitaxis.errors.BadParameter` (a ``ValueError``)
-    naming the parameter, the value and the valid range. So that no update can
+    naming the parameter, the value and the valid range, in one line (an int
+    beyond the float range, such as ``10**400``, included). Numbers may be
+    ints, floats or numpy scalars (``float32``, ``int64``...), converted to
+    Python floats (ints for ``initial_phase`` and ``filter_window``), exactly
+    what :meth:`Learner.step` accepts as a reading; bools (numpy's too) are
+    rejected by both. So that no update can
     overflow to inf or NaN, ``|passive_penalty| / (1 - discount)`` must stay
     below ``Q_BOUND``. Instances are read-only (each parameter is a property;
     no ``__setattr__`` override, which some MicroPython builds lack);
@@ -225,6 +230,13 @@ class Params:
     @classmethod
     def from_dict(cls, d):
         """Parameters from :meth:`to_dict` output (unknown keys are an error)."""
+        if not isinstance(d, dict):
+            raise BadParameter("params %r are invalid: expected a dict of learner parameters"
+                               % (type(d).__name__,))
+        for key in d:
+            if not isinstance(key, str):
+                raise BadParameter("unknown parameter %r: expected one of %s"
+                                   % (key, ", ".join(NAMES)))
         return cls(**d)
 
     def __eq__(self, other):
