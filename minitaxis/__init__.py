@@ -1,16 +1,18 @@
 """minitaxis: find the peak of a scalar field with one sensor and a four-state Q-learner.
 
 The core (this package) is standard library only and runs under MicroPython:
-:class:`Params`, :class:`Learner`, :class:`Motion`, :func:`run_loop` and the
-ports it drives. Hardware adapters live in ``hal``, the simulator in ``sim``.
+:class:`Params`, :class:`Learner` (floats), :class:`IntLearner` (the same rule
+in small-int fixed point, for microcontrollers), :class:`Motion`,
+:func:`run_loop` and the ports it drives. Hardware adapters live in ``hal``, the simulator in ``sim``.
 """
 
 from minitaxis.errors import (BadParameter, BadReading, MinitaxisError, SensorError)
 from minitaxis.params import Params
 from minitaxis.learner import Learner
+from minitaxis.intlearner import IntLearner
 from minitaxis.motion import Motion
 from minitaxis.loop import DEFAULT_INTERVAL_S, LearnerController, run_loop
 
 __version__ = "0.1.0"
-__all__ = ["Params", "Learner", "Motion", "LearnerController", "run_loop", "DEFAULT_INTERVAL_S",
+__all__ = ["Params", "Learner", "IntLearner", "Motion", "LearnerController", "run_loop", "DEFAULT_INTERVAL_S",
            "MinitaxisError", "BadParameter", "BadReading", "SensorError"]

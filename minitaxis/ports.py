@@ -13,7 +13,8 @@ sensor     ``read() -> float``                          one fresh reading, any u
 drive      ``command(linear_m_s, angular_rad_s)``,      ``stop()`` must be safe to
            ``stop()``                                   call at any time, repeatedly
 clock      ``now() -> float`` (monotonic seconds),      the simulator's clock
-           ``sleep_until(t)``                           advances the world instead
+           ``sleep_until(t)``                           advances the world instead;
+                                                        a board's: ``TicksClock``
 pose       ``pose() -> (x_m, y_m, heading_rad)``        optional; logging/metrics
                                                         only, never the learner
 hazards    ``hazard() -> str or None``                  optional; a name ("bump",
@@ -58,18 +59,60 @@ class Clock:
         raise NotImplementedError
 
 
+class TicksClock(Clock):
+    """A board's clock: integer milliseconds accumulated from successive ``ticks_diff`` calls.
+
+    ``TicksClock(ticks_ms=None, ticks_diff=None)`` (default: ``time.ticks_ms``
+    and ``time.ticks_diff``). Each :meth:`now_ms` adds
+    ``ticks_diff(ticks_ms(), last)`` to a running total, so the time stays
+    right across the wrap of the ticks counter (every 2**30 ms, about 12.4
+    days, on MicroPython; ``ticks_diff`` is right for calls less than half a
+    period, about 6.2 days, apart: call it at least that often, as any
+    control loop does). The total is an int and so exact at any age (past
+    2**30 ms it becomes a long int on a 32-bit port); :meth:`now` gives
+    seconds as a float (on a single-precision port a float holds whole
+    milliseconds only up to 2**24 ms, about 4.7 h: use :meth:`now_ms` for
+    intervals on such a board).
+    """
+
+    __slots__ = ("_ticks_ms", "_ticks_diff", "_last", "_ms")
+
+    def __init__(self, ticks_ms=None, ticks_diff=None):
+        self._ticks_ms = time.ticks_ms if ticks_ms is None else ticks_ms
+        self._ticks_diff = time.ticks_diff if ticks_diff is None else ticks_diff
+        self._last = self._ticks_ms()
+        self._ms = 0
+
+    def now_ms(self):
+        """Milliseconds since the clock was made, an int (monotonic, wrap-safe)."""
+        now = self._ticks_ms()
+        self._ms += self._ticks_diff(now, self._last)
+        self._last = now
+        return self._ms
+
+    def now(self):
+        return self.now_ms() / 1000.0
+
+    def sleep_until(self, t):
+        delay_ms = int((t - self.now()) * 1000.0)
+        if delay_ms > 0:
+            if hasattr(time, "sleep_ms"):
+                time.sleep_ms(delay_ms)
+            else:
+                time.sleep(delay_ms / 1000.0)
+
+
 def _monotonic():
-    # MicroPython's unix port lacks time.monotonic; ticks_ms is its equivalent.
+    # MicroPython's unix port lacks time.monotonic; its ticks_ms, accumulated
+    # wrap-safely, is the equivalent.
     if hasattr(time, "monotonic"):
         return time.monotonic
-    ticks_ms = time.ticks_ms
-    ticks_diff = time.ticks_diff
-    start = ticks_ms()
-    return lambda: ticks_diff(ticks_ms(), start) / 1000.0
+    return TicksClock().now
 
 
 class MonotonicClock(Clock):
-    """Wall-clock time for a real robot: ``time.monotonic`` and ``time.sleep``."""
+    """Wall-clock time for a real robot: ``time.monotonic`` and ``time.sleep``
+    (on MicroPython: a :class:`TicksClock`)."""
 
     def __init__(self):
         self._now = _monotonic()

@@ -86,3 +86,62 @@ def test_board_default_streams_are_separate_under_micropython():
     out = subprocess.run([_micropython(), "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "True"  # the motion's draws did not shift the learner's stream
+
+
+# -- XorShift32: the integer source of IntLearner (and the boards' float default) ------------
+
+from minitaxis.prng import XorShift32  # noqa: E402
+
+
+def xorshift32_reference(seed):
+    """Marsaglia's xorshift32 (13, 17, 5) on one 32-bit int, seeded as XorShift32 documents."""
+    x = 0x9E3779B9
+    while seed:
+        x ^= seed & 0xFFFFFFFF
+        seed >>= 32
+    x = x or 1
+
+    def step():
+        nonlocal x
+        x ^= (x << 13) & 0xFFFFFFFF
+        x ^= x >> 17
+        x ^= (x << 5) & 0xFFFFFFFF
+        return x >> 8
+    for _ in range(8):
+        step()
+    return step
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 12345, 2**32 - 1, 2**40 + 7, 0x9E3779B9])
+def test_xorshift32_is_the_reference_generator(seed):
+    g = XorShift32(seed)
+    ref = xorshift32_reference(seed)
+    for _ in range(20000):
+        n = g.next24()
+        assert n == ref() and 0 <= n < 2**24
+        assert g._hi < 2**16 and g._lo < 2**16  # the state: two small ints
+
+
+def test_xorshift32_floats_are_its_ints_over_2_24():
+    a, b = XorShift32(3), XorShift32(3)
+    xs = [a.random() for _ in range(50000)]
+    assert xs == [b.next24() / 2**24 for _ in range(50000)]
+    assert 0.0 <= min(xs) and max(xs) < 1.0 and abs(sum(xs) / len(xs) - 0.5) < 0.01
+    assert XorShift32(1).random() != XorShift32(2).random()
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, "1", True, None])
+def test_xorshift32_rejects_bad_seeds(bad):
+    with pytest.raises(ValueError, match="seed"):
+        XorShift32(bad)
+
+
+def test_xorshift32_same_ints_under_micropython():
+    code = ("import sys; sys.path.insert(0, %r)\n"
+            "from minitaxis.prng import XorShift32\n"
+            "g = XorShift32(987654321)\n"
+            "print(' '.join('%%d' %% g.next24() for _ in range(500)))\n" % str(ROOT))
+    out = subprocess.run([_micropython(), "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    g = XorShift32(987654321)
+    assert out.stdout.strip() == " ".join("%d" % g.next24() for _ in range(500))

@@ -19,7 +19,10 @@ Case kinds: ``learner`` (readings and a recorded uniform stream through
 ``Learner.step``, bad readings included), ``motion`` (phases through
 ``Motion.command``), ``loop`` (``run_loop`` with ``LearnerController`` and
 in-memory ports: sensor, drive, clock, hazards), ``errors`` (bad parameters
-and arguments), ``clock`` (``ports.MonotonicClock``).
+and arguments), ``clock`` (``ports.MonotonicClock``), ``int`` (readings
+through ``IntLearner.step`` with ``XorShift32(seed).next24``, or a recorded
+stream of ints, then a ``to_dict``/``from_dict`` round trip) and
+``ticks`` (``ports.TicksClock`` on a fake wrapping ticks source).
 """
 
 import binascii
@@ -256,7 +259,69 @@ def run_clock(case, out):
     out("clock float=%s advanced=%s" % (isinstance(t0, float), t1 - t0 >= 0.015))
 
 
-RUNNERS = {"learner": run_learner, "motion": run_motion, "loop": run_loop_case,
+def int_line(k, learner):
+    return "int %d phase=%d state=%d action=%d reward=%d memory=%d steps=%d prev=%s q=%s" % (
+        k, learner.phase, learner.state, learner.action, learner.reward, learner.memory,
+        learner.steps, enc(learner.previous_reading), enc(learner.q))
+
+
+def run_int(case, out):
+    from minitaxis import IntLearner, Params
+    from minitaxis.prng import XorShift32
+
+    if "seed" in case:
+        source = XorShift32(case["seed"])
+        rng = source.next24
+    else:
+        rng = Replay(case["draws"])
+    learner = IntLearner(Params(**dec(case["params"])), rng=rng)
+    out("int params scale=%d constants=%s" % (learner.scale, enc(learner.to_dict()["constants"])))
+    for k, token in enumerate(case["readings"]):
+        before = enc(learner.to_dict())
+        try:
+            learner.step(dec(token))
+        except ValueError as e:
+            out(error_line("int %d" % k, e))
+            out("unchanged=%s" % (enc(learner.to_dict()) == before))
+            continue
+        out(int_line(k, learner))
+    state = learner.to_dict()
+    restored = IntLearner.from_dict(json.loads(json.dumps(state)), rng=rng)
+    out("int state " + enc(state))
+    out("int restored_equal=%s" % (enc(restored.to_dict()) == enc(state)))
+
+
+def run_ticks(case, out):
+    from minitaxis.ports import TicksClock
+
+    period = case.get("period", 1 << 30)
+    fake = FakeTicks(case["start"], period)
+    clock = TicksClock(fake.ticks_ms, fake.ticks_diff)
+    for step in case["steps"]:
+        fake.advance(step)
+        out("ticks raw=%d ms=%d" % (fake.ticks_ms(), clock.now_ms()))
+
+
+class FakeTicks:
+    """A ticks_ms source that wraps at ``period`` ms, with MicroPython's ticks_diff."""
+
+    def __init__(self, start, period):
+        self.t = start
+        self.period = period
+
+    def advance(self, ms):
+        self.t += ms
+
+    def ticks_ms(self):
+        return self.t % self.period
+
+    def ticks_diff(self, a, b):
+        half = self.period // 2
+        return ((a - b + half) % self.period) - half
+
+
+RUNNERS = {"learner": run_learner, "int": run_int, "ticks": run_ticks, "motion": run_motion,
+           "loop": run_loop_case,
            "errors": run_errors, "clock": run_clock}
 
 

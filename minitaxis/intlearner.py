@@ -1,0 +1,769 @@
+"""The thesis's learner in fixed point, for microcontrollers: small-int arithmetic only.
+
+:class:`IntLearner` makes the decisions of :class:`minitaxis.Learner` (same
+states, actions, rewards, update and draws; the variants too) with every
+int on the decision path below 2**30 in magnitude, so that on MicroPython,
+where only such "small ints" live outside the heap on 32-bit ports, a
+decision allocates nothing, and every port (single or double precision,
+32 or 64 bits) gives the same bits.
+
+Arithmetic, exactly
+-------------------
+
+*Wide values.* Q values, rewards, the memory and the penalty are integers
+``V`` in units of ``2**-scale`` (the real value is ``V / 2**scale``), with
+``|V| <= 2**51``, each held as two small ints ``hi = V >> 26`` (floor, signed)
+and ``lo = V & (2**26 - 1)``. Sums and differences carry between the two
+exactly; comparisons are lexicographic on ``(hi, lo)``.
+
+*Fractions.* ``learning_rate`` is ``L = round(learning_rate * 2**26)`` and
+``discount`` ``G = floor(discount * 2**26)`` (rounded down, so the integer
+rule contracts at least as fast as the real one). The product of a wide
+value and a fraction is ``mul(V, F) = floor(V * F / 2**26)``, computed
+exactly from 13-bit limbs of ``V`` and ``F``: every partial product and
+column sum stays below 2**30. Rounding down (towards minus infinity) keeps
+a value that is negative in exact arithmetic negative, as a double keeps a
+tiny negative Q value (down to 1e-308) where rounding to nearest would give
+0 and turn a strict comparison into a tie.
+
+*Scale.* The largest ``S <= 100`` with ``|P| + 1 <= 2**24 * (2**26 - G)``,
+``P = round(passive_penalty * 2**S)``: then every Q value, target and memory
+stays in ``[-2**50, 0]`` (the thesis rule's bound ``P / (1 - G)``, plus one
+unit of rounding per product) and every difference ``target - Q`` within
+``2**51``. Defaults: ``scale = 48`` (a unit is ``3.6e-15``; a double near 1
+has ``2.2e-16``).
+
+One decision, with ``x`` the reading and ``(s, a)`` the previous state and
+action:
+
+1. Validate ``x`` as :class:`Learner` does (NaN, infinities, ``None``,
+   bools, strings raise ``BadReading`` and change nothing). An int stays an
+   int and a float stays the same float object: the thesis rule only
+   compares readings (two variants below compute with them).
+2. Three draws ``n_explore, n_action, n_switch``: ints in ``[0, 2**24)``
+   from the integer random source.
+3. ``r = 1 if x > previous else 0`` (first step ``r = 0``).
+4. Reward: passive ``R = 0 if r else P``; active ``R = m >> 1``
+   (``floor(m / 2)``: a memory that was negative stays at least one unit
+   negative); then ``m = R``. First step: ``R = 0``, ``m`` untouched.
+5. ``Q[s][a] += mul(R + mul(max(Q[s'][0], Q[s'][1]), G) - Q[s][a], L)``.
+6. Explore if ``n_explore < ceil(epsilon * 2**24)``: then
+   ``a' = 1 if n_action < 2**23 else 0``; else the argmax, a tie to 0.
+7. ``a' == 1`` flips the phase; else it flips if
+   ``n_switch < ceil(p * 2**24)``, ``p`` the switch probability of the phase.
+
+With a float learner fed the uniforms ``u = n / 2**24`` of the same ints,
+steps 2, 3, 6 and 7 take exactly the same branches (``u < p`` holds exactly
+when ``n < ceil(p * 2**24)``); only the rounding of steps 4 and 5 differs,
+by a few units of ``2**-scale``, which changes a decision only where the
+float Q values of a state are that close (``tools/agreement.py``).
+
+Variants (:mod:`minitaxis.variants`), with the same meaning:
+
+* ``reward_rule="active-penalty"``: an active step with ``r = 0`` earns ``P``.
+* ``filter_window = w``: readings must be ints with ``|x| < 2**24``; ``r``
+  compares the mean of the last ``n = min(k + 1, w)`` readings, ``sum / n``,
+  with the previous mean exactly (quotient, then remainders cross-multiplied;
+  the sum stays below 2**30).
+* ``epsilon_schedule="decay"``: ``e`` is an int at scale 2**28,
+  ``e_0 = ceil(epsilon * 2**28)``, ``e_{k+1} = max(e_min, mul28(e_k, D))``
+  with ``D = round(epsilon_decay * 2**28)``,
+  ``e_min = ceil(min(epsilon_min, epsilon) * 2**28)`` and ``mul28(a, F) =
+  round(a * F / 2**28)``; explore when ``16 * n_explore < e_k``.
+* ``epsilon_schedule="stay-explore"`` (with ``filter_window = 1``):
+  readings must be ints with ``|x| < 2**24``; ``best = max(best, x)``; the
+  threshold is ``ceil(epsilon * 2**24)`` when
+  ``x >= best - floor(M * |best| / 2**28)``, ``M = round((1 -
+  stay_fraction) * 2**28)``, else ``ceil(epsilon_explore * 2**24)``.
+
+What overflows where: nothing on the decision path, given the parameters'
+ranges (checked by :class:`Params`) and the reading limits above; an int
+reading of any size is fine for the thesis rule (it is only compared). The
+parameters are converted once, in floating point: on a port with
+single-precision floats the float parameters are themselves float32, so
+the integer constants can differ from CPython's; :meth:`IntLearner.from_dict`
+of a state made on CPython gives the very same constants everywhere.
+"""
+
+from minitaxis.errors import BadParameter, BadReading
+from minitaxis.learner import as_reading
+from minitaxis.params import Params, as_integer, is_bool
+from minitaxis.variants import is_thesis_rule
+
+WIDE_BITS = 26  # a wide value is hi * 2**26 + lo
+LOW_MASK = (1 << WIDE_BITS) - 1
+FRACTION_BITS = 26  # learning_rate and discount
+ONE = 1 << FRACTION_BITS
+SCHEDULE_BITS = 28  # epsilon_decay, 1 - stay_fraction and the decayed epsilon
+SCHEDULE_ONE = 1 << SCHEDULE_BITS
+DRAW_BITS = 24
+DRAWS = 1 << DRAW_BITS  # the random source returns ints in [0, DRAWS)
+HALF_DRAW = DRAWS >> 1  # u_action < 0.5
+Q_LIMIT_BITS = 50  # |Q|, |R|, |m| <= 2**50
+MAX_SCALE = 100
+READING_LIMIT = 1 << 24  # variant readings: ints with |x| < READING_LIMIT
+_M13 = 0x1FFF
+_M14 = 0x3FFF
+_ROUND28 = 1 << 27
+_FORMAT = 1
+_KIND = "int"
+
+
+def mul_wide(out, k, hi, lo, f):
+    """``out[k], out[k+1] = mul(V, f)`` for ``V = hi * 2**26 + lo``, ``|V| < 2**51``,
+    ``0 <= f <= 2**26``: ``floor(V * f / 2**26)`` as ``(hi, lo)``, exactly.
+
+    ``V = v3*2**39 + v2*2**26 + v1*2**13 + v0`` (``v3`` signed, the others in
+    [0, 2**13)) and ``f = f2*2**26 + f1*2**13 + f0``; the columns of the
+    product are summed, the two lowest give the carry.
+    """
+    v0 = lo & _M13
+    v1 = lo >> 13
+    v2 = hi & _M13
+    v3 = hi >> 13
+    f0 = f & _M13
+    f1 = (f >> 13) & _M13
+    if f >> 26:  # f == 2**26: the value itself
+        out[k] = hi
+        out[k + 1] = lo
+        return
+    carry = ((v0 * f0) >> 13) + v1 * f0 + v0 * f1
+    x = (carry >> 13) + v2 * f0 + v1 * f1  # column 2: the result's lowest 13 bits and up
+    r0 = x & _M13
+    y = (x >> 13) + v3 * f0 + v2 * f1
+    r1 = y & _M13
+    z = (y >> 13) + v3 * f1
+    out[k] = z
+    out[k + 1] = (r1 << 13) | r0
+
+
+def mul28(a, f):
+    """``round(a * f / 2**28)``, half away from zero, ``|a| <= 2**28``, ``0 <= f <= 2**28``;
+    exact from 14-bit limbs (every intermediate below 2**30)."""
+    neg = a < 0
+    if neg:
+        a = -a
+    a1 = a >> 14
+    a0 = a & _M14
+    f1 = f >> 14
+    f0 = f & _M14
+    r = a1 * f1 + ((a1 * f0 + a0 * f1 + ((a0 * f0 + _ROUND28) >> 14)) >> 14)
+    return -r if neg else r
+
+
+def mul28_floor(a, f):
+    """``floor(a * f / 2**28)`` for ``0 <= a < 2**28``, ``0 <= f <= 2**28`` (exact)."""
+    a1 = a >> 14
+    a0 = a & _M14
+    f1 = f >> 14
+    f0 = f & _M14
+    return a1 * f1 + ((a1 * f0 + a0 * f1 + ((a0 * f0) >> 14)) >> 14)
+
+
+def fraction(x, bits=FRACTION_BITS):
+    """``x`` in [0, 1] as an int at scale ``2**bits``, rounded to nearest."""
+    return int(x * (1 << bits) + 0.5)
+
+
+def threshold(p, bits=DRAW_BITS):
+    """``ceil(p * 2**bits)``: ``u < p`` exactly when ``n < threshold(p)`` for ``u = n / 2**bits``."""
+    t = p * (1 << bits)
+    n = int(t)
+    return n + 1 if n < t else n
+
+
+def choose_scale(penalty, discount):
+    """``(scale, P)``: the largest ``S <= 100`` with ``|P| + 1 <= 2**24 * (2**26 - G)``."""
+    room = float(DRAWS) * (ONE - discount)
+    s = MAX_SCALE
+    while s > -1100:
+        p = float(int(-penalty * (2.0 ** s) + 0.5)) if -penalty * (2.0 ** s) < 2.0 ** 60 \
+            else 2.0 ** 60
+        if p + 1.0 <= room:
+            return s, -p
+        s -= 1
+    raise BadParameter("passive_penalty=%r is out of range for IntLearner" % (penalty,))
+
+
+def split(v):
+    """A wide value (an int, or a float holding one) as ``(hi, lo)``."""
+    hi = v // 67108864  # 2**26, floor
+    return int(hi), int(v - hi * 67108864)
+
+
+def join(hi, lo):
+    """``hi * 2**26 + lo`` (a big int on MicroPython: not for the decision path)."""
+    return hi * 67108864 + lo
+
+
+def _default_source():
+    from minitaxis.prng import XorShift32
+
+    return XorShift32(0).next24
+
+
+class FirstDrawCheck:
+    """The integer source until its first draw: an int in [0, 2**24), then it steps aside."""
+
+    __slots__ = ("_owner", "_source")
+
+    def __init__(self, owner, source):
+        self._owner = owner
+        self._source = source
+
+    def __call__(self):
+        n = self._source()
+        if not isinstance(n, int) or is_bool(n) or not 0 <= n < DRAWS:
+            raise BadParameter("rng %r returned %r: expected an int in [0, 2**24)"
+                               % (self._source, n))
+        self._owner._random = self._source
+        return n
+
+
+class IntVariants:
+    """The variants of one :class:`Params` in integer arithmetic (module docstring)."""
+
+    __slots__ = ("active_penalty", "window", "ints_only", "schedule", "_ring", "_held",
+                 "_next_slot", "_sum", "_epsilon", "_explore", "e_next", "_e_min", "_decay",
+                 "_margin", "best", "_stay_from", "explore_used", "_e0")
+
+    def __init__(self, params):
+        if params.filter_window > 1 and params.epsilon_schedule == "stay-explore":
+            raise BadParameter("filter_window=%r with epsilon_schedule='stay-explore' is not "
+                               "supported by IntLearner: expected filter_window=1 with "
+                               "stay-explore (or use Learner)" % (params.filter_window,))
+        self.active_penalty = params.reward_rule == "active-penalty"
+        self.window = params.filter_window
+        self.schedule = params.epsilon_schedule
+        self.ints_only = self.window > 1 or self.schedule == "stay-explore"
+        self._ring = [0] * self.window
+        self._epsilon = threshold(params.epsilon)
+        self._explore = threshold(params.epsilon_explore)
+        eps_min = params.epsilon_min if params.epsilon_min < params.epsilon else params.epsilon
+        self._e_min = threshold(eps_min, SCHEDULE_BITS)
+        self._decay = fraction(params.epsilon_decay, SCHEDULE_BITS)
+        self._margin = fraction(1.0 - params.stay_fraction, SCHEDULE_BITS)
+        self._e0 = threshold(params.epsilon, SCHEDULE_BITS)
+        self.reset()
+
+    def reset(self):
+        """Back to the start: an empty ring, ``e_0``, no best reading."""
+        for i in range(self.window):
+            self._ring[i] = 0
+        self._held = 0
+        self._next_slot = 0
+        self._sum = 0
+        self.e_next = self._e0
+        self.best = None
+        self._stay_from = 0
+        self.explore_used = self._e0 if self.schedule == "decay" else self._epsilon
+
+    def check(self, x):
+        """BadReading unless ``x`` is an int with ``|x| < 2**24`` (the variants that compute)."""
+        if type(x) is not int or x >= READING_LIMIT or x <= -READING_LIMIT:
+            raise BadReading("reading %r is invalid for IntLearner with filter_window=%d and "
+                             "epsilon_schedule=%r: expected an int, |x| < 2**24"
+                             % (x, self.window, self.schedule))
+
+    def improved(self, x):
+        """Window ``w > 1``: ``x`` enters the ring; 1 if the new mean beats the previous."""
+        w = self.window
+        n_prev = self._held
+        s_prev = self._sum
+        ring = self._ring
+        slot = self._next_slot
+        total = s_prev + x
+        if n_prev == w:
+            total -= ring[slot]
+            n = w
+        else:
+            n = n_prev + 1
+        ring[slot] = x
+        slot += 1
+        if slot == w:
+            slot = 0
+        self._next_slot = slot
+        self._held = n
+        self._sum = total
+        if n_prev == 0:
+            return 0
+        q = total // n  # mean = q + rem / n, 0 <= rem < n
+        q_prev = s_prev // n_prev
+        if q != q_prev:
+            return 1 if q > q_prev else 0
+        return 1 if (total - q * n) * n_prev > (s_prev - q_prev * n_prev) * n else 0
+
+    def explores(self, n, x):
+        """Step 6's test for this decision's ``n_explore`` (and the schedule's update)."""
+        schedule = self.schedule
+        if schedule == "static":
+            t = self._epsilon
+            self.explore_used = t
+            return n < t
+        if schedule == "decay":
+            e = self.e_next
+            nxt = mul28(e, self._decay)
+            self.e_next = nxt if nxt > self._e_min else self._e_min
+            self.explore_used = e
+            return (n << 4) < e
+        best = self.best
+        if best is None or x > best:
+            self.best = x
+            self._stay_from = x - mul28_floor(x if x >= 0 else -x, self._margin)
+        t = self._epsilon if x >= self._stay_from else self._explore
+        self.explore_used = t
+        return n < t
+
+    def filter_readings(self):
+        w = self.window
+        if w == 1:
+            return []
+        n = self._held
+        i = (self._next_slot - n) % w
+        return [self._ring[(i + j) % w] for j in range(n)]
+
+    def restore(self, window, e_next, explore_used, best):
+        for j in range(len(window)):
+            self._ring[j] = window[j]
+        self._held = len(window)
+        self._next_slot = len(window) % self.window
+        self._sum = sum(window)
+        self.e_next = e_next
+        self.explore_used = explore_used
+        self.best = best
+        if best is not None:
+            self._stay_from = best - mul28_floor(best if best >= 0 else -best, self._margin)
+
+
+
+
+def _int_reading(x):
+    """A reading that is neither an int nor a float: an integer stays an integer
+    (numpy ``int64``), anything else goes through :func:`as_reading`."""
+    n = as_integer(x)
+    return n if n is not None else as_reading(x)
+
+
+_WIDE_ONE = 1 << WIDE_BITS
+_INF = float("inf")
+
+
+class IntLearner:
+    """The thesis's learner in fixed point (see the module docstring for the arithmetic).
+
+    ``IntLearner(params=None, rng=None)``: ``params`` a :class:`Params`
+    (converted once); ``rng`` a zero-argument callable returning ints in
+    ``[0, 2**24)`` (default ``minitaxis.prng.XorShift32(0).next24``, the same
+    stream on every interpreter). ``step(reading) -> phase`` as
+    :meth:`Learner.step`. ``q``, ``reward`` and ``memory`` are ints in units
+    of ``2**-scale`` (:meth:`real` converts).
+    """
+
+    __slots__ = (
+        "_params", "_random", "scale", "_q", "_scratch", "_learning_rate", "_discount",
+        "_penalty_hi", "_penalty_lo", "_epsilon", "_p_active_to_passive",
+        "_p_passive_to_active", "_phase", "_state", "_action", "_reward_hi", "_reward_lo",
+        "_memory_hi", "_memory_lo", "_previous", "_steps",
+        "_variants",  # an IntVariants, or None: the thesis rule alone
+    )
+
+    def __init__(self, params=None, rng=None):
+        if params is None:
+            params = Params()
+        elif not isinstance(params, Params):
+            raise BadParameter("params=%r is invalid: expected a minitaxis.Params" % (params,))
+        if rng is None:
+            rng = _default_source()
+        elif not callable(rng):
+            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
+        self._params = params
+        self._random = FirstDrawCheck(self, rng)
+        self._learning_rate = fraction(params.learning_rate)
+        self._discount = int(params.discount * ONE)  # rounded down: see the docstring
+        self.scale, penalty = choose_scale(params.passive_penalty, self._discount)
+        self._penalty_hi, self._penalty_lo = split(penalty)
+        self._epsilon = threshold(params.epsilon)
+        self._p_active_to_passive = threshold(params.p_active_to_passive)
+        self._p_passive_to_active = threshold(params.p_passive_to_active)
+        self._q = [0] * 16  # Q[s][a] is (q[4s + 2a], q[4s + 2a + 1]) = (hi, lo)
+        self._scratch = [0, 0]
+        self._variants = None if is_thesis_rule(params) else IntVariants(params)
+        self.reset()
+
+    def reset(self):
+        """Back to the start: Q all zero, memory zero, the initial phase."""
+        q = self._q
+        for i in range(16):
+            q[i] = 0
+        self._phase = self._params.initial_phase
+        self._state = 0
+        self._action = 0
+        self._reward_hi = self._reward_lo = 0
+        self._memory_hi = self._memory_lo = 0
+        self._previous = None
+        self._steps = 0
+        if self._variants is not None:
+            self._variants.reset()
+
+    def step(self, reading):
+        """Consume one reading; return the phase for the next interval."""
+        x = reading  # 1. validate; comparisons only, so a float is never copied
+        t = type(x)
+        if t is float:
+            if x != x or x == _INF or x == -_INF:
+                as_reading(x)  # raises BadReading
+        elif t is not int:
+            x = _int_reading(x)
+        variants = self._variants
+        if variants is not None and variants.ints_only:
+            variants.check(x)
+        rng = self._random  # 2. exactly three draws, in order
+        n_explore = rng()
+        n_action = rng()
+        n_switch = rng()
+        f = self._phase
+        prev = self._previous
+        rh = rl = 0  # the reward, (hi, lo)
+        if prev is None:  # first step: r = 0, R = 0, m untouched, no update
+            r = 0
+            if variants is not None and variants.window > 1:
+                variants.improved(x)
+        else:
+            if variants is not None and variants.window > 1:  # 3.
+                r = variants.improved(x)
+            else:
+                r = 1 if x > prev else 0
+            if f == 0 and r == 0:  # 4. passive, no gain
+                rh = self._penalty_hi
+                rl = self._penalty_lo
+            elif f == 1:
+                if r == 0 and variants is not None and variants.active_penalty:
+                    rh = self._penalty_hi
+                    rl = self._penalty_lo
+                else:  # the memory halves, rounded down
+                    mh = self._memory_hi
+                    ml = self._memory_lo
+                    rh = mh >> 1
+                    rl = (ml >> 1) | ((mh & 1) << 25)
+            self._memory_hi = rh
+            self._memory_lo = rl
+            self._update(self._state * 2 + self._action, f + f + r, rh, rl)  # 5.
+        s2 = f + f + r
+        if variants is None:  # 6.
+            explore = n_explore < self._epsilon
+        else:
+            explore = variants.explores(n_explore, x)
+        if explore:
+            a = 1 if n_action < HALF_DRAW else 0
+        else:
+            q = self._q
+            k = s2 * 4  # Q[s'][0] is q[k], q[k+1]; Q[s'][1] is q[k+2], q[k+3]
+            a = 1 if q[k + 2] > q[k] or (q[k + 2] == q[k] and q[k + 3] > q[k + 1]) else 0
+        if a == 1:  # 7.
+            f = 1 - f
+        elif n_switch < (self._p_active_to_passive if f == 1 else self._p_passive_to_active):
+            f = 1 - f
+        self._previous = x
+        self._state = s2
+        self._action = a
+        self._reward_hi = rh
+        self._reward_lo = rl
+        self._phase = f
+        self._steps += 1
+        return f
+
+    def _update(self, i, s2, rh, rl):
+        """Step 5: ``Q[i] += mul(R + mul(max(Q[s2]), G) - Q[i], L)``, ``i = 2s + a``."""
+        q = self._q
+        k = s2 * 4
+        bh = q[k]
+        bl = q[k + 1]
+        ch = q[k + 2]
+        cl = q[k + 3]
+        if ch > bh or (ch == bh and cl > bl):
+            bh = ch
+            bl = cl
+        w = self._scratch
+        mul_wide(w, 0, bh, bl, self._discount)
+        th = rh + w[0]  # the target R + G * best
+        tl = rl + w[1]
+        if tl > LOW_MASK:
+            tl -= _WIDE_ONE
+            th += 1
+        k = i + i
+        dh = th - q[k]  # target - Q[i]
+        dl = tl - q[k + 1]
+        if dl < 0:
+            dl += _WIDE_ONE
+            dh -= 1
+        mul_wide(w, 0, dh, dl, self._learning_rate)
+        nh = q[k] + w[0]
+        nl = q[k + 1] + w[1]
+        if nl > LOW_MASK:
+            nl -= _WIDE_ONE
+            nh += 1
+        q[k] = nh
+        q[k + 1] = nl
+
+    @property
+    def params(self):
+        """The :class:`Params` this learner was built from."""
+        return self._params
+
+    @property
+    def phase(self):
+        """Phase for the coming interval: 0 passive (reorient), 1 active (run)."""
+        return self._phase
+
+    @property
+    def state(self):
+        """State ``s = 2*f + r`` of the reading just consumed (0..3)."""
+        return self._state
+
+    @property
+    def action(self):
+        """Action chosen at the last decision: 0 Markov switch, 1 forced switch."""
+        return self._action
+
+    @property
+    def reward(self):
+        """Reward ``R`` of the last decision, an int in units of ``2**-scale``."""
+        return join(self._reward_hi, self._reward_lo)
+
+    @property
+    def memory(self):
+        """Reward memory ``m``, an int in units of ``2**-scale``."""
+        return join(self._memory_hi, self._memory_lo)
+
+    @property
+    def penalty(self):
+        """``passive_penalty`` as used: an int in units of ``2**-scale``."""
+        return join(self._penalty_hi, self._penalty_lo)
+
+    @property
+    def steps(self):
+        """Number of decisions taken."""
+        return self._steps
+
+    @property
+    def previous_reading(self):
+        """The last reading (as given), or ``None`` before the first step."""
+        return self._previous
+
+    @property
+    def epsilon_used(self):
+        """The epsilon of the last decision, as a float (its integer threshold / 2**24)."""
+        v = self._variants
+        if v is None:
+            return self._epsilon / DRAWS
+        if v.schedule == "decay":
+            return v.explore_used / SCHEDULE_ONE
+        return v.explore_used / DRAWS
+
+    @property
+    def q(self):
+        """A copy of the Q-table: 4 rows of 2 ints, in units of ``2**-scale``."""
+        q = self._q
+        return [[join(q[4 * s], q[4 * s + 1]), join(q[4 * s + 2], q[4 * s + 3])]
+                for s in range(4)]
+
+    def real(self, value):
+        """An int of :attr:`q`, :attr:`reward` or :attr:`memory` as the real number it stands for."""
+        return value / (2.0 ** self.scale)
+
+    def to_dict(self):
+        """The learner's full state as a JSON-compatible dict (not the rng)."""
+        v = self._variants
+        return {
+            "format": _FORMAT,
+            "kind": _KIND,
+            "params": self._params.to_dict(),
+            "constants": self._constants(),
+            "q": self.q,
+            "phase": self._phase,
+            "state": self._state,
+            "action": self._action,
+            "reward": self.reward,
+            "memory": self.memory,
+            "previous_reading": self._previous,
+            "steps": self._steps,
+            "filter_readings": [] if v is None else v.filter_readings(),
+            "epsilon_next": None if v is None or v.schedule != "decay" else v.e_next,
+            "epsilon_used": self._epsilon if v is None else v.explore_used,
+            "best_reading": None if v is None else v.best,
+        }
+
+    def _constants(self):
+        return {"scale": self.scale, "penalty": self.penalty,
+                "learning_rate": self._learning_rate, "discount": self._discount,
+                "epsilon": self._epsilon, "p_active_to_passive": self._p_active_to_passive,
+                "p_passive_to_active": self._p_passive_to_active}
+
+    @classmethod
+    def from_dict(cls, d, rng=None):
+        """An IntLearner restored from :meth:`to_dict`, every field checked
+        (``BadParameter`` naming it, in one line); it continues exactly as the
+        original would, given the same continuation of the random stream. The
+        integer constants are taken from ``d``, so a state made on CPython
+        gives the very same learner on any port."""
+        params, constants = _checked_header(d)
+        learner = cls(params, rng)
+        _apply_constants(learner, constants)
+        _restore_core(learner, d)
+        if learner._variants is not None:
+            _restore_variants(learner, d)
+        elif d.get("filter_readings", []) != [] or d.get("best_reading") is not None \
+                or d.get("epsilon_next") is not None:
+            raise BadParameter("int learner state: variant fields are set but params select "
+                               "the thesis rule: expected [], null, null")
+        elif d.get("epsilon_used", learner._epsilon) != learner._epsilon:
+            raise _bad("epsilon_used", d.get("epsilon_used"), "%d" % learner._epsilon)
+        return learner
+
+    def __repr__(self):
+        return "IntLearner(steps=%d, phase=%d, state=%d, scale=%d)" % (
+            self._steps, self._phase, self._state, self.scale)
+
+
+# -- from_dict: every field checked -------------------------------------------------------
+
+_KEYS = ("format", "kind", "params", "constants", "q", "phase", "state", "action", "reward",
+         "memory", "previous_reading", "steps", "filter_readings", "epsilon_next",
+         "epsilon_used", "best_reading")
+
+
+def _bad(field, value, expected):
+    return BadParameter("int learner state: %s=%r is invalid: expected %s"
+                        % (field, value, expected))
+
+
+def _int_field(field, value, low, high):
+    n = value if type(value) is int else None
+    if n is None or n < low or n > high:
+        raise _bad(field, value, "an int in [%d, %d]" % (low, high))
+    return n
+
+
+def _checked_header(d):
+    if not isinstance(d, dict):
+        raise BadParameter("int learner state %r is invalid: expected a dict from "
+                           "IntLearner.to_dict()" % (type(d).__name__,))
+    for key in d:
+        if key not in _KEYS:
+            raise BadParameter("int learner state: unknown field %r: expected only %s"
+                               % (key, ", ".join(_KEYS)))
+    for key in _KEYS[:12]:
+        if key not in d:
+            raise BadParameter("int learner state is incomplete: %s is missing" % (key,))
+    if is_bool(d["format"]) or d["format"] != _FORMAT:
+        raise BadParameter("int learner format %r is not supported: expected %r"
+                           % (d["format"], _FORMAT))
+    if d["kind"] != _KIND:
+        raise _bad("kind", d["kind"], repr(_KIND))
+    if not isinstance(d["params"], dict):
+        raise _bad("params", d["params"], "a dict of learner parameters")
+    if not isinstance(d["constants"], dict):
+        raise _bad("constants", d["constants"], "a dict of the integer constants")
+    return Params.from_dict(d["params"]), d["constants"]
+
+
+def _apply_constants(learner, given):
+    """The integer constants from ``given``: each within one unit of this port's own
+    conversion of the params (they may differ by that on a float32 port)."""
+    own = learner._constants()
+    for key in given:
+        if key not in own:
+            raise BadParameter("int learner state: unknown constant %r: expected %s"
+                               % (key, ", ".join(sorted(own))))
+    for key in own:
+        if key not in given:
+            raise BadParameter("int learner state is incomplete: constants.%s is missing" % key)
+    scale = _int_field("constants.scale", given["scale"], own["scale"] - 1, own["scale"] + 1)
+    for key, low, high in (("learning_rate", 1, ONE), ("discount", 0, ONE - 1),
+                           ("epsilon", 0, DRAWS), ("p_active_to_passive", 0, DRAWS),
+                           ("p_passive_to_active", 0, DRAWS)):
+        mine = own[key]
+        _int_field("constants." + key, given[key], max(low, mine - 1), min(high, mine + 1))
+    pen = int(-learner._params.passive_penalty * (2.0 ** scale) + 0.5)
+    penalty = _int_field("constants.penalty", given["penalty"], -pen - 1, min(0, -pen + 1))
+    if 1 - penalty > DRAWS * (ONE - given["discount"]):
+        raise _bad("constants.penalty", penalty, "|penalty| + 1 <= 2**24 * (2**26 - discount)")
+    learner.scale = scale
+    learner._penalty_hi, learner._penalty_lo = split(penalty)
+    learner._learning_rate = given["learning_rate"]
+    learner._discount = given["discount"]
+    learner._epsilon = given["epsilon"]
+    learner._p_active_to_passive = given["p_active_to_passive"]
+    learner._p_passive_to_active = given["p_passive_to_active"]
+
+
+def _restore_core(learner, d):
+    rows = d["q"]
+    if not isinstance(rows, list) or len(rows) != 4:
+        raise _bad("q", rows, "4 rows of 2 ints")
+    limit = 1 << Q_LIMIT_BITS
+    for k in range(4):
+        row = rows[k]
+        if not isinstance(row, list) or len(row) != 2:
+            raise _bad("q[%d]" % k, row, "a list of 2 ints")
+        for a in range(2):
+            v = _int_field("q[%d][%d]" % (k, a), row[a], -limit, 0)
+            learner._q[4 * k + 2 * a], learner._q[4 * k + 2 * a + 1] = split(v)
+    for key, allowed in (("phase", (0, 1)), ("state", (0, 1, 2, 3)), ("action", (0, 1))):
+        if type(d[key]) is not int or d[key] not in allowed:
+            raise _bad(key, d[key], "one of %s" % ", ".join("%d" % a for a in allowed))
+    learner._phase, learner._state, learner._action = d["phase"], d["state"], d["action"]
+    pen = learner.penalty
+    learner._reward_hi, learner._reward_lo = split(_int_field("reward", d["reward"], pen, 0))
+    learner._memory_hi, learner._memory_lo = split(_int_field("memory", d["memory"], pen, 0))
+    steps = d["steps"]
+    if type(steps) is not int or steps < 0:
+        raise _bad("steps", steps, "an int >= 0")
+    prev = d["previous_reading"]
+    if prev is not None:
+        if type(prev) is not int:
+            if type(prev) is not float or prev != prev or prev in (_INF, -_INF):
+                raise _bad("previous_reading", prev, "null, an int or a finite float")
+        v = learner._variants
+        if v is not None and v.ints_only:
+            v.check(prev)
+    if (prev is None) != (steps == 0):
+        raise _bad("previous_reading", prev, "null exactly when steps == 0 (steps=%d)" % steps)
+    learner._previous = prev
+    learner._steps = steps
+
+
+def _restore_variants(learner, d):
+    v = learner._variants
+    steps = learner._steps
+    window = d.get("filter_readings", [])
+    want = 0 if v.window == 1 else min(steps, v.window)
+    if not isinstance(window, list) or len(window) != want:
+        raise _bad("filter_readings", window, "a list of %d ints (filter_window=%d, steps=%d)"
+                   % (want, v.window, steps))
+    for i in range(len(window)):
+        _int_field("filter_readings[%d]" % i, window[i], 1 - READING_LIMIT, READING_LIMIT - 1)
+    if want and window[-1] != learner._previous:
+        raise _bad("filter_readings", window, "the last one equal to previous_reading")
+    e_next = d.get("epsilon_next")
+    used = d.get("epsilon_used")
+    if v.schedule == "decay":
+        e_next = _int_field("epsilon_next", e_next, v._e_min, v._e0)
+        used = _int_field("epsilon_used", used, v._e_min, v._e0)
+    else:
+        if e_next is not None:
+            raise _bad("epsilon_next", e_next, "null (no decay)")
+        allowed = (v._epsilon, v._explore) if v.schedule == "stay-explore" else (v._epsilon,)
+        if used is None:
+            used = v._epsilon
+        if type(used) is not int or used not in allowed:
+            raise _bad("epsilon_used", used, "one of %s" % ", ".join("%d" % a for a in allowed))
+    best = d.get("best_reading")
+    if v.schedule == "stay-explore" and steps > 0:
+        best = _int_field("best_reading", best, 1 - READING_LIMIT, READING_LIMIT - 1)
+        if best < learner._previous:
+            raise _bad("best_reading", best, "an int >= previous_reading (%r)"
+                       % (learner._previous,))
+    elif best is not None:
+        raise _bad("best_reading", best, "null (only stay-explore, after a step, keeps one)")
+    v.restore(window, e_next if e_next is not None else v._e0, used, best)

@@ -1,0 +1,339 @@
+"""IntLearner: the thesis rule in small-int fixed point (minitaxis/intlearner.py).
+
+Checked here under CPython: the integer helpers against exact big-int
+arithmetic, every intermediate below 2**30, the rule's invariants, the same
+errors as Learner, the variants, a full to_dict/from_dict round trip with
+every field validated, a static check of the decision path (no float
+literal, no true division) and the agreement with the float Learner on a
+small sample (tools/agreement.py gives the full figure). The MicroPython
+side is in tests/test_micropython_int.py.
+"""
+
+import ast
+import importlib.util
+import inspect
+import json
+import random
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from minitaxis import BadParameter, BadReading, IntLearner, Learner, Params
+from minitaxis import intlearner as il
+from minitaxis.prng import XorShift32
+
+from test_alloc import assert_allocation_free, container_builds, learner_run
+
+ROOT = Path(__file__).resolve().parent.parent
+SMALL = 1 << 30  # a MicroPython small int on a 32-bit port is below this in magnitude
+
+
+def _load_tool(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / (name + ".py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+# -- the integer helpers, exactly ----------------------------------------------------------
+
+class Watch(int):
+    """An int that records the magnitude of every int it takes part in (every intermediate)."""
+
+    biggest = 0
+
+    def __new__(cls, v):
+        Watch.biggest = max(Watch.biggest, abs(int(v)))
+        return int.__new__(cls, v)
+
+
+def _watched(op):
+    def method(self, *args):
+        return Watch(getattr(int, op)(self, *[int(a) for a in args]))
+    return method
+
+
+for _op in ("__add__", "__radd__", "__sub__", "__rsub__", "__mul__", "__rmul__", "__rshift__",
+            "__lshift__", "__and__", "__rand__", "__or__", "__ror__", "__neg__",
+            "__floordiv__", "__xor__"):
+    setattr(Watch, _op, _watched(_op))
+
+wide = st.integers(-(1 << 51) + 1, (1 << 51) - 1)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(v=st.one_of(wide, st.sampled_from([0, -1, 1, (1 << 51) - 1, -(1 << 51) + 1, -(1 << 26)])),
+       f=st.one_of(st.integers(0, il.ONE), st.sampled_from([0, 1, il.ONE, il.ONE - 1])))
+def test_mul_wide_is_exact_floor_and_stays_small(v, f):
+    hi, lo = il.split(v)
+    assert 0 <= lo < (1 << 26) and il.join(hi, lo) == v
+    out = [0, 0]
+    Watch.biggest = 0
+    il.mul_wide(out, 0, Watch(hi), Watch(lo), Watch(f))
+    assert il.join(int(out[0]), int(out[1])) == (v * f) >> 26
+    assert 0 <= out[1] < (1 << 26)
+    assert Watch.biggest < SMALL, Watch.biggest
+
+
+@settings(max_examples=2000, deadline=None)
+@given(a=st.integers(-il.SCHEDULE_ONE, il.SCHEDULE_ONE), f=st.integers(0, il.SCHEDULE_ONE))
+def test_mul28_rounds_half_away_from_zero_and_stays_small(a, f):
+    Watch.biggest = 0
+    got = il.mul28(Watch(a), Watch(f))
+    q, rem = divmod(abs(a) * f, il.SCHEDULE_ONE)
+    q += rem >= il.SCHEDULE_ONE // 2
+    assert got == (q if a >= 0 else -q)
+    assert Watch.biggest < SMALL
+    if a >= 0:
+        assert il.mul28_floor(Watch(a), Watch(f)) == (a * f) >> 28
+
+
+@pytest.mark.parametrize("p", [0.0, 0.1, 0.5, 0.9, 1.0, 5e-324, 0.02, 1 - 2**-53])
+def test_thresholds_make_the_float_and_int_tests_agree(p):
+    t = il.threshold(p)
+    for n in (0, 1, t - 1, t, t + 1, il.DRAWS - 1):
+        if 0 <= n < il.DRAWS:
+            assert (n / il.DRAWS < p) == (n < t), (p, n, t)
+
+
+def test_scale_of_the_defaults_and_its_bound():
+    lrn = IntLearner()
+    assert lrn.scale == 48 and lrn.penalty == -2 * 2**48
+    g = lrn._discount
+    assert abs(lrn.penalty) + 1 <= 2**24 * (il.ONE - g)
+    for pen, gamma in ((-1e294, 0.0), (-1e-300, 0.5), (0.0, 0.999999), (-10.0, 0.999999)):
+        s = IntLearner(Params(passive_penalty=pen, discount=gamma))
+        assert abs(s.penalty) + 1 <= 2**24 * (il.ONE - s._discount), (pen, gamma)
+
+
+# -- the rule --------------------------------------------------------------------------
+
+finite_params = st.fixed_dictionaries({
+    "learning_rate": st.floats(0.0, 1.0, exclude_min=True),
+    "discount": st.floats(0.0, 0.9999),
+    "epsilon": st.floats(0.0, 1.0),
+    "p_active_to_passive": st.floats(0.0, 1.0),
+    "p_passive_to_active": st.floats(0.0, 1.0),
+    "passive_penalty": st.floats(-1e6, 0.0),
+    "initial_phase": st.integers(0, 1),
+    "reward_rule": st.sampled_from(["thesis", "active-penalty"]),
+    "filter_window": st.sampled_from([1, 1, 2, 5, 64]),
+    "epsilon_schedule": st.sampled_from(["static", "decay", "stay-explore"]),
+    "epsilon_decay": st.floats(0.5, 1.0),
+}).filter(lambda p: not (p["filter_window"] > 1 and p["epsilon_schedule"] == "stay-explore"))
+
+
+@settings(max_examples=150, deadline=None)
+@given(p=finite_params, readings=st.lists(st.integers(-2**23, 2**23), min_size=1, max_size=80),
+       seed=st.integers(0, 2**40))
+def test_invariants_and_small_ints(p, readings, seed):
+    params = Params(**p)
+    lrn = IntLearner(params, rng=XorShift32(seed).next24)
+    for x in readings:
+        f = lrn.step(x)
+        assert f == lrn.phase and lrn.state in (0, 1, 2, 3) and lrn.action in (0, 1)
+        assert lrn.penalty <= lrn.reward <= 0 and lrn.penalty <= lrn.memory <= 0
+        for row in lrn.q:
+            for v in row:
+                assert -(1 << 50) <= v <= 0
+        assert all(abs(v) < SMALL for v in lrn._q)  # every limb a small int
+    assert lrn.steps == len(readings)
+
+
+def test_a_rejected_reading_changes_nothing_and_raises_what_learner_raises():
+    for bad in (float("nan"), float("inf"), -float("inf"), None, "12", True, np.bool_(True),
+                [1.0]):
+        a, b = IntLearner(), Learner()
+        a.step(5)
+        before = a.to_dict()
+        with pytest.raises(BadReading) as ei:
+            a.step(bad)
+        with pytest.raises(BadReading) as ef:
+            b.step(bad)
+        assert str(ei.value) == str(ef.value)
+        assert a.to_dict() == before
+
+
+def test_readings_int_float_and_numpy_all_compare():
+    a = IntLearner(rng=XorShift32(1).next24)
+    b = IntLearner(rng=XorShift32(1).next24)
+    for k, x in enumerate([3, 4.5, np.int64(7), np.float32(2.5), 10**40, -3]):
+        a.step(x)
+        b.step(float(x) if k != 4 else x)
+        assert (a.state, a.phase) == (b.state, b.phase)
+    assert type(a.previous_reading) is int
+
+
+def test_variant_readings_must_be_small_ints():
+    for params in (Params(filter_window=3), Params(epsilon_schedule="stay-explore")):
+        lrn = IntLearner(params)
+        lrn.step(5)
+        for bad in (2.5, 2**24, -2**24):
+            before = lrn.to_dict()
+            with pytest.raises(BadReading, match="expected an int, |x| < 2"):
+                lrn.step(bad)
+            assert lrn.to_dict() == before
+        lrn.step(2**24 - 1)
+
+
+def test_window_with_stay_explore_is_refused():
+    with pytest.raises(BadParameter, match="stay-explore"):
+        IntLearner(Params(filter_window=2, epsilon_schedule="stay-explore"))
+
+
+def test_window_compares_exact_means():
+    never = dict(epsilon=0.0, p_active_to_passive=0.0, p_passive_to_active=0.0)
+    lrn = IntLearner(Params(filter_window=3, **never))
+    flt = Learner(Params(filter_window=3, **never), rng=XorShift32(0).random)
+    for x in [1, 2, 2, 3, 3, 3, 1, 9, 0, 0, 5, -7, 4]:
+        lrn.step(x)
+        flt.step(x)
+        assert lrn.state == flt.state, x
+
+
+@pytest.mark.parametrize("source, shown", [(lambda: 2**24, "16777216"), (lambda: -1, "-1"),
+                                           (lambda: 0.5, "0.5"), (lambda: True, "True")])
+def test_the_integer_source_is_checked_at_its_first_draw(source, shown):
+    lrn = IntLearner(rng=source)
+    with pytest.raises(BadParameter, match="returned " + shown):
+        lrn.step(1)
+    assert lrn.steps == 0
+
+
+def test_after_the_first_draw_the_integer_source_is_called_directly():
+    src = XorShift32(9).next24
+    lrn = IntLearner(rng=src)
+    lrn.step(1)
+    assert lrn._random is src
+
+
+# -- state ---------------------------------------------------------------------------------
+
+def _run(params, n=300, seed=4):
+    g = XorShift32(seed)
+    lrn = IntLearner(params, rng=g.next24)
+    rnd = random.Random(seed)
+    for _ in range(n):
+        lrn.step(rnd.randrange(1000))
+    return lrn, g
+
+
+@pytest.mark.parametrize("params", [Params(), Params(filter_window=5, epsilon_schedule="decay"),
+                                    Params(epsilon_schedule="stay-explore",
+                                           reward_rule="active-penalty")])
+def test_round_trip_continues_bit_for_bit(params):
+    lrn, g = _run(params)
+    d = json.loads(json.dumps(lrn.to_dict()))
+    copy_source = XorShift32(0)
+    copy_source._hi, copy_source._lo = g._hi, g._lo
+    restored = IntLearner.from_dict(d, rng=copy_source.next24)
+    assert restored.to_dict() == d
+    rnd = random.Random(11)
+    for _ in range(300):
+        x = rnd.randrange(1000)
+        assert lrn.step(x) == restored.step(x)
+    assert lrn.to_dict() == restored.to_dict()
+
+
+@pytest.mark.parametrize("field, value", [
+    ("q", [[0, 0]] * 3), ("q", [{"a": 0, "b": 0}] + [[0, 0]] * 3), ("q", [[1, 0]] + [[0, 0]] * 3),
+    ("q", [[0.5, 0]] + [[0, 0]] * 3), ("q", [[True, 0]] + [[0, 0]] * 3), ("phase", 2),
+    ("state", True), ("reward", 1), ("memory", -2**60), ("steps", -1), ("steps", 0),
+    ("previous_reading", float("nan")), ("previous_reading", "3"), ("kind", "float"),
+    ("format", 2), ("constants", 5), ("epsilon_used", 7), ("filter_readings", [1]),
+    ("best_reading", 3), ("epsilon_next", 5), ("extra", 1), ("params", {"epsilon": 7}),
+])
+def test_from_dict_rejects_each_bad_field(field, value):
+    d = _run(Params())[0].to_dict()
+    d[field] = value
+    with pytest.raises(BadParameter) as e:
+        IntLearner.from_dict(d)
+    assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("key, delta", [("scale", 2), ("learning_rate", 2), ("penalty", 5),
+                                        ("epsilon", -2)])
+def test_from_dict_constants_must_match_the_params(key, delta):
+    d = _run(Params())[0].to_dict()
+    d["constants"][key] += delta
+    with pytest.raises(BadParameter, match="constants." + key):
+        IntLearner.from_dict(d)
+
+
+# -- the decision path: small ints only ------------------------------------------------------
+
+DECISION_PATH = (il.IntLearner.step, il.IntLearner._update, il.mul_wide, il.mul28,
+                 il.mul28_floor, il.IntVariants.check, il.IntVariants.improved,
+                 il.IntVariants.explores, il.FirstDrawCheck.__call__, XorShift32.next24)
+
+
+def float_work(func):
+    """Float literals and true divisions in ``func`` outside ``raise`` statements."""
+    source = textwrap.dedent(inspect.getsource(func))
+    hits = []
+
+    def visit(node, in_raise):
+        in_raise = in_raise or isinstance(node, ast.Raise)
+        if not in_raise:
+            if isinstance(node, ast.Constant) and isinstance(node.value, float):
+                hits.append("%s: float literal %r" % (func.__qualname__, node.value))
+            if isinstance(node, (ast.BinOp, ast.AugAssign)) and isinstance(node.op, ast.Div):
+                hits.append("%s line %d: true division" % (func.__qualname__, node.lineno))
+        for child in ast.iter_child_nodes(node):
+            visit(child, in_raise)
+
+    visit(ast.parse(source), False)
+    return hits
+
+
+def test_decision_path_has_no_float_literal_or_true_division():
+    assert [h for f in DECISION_PATH for h in float_work(f)] == []
+    assert [h for f in DECISION_PATH for h in container_builds(f)] == []
+
+
+def test_the_static_check_can_fail():
+    def step(self, x):
+        if x != x:
+            raise ValueError("bad %r" % (x / 2.0,))  # error path: allowed
+        return self.q / 2 + 0.5
+
+    assert len(float_work(step)) == 2
+
+
+def test_int_learner_allocates_nothing_under_cpython():
+    lrn = IntLearner(Params(epsilon=0.2), rng=XorShift32(3).next24)
+    readings = tuple(int(50 + 30 * random.Random(k).random()) for k in range(1000))
+    assert_allocation_free(learner_run(lrn, readings), few=5000, many=20000)
+
+
+# -- agreement with the float learner (tools/agreement.py for the full figure) ----------------
+
+def test_agreement_with_the_float_learner_on_a_sample():
+    tool = _load_tool("agreement")
+    runs = 40
+    differing = [seed for seed in range(1, runs + 1)
+                 if tool.compare_run(seed, 2000)[0] is not None]
+    assert len(differing) <= 1, differing  # the full figure: >= 99 % of 1,000 x 10,000
+
+
+def test_the_agreement_check_sees_a_difference():
+    tool = _load_tool("agreement")
+    params = Params(epsilon=0.3)
+    flt = Learner(params, rng=XorShift32(5).random)
+    fix = IntLearner(params.replace(epsilon=0.31), rng=XorShift32(5).next24)
+    readings = tool.random_readings(random.Random(5), 3000)
+    phases_f = [flt.step(x) for x in readings]
+    phases_i = [fix.step(x) for x in readings]
+    assert phases_f != phases_i
+
+
+def test_identical_draws_give_identical_phases_when_q_is_irrelevant():
+    # epsilon 1: every action is random, so Q never matters; all phases must agree exactly
+    params = Params(epsilon=1.0, p_active_to_passive=0.3, p_passive_to_active=0.6)
+    flt = Learner(params, rng=XorShift32(8).random)
+    fix = IntLearner(params, rng=XorShift32(8).next24)
+    for k in range(5000):
+        assert flt.step(k % 17) == fix.step(k % 17)
