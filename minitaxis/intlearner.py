@@ -19,12 +19,16 @@ exactly; comparisons are lexicographic on ``(hi, lo)``.
 *Fractions.* ``learning_rate`` is ``L = round(learning_rate * 2**26)`` and
 ``discount`` ``G = floor(discount * 2**26)`` (rounded down, so the integer
 rule contracts at least as fast as the real one). The product of a wide
-value and a fraction is ``mul(V, F) = floor(V * F / 2**26)``, computed
-exactly from 13-bit limbs of ``V`` and ``F``: every partial product and
-column sum stays below 2**30. Rounding down (towards minus infinity) keeps
-a value that is negative in exact arithmetic negative, as a double keeps a
-tiny negative Q value (down to 1e-308) where rounding to nearest would give
-0 and turn a strict comparison into a tie.
+value and a fraction, ``V * F / 2**26``, is computed exactly from 13-bit
+limbs of ``V`` and ``F`` (every partial product and column sum stays below
+2**30) and rounded to an integer: down (``floor``) for ``G * best``, for a
+step down and for a step up to a target of exactly 0; up (``ceil``) for a
+step up to any other target. So a value that is negative in exact
+arithmetic stays negative, as a double keeps a tiny negative Q value (down
+to 1e-308) where rounding to nearest would give 0 and turn a strict
+comparison into a tie; and a Q value moving towards a non-zero target
+reaches it exactly, as a double does, instead of stalling one unit short
+(a rounded step is never past the target).
 
 *Scale.* The largest ``S <= 100`` with ``|P| + 1 <= 2**24 * (2**26 - G)``,
 ``P = round(passive_penalty * 2**S)``: then every Q value, target and memory
@@ -46,7 +50,8 @@ action:
 4. Reward: passive ``R = 0 if r else P``; active ``R = m >> 1``
    (``floor(m / 2)``: a memory that was negative stays at least one unit
    negative); then ``m = R``. First step: ``R = 0``, ``m`` untouched.
-5. ``Q[s][a] += mul(R + mul(max(Q[s'][0], Q[s'][1]), G) - Q[s][a], L)``.
+5. ``T = R + floor(G * max(Q[s'][0], Q[s'][1]) / 2**26)``, then
+   ``Q[s][a] += round(L * (T - Q[s][a]) / 2**26)``, rounded as above.
 6. Explore if ``n_explore < ceil(epsilon * 2**24)``: then
    ``a' = 1 if n_action < 2**23 else 0``; else the argmax, a tie to 0.
 7. ``a' == 1`` flips the phase; else it flips if
@@ -109,13 +114,15 @@ _FORMAT = 1
 _KIND = "int"
 
 
-def mul_wide(out, k, hi, lo, f):
-    """``out[k], out[k+1] = mul(V, f)`` for ``V = hi * 2**26 + lo``, ``|V| < 2**51``,
-    ``0 <= f <= 2**26``: ``floor(V * f / 2**26)`` as ``(hi, lo)``, exactly.
+def mul_wide(out, k, hi, lo, f, up=0):
+    """``out[k], out[k+1] = floor(V * f / 2**26)`` (``up = 0``) or ``ceil(...)``
+    (``up = 8191``) as ``(hi, lo)``, exactly, for ``V = hi * 2**26 + lo``,
+    ``|V| < 2**51``, ``0 <= f <= 2**26``.
 
     ``V = v3*2**39 + v2*2**26 + v1*2**13 + v0`` (``v3`` signed, the others in
     [0, 2**13)) and ``f = f2*2**26 + f1*2**13 + f0``; the columns of the
-    product are summed, the two lowest give the carry.
+    product are summed; the two lowest give the carry, plus ``2**26 - 1`` for
+    ``ceil``.
     """
     v0 = lo & _M13
     v1 = lo >> 13
@@ -127,7 +134,7 @@ def mul_wide(out, k, hi, lo, f):
         out[k] = hi
         out[k + 1] = lo
         return
-    carry = ((v0 * f0) >> 13) + v1 * f0 + v0 * f1
+    carry = ((v0 * f0 + up) >> 13) + v1 * f0 + v0 * f1 + up
     x = (carry >> 13) + v2 * f0 + v1 * f1  # column 2: the result's lowest 13 bits and up
     r0 = x & _M13
     y = (x >> 13) + v3 * f0 + v2 * f1
@@ -496,7 +503,8 @@ class IntLearner:
         if dl < 0:
             dl += _WIDE_ONE
             dh -= 1
-        mul_wide(w, 0, dh, dl, self._learning_rate)
+        mul_wide(w, 0, dh, dl, self._learning_rate,
+                 _M13 if dh >= 0 and (th != 0 or tl != 0) else 0)
         nh = q[k] + w[0]
         nl = q[k + 1] + w[1]
         if nl > LOW_MASK:

@@ -67,15 +67,16 @@ wide = st.integers(-(1 << 51) + 1, (1 << 51) - 1)
 @settings(max_examples=3000, deadline=None)
 @given(v=st.one_of(wide, st.sampled_from([0, -1, 1, (1 << 51) - 1, -(1 << 51) + 1, -(1 << 26)])),
        f=st.one_of(st.integers(0, il.ONE), st.sampled_from([0, 1, il.ONE, il.ONE - 1])))
-def test_mul_wide_is_exact_floor_and_stays_small(v, f):
+def test_mul_wide_floor_and_ceil_are_exact_and_stay_small(v, f):
     hi, lo = il.split(v)
     assert 0 <= lo < (1 << 26) and il.join(hi, lo) == v
-    out = [0, 0]
-    Watch.biggest = 0
-    il.mul_wide(out, 0, Watch(hi), Watch(lo), Watch(f))
-    assert il.join(int(out[0]), int(out[1])) == (v * f) >> 26
-    assert 0 <= out[1] < (1 << 26)
-    assert Watch.biggest < SMALL, Watch.biggest
+    for up, exact in ((0, (v * f) >> 26), (8191, -((-v * f) >> 26))):  # floor, ceil
+        out = [0, 0]
+        Watch.biggest = 0
+        il.mul_wide(out, 0, Watch(hi), Watch(lo), Watch(f), Watch(up))
+        assert il.join(int(out[0]), int(out[1])) == exact
+        assert 0 <= out[1] < (1 << 26)
+        assert Watch.biggest < SMALL, Watch.biggest
 
 
 @settings(max_examples=2000, deadline=None)

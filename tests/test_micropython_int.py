@@ -12,6 +12,7 @@ trip. ``gc.mem_alloc()`` around 10,000 decisions after a warm-up, with
 import random
 import struct
 import subprocess
+import sys
 
 import pytest
 
@@ -157,3 +158,15 @@ def test_the_allocation_measure_sees_an_allocating_step(board):
     code = ALLOC.replace("lrn.step, 10000", "lambda x: lrn.step(x) + 0.5, 10000")
     lines = run_micropython(board, ["-c", code.replace("PARAMS", "[{}]")])[-1:]
     assert int(lines[0].split()[0]) >= 10000 * 8, lines  # one boxed float per decision
+
+
+def test_the_board_benchmark_runs():
+    """tools/mp_bench.py, tiny sizes: the table has every row, IntLearner allocates 0 B."""
+    proc = subprocess.run([sys.executable, str(ROOT / "tools" / "mp_bench.py"),
+                           "--decisions", "200", "--repeats", "1", "--no-heapsize"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    rows = [line for line in proc.stdout.splitlines() if "MicroPython, ." in line]
+    assert len(rows) == 6
+    assert all(line.split()[-3] == "0.0" for line in rows if line.startswith("IntLearner"))
+    assert "board files (%d)" % len(BOARD_FILES) in proc.stdout
