@@ -428,33 +428,21 @@ def _checked_variant_state(d, p, steps, prev):
     window = [_finite("filter_readings[%d]" % i, window[i], expected="a finite number "
                       "(non-finite readings are never held)") for i in range(len(window))]
     schedule = p.epsilon_schedule
-    eps = p.epsilon
-    floor = p.epsilon_min if p.epsilon_min < eps else eps
     eps_next = d.get("epsilon_next")
     if eps_next is None:
         if schedule == variants_module.DECAY and steps > 0:
             raise BadParameter("learner state is incomplete: epsilon_next is missing")
-        eps_next = eps
-    if schedule == variants_module.DECAY:
-        eps_next = _finite("epsilon_next", eps_next, floor, eps,
-                           "%r <= x <= %r (epsilon_min .. epsilon)" % (floor, eps))
-        eps_used = _finite("epsilon_used", d.get("epsilon_used", eps), floor, eps,
-                           "%r <= x <= %r (epsilon_min .. epsilon)" % (floor, eps))
-    else:
-        eps_next = _finite("epsilon_next", eps_next, eps, eps, "%r (epsilon: no decay)" % eps)
-        allowed = (eps, p.epsilon_explore) if schedule == variants_module.STAY_EXPLORE \
-            else (eps,)
-        eps_used = _finite("epsilon_used", d.get("epsilon_used", eps), expected="one of %s"
-                           % ", ".join("%r" % e for e in allowed))
-        if eps_used not in allowed:
-            raise _bad("epsilon_used", d.get("epsilon_used"), "one of %s"
-                       % ", ".join("%r" % e for e in allowed))
+        eps_next = p.epsilon
+    # Range only: a state saved with other parameters (minitaxis run --resume
+    # --override-params) carries the old schedule's values, and continues from them.
+    eps_next = _finite("epsilon_next", eps_next, 0.0, 1.0, "0 <= x <= 1")
+    eps_used = _finite("epsilon_used", d.get("epsilon_used", p.epsilon), 0.0, 1.0, "0 <= x <= 1")
     best = d.get("best_reading")
+    if best is not None:
+        best = _finite("best_reading", best)
     if schedule == variants_module.STAY_EXPLORE and steps > 0:
         if best is None:
             raise BadParameter("learner state is incomplete: best_reading is missing")
-        best = _finite("best_reading", best, prev, None,
-                       "a finite number >= previous_reading (%r)" % (prev,))
-    elif best is not None:
-        raise _bad("best_reading", best, "null (only stay-explore, after a step, keeps one)")
+        if p.filter_window == 1 and best < prev:
+            raise _bad("best_reading", best, "a finite number >= previous_reading (%r)" % (prev,))
     return window, eps_next, eps_used, best

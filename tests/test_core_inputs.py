@@ -141,8 +141,8 @@ def _state():
     ("previous_reading", float("nan")), ("previous_reading", None), ("steps", -1),
     ("steps", 2.5), ("steps", True), ("steps", 0), ("format", True), ("format", 2),
     ("params", 5), ("params", "x"), ("params", {"epsilon": 2.0}), ("filter_readings", "x"),
-    ("filter_readings", [1.0]), ("epsilon_next", 0.5), ("epsilon_used", 0.2),
-    ("best_reading", 1.0), ("extra", 1),
+    ("filter_readings", [1.0]), ("epsilon_next", 1.5), ("epsilon_used", -0.2),
+    ("epsilon_used", "0.1"), ("best_reading", float("nan")), ("best_reading", "1"), ("extra", 1),
 ])
 def test_from_dict_rejects_each_bad_field_in_one_line(field, value):
     d = _state()
@@ -168,17 +168,16 @@ def test_from_dict_of_a_non_dict(bad):
         Learner.from_dict(bad)
 
 
-def test_from_dict_checks_variant_consistency():
+def test_from_dict_checks_variant_state():
     decay = Learner(Params(epsilon_schedule="decay", epsilon=0.5, epsilon_min=0.1),
                     rng=random.Random(1).random)
     for k in range(10):
         decay.step(float(k))
     d = decay.to_dict()
     assert Learner.from_dict(d).to_dict() == d
-    for value in (0.05, 0.6):
-        bad = dict(d, epsilon_next=value)
+    for value in (-0.05, 1.5, float("inf")):
         with pytest.raises(BadParameter, match="epsilon_next"):
-            Learner.from_dict(bad)
+            Learner.from_dict(dict(d, epsilon_next=value))
     stay = Learner(Params(epsilon_schedule="stay-explore"), rng=random.Random(1).random)
     for x in (3.0, 5.0, 4.0):
         stay.step(x)
@@ -186,6 +185,18 @@ def test_from_dict_checks_variant_consistency():
     with pytest.raises(BadParameter, match="best_reading"):
         Learner.from_dict(dict(d, best_reading=1.0))  # below the last compared reading
     assert Learner.from_dict(d).to_dict() == d
+
+
+def test_a_state_saved_with_other_parameters_continues():
+    """As minitaxis run --resume --override-params does: the old variant values are in range,
+    so the learner continues with the new parameters from the saved state."""
+    lrn = Learner(Params(epsilon_schedule="decay", epsilon=0.5), rng=random.Random(1).random)
+    for k in range(10):
+        lrn.step(float(k))
+    d = dict(lrn.to_dict(), params=Params(epsilon=0.2).to_dict())
+    restored = Learner.from_dict(d, rng=random.Random(2).random)
+    restored.step(3.0)
+    assert restored.epsilon_used == 0.2
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False)

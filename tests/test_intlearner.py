@@ -307,7 +307,7 @@ def test_the_static_check_can_fail():
 def test_int_learner_allocates_nothing_under_cpython():
     lrn = IntLearner(Params(epsilon=0.2), rng=XorShift32(3).next24)
     readings = tuple(int(50 + 30 * random.Random(k).random()) for k in range(1000))
-    assert_allocation_free(learner_run(lrn, readings), few=5000, many=20000)
+    assert_allocation_free(learner_run(lrn, readings))
 
 
 # -- agreement with the float learner (tools/agreement.py for the full figure) ----------------
