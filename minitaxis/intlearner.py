@@ -91,9 +91,9 @@ of a state made on CPython gives the very same constants everywhere.
 """
 
 from minitaxis.errors import BadParameter, BadReading
-from minitaxis.learner import as_reading
+from minitaxis.learner import Readouts, as_reading
 from minitaxis.params import Params, as_integer, is_bool
-from minitaxis.variants import is_thesis_rule
+from minitaxis.variants import Ring, is_thesis_rule
 
 WIDE_BITS = 26  # a wide value is hi * 2**26 + lo
 LOW_MASK = (1 << WIDE_BITS) - 1
@@ -209,25 +209,11 @@ def _default_source():
     return XorShift32(0).next24
 
 
-class FirstDrawCheck:
-    """The integer source until its first draw: an int in [0, 2**24), then it steps aside."""
-
-    __slots__ = ("_owner", "_source")
-
-    def __init__(self, owner, source):
-        self._owner = owner
-        self._source = source
-
-    def __call__(self):
-        n = self._source()
-        if not isinstance(n, int) or is_bool(n) or not 0 <= n < DRAWS:
-            raise BadParameter("rng %r returned %r: expected an int in [0, 2**24)"
-                               % (self._source, n))
-        self._owner._random = self._source
-        return n
+def _is_draw(n):
+    return isinstance(n, int) and not is_bool(n) and 0 <= n < DRAWS
 
 
-class IntVariants:
+class IntVariants(Ring):
     """The variants of one :class:`Params` in integer arithmetic (module docstring)."""
 
     __slots__ = ("active_penalty", "window", "ints_only", "schedule", "_ring", "_held",
@@ -321,19 +307,8 @@ class IntVariants:
         self.explore_used = t
         return n < t
 
-    def filter_readings(self):
-        w = self.window
-        if w == 1:
-            return []
-        n = self._held
-        i = (self._next_slot - n) % w
-        return [self._ring[(i + j) % w] for j in range(n)]
-
     def restore(self, window, e_next, explore_used, best):
-        for j in range(len(window)):
-            self._ring[j] = window[j]
-        self._held = len(window)
-        self._next_slot = len(window) % self.window
+        self.restore_ring(window)
         self._sum = sum(window)
         self.e_next = e_next
         self.explore_used = explore_used
@@ -355,7 +330,7 @@ _WIDE_ONE = 1 << WIDE_BITS
 _INF = float("inf")
 
 
-class IntLearner:
+class IntLearner(Readouts):
     """The thesis's learner in fixed point (see the module docstring for the arithmetic).
 
     ``IntLearner(params=None, rng=None)``: ``params`` a :class:`Params`
@@ -375,16 +350,7 @@ class IntLearner:
     )
 
     def __init__(self, params=None, rng=None):
-        if params is None:
-            params = Params()
-        elif not isinstance(params, Params):
-            raise BadParameter("params=%r is invalid: expected a minitaxis.Params" % (params,))
-        if rng is None:
-            rng = _default_source()
-        elif not callable(rng):
-            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
-        self._params = params
-        self._random = FirstDrawCheck(self, rng)
+        params = self._take(params, rng, _default_source, _is_draw, "an int in [0, 2**24)")
         self._learning_rate = fraction(params.learning_rate)
         self._discount = int(params.discount * ONE)  # rounded down: see the docstring
         self.scale, penalty = choose_scale(params.passive_penalty, self._discount)
@@ -514,26 +480,6 @@ class IntLearner:
         q[k + 1] = nl
 
     @property
-    def params(self):
-        """The :class:`Params` this learner was built from."""
-        return self._params
-
-    @property
-    def phase(self):
-        """Phase for the coming interval: 0 passive (reorient), 1 active (run)."""
-        return self._phase
-
-    @property
-    def state(self):
-        """State ``s = 2*f + r`` of the reading just consumed (0..3)."""
-        return self._state
-
-    @property
-    def action(self):
-        """Action chosen at the last decision: 0 Markov switch, 1 forced switch."""
-        return self._action
-
-    @property
     def reward(self):
         """Reward ``R`` of the last decision, an int in units of ``2**-scale``."""
         return join(self._reward_hi, self._reward_lo)
@@ -547,16 +493,6 @@ class IntLearner:
     def penalty(self):
         """``passive_penalty`` as used: an int in units of ``2**-scale``."""
         return join(self._penalty_hi, self._penalty_lo)
-
-    @property
-    def steps(self):
-        """Number of decisions taken."""
-        return self._steps
-
-    @property
-    def previous_reading(self):
-        """The last reading (as given), or ``None`` before the first step."""
-        return self._previous
 
     @property
     def epsilon_used(self):
@@ -628,9 +564,6 @@ class IntLearner:
             raise _bad("epsilon_used", d.get("epsilon_used"), "%d" % learner._epsilon)
         return learner
 
-    def __repr__(self):
-        return "IntLearner(steps=%d, phase=%d, state=%d, scale=%d)" % (
-            self._steps, self._phase, self._state, self.scale)
 
 
 # -- from_dict: every field checked -------------------------------------------------------

@@ -103,30 +103,98 @@ def as_reading(reading):
 _as_float = as_reading  # the old private name, kept for code that imported it
 
 
+def _is_uniform(u):
+    return isinstance(u, float) and 0.0 <= u < 1.0
+
+
 class FirstDrawCheck:
     """A learner's random source until its first draw: checks the value, then steps aside.
 
-    The draw must be a float in [0, 1) (``BadParameter`` naming the source
-    otherwise); after the first good one the learner calls the source itself,
-    so later decisions pay nothing for the check.
+    ``FirstDrawCheck(owner, source, valid=None, expected="a float in [0, 1)")``:
+    the first draw must pass ``valid`` (default: a float in [0, 1)), else
+    ``BadParameter`` naming the source; after the first good one ``owner``
+    calls the source itself, so later decisions pay nothing for the check.
     """
 
-    __slots__ = ("_owner", "_source")
+    __slots__ = ("_owner", "_source", "_valid", "_expected")
 
-    def __init__(self, owner, source):
+    def __init__(self, owner, source, valid=None, expected="a float in [0, 1)"):
         self._owner = owner
         self._source = source
+        self._valid = _is_uniform if valid is None else valid
+        self._expected = expected
 
     def __call__(self):
         u = self._source()
-        if not isinstance(u, float) or not 0.0 <= u < 1.0:
-            raise BadParameter("rng %r returned %r: expected a float in [0, 1)"
-                               % (self._source, u))
+        if not self._valid(u):
+            raise BadParameter("rng %r returned %r: expected %s"
+                               % (self._source, u, self._expected))
         self._owner._random = self._source
         return u
 
 
-class Learner:
+class Readouts:
+    """The read-only views a learner shares with the loop and the logs (``Learner``,
+    ``IntLearner``): the slots ``_params``, ``_phase``, ``_state``, ``_action``,
+    ``_steps`` and ``_previous``."""
+
+    __slots__ = ()
+
+    @property
+    def params(self):
+        """The :class:`Params` this learner runs with."""
+        return self._params
+
+    @property
+    def phase(self):
+        """Phase for the coming interval: 0 passive (reorient), 1 active (run)."""
+        return self._phase
+
+    @property
+    def state(self):
+        """State ``s = 2*f + r`` of the reading just consumed (0..3)."""
+        return self._state
+
+    @property
+    def action(self):
+        """Action chosen at the last decision: 0 Markov switch, 1 forced switch."""
+        return self._action
+
+    @property
+    def steps(self):
+        """Number of decisions taken."""
+        return self._steps
+
+    @property
+    def previous_reading(self):
+        """The last reading compared (the window mean if ``filter_window > 1``; as
+        given for ``IntLearner``), or ``None`` before the first step."""
+        return self._previous
+
+    def _take(self, params, rng, default_source, valid, expected):
+        """Check and keep the constructor's ``params`` (defaults if ``None``) and
+        ``rng`` (``default_source()`` if ``None``, behind a :class:`FirstDrawCheck`)."""
+        if params is None:
+            params = Params()
+        elif not isinstance(params, Params):
+            raise BadParameter("params=%r is invalid: expected a minitaxis.Params" % (params,))
+        if rng is None:
+            rng = default_source()
+        elif not callable(rng):
+            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
+        self._params = params
+        if valid is None:
+            self._random = FirstDrawCheck(self, rng)
+        else:
+            self._random = FirstDrawCheck(self, rng, valid, expected)
+        return params
+
+    def __repr__(self):
+        return "%s(steps=%d, phase=%d, state=%d)" % (type(self).__name__, self._steps,
+                                                      self._phase, self._state)
+
+
+class Learner(Readouts):
     """The thesis's four-state, two-action epsilon-greedy Q-learner.
 
     ``Learner(params=None, rng=None)``: ``params`` a :class:`Params` (defaults
@@ -145,16 +213,7 @@ class Learner:
     )
 
     def __init__(self, params=None, rng=None):
-        if params is None:
-            params = Params()
-        elif not isinstance(params, Params):
-            raise BadParameter("params=%r is invalid: expected a minitaxis.Params" % (params,))
-        if rng is None:
-            rng = _default_rng()
-        elif not callable(rng):
-            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
-        self._params = params
-        self._random = FirstDrawCheck(self, rng)
+        params = self._take(params, rng, _default_rng, None, None)
         self._learning_rate = params.learning_rate
         self._discount = params.discount
         self._epsilon = params.epsilon
@@ -233,29 +292,9 @@ class Learner:
         return f
 
     @property
-    def params(self):
-        """The :class:`Params` this learner runs with."""
-        return self._params
-
-    @property
     def variants(self):
         """The :class:`minitaxis.variants.Variants` in use, or ``None`` (the thesis rule)."""
         return self._variants
-
-    @property
-    def phase(self):
-        """Phase for the coming interval: 0 passive (reorient), 1 active (run)."""
-        return self._phase
-
-    @property
-    def state(self):
-        """State ``s = 2*f + r`` of the reading just consumed (0..3)."""
-        return self._state
-
-    @property
-    def action(self):
-        """Action chosen at the last decision: 0 Markov switch, 1 forced switch."""
-        return self._action
 
     @property
     def reward(self):
@@ -272,17 +311,6 @@ class Learner:
         """The epsilon of the last decision (the schedule's value; ``epsilon`` if static)."""
         v = self._variants
         return self._epsilon if v is None else v.epsilon_used
-
-    @property
-    def steps(self):
-        """Number of decisions taken."""
-        return self._steps
-
-    @property
-    def previous_reading(self):
-        """The last reading compared (the window mean if ``filter_window > 1``),
-        or ``None`` before the first step."""
-        return self._previous
 
     @property
     def q(self):
@@ -331,9 +359,6 @@ class Learner:
         if v is not None:
             v.restore(*restored)
         return learner
-
-    def __repr__(self):
-        return "Learner(steps=%d, phase=%d, state=%d)" % (self._steps, self._phase, self._state)
 
 
 # -- from_dict: every field checked -------------------------------------------------------

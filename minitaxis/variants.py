@@ -120,7 +120,30 @@ def build(params):
     return Variants(params)
 
 
-class Variants:
+class Ring:
+    """The filter's ring of the last ``window`` readings (``_ring``, ``_held``,
+    ``_next_slot``), shared by :class:`Variants` and the integer learner's variants."""
+
+    __slots__ = ()
+
+    def filter_readings(self):
+        """The readings in the ring, oldest first (empty if ``w == 1``)."""
+        w = self.window
+        if w == 1:
+            return []
+        n = self._held
+        i = (self._next_slot - n) % w
+        return [self._ring[(i + j) % w] for j in range(n)]
+
+    def restore_ring(self, window):
+        """The ring holding ``window`` (oldest first, already validated)."""
+        for j in range(len(window)):
+            self._ring[j] = window[j]
+        self._held = len(window)
+        self._next_slot = len(window) % self.window
+
+
+class Variants(Ring):
     """The reward-design variants selected by one :class:`~minitaxis.Params`, with their state.
 
     Hooks for :meth:`minitaxis.Learner.step`, one per changed step (see the
@@ -230,21 +253,9 @@ class Variants:
         self.epsilon_used = eps
         return eps
 
-    def filter_readings(self):
-        """The readings in the ring, oldest first (empty if ``w == 1``)."""
-        w = self.window
-        if w == 1:
-            return []
-        n = self._held
-        i = (self._next_slot - n) % w
-        return [self._ring[(i + j) % w] for j in range(n)]
-
     def restore(self, window, epsilon_next, epsilon_used, best):
         """The state written by :meth:`filter_readings` and the attributes, validated elsewhere."""
-        for j in range(len(window)):
-            self._ring[j] = window[j]
-        self._held = len(window)
-        self._next_slot = len(window) % self.window
+        self.restore_ring(window)
         self.epsilon_next = epsilon_next
         self.epsilon_used = epsilon_used
         self.best = best

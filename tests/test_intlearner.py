@@ -23,6 +23,7 @@ from hypothesis import given, settings, strategies as st
 
 from minitaxis import BadParameter, BadReading, IntLearner, Learner, Params
 from minitaxis import intlearner as il
+from minitaxis.learner import FirstDrawCheck
 from minitaxis.prng import XorShift32
 
 from test_alloc import assert_allocation_free, container_builds, learner_run
@@ -268,7 +269,7 @@ def test_from_dict_constants_must_match_the_params(key, delta):
 
 DECISION_PATH = (il.IntLearner.step, il.IntLearner._update, il.mul_wide, il.mul28,
                  il.mul28_floor, il.IntVariants.check, il.IntVariants.improved,
-                 il.IntVariants.explores, il.FirstDrawCheck.__call__, XorShift32.next24)
+                 il.IntVariants.explores, FirstDrawCheck.__call__, XorShift32.next24)
 
 
 def float_work(func):
