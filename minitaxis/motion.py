@@ -63,7 +63,7 @@ class Motion:
                                    % (key, ", ".join(NAMES)))
         for name, default, low, high, unit in SPEC:
             setattr(self, name, check_number(name, settings.get(name, default), low, high,
-                                             expected="a number in [%r, %r] %s"
+                                             expected="%r <= x <= %r %s"
                                              % (low, high, unit)))
         if self.turn_rate_min > self.turn_rate_max:
             raise BadParameter("turn_rate_min=%r is above turn_rate_max=%r: expected min <= max"

@@ -19,7 +19,7 @@ def apply(obj, spec, settings, what):
                                % (what, key, ", ".join(names)))
     for name, default, low, high, unit in spec:
         setattr(obj, name, check_number(name, settings.get(name, default), low, high,
-                                        expected="a number in [%r, %r] %s" % (low, high, unit)))
+                                        expected="%r <= x <= %r %s" % (low, high, unit)))
 
 
 def as_dict(obj, spec):
