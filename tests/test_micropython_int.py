@@ -167,6 +167,6 @@ def test_the_board_benchmark_runs():
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     rows = [line for line in proc.stdout.splitlines() if "MicroPython, ." in line]
-    assert len(rows) == 6
+    assert len(rows) == 8
     assert all(line.split()[-3] == "0.0" for line in rows if line.startswith("IntLearner"))
     assert "board files (%d)" % len(BOARD_FILES) in proc.stdout

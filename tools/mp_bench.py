@@ -8,7 +8,9 @@ MicroPython's unix port (``micropython``, from the test extra), once as
 source and once compiled with ``mpy-cross``, and the same code under this
 CPython. For each learner (``Learner`` with a float source: the boards'
 default ``XorShift32.random`` and, for comparison, ``WichmannHill.random``;
-``IntLearner`` with ``XorShift32.next24``) it measures:
+``IntLearner`` with ``XorShift32.next24``; ``LearnerController.act`` with
+``IntLearner`` and ``Motion``, a whole decision with its float command) it
+measures:
 
 * us per decision: the median over ``--repeats`` of the mean time of
   ``--decisions`` ``step`` calls on varied integer readings, after a
@@ -49,6 +51,11 @@ LEARNERS = (
     ("IntLearner, XorShift32.next24",
      "from minitaxis import IntLearner\nfrom minitaxis.prng import XorShift32\n"
      "lrn = IntLearner(rng=XorShift32(5).next24)\n"),
+    ("LearnerController(IntLearner, Motion).act",
+     "from minitaxis import IntLearner, LearnerController, Motion\n"
+     "from minitaxis.prng import XorShift32\n"
+     "lrn = LearnerController(IntLearner(rng=XorShift32(5).next24),\n"
+     "                        Motion(rng=XorShift32(6).random))\n"),
 )
 
 # One measurement script, the same text for both interpreters.
@@ -66,7 +73,7 @@ if MP:
 else:
     heap = -1
 readings = [((k * 7919) %% 1000) + (k %% 13) for k in range(1000)]
-step = lrn.step
+step = lrn.act if hasattr(lrn, 'act') else lrn.step
 
 def run(n):
     i = 0
@@ -103,8 +110,9 @@ FIT = """
 import sys
 sys.path.insert(0, %(lib)r)
 %(make)s
+step = lrn.act if hasattr(lrn, 'act') else lrn.step
 for k in range(10000):
-    lrn.step(k %% 97)
+    step(k %% 97)
 print('OK')
 """
 
