@@ -249,7 +249,7 @@ class Learner(Readouts):
         u_action = rng()
         u_switch = rng()
         variants = self._variants
-        if variants is not None:
+        if variants is not None and variants.window != 1:
             x = variants.compared(x)  # variant filter_window: the window mean
         f = self._phase
         q = self._q
