@@ -32,6 +32,16 @@ SPEC = (
 NAMES = tuple(row[0] for row in SPEC)
 DEFAULTS = dict((row[0], row[1]) for row in SPEC)
 
+# Search space of ``minitaxis tune`` (``sim/tune.py``): rows ``(name, low, high, scale)``,
+# scale ``"linear"``, ``"log"`` or ``"int"``; within the Create 3 limits. A drawn
+# turn_rate_min above turn_rate_max is swapped before use (the run uses the sorted pair).
+# passive_speed and heading_noise stay at their defaults (turn in place, straight runs).
+SPACE = (
+    ("active_speed", 0.05, MAX_LINEAR_M_S, "linear"),
+    ("turn_rate_min", 0.3, MAX_ANGULAR_RAD_S, "linear"),
+    ("turn_rate_max", 0.3, MAX_ANGULAR_RAD_S, "linear"),
+)
+
 
 def _default_rng():
     import random

@@ -62,6 +62,14 @@ SPEC = (
     ("interval", 0.5, 1e-3, 10.0, "s"),
 )
 
+# Search space of ``minitaxis tune``: ``(name, low, high, scale)``; the angular command is
+# clipped to the Create 3 limit as always.
+SPACE = (
+    ("speed", 0.05, MAX_LINEAR_M_S, "linear"),
+    ("gain", 0.1, 20.0, "log"),
+    ("interval", 0.1, 2.0, "log"),
+)
+
 
 class PairReading(float):
     """A two-sensor reading: its float value is the mean; ``.left``, ``.right``."""

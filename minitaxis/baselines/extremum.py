@@ -89,6 +89,17 @@ SPEC = (
     ("level_floor", 1e-9, 1e-300, 1e300, "(reading units)"),
 )
 
+# Search space of ``minitaxis tune``: ``(name, low, high, scale)``. The interval stays at
+# 0.1 s (the dither needs it; see above); the speed within the Create 3 limit, the
+# angular command clipped to it as always.
+SPACE = (
+    ("speed", 0.05, MAX_LINEAR_M_S, "linear"),
+    ("amplitude", 0.1, 1.5, "linear"),
+    ("frequency", 0.3, 4.0, "log"),
+    ("gain", 1.0, 300.0, "log"),
+    ("washout", 0.1, 10.0, "log"),
+)
+
 
 class ExtremumSeeking:
     """Cochran and Krstic (2009) source seeking; see the module docstring.

@@ -44,6 +44,12 @@ SPEC = (
     ("p_go", 0.5, 0.0, 1.0, "(probability)"),
 )
 
+# Search space of ``minitaxis tune``: ``(name, low, high, scale)`` (plus the motion's).
+SPACE = (
+    ("p_stop", 0.01, 1.0, "log"),
+    ("p_go", 0.01, 1.0, "log"),
+)
+
 
 def _default_rng():
     import random

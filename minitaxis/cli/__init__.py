@@ -20,6 +20,7 @@ from minitaxis.cli.options import UsageError
 COMMANDS = (
     "minitaxis.cli.sim_cmd",
     "minitaxis.cli.compare_cmd",
+    "minitaxis.cli.tune_cmd",
     "minitaxis.cli.report_cmd",
     "minitaxis.cli.run_cmd",
     "minitaxis.cli.probe_cmd",

@@ -114,6 +114,28 @@ def register(subparsers):
 
 
 
+def split_baseline_settings(settings):
+    """``(plain, {baseline: {name: value}})``: the ``BASELINE.NAME`` settings apart."""
+    from sim import compare
+
+    baseline = {}
+    plain = {}
+    groups_b = compare.baseline_setting_groups()
+    for key, value in settings.items():
+        owner, dot, name = key.partition(".")
+        if not dot:
+            plain[key] = value
+            continue
+        if owner not in groups_b:
+            raise UsageError("unknown setting %r: %r is not a baseline (expected one of %s)"
+                             % (key, owner, ", ".join(groups_b)))
+        if name not in groups_b[owner]:
+            raise UsageError("unknown setting %r: %s has %s" % (
+                key, owner, ", ".join(groups_b[owner]) or "no settings of its own"))
+        baseline.setdefault(owner, {})[name] = value
+    return plain, baseline
+
+
 def build(args):
     """Validate the options; return ``(runs, scenarios, controllers, used)``."""
     from minitaxis.errors import BadParameter
@@ -128,21 +150,7 @@ def build(args):
     resamples = int_option("--bootstrap", args.bootstrap, 1)
     choice_option("--format", args.format, FORMATS)
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    baseline = {}
-    plain = {}
-    groups_b = compare.baseline_setting_groups()
-    for key, value in gather_settings(args).items():
-        owner, dot, name = key.partition(".")
-        if not dot:
-            plain[key] = value
-            continue
-        if owner not in groups_b:
-            raise UsageError("unknown setting %r: %r is not a baseline (expected one of %s)"
-                             % (key, owner, ", ".join(groups_b)))
-        if name not in groups_b[owner]:
-            raise UsageError("unknown setting %r: %s has %s" % (
-                key, owner, ", ".join(groups_b[owner]) or "no settings of its own"))
-        baseline.setdefault(owner, {})[name] = value
+    plain, baseline = split_baseline_settings(gather_settings(args))
     names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
     if args.out and args.engine != "scalar":
         raise UsageError("--out writes traces with the scalar engine only: drop --engine")

@@ -1,0 +1,319 @@
+"""``minitaxis tune``: tune one controller's settings by simulation (Optuna, optional Dask).
+
+Every trial runs the same seeded runs (each chosen scenario from each start
+``--seeds`` times, tuning seeds from ``--seed``, default 100000) with the
+settings the sampler proposes; the score is :func:`sim.tune.score`. The study
+lives in ``--storage`` (SQLite by default) under ``--study``: the same command
+again continues it. See :mod:`sim.tune`.
+"""
+
+import argparse
+import sys
+import textwrap
+import time
+
+from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
+                                   gather_settings, int_option, plan_study)
+
+_WIDTH = 78
+FORMATS = ("table", "json")
+
+_EPILOG = """\
+search spaces (--space NAME=LO:HI[:log|int] replaces or adds a dimension; a
+  setting fixed with --param/--config is not tuned):
+%(spaces)s
+
+objective (the same for every controller, higher is better): the mean over
+  the scenarios of (share of runs that reached the 1 m zone) x (median
+  retention over the runs that arrived), minus 0.001 x the mean arrival
+  median as a fraction of --duration (a run that never arrived counts as
+  the whole duration): arriving sooner only breaks near-ties.
+
+storage: an Optuna database URL; the default SQLite file is created in the
+  current directory. Watch a study with
+  `optuna-dashboard sqlite:///minitaxis-tune.db`. Interrupting (Ctrl-C,
+  SIGTERM) keeps every finished trial; the same command continues.
+
+workers: --workers N starts a Dask LocalCluster of N processes here;
+  --scheduler tcp://HOST:PORT uses a running cluster (`dask scheduler`,
+  then `dask worker tcp://HOST:PORT` on each machine, each with minitaxis
+  installed: pip install 'minitaxis[tune]'). Only this process writes the
+  storage; the workers only simulate.
+
+exit status: 0 done, 1 a runtime failure (trials failing, a cluster that
+  cannot be reached), 2 a usage error (the study is left untouched),
+  130 Ctrl-C, 143 SIGTERM."""
+
+
+def _space_lines():
+    from sim import compare, tune
+
+    lines = []
+    for c in compare.CONTROLLERS:
+        dims = ", ".join("%s %g:%g%s" % (d.name, d.low, d.high,
+                                          "" if d.scale == "linear" else ":" + d.scale)
+                         for d in tune.default_space(c).values())
+        lines.append(textwrap.fill(dims, width=_WIDTH, initial_indent="  %-22s  " % c,
+                                   subsequent_indent=" " * 26, break_on_hyphens=False))
+    return "\n".join(lines)
+
+
+def register(subparsers):
+    """Add the ``tune`` subcommand."""
+    from sim import tune
+
+    parser = subparsers.add_parser(
+        "tune", help="tune one controller's settings by simulation (Optuna; Dask optional)",
+        description=textwrap.fill(
+            "Search one controller's settings for the best score on chosen scenarios, each "
+            "trial on the same tuning seeds, with Optuna's seeded TPE sampler; the study is "
+            "stored and resumable; trials can run on Dask workers.", _WIDTH),
+        epilog=_EPILOG % {"spaces": _space_lines()},
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--controller", metavar="NAME", default="learner",
+                        help="the controller to tune, any name 'minitaxis compare' knows "
+                             "(default learner)")
+    parser.add_argument("--scenario", action="append", metavar="NAME", default=[],
+                        help="a scenario (repeatable; default the four thesis scenarios)")
+    parser.add_argument("--trials", metavar="N", default="50",
+                        help="complete trials the study should hold (default 50)")
+    parser.add_argument("--seeds", metavar="N", default="2",
+                        help="seeded runs per start per trial (default 2)")
+    parser.add_argument("--seed", metavar="S", default=str(tune.DEFAULT_SEED),
+                        help="first tuning seed (default %d, far from the evaluation seeds "
+                             "0 on)" % tune.DEFAULT_SEED)
+    parser.add_argument("--duration", metavar="S", default="800",
+                        help="length of each run in simulated seconds (default 800)")
+    add_setting_options(parser, "fixed learner, motion, interval, scenario or BASELINE.NAME")
+    parser.add_argument("--space", action="append", metavar="NAME=LO:HI[:log]", default=[],
+                        help="search NAME in [LO, HI] (repeatable; :log for a log scale, "
+                             ":int for integers); default: the controller's own space")
+    parser.add_argument("--storage", metavar="URL", default=tune.DEFAULT_STORAGE,
+                        help="Optuna storage (default %s)" % tune.DEFAULT_STORAGE)
+    parser.add_argument("--study", metavar="NAME",
+                        help="study name in the storage (default: the controller's name)")
+    parser.add_argument("--workers", metavar="N",
+                        help="run trials on a Dask LocalCluster of N processes")
+    parser.add_argument("--scheduler", metavar="URL",
+                        help="run trials on an existing Dask cluster, e.g. tcp://HOST:8786")
+    parser.add_argument("--out", metavar="FILE.toml",
+                        help="write the best settings in the names --param/--config take, "
+                             "for 'minitaxis sim/compare/run --config FILE.toml'")
+    parser.add_argument("--format", metavar="FORMAT", default="table",
+                        help="table (default) or json")
+    parser.set_defaults(func=handle)
+    return parser
+
+
+def _fixed_settings(args, controller):
+    """``(fixed own settings, scenario specs, seeds, seed, duration)`` from the options."""
+    from minitaxis.cli.compare_cmd import split_baseline_settings
+    from minitaxis.errors import BadParameter
+    from sim import presets
+
+    plain, baseline = split_baseline_settings(gather_settings(args))
+    for owner in baseline:
+        if owner != controller:
+            raise UsageError("setting %s.* does not apply to controller %s"
+                             % (owner, controller))
+    names, seeds, seed, duration, groups, _, built, own = plan_study(args, plain)
+    fixed = dict(baseline.get(controller, {}))
+    fixed.update(groups["learner"])
+    fixed.update(groups["motion"])
+    fixed.update(groups["loop"])
+    try:
+        presets.full_settings(controller, fixed)  # every name applies, every value is valid
+    except BadParameter as e:
+        raise UsageError(str(e))
+    specs = [(name, dict(own[name])) for name in names]
+    return fixed, specs, seeds, seed, duration
+
+
+def build(args):
+    """Validate every option (nothing touches the storage); a dict of what to run."""
+    from minitaxis.errors import BadParameter
+    from sim import compare, tune
+
+    try:
+        controller = compare.check_controller(args.controller)
+    except BadParameter as e:
+        raise UsageError(str(e))
+    choice_option("--format", args.format, FORMATS)
+    trials = int_option("--trials", args.trials, 1)
+    fixed, specs, seeds, seed, duration = _fixed_settings(args, controller)
+    try:
+        overrides = [tune.parse_space(text) for text in args.space]
+        space = tune.build_space(controller, overrides, fixed)
+    except BadParameter as e:
+        raise UsageError(str(e))
+    if args.workers is not None and args.scheduler is not None:
+        raise UsageError("--workers and --scheduler exclude each other: give one")
+    workers = None if args.workers is None else int_option("--workers", args.workers, 1)
+    if args.scheduler is not None and "://" not in args.scheduler:
+        raise UsageError("--scheduler %r is invalid: expected an address such as "
+                         "tcp://HOST:8786" % (args.scheduler,))
+    try:
+        storage = tune.check_storage(args.storage)
+    except BadParameter as e:
+        raise UsageError(str(e))
+    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed)
+    return {"controller": controller, "trials": trials, "fixed": fixed, "specs": specs,
+            "seeds": seeds, "seed": seed, "duration": duration, "space": space,
+            "workers": workers, "storage": storage, "storage_url": args.storage, "meta": meta,
+            "study": args.study or controller}
+
+
+def _progress(t0):
+    def show(done, total, study):
+        best = study.best_trial
+        sys.stderr.write("\rtune: trial %d/%d, best %.4f (trial %d), %.0f s\x1b[K"
+                         % (done, total, best.value, best.number, time.perf_counter() - t0))
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def _executor(plan, args, stop):
+    from sim import tune
+
+    if plan["workers"] is None and args.scheduler is None:
+        return tune.LocalExecutor(stop)
+    try:
+        return tune.DaskExecutor(plan["workers"], args.scheduler)
+    except ImportError as e:
+        raise UsageError("--workers/--scheduler need Dask: pip install 'minitaxis[tune]' (%s)"
+                         % e)
+    except (OSError, TimeoutError) as e:
+        raise _Runtime("cannot reach the Dask scheduler %s: %s" % (args.scheduler, e))
+
+
+class _Runtime(Exception):
+    """A runtime failure: one line, exit status 1."""
+
+
+def _run(plan, args, stop):
+    """Open the study and optimize; ``(study, trials run in this call, seconds)``."""
+    from minitaxis.errors import BadParameter
+    from sim import tune
+
+    try:
+        study = tune.open_study(plan["storage"], plan["study"], plan["meta"], plan["seed"])
+    except BadParameter as e:
+        raise UsageError(str(e))
+    before = len(tune.complete_trials(study))
+    executor = _executor(plan, args, stop.event.is_set)
+    t0 = time.perf_counter()
+
+    def task_of(settings):
+        return tune.make_task(plan["controller"], settings, plan["specs"], plan["seeds"],
+                              plan["seed"], plan["duration"])
+
+    progress = _progress(t0) if sys.stderr.isatty() else None
+    try:
+        done = tune.optimize(study, plan["trials"], plan["space"], plan["fixed"], task_of,
+                             executor, stop=stop.event.is_set, progress=progress)
+    except Exception as e:
+        raise _Runtime("trials failed: %s: %s" % (type(e).__name__, e))
+    finally:
+        executor.close()
+    return study, done - before, time.perf_counter() - t0
+
+
+def handle(args):
+    """Tune; print the best settings; exit status."""
+    from minitaxis.cli.signals import StopOnSignal
+
+    plan = build(args)
+    stop = StopOnSignal().install()
+    try:
+        study, ran, seconds = _run(plan, args, stop)
+    except _Runtime as e:
+        print("minitaxis tune: error: %s" % e, file=sys.stderr)
+        return 1
+    finally:
+        stop.restore()
+    doc = document(plan, study, ran, seconds)
+    if stop.status:
+        print("minitaxis tune: interrupted: %d complete trials kept in study %r; the same "
+              "command continues it" % (doc["trials_complete"], plan["study"]), file=sys.stderr)
+        return stop.status
+    sys.stdout.write(dumps(doc) + "\n" if args.format == "json" else format_table(doc))
+    if args.out and doc["best"] is not None:
+        try:
+            write_out(args.out, plan, doc)
+        except OSError as e:
+            print("minitaxis tune: error: cannot write --out %r: %s" % (args.out, e),
+                  file=sys.stderr)
+            return 1
+    return 0
+
+
+def document(plan, study, ran, seconds):
+    """The result as a JSON-compatible dict."""
+    from sim import presets, tune
+
+    best, settings = tune.best_settings(study)
+    doc = {"controller": plan["controller"], "study": plan["study"],
+           "storage": plan["storage_url"],
+           "trials_requested": plan["trials"],
+           "trials_complete": len(tune.complete_trials(study)), "trials_this_call": ran,
+           "seconds_this_call": round(seconds, 3), "study_settings": plan["meta"],
+           "best": None}
+    if best is not None:
+        full = presets.full_settings(plan["controller"], settings)
+        doc["best"] = {"trial": best.number, "score": best.value,
+                       "tuned": dict((k, settings[k]) for k in plan["space"]),
+                       "settings": presets.param_names(plan["controller"], full),
+                       "scenarios": best.user_attrs.get("scenarios")}
+    return doc
+
+
+def format_table(doc):
+    """The text report: the study, the best trial per scenario, the tuned settings."""
+    meta = doc["study_settings"]
+    lines = ["tune: %s on %s; %d seed%s per start from seed %d, %g s runs" % (
+        doc["controller"], ", ".join(n for n, _ in meta["scenarios"]), meta["seeds"],
+        "" if meta["seeds"] == 1 else "s", meta["seed"], meta["duration_s"]),
+        "study %r: %d complete trials (%d in this call, %.1f s)" % (
+            doc["study"], doc["trials_complete"], doc["trials_this_call"],
+            doc["seconds_this_call"])]
+    best = doc["best"]
+    if best is None:
+        return "\n".join(lines + ["no complete trial yet"]) + "\n"
+    lines.append("best: trial %d, score %.4f" % (best["trial"], best["score"]))
+    lines.append("")
+    rows = [("scenario", "reached", "retention median %", "arrival median s", "score")]
+    for name, s in (best["scenarios"] or {}).items():
+        rows.append((name, "%d/%d" % (s["reached"], s["runs"]),
+                     "%.1f" % (100 * s["retention_median"]), "%.1f" % s["arrival_median_s"],
+                     "%.4f" % s["score"]))
+    lines += _aligned(rows)
+    lines.append("")
+    space = dict((d[0], d) for d in meta["space"])
+    rows = [("setting", "best", "searched")]
+    for name, value in best["tuned"].items():
+        d = space[name]
+        rows.append((name, "%.6g" % value, "%g:%g%s" % (d[1], d[2], "" if d[3] == "linear"
+                                                         else ":" + d[3])))
+    lines += _aligned(rows)
+    return "\n".join(lines) + "\n"
+
+
+def _aligned(rows):
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    fmt = "  ".join(["%%-%ds" % widths[0]] + ["%%%ds" % w for w in widths[1:]])
+    return [(fmt % r).rstrip() for r in rows]
+
+
+def write_out(path, plan, doc):
+    """The best settings as TOML, in the names ``--param``/``--config`` take."""
+    from sim import presets
+
+    best = doc["best"]
+    comments = ("minitaxis tune: best of study %r, controller %s, trial %d, score %.6f"
+                % (doc["study"], doc["controller"], best["trial"], best["score"]),
+                "every setting of the controller (tuned and fixed); use with "
+                "'minitaxis compare --controller %s --config FILE'" % doc["controller"])
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(presets.dumps_toml(best["settings"], comments=comments))

@@ -1,0 +1,489 @@
+"""Tuning a controller's settings by simulation: search spaces, one objective, Optuna, Dask.
+
+``minitaxis tune`` (:mod:`minitaxis.cli.tune_cmd`) is a thin shell over this module.
+
+Search spaces
+-------------
+A dimension is ``(name, low, high, scale)`` with scale ``"linear"``, ``"log"``
+or ``"int"``, in the controller's own setting names (:mod:`sim.presets`). Each
+controller's code declares its own (``SPACE`` in :mod:`minitaxis.motion`,
+:mod:`minitaxis.baselines.random_walk`, :mod:`~minitaxis.baselines.extremum`,
+:mod:`~minitaxis.baselines.braitenberg`); the learner's and its variants' are
+:data:`LEARNER_SPACE` and :data:`VARIANT_SPACES` here (beside :data:`LOOP_SPACE`,
+the decision interval). :func:`default_space` assembles a controller's space.
+
+The objective (:func:`score`), the same for every controller
+-------------------------------------------------------------
+Per scenario: the share of runs that reached the 1 m zone times the median
+retention over the runs that arrived (0 when none arrived); the score is the
+mean of that over the scenarios, minus ``TIE_WEIGHT`` (0.001) times the mean
+over the scenarios of the arrival median as a fraction of the run's duration
+(the median over all runs, a run that never arrived counting as the whole
+duration). Higher is better: reaching and staying count, arriving sooner only
+breaks near-ties (it moves the score by at most 0.001).
+
+Trials
+------
+Every trial runs the same runs: each scenario from each start ``seeds`` times,
+run ``k`` from start ``i`` with seed ``seed + i*seeds + k`` (the layout of
+``minitaxis sim``/``compare``; tuning seeds default to :data:`DEFAULT_SEED`,
+far from the evaluation seeds). The runs go through :func:`simulate`; a learner
+trial with at least :data:`BATCH_MIN_RUNS` runs uses the batch engine (numpy),
+which is faster from that size on (``tools/bench_tune.py``); the baselines
+always run on the scalar engine.
+
+Study
+-----
+Optuna's TPE sampler, seeded (on a resumed study with ``seed + trials already
+in it``, so a resumed study never re-proposes its first points), with
+ask-and-tell: only the tuning process talks to the storage; a trial's
+simulation runs in this process (:class:`LocalExecutor`) or on Dask workers
+(:class:`DaskExecutor`). A study records what it tunes (controller, space,
+scenarios, seeds, duration, fixed settings) in its user attributes; resuming it
+with other ones is refused (:class:`StudyMismatch`).
+"""
+
+import math
+import statistics
+import time
+
+from minitaxis import motion as motion_mod
+from minitaxis.baselines import braitenberg, extremum, random_walk
+from minitaxis.errors import BadParameter
+from sim import presets
+
+__all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "LOOP_SPACE",
+           "LEARNER_SPACE", "VARIANT_SPACES", "Dim", "default_space", "parse_space",
+           "build_space", "score", "simulate", "evaluate", "Stopped", "StudyMismatch",
+           "open_study", "optimize", "LocalExecutor", "DaskExecutor", "complete_trials",
+           "best_settings"]
+
+DEFAULT_SEED = 100000  # tuning seeds: far from the README's evaluation seeds (0 on)
+DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
+TIE_WEIGHT = 0.001
+BATCH_MIN_RUNS = 160  # learner runs per trial from which the batch engine is faster
+META_KEY = "minitaxis"
+
+LOOP_SPACE = (("interval", 0.5, 3.0, "log"),)
+# The thesis rule's settings (learner.md's semantics are untouched: only values change).
+# p_active_to_passive stays below 1: at 1 both actions end every active phase.
+LEARNER_SPACE = (
+    ("p_active_to_passive", 0.01, 0.99, "log"),
+    ("p_passive_to_active", 0.005, 0.99, "log"),
+    ("epsilon", 0.0, 0.3, "linear"),
+    ("learning_rate", 0.01, 1.0, "log"),
+    ("discount", 0.0, 0.95, "linear"),
+)
+# What each named variant adds (its own switch stays on: filter_window >= 2, etc.).
+VARIANT_SPACES = {
+    "active-penalty": (),
+    "filter": (("filter_window", 2, 8, "int"),),
+    "decay": (("epsilon_decay", 0.98, 0.9999, "linear"), ("epsilon_min", 0.0, 0.05, "linear")),
+    "stay-explore": (("epsilon_explore", 0.0, 0.6, "linear"),
+                     ("stay_fraction", 0.5, 0.99, "linear")),
+}
+SCALES = ("linear", "log", "int")
+
+
+class StudyMismatch(BadParameter):
+    """An existing study was made for another controller, space, scenarios or runs."""
+
+
+class Stopped(Exception):
+    """The tuning was asked to stop (a signal) in the middle of a trial."""
+
+
+class Dim:
+    """One dimension of a search space."""
+
+    __slots__ = ("name", "low", "high", "scale")
+
+    def __init__(self, name, low, high, scale="linear"):
+        if scale not in SCALES:
+            raise BadParameter("scale %r of %s is unknown: expected one of %s"
+                               % (scale, name, ", ".join(SCALES)))
+        for v in (low, high):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise BadParameter("range of %s is invalid: %r is not a finite number"
+                                   % (name, v))
+        if not low < high:
+            raise BadParameter("range %r:%r of %s is %s: expected LO < HI" % (
+                low, high, name, "empty" if low == high else "inverted"))
+        if scale == "log" and low <= 0:
+            raise BadParameter("range %r:%r of %s is invalid for log: expected LO > 0"
+                               % (low, high, name))
+        if scale == "int":
+            low, high = int(math.ceil(low)), int(math.floor(high))
+            if not low < high:
+                raise BadParameter("range of %s holds fewer than two integers" % name)
+        self.name, self.low, self.high, self.scale = name, low, high, scale
+
+    def as_list(self):
+        return [self.name, self.low, self.high, self.scale]
+
+    def suggest(self, trial):
+        if self.scale == "int":
+            return trial.suggest_int(self.name, self.low, self.high)
+        return trial.suggest_float(self.name, float(self.low), float(self.high),
+                                   log=self.scale == "log")
+
+    def __repr__(self):
+        return "Dim(%r, %r, %r, %r)" % (self.name, self.low, self.high, self.scale)
+
+
+def default_space(controller):
+    """``{name: Dim}``: ``controller``'s own search space (see the module docstring)."""
+    from sim.compare import check_controller
+
+    check_controller(controller)
+    rows = []
+    if presets.is_learner(controller):
+        rows += LEARNER_SPACE
+        if ":" in controller:
+            rows += VARIANT_SPACES[controller.split(":", 1)[1]]
+    own = {"random-walk": random_walk.SPACE, "extremum-seeking": extremum.SPACE,
+           "braitenberg": braitenberg.SPACE}
+    rows += own.get(controller, ())
+    if presets.uses_motion(controller):
+        rows += motion_mod.SPACE + LOOP_SPACE
+    return dict((r[0], Dim(*r)) for r in rows)
+
+
+def parse_space(text):
+    """``"NAME=LO:HI[:log|linear|int]"`` -> :class:`Dim` (a :class:`BadParameter` if malformed)."""
+    name, sep, rng = text.partition("=")
+    parts = rng.split(":")
+    if not sep or not name.strip() or len(parts) not in (2, 3):
+        raise BadParameter("--space %r is malformed: expected NAME=LO:HI[:log]" % (text,))
+    try:
+        low, high = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise BadParameter("--space %r is malformed: LO and HI must be numbers" % (text,))
+    scale = parts[2].strip() if len(parts) == 3 else "linear"
+    return Dim(name.strip(), low, high, scale)
+
+
+def build_space(controller, overrides=(), fixed=None):
+    """The default space of ``controller`` with ``overrides`` (Dims) replacing or adding
+    dimensions (any own setting name), minus the names ``fixed`` sets."""
+    space = default_space(controller)
+    names = presets.own_names(controller)
+    for dim in overrides:
+        if dim.name not in names:
+            raise BadParameter("unknown space name %r for %s: expected one of %s"
+                               % (dim.name, controller, ", ".join(names)))
+        space[dim.name] = dim
+    for name in fixed or {}:
+        space.pop(name, None)
+    if not space:
+        raise BadParameter("nothing left to tune for %s: every dimension is fixed" % controller)
+    return space
+
+
+# -- one trial -------------------------------------------------------------------------------
+
+def score(results, scenario_names, duration):
+    """``(score, {scenario: summary})`` of one trial's results (see the module docstring)."""
+    per = {}
+    for name in scenario_names:
+        mine = [r for r in results if r["scenario"] == name]
+        arrived = [r for r in mine if r["arrival_s"] is not None]
+        share = len(arrived) / len(mine)
+        ret = statistics.median([r["retention"] for r in arrived]) if arrived else 0.0
+        arrival = statistics.median([duration if r["arrival_s"] is None else r["arrival_s"]
+                                     for r in mine])
+        per[name] = {"runs": len(mine), "reached": len(arrived), "retention_median": ret,
+                     "arrival_median_s": arrival, "score": share * ret}
+    main = statistics.fmean(p["score"] for p in per.values())
+    tie = statistics.fmean(p["arrival_median_s"] / duration for p in per.values())
+    return main - TIE_WEIGHT * tie, per
+
+
+_SCENARIOS = {}  # per process (a Dask worker builds each scenario once)
+
+
+def _scenarios(specs):
+    from sim.scenarios import scenario
+
+    out = {}
+    for name, settings in specs:
+        key = (name, tuple(sorted(settings.items())))
+        if key not in _SCENARIOS:
+            _SCENARIOS[key] = scenario(name, **settings)
+        out[name] = _SCENARIOS[key]
+    return out
+
+
+def engine_for(controller, runs):
+    """``"batch"`` for a learner trial of at least :data:`BATCH_MIN_RUNS` runs when numpy is
+    installed, else ``"scalar"``."""
+    if presets.is_learner(controller) and runs >= BATCH_MIN_RUNS:
+        try:
+            import numpy  # noqa: F401
+        except ImportError:
+            return "scalar"
+        return "batch"
+    return "scalar"
+
+
+def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine="scalar",
+             stop=None):
+    """The results of ``controller`` with own ``settings`` on every run of a trial.
+
+    The one place tuning builds and runs simulations. ``scenario_specs``:
+    ``[(name, scenario settings)]``; ``stop``: a callable, true when the trial
+    should stop (checked between runs; raises :class:`Stopped`).
+    """
+    from sim import compare
+    from sim.engine import get_engine
+
+    scens = _scenarios(scenario_specs)
+    learner, motion, interval, baseline = presets.split(controller, settings)
+    runs = presets.plan([controller], scens, seeds, seed, duration, interval, learner, motion,
+                        dict(scenario_specs), {controller: baseline} if baseline else {})
+
+    def check(done, total, run):
+        if stop is not None and stop():
+            raise Stopped()
+
+    return compare.run_comparison(runs, scens, progress=check,
+                                  engine=None if engine == "scalar" else get_engine(engine))
+
+
+def evaluate(task, stop=None):
+    """One trial: ``task`` (a plain dict, see :func:`make_task`) -> ``{"score", "scenarios",
+    "seconds", "engine"}``. Runs wherever it is sent (this process or a Dask worker)."""
+    t0 = time.perf_counter()
+    specs = [(name, dict(s)) for name, s in task["scenarios"]]
+    results = simulate(task["controller"], task["settings"], specs, task["seeds"],
+                       task["seed"], task["duration"], task["engine"], stop)
+    value, per = score(results, [n for n, _ in specs], task["duration"])
+    return {"score": value, "scenarios": per, "seconds": time.perf_counter() - t0,
+            "engine": task["engine"]}
+
+
+def trial_settings(space, fixed, trial):
+    """The own settings of a trial: ``fixed`` plus a value drawn per dimension (a drawn
+    turn_rate_min above turn_rate_max is swapped, or set to the fixed one of the two)."""
+    settings = dict(fixed)
+    for dim in space.values():
+        settings[dim.name] = dim.suggest(trial)
+    lo, hi = settings.get("turn_rate_min"), settings.get("turn_rate_max")
+    if lo is not None and hi is not None and lo > hi:
+        if "turn_rate_min" in fixed:
+            settings["turn_rate_max"] = lo
+        elif "turn_rate_max" in fixed:
+            settings["turn_rate_min"] = hi
+        else:
+            settings["turn_rate_min"], settings["turn_rate_max"] = hi, lo
+    return settings
+
+
+# -- the study -------------------------------------------------------------------------------
+
+def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed):
+    """What a study tunes, as stored in its user attributes (JSON-compatible)."""
+    return {"controller": controller, "space": [d.as_list() for d in space.values()],
+            "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
+            "seed": seed, "duration_s": float(duration), "fixed": dict(fixed)}
+
+
+def _quiet_optuna():
+    import warnings
+
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    return optuna
+
+
+def check_storage(url):
+    """An Optuna storage for ``url``; a bad URL is a :class:`BadParameter` (one line)."""
+    optuna = _quiet_optuna()
+    if not isinstance(url, str) or "://" not in url:
+        raise BadParameter("storage %r is invalid: expected a database URL such as %s"
+                           % (url, DEFAULT_STORAGE))
+    try:
+        return optuna.storages.RDBStorage(url)
+    except Exception as e:  # SQLAlchemy and Optuna raise many kinds; all are a bad URL here
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise BadParameter("storage %r cannot be opened: %s" % (url, first))
+
+
+def open_study(storage, name, meta, seed):
+    """The study ``name`` (created if new), checked against ``meta``, with a TPE sampler
+    seeded ``seed + len(trials)``; trials a killed tuner left running are marked failed."""
+    optuna = _quiet_optuna()
+    try:
+        study = optuna.load_study(study_name=name, storage=storage)
+    except KeyError:
+        study = None
+    if study is not None:
+        old = study.user_attrs.get(META_KEY)
+        if old != meta:
+            diff = sorted(k for k in meta if old is None or old.get(k) != meta.get(k))
+            raise StudyMismatch("study %r in this storage was made with other %s: choose "
+                                "another --study, or the same options" % (name, ", ".join(diff)))
+    else:
+        study = optuna.create_study(study_name=name, storage=storage, direction="maximize")
+        study.set_user_attr(META_KEY, meta)
+    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    for t in running:
+        study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+    study.sampler = optuna.samplers.TPESampler(seed=seed + len(study.trials))
+    return study
+
+
+def complete_trials(study):
+    import optuna
+
+    return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+
+
+def best_settings(study):
+    """``(trial, own settings)`` of the best complete trial, or ``(None, None)``."""
+    if not complete_trials(study):
+        return None, None
+    best = study.best_trial
+    return best, dict(best.user_attrs["settings"])
+
+
+# -- where trials run ------------------------------------------------------------------------
+
+class _Pending:
+    __slots__ = ("task", "outcome", "error")
+
+    def __init__(self, task):
+        self.task, self.outcome, self.error = task, None, None
+
+
+class LocalExecutor:
+    """Trials one at a time in this process; ``stop`` interrupts a trial between runs."""
+
+    width = 1
+
+    def __init__(self, stop=None):
+        self.stop = stop
+
+    def submit(self, task):
+        return _Pending(task)
+
+    def wait(self, pending, timeout):
+        p = pending[0]
+        try:
+            p.outcome = evaluate(p.task, self.stop)
+        except Exception as e:  # handed back to the loop, which records the trial as failed
+            p.error = e
+        return [p]
+
+    def result(self, p):
+        if p.error is not None:
+            raise p.error
+        return p.outcome
+
+    def cancel(self, pending):
+        pass
+
+    def close(self):
+        pass
+
+
+class DaskExecutor:
+    """Trials on a Dask cluster: a new ``LocalCluster`` of ``workers`` processes, or the
+    existing one at ``scheduler`` (``tcp://HOST:PORT``); as many trials in flight as it has
+    workers. The workers only simulate (:func:`evaluate`); they never see the storage."""
+
+    def __init__(self, workers=None, scheduler=None, timeout=20):
+        from distributed import Client, LocalCluster
+
+        self._cluster = None
+        if scheduler is not None:
+            self.client = Client(scheduler, timeout=timeout)
+        else:
+            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                         processes=True, dashboard_address=None)
+            self.client = Client(self._cluster)
+        self.width = max(1, len(self.client.scheduler_info().get("workers", {})) or (workers or 1))
+
+    def submit(self, task):
+        return self.client.submit(evaluate, task, pure=False)
+
+    def wait(self, pending, timeout):
+        from distributed import wait
+
+        try:
+            done, _ = wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
+        except Exception:  # distributed raises a TimeoutError of its own kind
+            return []
+        return list(done)
+
+    def result(self, fut):
+        return fut.result()
+
+    def cancel(self, pending):
+        if pending:
+            self.client.cancel(pending)
+
+    def close(self):
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def make_task(controller, settings, scenario_specs, seeds, seed, duration):
+    """The plain dict :func:`evaluate` takes (picklable, sent to workers)."""
+    runs = seeds * sum(len(s.starts) for s in _scenarios(scenario_specs).values())
+    return {"controller": controller, "settings": dict(settings),
+            "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
+            "seed": seed, "duration": float(duration), "engine": engine_for(controller, runs)}
+
+
+def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress=None,
+             max_failures=3):
+    """Ask and tell until ``study`` holds ``trials`` complete trials (or ``stop()``).
+
+    ``task_of(settings)`` -> the task of a trial; ``progress(done, trials, study)`` after
+    each complete trial. A trial interrupted by ``stop`` or lost with its worker is told
+    failed (it never counts towards ``trials``); ``max_failures`` failed trials in a row
+    raise the last error. Returns the number of complete trials.
+    """
+    import optuna
+
+    fail = optuna.trial.TrialState.FAIL
+    done = len(complete_trials(study))
+    inflight = {}
+    failures = 0
+    try:
+        while done < trials and not (stop is not None and stop()):
+            while done + len(inflight) < trials and len(inflight) < executor.width:
+                trial = study.ask()
+                settings = trial_settings(space, fixed, trial)
+                trial.set_user_attr("settings", settings)
+                inflight[executor.submit(task_of(settings))] = trial
+            for fut in executor.wait(list(inflight), timeout=0.25):
+                trial = inflight.pop(fut)
+                try:
+                    out = executor.result(fut)
+                except Stopped:
+                    study.tell(trial, state=fail)
+                    continue
+                except Exception:
+                    study.tell(trial, state=fail)
+                    failures += 1
+                    if failures >= max_failures:
+                        raise
+                    continue
+                failures = 0
+                trial.set_user_attr("scenarios", out["scenarios"])
+                trial.set_user_attr("seconds", out["seconds"])
+                trial.set_user_attr("engine", out["engine"])
+                study.tell(trial, out["score"])
+                done += 1
+                if progress is not None:
+                    progress(done, trials, study)
+    finally:
+        executor.cancel(list(inflight))
+        for trial in inflight.values():
+            study.tell(trial, state=fail)
+    return done
