@@ -129,7 +129,7 @@ def test_the_learner_row_is_the_sim_study(capsys):
               "json", "--param", "epsilon=0.1"]
     assert main(["sim"] + common) == 0
     sim_doc = json.loads(capsys.readouterr()[0])
-    code, out, _ = cli(capsys, *(common + ["--controller", "learner"]))
+    code, out, _ = cli(capsys, *(common + ["--controller", "learner", "--presets", "none"]))
     assert code == 0
     runs = json.loads(out)["runs"]
     key = lambda r: (r["seed"], r["arrival_s"], r["crossing_s"], r["closest_m"])  # noqa: E731

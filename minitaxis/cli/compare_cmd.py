@@ -29,7 +29,9 @@ controllers (default: all, in this order):
 settings for --param / --config: the learner, motion, interval and scenario
   settings of `minitaxis sim` (learner settings apply to every learner row, on
   top of its variant's own), and baseline settings as BASELINE.NAME, e.g.
-  extremum-seeking.gain=10, random-walk.p_go=0.3, braitenberg.gain=1.
+  extremum-seeking.gain=10, random-walk.p_go=0.3, braitenberg.gain=1. Each
+  controller starts from its tuned preset (--presets; 'none' for the code
+  defaults): code defaults <- variant <- preset <- --config <- --param.
 
 statistics: arrival median over all runs, a run that never arrived ranking
   after every arrival ("n.r." when more than half never arrived); retention
@@ -103,6 +105,10 @@ def register(subparsers):
                              "summary.json in the format of 'minitaxis sim --out', so "
                              "'minitaxis report DIR/CONTROLLER' draws its figures; and "
                              "DIR/compare.txt, DIR/compare.json")
+    parser.add_argument("--presets", metavar="FILE.toml",
+                        help="per-controller settings under --config/--param (default: the "
+                             "tuned presets shipped with minitaxis, from tools/tune_all.py); "
+                             "'none': every controller at its code defaults")
     parser.add_argument("--engine", metavar="NAME", default="scalar",
                         help="engine for the learner's runs: scalar (default) or batch "
                              "(numpy, when installed; its runs draw from its own streams, so "
@@ -154,16 +160,23 @@ def build(args):
     names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
     if args.out and args.engine != "scalar":
         raise UsageError("--out writes traces with the scalar engine only: drop --engine")
+    from sim import presets as presets_mod
+
     try:
-        runs = compare.plan(controllers, built, seeds, seed, duration, float(interval),
-                            groups["learner"], groups["motion"], own_settings, baseline,
-                            out=args.out)
+        tuned = {} if args.presets == "none" else presets_mod.load(
+            None if args.presets is None else args.presets)
+        given = groups["loop"].get("interval")
+        runs = presets_mod.plan(controllers, built, seeds, seed, duration,
+                                None if given is None else float(given), groups["learner"],
+                                groups["motion"], own_settings, baseline, tuned, out=args.out)
     except BadParameter as e:
         raise UsageError(str(e))
     used = {"seed": seed, "seeds": seeds, "duration_s": duration, "interval_s": float(interval),
             "bootstrap": resamples, "learner": groups["learner"], "motion": groups["motion"],
             "scenario": own_settings, "baseline": baseline, "engine": args.engine,
-            "controllers": controllers}
+            "controllers": controllers,
+            "presets": (args.presets or "shipped") if tuned else "none",
+            "preset_settings": dict((c, tuned[c]) for c in controllers if c in tuned)}
     return runs, built, controllers, used
 
 

@@ -1,0 +1,381 @@
+"""``minitaxis tune``: the optimizer finds a known optimum, studies resume exactly, survive
+SIGTERM, run on real Dask clusters, reproduce with a seed, and write settings the other
+commands load; bad input is one line, exit 2, and leaves a study untouched."""
+
+import hashlib
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+
+optuna = pytest.importorskip("optuna")
+
+from minitaxis.cli import build_parser, main  # noqa: E402
+from minitaxis.motion import Motion  # noqa: E402
+from minitaxis.params import Params  # noqa: E402
+from sim import presets, tune  # noqa: E402
+
+CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
+# A small, fast study: one scenario, 5 runs of 60 s per trial.
+SMALL = ["--scenario", "angled-lamp", "--seeds", "1", "--duration", "60"]
+
+
+def cli(capsys, *argv):
+    status = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def url(path):
+    return "sqlite:///" + str(path)
+
+
+def load(path, name):
+    return optuna.load_study(study_name=name, storage=url(path))
+
+
+def states(study):
+    return [t.state.name for t in study.get_trials(deepcopy=False)]
+
+
+def complete(study):
+    return [t for t in study.get_trials(deepcopy=False) if t.state.name == "COMPLETE"]
+
+
+# -- the optimizer --------------------------------------------------------------------------
+
+class ToyExecutor(tune.LocalExecutor):
+    """Scores a one-dimensional toy objective with its best point at x = 0.3."""
+
+    def wait(self, pending, timeout):
+        p = pending[0]
+        x = p.task["x"]
+        p.outcome = {"score": -(x - 0.3) ** 2, "scenarios": {}, "seconds": 0.0,
+                     "engine": "toy"}
+        return [p]
+
+
+def test_the_optimizer_finds_a_known_optimum_in_few_trials(tmp_path):
+    space = {"x": tune.Dim("x", 0.0, 1.0)}
+    study = tune.open_study(url(tmp_path / "toy.db"), "toy", {"toy": 1}, seed=3)
+    done = tune.optimize(study, 30, space, {}, lambda s: dict(s), ToyExecutor())
+    assert done == 30 and len(complete(study)) == 30
+    assert abs(study.best_trial.user_attrs["settings"]["x"] - 0.3) < 0.05
+
+
+def test_a_one_dimensional_real_space_prefers_the_setting_that_reaches(tmp_path, capsys):
+    # run-tumble with active speed near 0 never gets anywhere; the tuner must move it up.
+    code, out, err = cli(capsys, "tune", "--controller", "run-tumble", "--trials", "8",
+                         "--space", "active_speed=0.0:0.3", "--param", "interval=1.5",
+                         "--param", "turn_rate_min=1.5", "--param", "turn_rate_max=1.9",
+                         *SMALL, "--duration", "200", "--storage", url(tmp_path / "rt.db"),
+                         "--format", "json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert list(doc["best"]["tuned"]) == ["active_speed"]
+    assert doc["best"]["tuned"]["active_speed"] > 0.1
+    assert doc["best"]["scenarios"]["angled-lamp"]["reached"] >= 4
+
+
+def test_the_score_prefers_reaching_and_staying_then_arriving_sooner():
+    def run(scen, arrival, retention):
+        return {"scenario": scen, "arrival_s": arrival, "retention": retention}
+
+    slow = [run("a", 300.0, 1.0)] * 2
+    fast = [run("a", 30.0, 1.0)] * 2
+    half = [run("a", 30.0, 1.0), run("a", None, None)]
+    s_slow, _ = tune.score(slow, ["a"], 800.0)
+    s_fast, _ = tune.score(fast, ["a"], 800.0)
+    s_half, per = tune.score(half, ["a"], 800.0)
+    assert s_fast > s_slow > s_half
+    assert per["a"]["score"] == 0.5 and per["a"]["arrival_median_s"] == (30.0 + 800.0) / 2
+    assert s_slow - s_fast == pytest.approx(-0.001 * 270.0 / 800.0)
+
+
+# -- storage: resume, signals ---------------------------------------------------------------
+
+def test_a_resumed_study_ends_with_exactly_the_requested_trials(tmp_path, capsys):
+    db = tmp_path / "s.db"
+    base = ["tune", "--controller", "run-tumble", *SMALL, "--storage", url(db), "--study", "s"]
+    assert cli(capsys, *base, "--trials", "3")[0] == 0
+    assert len(complete(load(db, "s"))) == 3
+    code, out, err = cli(capsys, *base, "--trials", "7")
+    assert code == 0, err
+    assert "7 complete trials (4 in this call" in out
+    study = load(db, "s")
+    trials = complete(study)
+    assert sorted(t.number for t in trials) == list(range(7))  # none lost, none twice
+    drawn = [tuple(sorted(t.params.items())) for t in trials]
+    assert len(set(drawn)) == 7  # the resumed sampler did not re-propose the first points
+    assert cli(capsys, *base, "--trials", "7")[0] == 0  # already there: nothing more runs
+    assert len(load(db, "s").trials) == 7
+
+
+def _wait_for_complete(db, n, proc, timeout=120.0):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        assert proc.poll() is None, "tune ended early"
+        try:
+            with sqlite3.connect(str(db)) as con:
+                got = con.execute("select count(*) from trials where state = 'COMPLETE'"
+                                  ).fetchone()[0]
+        except sqlite3.Error:
+            got = 0
+        if got >= n:
+            return
+        time.sleep(0.05)
+    raise AssertionError("no complete trial within %g s" % timeout)
+
+
+def test_sigterm_mid_trial_keeps_finished_trials_and_a_readable_study(tmp_path):
+    db = tmp_path / "term.db"
+    argv = ["tune", "--controller", "extremum-seeking", "--scenario", "gaussian-orientation",
+            "--seeds", "2", "--duration", "400", "--trials", "40", "--storage", url(db),
+            "--study", "t"]
+    with open(tmp_path / "out.txt", "w") as out:
+        proc = subprocess.Popen(CLI + argv, stdout=out, stderr=subprocess.STDOUT)
+        try:
+            _wait_for_complete(db, 1, proc)
+            proc.send_signal(signal.SIGTERM)
+            code = proc.wait(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    text = (tmp_path / "out.txt").read_text()
+    assert code == 143, text
+    assert "interrupted" in text and "Traceback" not in text
+    study = load(db, "t")
+    kept = len(complete(study))
+    assert 1 <= kept < 40
+    assert "RUNNING" not in states(study)  # the trial cut short is recorded as failed
+    # and the same command (fewer trials, to stay short) continues from there
+    argv[argv.index("--trials") + 1] = str(kept + 1)
+    assert subprocess.run(CLI + argv, capture_output=True).returncode == 0
+    assert len(complete(load(db, "t"))) == kept + 1
+
+
+# -- Dask ------------------------------------------------------------------------------------
+
+def test_two_workers_on_a_local_cluster_give_a_valid_study(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    db = tmp_path / "w.db"
+    code, out, err = cli(capsys, "tune", "--controller", "braitenberg", *SMALL, "--trials", "4",
+                         "--workers", "2", "--storage", url(db), "--format", "json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["trials_complete"] == 4 and doc["best"] is not None
+    study = load(db, "braitenberg")
+    assert states(study) == ["COMPLETE"] * 4
+    assert all("scenarios" in t.user_attrs for t in study.trials)
+
+
+def test_one_worker_and_a_seed_reproduce_the_best_settings(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    args = ["tune", "--controller", "learner", *SMALL, "--trials", "4", "--format", "json"]
+    code, out, err = cli(capsys, *args, "--storage", url(tmp_path / "a.db"), "--workers", "1")
+    assert code == 0, err
+    first = json.loads(out)["best"]
+    code, out, err = cli(capsys, *args, "--storage", url(tmp_path / "b.db"))
+    assert code == 0, err
+    second = json.loads(out)["best"]
+    assert first["settings"] == second["settings"] and first["score"] == second["score"]
+    assert first["trial"] == second["trial"]
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """A real ``dask scheduler`` and one ``dask worker``, separate processes on loopback."""
+    pytest.importorskip("distributed")
+    info = tmp_path / "scheduler.json"
+    log = open(tmp_path / "dask.log", "w")
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
+                               "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(info)], stdout=log, stderr=log)]
+    try:
+        t0 = time.monotonic()
+        while not info.exists() or not info.read_text().strip():
+            assert time.monotonic() - t0 < 60, "the scheduler did not start"
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                                       address, "--nworkers", "1", "--nthreads", "1",
+                                       "--no-dashboard"], stdout=log, stderr=log))
+        from distributed import Client
+
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(1, timeout=60)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        log.close()
+
+
+def test_an_existing_cluster_runs_the_trials(tmp_path, capsys, dask_cluster):
+    assert dask_cluster.startswith("tcp://127.0.0.1:")
+    db = tmp_path / "c.db"
+    code, out, err = cli(capsys, "tune", "--controller", "random-walk", *SMALL, "--trials", "3",
+                         "--scheduler", dask_cluster, "--storage", url(db), "--format", "json")
+    assert code == 0, err
+    assert json.loads(out)["trials_complete"] == 3
+    assert states(load(db, "random-walk")) == ["COMPLETE"] * 3
+
+
+# -- --out -----------------------------------------------------------------------------------
+
+def test_out_round_trips_through_sim_compare_and_run(tmp_path, capsys):
+    toml = tmp_path / "best.toml"
+    code, out, err = cli(capsys, "tune", "--controller", "learner:active-penalty", *SMALL,
+                         "--trials", "2", "--storage", url(tmp_path / "o.db"), "--format", "json",
+                         "--out", toml)
+    assert code == 0, err
+    best = json.loads(out)["best"]["settings"]
+    learner = dict((k, v) for k, v in best.items() if k in Params().to_dict())
+    motion = dict((k, v) for k, v in best.items() if k in Motion().to_dict())
+    assert learner["reward_rule"] == "active-penalty"
+    assert best == presets.full_settings("learner:active-penalty", best)
+
+    from minitaxis.cli import compare_cmd, sim_cmd
+
+    parser = build_parser()
+    _, _, used = sim_cmd.plan(parser.parse_args(["sim", "--config", str(toml)] + SMALL))
+    assert used["learner"] == learner and used["motion"] == motion
+    assert used["interval_s"] == best["interval"]
+    args = parser.parse_args(["compare", "--config", str(toml), "--controller",
+                              "learner:active-penalty"] + SMALL)
+    runs = compare_cmd.build(args)[0]
+    job = runs[0].job
+    assert Params(**job.learner).to_dict() == learner
+    assert Motion(**job.motion).to_dict() == motion and job.interval_s == best["interval"]
+
+    from hal.serial_device import PtyDevice
+
+    with PtyDevice() as dev:
+        dev.stream([10.0 + i for i in range(200)], period_s=0.005, fmt="%.3f", repeat=True)
+        code, _, err = cli(capsys, "run", "--sensor", "serial:" + dev.port, "--drive", "none",
+                           "--steps", "1", "--config", toml, "--checkpoint", tmp_path / "ck.json")
+    assert code == 0, err
+    saved = json.loads((tmp_path / "ck.json").read_text())["run"]
+    assert saved["learner"] == learner and saved["motion"] == motion
+    assert saved["interval"] == best["interval"]
+
+
+def test_out_of_a_baseline_loads_in_compare(tmp_path, capsys):
+    toml = tmp_path / "es.toml"
+    assert cli(capsys, "tune", "--controller", "braitenberg", *SMALL, "--trials", "2",
+               "--storage", url(tmp_path / "b.db"), "--out", toml)[0] == 0
+    text = toml.read_text()
+    assert '"braitenberg.gain" = ' in text
+    from minitaxis.cli import compare_cmd
+
+    args = build_parser().parse_args(["compare", "--config", str(toml), "--controller",
+                                      "braitenberg"] + SMALL)
+    run = compare_cmd.build(args)[0][0]
+    from minitaxis.cli.options import load_config
+
+    want = presets.from_params("braitenberg", load_config(str(toml)))
+    assert sorted(want) == ["gain", "interval", "speed"]
+    assert run.baseline_settings == want and run.job.interval_s == want["interval"]
+
+
+# -- bad input -------------------------------------------------------------------------------
+
+def _digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("extra, word", [
+    (["--controller", "nope"], "unknown controller 'nope'"),
+    (["--space", "nope=0:1"], "unknown space name 'nope'"),
+    (["--space", "active_speed=0.2:0.1"], "inverted"),
+    (["--space", "active_speed=0.2:0.2"], "empty"),
+    (["--space", "active_speed=0.2"], "malformed"),
+    (["--space", "interval=0:2:log"], "log"),
+    (["--seeds", "2"], "other seeds"),  # the study exists with --seeds 1
+    (["--param", "braitenberg.gain=2"], "does not apply"),
+    (["--trials", "0"], "--trials"),
+    (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "exclude each other"),
+])
+def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, capsys, extra,
+                                                                    word):
+    db = tmp_path / "keep.db"
+    base = ["tune", "--controller", "run-tumble", *SMALL, "--storage", url(db),
+            "--study", "keep", "--trials", "2"]
+    assert cli(capsys, *base)[0] == 0
+    before = _digest(db)
+    argv = base[:]
+    if "--controller" in extra:
+        argv[argv.index("--controller") + 1] = extra[1]
+        extra = []
+    if "--seeds" in extra:
+        argv[argv.index("--seeds") + 1] = extra[1]
+        extra = []
+    if "--trials" in extra:
+        argv[argv.index("--trials") + 1] = extra[1]
+        extra = []
+    code, out, err = cli(capsys, *argv, *extra)
+    assert code == 2
+    assert out == "" and len(err.strip().splitlines()) == 1 and word in err, err
+    assert _digest(db) == before
+    assert len(complete(load(db, "keep"))) == 2
+
+
+@pytest.mark.parametrize("storage", ["nonsense", "sqlite:////no/such/dir/x.db",
+                                     "nosuchdb://x/y"])
+def test_a_bad_storage_url_is_one_line_exit_2(capsys, storage):
+    code, out, err = cli(capsys, "tune", "--controller", "run-tumble", *SMALL, "--trials", "1",
+                         "--storage", storage)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and repr(storage) in err, err
+
+
+def test_every_controller_declares_a_space_within_the_robot_limits():
+    from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
+    from sim.compare import CONTROLLERS
+
+    for c in CONTROLLERS:
+        space = tune.default_space(c)
+        assert space, c
+        for dim in space.values():
+            assert dim.name in presets.own_names(c)
+            if dim.name.endswith("speed"):
+                assert 0 <= dim.low < dim.high <= MAX_LINEAR_M_S
+            if dim.name.startswith("turn_rate"):
+                assert 0 <= dim.low < dim.high <= MAX_ANGULAR_RAD_S
+        low = dict((d.name, d.low) for d in space.values())
+        high = dict((d.name, d.high) for d in space.values())
+        presets.full_settings(c, low)  # both corners are valid settings
+        presets.full_settings(c, high)
+
+
+def test_presets_layer_under_the_users_settings(tmp_path, capsys):
+    p = tmp_path / "p.toml"
+    p.write_text('note = 1\n[learner]\nepsilon = 0.25\ninterval = 2.0\n'
+                 '["extremum-seeking"]\ngain = 7.0\n')
+    from minitaxis.cli import compare_cmd
+
+    parser = build_parser()
+    args = parser.parse_args(["compare", "--presets", str(p), "--controller", "learner",
+                              "--controller", "extremum-seeking", "--param", "epsilon=0.05"]
+                             + SMALL)
+    runs, _, _, used = compare_cmd.build(args)
+    learner = [r for r in runs if r.controller == "learner"][0]
+    es = [r for r in runs if r.controller == "extremum-seeking"][0]
+    assert learner.job.learner == {"epsilon": 0.05} and learner.job.interval_s == 2.0
+    assert es.baseline_settings == {"gain": 7.0} and es.job.interval_s == 0.1
+    assert used["preset_settings"]["learner"] == {"epsilon": 0.25, "interval": 2.0}
+    args = parser.parse_args(["compare", "--presets", "none", "--controller", "learner"] + SMALL)
+    assert compare_cmd.build(args)[0][0].job.interval_s == 1.5
+    p.write_text("[learner]\nnope = 1\n")
+    code, _, err = cli(capsys, "compare", "--presets", p, *SMALL)
+    assert code == 2 and "nope" in err and len(err.strip().splitlines()) == 1
