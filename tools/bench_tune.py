@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""What a tuning trial costs, and where the batch engine pays (ratios, measured in one run).
+
+Usage::
+
+    python tools/bench_tune.py            # about a minute or two on a quiet core
+    python tools/bench_tune.py --quick    # fewer sizes
+
+1. **Engine crossover**: one learner trial (the four thesis scenarios, 800 s runs,
+   default settings) of 20, 40, 80, 160, 320 runs on the scalar and on the batch
+   engine; the ratio scalar/batch per size. ``sim.tune.BATCH_MIN_RUNS`` should
+   sit where the ratio passes 1.
+2. **Trial time per controller** at the protocol's size (80 runs per trial).
+3. **Growth**: wall time of ``minitaxis tune`` (run-tumble) for 10, 20, 40 trials
+   (1 seed per start), for 1, 2, 4 seeds per start (10 trials), and with
+   ``--workers 1`` and ``--workers 2`` (20 trials; needs Dask), each as a ratio
+   to the first of its group.
+"""
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from sim import compare, tune  # noqa: E402
+from sim.scenarios import NAMES  # noqa: E402
+
+SPECS = [(n, {}) for n in NAMES]
+
+
+def _time(fn):
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def crossover(sizes):
+    print("## Engine crossover (learner, 4 scenarios, 800 s runs)\n")
+    print("| runs per trial | scalar s | batch s | scalar / batch |")
+    print("|---|---|---|---|")
+    for seeds in sizes:
+        a = _time(lambda: tune.simulate("learner", {}, SPECS, seeds, 100000, 800.0, "scalar"))
+        b = _time(lambda: tune.simulate("learner", {}, SPECS, seeds, 100000, 800.0, "batch"))
+        print("| %d | %.2f | %.2f | %.2f |" % (20 * seeds, a, b, a / b))
+        sys.stdout.flush()
+    print("\n(sim.tune.BATCH_MIN_RUNS = %d)\n" % tune.BATCH_MIN_RUNS)
+
+
+def per_controller(seeds=4):
+    print("## One trial per controller (%d runs, scalar engine, code defaults)\n" % (20 * seeds))
+    print("| controller | s per trial |")
+    print("|---|---|")
+    for c in compare.CONTROLLERS:
+        t = _time(lambda: tune.simulate(c, {}, SPECS, seeds, 100000, 800.0, "scalar"))
+        print("| %s | %.2f |" % (c, t))
+        sys.stdout.flush()
+    print()
+
+
+def _tune(tmp, name, *extra):
+    from minitaxis.cli import main
+
+    argv = ["tune", "--controller", "run-tumble", "--storage",
+            "sqlite:///" + os.path.join(tmp, name + ".db"), "--format", "json"] + list(extra)
+    devnull = open(os.devnull, "w")
+    old = sys.stdout
+    sys.stdout = devnull
+    try:
+        t = _time(lambda: main(argv))
+    finally:
+        sys.stdout = old
+        devnull.close()
+    return t
+
+
+def growth(quick):
+    print("## Growth of `minitaxis tune` wall time (run-tumble, 4 scenarios, 800 s runs)\n")
+    print("| what | wall s | ratio to the first |")
+    print("|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        groups = [("trials", [("%d trials" % n, ["--trials", str(n), "--seeds", "1"])
+                              for n in ((10, 20) if quick else (10, 20, 40))]),
+                  ("seeds", [("%d seeds per start" % s, ["--trials", "10", "--seeds", str(s)])
+                             for s in ((1, 2) if quick else (1, 2, 4))])]
+        try:
+            import distributed  # noqa: F401
+            groups.append(("workers", [("in process", ["--trials", "20", "--seeds", "4"])] + [
+                ("--workers %d" % w, ["--trials", "20", "--seeds", "4", "--workers", str(w)])
+                for w in (1, 2)]))
+        except ImportError:
+            pass
+        for gname, rows in groups:
+            first = None
+            for i, (label, extra) in enumerate(rows):
+                t = _tune(tmp, "%s%d" % (gname, i), *extra)
+                first = first or t
+                print("| %s | %.2f | %.2f |" % (label, t, t / first))
+                sys.stdout.flush()
+    print()
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="fewer sizes")
+    args = parser.parse_args(argv)
+    crossover((1, 4, 16) if args.quick else (1, 2, 4, 8, 16))
+    per_controller()
+    growth(args.quick)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
