@@ -23,16 +23,12 @@ from minitaxis import params as params_mod
 from minitaxis.baselines import NAMES as BASELINE_NAMES, setting_names
 from minitaxis.errors import BadParameter
 from minitaxis.loop import DEFAULT_INTERVAL_S
+from sim.controllers import is_learner, learner_settings
 
-__all__ = ["PRESETS_PATH", "is_learner", "uses_motion", "own_names", "split", "param_names",
+__all__ = ["PRESETS_PATH", "uses_motion", "own_names", "split", "param_names",
            "from_params", "full_settings", "load", "dumps_toml", "plan"]
 
 PRESETS_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "presets.toml")
-
-
-def is_learner(controller):
-    """Whether ``controller`` is the learner or one of its variants."""
-    return controller == "learner" or controller.startswith("learner:")
 
 
 def uses_motion(controller):
@@ -90,18 +86,13 @@ def from_params(controller, settings):
 def full_settings(controller, settings=None):
     """Every own setting of ``controller``: code defaults <- its variant <- ``settings``
     (validated; a ``turn_rate_min`` above ``turn_rate_max`` is a BadParameter)."""
-    from minitaxis import variants
     from minitaxis.baselines import make
 
     settings = dict(settings or {})
     learner, motion, interval, baseline = split(controller, settings)
     out = {}
     if is_learner(controller):
-        own = {}
-        if controller.startswith("learner:"):
-            own.update(variants.settings(controller.split(":", 1)[1]))
-        own.update(learner)
-        out.update(params_mod.Params(**own).to_dict())
+        out.update(params_mod.Params(**learner_settings(controller, learner)).to_dict())
     if uses_motion(controller):
         out.update(motion_mod.Motion(**motion).to_dict())
         out["interval"] = float(DEFAULT_INTERVAL_S if interval is None else interval)

@@ -51,6 +51,7 @@ from minitaxis import motion as motion_mod
 from minitaxis.baselines import braitenberg, extremum, random_walk
 from minitaxis.errors import BadParameter
 from sim import presets
+from sim.controllers import is_learner
 
 __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "LOOP_SPACE",
            "LEARNER_SPACE", "VARIANT_SPACES", "Dim", "default_space", "parse_space",
@@ -133,11 +134,11 @@ class Dim:
 
 def default_space(controller):
     """``{name: Dim}``: ``controller``'s own search space (see the module docstring)."""
-    from sim.compare import check_controller
+    from sim.controllers import check_controller
 
     check_controller(controller)
     rows = []
-    if presets.is_learner(controller):
+    if is_learner(controller):
         rows += LEARNER_SPACE
         if ":" in controller:
             rows += VARIANT_SPACES[controller.split(":", 1)[1]]
@@ -217,7 +218,7 @@ def _scenarios(specs):
 def engine_for(controller, runs):
     """``"batch"`` for a learner trial of at least :data:`BATCH_MIN_RUNS` runs when numpy is
     installed, else ``"scalar"``."""
-    if presets.is_learner(controller) and runs >= BATCH_MIN_RUNS:
+    if is_learner(controller) and runs >= BATCH_MIN_RUNS:
         try:
             import numpy  # noqa: F401
         except ImportError:
