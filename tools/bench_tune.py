@@ -7,14 +7,14 @@ Usage::
     python tools/bench_tune.py --quick    # fewer sizes
 
 1. **Engine crossover**: one learner trial (the four thesis scenarios, 800 s runs,
-   default settings) of 20, 40, 80, 160, 320 runs on the scalar and on the batch
-   engine; the ratio scalar/batch per size. ``sim.tune.BATCH_MIN_RUNS`` should
+   default settings) of 20 to 640 runs on the scalar and on the batch engine (best
+   of 3 each, after a warm-up); the ratio scalar/batch per size. ``sim.tune.BATCH_MIN_RUNS`` should
    sit where the ratio passes 1.
 2. **Trial time per controller** at the protocol's size (80 runs per trial).
 3. **Growth**: wall time of ``minitaxis tune`` (run-tumble) for 10, 20, 40 trials
-   (1 seed per start), for 1, 2, 4 seeds per start (10 trials), and with
-   ``--workers 1`` and ``--workers 2`` (20 trials; needs Dask), each as a ratio
-   to the first of its group.
+   (1 seed per start), for 1, 2, 4 seeds per start (10 trials), and for
+   extremum-seeking (heavier trials) in process, with ``--workers 1`` and
+   ``--workers 2`` (needs Dask), each as a ratio to the first of its group.
 """
 
 import argparse
@@ -34,19 +34,26 @@ from sim.scenarios import NAMES  # noqa: E402
 SPECS = [(n, {}) for n in NAMES]
 
 
-def _time(fn):
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
+def _time(fn, repeat=1):
+    """The shortest of ``repeat`` wall times of ``fn()`` (the least disturbed by other load)."""
+    best = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        t = time.perf_counter() - t0
+        best = t if best is None else min(best, t)
+    return best
 
 
 def crossover(sizes):
     print("## Engine crossover (learner, 4 scenarios, 800 s runs)\n")
     print("| runs per trial | scalar s | batch s | scalar / batch |")
     print("|---|---|---|---|")
+    tune.simulate("learner", {}, SPECS, 1, 100000, 800.0, "scalar")  # warm up both engines
+    tune.simulate("learner", {}, SPECS, 1, 100000, 800.0, "batch")
     for seeds in sizes:
-        a = _time(lambda: tune.simulate("learner", {}, SPECS, seeds, 100000, 800.0, "scalar"))
-        b = _time(lambda: tune.simulate("learner", {}, SPECS, seeds, 100000, 800.0, "batch"))
+        a = _time(lambda: tune.simulate("learner", {}, SPECS, seeds, 100000, 800.0, "scalar"), 3)
+        b = _time(lambda: tune.simulate("learner", {}, SPECS, seeds, 100000, 800.0, "batch"), 3)
         print("| %d | %.2f | %.2f | %.2f |" % (20 * seeds, a, b, a / b))
         sys.stdout.flush()
     print("\n(sim.tune.BATCH_MIN_RUNS = %d)\n" % tune.BATCH_MIN_RUNS)
@@ -57,7 +64,7 @@ def per_controller(seeds=4):
     print("| controller | s per trial |")
     print("|---|---|")
     for c in compare.CONTROLLERS:
-        t = _time(lambda: tune.simulate(c, {}, SPECS, seeds, 100000, 800.0, "scalar"))
+        t = _time(lambda: tune.simulate(c, {}, SPECS, seeds, 100000, 800.0, "scalar"), 2)
         print("| %s | %.2f |" % (c, t))
         sys.stdout.flush()
     print()
@@ -68,6 +75,8 @@ def _tune(tmp, name, *extra):
 
     argv = ["tune", "--controller", "run-tumble", "--storage",
             "sqlite:///" + os.path.join(tmp, name + ".db"), "--format", "json"] + list(extra)
+    if "--controller" in extra:  # the last --controller wins
+        argv = argv[:1] + argv[3:]
     devnull = open(os.devnull, "w")
     old = sys.stdout
     sys.stdout = devnull
@@ -90,8 +99,9 @@ def growth(quick):
                              for s in ((1, 2) if quick else (1, 2, 4))])]
         try:
             import distributed  # noqa: F401
-            groups.append(("workers", [("in process", ["--trials", "20", "--seeds", "4"])] + [
-                ("--workers %d" % w, ["--trials", "20", "--seeds", "4", "--workers", str(w)])
+            es = ["--controller", "extremum-seeking", "--trials", "12", "--seeds", "2"]
+            groups.append(("workers", [("extremum-seeking, 12 trials, in process", es)] + [
+                ("extremum-seeking, 12 trials, --workers %d" % w, es + ["--workers", str(w)])
                 for w in (1, 2)]))
         except ImportError:
             pass
@@ -109,7 +119,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer sizes")
     args = parser.parse_args(argv)
-    crossover((1, 4, 16) if args.quick else (1, 2, 4, 8, 16))
+    crossover((1, 4, 16) if args.quick else (1, 2, 4, 8, 12, 16, 32))
     per_controller()
     growth(args.quick)
     return 0
