@@ -62,7 +62,7 @@ __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "L
 DEFAULT_SEED = 100000  # tuning seeds: far from the README's evaluation seeds (0 on)
 DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
 TIE_WEIGHT = 0.001
-BATCH_MIN_RUNS = 160  # learner runs per trial from which the batch engine is faster
+BATCH_MIN_RUNS = 200  # learner runs per trial from which the batch engine is faster (bench_tune)
 META_KEY = "minitaxis"
 
 LOOP_SPACE = (("interval", 0.5, 3.0, "log"),)

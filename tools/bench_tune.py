@@ -5,6 +5,7 @@ Usage::
 
     python tools/bench_tune.py            # about a minute or two on a quiet core
     python tools/bench_tune.py --quick    # fewer sizes
+    python tools/bench_tune.py --storage sqlite:///tune-all.db   # the protocol's trials
 
 1. **Engine crossover**: one learner trial (the four thesis scenarios, 800 s runs,
    default settings) of 20 to 640 runs on the scalar and on the batch engine (best
@@ -115,10 +116,44 @@ def growth(quick):
     print()
 
 
+def from_storage(url):
+    """Per study of ``url`` (e.g. tools/tune_all.py's): simulation per trial, the gap
+    between trials (ask, tell, storage), first 10 and last 10 trials, the whole span."""
+    import statistics
+
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    print("## Trials of the studies in %s\n" % url)
+    print("| study | trials | simulation s per trial (first 10 / last 10) | gap between "
+          "trials s (first 10 / last 10) | span s |")
+    print("|---|---|---|---|---|")
+    for summary in optuna.get_all_study_summaries(url):
+        study = optuna.load_study(study_name=summary.study_name, storage=url)
+        ts = [t for t in study.trials if t.state.name == "COMPLETE"]
+        if len(ts) < 2:
+            continue
+        sim = [t.user_attrs.get("seconds", 0.0) for t in ts]
+        gaps = [(b.datetime_start - a.datetime_complete).total_seconds()
+                for a, b in zip(ts, ts[1:])]
+        span = (ts[-1].datetime_complete - ts[0].datetime_start).total_seconds()
+        print("| %s | %d | %.2f (%.2f / %.2f) | %.3f (%.3f / %.3f) | %.0f |" % (
+            summary.study_name, len(ts), statistics.fmean(sim), statistics.fmean(sim[:10]),
+            statistics.fmean(sim[-10:]), statistics.fmean(gaps), statistics.fmean(gaps[:10]),
+            statistics.fmean(gaps[-10:]), span))
+    print()
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer sizes")
+    parser.add_argument("--storage", metavar="URL",
+                        help="only summarise the trials of the studies in this storage (e.g. "
+                             "sqlite:///tune-all.db after tools/tune_all.py)")
     args = parser.parse_args(argv)
+    if args.storage:
+        from_storage(args.storage)
+        return 0
     crossover((1, 4, 16) if args.quick else (1, 2, 4, 8, 12, 16, 32))
     per_controller()
     growth(args.quick)
