@@ -220,7 +220,7 @@ def test_help_lists_every_controller_with_its_own_description_and_interval(capsy
     assert ", ".join(NAMES) in out
 
 
-@pytest.mark.parametrize("command", ["sim", "compare", "report"])
+@pytest.mark.parametrize("command", ["sim", "compare", "report", "tune"])
 def test_help_is_wrapped_and_has_no_doubled_percent(command, capsys, monkeypatch):
     monkeypatch.setenv("COLUMNS", "80")
     with pytest.raises(SystemExit):

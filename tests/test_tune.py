@@ -379,3 +379,16 @@ def test_presets_layer_under_the_users_settings(tmp_path, capsys):
     p.write_text("[learner]\nnope = 1\n")
     code, _, err = cli(capsys, "compare", "--presets", p, *SMALL)
     assert code == 2 and "nope" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_large_learner_trial_runs_on_the_batch_engine_and_baselines_on_scalar():
+    pytest.importorskip("numpy")
+    specs = [("gaussian-orientation", {}), ("angled-lamp", {})]
+    seeds = -(-tune.BATCH_MIN_RUNS // 10)  # 2 scenarios x 5 starts x seeds >= the threshold
+    big = tune.make_task("learner", {}, specs, seeds, 100000, 20.0)
+    assert big["engine"] == "batch"
+    assert tune.make_task("learner", {}, specs, 1, 100000, 20.0)["engine"] == "scalar"
+    assert tune.make_task("run-tumble", {}, specs, seeds, 100000, 20.0)["engine"] == "scalar"
+    out = tune.evaluate(big)
+    assert out["engine"] == "batch"
+    assert sum(s["runs"] for s in out["scenarios"].values()) == 10 * seeds

@@ -153,6 +153,10 @@ def build(args):
         raise UsageError("--scheduler %r is invalid: expected an address such as "
                          "tcp://HOST:8786" % (args.scheduler,))
     try:
+        import optuna  # noqa: F401
+    except ImportError as e:
+        raise UsageError("tune needs Optuna: pip install 'minitaxis[tune]' (%s)" % e)
+    try:
         storage = tune.check_storage(args.storage)
     except BadParameter as e:
         raise UsageError(str(e))
