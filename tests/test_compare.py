@@ -184,7 +184,7 @@ def test_out_writes_traces_the_report_can_draw_for_every_controller(tmp_path, ca
     out = tmp_path / "cmp"
     code, table, _ = cli(capsys, "--seeds", "1", "--duration", "30", "--scenario",
                          "angled-lamp", "--controller", "braitenberg", "--controller",
-                         "learner:decay", "--out", str(out))
+                         "learner:decay", "--out", str(out), "--presets", "none")
     assert code == 0
     assert (out / "compare.txt").read_text() == table
     assert json.loads((out / "compare.json").read_text())["settings"]["seeds"] == 1
