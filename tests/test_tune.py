@@ -132,7 +132,8 @@ def _wait_for_complete(db, n, proc, timeout=120.0):
     raise AssertionError("no complete trial within %g s" % timeout)
 
 
-def test_sigterm_mid_trial_keeps_finished_trials_and_a_readable_study(tmp_path):
+@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_mid_trial_keeps_finished_trials_and_a_readable_study(tmp_path, sig, status):
     db = tmp_path / "term.db"
     argv = ["tune", "--controller", "extremum-seeking", "--scenario", "gaussian-orientation",
             "--seeds", "2", "--duration", "400", "--trials", "40", "--storage", url(db),
@@ -141,13 +142,13 @@ def test_sigterm_mid_trial_keeps_finished_trials_and_a_readable_study(tmp_path):
         proc = subprocess.Popen(CLI + argv, stdout=out, stderr=subprocess.STDOUT)
         try:
             _wait_for_complete(db, 1, proc)
-            proc.send_signal(signal.SIGTERM)
+            proc.send_signal(sig)
             code = proc.wait(timeout=60)
         finally:
             if proc.poll() is None:
                 proc.kill()
     text = (tmp_path / "out.txt").read_text()
-    assert code == 143, text
+    assert code == status, text
     assert "interrupted" in text and "Traceback" not in text
     study = load(db, "t")
     kept = len(complete(study))
@@ -392,3 +393,16 @@ def test_a_large_learner_trial_runs_on_the_batch_engine_and_baselines_on_scalar(
     out = tune.evaluate(big)
     assert out["engine"] == "batch"
     assert sum(s["runs"] for s in out["scenarios"].values()) == 10 * seeds
+
+
+def test_the_shipped_presets_cover_every_controller_within_its_space():
+    from sim.compare import CONTROLLERS
+
+    shipped = presets.load()
+    assert sorted(shipped) == sorted(CONTROLLERS)
+    for c, table in shipped.items():
+        space = tune.default_space(c)
+        assert sorted(table) == sorted(space), c  # the protocol tuned exactly the space
+        for name, value in table.items():
+            assert space[name].low <= value <= space[name].high, (c, name)
+        presets.full_settings(c, table)  # and they are valid settings
