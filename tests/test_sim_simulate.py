@@ -107,6 +107,21 @@ def test_controllers_by_name():
         controllers.build("nope", 1)
     with pytest.raises(BadParameter, match="epsilon"):
         controllers.learner_settings("learner", {"epsilon": 2.0})
+    # a variant by name is the variant, with or without its settings passed again
+    from minitaxis import variants
+
+    plain = controllers.build("learner", 2, variants.settings("filter"))
+    named = controllers.build("learner:filter", 2)
+    again = controllers.build("learner:filter", 2, controllers.learner_settings("learner:filter"))
+    unfiltered = controllers.build("learner", 2)
+    logs = {id(c): [] for c in (plain, named, again, unfiltered)}
+    for k in range(60):
+        reading = 10.0 + (k * 7919 % 13) * 0.5
+        for c in (plain, named, again, unfiltered):
+            c.act(reading)
+            logs[id(c)].append((c.phase, c.state, c.action, c.reward, c.linear, c.angular))
+    assert logs[id(plain)] == logs[id(named)] == logs[id(again)]
+    assert logs[id(unfiltered)] != logs[id(named)]  # the variant is not the plain learner
     # same name and seed: the same controller, decision for decision
     a, b = controllers.build("random-walk", 4), controllers.build("random-walk", 4)
     for reading in (1.0, 2.0, 1.5, 3.0):
@@ -147,3 +162,45 @@ def test_scenarios_are_data_world_and_metrics_are_not_imported_at_module_level()
     assert "sim.world" not in top and "sim.metrics" not in top
     assert "sim.compare" not in _imports(ROOT / "sim" / "engine.py")
     assert math.isclose(scenario("light-profile").capture_radius, 1.0)
+
+
+# -- names that explain themselves, and their old names (kept for a release) ---------------
+
+def test_the_world_tells_its_observer_add_motion_or_the_old_arc():
+    from sim.metrics import Metrics
+
+    class New:
+        def __init__(self):
+            self.pieces = []
+
+        def add_motion(self, *args):
+            self.pieces.append(args)
+
+    class Old:
+        def __init__(self):
+            self.pieces = []
+
+        def arc(self, *args):
+            self.pieces.append(args)
+
+    new, old = New(), Old()
+    for obs in (new, old):
+        world = World(0.0, 0.0, 0.0, observer=obs)
+        world.v, world.w = 0.3, 0.1
+        world.advance(2.0)
+        assert world.observer is obs
+    assert new.pieces == old.pieces and len(new.pieces) == 1
+    with pytest.raises(BadParameter, match="add_motion"):
+        World(observer=object())
+    assert Metrics.arc is Metrics.add_motion
+
+
+def test_old_names_are_the_new_ones():
+    from sim import compare
+
+    assert compare.Run is compare.ComparisonRun
+    assert compare.CONTROLLERS is controllers.CONTROLLERS
+    pytest.importorskip("numpy")
+    from sim.batch_metrics import BatchMetrics
+
+    assert BatchMetrics.piece is BatchMetrics.add_motion
