@@ -231,7 +231,11 @@ def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine
              stop=None):
     """The results of ``controller`` with own ``settings`` on every run of a trial.
 
-    The one place tuning builds and runs simulations. ``scenario_specs``:
+    The one place tuning builds and runs simulations: the runs are
+    ``minitaxis compare``'s (:func:`sim.presets.plan` over :func:`sim.compare.plan`,
+    the same seed layout and controllers from :mod:`sim.controllers`), each run
+    through :func:`sim.engine.simulate`, the one assembly point of a simulated run
+    (the batch engine for a large learner trial). ``scenario_specs``:
     ``[(name, scenario settings)]``; ``stop``: a callable, true when the trial
     should stop (checked between runs; raises :class:`Stopped`).
     """
