@@ -129,7 +129,7 @@ def test_the_learner_row_is_the_sim_study(capsys):
               "json", "--param", "epsilon=0.1"]
     assert main(["sim"] + common) == 0
     sim_doc = json.loads(capsys.readouterr()[0])
-    code, out, _ = cli(capsys, *(common + ["--controller", "learner"]))
+    code, out, _ = cli(capsys, *(common + ["--controller", "learner", "--presets", "none"]))
     assert code == 0
     runs = json.loads(out)["runs"]
     key = lambda r: (r["seed"], r["arrival_s"], r["crossing_s"], r["closest_m"])  # noqa: E731
@@ -184,7 +184,7 @@ def test_out_writes_traces_the_report_can_draw_for_every_controller(tmp_path, ca
     out = tmp_path / "cmp"
     code, table, _ = cli(capsys, "--seeds", "1", "--duration", "30", "--scenario",
                          "angled-lamp", "--controller", "braitenberg", "--controller",
-                         "learner:decay", "--out", str(out))
+                         "learner:decay", "--out", str(out), "--presets", "none")
     assert code == 0
     assert (out / "compare.txt").read_text() == table
     assert json.loads((out / "compare.json").read_text())["settings"]["seeds"] == 1
@@ -220,7 +220,7 @@ def test_help_lists_every_controller_with_its_own_description_and_interval(capsy
     assert ", ".join(NAMES) in out
 
 
-@pytest.mark.parametrize("command", ["sim", "compare", "report"])
+@pytest.mark.parametrize("command", ["sim", "compare", "report", "tune"])
 def test_help_is_wrapped_and_has_no_doubled_percent(command, capsys, monkeypatch):
     monkeypatch.setenv("COLUMNS", "80")
     with pytest.raises(SystemExit):
