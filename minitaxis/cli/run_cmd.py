@@ -23,6 +23,7 @@ an optional package is missing    2 (the message names it and the pip extra)
 any other exception               1, with its traceback
 ================================= ===========
 
+One signal mechanism serves every command (:mod:`minitaxis.cli.signals`).
 A signal never splits a decision's log row from its checkpoint snapshot: both
 are written with signals held, so the log and the checkpoint always agree and
 ``--resume`` continues exactly (learner, Q-table, and the learner's and motion's
@@ -35,21 +36,48 @@ import math
 import os
 import signal
 import sys
-import threading
 
+from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
 from minitaxis.cli.options import (LEARNER_GROUPS, UsageError, add_setting_options,
                                    gather_settings, seconds_option, split_settings)
+from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
+from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
+                              SensorError)
 
 DEFAULT_CHECKPOINT_EVERY = 10
-EXIT_SIGINT = 130
-EXIT_SIGTERM = 143
+EXIT_SIGINT = EXIT_STATUS[signal.SIGINT]
+EXIT_SIGTERM = EXIT_STATUS[signal.SIGTERM]
 EPILOG = ("exit status: 0 duration or steps done; 1 a sensor, drive or I/O failure; "
           "2 usage error or an optional package missing (the message names it); "
           "130 Ctrl-C; 143 SIGTERM")
 
 
-class Terminated(BaseException):
-    """SIGTERM arrived (a BaseException, so no ``except Exception`` swallows it)."""
+# What ended the run: (exception, exit status, reason, then). The first row whose
+# exception matches wins. ``then``: None; "usage" (after the way out, the error is
+# raised again as a UsageError: one line, exit 2); "unsaved" (a checkpoint cannot be
+# made: the way out does not try again); "raise" (a bug: raised again, with its traceback).
+OUTCOMES = (
+    (KeyboardInterrupt, EXIT_SIGINT, REASON[signal.SIGINT], None),
+    (Terminated, EXIT_SIGTERM, REASON[signal.SIGTERM], None),
+    (PackageMissing, EXIT_MISSING, "{part} unavailable: {e}", None),  # the drive's middleware
+    ((SensorError, BadReading), 1, "sensor {sensor!r} failed: {e}", None),
+    ((UsageError, BadParameter), 2, "usage error", "usage"),  # e.g. a drive plugin's options
+    (DriveError, 1, "drive {drive!r} failed: {e}", None),
+    (CheckpointError, 1, "checkpoint failed: {e}", "unsaved"),  # a periodic save
+    (OSError, 1, "I/O error: {e}", None),
+    (BaseException, 1, "unexpected error: {e!r}", "raise"),
+)
+
+
+def outcome(error, sensor_spec, drive_spec):
+    """``(exit status, reason, then)`` for the exception that ended the run (:data:`OUTCOMES`)."""
+    for kind, status, reason, then in OUTCOMES:
+        if isinstance(error, kind):
+            part = ("sensor %r" % (sensor_spec,) if isinstance(error, SensorError)
+                    else "drive %r" % (drive_spec,))
+            return status, reason.format(e=error, sensor=sensor_spec, drive=drive_spec,
+                                         part=part), then
+    raise AssertionError("OUTCOMES ends with BaseException")  # pragma: no cover
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -89,65 +117,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=handle)
 
 
-# ----- signals ------------------------------------------------------------------------------
-
-class SignalGuard:
-    """SIGINT -> KeyboardInterrupt, SIGTERM -> :class:`Terminated`, held inside ``held()``.
-
-    A signal arriving inside a ``held()`` block is raised when the outermost
-    block ends; after :meth:`hold_all` signals are only remembered.
-    """
-
-    def __init__(self):
-        self.depth = 0
-        self.pending = None
-        self._old = {}
-
-    def install(self):
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handle)
-
-    def restore(self):
-        for sig, handler in self._old.items():
-            signal.signal(sig, handler)
-        self._old.clear()
-
-    def _handle(self, signum, frame):
-        if self.depth:
-            if self.pending is None:
-                self.pending = signum
-            return
-        self._raise(signum)
-
-    @staticmethod
-    def _raise(signum):
-        if signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        raise Terminated(signum)
-
-    @contextlib.contextmanager
-    def held(self):
-        self.depth += 1
-        try:
-            yield
-        finally:
-            self.depth -= 1
-        if not self.depth and self.pending is not None:
-            signum, self.pending = self.pending, None
-            self._raise(signum)
-
-    def hold_all(self):
-        self.depth += 1
-
-
 # ----- the run ---------------------------------------------------------------------------------
 
 
 def _plan(args):
     """Validate the options; the run's parameters and settings (no hardware touched)."""
-    from minitaxis.errors import BadParameter
     from minitaxis.loop import DEFAULT_INTERVAL_S
     from minitaxis.motion import Motion
     from minitaxis.params import Params
@@ -183,7 +157,6 @@ def _plan(args):
 def _resume(args, run, params):
     """(learner, streams, t of its last decision) from the checkpoint, after checking it."""
     from minitaxis import checkpoint
-    from minitaxis.errors import BadParameter, CheckpointError
     from minitaxis.learner import Learner
 
     try:
@@ -243,126 +216,146 @@ class _Recorder:
                         self.save(self.last, "periodic")
 
 
-def handle(args: argparse.Namespace) -> int:
-    """Run; returns the exit status (see the module docstring)."""
-    from hal import specs
-    from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
-    from minitaxis import checkpoint, seeding
-    from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
-                                  SensorError)
-    from minitaxis.learner import Learner
-    from minitaxis.loop import LearnerController, run_loop
-    from minitaxis.motion import Motion
-    from minitaxis.ports import MonotonicClock
-    from minitaxis.trace import CsvTrace
+class _Run:
+    """What a run holds between its three steps (:func:`_open`, :func:`_drive`, :func:`_shut`)."""
 
-    err = sys.stderr
-    run, params, motion_settings, interval, duration = _plan(args)
+    def __init__(self, args, err):
+        self.args = args
+        self.err = err
+        self.guard = StopOnSignal(interrupt=True)
+        self.sensor = None
+        self.drive = None
+        self.log = None
+        self.append = False
+        self.recorder = None
+
+
+def handle(args: argparse.Namespace) -> int:
+    """Run: open, drive, shut down; returns the exit status (see the module docstring)."""
+    run = _Run(args, sys.stderr)
+    with contextlib.ExitStack() as stack:
+        status = _open(run, stack)
+        if status is not None:
+            return status
+        status, reason, then, error = _drive(run)
+        return _shut(run, status, reason, then, error)
+
+
+def _open(run, stack):
+    """Step 1: plan, restore or start the learner, open the sensor and the log.
+
+    Returns None when ready, or an exit status when the sensor cannot be opened.
+    """
+    from hal import specs
+    from minitaxis import checkpoint, seeding
+    from minitaxis.learner import Learner
+    from minitaxis.loop import LearnerController
+    from minitaxis.motion import Motion
+
+    args, err = run.args, run.err
+    plan, params, motion_settings, run.interval, run.duration = _plan(args)
     if args.resume:
-        learner, streams, last_t = _resume(args, run, params)
+        learner, streams, last_t = _resume(args, plan, params)
     else:
         streams = {"learner": seeding.stream(args.seed, "learner"),
                    "motion": seeding.stream(args.seed, "motion")}
         learner = Learner(params, rng=streams["learner"].random)
         last_t = None
-    offset = 0.0 if last_t is None else last_t + interval  # the log's time goes on
-    controller = LearnerController(learner, Motion(rng=streams["motion"].random, **motion_settings))
+    offset = 0.0 if last_t is None else last_t + run.interval  # the log's time goes on
+    run.learner = learner
+    run.controller = LearnerController(learner, Motion(rng=streams["motion"].random,
+                                                       **motion_settings))
 
     specs.check_drive(args.drive)  # an unknown or unavailable drive fails before anything opens
-    guard = SignalGuard()
-    with contextlib.ExitStack() as stack:
+    try:
+        run.sensor = specs.open_sensor(args.sensor, args)
+    except SensorError as e:
+        print("minitaxis run: sensor %r: %s" % (args.sensor, e), file=err)
+        return EXIT_MISSING if isinstance(e, PackageMissing) else 1
+    if callable(getattr(run.sensor, "close", None)):
+        stack.callback(run.sensor.close)
+    minimum = getattr(run.sensor, "min_interval_s", 0.0) or 0.0
+    if run.interval < minimum - 1e-9:
+        raise UsageError("the decision interval %g s is shorter than the sensor's integration "
+                         "time %g s: use --interval %g or more (or a shorter --integration-ms)"
+                         % (run.interval, minimum, minimum))
+    if args.log:
+        run.append = args.resume and os.path.exists(args.log) and os.path.getsize(args.log) > 0
         try:
-            sensor = specs.open_sensor(args.sensor, args)
-        except SensorError as e:
-            print("minitaxis run: sensor %r: %s" % (args.sensor, e), file=err)
-            return EXIT_MISSING if isinstance(e, PackageMissing) else 1
-        if callable(getattr(sensor, "close", None)):
-            stack.callback(sensor.close)
-        minimum = getattr(sensor, "min_interval_s", 0.0) or 0.0
-        if interval < minimum - 1e-9:
-            raise UsageError("the decision interval %g s is shorter than the sensor's integration "
-                             "time %g s: use --interval %g or more (or a shorter --integration-ms)"
-                             % (interval, minimum, minimum))
-        log = None
-        append = False
-        if args.log:
-            append = args.resume and os.path.exists(args.log) and os.path.getsize(args.log) > 0
-            try:
-                log = open(args.log, "a" if append else "w")
-            except OSError as e:
-                raise UsageError("cannot open log %r: %s" % (args.log, e.strerror or e))
-            stack.callback(_close_log, log, err)
-
-        def snapshot(t):
-            return checkpoint.make(run, learner, streams, learner.steps, t, "periodic")
-
-        def save(data, reason):
-            checkpoint.save(args.checkpoint, dict(data, reason=reason))
-
-        recorder = _Recorder(guard, None, snapshot, save if args.checkpoint else None,
-                             args.checkpoint_every, offset, learner.steps, last_t)
-        drive = None
-        status, reason, unexpected, usage, unsaved = 0, "normal end", None, None, None
-        guard.install()
-        stack.callback(guard.restore)
-        try:
-            try:
-                drive = specs.open_drive(args.drive, args)
-                if log is not None:
-                    pose = drive if callable(getattr(drive, "pose", None)) else None
-                    recorder.trace = CsvTrace(log, pose=pose, header=not append)
-                hazards = drive if callable(getattr(drive, "hazard", None)) else None
-                if callable(getattr(drive, "show_decisions", None)):  # the bench drive
-                    drive.show_decisions(specs.reading_unit(sensor))
-                    recorder.show = drive.decision
-                print("minitaxis run: %s; %s; interval %g s%s" % (
-                    _describe(sensor, args.sensor), _describe(drive, args.drive), interval,
-                    "; resuming after decision %d" % learner.steps if args.resume else ""),
-                    file=err)
-                run_loop(controller, sensor, drive, MonotonicClock(), interval,
-                         duration=math.inf if duration is None and args.steps is None else duration,
-                         max_steps=args.steps, hazards=hazards, recorder=recorder)
-            finally:
-                guard.hold_all()  # from here on, signals wait until the way out is done
-        except KeyboardInterrupt:
-            status, reason = EXIT_SIGINT, "interrupted (Ctrl-C)"
-        except Terminated:
-            status, reason = EXIT_SIGTERM, "terminated (SIGTERM)"
-        except PackageMissing as e:  # the drive's middleware (or a ros: sensor's) is missing
-            status, reason = EXIT_MISSING, "%s unavailable: %s" % (
-                "sensor %r" % args.sensor if isinstance(e, SensorError) else
-                "drive %r" % args.drive, e)
-        except (SensorError, BadReading) as e:
-            status, reason = 1, "sensor %r failed: %s" % (args.sensor, e)
-        except (UsageError, BadParameter) as e:  # e.g. the drive plugin refusing its options
-            status, reason, usage = 2, "usage error", e
-        except DriveError as e:
-            status, reason = 1, "drive %r failed: %s" % (args.drive, e)
-        except CheckpointError as e:  # a periodic save: the same state cannot be saved on exit
-            status, reason, unsaved = 1, "checkpoint failed: %s" % (e,), e
+            run.log = open(args.log, "a" if run.append else "w")
         except OSError as e:
-            status, reason = 1, "I/O error: %s" % (e,)
-        except Exception as e:
-            status, reason, unexpected = 1, "unexpected error: %r" % (e,), e
-        if drive is not None:
-            status = _shut_down(drive, err, status)
-        saved = False
-        if args.checkpoint and unsaved is None:
-            try:
-                save(recorder.last, reason)
-                saved = True
-            except (OSError, CheckpointError) as e:
-                print("minitaxis run: %s" % (e,), file=err)
-                status = status or 1
-        print("minitaxis run: %s after %d decisions (%d in all)%s" % (
-            reason, recorder.decisions, recorder.start_decisions + recorder.decisions,
-            "; checkpoint saved to %s" % args.checkpoint if saved else
-            "; checkpoint NOT saved" if args.checkpoint else ""), file=err)
-        if unexpected is not None:
-            raise unexpected
-        if usage is not None:
-            raise UsageError(str(usage))
-        return status
+            raise UsageError("cannot open log %r: %s" % (args.log, e.strerror or e))
+        stack.callback(_close_log, run.log, err)
+
+    def snapshot(t):
+        return checkpoint.make(plan, learner, streams, learner.steps, t, "periodic")
+
+    def save(data, reason):
+        checkpoint.save(args.checkpoint, dict(data, reason=reason))
+
+    run.save = save if args.checkpoint else None
+    run.recorder = _Recorder(run.guard, None, snapshot, run.save, args.checkpoint_every, offset,
+                             learner.steps, last_t)
+    run.guard.install()
+    stack.callback(run.guard.restore)
+    return None
+
+
+def _drive(run):
+    """Step 2: open the drive and run the loop; ``(status, reason, then, error)`` of its end."""
+    from hal import specs
+    from minitaxis.loop import run_loop
+    from minitaxis.ports import MonotonicClock
+    from minitaxis.trace import CsvTrace
+
+    args, recorder = run.args, run.recorder
+    try:
+        try:
+            run.drive = drive = specs.open_drive(args.drive, args)
+            if run.log is not None:
+                pose = drive if callable(getattr(drive, "pose", None)) else None
+                recorder.trace = CsvTrace(run.log, pose=pose, header=not run.append)
+            hazards = drive if callable(getattr(drive, "hazard", None)) else None
+            if callable(getattr(drive, "show_decisions", None)):  # the bench drive
+                drive.show_decisions(specs.reading_unit(run.sensor))
+                recorder.show = drive.decision
+            print("minitaxis run: %s; %s; interval %g s%s" % (
+                _describe(run.sensor, args.sensor), _describe(drive, args.drive), run.interval,
+                "; resuming after decision %d" % run.learner.steps if args.resume else ""),
+                file=run.err)
+            forever = run.duration is None and args.steps is None
+            run_loop(run.controller, run.sensor, drive, MonotonicClock(), run.interval,
+                     duration=math.inf if forever else run.duration, max_steps=args.steps,
+                     hazards=hazards, recorder=recorder)
+        finally:
+            run.guard.hold_all()  # from here on, signals wait until the way out is done
+    except BaseException as e:  # noqa: B902 -- every way out is in OUTCOMES
+        return outcome(e, args.sensor, args.drive) + (e,)
+    return 0, "normal end", None, None
+
+
+def _shut(run, status, reason, then, error):
+    """Step 3: stop and close the drive, save the checkpoint, say how the run ended."""
+    args, err, recorder = run.args, run.err, run.recorder
+    if run.drive is not None:
+        status = _shut_down(run.drive, err, status)
+    saved = False
+    if run.save is not None and then != "unsaved":
+        try:
+            run.save(recorder.last, reason)
+            saved = True
+        except (OSError, CheckpointError) as e:
+            print("minitaxis run: %s" % (e,), file=err)
+            status = status or 1
+    print("minitaxis run: %s after %d decisions (%d in all)%s" % (
+        reason, recorder.decisions, recorder.start_decisions + recorder.decisions,
+        "; checkpoint saved to %s" % args.checkpoint if saved else
+        "; checkpoint NOT saved" if args.checkpoint else ""), file=err)
+    if then == "raise":
+        raise error
+    if then == "usage":
+        raise UsageError(str(error))
+    return status
 
 
 def _close_log(log, err):
@@ -380,8 +373,6 @@ def _describe(thing, spec):
 
 def _shut_down(drive, err, status):
     """Stop the drive again (run_loop did; a signal may have cut that short) and close it."""
-    from minitaxis.errors import DriveError
-
     for step in ("stop", "close"):
         fn = getattr(drive, step, None)
         if not callable(fn):
