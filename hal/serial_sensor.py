@@ -31,6 +31,7 @@ from minitaxis.errors import BadParameter, SensorError, SensorNotFound, SensorTi
 from minitaxis.ports import Sensor
 
 DEFAULT_BAUDRATE = 115200
+MAX_BAUDRATE = 12000000  # beyond what any UART (or termios) runs at: a typo, not a baud rate
 DEFAULT_TIMEOUT_S = 1.0
 DEFAULT_MAX_BAD_LINES = 10
 DEFAULT_MAX_LINE_BYTES = 256
@@ -58,9 +59,10 @@ class SerialSensor(Sensor):
         if not isinstance(port, str) or not port:
             raise BadParameter("port=%r is invalid: expected a device such as '/dev/ttyACM0' "
                                "or a pyserial URL" % (port,))
-        if isinstance(baudrate, bool) or not isinstance(baudrate, int) or baudrate <= 0:
-            raise BadParameter("baudrate=%r is invalid: expected a positive integer such as 115200"
-                               % (baudrate,))
+        if isinstance(baudrate, bool) or not isinstance(baudrate, int) or baudrate <= 0 \
+                or baudrate > MAX_BAUDRATE:
+            raise BadParameter("baudrate=%r is invalid: expected a positive integer up to %d, "
+                               "such as 115200" % (baudrate, MAX_BAUDRATE))
         if field is not None and (isinstance(field, bool) or not isinstance(field, int)):
             raise BadParameter("field=%r is invalid: expected None (whole line) or a field index "
                                "(0 is the first)" % (field,))

@@ -156,14 +156,15 @@ def parse_serial(spec: str) -> Tuple[str, int]:
     if not spec.startswith("serial:") or len(spec) == len("serial:"):
         raise UsageError("sensor %r is malformed: expected serial:PORT[@BAUD]" % (spec,))
     port = spec[len("serial:"):]
-    from hal.serial_sensor import DEFAULT_BAUDRATE
+    from hal.serial_sensor import DEFAULT_BAUDRATE, MAX_BAUDRATE
 
     baud = DEFAULT_BAUDRATE
     head, sep, tail = port.rpartition("@")
     if sep:
-        if not tail.isdigit() or int(tail) <= 0:
+        if not (tail.isascii() and tail.isdigit()) or len(tail) > 9 \
+                or not 0 < int(tail) <= MAX_BAUDRATE:
             raise UsageError("sensor %r: baud rate %r is invalid: expected a positive integer "
-                             "such as 115200" % (spec, tail))
+                             "up to %d, such as 115200" % (spec, tail, MAX_BAUDRATE))
         port, baud = head, int(tail)
     if not port:
         raise UsageError("sensor %r: the port is empty: expected serial:PORT[@BAUD]" % (spec,))

@@ -7,7 +7,8 @@ A checkpoint of ``minitaxis run`` holds (``FORMAT`` 1)::
      "learner":  Learner.to_dict(),
      "streams":  {"learner": <random state>, "motion": <random state>},
      "decisions": n, "t": seconds of the last decision, "reason": why it was saved,
-     "saved_at": ISO 8601 UTC}
+     "saved_at": ISO 8601 UTC,
+     "log":      {"path": the run's log (absolute), "rows": rows it held at this state}}
 
 ``run`` are the parameters a resumed run must match (:func:`differences`);
 ``streams`` are the states of the ``minitaxis.seeding`` streams after the
@@ -15,10 +16,24 @@ last decision, so the learner and the motion primitives draw on exactly where
 they stopped. Writing is atomic (temporary file in the same directory,
 fsync, rename, fsync of the directory): a crash leaves the old checkpoint or
 the new one, never half of one. CPython only.
+
+:func:`load` is strict: every field is checked (type, range, finiteness and
+consistency), so whatever the file holds, reading it either gives a
+checkpoint that resumes or a :class:`CheckpointError` naming the file and the
+field. ``"log"`` (absent in checkpoints of earlier versions) ties the
+checkpoint to the run's log: the rows after ``rows`` are decisions taken
+after this state, which ``minitaxis run --resume`` replays.
+
+:func:`lock` holds a lock file beside a run's checkpoint or log for the life
+of the run (``flock``, so a killed run never leaves it held).
 """
 
 import datetime
+import errno
+import fcntl
+import glob
 import json
+import math
 import os
 import random
 import tempfile
@@ -39,10 +54,37 @@ def random_state(rng: random.Random) -> dict:
 def set_random_state(rng: random.Random, state: dict) -> None:
     """Restore :func:`random_state` output into ``rng``; malformed is a CheckpointError."""
     try:
+        check_random_state(state)
         internal = tuple(int(v) for v in state["internal"])
         rng.setstate((int(state["version"]), internal, state["gauss_next"]))
-    except (KeyError, TypeError, ValueError) as e:
+    except (KeyError, TypeError, ValueError, OverflowError) as e:
         raise CheckpointError("random stream state is malformed: %s" % (e,))
+
+
+def _is_int(v):
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def check_random_state(state) -> None:
+    """ValueError unless ``state`` is :func:`random_state` output of CPython's Mersenne Twister."""
+    if not isinstance(state, dict):
+        raise ValueError("expected an object, got %s" % type(state).__name__)
+    internal = state.get("internal")
+    if state.get("version") != 3 or isinstance(state.get("version"), bool):
+        raise ValueError("version %r: expected 3" % (state.get("version"),))
+    if not isinstance(internal, list) or len(internal) != 625:
+        raise ValueError("internal: expected a list of 625 integers")
+    if not all(_is_int(v) and 0 <= v < 2 ** 32 for v in internal[:624]):
+        raise ValueError("internal: expected 624 words in [0, 2**32) and an index")
+    if not (_is_int(internal[624]) and 0 <= internal[624] <= 624):
+        raise ValueError("internal index %r: expected 0..624" % (internal[624],))
+    gauss = state.get("gauss_next")
+    if gauss is not None and not _is_number(gauss):
+        raise ValueError("gauss_next %r: expected null or a finite number" % (gauss,))
 
 
 def save(path: str, data: dict) -> None:
@@ -86,13 +128,19 @@ def save(path: str, data: dict) -> None:
 def load(path: str) -> dict:
     """Read a checkpoint; missing, unreadable or not a run checkpoint is a CheckpointError."""
     try:
-        with open(path) as f:
-            data = json.load(f)
+        if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
+            raise CheckpointError("checkpoint %r is not a regular file" % (path,))
+        with open(path, "rb") as f:
+            raw = f.read(MAX_BYTES + 1)
+        if len(raw) > MAX_BYTES:
+            raise CheckpointError("checkpoint %r is larger than %d bytes: not a run checkpoint"
+                                  % (path, MAX_BYTES))
+        data = json.loads(raw.decode("utf-8"), parse_constant=_no_constant)
     except FileNotFoundError:
         raise CheckpointError("no checkpoint at %r" % (path,))
     except OSError as e:
         raise CheckpointError("cannot read checkpoint %r: %s" % (path, e.strerror or e))
-    except ValueError as e:
+    except (ValueError, RecursionError) as e:  # UnicodeDecodeError is a ValueError
         raise CheckpointError("checkpoint %r is not valid JSON (%s)" % (path, e))
     if not isinstance(data, dict) or data.get("kind") != KIND:
         raise CheckpointError("%r is not a minitaxis run checkpoint (no \"kind\": %r)"
@@ -103,13 +151,66 @@ def load(path: str) -> dict:
     for key in ("run", "learner", "streams", "decisions"):
         if key not in data:
             raise CheckpointError("checkpoint %r lacks %r" % (path, key))
+    try:
+        _check(data)
+    except ValueError as e:
+        raise CheckpointError("checkpoint %r is damaged: %s" % (path, e))
     return data
 
 
+MAX_BYTES = 1 << 20  # a run checkpoint is about 30 kB (two 625-word random states)
+
+
+def _no_constant(name):
+    raise ValueError("%s is not a number JSON can hold" % name)
+
+
+def _check(data: dict) -> None:
+    """ValueError naming the first field of a loaded checkpoint that is wrong."""
+    run = data["run"]
+    if not isinstance(run, dict):
+        raise ValueError("run %r: expected an object" % (run,))
+    if not _is_int(run.get("seed")):
+        raise ValueError("run.seed %r: expected an integer" % (run.get("seed"),))
+    if not (_is_number(run.get("interval")) and run["interval"] > 0):
+        raise ValueError("run.interval %r: expected seconds > 0" % (run.get("interval"),))
+    for key in ("learner", "motion"):
+        if not isinstance(run.get(key), dict):
+            raise ValueError("run.%s %r: expected an object" % (key, run.get(key)))
+    learner = data["learner"]
+    if not isinstance(learner, dict):
+        raise ValueError("learner %r: expected an object" % (learner,))
+    streams = data["streams"]
+    if not isinstance(streams, dict):
+        raise ValueError("streams %r: expected an object" % (streams,))
+    for name, state in streams.items():
+        try:
+            check_random_state(state)
+        except ValueError as e:
+            raise ValueError("streams.%s: %s" % (name, e))
+    decisions = data["decisions"]
+    if not (_is_int(decisions) and decisions >= 0):
+        raise ValueError("decisions %r: expected an integer >= 0" % (decisions,))
+    if learner.get("steps") != decisions:
+        raise ValueError("decisions %r but learner.steps %r: expected them equal"
+                         % (decisions, learner.get("steps")))
+    t = data.get("t")
+    if t is not None and not (_is_number(t) and t >= 0):
+        raise ValueError("t %r: expected null or seconds >= 0" % (t,))
+    if "reason" in data and not isinstance(data["reason"], str):
+        raise ValueError("reason %r: expected a string" % (data["reason"],))
+    log = data.get("log")
+    if log is not None:
+        if not isinstance(log, dict) or not (_is_int(log.get("rows")) and log["rows"] >= 0) \
+                or not isinstance(log.get("path"), str):
+            raise ValueError("log %r: expected {\"path\": FILE, \"rows\": n >= 0}" % (log,))
+
+
 def make(run: dict, learner, streams: Dict[str, random.Random], decisions: int,
-         t: Optional[float], reason: str) -> dict:
-    """A checkpoint dict: run parameters, ``learner.to_dict()``, the named random streams."""
-    return {
+         t: Optional[float], reason: str, log: Optional[dict] = None) -> dict:
+    """A checkpoint dict: run parameters, ``learner.to_dict()``, the named random streams
+    (and ``log``, ``{"path": ..., "rows": ...}``, when given)."""
+    data = {
         "kind": KIND,
         "format": FORMAT,
         "run": run,
@@ -120,6 +221,9 @@ def make(run: dict, learner, streams: Dict[str, random.Random], decisions: int,
         "reason": reason,
         "saved_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
+    if log is not None:
+        data["log"] = log
+    return data
 
 
 def differences(saved: dict, requested: dict, prefix: str = "") -> List[str]:
@@ -147,3 +251,87 @@ def restore_streams(data: dict, names: Tuple[str, ...] = ("learner", "motion")
         set_random_state(rng, streams[name])
         out[name] = rng
     return out
+
+
+def remove_stale_temporaries(path: str) -> int:
+    """Remove what a save killed half-way left beside ``path``; how many files (hold the lock)."""
+    directory = os.path.dirname(os.path.abspath(path))
+    pattern = os.path.join(glob.escape(directory), "." + glob.escape(os.path.basename(path))
+                           + ".*.tmp")
+    removed = 0
+    for tmp in glob.glob(pattern):
+        try:
+            os.unlink(tmp)
+            removed += 1
+        except OSError:
+            pass
+    return removed
+
+
+class LockHeld(CheckpointError):
+    """Another live process holds the lock; ``pid`` is its process id (None if unknown)."""
+
+    def __init__(self, message, pid=None):
+        super().__init__(message)
+        self.pid = pid
+
+
+class Lock:
+    """An exclusive lock on ``path`` (held in ``path + ".lock"``, which names the holder's PID).
+
+    ``Lock(path, what)`` acquires it or raises :class:`LockHeld` (held by a live
+    run) or ``OSError`` (the lock file cannot be made); :attr:`stale_pid` is the
+    PID of a run that died holding it (its lock was taken over), else None.
+    :meth:`release` removes the lock file.
+    """
+
+    def __init__(self, path: str, what: str) -> None:
+        self.path = path + ".lock"
+        self.stale_pid = None
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as e:
+                pid = _read_pid(fd)
+                os.close(fd)
+                if e.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
+                    raise
+                raise LockHeld("%s %r is in use by another run (PID %s, lock file %r): wait "
+                               "for it to end, or stop it" % (what, path, pid or "unknown",
+                                                               self.path), pid)
+            if _same_file(fd, self.path):
+                break
+            os.close(fd)  # the holder removed the file between our open and flock: again
+        self.fd = fd
+        old = _read_pid(fd)
+        if old is not None and old != os.getpid():
+            self.stale_pid = old
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, b"%d\n" % os.getpid(), 0)
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        try:
+            os.unlink(self.path)
+        except OSError:
+            pass
+        os.close(self.fd)
+        self.fd = None
+
+
+def _same_file(fd, path):
+    try:
+        a, b = os.fstat(fd), os.stat(path)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
+
+
+def _read_pid(fd):
+    try:
+        text = os.pread(fd, 32, 0).decode("ascii").strip()
+        return int(text) if text.isdigit() else None
+    except (OSError, ValueError):
+        return None

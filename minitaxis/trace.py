@@ -17,9 +17,15 @@ hazard          empty, or the hazard that paused the run ("bump", ...)
 ``t`` is written with six decimals (``"%.6f"``, microseconds: ``0.000003``,
 never ``2.645000222400995e-06``); the pose, reading and reward with ``repr``,
 so they read back as exactly the floats the run used.
+
+:func:`read_rows` reads a trace back strictly (every cell parsed and checked,
+``t`` finite and strictly increasing); a last line without its newline (a
+write cut short by a power cut) is set aside as ``torn``, not an error.
 """
 
 import math
+import os
+import stat
 
 COLUMNS = ("t", "x", "y", "heading", "reading", "phase", "state", "action", "reward", "hazard")
 HEADER = ",".join(COLUMNS) + "\n"
@@ -40,16 +46,21 @@ class CsvTrace:
 
     ``CsvTrace(file, pose=None, flush=True)``: ``pose`` is a pose port
     (``pose() -> (x, y, heading_rad)``) or ``None`` for empty pose cells;
-    with ``flush`` every row is flushed so a crash loses at most that row.
+    with ``flush`` every row is flushed so a crash of the program loses at
+    most that row; with ``sync`` as well every row (and the header) is
+    fsynced to the disk, so a power cut loses at most that row too (a file
+    that is not a regular file, like ``/dev/stdout``, is only flushed).
     """
 
-    def __init__(self, file, pose=None, flush=True, header=True):
+    def __init__(self, file, pose=None, flush=True, header=True, sync=False):
         self.file = file
         self.pose = pose
-        self.flush = flush
+        self.flush = flush or sync
+        self.sync = sync and _is_regular(file)
         self.rows = 0
         if header:
             file.write(HEADER)
+            self._flush()
 
     def __call__(self, t, reading, controller, hazard):
         if self.pose is not None:
@@ -65,5 +76,113 @@ class CsvTrace:
                 _num(controller.action), _num(controller.reward), hazard or "")
         self.file.write(row)
         self.rows += 1
+        self._flush()
+
+    def _flush(self):
         if self.flush:
             self.file.flush()
+            if self.sync:
+                os.fsync(self.file.fileno())
+
+
+def _is_regular(file):
+    try:
+        return stat.S_ISREG(os.fstat(file.fileno()).st_mode)
+    except (AttributeError, OSError, ValueError):  # no file descriptor (io.StringIO, ...)
+        return False
+
+
+class TraceError(ValueError):
+    """A file is not a well-formed trace; the message names the file, the line and the cell."""
+
+
+class Row:
+    """One trace row read back: floats, ints, None for empty cells, ``hazard`` a str or None."""
+
+    __slots__ = COLUMNS
+
+    def __init__(self, values):
+        for name, value in zip(COLUMNS, values):
+            setattr(self, name, value)
+
+    def __repr__(self):
+        return "Row(%s)" % ", ".join("%s=%r" % (n, getattr(self, n)) for n in COLUMNS)
+
+
+def _float_cell(text, name, empty_ok):
+    if text == "":
+        if empty_ok:
+            return None
+        raise ValueError("%s is empty" % name)
+    value = float(text)  # ValueError for anything that is not a number
+    if not math.isfinite(value):
+        raise ValueError("%s %r is not finite" % (name, text))
+    return value
+
+
+def _int_cell(text, name, choices):
+    if text not in choices:
+        raise ValueError("%s %r is invalid: expected one of %s" % (name, text, ", ".join(choices)))
+    return int(text)
+
+
+def parse_row(line):
+    """A :class:`Row` from one line without its newline; ValueError naming the bad cell."""
+    cells = line.split(",")
+    if len(cells) != len(COLUMNS):
+        raise ValueError("%d cells: expected %d (%s)" % (len(cells), len(COLUMNS), HEADER.strip()))
+    t = _float_cell(cells[0], "t", False)
+    pose = [_float_cell(c, n, True) for c, n in zip(cells[1:4], ("x", "y", "heading"))]
+    if (pose[0] is None) != (pose[1] is None):
+        raise ValueError("x and y: expected both or neither")
+    hazard = cells[9] or None
+    if hazard is not None and not hazard.replace("_", "").replace("-", "").isalnum():
+        raise ValueError("hazard %r is not a hazard name" % (hazard,))
+    if hazard is not None:
+        if any(cells[4:9]):
+            raise ValueError("a hazard row has a decision (reading ... reward)")
+        return Row([t] + pose + [None] * 5 + [hazard])
+    reading = _float_cell(cells[4], "reading", False)
+    phase = _int_cell(cells[5], "phase", ("0", "1"))
+    state = _int_cell(cells[6], "state", ("0", "1", "2", "3"))
+    action = _int_cell(cells[7], "action", ("0", "1"))
+    reward = _float_cell(cells[8], "reward", False)
+    return Row([t] + pose + [reading, phase, state, action, reward, None])
+
+
+def read_rows(path, data=None):
+    """``(rows, valid_bytes, torn)`` of the trace at ``path``: the :class:`Row` s, the length
+    of the well-formed part and the torn last line (bytes without a newline, else ``b""``).
+
+    ``data`` is the file's content when already read. A missing header, a malformed
+    line, a non-finite or non-increasing ``t`` or binary content is a :class:`TraceError`
+    naming the file and the line.
+    """
+    if data is None:
+        try:
+            with open(path, "rb") as f:
+                data = f.read()
+        except OSError as e:
+            raise TraceError("cannot read trace %r: %s" % (path, e.strerror or e))
+    head, sep, rest = data.partition(b"\n")
+    if head.rstrip(b"\r") != HEADER.strip().encode():
+        if not sep and HEADER.encode().startswith(data):  # a header cut short: nothing logged
+            return [], 0, data
+        raise TraceError("%r is not a minitaxis trace: expected the header %s"
+                         % (path, HEADER.strip()))
+    lines = rest.split(b"\n")
+    torn = lines.pop()  # b"" when the file ends with its newline
+    rows = []
+    last_t = None
+    for i, raw in enumerate(lines):
+        try:
+            line = raw.decode("ascii").rstrip("\r")
+            row = parse_row(line)
+        except ValueError as e:  # UnicodeDecodeError included
+            raise TraceError("trace %r line %d is malformed: %s" % (path, i + 2, e))
+        if last_t is not None and not row.t > last_t:
+            raise TraceError("trace %r line %d: t goes from %r to %r: expected strictly "
+                             "increasing time" % (path, i + 2, last_t, row.t))
+        last_t = row.t
+        rows.append(row)
+    return rows, len(data) - len(torn), torn

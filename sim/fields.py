@@ -53,6 +53,29 @@ def _number(name, value, low=None, low_open=False):
     return float(value)
 
 
+NOISE_SIGMAS = 10.0
+"""How many standard deviations of noise a reading must hold without overflowing: a field's
+``amplitude + NOISE_SIGMAS * noise`` must be a finite float (a normal draw beyond 10 sd
+has probability below 1e-23)."""
+
+
+def _finite(value, setting, what):
+    """``value`` (a quantity derived from settings) if finite; else BadParameter naming them."""
+    if not math.isfinite(value):
+        raise BadParameter("%s: %s is %r, beyond the float range: expected smaller values"
+                           % (setting, what, value))
+    return value
+
+
+def _inverse_square(name, spread):
+    """``0.5 / spread**2`` for a spread setting; BadParameter when it over- or underflows."""
+    sq = spread * spread
+    if not sq > 0.0 or not math.isfinite(0.5 / sq):
+        raise BadParameter("%s=%r is too small: 1 / (2 %s^2) overflows; expected a spread of "
+                           "at least 1e-150 m" % (name, spread, name))
+    return 0.5 / sq
+
+
 def _point(name, value):
     try:
         x, y = value
@@ -90,6 +113,8 @@ class GaussianField:
         self.amplitude = _number("amplitude", amplitude, 0.0, low_open=True)
         self.decay = _number("decay", decay, 0.0, low_open=True)
         self.noise = _number("noise", noise, 0.0)
+        _finite(self.amplitude + NOISE_SIGMAS * self.noise, "amplitude=%r, noise=%r"
+                % (self.amplitude, self.noise), "amplitude + %g noise" % NOISE_SIGMAS)
         if not isinstance(orientation, bool):
             raise BadParameter("orientation=%r is invalid: expected true or false" % (orientation,))
         self.orientation = orientation
@@ -186,6 +211,8 @@ class ProfileField:
             raise BadParameter("profile peak reading %r with noise=%r: expected a peak > 0 "
                                "(noise is relative to it)" % (top, self.noise))
         self._rel = self.noise / top if self.noise else 0.0
+        _finite(top * (1.0 + NOISE_SIGMAS * self._rel), "noise=%r with the profile's peak "
+                "reading %r" % (self.noise, top), "the peak reading + %g noise" % NOISE_SIGMAS)
         self.noisy = self.noise > 0.0
         self._xc, self._yc = self.peak
 
@@ -267,9 +294,11 @@ class LampField:
         self._xc, self._yc = self.peak
         b = math.radians(self.beam_deg)
         self._c, self._s = math.cos(b), math.sin(b)
-        self._kf = 0.5 / (self.spread_far * self.spread_far)
-        self._kn = 0.5 / (self.spread_near * self.spread_near)
-        self._ka = 0.5 / (self.spread_across * self.spread_across)
+        _finite(self.ambient + self.amplitude, "ambient=%r, amplitude=%r"
+                % (self.ambient, self.amplitude), "the brightest reading ambient + amplitude")
+        self._kf = _inverse_square("spread_far", self.spread_far)
+        self._kn = _inverse_square("spread_near", self.spread_near)
+        self._ka = _inverse_square("spread_across", self.spread_across)
 
     def value(self, x: float, y: float, heading: float = 0.0) -> float:
         """Noiseless reading at ``(x, y)`` (the heading does not matter)."""

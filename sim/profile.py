@@ -12,8 +12,19 @@ the curve holds the first value.
 CSV format (``load_profile``): a header line ``distance_m,reading``, then
 one pair per line; ``#`` starts a comment; distances in metres from the
 brightest spot, >= 0 and strictly increasing; at least three pairs; readings
-in any unit, none above the first (the one nearest the peak). The
-project's ``sim/data/example_profile.csv`` is an EXAMPLE, not the thesis's
+in any unit, none above the first (the one nearest the peak). A UTF-8
+byte-order mark (as spreadsheets save CSV) is accepted; only a regular file of
+at most ``MAX_PROFILE_BYTES`` is read.
+
+Overshoot rule: the curve never rises above the first reading. A cubic
+spline through a flat top (equal readings near the peak, a legitimate
+measurement) bulges above it between the points; that bulge is an artefact of
+the interpolation, not light, and would put the field's brightest point away
+from its peak. So the spline is capped at the first reading (the curve stays
+continuous; :attr:`ProfileCurve.overshoot` says by how much the raw spline
+rose, 0.0 for a profile that needs no cap, whose curve is then exactly the
+spline). Readings so large that the spline's arithmetic overflows are refused,
+naming the interval. The project's ``sim/data/example_profile.csv`` is an EXAMPLE, not the thesis's
 measurements (which were not published).
 """
 
@@ -27,6 +38,7 @@ __all__ = ["ProfileCurve", "load_profile", "EXAMPLE_PROFILE", "natural_spline"]
 
 EXAMPLE_PROFILE = os.path.join(os.path.dirname(__file__), "data", "example_profile.csv")
 DEFAULT_TAIL_DECAY = 0.5  # 1/m^2, the thesis's Gaussian decay (lambda), used when no slope fits
+MAX_PROFILE_BYTES = 1 << 20  # a profile is a few hundred pairs at most
 
 
 def natural_spline(xs: list[float], ys: list[float]) -> list[float]:
@@ -99,6 +111,7 @@ class ProfileCurve:
         self.source = source
         self._m = natural_spline(xs, ys)
         self._h = [b - a for a, b in zip(xs, xs[1:])]
+        self._check_spline(where)
         n = len(xs)
         dn, yn = xs[-1], ys[-1]
         h, m = self._h[-1], self._m
@@ -111,7 +124,52 @@ class ProfileCurve:
                 or not math.isfinite(tail_decay) or tail_decay <= 0.0:
             raise BadParameter("tail_decay=%r is invalid: expected a number > 0 (1/m^2)"
                                % (tail_decay,))
+        if not (math.isfinite(slope) and math.isfinite(tail_decay) and tail_decay > 0.0):
+            raise BadParameter("profile%s: the tail's decay %r (from the slope %r at %r m) is not "
+                               "a finite number > 0: the readings are too large or too close "
+                               "together for the spline" % (where, tail_decay, slope, dn))
         self.tail_decay = float(tail_decay)
+
+    def _check_spline(self, where):
+        """BadParameter when the spline overflows; sets the cap of the overshoot rule (module
+        docstring) from the spline's extrema, where a cubic is largest."""
+        xs, ys, limit = self.distances, self.readings, self.readings[0]
+        self._cap = None
+        if not all(math.isfinite(v) for v in self._m):
+            raise BadParameter("profile%s: readings up to %r overflow the spline's arithmetic: "
+                               "expected readings of a smaller magnitude" % (where, max(ys)))
+        highest = limit
+        for i, h in enumerate(self._h):
+            for d in self._extrema(i, h) + [xs[i] + 0.5 * h]:
+                v = self(d)
+                if not math.isfinite(v):
+                    raise BadParameter("profile%s: the spline overflows between %r and %r m: "
+                                       "expected readings of a smaller magnitude"
+                                       % (where, xs[i], xs[i + 1]))
+                highest = max(highest, v)
+        self.overshoot = highest - limit
+        if self.overshoot > 0.0:
+            self._cap = limit
+
+    def _extrema(self, i, h):
+        """Distances inside interval ``i`` where the cubic's slope is zero (at most two)."""
+        xs, ys, m = self.distances, self.readings, self._m
+        # S(d) with a = x1 - d, b = d - x0: S'(d) = -m0 a^2/(2h) + m1 b^2/(2h) + (y1-y0)/h
+        #   - (m1 - m0) h / 6, a quadratic in b (a = h - b)
+        m0, m1 = m[i], m[i + 1]
+        qa = (m1 - m0) / (2.0 * h)
+        qb = m0
+        qc = -m0 * h / 2.0 + (ys[i + 1] - ys[i]) / h - (m1 - m0) * h / 6.0
+        roots = []
+        if qa == 0.0:
+            if qb != 0.0:
+                roots.append(-qc / qb)
+        else:
+            disc = qb * qb - 4.0 * qa * qc
+            if disc >= 0.0:
+                r = math.sqrt(disc)
+                roots.extend(((-qb + r) / (2.0 * qa), (-qb - r) / (2.0 * qa)))
+        return [xs[i] + b for b in roots if math.isfinite(b) and 0.0 < b < h]
 
     @property
     def peak_reading(self) -> float:
@@ -131,8 +189,10 @@ class ProfileCurve:
         b = d - xs[i]
         m = self._m
         ys = self.readings
-        return ((m[i] * a * a * a + m[i + 1] * b * b * b) / (6.0 * h)
-                + (ys[i] / h - m[i] * h / 6.0) * a + (ys[i + 1] / h - m[i + 1] * h / 6.0) * b)
+        v = ((m[i] * a * a * a + m[i + 1] * b * b * b) / (6.0 * h)
+             + (ys[i] / h - m[i] * h / 6.0) * a + (ys[i + 1] / h - m[i + 1] * h / 6.0) * b)
+        cap = self._cap
+        return cap if cap is not None and v > cap else v
 
     def evaluate(self, d):
         """The curve at every distance of the numpy array ``d`` (vectorised ``curve(d)``:
@@ -166,6 +226,8 @@ class ProfileCurve:
         low = d <= xs[0]
         if low.any():
             out[low] = self.readings[0]
+        if self._cap is not None:
+            np.minimum(out, self._cap, out=out)
         return out
 
     def _interval_table(self, np):
@@ -199,8 +261,15 @@ def load_profile(path=None, tail_decay=None) -> ProfileCurve:
         path = EXAMPLE_PROFILE
     path = os.fspath(path)
     try:
-        with open(path, encoding="utf-8") as f:
-            lines = f.read().splitlines()
+        with open(path, "rb") as f:
+            if not os.path.isfile(path):
+                raise BadParameter("profile %r is not a regular file: expected a CSV of "
+                                   "distance_m,reading" % (path,))
+            data = f.read(MAX_PROFILE_BYTES + 1)
+        if len(data) > MAX_PROFILE_BYTES:
+            raise BadParameter("profile %r is larger than %d bytes: expected a CSV of "
+                               "distance_m,reading" % (path, MAX_PROFILE_BYTES))
+        lines = data.decode("utf-8-sig").splitlines()  # a BOM (spreadsheets write one) is fine
     except OSError as e:
         raise BadParameter("cannot read profile %r: %s" % (path, e.strerror or e))
     except UnicodeDecodeError:

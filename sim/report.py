@@ -30,6 +30,7 @@ no display needed.
 """
 
 import csv
+import io
 import html
 import json
 import math
@@ -104,16 +105,23 @@ class Study:
 
 
 def read_trace(path):
-    """The rows of a trace CSV as dicts; :class:`ReportError` when it is not one."""
+    """The rows of a trace CSV as dicts; :class:`ReportError` when it is not one.
+
+    Read strictly (:func:`minitaxis.trace.read_rows`): every cell a finite number
+    of its kind, ``t`` strictly increasing; a torn last line is left out.
+    """
+    from minitaxis.trace import TraceError, read_rows
+
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            reader = csv.DictReader(f)
-            if reader.fieldnames is None or tuple(reader.fieldnames) != COLUMNS:
-                raise ReportError("%r is not a minitaxis trace: expected the header %s"
-                                  % (path, ",".join(COLUMNS)))
-            return list(reader)
+        with open(path, "rb") as f:
+            data = f.read()
     except OSError as e:
         raise ReportError("cannot read trace %r: %s" % (path, e.strerror or e))
+    try:
+        _, valid, _ = read_rows(path, data)
+    except TraceError as e:
+        raise ReportError(str(e))
+    return list(csv.DictReader(io.StringIO(data[:valid].decode("ascii"), newline="")))
 
 
 def field_from_description(desc):

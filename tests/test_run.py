@@ -209,16 +209,41 @@ def test_a_sensor_that_is_not_there_fails_before_the_drive_opens(tmp_path, capsy
     assert out == "" and not (tmp_path / "ck.json").exists()
 
 
-def test_a_log_write_failure_stops_the_drive_and_saves(device, tmp_path, capsys):
+def test_an_unwritable_log_is_refused_before_the_drive_opens(device, tmp_path, capsys):
     if not os.path.exists("/dev/full"):
         pytest.skip("needs /dev/full")
     status, out, err = cli(["run", "--sensor", "serial:" + device.port, "--drive", "none",
                             "--interval", "0.02", "--steps", 50, "--log", "/dev/full",
                             "--checkpoint", tmp_path / "ck.json"], capsys)
-    assert status == 1 and "cannot write the log '/dev/full'" in err and "No space left" in err
+    assert status == 2 and "cannot write log '/dev/full'" in err and "No space left" in err
+    assert out == "" and len(err.splitlines()) == 1  # nothing opened the drive
+    assert not (tmp_path / "ck.json").exists()
+
+
+def test_a_log_write_failure_stops_the_drive_and_saves(device, tmp_path, capsys, monkeypatch):
+    """The disk fills up mid-run: a fault injected into the trace writer (no real disk here
+    can be made full on demand), after the header and two rows reached the file."""
+    import errno
+
+    from minitaxis import trace
+
+    real = trace.CsvTrace.__call__
+
+    def full_after_two(self, *a):
+        if self.rows >= 2:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(self, *a)
+
+    monkeypatch.setattr(trace.CsvTrace, "__call__", full_after_two)
+    status, out, err = cli(["run", "--sensor", "serial:" + device.port, "--drive", "none",
+                            "--interval", "0.02", "--steps", 50, "--log", tmp_path / "log.csv",
+                            "--checkpoint", tmp_path / "ck.json"], capsys)
+    assert status == 1 and "cannot write the log %r" % str(tmp_path / "log.csv") in err
+    assert "No space left" in err
     assert out.splitlines()[-1] == "drive: stop"
     data = checkpoint.load(str(tmp_path / "ck.json"))
-    assert data["decisions"] == 0  # the failing decision never reached its snapshot
+    assert data["decisions"] == 2  # the failing decision never reached its snapshot
+    assert data["log"]["rows"] == len(rows(tmp_path / "log.csv")) == 2
 
 
 def test_an_unexpected_exception_still_stops_the_drive_and_saves(device, tmp_path, capsys,
@@ -418,7 +443,8 @@ def test_a_final_checkpoint_that_cannot_be_written_is_one_line_and_exit_1(device
     assert lines[-1] == ("minitaxis run: normal end after 5 decisions (5 in all); "
                          "checkpoint NOT saved")
     assert out.splitlines()[-1] == "drive: stop"
-    assert not (tmp_path / "ck.json").exists()
+    kept = checkpoint.load(str(tmp_path / "ck.json"))  # the one saved before the drive opened
+    assert kept["reason"] == "started" and kept["decisions"] == 0
 
 
 def test_a_periodic_checkpoint_that_cannot_be_written_ends_the_run(device, tmp_path, capsys,

@@ -12,9 +12,11 @@ error (unknown name, malformed value, unreadable file), 130 Ctrl-C,
 
 import argparse
 import importlib
+import signal
 import sys
 
 from minitaxis.cli.options import UsageError
+from minitaxis.cli.signals import EXIT_STATUS, Terminated
 
 # (module, what it adds); the order is the order in --help.
 COMMANDS = (
@@ -64,21 +66,30 @@ def build_parser():
 
 def main(argv=None):
     """Entry point of the ``minitaxis`` console script; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help(sys.stderr)
-        return 2
+    command = "minitaxis"
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help(sys.stderr)
+            return 2
+        command = "minitaxis " + args.command
         return args.func(args)
     except UsageError as e:
-        print("minitaxis %s: error: %s" % (args.command, e), file=sys.stderr)
+        print("%s: error: %s" % (command, e), file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("minitaxis %s: interrupted" % args.command, file=sys.stderr)
-        return 130
+    except KeyboardInterrupt:  # a signal before (or after) a command's own handling
+        print("%s: interrupted" % command, file=sys.stderr)
+        return EXIT_STATUS[signal.SIGINT]
+    except Terminated:
+        print("%s: terminated" % command, file=sys.stderr)
+        return EXIT_STATUS[signal.SIGTERM]
 
 
 def console():
     """``minitaxis`` console script."""
-    sys.exit(main())
+    try:
+        status = main()
+    except KeyboardInterrupt:  # between the interpreter's start and main's first line
+        status = EXIT_STATUS[signal.SIGINT]
+    sys.exit(status)

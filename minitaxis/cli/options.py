@@ -12,12 +12,33 @@ from minitaxis import motion, params
 
 LOOP_NAMES = ("interval",)
 
+MIN_INTERVAL_S = 0.001
+"""The shortest decision interval any command accepts, s: a decision a millisecond is
+beyond what a sensor integrates or a drive follows, and it bounds a simulated run's
+decisions (``duration / interval``)."""
+
 # Groups every command that runs the learner understands.
 LEARNER_GROUPS = (("learner", params.NAMES), ("motion", motion.NAMES), ("loop", LOOP_NAMES))
 
 
 class UsageError(Exception):
     """A usage error: printed as one line, exit status 2."""
+
+
+MAX_INT_VALUE = 2 ** 63
+"""The largest integer magnitude a setting may hold (a float beyond it is accepted as a
+float and checked by the setting's own range)."""
+
+MAX_RUNS = 100000
+"""The most simulated runs (scenarios x starts x seeds) one ``sim`` or ``compare`` takes:
+the runs and their result rows are held in memory."""
+
+MAX_DECISIONS = 10 ** 7
+"""The most decisions (``duration / interval``) one simulated run takes."""
+
+
+def _shorten(text, keep=40):
+    return text if len(text) <= keep else "%s...(%d characters)" % (text[:keep], len(text))
 
 
 def parse_value(text):
@@ -32,6 +53,9 @@ def parse_value(text):
             continue
         if isinstance(value, float) and not math.isfinite(value):
             raise UsageError("value %r is not finite" % text)
+        if isinstance(value, int) and abs(value) > MAX_INT_VALUE:
+            raise UsageError("value %r is out of range: expected a number of magnitude "
+                             "at most %g" % (_shorten(text), MAX_INT_VALUE))
         return value
     return text
 
@@ -48,30 +72,69 @@ def parse_params(pairs):
     return out
 
 
+MAX_FILE_BYTES = 1 << 20
+"""The largest settings file or profile a command reads (1 MiB; a config is a few lines)."""
+
+BOM = b"\xef\xbb\xbf"  # a UTF-8 byte-order mark, as spreadsheets and some editors save
+
+
+def read_small_file(path, what, limit=MAX_FILE_BYTES):
+    """The bytes of a regular file of at most ``limit`` bytes (a UTF-8 BOM removed);
+    UsageError naming ``what`` otherwise (a directory, a device such as /dev/zero, a FIFO)."""
+    import os
+    import stat
+
+    try:
+        with open(path, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise UsageError("%s %r is not a regular file" % (what, path))
+            data = f.read(limit + 1)
+    except OSError as e:
+        raise UsageError("cannot read %s %r: %s" % (what, path, e.strerror or e))
+    if len(data) > limit:
+        raise UsageError("%s %r is larger than %d bytes" % (what, path, limit))
+    return data[len(BOM):] if data.startswith(BOM) else data
+
+
 def load_config(path):
-    """The top-level settings of a TOML file; unreadable or invalid is a UsageError."""
+    """The top-level settings of a TOML file; unreadable or invalid is a UsageError.
+
+    Only a regular file (at most :data:`MAX_FILE_BYTES`, UTF-8, a BOM allowed)
+    holding top-level ``name = value`` pairs of booleans, integers, finite
+    floats or strings.
+    """
     try:
         import tomllib
     except ImportError:  # Python 3.10
         import tomli as tomllib
+    data = read_small_file(path, "config")
     try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as e:
-        raise UsageError("cannot read config %r: %s" % (path, e.strerror or e))
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise UsageError("config %r is not UTF-8 text: byte %d (%r) is invalid"
+                         % (path, e.start, data[e.start:e.start + 1]))
+    try:
+        settings = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise UsageError("config %r is not valid TOML: %s" % (path, e))
-    for key, value in data.items():
+    except RecursionError:
+        raise UsageError("config %r is not valid TOML: nested too deeply" % (path,))
+    for key, value in settings.items():
         if isinstance(value, dict):
             raise UsageError("config %r: table [%s] is not supported: put the settings at "
                              "the top level (the --param names)" % (path, key))
-    return data
+        if isinstance(value, float) and not math.isfinite(value):
+            raise UsageError("config %r: %s = %r is not finite" % (path, key, value))
+        if not isinstance(value, (bool, int, float, str)):
+            raise UsageError("config %r: %s = %r is a %s: expected a number, true/false or a "
+                             "string" % (path, key, value, type(value).__name__))
+    return settings
 
 
 def gather_settings(args):
     """``--config`` then ``--param`` (which wins) merged into one dict."""
     settings = {}
-    if getattr(args, "config", None):
+    if path_option("--config", getattr(args, "config", None)):
         settings.update(load_config(args.config))
     settings.update(parse_params(getattr(args, "param", None)))
     return settings
@@ -111,8 +174,8 @@ def int_option(option, text, low=None):
     """``text`` as an int for ``option``, at least ``low``; else a UsageError."""
     try:
         value = int(text)
-    except (TypeError, ValueError):
-        raise UsageError("%s %r is not an integer" % (option, text))
+    except (TypeError, ValueError, OverflowError):
+        raise UsageError("%s %r is not an integer" % (option, _shorten(str(text))))
     if low is not None and value < low:
         raise UsageError("%s %r is out of range: expected an integer >= %d" % (option, text, low))
     return value
@@ -131,6 +194,22 @@ def seconds_option(option, value):
     if not (math.isfinite(seconds) and seconds > 0.0):
         raise UsageError("%s %r is invalid: expected seconds > 0" % (option, value))
     return seconds
+
+
+def interval_option(option, value):
+    """``value`` as a decision interval in seconds, at least :data:`MIN_INTERVAL_S`."""
+    seconds = seconds_option(option, value)
+    if seconds is not None and seconds < MIN_INTERVAL_S:
+        raise UsageError("%s %r is too short: expected seconds >= %g" % (option, value,
+                                                                         MIN_INTERVAL_S))
+    return seconds
+
+
+def path_option(option, value):
+    """``value`` unless it is an empty path (which would silently mean "nothing")."""
+    if value is not None and not value.strip():
+        raise UsageError("%s %r is empty: expected a file or directory name" % (option, value))
+    return value
 
 
 def choice_option(option, value, choices):
@@ -153,13 +232,20 @@ def plan_study(args, settings):
     from minitaxis.loop import DEFAULT_INTERVAL_S
     from sim import scenarios as sc
 
+    path_option("--out", getattr(args, "out", None))
     names = list(dict.fromkeys(args.scenario)) or list(sc.NAMES)
     for name in names:
         if name not in sc.NAMES:
             raise UsageError("unknown scenario %r: expected one of %s"
                              % (name, ", ".join(sc.NAMES)))
     seeds = int_option("--seeds", args.seeds, 1)
+    if seeds > MAX_RUNS:
+        raise UsageError("--seeds %r is too many: expected at most %d runs in all"
+                         % (args.seeds, MAX_RUNS))
     seed = int_option("--seed", args.seed)
+    if abs(seed) > MAX_INT_VALUE:
+        raise UsageError("--seed %r is out of range: expected an integer of magnitude at most "
+                         "2**63" % (_shorten(str(args.seed)),))
     duration = seconds_option("--duration", args.duration)
     scenario_names = sorted(set(n for name in names for n in sc.setting_names(name)))
     groups = split_settings(settings, LEARNER_GROUPS + (("scenario", scenario_names),))
@@ -167,6 +253,11 @@ def plan_study(args, settings):
     if isinstance(interval, bool) or not isinstance(interval, (int, float)) \
             or not (math.isfinite(interval) and interval > 0):
         raise UsageError("interval=%r is invalid: expected seconds > 0" % (interval,))
+    interval_option("interval", interval)
+    if duration is not None and duration / interval > MAX_DECISIONS:
+        raise UsageError("--duration %g s at interval=%g s is %.3g decisions a run: expected at "
+                         "most %d (a shorter duration or a longer interval)" % (
+                             duration, interval, duration / interval, MAX_DECISIONS))
     scenarios, own = {}, {}
     for name in names:
         own[name] = dict((k, v) for k, v in groups["scenario"].items()
@@ -175,6 +266,10 @@ def plan_study(args, settings):
             scenarios[name] = sc.scenario(name, **own[name])
         except BadParameter as e:
             raise UsageError("scenario %s: %s" % (name, e))
+    runs = sum(len(scenarios[name].starts) for name in names) * seeds
+    if runs > MAX_RUNS:
+        raise UsageError("%d scenario starts x --seeds %d is %d runs: expected at most %d"
+                         % (runs // seeds, seeds, runs, MAX_RUNS))
     return names, seeds, seed, duration, groups, float(interval), scenarios, own
 
 

@@ -11,7 +11,7 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import UsageError
+from minitaxis.cli.options import UsageError, path_option
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -80,7 +80,8 @@ def handle(args):
     """Load the traces, write the figures and the page; exit status."""
     from sim import report
 
-    source = args.source
+    source = path_option("source", args.source)
+    path_option("--out", args.out)
     try:
         if os.path.isdir(source):
             studies = report.load_sim_dir(source)

@@ -39,7 +39,8 @@ import sys
 
 from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
 from minitaxis.cli.options import (LEARNER_GROUPS, UsageError, add_setting_options,
-                                   gather_settings, seconds_option, split_settings)
+                                   gather_settings, interval_option, path_option,
+                                   seconds_option, split_settings)
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
                               SensorError)
@@ -119,6 +120,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 # ----- the run ---------------------------------------------------------------------------------
 
+JOURNAL_SUFFIX = ".journal.csv"  # the log kept beside a checkpoint when --log is not a file
+
 
 def _plan(args):
     """Validate the options; the run's parameters and settings (no hardware touched)."""
@@ -126,6 +129,8 @@ def _plan(args):
     from minitaxis.motion import Motion
     from minitaxis.params import Params
 
+    for option in ("--log", "--checkpoint", "--config"):
+        path_option(option, getattr(args, option[2:]))
     groups = split_settings(gather_settings(args), LEARNER_GROUPS)
     try:
         params = Params(**groups["learner"])
@@ -133,10 +138,10 @@ def _plan(args):
     except BadParameter as e:
         raise UsageError(str(e))
     if args.interval is not None:
-        interval = seconds_option("--interval", args.interval)
+        interval = interval_option("--interval", args.interval)
     else:
-        interval = seconds_option("--param interval",
-                                  groups["loop"].get("interval", DEFAULT_INTERVAL_S))
+        interval = interval_option("--param interval",
+                                   groups["loop"].get("interval", DEFAULT_INTERVAL_S))
     duration = seconds_option("--duration", args.duration)
     if args.steps is not None and args.steps < 1:
         raise UsageError("--steps %r is invalid: expected decisions >= 1" % (args.steps,))
@@ -154,40 +159,135 @@ def _plan(args):
     return run, params, motion, interval, duration
 
 
-def _resume(args, run, params):
-    """(learner, streams, t of its last decision) from the checkpoint, after checking it."""
+def _is_file(path):
+    """A path a run can lock, replay and fsync: a regular file, or one still to be made."""
+    return not os.path.exists(path) or os.path.isfile(path)
+
+
+def _journal(args):
+    """The file the run's decisions are replayed from: the log when it is a regular file,
+    else (with a checkpoint) a journal beside the checkpoint; None without either."""
+    if args.log and _is_file(args.log):
+        return args.log
+    return args.checkpoint + JOURNAL_SUFFIX if args.checkpoint else None
+
+
+def _lock(run, stack):
+    """Hold the checkpoint, log and journal for the life of the run (refused if held)."""
+    from minitaxis import checkpoint
+
+    args = run.args
+    paths = [("checkpoint", args.checkpoint), ("log", args.log), ("journal", run.journal)]
+    done = set()
+    for what, path in paths:
+        if not path or not _is_file(path) or os.path.abspath(path) in done:
+            continue
+        done.add(os.path.abspath(path))
+        try:
+            lock = checkpoint.Lock(path, what)
+        except checkpoint.LockHeld as e:
+            raise UsageError(str(e))
+        except OSError as e:
+            raise UsageError("cannot write %s %r: %s" % (what, path, e.strerror or e))
+        stack.callback(lock.release)
+        if lock.stale_pid is not None:
+            print("minitaxis run: took over the stale lock of %s %r from PID %d (that run "
+                  "ended without releasing it)" % (what, path, lock.stale_pid), file=run.err)
+    if args.checkpoint and checkpoint.remove_stale_temporaries(args.checkpoint):
+        print("minitaxis run: removed the temporary file of a checkpoint save that was cut "
+              "short", file=run.err)
+
+
+def _resume(run, plan, params):
+    """(learner, streams, t of its last decision) from the checkpoint and the log after it."""
     from minitaxis import checkpoint
     from minitaxis.learner import Learner
+    from minitaxis.motion import Motion
 
+    args = run.args
     try:
         data = checkpoint.load(args.checkpoint)
-        diffs = checkpoint.differences(data["run"], run)
-        if diffs and not args.override_params:
-            raise UsageError("checkpoint %r was saved with other parameters (%s): pass the same "
-                             "settings, or --override-params to continue with the new ones"
-                             % (args.checkpoint, "; ".join(diffs)))
-        state = dict(data["learner"])
-        if args.override_params:
-            state["params"] = params.to_dict()
-        streams = checkpoint.restore_streams(data)
-        learner = Learner.from_dict(state, rng=streams["learner"].random)
-    except (CheckpointError, BadParameter) as e:
+    except CheckpointError as e:
         raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
-    t = data.get("t")
-    return learner, streams, None if t is None else float(t)
+    diffs = checkpoint.differences(data["run"], plan)
+    if diffs and not args.override_params:
+        raise UsageError("checkpoint %r was saved with other parameters (%s): pass the same "
+                         "settings, or --override-params to continue with the new ones"
+                         % (args.checkpoint, "; ".join(diffs)))
+    try:
+        streams = checkpoint.restore_streams(data)
+        learner = Learner.from_dict(data["learner"], rng=streams["learner"].random)
+        motion = Motion(rng=streams["motion"].random, **data["run"]["motion"])
+    except (CheckpointError, BadParameter, TypeError, ValueError, KeyError, AttributeError,
+            OverflowError, RecursionError) as e:
+        raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
+    last_t = _replay(run, data, learner, motion)
+    if args.override_params:
+        learner = Learner.from_dict(dict(learner.to_dict(), params=params.to_dict()),
+                                    rng=streams["learner"].random)
+    return learner, streams, last_t
+
+
+def _replay(run, data, learner, motion):
+    """Take again the decisions the journal holds after the checkpoint; t of the last one."""
+    from minitaxis.trace import TraceError, read_rows
+
+    args, path, last_t = run.args, run.journal, data.get("t")
+    recorded = data.get("log")
+    if recorded is not None and (path is None or os.path.abspath(path) != recorded["path"]):
+        raise UsageError("checkpoint %r continues the log %r: resume with the --log of the run "
+                         "it continues" % (args.checkpoint, recorded["path"]))
+    if path is None or not os.path.exists(path):
+        if recorded is not None and recorded["rows"]:
+            raise UsageError("the log %r of checkpoint %r is missing: it holds the decisions "
+                             "to continue from" % (recorded["path"], args.checkpoint))
+        return last_t
+    try:
+        rows, valid, torn = read_rows(path)
+    except TraceError as e:
+        raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
+    if torn:
+        os.truncate(path, valid)
+        print("minitaxis run: dropped the torn last line of %r (%d bytes, cut short when the "
+              "run was): %r" % (path, len(torn), torn[:40]), file=run.err)
+    start = len(rows) if recorded is None else recorded["rows"]
+    if len(rows) < start:
+        raise UsageError("log %r has %d rows, but checkpoint %r was saved after row %d: the log "
+                         "is not the one of this checkpoint" % (path, len(rows), args.checkpoint,
+                                                                start))
+    replayed = 0
+    for i, row in enumerate(rows[start:], start + 2):
+        if row.hazard is not None:
+            continue
+        try:
+            motion.command(learner.step(row.reading))
+        except BadReading as e:
+            raise UsageError("log %r line %d: %s" % (path, i, e))
+        got = (learner.phase, learner.state, learner.action, learner.reward)
+        logged = (row.phase, row.state, row.action, row.reward)
+        if got != logged:
+            raise UsageError("log %r line %d does not follow from checkpoint %r (phase, state, "
+                             "action, reward logged %r, replayed %r): it is another run's log"
+                             % (path, i, args.checkpoint, logged, got))
+        replayed += 1
+    run.log_rows = len(rows)
+    if replayed:
+        print("minitaxis run: replayed the %d decision%s logged after the checkpoint"
+              % (replayed, "" if replayed == 1 else "s"), file=run.err)
+    return rows[-1].t if rows else last_t
 
 
 class _Recorder:
-    """The loop's recorder: log row, then the checkpoint snapshot, with signals held.
+    """The loop's recorder: log rows (fsynced), then the checkpoint snapshot, signals held.
 
     Snapshots (the learner and two 625-word random states) are made only when
     there is a checkpoint to save them to (``save`` not None).
     """
 
-    def __init__(self, guard, trace, snapshot, save, every, offset, start_decisions,
+    def __init__(self, guard, traces, snapshot, save, every, offset, start_decisions,
                  last_t=None):
         self.guard = guard
-        self.trace = trace
+        self.traces = traces
         self.show = None  # show(t, reading, phase) after each decision (the bench drive's)
         self.snapshot = snapshot
         self.save = save
@@ -200,12 +300,12 @@ class _Recorder:
     def __call__(self, t, reading, controller, hazard):
         with self.guard.held():
             t += self.offset
-            if self.trace is not None:
+            for trace in self.traces:
                 try:
-                    self.trace(t, reading, controller, hazard)
+                    trace(t, reading, controller, hazard)
                 except OSError as e:
                     raise OSError(e.errno, "cannot write the log %r: %s"
-                                  % (self.trace.file.name, e.strerror or e))
+                                  % (trace.file.name, e.strerror or e))
             if reading is not None:
                 if self.show is not None:
                     self.show(t, reading, controller.phase)
@@ -223,17 +323,21 @@ class _Run:
         self.args = args
         self.err = err
         self.guard = StopOnSignal(interrupt=True)
+        self.journal = _journal(args)
+        self.log_rows = 0  # rows the journal held before this session
+        self.traces = []  # (path, CsvTrace): the log, and the journal when it is another file
         self.sensor = None
         self.drive = None
-        self.log = None
-        self.append = False
         self.recorder = None
+        self.save = None
 
 
 def handle(args: argparse.Namespace) -> int:
     """Run: open, drive, shut down; returns the exit status (see the module docstring)."""
     run = _Run(args, sys.stderr)
     with contextlib.ExitStack() as stack:
+        run.guard.install()  # from the start: a signal while opening ends the run cleanly too
+        stack.callback(run.guard.restore)
         status = _open(run, stack)
         if status is not None:
             return status
@@ -242,7 +346,8 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _open(run, stack):
-    """Step 1: plan, restore or start the learner, open the sensor and the log.
+    """Step 1: plan, lock, restore or start the learner, open the sensor, the log and the
+    checkpoint, each proven writable (nothing has moved yet).
 
     Returns None when ready, or an exit status when the sensor cannot be opened.
     """
@@ -254,8 +359,9 @@ def _open(run, stack):
 
     args, err = run.args, run.err
     plan, params, motion_settings, run.interval, run.duration = _plan(args)
+    _lock(run, stack)
     if args.resume:
-        learner, streams, last_t = _resume(args, plan, params)
+        learner, streams, last_t = _resume(run, plan, params)
     else:
         streams = {"learner": seeding.stream(args.seed, "learner"),
                    "motion": seeding.stream(args.seed, "motion")}
@@ -279,26 +385,51 @@ def _open(run, stack):
         raise UsageError("the decision interval %g s is shorter than the sensor's integration "
                          "time %g s: use --interval %g or more (or a shorter --integration-ms)"
                          % (run.interval, minimum, minimum))
-    if args.log:
-        run.append = args.resume and os.path.exists(args.log) and os.path.getsize(args.log) > 0
-        try:
-            run.log = open(args.log, "a" if run.append else "w")
-        except OSError as e:
-            raise UsageError("cannot open log %r: %s" % (args.log, e.strerror or e))
-        stack.callback(_close_log, run.log, err)
+    _open_traces(run, stack)
+    journal = next((tr for path, tr in run.traces if path == run.journal), None)
+    log_info = (lambda: None) if journal is None else (lambda: {
+        "path": os.path.abspath(run.journal), "rows": run.log_rows + journal.rows})
 
     def snapshot(t):
-        return checkpoint.make(plan, learner, streams, learner.steps, t, "periodic")
+        return checkpoint.make(plan, learner, streams, learner.steps, t, "periodic", log_info())
 
     def save(data, reason):
         checkpoint.save(args.checkpoint, dict(data, reason=reason))
 
     run.save = save if args.checkpoint else None
-    run.recorder = _Recorder(run.guard, None, snapshot, run.save, args.checkpoint_every, offset,
-                             learner.steps, last_t)
-    run.guard.install()
-    stack.callback(run.guard.restore)
+    run.recorder = _Recorder(run.guard, [tr for _, tr in run.traces], snapshot, run.save,
+                             args.checkpoint_every, offset, learner.steps, last_t)
+    if run.save is not None:  # proves the checkpoint writable, and covers what was replayed
+        try:
+            save(run.recorder.last, "resumed" if args.resume else "started")
+        except (OSError, CheckpointError) as e:
+            raise UsageError(str(e))
     return None
+
+
+def _open_traces(run, stack):
+    """Open the log and the journal; the header is written (and fsynced) before any move."""
+    from minitaxis.trace import CsvTrace
+
+    args = run.args
+    for what, path in (("log", args.log), ("journal", run.journal)):
+        if not path or any(p == path for p, _ in run.traces):
+            continue
+        append = args.resume and os.path.isfile(path) and os.path.getsize(path) > 0
+        try:
+            f = open(path, "a" if append else "w")
+        except OSError as e:
+            raise UsageError("cannot open %s %r: %s" % (what, path, e.strerror or e))
+        stack.callback(_close_log, f, run.err)
+        try:
+            trace = CsvTrace(f, header=not append, sync=True)
+        except OSError as e:
+            try:
+                f.close()  # said once, here: the unwritten header cannot be written on close
+            except OSError:
+                pass
+            raise UsageError("cannot write %s %r: %s" % (what, path, e.strerror or e))
+        run.traces.append((path, trace))
 
 
 def _drive(run):
@@ -306,15 +437,14 @@ def _drive(run):
     from hal import specs
     from minitaxis.loop import run_loop
     from minitaxis.ports import MonotonicClock
-    from minitaxis.trace import CsvTrace
 
     args, recorder = run.args, run.recorder
     try:
         try:
             run.drive = drive = specs.open_drive(args.drive, args)
-            if run.log is not None:
-                pose = drive if callable(getattr(drive, "pose", None)) else None
-                recorder.trace = CsvTrace(run.log, pose=pose, header=not run.append)
+            pose = drive if callable(getattr(drive, "pose", None)) else None
+            for trace in recorder.traces:
+                trace.pose = pose
             hazards = drive if callable(getattr(drive, "hazard", None)) else None
             if callable(getattr(drive, "show_decisions", None)):  # the bench drive
                 drive.show_decisions(specs.reading_unit(run.sensor))
