@@ -1,0 +1,282 @@
+"""``minitaxis run`` against SIGKILL, power cuts, a second run and damaged files.
+
+The soak kills a real child process at random instants (SIGKILL: no handler
+runs) and resumes it, again and again; afterwards the log must be one
+strictly time-ordered record and the final checkpoint exactly the state of a
+fresh learner fed the logged readings with the recorded seed. A power cut
+is what a SIGKILL leaves plus an unfinished last write: a torn line, appended
+here by hand.
+"""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from hal.serial_device import PtyDevice
+from minitaxis import checkpoint
+from test_run_support import CLI, assert_checkpoint_is, cli, replay, rows, subprocess_cli
+
+DEADLINE_S = 30.0  # generous: only a hung child ever gets near it
+SEED = 4
+
+
+@pytest.fixture
+def device():
+    rng = random.Random(5)
+    with PtyDevice() as d:
+        d.stream([round(rng.uniform(1.0, 100.0), 4) for _ in range(4000)], period_s=0.003,
+                 fmt="%.4f", repeat=True)
+        yield d
+
+
+def argv(device, tmp_path, *extra):
+    return ["run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02",
+            "--seed", SEED, "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json",
+            "--checkpoint-every", 7, *extra]
+
+
+def wait_for_rows(path, n, proc):
+    deadline = time.monotonic() + DEADLINE_S
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise AssertionError("the run ended early with status %r" % proc.returncode)
+        try:
+            if len(rows(path)) >= n:
+                return
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.005)
+    raise AssertionError("fewer than %d rows in %s" % (n, path))
+
+
+def finish(proc, out):
+    try:
+        return proc.wait(DEADLINE_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out.close()
+
+
+def assert_consistent(tmp_path):
+    """One header, strictly increasing t, and the checkpoint = a fresh learner's replay."""
+    text = (tmp_path / "log.csv").read_text()
+    assert text.count("t,x,y,") == 1 and text.endswith("\n")
+    log = rows(tmp_path / "log.csv")
+    ts = [float(r["t"]) for r in log]
+    assert all(b > a for a, b in zip(ts, ts[1:])), "t is not strictly increasing"
+    data = checkpoint.load(str(tmp_path / "ck.json"))
+    learner, streams = replay(log, seed=SEED)  # asserts every logged decision, one by one
+    assert_checkpoint_is(data, learner, streams)
+    assert data["log"]["rows"] == len(log)
+    return log
+
+
+def test_sigkill_at_random_instants_loses_nothing(device, tmp_path):
+    rng = random.Random(2026)
+    resume = []
+    kills = 0
+    for round_ in range(8):
+        proc, out = subprocess_cli(argv(device, tmp_path, *resume), tmp_path / "out.txt")
+        before = len(rows(tmp_path / "log.csv")) if resume else 0
+        wait_for_rows(tmp_path / "log.csv", before + 1, proc)  # it is deciding ...
+        time.sleep(rng.uniform(0.0, 0.25))  # ... and dies anywhere in a decision
+        proc.send_signal(signal.SIGKILL)
+        assert finish(proc, out) == -signal.SIGKILL
+        kills += 1
+        said = (tmp_path / "out.txt").read_text()
+        assert "Traceback" not in said
+        if resume:
+            assert "took over the stale lock" in said, said
+        resume = ["--resume"]
+    proc, out = subprocess_cli(argv(device, tmp_path, "--resume", "--steps", 5),
+                               tmp_path / "out.txt")
+    assert finish(proc, out) == 0, (tmp_path / "out.txt").read_text()
+    log = assert_consistent(tmp_path)
+    assert kills == 8 and len(log) >= 8 + 5
+    assert not [n for n in os.listdir(tmp_path) if n.endswith(".tmp") or n.endswith(".lock")]
+
+
+def test_a_torn_last_line_is_dropped_and_said(device, tmp_path, capsys):
+    assert cli(argv(device, tmp_path, "--steps", 9), capsys)[0] == 0
+    with open(tmp_path / "log.csv", "a") as f:
+        f.write("0.180000,,,,42.5,1,3")  # the power went while this row was written
+    status, _, err = cli(argv(device, tmp_path, "--steps", 4, "--resume"), capsys)
+    assert status == 0, err
+    assert "dropped the torn last line of %r (20 bytes" % str(tmp_path / "log.csv") in err
+    assert len(assert_consistent(tmp_path)) == 13
+
+
+def test_decisions_logged_after_the_checkpoint_are_replayed(device, tmp_path, capsys):
+    """What a SIGKILL between periodic checkpoints leaves: a checkpoint behind the log."""
+    assert cli(argv(device, tmp_path, "--steps", 10), capsys)[0] == 0
+    log = rows(tmp_path / "log.csv")
+    learner, streams = replay(log[:3], seed=SEED)
+    old = checkpoint.load(str(tmp_path / "ck.json"))
+    behind = checkpoint.make(old["run"], learner, streams, learner.steps,
+                             float(log[2]["t"]), "periodic",
+                             {"path": str(tmp_path / "log.csv"), "rows": 3})
+    checkpoint.save(str(tmp_path / "ck.json"), behind)
+    status, _, err = cli(argv(device, tmp_path, "--steps", 2, "--resume"), capsys)
+    assert status == 0, err
+    assert "replayed the 7 decisions logged after the checkpoint" in err
+    assert "resuming after decision 10" in err
+    assert len(assert_consistent(tmp_path)) == 12
+
+
+def test_a_log_that_does_not_follow_from_the_checkpoint_is_refused(device, tmp_path, capsys):
+    assert cli(argv(device, tmp_path, "--steps", 6), capsys)[0] == 0
+    data = checkpoint.load(str(tmp_path / "ck.json"))
+    data["log"]["rows"] = 2  # so rows 3..6 are replayed, and one of them was altered:
+    checkpoint.save(str(tmp_path / "ck.json"), data)
+    text = (tmp_path / "log.csv").read_text().splitlines(True)
+    cells = text[5].split(",")
+    cells[5] = "1" if cells[5] == "0" else "0"  # another phase than the learner chose
+    text[5] = ",".join(cells)
+    (tmp_path / "log.csv").write_text("".join(text))
+    status, out, err = cli(argv(device, tmp_path, "--steps", 2, "--resume"), capsys)
+    assert status == 2 and "does not follow from checkpoint" in err and "line " in err
+    assert out == "" and len(err.splitlines()) == 1
+
+
+def test_resuming_with_another_log_is_refused(device, tmp_path, capsys):
+    assert cli(argv(device, tmp_path, "--steps", 3), capsys)[0] == 0
+    other = argv(device, tmp_path, "--steps", 3, "--resume")
+    other[other.index("--log") + 1] = tmp_path / "other.csv"
+    status, out, err = cli(other, capsys)
+    assert status == 2 and "continues the log %r" % str(tmp_path / "log.csv") in err
+    assert out == ""
+
+
+def test_a_second_run_on_the_same_files_is_refused_naming_the_holder(device, tmp_path, capsys):
+    proc, out = subprocess_cli(argv(device, tmp_path), tmp_path / "out.txt")
+    try:
+        wait_for_rows(tmp_path / "log.csv", 1, proc)
+        for extra in (["--resume"], []):
+            second = argv(device, tmp_path, "--steps", 1, *extra)
+            if not extra:  # a fresh run on another checkpoint, but the same log
+                second[second.index("--checkpoint") + 1] = tmp_path / "other.json"
+            status, printed, err = cli(second, capsys)
+            assert status == 2 and printed == "", err
+            assert "is in use by another run (PID %d" % proc.pid in err
+            assert len(err.splitlines()) == 1
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        assert finish(proc, out) == 143
+    assert_consistent(tmp_path)
+
+
+def test_a_stale_lock_is_taken_over_and_said(device, tmp_path, capsys):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # a PID that no longer runs
+    (tmp_path / "ck.json.lock").write_text("%d\n" % dead.pid)
+    status, _, err = cli(argv(device, tmp_path, "--steps", 2), capsys)
+    assert status == 0, err
+    assert ("took over the stale lock of checkpoint %r from PID %d"
+            % (str(tmp_path / "ck.json"), dead.pid)) in err
+    assert not (tmp_path / "ck.json.lock").exists()  # released at the end
+
+
+def test_an_unwritable_checkpoint_is_found_before_the_drive_opens(device, tmp_path, capsys):
+    status, out, err = cli(["run", "--sensor", "serial:" + device.port, "--drive", "none",
+                            "--interval", "0.02", "--steps", 3,
+                            "--checkpoint", tmp_path / "nodir" / "x.json"], capsys)
+    assert status == 2 and "nodir" in err and "No such file or directory" in err
+    assert out == "" and len(err.splitlines()) == 1
+
+
+def test_without_a_log_the_journal_beside_the_checkpoint_keeps_every_decision(device, tmp_path):
+    base = ["run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02",
+            "--seed", SEED, "--checkpoint", tmp_path / "ck.json", "--checkpoint-every", 50]
+    proc, out = subprocess_cli(base, tmp_path / "out.txt")
+    wait_for_rows(tmp_path / "ck.json.journal.csv", 5, proc)
+    proc.send_signal(signal.SIGKILL)
+    finish(proc, out)
+    logged = len(rows(tmp_path / "ck.json.journal.csv"))
+    proc, out = subprocess_cli(base + ["--resume", "--steps", 1], tmp_path / "out.txt")
+    assert finish(proc, out) == 0, (tmp_path / "out.txt").read_text()
+    said = (tmp_path / "out.txt").read_text()
+    assert "replayed the %d decisions" % logged in said
+    data = checkpoint.load(str(tmp_path / "ck.json"))
+    learner, streams = replay(rows(tmp_path / "ck.json.journal.csv"), seed=SEED)
+    assert_checkpoint_is(data, learner, streams)
+    assert data["decisions"] == logged + 1
+
+
+def _good_checkpoint(device, tmp_path, capsys):
+    assert cli(argv(device, tmp_path, "--steps", 3), capsys)[0] == 0
+    return json.loads((tmp_path / "ck.json").read_text())
+
+
+DAMAGE = {
+    "streams a string": lambda d: d.update(streams="x"),
+    "learner a number": lambda d: d.update(learner=5),
+    "t a string": lambda d: d.update(t="abc"),
+    "t negative": lambda d: d.update(t=-1.0),
+    "decisions a float": lambda d: d.update(decisions=3.0),
+    "decisions disagree": lambda d: d.update(decisions=4),
+    "seed a string": lambda d: d["run"].update(seed="0"),
+    "interval zero": lambda d: d["run"].update(interval=0),
+    "motion a list": lambda d: d["run"].update(motion=[1]),
+    "random word too big": lambda d: d["streams"]["learner"]["internal"].__setitem__(3, 2 ** 40),
+    "random index out of range": lambda d: d["streams"]["motion"]["internal"].__setitem__(
+        624, 999),
+    "gauss_next a string": lambda d: d["streams"]["motion"].update(gauss_next="x"),
+    "q a dict": lambda d: d["learner"].update(q={"a": 1}),
+    "learner params a list": lambda d: d["learner"].update(params=[]),
+    "log rows negative": lambda d: d["log"].update(rows=-1),
+    "log a string": lambda d: d.update(log="x"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(DAMAGE))
+def test_every_damaged_checkpoint_field_is_one_line_and_exit_2(device, tmp_path, capsys, case):
+    data = _good_checkpoint(device, tmp_path, capsys)
+    DAMAGE[case](data)
+    (tmp_path / "ck.json").write_text(json.dumps(data))
+    status, out, err = cli(argv(device, tmp_path, "--steps", 1, "--resume"), capsys)
+    assert status == 2 and out == "", err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("text", ["[" * 100000 + "]" * 100000, '{"a": NaN}', "\xff\xfe{}",
+                                  '{"kind": "minitaxis-run-checkpoint", "format": 1, "run": '
+                                  '{}, "learner": {}, "streams": {}, "decisions": 0, "x": '
+                                  + "[" * 5000 + "]" * 5000 + "}"])
+def test_deeply_nested_or_non_json_checkpoints_are_one_line(device, tmp_path, capsys, text):
+    (tmp_path / "ck.json").write_bytes(text.encode("utf-8", "surrogateescape")
+                                       if "\xff" not in text else b"\xff\xfe{}")
+    status, out, err = cli(argv(device, tmp_path, "--steps", 1, "--resume"), capsys)
+    assert status == 2 and out == "" and len(err.splitlines()) == 1, err
+
+
+def test_sigint_during_start_up_is_one_line_and_130(tmp_path):
+    """Ctrl-C while the commands register and the sensor opens: no traceback.
+
+    (From the console script's first line on; a signal while the interpreter
+    itself starts is Python's to report.)
+    """
+    child = ("import sys; from minitaxis.cli import console; print('up', flush=True); "
+             "sys.argv[1:] = %r; console()")
+    statuses = set()
+    for delay in (0.0, 0.02, 0.05, 0.1, 0.2, 0.35):
+        argv = ["run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", "1",
+                "--interval", "0.1", "--checkpoint", str(tmp_path / ("ck%s.json" % delay))]
+        proc = subprocess.Popen([sys.executable, "-c", child % (argv,)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        assert proc.stdout.readline() == b"up\n"
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=DEADLINE_S)
+        assert b"Traceback" not in err, err.decode()
+        assert len(err.decode().splitlines()) <= 3, err.decode()
+        statuses.add(proc.returncode)
+    # -SIGINT: the run had ended and the interpreter was exiting, with the default handler
+    # back (a shell reports it as 130 too)
+    assert statuses <= {0, 130, -signal.SIGINT} and 130 in statuses
