@@ -39,7 +39,7 @@ import math
 from minitaxis.errors import BadParameter
 from sim.profile import ProfileCurve
 
-__all__ = ["GaussianField", "ProfileField", "LampField", "ORIENTATION_FLOOR"]
+__all__ = ["GaussianField", "ProfileField", "LampField", "ORIENTATION_FLOOR", "check_sensor"]
 
 ORIENTATION_FLOOR = 0.1  # f(phi) = max(0.1, cos(phi - theta)), thesis eq. 5
 
@@ -74,6 +74,18 @@ def _inverse_square(name, spread):
         raise BadParameter("%s=%r is too small: 1 / (2 %s^2) overflows; expected a spread of "
                            "at least 1e-150 m" % (name, spread, name))
     return 0.5 / sq
+
+
+def check_sensor(field, sensor_noise=0.0, quantum=0.0):
+    """BadParameter when a simulated sensor's readings of ``field`` would overflow: the
+    field's largest reading plus :data:`NOISE_SIGMAS` sd of ``sensor_noise`` must be a
+    finite float, and so must that reading divided by the ``quantum`` it is rounded to."""
+    top = _finite(field.max_reading + NOISE_SIGMAS * sensor_noise,
+                  "sensor_noise=%r" % (sensor_noise,),
+                  "the largest reading + %g sensor_noise" % NOISE_SIGMAS)
+    if quantum:
+        _finite(top / quantum, "quantum=%r" % (quantum,),
+                "the largest reading %r in quanta" % (top,))
 
 
 def _point(name, value):
@@ -125,6 +137,11 @@ class GaussianField:
     @property
     def directional(self) -> bool:
         return self.orientation
+
+    @property
+    def max_reading(self) -> float:
+        """A bound on the magnitude of any reading (noise up to :data:`NOISE_SIGMAS` sd)."""
+        return self.amplitude + NOISE_SIGMAS * self.noise
 
     def value(self, x: float, y: float, heading: float = 0.0) -> float:
         """Noiseless ``C`` (``xi = 0``) at ``(x, y)`` facing ``heading``."""
@@ -216,6 +233,13 @@ class ProfileField:
         self.noisy = self.noise > 0.0
         self._xc, self._yc = self.peak
 
+    @property
+    def max_reading(self) -> float:
+        """A bound on the magnitude of any reading (noise up to :data:`NOISE_SIGMAS` sd)."""
+        c = self.curve
+        return max(abs(c.readings[0]), max(abs(r) for r in c.readings)) * (
+            1.0 + NOISE_SIGMAS * self._rel)
+
     def value(self, x: float, y: float, heading: float = 0.0) -> float:
         """Noiseless reading at ``(x, y)`` (the heading does not matter)."""
         return self.curve(math.hypot(x - self._xc, y - self._yc))
@@ -299,6 +323,11 @@ class LampField:
         self._kf = _inverse_square("spread_far", self.spread_far)
         self._kn = _inverse_square("spread_near", self.spread_near)
         self._ka = _inverse_square("spread_across", self.spread_across)
+
+    @property
+    def max_reading(self) -> float:
+        """A bound on the magnitude of any reading."""
+        return self.ambient + self.amplitude
 
     def value(self, x: float, y: float, heading: float = 0.0) -> float:
         """Noiseless reading at ``(x, y)`` (the heading does not matter)."""

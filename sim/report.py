@@ -195,6 +195,11 @@ def load_sim_dir(directory):
     return studies
 
 
+def _text(name):
+    """A file name as text a page can hold (bytes that are not UTF-8 shown as U+FFFD)."""
+    return name.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+
+
 def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSING_RADIUS_M):
     """A study of one ``minitaxis run --log`` trace; ``peak`` is the source's ``(x, y)``."""
     rows = read_trace(path)
@@ -205,10 +210,10 @@ def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSI
         metrics = from_trace(rows, peak, capture_radius, crossing_radius)
     except ValueError as e:
         raise ReportError("trace %r: %s" % (path, e))
-    name = os.path.splitext(os.path.basename(path))[0]
+    name = _text(os.path.splitext(os.path.basename(path))[0])
     first = next(r for r in rows if r["x"] not in ("", None))
     start = [float(first["x"]), float(first["y"]), float(first["heading"] or 0.0)]
-    return [Study(name, "robot log %s" % os.path.basename(path), tuple(peak), capture_radius,
+    return [Study(name, "robot log %s" % _text(os.path.basename(path)), tuple(peak), capture_radius,
                   crossing_radius, [Run(name, rows, metrics)], starts=[start])]
 
 

@@ -55,13 +55,17 @@ def register(subparsers):
     return parser
 
 
+MAX_RADIUS_M = 1000.0  # a zone beyond any arena a robot runs in (and the figures can draw)
+
+
 def _metres(option, text):
     try:
         value = float(text)
     except (TypeError, ValueError):
         raise UsageError("%s %r is not a number of metres" % (option, text))
-    if not (math.isfinite(value) and value > 0):
-        raise UsageError("%s %r is out of range: expected metres > 0" % (option, text))
+    if not (math.isfinite(value) and 0 < value <= MAX_RADIUS_M):
+        raise UsageError("%s %r is out of range: expected metres in (0, %g]"
+                         % (option, text, MAX_RADIUS_M))
     return value
 
 
@@ -81,6 +85,10 @@ def handle(args):
     from sim import report
 
     source = path_option("source", args.source)
+    try:
+        args.title.encode("utf-8")
+    except UnicodeEncodeError:
+        raise UsageError("--title %r is not valid text: expected UTF-8" % (args.title,))
     path_option("--out", args.out)
     try:
         if os.path.isdir(source):
@@ -106,5 +114,9 @@ def handle(args):
         print("minitaxis report: error: %s" % e, file=sys.stderr)
         return 1
     for path in written:
-        print(path)
+        try:
+            sys.stdout.write(path + "\n")
+        except UnicodeEncodeError:  # a file name that is not valid UTF-8: its bytes, escaped
+            sys.stdout.write(path.encode("utf-8", "surrogateescape")
+                             .decode("utf-8", "backslashreplace") + "\n")
     return 0
