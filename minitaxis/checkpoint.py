@@ -113,8 +113,14 @@ def save(path: str, data: dict) -> None:
         except OSError:
             pass
         raise OSError(e.errno, "cannot write checkpoint %r: %s" % (path, e.strerror or e))
-    try:  # make the rename itself durable
-        dfd = os.open(directory, os.O_RDONLY)
+    sync_directory(path)  # make the rename itself durable
+
+
+def sync_directory(path: str) -> None:
+    """fsync the directory holding ``path``, so a new or renamed entry survives a power cut
+    (best effort: some file systems refuse it)."""
+    try:
+        dfd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
     except OSError:
         return
     try:

@@ -6,8 +6,20 @@
                   [--config FILE] [--param NAME=VALUE] [--seed N] [--log FILE.csv]
                   [--checkpoint FILE.json [--checkpoint-every N] [--resume [--override-params]]]
 
-Specs are those of :mod:`hal.specs`. Every way out stops the drive first and
-saves the checkpoint (of the last completed decision):
+Specs are those of :mod:`hal.specs`. Three steps (:func:`handle`):
+
+1. **open** (:func:`_open`): validate the options, lock the checkpoint and the
+   log (:class:`minitaxis.checkpoint.Lock`; a second run is refused naming
+   the holder's PID, a dead run's lock is taken over and said), restore the
+   learner (checkpoint, then the log's rows after it replayed) or start one,
+   open the sensor, write the log's header and save the checkpoint once:
+   every output is proven writable before the drive opens;
+2. **drive** (:func:`_drive`): open the drive and run the loop; each decision's
+   log row is fsynced, then its snapshot taken, with signals held;
+3. **shut down** (:func:`_shut`): stop and close the drive, save the
+   checkpoint of the last logged decision, say how the run ended.
+
+How the run ended, by the exception that ended it (:data:`OUTCOMES`, one table):
 
 ================================= ===========
 way out                           exit status
@@ -24,10 +36,14 @@ any other exception               1, with its traceback
 ================================= ===========
 
 One signal mechanism serves every command (:mod:`minitaxis.cli.signals`).
-A signal never splits a decision's log row from its checkpoint snapshot: both
-are written with signals held, so the log and the checkpoint always agree and
-``--resume`` continues exactly (learner, Q-table, and the learner's and motion's
-random streams).
+A signal never splits a decision's log row from its checkpoint snapshot. The
+log (or, without a regular-file ``--log``, a journal beside the checkpoint)
+is the record ``--resume`` trusts: after SIGKILL or a power cut the
+checkpoint may be behind it, and the rows after the checkpoint's ``log.rows``
+are replayed through the learner (each must be the decision the learner takes
+again), so the run continues from the last decision that reached the log,
+exactly (learner, Q-table, the learner's and motion's random streams). A torn
+last line is dropped and said.
 """
 
 import argparse
@@ -178,7 +194,7 @@ def _lock(run, stack):
 
     args = run.args
     paths = [("checkpoint", args.checkpoint), ("log", args.log), ("journal", run.journal)]
-    done = set()
+    done, stale = set(), []
     for what, path in paths:
         if not path or not _is_file(path) or os.path.abspath(path) in done:
             continue
@@ -191,8 +207,11 @@ def _lock(run, stack):
             raise UsageError("cannot write %s %r: %s" % (what, path, e.strerror or e))
         stack.callback(lock.release)
         if lock.stale_pid is not None:
-            print("minitaxis run: took over the stale lock of %s %r from PID %d (that run "
-                  "ended without releasing it)" % (what, path, lock.stale_pid), file=run.err)
+            stale.append((what, path, lock.stale_pid))
+    if stale:
+        print("minitaxis run: took over the stale lock of %s (that run ended without "
+              "releasing it)" % " and ".join("%s %r from PID %d" % s for s in stale),
+              file=run.err)
     if args.checkpoint and checkpoint.remove_stale_temporaries(args.checkpoint):
         print("minitaxis run: removed the temporary file of a checkpoint save that was cut "
               "short", file=run.err)
@@ -409,6 +428,7 @@ def _open(run, stack):
 
 def _open_traces(run, stack):
     """Open the log and the journal; the header is written (and fsynced) before any move."""
+    from minitaxis import checkpoint
     from minitaxis.trace import CsvTrace
 
     args = run.args
@@ -423,6 +443,8 @@ def _open_traces(run, stack):
         stack.callback(_close_log, f, run.err)
         try:
             trace = CsvTrace(f, header=not append, sync=True)
+            if trace.sync and not append:
+                checkpoint.sync_directory(path)  # the new file's name survives a power cut too
         except OSError as e:
             try:
                 f.close()  # said once, here: the unwritten header cannot be written on close
