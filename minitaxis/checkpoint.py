@@ -186,6 +186,9 @@ def _check(data: dict) -> None:
     learner = data["learner"]
     if not isinstance(learner, dict):
         raise ValueError("learner %r: expected an object" % (learner,))
+    if "params" in learner and learner["params"] != run["learner"]:
+        raise ValueError("learner.params %r disagree with the run's run.learner %r: expected "
+                         "the same parameters" % (learner["params"], run["learner"]))
     streams = data["streams"]
     if not isinstance(streams, dict):
         raise ValueError("streams %r: expected an object" % (streams,))
