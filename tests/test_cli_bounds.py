@@ -45,6 +45,8 @@ def test_a_config_that_is_not_utf8_or_not_plain_settings_is_one_line(tmp_path, c
     one_line_2(["sim", "--config", bad], capsys, "is not UTF-8 text: byte 14")
     bad.write_text("epsilon = nan\n")
     one_line_2(["sim", "--config", bad], capsys, "epsilon = nan is not finite")
+    bad.write_text("interval = %s\n" % ("9" * 5000))
+    one_line_2(["sim", "--config", bad], capsys, "holds a value Python cannot read")
     bad.write_text("epsilon = [0.1]\n")
     one_line_2(["sim", "--config", bad], capsys, "is a list")
     bad.write_bytes(b"\xef\xbb\xbfepsilon = 0.2\n")  # a BOM is fine

@@ -49,7 +49,7 @@ BASE = {
 LIMITS = {"run": ["--steps", "1"], "probe": ["--count", "1"], "compare": ["--bootstrap", "20"]}
 
 NUMBERS = ["nan", "inf", "-inf", "1e308", "1e400", "-1", "0", "", "99999999999999999999",
-           "9" * 400, "x", "\udcff", "1e-300", "\u00b2", "1,2", "2"]
+           "9" * 400, "9" * 5000, "x", "\udcff", "1e-300", "\u00b2", "1,2", "2"]
 PARAMS = ["noise=1e308", "spread_far=1e-308", "ambient=1.7e308", "amplitude=1.7e308",
           "epsilon=" + "9" * 400, "epsilon=1e400", "epsilon=nan", "interval=1e-300",
           "interval=-1", "interval=x", "bogus=1", "=1", "epsilon=", "epsilon", "\udcff=1",

@@ -52,7 +52,7 @@ def parse_value(text):
         except ValueError:
             continue
         if isinstance(value, float) and not math.isfinite(value):
-            raise UsageError("value %r is not finite" % text)
+            raise UsageError("value %r is not finite" % (_shorten(text),))
         if isinstance(value, int) and abs(value) > MAX_INT_VALUE:
             raise UsageError("value %r is out of range: expected a number of magnitude "
                              "at most %g" % (_shorten(text), MAX_INT_VALUE))
@@ -119,12 +119,19 @@ def load_config(path):
         raise UsageError("config %r is not valid TOML: %s" % (path, e))
     except RecursionError:
         raise UsageError("config %r is not valid TOML: nested too deeply" % (path,))
+    except ValueError as e:  # e.g. an integer of more digits than Python converts
+        raise UsageError("config %r holds a value Python cannot read: %s" % (path, e))
     for key, value in settings.items():
         if isinstance(value, dict):
             raise UsageError("config %r: table [%s] is not supported: put the settings at "
                              "the top level (the --param names)" % (path, key))
         if isinstance(value, float) and not math.isfinite(value):
             raise UsageError("config %r: %s = %r is not finite" % (path, key, value))
+        if isinstance(value, int) and not isinstance(value, bool) and \
+                abs(value) > MAX_INT_VALUE:
+            raise UsageError("config %r: %s = %s is out of range: expected a number of "
+                             "magnitude at most %g" % (path, key, _shorten(str(value)),
+                                                       MAX_INT_VALUE))
         if not isinstance(value, (bool, int, float, str)):
             raise UsageError("config %r: %s = %r is a %s: expected a number, true/false or a "
                              "string" % (path, key, value, type(value).__name__))
@@ -189,7 +196,7 @@ def seconds_option(option, value):
         raise UsageError("%s %r is invalid: expected a number of seconds > 0" % (option, value))
     try:
         seconds = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise UsageError("%s %r is invalid: expected a number of seconds > 0" % (option, value))
     if not (math.isfinite(seconds) and seconds > 0.0):
         raise UsageError("%s %r is invalid: expected seconds > 0" % (option, value))
