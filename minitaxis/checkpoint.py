@@ -171,6 +171,29 @@ def _no_constant(name):
     raise ValueError("%s is not a number JSON can hold" % name)
 
 
+def _check_learner(learner: dict) -> None:
+    """ValueError naming the first field of a saved learner state that is malformed (the
+    learner's own ``from_dict`` checks its meaning: ranges, the variants' state)."""
+    q = learner.get("q")
+    if not (isinstance(q, list) and len(q) == 4 and all(
+            isinstance(row, list) and len(row) == 2 and all(_is_number(v) for v in row)
+            for row in q)):
+        raise ValueError("learner.q %r: expected 4 rows of 2 finite numbers" % (q,))
+    for key, choices in (("phase", (0, 1)), ("state", (0, 1, 2, 3)), ("action", (0, 1))):
+        v = learner.get(key)
+        if not (_is_int(v) and v in choices):
+            raise ValueError("learner.%s %r: expected one of %s" % (key, v, choices))
+    for key in ("reward", "memory"):
+        if not _is_number(learner.get(key)):
+            raise ValueError("learner.%s %r: expected a finite number" % (key, learner.get(key)))
+    prev = learner.get("previous_reading")
+    if prev is not None and not _is_number(prev):
+        raise ValueError("learner.previous_reading %r: expected null or a finite number"
+                         % (prev,))
+    if not isinstance(learner.get("params"), dict):
+        raise ValueError("learner.params %r: expected an object" % (learner.get("params"),))
+
+
 def _check(data: dict) -> None:
     """ValueError naming the first field of a loaded checkpoint that is wrong."""
     run = data["run"]
@@ -186,6 +209,7 @@ def _check(data: dict) -> None:
     learner = data["learner"]
     if not isinstance(learner, dict):
         raise ValueError("learner %r: expected an object" % (learner,))
+    _check_learner(learner)
     if "params" in learner and learner["params"] != run["learner"]:
         raise ValueError("learner.params %r disagree with the run's run.learner %r: expected "
                          "the same parameters" % (learner["params"], run["learner"]))

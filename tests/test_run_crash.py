@@ -72,7 +72,10 @@ def assert_consistent(tmp_path):
     ts = [float(r["t"]) for r in log]
     assert all(b > a for a, b in zip(ts, ts[1:])), "t is not strictly increasing"
     data = checkpoint.load(str(tmp_path / "ck.json"))
-    learner, streams = replay(log, seed=SEED)  # asserts every logged decision, one by one
+    assert data["run"]["seed"] == SEED
+    # a fresh learner with the recorded seed, fed the logged readings: asserts every logged
+    # decision, one by one, then the state
+    learner, streams = replay(log, seed=data["run"]["seed"])
     assert_checkpoint_is(data, learner, streams)
     assert data["log"]["rows"] == len(log)
     return log

@@ -54,7 +54,7 @@ import signal
 import sys
 
 from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
-from minitaxis.cli.options import (LEARNER_GROUPS, UsageError, add_setting_options,
+from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, UsageError, add_setting_options,
                                    gather_settings, interval_option, path_option,
                                    seconds_option, split_settings)
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
@@ -62,6 +62,7 @@ from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveEr
                               SensorError)
 
 DEFAULT_CHECKPOINT_EVERY = 10
+JOURNAL_SUFFIX = ".journal.csv"  # the log kept beside a checkpoint when --log is not a file
 EXIT_SIGINT = EXIT_STATUS[signal.SIGINT]
 EXIT_SIGTERM = EXIT_STATUS[signal.SIGTERM]
 EPILOG = ("exit status: 0 duration or steps done; 1 a sensor, drive or I/O failure; "
@@ -116,16 +117,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--steps", type=int, metavar="N", help="decisions to take, at most")
     p.add_argument("--interval", type=float, metavar="S",
                    help="decision interval in seconds (default: --param interval=, else %g); "
-                        "never shorter than the sensor's integration time" % DEFAULT_INTERVAL_S)
+                        "at least %g s and never shorter than the sensor's integration time"
+                        % (DEFAULT_INTERVAL_S, MIN_INTERVAL_S))
     add_setting_options(p, 'learner, motion or interval')
     p.add_argument("--seed", type=int, default=0,
                    help="master seed of the learner's and motion's random streams (default 0)")
-    p.add_argument("--log", metavar="FILE.csv", help="write the trace (one row per decision)")
+    p.add_argument("--log", metavar="FILE.csv",
+                   help="write the trace (one row per decision, each fsynced; locked for the "
+                        "run as FILE.csv.lock)")
     p.add_argument("--checkpoint", metavar="FILE.json",
-                   help="save the learner here every --checkpoint-every decisions and on exit")
+                   help="save the learner here at the start, every --checkpoint-every "
+                        "decisions and on exit (locked for the run as FILE.json.lock; without "
+                        "--log its decisions are journalled in FILE.json%s)" % JOURNAL_SUFFIX)
     p.add_argument("--checkpoint-every", type=int, default=DEFAULT_CHECKPOINT_EVERY, metavar="N",
                    help="decisions between checkpoints (default %(default)s)")
-    p.add_argument("--resume", action="store_true", help="continue the run saved in --checkpoint")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run saved in --checkpoint, from the last decision that "
+                        "reached its log (the rows after the checkpoint are replayed)")
     p.add_argument("--override-params", action="store_true",
                    help="with --resume: continue even if the requested parameters differ from "
                         "the checkpoint's (the requested ones are used from now on)")
@@ -135,9 +143,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 # ----- the run ---------------------------------------------------------------------------------
-
-JOURNAL_SUFFIX = ".journal.csv"  # the log kept beside a checkpoint when --log is not a file
-
 
 def _plan(args):
     """Validate the options; the run's parameters and settings (no hardware touched)."""

@@ -12,8 +12,9 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
-                                   gather_settings, plan_study)
+from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, MIN_INTERVAL_S, UsageError,
+                                   add_setting_options, choice_option, dumps, gather_settings,
+                                   plan_study)
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -116,10 +117,12 @@ def register(subparsers):
                         help="a scenario to run (repeatable; default: all four, in the order "
                              "listed below)")
     parser.add_argument("--seeds", metavar="N", default="1",
-                        help="seeded runs per start (default 1)")
+                        help="seeded runs per start (default 1; at most %d runs in all, "
+                             "scenarios x starts x seeds)" % MAX_RUNS)
     parser.add_argument("--duration", metavar="S", default="800",
                         help="length of each run in simulated seconds (default 800, as the "
-                             "thesis)")
+                             "thesis; at most %d decisions a run, and interval >= %g s)"
+                             % (MAX_DECISIONS, MIN_INTERVAL_S))
     parser.add_argument("--seed", metavar="S", default="0",
                         help="master seed, an integer (default 0); the same seed prints the "
                              "same output, byte for byte")
