@@ -84,7 +84,7 @@ def assert_consistent(tmp_path):
 def test_sigkill_at_random_instants_loses_nothing(device, tmp_path):
     rng = random.Random(2026)
     resume = []
-    kills = 0
+    kills = torn = cut = 0
     for round_ in range(8):
         proc, out = subprocess_cli(argv(device, tmp_path, *resume), tmp_path / "out.txt")
         before = len(rows(tmp_path / "log.csv")) if resume else 0
@@ -97,13 +97,31 @@ def test_sigkill_at_random_instants_loses_nothing(device, tmp_path):
         assert "Traceback" not in said
         if resume:
             assert "took over the stale lock" in said, said
+        assert ("dropped the torn last line" in said) == cut, said
         resume = ["--resume"]
+        cut = 0
+        if round_ % 3 == 2 or (round_ >= 5 and not torn):
+            cut = _cut_the_last_row(tmp_path, rng)  # and the power went, too
+            torn += cut
     proc, out = subprocess_cli(argv(device, tmp_path, "--resume", "--steps", 5),
                                tmp_path / "out.txt")
     assert finish(proc, out) == 0, (tmp_path / "out.txt").read_text()
     log = assert_consistent(tmp_path)
-    assert kills == 8 and len(log) >= 8 + 5
+    assert kills == 8 and len(log) >= 8 + 5 and torn >= 1
     assert not [n for n in os.listdir(tmp_path) if n.endswith(".tmp") or n.endswith(".lock")]
+
+
+def _cut_the_last_row(tmp_path, rng):
+    """What a power cut during the last write leaves: part of the last row (only a row the
+    checkpoint does not cover: the ones it covers were fsynced before it was saved)."""
+    data = (tmp_path / "log.csv").read_bytes()
+    covered = checkpoint.load(str(tmp_path / "ck.json"))["log"]["rows"]
+    lines = data.split(b"\n")[:-1]
+    if len(lines) - 1 <= covered:
+        return 0
+    keep = rng.randrange(1, len(lines[-1]))
+    (tmp_path / "log.csv").write_bytes(data[:len(data) - len(lines[-1]) - 1 + keep])
+    return 1
 
 
 def test_a_torn_last_line_is_dropped_and_said(device, tmp_path, capsys):
