@@ -37,7 +37,6 @@ import math
 import os
 
 from minitaxis.errors import MinitaxisError
-from minitaxis.trace import COLUMNS
 from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace, summarize
 
 __all__ = ["ReportError", "load_sim_dir", "load_log", "write_report", "field_from_description",
@@ -213,8 +212,8 @@ def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSI
     name = _text(os.path.splitext(os.path.basename(path))[0])
     first = next(r for r in rows if r["x"] not in ("", None))
     start = [float(first["x"]), float(first["y"]), float(first["heading"] or 0.0)]
-    return [Study(name, "robot log %s" % _text(os.path.basename(path)), tuple(peak), capture_radius,
-                  crossing_radius, [Run(name, rows, metrics)], starts=[start])]
+    return [Study(name, "robot log %s" % _text(os.path.basename(path)), tuple(peak),
+                  capture_radius, crossing_radius, [Run(name, rows, metrics)], starts=[start])]
 
 
 # -- figures -------------------------------------------------------------------------------

@@ -21,7 +21,8 @@ def one_line_2(argv, capsys, expected):
 
 @pytest.mark.parametrize("argv,expected", [
     (["--param", "noise=1e308"], "noise=1e+308"),
-    (["--scenario", "angled-lamp", "--param", "spread_far=1e-308"], "spread_far=1e-308 is too small"),
+    (["--scenario", "angled-lamp", "--param", "spread_far=1e-308"],
+     "spread_far=1e-308 is too small"),
     (["--scenario", "angled-lamp", "--param", "ambient=1.7e308", "--param", "amplitude=1.7e308"],
      "ambient + amplitude"),
     (["--scenario", "angled-lamp", "--param", "sensor_noise=1e308"], "sensor_noise=1e+308"),

@@ -20,7 +20,7 @@ import pytest
 
 from hal.serial_device import PtyDevice
 from minitaxis import checkpoint
-from test_run_support import CLI, assert_checkpoint_is, cli, replay, rows, subprocess_cli
+from test_run_support import assert_checkpoint_is, cli, replay, rows, subprocess_cli
 
 DEADLINE_S = 30.0  # generous: only a hung child ever gets near it
 SEED = 4
