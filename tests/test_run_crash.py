@@ -305,3 +305,24 @@ def test_sigint_during_start_up_is_one_line_and_130(tmp_path):
     # -SIGINT: the run had ended and the interpreter was exiting, with the default handler
     # back (a shell reports it as 130 too)
     assert statuses <= {0, 130, -signal.SIGINT} and 130 in statuses
+
+
+def test_a_log_that_is_not_a_trace_is_refused_on_resume(device, tmp_path, capsys):
+    assert cli(argv(device, tmp_path, "--steps", 3), capsys)[0] == 0
+    (tmp_path / "log.csv").write_bytes(b"t,x,y,heading,reading,phase,state,action,reward,"
+                                       b"hazard\n" + bytes(range(256)) + b"\n")
+    status, out, err = cli(argv(device, tmp_path, "--steps", 1, "--resume"), capsys)
+    assert status == 2 and out == "" and len(err.splitlines()) == 1
+    assert "line 2 is malformed" in err
+
+
+def test_the_lock_names_its_holder_and_is_released(tmp_path):
+    path = str(tmp_path / "ck.json")
+    first = checkpoint.Lock(path, "checkpoint")
+    assert first.stale_pid is None
+    with pytest.raises(checkpoint.LockHeld) as e:  # a second holder, even in this process
+        checkpoint.Lock(path, "checkpoint")
+    assert e.value.pid == os.getpid() and "PID %d" % os.getpid() in str(e.value)
+    first.release()
+    assert not os.path.exists(path + ".lock")
+    checkpoint.Lock(path, "checkpoint").release()
