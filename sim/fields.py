@@ -39,7 +39,7 @@ import math
 from minitaxis.errors import BadParameter
 from sim.profile import ProfileCurve
 
-__all__ = ["GaussianField", "ProfileField", "LampField", "ORIENTATION_FLOOR"]
+__all__ = ["GaussianField", "ProfileField", "LampField", "ORIENTATION_FLOOR", "check_sensor"]
 
 ORIENTATION_FLOOR = 0.1  # f(phi) = max(0.1, cos(phi - theta)), thesis eq. 5
 
@@ -51,6 +51,41 @@ def _number(name, value, low=None, low_open=False):
         raise BadParameter("%s=%r is out of range: expected %s %r"
                            % (name, value, ">" if low_open else ">=", low))
     return float(value)
+
+
+NOISE_SIGMAS = 10.0
+"""How many standard deviations of noise a reading must hold without overflowing: a field's
+``amplitude + NOISE_SIGMAS * noise`` must be a finite float (a normal draw beyond 10 sd
+has probability below 1e-23)."""
+
+
+def _finite(value, setting, what):
+    """``value`` (a quantity derived from settings) if finite; else BadParameter naming them."""
+    if not math.isfinite(value):
+        raise BadParameter("%s: %s is %r, beyond the float range: expected smaller values"
+                           % (setting, what, value))
+    return value
+
+
+def _inverse_square(name, spread):
+    """``0.5 / spread**2`` for a spread setting; BadParameter when it over- or underflows."""
+    sq = spread * spread
+    if not sq > 0.0 or not math.isfinite(0.5 / sq):
+        raise BadParameter("%s=%r is too small: 1 / (2 %s^2) overflows; expected a spread of "
+                           "at least 1e-150 m" % (name, spread, name))
+    return 0.5 / sq
+
+
+def check_sensor(field, sensor_noise=0.0, quantum=0.0):
+    """BadParameter when a simulated sensor's readings of ``field`` would overflow: the
+    field's largest reading plus :data:`NOISE_SIGMAS` sd of ``sensor_noise`` must be a
+    finite float, and so must that reading divided by the ``quantum`` it is rounded to."""
+    top = _finite(field.max_reading + NOISE_SIGMAS * sensor_noise,
+                  "sensor_noise=%r" % (sensor_noise,),
+                  "the largest reading + %g sensor_noise" % NOISE_SIGMAS)
+    if quantum:
+        _finite(top / quantum, "quantum=%r" % (quantum,),
+                "the largest reading %r in quanta" % (top,))
 
 
 def _point(name, value):
@@ -90,6 +125,8 @@ class GaussianField:
         self.amplitude = _number("amplitude", amplitude, 0.0, low_open=True)
         self.decay = _number("decay", decay, 0.0, low_open=True)
         self.noise = _number("noise", noise, 0.0)
+        _finite(self.amplitude + NOISE_SIGMAS * self.noise, "amplitude=%r, noise=%r"
+                % (self.amplitude, self.noise), "amplitude + %g noise" % NOISE_SIGMAS)
         if not isinstance(orientation, bool):
             raise BadParameter("orientation=%r is invalid: expected true or false" % (orientation,))
         self.orientation = orientation
@@ -100,6 +137,11 @@ class GaussianField:
     @property
     def directional(self) -> bool:
         return self.orientation
+
+    @property
+    def max_reading(self) -> float:
+        """A bound on the magnitude of any reading (noise up to :data:`NOISE_SIGMAS` sd)."""
+        return self.amplitude + NOISE_SIGMAS * self.noise
 
     def value(self, x: float, y: float, heading: float = 0.0) -> float:
         """Noiseless ``C`` (``xi = 0``) at ``(x, y)`` facing ``heading``."""
@@ -186,8 +228,17 @@ class ProfileField:
             raise BadParameter("profile peak reading %r with noise=%r: expected a peak > 0 "
                                "(noise is relative to it)" % (top, self.noise))
         self._rel = self.noise / top if self.noise else 0.0
+        _finite(top * (1.0 + NOISE_SIGMAS * self._rel), "noise=%r with the profile's peak "
+                "reading %r" % (self.noise, top), "the peak reading + %g noise" % NOISE_SIGMAS)
         self.noisy = self.noise > 0.0
         self._xc, self._yc = self.peak
+
+    @property
+    def max_reading(self) -> float:
+        """A bound on the magnitude of any reading (noise up to :data:`NOISE_SIGMAS` sd)."""
+        c = self.curve
+        return max(abs(c.readings[0]), max(abs(r) for r in c.readings)) * (
+            1.0 + NOISE_SIGMAS * self._rel)
 
     def value(self, x: float, y: float, heading: float = 0.0) -> float:
         """Noiseless reading at ``(x, y)`` (the heading does not matter)."""
@@ -267,9 +318,16 @@ class LampField:
         self._xc, self._yc = self.peak
         b = math.radians(self.beam_deg)
         self._c, self._s = math.cos(b), math.sin(b)
-        self._kf = 0.5 / (self.spread_far * self.spread_far)
-        self._kn = 0.5 / (self.spread_near * self.spread_near)
-        self._ka = 0.5 / (self.spread_across * self.spread_across)
+        _finite(self.ambient + self.amplitude, "ambient=%r, amplitude=%r"
+                % (self.ambient, self.amplitude), "the brightest reading ambient + amplitude")
+        self._kf = _inverse_square("spread_far", self.spread_far)
+        self._kn = _inverse_square("spread_near", self.spread_near)
+        self._ka = _inverse_square("spread_across", self.spread_across)
+
+    @property
+    def max_reading(self) -> float:
+        """A bound on the magnitude of any reading."""
+        return self.ambient + self.amplitude
 
     def value(self, x: float, y: float, heading: float = 0.0) -> float:
         """Noiseless reading at ``(x, y)`` (the heading does not matter)."""

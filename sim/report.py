@@ -39,13 +39,13 @@ no display needed.
 """
 
 import csv
+import io
 import html
 import json
 import math
 import os
 
 from minitaxis.errors import MinitaxisError
-from minitaxis.trace import COLUMNS
 from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace, summarize
 
 __all__ = ["ReportError", "load_sim_dir", "load_log", "write_report", "field_from_description",
@@ -129,16 +129,23 @@ def figures_of(study):
 
 
 def read_trace(path):
-    """The rows of a trace CSV as dicts; :class:`ReportError` when it is not one."""
+    """The rows of a trace CSV as dicts; :class:`ReportError` when it is not one.
+
+    Read strictly (:func:`minitaxis.trace.read_rows`): every cell a finite number
+    of its kind, ``t`` strictly increasing; a torn last line is left out.
+    """
+    from minitaxis.trace import TraceError, read_rows
+
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            reader = csv.DictReader(f)
-            if reader.fieldnames is None or tuple(reader.fieldnames) != COLUMNS:
-                raise ReportError("%r is not a minitaxis trace: expected the header %s"
-                                  % (path, ",".join(COLUMNS)))
-            return list(reader)
+        with open(path, "rb") as f:
+            data = f.read()
     except OSError as e:
         raise ReportError("cannot read trace %r: %s" % (path, e.strerror or e))
+    try:
+        _, valid, _ = read_rows(path, data)
+    except TraceError as e:
+        raise ReportError(str(e))
+    return list(csv.DictReader(io.StringIO(data[:valid].decode("ascii"), newline="")))
 
 
 def field_from_description(desc):
@@ -213,6 +220,11 @@ def load_sim_dir(directory):
     return studies
 
 
+def _text(name):
+    """A file name as text a page can hold (bytes that are not UTF-8 shown as U+FFFD)."""
+    return name.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+
+
 def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSING_RADIUS_M):
     """A study of one ``minitaxis run --log`` trace; ``peak`` is the source's ``(x, y)``."""
     rows = read_trace(path)
@@ -223,11 +235,11 @@ def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSI
         metrics = from_trace(rows, peak, capture_radius, crossing_radius)
     except ValueError as e:
         raise ReportError("trace %r: %s" % (path, e))
-    name = os.path.splitext(os.path.basename(path))[0]
+    name = _text(os.path.splitext(os.path.basename(path))[0])
     first = next(r for r in rows if r["x"] not in ("", None))
     start = [float(first["x"]), float(first["y"]), float(first["heading"] or 0.0)]
-    return [Study(name, "robot log %s" % os.path.basename(path), tuple(peak), capture_radius,
-                  crossing_radius, [Run(name, rows, metrics)], starts=[start])]
+    return [Study(name, "robot log %s" % _text(os.path.basename(path)), tuple(peak),
+                  capture_radius, crossing_radius, [Run(name, rows, metrics)], starts=[start])]
 
 
 # -- figures -------------------------------------------------------------------------------

@@ -40,7 +40,7 @@ import time
 from typing import Callable, List, Optional, Sequence, TextIO
 
 from minitaxis.cli.options import UsageError, int_option, seconds_option
-from minitaxis.cli.run_cmd import Terminated  # SIGTERM as an exception, as in run
+from minitaxis.cli.signals import EXIT_STATUS, StopOnSignal, Terminated
 
 DEFAULT_READINGS = 10
 HEADER = "distance_m,reading"
@@ -263,15 +263,10 @@ def write_profile(path: str, points: Sequence[Point], fitted: Sequence[float],
 
 # ----- the command ----------------------------------------------------------------------------
 
-def _raise_terminated(signum, frame):
-    raise Terminated()
-
-
 def handle(args: argparse.Namespace, stdin: Optional[TextIO] = None) -> int:
     """Record and write the profile; the exit status (see the module docstring)."""
     from hal import specs
     from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
-    from minitaxis.cli.signals import EXIT_STATUS
     from minitaxis.errors import SensorError
 
     err = sys.stderr
@@ -287,8 +282,7 @@ def handle(args: argparse.Namespace, stdin: Optional[TextIO] = None) -> int:
     unit = specs.reading_unit(sensor)
     points: List[Point] = []
     wait = waiter(every, sys.stdin if stdin is None else stdin, err, len(distances))
-    old = signal.signal(signal.SIGTERM, _raise_terminated) \
-        if _main_thread() else None
+    signals = StopOnSignal(interrupt=True).install()
     try:
         record(sensor, distances, n, wait, err, points, unit)
     except (KeyboardInterrupt, Terminated) as e:
@@ -299,18 +293,11 @@ def handle(args: argparse.Namespace, stdin: Optional[TextIO] = None) -> int:
         print("minitaxis profile: sensor %r: %s; nothing written" % (args.sensor, e), file=err)
         return 1
     finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
+        signals.restore()
         close = getattr(sensor, "close", None)
         if callable(close):
             close()
     return _finish(args, points, unit, n)
-
-
-def _main_thread() -> bool:
-    import threading
-
-    return threading.current_thread() is threading.main_thread()
 
 
 def _interrupted(out: str, points: Sequence[Point], total: int, err: TextIO) -> None:

@@ -6,8 +6,20 @@
                   [--config FILE] [--param NAME=VALUE] [--seed N] [--log FILE.csv]
                   [--checkpoint FILE.json [--checkpoint-every N] [--resume [--override-params]]]
 
-Specs are those of :mod:`hal.specs`. Every way out stops the drive first and
-saves the checkpoint (of the last completed decision):
+Specs are those of :mod:`hal.specs`. Three steps (:func:`handle`):
+
+1. **open** (:func:`_open`): validate the options, lock the checkpoint and the
+   log (:class:`minitaxis.checkpoint.Lock`; a second run is refused naming
+   the holder's PID, a dead run's lock is taken over and said), restore the
+   learner (checkpoint, then the log's rows after it replayed) or start one,
+   open the sensor, write the log's header and save the checkpoint once:
+   every output is proven writable before the drive opens;
+2. **drive** (:func:`_drive`): open the drive and run the loop; each decision's
+   log row is fsynced, then its snapshot taken, with signals held;
+3. **shut down** (:func:`_shut`): stop and close the drive, save the
+   checkpoint of the last logged decision, say how the run ended.
+
+How the run ended, by the exception that ended it (:data:`OUTCOMES`, one table):
 
 ================================= ===========
 way out                           exit status
@@ -23,10 +35,15 @@ an optional package is missing    2 (the message names it and the pip extra)
 any other exception               1, with its traceback
 ================================= ===========
 
-A signal never splits a decision's log row from its checkpoint snapshot: both
-are written with signals held, so the log and the checkpoint always agree and
-``--resume`` continues exactly (learner, Q-table, and the learner's and motion's
-random streams).
+One signal mechanism serves every command (:mod:`minitaxis.cli.signals`).
+A signal never splits a decision's log row from its checkpoint snapshot. The
+log (or, without a regular-file ``--log``, a journal beside the checkpoint)
+is the record ``--resume`` trusts: after SIGKILL or a power cut the
+checkpoint may be behind it, and the rows after the checkpoint's ``log.rows``
+are replayed through the learner (each must be the decision the learner takes
+again), so the run continues from the last decision that reached the log,
+exactly (learner, Q-table, the learner's and motion's random streams). A torn
+last line is dropped and said.
 """
 
 import argparse
@@ -35,21 +52,50 @@ import math
 import os
 import signal
 import sys
-import threading
 
-from minitaxis.cli.options import (LEARNER_GROUPS, UsageError, add_setting_options,
-                                   gather_settings, seconds_option, split_settings)
+from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
+from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, UsageError, add_setting_options,
+                                   gather_settings, interval_option, path_option,
+                                   seconds_option, split_settings)
+from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
+from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
+                              SensorError)
 
 DEFAULT_CHECKPOINT_EVERY = 10
-EXIT_SIGINT = 130
-EXIT_SIGTERM = 143
+JOURNAL_SUFFIX = ".journal.csv"  # the log kept beside a checkpoint when --log is not a file
+EXIT_SIGINT = EXIT_STATUS[signal.SIGINT]
+EXIT_SIGTERM = EXIT_STATUS[signal.SIGTERM]
 EPILOG = ("exit status: 0 duration or steps done; 1 a sensor, drive or I/O failure; "
           "2 usage error or an optional package missing (the message names it); "
           "130 Ctrl-C; 143 SIGTERM")
 
 
-class Terminated(BaseException):
-    """SIGTERM arrived (a BaseException, so no ``except Exception`` swallows it)."""
+# What ended the run: (exception, exit status, reason, then). The first row whose
+# exception matches wins. ``then``: None; "usage" (after the way out, the error is
+# raised again as a UsageError: one line, exit 2); "unsaved" (a checkpoint cannot be
+# made: the way out does not try again); "raise" (a bug: raised again, with its traceback).
+OUTCOMES = (
+    (KeyboardInterrupt, EXIT_SIGINT, REASON[signal.SIGINT], None),
+    (Terminated, EXIT_SIGTERM, REASON[signal.SIGTERM], None),
+    (PackageMissing, EXIT_MISSING, "{part} unavailable: {e}", None),  # the drive's middleware
+    ((SensorError, BadReading), 1, "sensor {sensor!r} failed: {e}", None),
+    ((UsageError, BadParameter), 2, "usage error", "usage"),  # e.g. a drive plugin's options
+    (DriveError, 1, "drive {drive!r} failed: {e}", None),
+    (CheckpointError, 1, "checkpoint failed: {e}", "unsaved"),  # a periodic save
+    (OSError, 1, "I/O error: {e}", None),
+    (BaseException, 1, "unexpected error: {e!r}", "raise"),
+)
+
+
+def outcome(error, sensor_spec, drive_spec):
+    """``(exit status, reason, then)`` for the exception that ended the run (:data:`OUTCOMES`)."""
+    for kind, status, reason, then in OUTCOMES:
+        if isinstance(error, kind):
+            part = ("sensor %r" % (sensor_spec,) if isinstance(error, SensorError)
+                    else "drive %r" % (drive_spec,))
+            return status, reason.format(e=error, sensor=sensor_spec, drive=drive_spec,
+                                         part=part), then
+    raise AssertionError("OUTCOMES ends with BaseException")  # pragma: no cover
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -71,16 +117,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--steps", type=int, metavar="N", help="decisions to take, at most")
     p.add_argument("--interval", type=float, metavar="S",
                    help="decision interval in seconds (default: --param interval=, else %g); "
-                        "never shorter than the sensor's integration time" % DEFAULT_INTERVAL_S)
+                        "at least %g s and never shorter than the sensor's integration time"
+                        % (DEFAULT_INTERVAL_S, MIN_INTERVAL_S))
     add_setting_options(p, 'learner, motion or interval')
     p.add_argument("--seed", type=int, default=0,
                    help="master seed of the learner's and motion's random streams (default 0)")
-    p.add_argument("--log", metavar="FILE.csv", help="write the trace (one row per decision)")
+    p.add_argument("--log", metavar="FILE.csv",
+                   help="write the trace (one row per decision, each fsynced; locked for the "
+                        "run as FILE.csv.lock)")
     p.add_argument("--checkpoint", metavar="FILE.json",
-                   help="save the learner here every --checkpoint-every decisions and on exit")
+                   help="save the learner here at the start, every --checkpoint-every "
+                        "decisions and on exit (locked for the run as FILE.json.lock; without "
+                        "--log its decisions are journalled in FILE.json%s)" % JOURNAL_SUFFIX)
     p.add_argument("--checkpoint-every", type=int, default=DEFAULT_CHECKPOINT_EVERY, metavar="N",
                    help="decisions between checkpoints (default %(default)s)")
-    p.add_argument("--resume", action="store_true", help="continue the run saved in --checkpoint")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run saved in --checkpoint, from the last decision that "
+                        "reached its log (the rows after the checkpoint are replayed)")
     p.add_argument("--override-params", action="store_true",
                    help="with --resume: continue even if the requested parameters differ from "
                         "the checkpoint's (the requested ones are used from now on)")
@@ -89,69 +142,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=handle)
 
 
-# ----- signals ------------------------------------------------------------------------------
-
-class SignalGuard:
-    """SIGINT -> KeyboardInterrupt, SIGTERM -> :class:`Terminated`, held inside ``held()``.
-
-    A signal arriving inside a ``held()`` block is raised when the outermost
-    block ends; after :meth:`hold_all` signals are only remembered.
-    """
-
-    def __init__(self):
-        self.depth = 0
-        self.pending = None
-        self._old = {}
-
-    def install(self):
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handle)
-
-    def restore(self):
-        for sig, handler in self._old.items():
-            signal.signal(sig, handler)
-        self._old.clear()
-
-    def _handle(self, signum, frame):
-        if self.depth:
-            if self.pending is None:
-                self.pending = signum
-            return
-        self._raise(signum)
-
-    @staticmethod
-    def _raise(signum):
-        if signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        raise Terminated(signum)
-
-    @contextlib.contextmanager
-    def held(self):
-        self.depth += 1
-        try:
-            yield
-        finally:
-            self.depth -= 1
-        if not self.depth and self.pending is not None:
-            signum, self.pending = self.pending, None
-            self._raise(signum)
-
-    def hold_all(self):
-        self.depth += 1
-
-
 # ----- the run ---------------------------------------------------------------------------------
-
 
 def _plan(args):
     """Validate the options; the run's parameters and settings (no hardware touched)."""
-    from minitaxis.errors import BadParameter
     from minitaxis.loop import DEFAULT_INTERVAL_S
     from minitaxis.motion import Motion
     from minitaxis.params import Params
 
+    for option in ("--log", "--checkpoint", "--config"):
+        path_option(option, getattr(args, option[2:]))
     groups = split_settings(gather_settings(args), LEARNER_GROUPS)
     try:
         params = Params(**groups["learner"])
@@ -159,10 +159,10 @@ def _plan(args):
     except BadParameter as e:
         raise UsageError(str(e))
     if args.interval is not None:
-        interval = seconds_option("--interval", args.interval)
+        interval = interval_option("--interval", args.interval)
     else:
-        interval = seconds_option("--param interval",
-                                  groups["loop"].get("interval", DEFAULT_INTERVAL_S))
+        interval = interval_option("--param interval",
+                                   groups["loop"].get("interval", DEFAULT_INTERVAL_S))
     duration = seconds_option("--duration", args.duration)
     if args.steps is not None and args.steps < 1:
         raise UsageError("--steps %r is invalid: expected decisions >= 1" % (args.steps,))
@@ -180,41 +180,138 @@ def _plan(args):
     return run, params, motion, interval, duration
 
 
-def _resume(args, run, params):
-    """(learner, streams, t of its last decision) from the checkpoint, after checking it."""
-    from minitaxis import checkpoint
-    from minitaxis.errors import BadParameter, CheckpointError
-    from minitaxis.learner import Learner
+def _is_file(path):
+    """A path a run can lock, replay and fsync: a regular file, or one still to be made."""
+    return not os.path.exists(path) or os.path.isfile(path)
 
+
+def _journal(args):
+    """The file the run's decisions are replayed from: the log when it is a regular file,
+    else (with a checkpoint) a journal beside the checkpoint; None without either."""
+    if args.log and _is_file(args.log):
+        return args.log
+    return args.checkpoint + JOURNAL_SUFFIX if args.checkpoint else None
+
+
+def _lock(run, stack):
+    """Hold the checkpoint, log and journal for the life of the run (refused if held)."""
+    from minitaxis import checkpoint
+
+    args = run.args
+    paths = [("checkpoint", args.checkpoint), ("log", args.log), ("journal", run.journal)]
+    done, stale = set(), []
+    for what, path in paths:
+        if not path or not _is_file(path) or os.path.abspath(path) in done:
+            continue
+        done.add(os.path.abspath(path))
+        try:
+            lock = checkpoint.Lock(path, what)
+        except checkpoint.LockHeld as e:
+            raise UsageError(str(e))
+        except OSError as e:
+            raise UsageError("cannot write %s %r: %s" % (what, path, e.strerror or e))
+        stack.callback(lock.release)
+        if lock.stale_pid is not None:
+            stale.append((what, path, lock.stale_pid))
+    if stale:
+        print("minitaxis run: took over the stale lock of %s (that run ended without "
+              "releasing it)" % " and ".join("%s %r from PID %d" % s for s in stale),
+              file=run.err)
+    if args.checkpoint and checkpoint.remove_stale_temporaries(args.checkpoint):
+        print("minitaxis run: removed the temporary file of a checkpoint save that was cut "
+              "short", file=run.err)
+
+
+def _resume(run, plan, params):
+    """(learner, streams, t of its last decision) from the checkpoint and the log after it."""
+    from minitaxis import checkpoint
+    from minitaxis.learner import Learner
+    from minitaxis.motion import Motion
+
+    args = run.args
     try:
         data = checkpoint.load(args.checkpoint)
-        diffs = checkpoint.differences(data["run"], run)
-        if diffs and not args.override_params:
-            raise UsageError("checkpoint %r was saved with other parameters (%s): pass the same "
-                             "settings, or --override-params to continue with the new ones"
-                             % (args.checkpoint, "; ".join(diffs)))
-        state = dict(data["learner"])
-        if args.override_params:
-            state["params"] = params.to_dict()
-        streams = checkpoint.restore_streams(data)
-        learner = Learner.from_dict(state, rng=streams["learner"].random)
-    except (CheckpointError, BadParameter) as e:
+    except CheckpointError as e:
         raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
-    t = data.get("t")
-    return learner, streams, None if t is None else float(t)
+    diffs = checkpoint.differences(data["run"], plan)
+    if diffs and not args.override_params:
+        raise UsageError("checkpoint %r was saved with other parameters (%s): pass the same "
+                         "settings, or --override-params to continue with the new ones"
+                         % (args.checkpoint, "; ".join(diffs)))
+    try:
+        streams = checkpoint.restore_streams(data)
+        learner = Learner.from_dict(data["learner"], rng=streams["learner"].random)
+        motion = Motion(rng=streams["motion"].random, **data["run"]["motion"])
+    except (CheckpointError, BadParameter, TypeError, ValueError, KeyError, AttributeError,
+            OverflowError, RecursionError) as e:
+        raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
+    last_t = _replay(run, data, learner, motion)
+    if args.override_params:
+        learner = Learner.from_dict(dict(learner.to_dict(), params=params.to_dict()),
+                                    rng=streams["learner"].random)
+    return learner, streams, last_t
+
+
+def _replay(run, data, learner, motion):
+    """Take again the decisions the journal holds after the checkpoint; t of the last one."""
+    from minitaxis.trace import TraceError, read_rows
+
+    args, path, last_t = run.args, run.journal, data.get("t")
+    recorded = data.get("log")
+    if recorded is not None and (path is None or os.path.abspath(path) != recorded["path"]):
+        raise UsageError("checkpoint %r continues the log %r: resume with the --log of the run "
+                         "it continues" % (args.checkpoint, recorded["path"]))
+    if path is None or not os.path.exists(path):
+        if recorded is not None and recorded["rows"]:
+            raise UsageError("the log %r of checkpoint %r is missing: it holds the decisions "
+                             "to continue from" % (recorded["path"], args.checkpoint))
+        return last_t
+    try:
+        rows, valid, torn = read_rows(path)
+    except TraceError as e:
+        raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
+    if torn:
+        os.truncate(path, valid)
+        print("minitaxis run: dropped the torn last line of %r (%d bytes, cut short when the "
+              "run was): %r" % (path, len(torn), torn[:40]), file=run.err)
+    start = len(rows) if recorded is None else recorded["rows"]
+    if len(rows) < start:
+        raise UsageError("log %r has %d rows, but checkpoint %r was saved after row %d: the log "
+                         "is not the one of this checkpoint" % (path, len(rows), args.checkpoint,
+                                                                start))
+    replayed = 0
+    for i, row in enumerate(rows[start:], start + 2):
+        if row.hazard is not None:
+            continue
+        try:
+            motion.command(learner.step(row.reading))
+        except BadReading as e:
+            raise UsageError("log %r line %d: %s" % (path, i, e))
+        got = (learner.phase, learner.state, learner.action, learner.reward)
+        logged = (row.phase, row.state, row.action, row.reward)
+        if got != logged:
+            raise UsageError("log %r line %d does not follow from checkpoint %r (phase, state, "
+                             "action, reward logged %r, replayed %r): it is another run's log"
+                             % (path, i, args.checkpoint, logged, got))
+        replayed += 1
+    run.log_rows = len(rows)
+    if replayed:
+        print("minitaxis run: replayed the %d decision%s logged after the checkpoint"
+              % (replayed, "" if replayed == 1 else "s"), file=run.err)
+    return rows[-1].t if rows else last_t
 
 
 class _Recorder:
-    """The loop's recorder: log row, then the checkpoint snapshot, with signals held.
+    """The loop's recorder: log rows (fsynced), then the checkpoint snapshot, signals held.
 
     Snapshots (the learner and two 625-word random states) are made only when
     there is a checkpoint to save them to (``save`` not None).
     """
 
-    def __init__(self, guard, trace, snapshot, save, every, offset, start_decisions,
+    def __init__(self, guard, traces, snapshot, save, every, offset, start_decisions,
                  last_t=None):
         self.guard = guard
-        self.trace = trace
+        self.traces = traces
         self.show = None  # show(t, reading, phase) after each decision (the bench drive's)
         self.snapshot = snapshot
         self.save = save
@@ -227,12 +324,12 @@ class _Recorder:
     def __call__(self, t, reading, controller, hazard):
         with self.guard.held():
             t += self.offset
-            if self.trace is not None:
+            for trace in self.traces:
                 try:
-                    self.trace(t, reading, controller, hazard)
+                    trace(t, reading, controller, hazard)
                 except OSError as e:
                     raise OSError(e.errno, "cannot write the log %r: %s"
-                                  % (self.trace.file.name, e.strerror or e))
+                                  % (trace.file.name, e.strerror or e))
             if reading is not None:
                 if self.show is not None:
                     self.show(t, reading, controller.phase)
@@ -243,126 +340,179 @@ class _Recorder:
                         self.save(self.last, "periodic")
 
 
-def handle(args: argparse.Namespace) -> int:
-    """Run; returns the exit status (see the module docstring)."""
-    from hal import specs
-    from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
-    from minitaxis import checkpoint, seeding
-    from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
-                                  SensorError)
-    from minitaxis.learner import Learner
-    from minitaxis.loop import LearnerController, run_loop
-    from minitaxis.motion import Motion
-    from minitaxis.ports import MonotonicClock
-    from minitaxis.trace import CsvTrace
+class _Run:
+    """What a run holds between its three steps (:func:`_open`, :func:`_drive`, :func:`_shut`)."""
 
-    err = sys.stderr
-    run, params, motion_settings, interval, duration = _plan(args)
+    def __init__(self, args, err):
+        self.args = args
+        self.err = err
+        self.guard = StopOnSignal(interrupt=True)
+        self.journal = _journal(args)
+        self.log_rows = 0  # rows the journal held before this session
+        self.traces = []  # (path, CsvTrace): the log, and the journal when it is another file
+        self.sensor = None
+        self.drive = None
+        self.recorder = None
+        self.save = None
+
+
+def handle(args: argparse.Namespace) -> int:
+    """Run: open, drive, shut down; returns the exit status (see the module docstring)."""
+    run = _Run(args, sys.stderr)
+    with contextlib.ExitStack() as stack:
+        run.guard.install()  # from the start: a signal while opening ends the run cleanly too
+        stack.callback(run.guard.restore)
+        status = _open(run, stack)
+        if status is not None:
+            return status
+        status, reason, then, error = _drive(run)
+        return _shut(run, status, reason, then, error)
+
+
+def _open(run, stack):
+    """Step 1: plan, lock, restore or start the learner, open the sensor, the log and the
+    checkpoint, each proven writable (nothing has moved yet).
+
+    Returns None when ready, or an exit status when the sensor cannot be opened.
+    """
+    from hal import specs
+    from minitaxis import checkpoint, seeding
+    from minitaxis.learner import Learner
+    from minitaxis.loop import LearnerController
+    from minitaxis.motion import Motion
+
+    args, err = run.args, run.err
+    plan, params, motion_settings, run.interval, run.duration = _plan(args)
+    _lock(run, stack)
     if args.resume:
-        learner, streams, last_t = _resume(args, run, params)
+        learner, streams, last_t = _resume(run, plan, params)
     else:
         streams = {"learner": seeding.stream(args.seed, "learner"),
                    "motion": seeding.stream(args.seed, "motion")}
         learner = Learner(params, rng=streams["learner"].random)
         last_t = None
-    offset = 0.0 if last_t is None else last_t + interval  # the log's time goes on
-    controller = LearnerController(learner, Motion(rng=streams["motion"].random, **motion_settings))
+    offset = 0.0 if last_t is None else last_t + run.interval  # the log's time goes on
+    run.learner = learner
+    run.controller = LearnerController(learner, Motion(rng=streams["motion"].random,
+                                                       **motion_settings))
 
     specs.check_drive(args.drive)  # an unknown or unavailable drive fails before anything opens
-    guard = SignalGuard()
-    with contextlib.ExitStack() as stack:
-        try:
-            sensor = specs.open_sensor(args.sensor, args)
-        except SensorError as e:
-            print("minitaxis run: sensor %r: %s" % (args.sensor, e), file=err)
-            return EXIT_MISSING if isinstance(e, PackageMissing) else 1
-        if callable(getattr(sensor, "close", None)):
-            stack.callback(sensor.close)
-        minimum = getattr(sensor, "min_interval_s", 0.0) or 0.0
-        if interval < minimum - 1e-9:
-            raise UsageError("the decision interval %g s is shorter than the sensor's integration "
-                             "time %g s: use --interval %g or more (or a shorter --integration-ms)"
-                             % (interval, minimum, minimum))
-        log = None
-        append = False
-        if args.log:
-            append = args.resume and os.path.exists(args.log) and os.path.getsize(args.log) > 0
-            try:
-                log = open(args.log, "a" if append else "w")
-            except OSError as e:
-                raise UsageError("cannot open log %r: %s" % (args.log, e.strerror or e))
-            stack.callback(_close_log, log, err)
+    try:
+        run.sensor = specs.open_sensor(args.sensor, args)
+    except SensorError as e:
+        print("minitaxis run: sensor %r: %s" % (args.sensor, e), file=err)
+        return EXIT_MISSING if isinstance(e, PackageMissing) else 1
+    if callable(getattr(run.sensor, "close", None)):
+        stack.callback(run.sensor.close)
+    minimum = getattr(run.sensor, "min_interval_s", 0.0) or 0.0
+    if run.interval < minimum - 1e-9:
+        raise UsageError("the decision interval %g s is shorter than the sensor's integration "
+                         "time %g s: use --interval %g or more (or a shorter --integration-ms)"
+                         % (run.interval, minimum, minimum))
+    _open_traces(run, stack)
+    journal = next((tr for path, tr in run.traces if path == run.journal), None)
+    log_info = (lambda: None) if journal is None else (lambda: {
+        "path": os.path.abspath(run.journal), "rows": run.log_rows + journal.rows})
 
-        def snapshot(t):
-            return checkpoint.make(run, learner, streams, learner.steps, t, "periodic")
+    def snapshot(t):
+        return checkpoint.make(plan, learner, streams, learner.steps, t, "periodic", log_info())
 
-        def save(data, reason):
-            checkpoint.save(args.checkpoint, dict(data, reason=reason))
+    def save(data, reason):
+        checkpoint.save(args.checkpoint, dict(data, reason=reason))
 
-        recorder = _Recorder(guard, None, snapshot, save if args.checkpoint else None,
+    run.save = save if args.checkpoint else None
+    run.recorder = _Recorder(run.guard, [tr for _, tr in run.traces], snapshot, run.save,
                              args.checkpoint_every, offset, learner.steps, last_t)
-        drive = None
-        status, reason, unexpected, usage, unsaved = 0, "normal end", None, None, None
-        guard.install()
-        stack.callback(guard.restore)
+    if run.save is not None:  # proves the checkpoint writable, and covers what was replayed
         try:
-            try:
-                drive = specs.open_drive(args.drive, args)
-                if log is not None:
-                    pose = drive if callable(getattr(drive, "pose", None)) else None
-                    recorder.trace = CsvTrace(log, pose=pose, header=not append)
-                hazards = drive if callable(getattr(drive, "hazard", None)) else None
-                if callable(getattr(drive, "show_decisions", None)):  # the bench drive
-                    drive.show_decisions(specs.reading_unit(sensor))
-                    recorder.show = drive.decision
-                print("minitaxis run: %s; %s; interval %g s%s" % (
-                    _describe(sensor, args.sensor), _describe(drive, args.drive), interval,
-                    "; resuming after decision %d" % learner.steps if args.resume else ""),
-                    file=err)
-                run_loop(controller, sensor, drive, MonotonicClock(), interval,
-                         duration=math.inf if duration is None and args.steps is None else duration,
-                         max_steps=args.steps, hazards=hazards, recorder=recorder)
-            finally:
-                guard.hold_all()  # from here on, signals wait until the way out is done
-        except KeyboardInterrupt:
-            status, reason = EXIT_SIGINT, "interrupted (Ctrl-C)"
-        except Terminated:
-            status, reason = EXIT_SIGTERM, "terminated (SIGTERM)"
-        except PackageMissing as e:  # the drive's middleware (or a ros: sensor's) is missing
-            status, reason = EXIT_MISSING, "%s unavailable: %s" % (
-                "sensor %r" % args.sensor if isinstance(e, SensorError) else
-                "drive %r" % args.drive, e)
-        except (SensorError, BadReading) as e:
-            status, reason = 1, "sensor %r failed: %s" % (args.sensor, e)
-        except (UsageError, BadParameter) as e:  # e.g. the drive plugin refusing its options
-            status, reason, usage = 2, "usage error", e
-        except DriveError as e:
-            status, reason = 1, "drive %r failed: %s" % (args.drive, e)
-        except CheckpointError as e:  # a periodic save: the same state cannot be saved on exit
-            status, reason, unsaved = 1, "checkpoint failed: %s" % (e,), e
+            save(run.recorder.last, "resumed" if args.resume else "started")
+        except (OSError, CheckpointError) as e:
+            raise UsageError(str(e))
+    return None
+
+
+def _open_traces(run, stack):
+    """Open the log and the journal; the header is written (and fsynced) before any move."""
+    from minitaxis import checkpoint
+    from minitaxis.trace import CsvTrace
+
+    args = run.args
+    for what, path in (("log", args.log), ("journal", run.journal)):
+        if not path or any(p == path for p, _ in run.traces):
+            continue
+        append = args.resume and os.path.isfile(path) and os.path.getsize(path) > 0
+        try:
+            f = open(path, "a" if append else "w")
         except OSError as e:
-            status, reason = 1, "I/O error: %s" % (e,)
-        except Exception as e:
-            status, reason, unexpected = 1, "unexpected error: %r" % (e,), e
-        if drive is not None:
-            status = _shut_down(drive, err, status)
-        saved = False
-        if args.checkpoint and unsaved is None:
+            raise UsageError("cannot open %s %r: %s" % (what, path, e.strerror or e))
+        stack.callback(_close_log, f, run.err)
+        try:
+            trace = CsvTrace(f, header=not append, sync=True)
+            if trace.sync and not append:
+                checkpoint.sync_directory(path)  # the new file's name survives a power cut too
+        except OSError as e:
             try:
-                save(recorder.last, reason)
-                saved = True
-            except (OSError, CheckpointError) as e:
-                print("minitaxis run: %s" % (e,), file=err)
-                status = status or 1
-        print("minitaxis run: %s after %d decisions (%d in all)%s" % (
-            reason, recorder.decisions, recorder.start_decisions + recorder.decisions,
-            "; checkpoint saved to %s" % args.checkpoint if saved else
-            "; checkpoint NOT saved" if args.checkpoint else ""), file=err)
-        if unexpected is not None:
-            raise unexpected
-        if usage is not None:
-            raise UsageError(str(usage))
-        return status
+                f.close()  # said once, here: the unwritten header cannot be written on close
+            except OSError:
+                pass
+            raise UsageError("cannot write %s %r: %s" % (what, path, e.strerror or e))
+        run.traces.append((path, trace))
+
+
+def _drive(run):
+    """Step 2: open the drive and run the loop; ``(status, reason, then, error)`` of its end."""
+    from hal import specs
+    from minitaxis.loop import run_loop
+    from minitaxis.ports import MonotonicClock
+
+    args, recorder = run.args, run.recorder
+    try:
+        try:
+            run.drive = drive = specs.open_drive(args.drive, args)
+            pose = drive if callable(getattr(drive, "pose", None)) else None
+            for trace in recorder.traces:
+                trace.pose = pose
+            hazards = drive if callable(getattr(drive, "hazard", None)) else None
+            if callable(getattr(drive, "show_decisions", None)):  # the bench drive
+                drive.show_decisions(specs.reading_unit(run.sensor))
+                recorder.show = drive.decision
+            print("minitaxis run: %s; %s; interval %g s%s" % (
+                _describe(run.sensor, args.sensor), _describe(drive, args.drive), run.interval,
+                "; resuming after decision %d" % run.learner.steps if args.resume else ""),
+                file=run.err)
+            forever = run.duration is None and args.steps is None
+            run_loop(run.controller, run.sensor, drive, MonotonicClock(), run.interval,
+                     duration=math.inf if forever else run.duration, max_steps=args.steps,
+                     hazards=hazards, recorder=recorder)
+        finally:
+            run.guard.hold_all()  # from here on, signals wait until the way out is done
+    except BaseException as e:  # noqa: B902 -- every way out is in OUTCOMES
+        return outcome(e, args.sensor, args.drive) + (e,)
+    return 0, "normal end", None, None
+
+
+def _shut(run, status, reason, then, error):
+    """Step 3: stop and close the drive, save the checkpoint, say how the run ended."""
+    args, err, recorder = run.args, run.err, run.recorder
+    if run.drive is not None:
+        status = _shut_down(run.drive, err, status)
+    saved = False
+    if run.save is not None and then != "unsaved":
+        try:
+            run.save(recorder.last, reason)
+            saved = True
+        except (OSError, CheckpointError) as e:
+            print("minitaxis run: %s" % (e,), file=err)
+            status = status or 1
+    print("minitaxis run: %s after %d decisions (%d in all)%s" % (
+        reason, recorder.decisions, recorder.start_decisions + recorder.decisions,
+        "; checkpoint saved to %s" % args.checkpoint if saved else
+        "; checkpoint NOT saved" if args.checkpoint else ""), file=err)
+    if then == "raise":
+        raise error
+    if then == "usage":
+        raise UsageError(str(error))
+    return status
 
 
 def _close_log(log, err):
@@ -380,8 +530,6 @@ def _describe(thing, spec):
 
 def _shut_down(drive, err, status):
     """Stop the drive again (run_loop did; a signal may have cut that short) and close it."""
-    from minitaxis.errors import DriveError
-
     for step in ("stop", "close"):
         fn = getattr(drive, step, None)
         if not callable(fn):
