@@ -31,6 +31,9 @@ def share(bins: dict, keep) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    if args in (["-h"], ["--help"]):
+        print(__doc__.strip())
+        return 0
     if len(args) != 1:
         print("usage: python tools/action_share.py DIR/summary.json (of minitaxis sim --out DIR)",
               file=sys.stderr)

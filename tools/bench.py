@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmarks of minitaxis (issue 5, section 4): one table, every figure beside
+"""Benchmarks of minitaxis: one table, every figure beside
 its baseline, both measured in the same run.
 
 Usage::

@@ -10,8 +10,8 @@ For every controller of ``minitaxis compare`` (the learner with the thesis rule,
 its four variants and the four baselines) it runs ``minitaxis tune`` with the
 same budget: ``--trials`` trials, each on the four thesis scenarios from each
 start ``--seeds`` times, on the tuning seeds from ``--seed`` (default 100000;
-the README's evaluation seeds start at 0), 800 s runs, Optuna's TPE seeded with
-``--sampler-seed`` and trials one at a time in one process, so the same command
+the README's evaluation seeds start at 0), 800 s runs, Optuna's TPE seeded from
+``--seed`` (as ``minitaxis tune`` seeds it) and trials one at a time in one process, so the same command
 gives the same presets. Each controller's study lives in ``--storage`` (one
 study per controller): rerunning continues where it stopped.
 
@@ -35,6 +35,7 @@ if str(ROOT) not in sys.path:
 
 from sim import compare, presets  # noqa: E402
 
+PROTOCOL_TRIALS = 100  # the budget the shipped presets were tuned with (their header)
 CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
 
 
@@ -60,9 +61,12 @@ def tune_one(controller, args, log):
     return doc
 
 
-def main(argv=None):
+def build_parser():
+    """The options; their defaults are the protocol that wrote the shipped presets."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--trials", type=int, default=80, help="trials per controller (80)")
+    parser.add_argument("--trials", type=int, default=PROTOCOL_TRIALS,
+                        help="trials per controller (%d, the shipped presets' budget)"
+                        % PROTOCOL_TRIALS)
     parser.add_argument("--seeds", type=int, default=4,
                         help="runs per start per trial (4: 80 runs per trial)")
     parser.add_argument("--seed", type=int, default=100000, help="first tuning seed (100000)")
@@ -74,7 +78,11 @@ def main(argv=None):
     parser.add_argument("--json", metavar="FILE", help="also write every study's result")
     parser.add_argument("--controller", action="append", default=[],
                         help="only these controllers (default: all of compare)")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
     controllers = args.controller or list(compare.CONTROLLERS)
     t0 = time.perf_counter()
     docs = {}

@@ -1,0 +1,51 @@
+"""The tools' command lines say what the README says they do."""
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+from sim import presets
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def load_tool(name):
+    spec = importlib.util.spec_from_file_location("tool_" + name, ROOT / "tools" / (name + ".py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_tune_all_defaults_are_the_budget_of_the_shipped_presets():
+    # The README says `python tools/tune_all.py` writes sim/data/presets.toml: its defaults
+    # must be the budget recorded at the top of that file (it once defaulted to 80 trials
+    # where the file was written with 100).
+    budget = presets._read_toml(presets.PRESETS_PATH)
+    args = load_tool("tune_all").build_parser().parse_args([])
+    assert (args.trials, args.seeds, args.seed, args.duration) == (
+        budget["trials"], budget["seeds_per_start"], budget["tuning_seed"], budget["duration_s"])
+
+
+def run_tool(name, *argv):
+    return subprocess.run([sys.executable, str(ROOT / "tools" / (name + ".py"))] + list(argv),
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
+
+
+def test_action_share_help_explains_its_input_and_exits_0():
+    proc = run_tool("action_share", "--help")
+    assert proc.returncode == 0, proc.stderr
+    assert "summary.json" in proc.stdout and "minitaxis sim" in proc.stdout
+    assert proc.stderr == ""
+
+
+def test_action_share_still_refuses_a_missing_file_in_one_line():
+    proc = run_tool("action_share", "no-such-dir/summary.json")
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "no-such-dir/summary.json" in proc.stderr
+
+
+def test_bench_help_names_no_issue_number():
+    proc = run_tool("bench", "--help")
+    assert proc.returncode == 0, proc.stderr
+    assert "issue" not in proc.stdout.lower()
