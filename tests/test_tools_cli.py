@@ -49,3 +49,19 @@ def test_bench_help_names_no_issue_number():
     proc = run_tool("bench", "--help")
     assert proc.returncode == 0, proc.stderr
     assert "issue" not in proc.stdout.lower()
+
+
+def test_param_help_points_at_a_help_that_lists_the_names():
+    # `run --help` and `twin --help` once sent the user to the README for the setting names;
+    # they point at `sim --help`, which lists every one of them.
+    for command in ("run", "twin"):
+        proc = subprocess.run([sys.executable, "-c", "import sys; from minitaxis.cli import main; "
+                               "sys.exit(main())", command, "--help"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
+        assert proc.returncode == 0, proc.stderr
+        text = " ".join(proc.stdout.split())
+        assert "the README" not in text and "`minitaxis sim --help` lists the names" in text
+    sim = subprocess.run([sys.executable, "-c", "import sys; from minitaxis.cli import main; "
+                          "sys.exit(main())", "sim", "--help"], stdout=subprocess.PIPE,
+                         text=True, cwd=str(ROOT)).stdout
+    assert "settings for --param / --config:" in sim and "sensor_offset" in sim

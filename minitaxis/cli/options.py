@@ -97,8 +97,8 @@ def add_setting_options(parser, kinds="learner, motion, interval or scenario"):
     ``kinds`` says which settings the command accepts, for its ``--help``.
     """
     parser.add_argument("--param", action="append", metavar="NAME=VALUE", default=[],
-                        help="set a %s setting (repeatable); the names are listed in "
-                             "the README" % kinds)
+                        help="set a %s setting (repeatable); `minitaxis sim --help` "
+                             "lists the names" % kinds)
     parser.add_argument("--config", metavar="FILE.toml",
                         help="read settings from a TOML file (same names as --param; "
                              "--param wins)")
