@@ -155,7 +155,7 @@ def parse_space(text):
     name, sep, rng = text.partition("=")
     parts = rng.split(":")
     if not sep or not name.strip() or len(parts) not in (2, 3):
-        raise BadParameter("--space %r is malformed: expected NAME=LO:HI[:log]" % (text,))
+        raise BadParameter("--space %r is malformed: expected NAME=LO:HI[:log|int]" % (text,))
     try:
         low, high = float(parts[0]), float(parts[1])
     except ValueError:

@@ -1,4 +1,4 @@
-"""The tools' command lines say what the README says they do."""
+"""The command lines (the tools and the CLI's help) say what the README says they do."""
 
 import importlib.util
 import subprocess
@@ -65,3 +65,20 @@ def test_param_help_points_at_a_help_that_lists_the_names():
                           "sys.exit(main())", "sim", "--help"], stdout=subprocess.PIPE,
                          text=True, cwd=str(ROOT)).stdout
     assert "settings for --param / --config:" in sim and "sensor_offset" in sim
+
+
+def test_space_syntax_names_the_int_scale_in_usage_and_error():
+    # The README documents --space NAME=LO:HI[:log|int]; the usage line and the error for a
+    # malformed --space once left ':int' out.
+    import pytest
+
+    from minitaxis.errors import BadParameter
+    from sim import tune
+
+    with pytest.raises(BadParameter, match=r"expected NAME=LO:HI\[:log\|int\]"):
+        tune.parse_space("interval")
+    assert tune.parse_space("filter_window=1:4:int").scale == "int"
+    usage = subprocess.run([sys.executable, "-c", "import sys; from minitaxis.cli import main; "
+                            "sys.exit(main())", "tune", "--help"], stdout=subprocess.PIPE,
+                           text=True, cwd=str(ROOT)).stdout
+    assert "[--space NAME=LO:HI[:log|int]]" in usage
