@@ -318,7 +318,8 @@ def check_storage(url):
 
 def open_study(storage, name, meta, seed):
     """The study ``name`` (created if new), checked against ``meta``, with a TPE sampler
-    seeded ``seed + len(trials)``; trials a killed tuner left running are marked failed."""
+    seeded ``seed + len(trials)`` (modulo 2**32); trials a killed tuner left running are
+    marked failed."""
     optuna = _quiet_optuna()
     try:
         study = optuna.load_study(study_name=name, storage=storage)
@@ -336,7 +337,8 @@ def open_study(storage, name, meta, seed):
     running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
     for t in running:
         study.tell(t.number, state=optuna.trial.TrialState.FAIL)
-    study.sampler = optuna.samplers.TPESampler(seed=seed + len(study.trials))
+    # Optuna takes seeds in [0, 2**32): any tuning seed (negative, or huge) is folded there
+    study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32)
     return study
 
 

@@ -7,18 +7,21 @@ negative, empty, non-UTF-8, malformed settings, unwritable or special paths).
 The property: the exit status is one of 0, 1, 2, 130, 143, stderr holds no
 traceback, and an error takes at most a few lines.
 
-How far each command runs, in this process:
+Every command runs to the end, in this process. Options in ``BASE`` come
+first (the fuzzed ones override them); those in ``LIMITS`` come last and
+always win, so a run never waits on hardware or simulates for long:
+``run --steps 1`` (the bench drive, the emulated TSL2591), ``probe --count 1``,
+``compare --bootstrap 20``, ``tune --trials 1 --seeds 1 --duration 5`` (a fresh
+SQLite study in the temporary folder each time), ``profile --readings 1
+--every 0.001``, ``twin``/``publish-light --duration 0.05``. A fuzzed value of
+a limited option is still parsed by argparse (its type), not checked further.
 
-* ``sim``, ``compare``, ``report``, ``run`` and ``probe`` run to the end. Options
-  in ``BASE`` come first (the fuzzed ones override them); those in ``LIMITS``
-  come last and always win, so a run never waits on hardware for long:
-  ``run --steps 1`` (the bench drive, the emulated TSL2591), ``probe --count 1``,
-  ``compare --bootstrap 20`` (that option has no upper bound of its own). A
-  fuzzed value of a limited option is still parsed by argparse (its type), not
-  checked further.
-* ``twin``, ``publish-light`` and any command not listed here are fuzzed at
-  the parsing level only: they open DDS participants and wait on the network,
-  which is tested with real DDS elsewhere.
+``twin`` and ``publish-light`` open a ROS 2 transport: here every transport
+they ask for is the in-memory one (``hal.ros2.memory``, the same contract as
+DDS and rclpy, which are tested with real DDS elsewhere), by replacing
+``hal.ros2.transport.open_transport`` for the test; no option a user sees
+selects it. Options in ``SKIP`` are not fuzzed in-process: ``tune --workers N``
+starts a Dask cluster of N processes (seconds each; tested in the tune tests).
 """
 
 import argparse
@@ -26,6 +29,7 @@ import contextlib
 import io
 import json
 import os
+import re
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -39,14 +43,24 @@ from minitaxis.trace import TraceError, read_rows
 STATUSES = {0, 1, 2, 130, 143}
 MAX_ERROR_LINES = 6
 
+TUNE_DB = "tune-fuzz.db"  # in the fuzz folder, removed before each run
 BASE = {
     "sim": ["--duration", "3", "--scenario", "gaussian-orientation"],
     "compare": ["--duration", "3", "--scenario", "gaussian-orientation"],
     "report": ["--peak", "1,1"],
     "run": ["--sensor", "serial:PTY", "--drive", "none", "--interval", "0.001"],
     "probe": ["--sensor", "serial:PTY"],
+    "tune": ["--scenario", "gaussian-orientation", "--storage", "sqlite:///" + TUNE_DB],
+    "profile": ["--sensor", "tsl2591:emulated=200", "--distances", "0,1,2", "--out",
+                "profile-out.csv"],
+    "twin": ["--scenario", "gaussian-orientation"],
+    "publish-light": ["--sensor", "tsl2591:emulated=200"],
 }
-LIMITS = {"run": ["--steps", "1"], "probe": ["--count", "1"], "compare": ["--bootstrap", "20"]}
+LIMITS = {"run": ["--steps", "1"], "probe": ["--count", "1"], "compare": ["--bootstrap", "20"],
+          "tune": ["--trials", "1", "--seeds", "1", "--duration", "5"],
+          "profile": ["--readings", "1", "--every", "0.001"],
+          "twin": ["--duration", "0.05"], "publish-light": ["--duration", "0.05"]}
+SKIP = {"tune": ("--workers",)}
 
 NUMBERS = ["nan", "inf", "-inf", "1e308", "1e400", "-1", "0", "", "99999999999999999999",
            "9" * 400, "9" * 5000, "x", "\udcff", "1e-300", "\u00b2", "1,2", "2"]
@@ -100,6 +114,15 @@ def files(tmp_path_factory, device):
     SPECS.extend(["serial:%s@99999999999999999999" % device.port, "serial:" + device.port,
                   "serial:%s@0" % device.port])
     d = tmp_path_factory.mktemp("fuzz")
+    _populate(d)
+    names = ["new.out", "good.csv", "garbage.bin", "bom.toml", "nan.toml", "arr.toml", "trace.csv",
+             "profile.csv", "ck.json", "nodir/x.json", "\udcff.csv", "."]
+    paths = [str(d / n) for n in names] + ["", "/dev/zero", "/dev/full", "/dev/null", str(d)]
+    return d, paths
+
+
+def _populate(d):
+    """(Re)write the fuzz folder's files: a command may replace one (profile --out FILE)."""
     (d / "good.csv").write_text("t,x,y,heading,reading,phase,state,action,reward,hazard\n"
                                 "0.000000,0.0,0.0,0.0,1.0,0,0,0,0.0,\n"
                                 "1.500000,0.5,0.5,45.0,2.0,1,3,0,0.0,\n")
@@ -113,10 +136,6 @@ def files(tmp_path_factory, device):
     (d / "profile.csv").write_bytes(b"\xef\xbb\xbfdistance_m,reading\n0,1e308\n1,1.7e308\n2,0\n")
     (d / "ck.json").write_text(json.dumps({"kind": checkpoint.KIND, "format": 1, "run": {},
                                            "learner": 5, "streams": "x", "decisions": 0}))
-    names = ["new.out", "good.csv", "garbage.bin", "bom.toml", "nan.toml", "arr.toml", "trace.csv",
-             "profile.csv", "ck.json", "nodir/x.json", "\udcff.csv", "."]
-    paths = [str(d / n) for n in names] + ["", "/dev/zero", "/dev/full", "/dev/null", str(d)]
-    return d, paths
 
 
 def _sweep_values(action, paths):
@@ -171,7 +190,8 @@ def _value(action, draw, paths):
 def argvs(draw, command, paths):
     """An argument vector for ``command`` drawn from its parser."""
     sub = COMMANDS[command]
-    actions = [a for a in sub._actions if not isinstance(a, argparse._HelpAction)]
+    actions = [a for a in sub._actions if not isinstance(a, argparse._HelpAction)
+               and not set(a.option_strings) & set(SKIP.get(command, ()))]
     chosen = draw(st.lists(st.sampled_from(actions), max_size=4))
     argv = [command] + BASE.get(command, [])
     for action in actions:  # required ones first (so the fuzz reaches past argparse)
@@ -214,24 +234,53 @@ def run_main(argv):
     return status, err.buffer.getvalue().decode("utf-8", "replace")
 
 
+# What a command says on stderr on its way (not errors): profile's prompts and each
+# distance's statistics.
+PROGRESS = re.compile(r"distance \d+ of \d+: put the sensor |\s+-?[\d.]+ m: mean ")
+
+
 def check(argv, status, err):
     assert status in STATUSES, (argv, status, err)
     assert "Traceback" not in err, (argv, err)
     if status:
-        assert len(err.splitlines()) <= MAX_ERROR_LINES, (argv, err)
+        errors = [line for line in err.splitlines() if not PROGRESS.match(line)]
+        assert len(errors) <= MAX_ERROR_LINES, (argv, err)
 
 
-FULL = sorted(c for c in COMMANDS if c in BASE)
-PARSE_ONLY = sorted(c for c in COMMANDS if c not in BASE)
+FULL = sorted(COMMANDS)
 
 
 def test_every_subcommand_is_fuzzed():
-    assert set(FULL) | set(PARSE_ONLY) == set(COMMANDS) and len(COMMANDS) >= 7
-    assert {"sim", "compare", "report", "run", "probe"} <= set(FULL)
+    """A command added later needs its BASE (and LIMITS, if it could run long) here."""
+    assert set(BASE) == set(COMMANDS) and len(COMMANDS) >= 9
+
+
+@pytest.fixture
+def memory_transport(monkeypatch):
+    """Every ROS 2 transport a command opens is the in-memory one (see the docstring)."""
+    from hal.ros2 import transport
+
+    real = transport.open_transport
+
+    def memory(kind=transport.AUTO, domain_id=None, needs=transport.KINDS, required=None):
+        transport.choose(kind, needs, required)  # the option is still checked as given
+        return real(transport.MEMORY, domain_id, needs, required)
+
+    monkeypatch.setattr(transport, "open_transport", memory)
+
+
+def _fresh(directory):
+    """Before each run: the fuzz files as they were, no tune study left from the last."""
+    _populate(directory)
+    for name in (TUNE_DB, "profile-out.csv"):
+        if (directory / name).exists():
+            os.remove(directory / name)
+    for stale in ("ck.json.lock", "new.out.lock", "garbage.bin.lock"):
+        assert not (directory / stale).exists()  # every run released its locks
 
 
 @pytest.mark.parametrize("command", FULL)
-def test_commands_run_on_hostile_options(command, files, monkeypatch):
+def test_commands_run_on_hostile_options(command, files, monkeypatch, memory_transport):
     directory, paths = files
     monkeypatch.chdir(directory)
 
@@ -240,8 +289,7 @@ def test_commands_run_on_hostile_options(command, files, monkeypatch):
     @given(data=st.data())
     def fuzz(data):
         argv = data.draw(argvs(command, paths))
-        for stale in ("ck.json.lock", "new.out.lock", "garbage.bin.lock"):
-            assert not (directory / stale).exists()  # every run released its locks
+        _fresh(directory)
         status, err = run_main(argv)
         check(argv, status, err)
 
@@ -249,13 +297,14 @@ def test_commands_run_on_hostile_options(command, files, monkeypatch):
 
 
 @pytest.mark.parametrize("command", FULL)
-def test_each_option_with_each_hostile_value(command, files, monkeypatch):
+def test_each_option_with_each_hostile_value(command, files, monkeypatch, memory_transport):
     """The sweep: one option at a time, every hostile value of its kind, the rest BASE."""
     directory, paths = files
     monkeypatch.chdir(directory)
     sub = COMMANDS[command]
     for action in sub._actions:
-        if isinstance(action, argparse._HelpAction):
+        if isinstance(action, argparse._HelpAction) or \
+                set(action.option_strings) & set(SKIP.get(command, ())):
             continue
         for value in _sweep_values(action, paths):
             argv = [command] + BASE[command]
@@ -265,30 +314,9 @@ def test_each_option_with_each_hostile_value(command, files, monkeypatch):
                 argv += [action.option_strings[-1]] + ([] if value is None else [value])
                 tail = ["--", str(directory / "good.csv")] if command == "report" else []
             argv += LIMITS.get(command, []) + tail
+            _fresh(directory)
             status, err = run_main(argv)
             check(argv, status, err)
-
-
-@pytest.mark.parametrize("command", PARSE_ONLY)
-def test_commands_parse_hostile_options_in_one_line(command, files):
-    _, paths = files
-
-    @settings(max_examples=60, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))
-    @given(data=st.data())
-    def fuzz(data):
-        argv = data.draw(argvs(command, paths))
-        out, err = _capture()
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                PARSER.parse_args(argv)
-                status = 0
-            except SystemExit as e:
-                status = 0 if e.code is None else e.code
-            err.flush()
-        check(argv, status, err.buffer.getvalue().decode("utf-8", "replace"))
-
-    fuzz()
 
 
 # ----- loaders: random bytes -------------------------------------------------------------------

@@ -68,8 +68,8 @@ def domain_id(value: int | str | None = None, environ: dict | None = None) -> in
         number = int(value)
     except (TypeError, ValueError):
         number = None
-    if isinstance(value, bool) or number is None or number != float(value) \
-            or not 0 <= number <= MAX_DOMAIN_ID:
+    if isinstance(value, bool) or number is None or not 0 <= number <= MAX_DOMAIN_ID \
+            or number != float(value):
         raise BadParameter("%s=%r is invalid: expected an integer 0..%d (the robot's "
                            "ROS_DOMAIN_ID)" % (source, value, MAX_DOMAIN_ID))
     return number

@@ -84,8 +84,9 @@ class Twin:
         self.bumps = 0
         self._record = csv.writer(record) if record is not None else None
         self._record_file = record
+        self.record_error = None  # the OSError that stopped the record, if one did
         if record is not None:
-            self._record.writerow(RECORD_COLUMNS)
+            self._write_record(RECORD_COLUMNS)
         self.topics = dict((name, names.topic(name, self.namespace))
                            for name in ("cmd_vel", "odom", "hazard_detection", "battery_state"))
         self.topics["light"] = names.topic(light_topic)
@@ -108,10 +109,19 @@ class Twin:
         if self._record is None:
             return
         w = self.world
-        self._record.writerow(("%.6f" % now, event, "" if linear is None else repr(linear),
-                               "" if angular is None else repr(angular),
-                               repr(w.x), repr(w.y), repr(w.heading)))
-        self._record_file.flush()
+        self._write_record(("%.6f" % now, event, "" if linear is None else repr(linear),
+                            "" if angular is None else repr(angular),
+                            repr(w.x), repr(w.y), repr(w.heading)))
+
+    def _write_record(self, row):
+        """One row of the record; a write that fails (a full disk) ends the record, kept in
+        :attr:`record_error`, and the twin serves on (the robot's side does not depend on it)."""
+        try:
+            self._record.writerow(row)
+            self._record_file.flush()
+        except OSError as e:
+            self.record_error = e
+            self._record = None
 
     def _advance(self, now):
         """Bring the world to ``now``, running the watchdog and the bump reflex; lock held."""

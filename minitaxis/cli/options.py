@@ -216,6 +216,16 @@ def path_option(option, value):
     return value
 
 
+def shown_path(path):
+    """``path`` printable on a strict UTF-8 stream: the bytes of a name that is not valid
+    UTF-8 (a surrogate-escaped one) shown as backslash escapes."""
+    try:
+        raw = path.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:  # a lone surrogate no file name decodes to
+        return path.encode("utf-8", "backslashreplace").decode("utf-8")
+    return raw.decode("utf-8", "backslashreplace")
+
+
 def choice_option(option, value, choices):
     """``value`` if it is one of ``choices``; else a UsageError naming them."""
     if value not in choices:

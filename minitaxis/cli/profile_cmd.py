@@ -39,7 +39,8 @@ import textwrap
 import time
 from typing import Callable, List, Optional, Sequence, TextIO
 
-from minitaxis.cli.options import UsageError, int_option, seconds_option
+from minitaxis.cli.options import (UsageError, int_option, path_option, seconds_option,
+                                   shown_path)
 from minitaxis.cli.signals import EXIT_STATUS, StopOnSignal, Terminated
 
 DEFAULT_READINGS = 10
@@ -121,6 +122,7 @@ def parse_distances(text: str) -> List[float]:
 
 def check_out(path: str) -> None:
     """A UsageError now (before anything is recorded) if ``path`` cannot be written."""
+    path_option("--out", path)
     if os.path.isdir(path):
         raise UsageError("--out %r is a directory: expected a file name such as my.csv" % path)
     folder = os.path.dirname(os.path.abspath(path))
@@ -332,7 +334,7 @@ def _finish(args: argparse.Namespace, points: Sequence[Point], unit: str, n: int
         print(line)
     pooled = sum(1 for p, w in zip(points, fitted) if w != p.stats["mean"])
     print("wrote %s: %d distances, %d readings each%s; use it with --scenario light-profile "
-          "--param profile=%s" % (args.out, len(points), n,
+          "--param profile=%s" % (shown_path(args.out), len(points), n,
                                   ", %d means pooled (they rose with distance)" % pooled
-                                  if pooled else "", args.out))
+                                  if pooled else "", shown_path(args.out)))
     return 0

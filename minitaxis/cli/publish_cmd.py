@@ -25,6 +25,7 @@ from minitaxis.cli.signals import StopOnSignal
 
 DEFAULT_RATE_HZ = 10.0  # 5 readings per 0.5 s decision: the newest is at most 0.1 s old
 MAX_RATE_HZ = 200.0
+MIN_RATE_HZ = 0.01  # one reading every 100 s: slower, a subscriber's staleness check fires
 ERROR_REPORT_EVERY_S = 1.0  # at most one stderr line per second about failed reads
 EPILOG = ("exit status: 0 duration over; 1 the sensor cannot be opened or the middleware "
           "fails; 2 usage error or an optional package missing (the message names it); "
@@ -42,7 +43,8 @@ def register(subparsers):
                    help="the sensor, e.g. tsl2591 or tsl2591:7 (see `minitaxis run --help`)")
     p.add_argument("--topic", default="/light", help="ROS 2 topic (default %(default)s)")
     p.add_argument("--rate", type=float, default=DEFAULT_RATE_HZ, metavar="HZ",
-                   help="readings per second (default %(default)s)")
+                   help="readings per second, %g to %g (default %%(default)s)"
+                        % (MIN_RATE_HZ, MAX_RATE_HZ))
     p.add_argument("--duration", type=float, metavar="S",
                    help="seconds to publish (default: until Ctrl-C)")
     try:
@@ -65,8 +67,9 @@ def handle(args):
     from hal.ros2 import messages, names, transport
     from hal.ros2.light import LightPublisher
 
-    if not (0.0 < args.rate <= MAX_RATE_HZ):
-        raise UsageError("--rate %r is invalid: expected 0 < HZ <= %g" % (args.rate, MAX_RATE_HZ))
+    if not (MIN_RATE_HZ <= args.rate <= MAX_RATE_HZ):
+        raise UsageError("--rate %r is invalid: expected %g <= HZ <= %g"
+                         % (args.rate, MIN_RATE_HZ, MAX_RATE_HZ))
     if args.duration is not None and not args.duration > 0:
         raise UsageError("--duration %r is invalid: expected seconds > 0" % (args.duration,))
     try:
@@ -123,6 +126,8 @@ def handle(args):
                 if delay < 0:  # the sensor is slower than --rate: go as fast as it is
                     k = int((time.monotonic() - start) / period) + 1
                     delay = 0.0
+                if args.duration is not None:  # a slow --rate still ends on time
+                    delay = min(delay, max(start + args.duration - time.monotonic(), 0.0))
                 stop.wait(delay)
         finally:
             tr.close()

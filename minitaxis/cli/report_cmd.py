@@ -11,7 +11,7 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import UsageError, path_option
+from minitaxis.cli.options import UsageError, path_option, shown_path
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -117,9 +117,5 @@ def handle(args):
         print("minitaxis report: error: %s" % e, file=sys.stderr)
         return 1
     for path in written:
-        try:
-            sys.stdout.write(path + "\n")
-        except UnicodeEncodeError:  # a file name that is not valid UTF-8: its bytes, escaped
-            sys.stdout.write(path.encode("utf-8", "surrogateescape")
-                             .decode("utf-8", "backslashreplace") + "\n")
+        sys.stdout.write(shown_path(path) + "\n")
     return 0

@@ -160,11 +160,23 @@ def build(args):
         storage = tune.check_storage(args.storage)
     except BadParameter as e:
         raise UsageError(str(e))
+    if args.study is not None and not _storable_name(args.study):
+        raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
+                         % (args.study,))
     meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed)
     return {"controller": controller, "trials": trials, "fixed": fixed, "specs": specs,
             "seeds": seeds, "seed": seed, "duration": duration, "space": space,
             "workers": workers, "storage": storage, "storage_url": args.storage, "meta": meta,
             "study": args.study or controller}
+
+
+def _storable_name(name):
+    """A study name the storage can hold: not blank, printable, valid UTF-8."""
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return bool(name.strip()) and name.isprintable()
 
 
 def _progress(t0):

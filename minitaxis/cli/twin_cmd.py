@@ -13,7 +13,7 @@ It subscribes ``cmd_vel`` and publishes ``odom``, ``hazard_detection`` and
 ``minitaxis run --drive create3[:NS] --sensor ros:/light`` runs the real
 adapter against it. See :mod:`hal.ros2.twin`. Prints a JSON summary on exit;
 exit status 0 (duration over), 130 (Ctrl-C), 143 (SIGTERM), 1 (middleware
-failure), 2 (usage, or the middleware's package is missing: cyclonedds, or
+failure, or ``--record`` could not be written to the end), 2 (usage, or the middleware's package is missing: cyclonedds, or
 rclpy without a sourced ROS 2).
 """
 
@@ -23,7 +23,7 @@ from minitaxis.cli.options import UsageError, add_setting_options, dumps, gather
 from minitaxis.cli.signals import StopOnSignal
 
 DEFAULT_SCENARIO = "angled-lamp"  # the lab: a walled arena, so bumps happen as on the robot
-EPILOG = ("exit status: 0 duration over; 1 middleware failure; 2 usage error or an optional "
+EPILOG = ("exit status: 0 duration over; 1 middleware failure or a --record write failed; 2 usage error or an optional "
           "package missing (the message names it); 130 Ctrl-C; 143 SIGTERM")
 
 
@@ -175,9 +175,16 @@ def handle(args):
     finally:
         signals.restore()
         if record is not None:
-            record.close()
+            try:
+                record.close()
+            except OSError:
+                pass  # the failed write is kept in twin.record_error (a failed open returned)
     print(dumps({"scenario": scen.name, "start": list(pose), "final": {
         "x": state["x"], "y": state["y"], "heading_rad": state["heading"]},
         "seconds": state["t"], "commands": state["commands"], "ignored": state["ignored"],
         "watchdog_stops": state["watchdog_stops"], "bumps": state["bumps"]}))
+    if twin.record_error is not None:
+        print("minitaxis twin: error: cannot write --record %r: %s; the record stops there"
+              % (args.record, twin.record_error.strerror or twin.record_error), file=sys.stderr)
+        return signals.status or 1
     return signals.status
