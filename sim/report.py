@@ -60,6 +60,7 @@ COLORBAR_TICKS = 6  # ticks on the heat map's colourbar, evenly spaced along the
 MAX_RUN_KEYS = 10  # up to this many runs the figures' key names each run, beyond it each start
 MIN_BAR_SLOTS = 6  # the bars' axis spans at least this many runs' width
 MAX_BAR_LABELS = 40  # up to this many runs the bars are labelled one by one
+MAX_RADIUS_M = 1000.0  # a zone beyond any arena a robot runs in (and the figures can draw)
 ZOOM_CROSSINGS = 5.0  # the zoom panel spans the crossing radius times this, each side
 DISC_ON_MAP = "#39ff14"  # the 0.1 m disc on the heat map: a green no run colour is near
 NO_ACTIONS = ("extremum-seeking", "braitenberg")  # controllers whose action is always 0
@@ -166,6 +167,26 @@ def field_from_description(desc):
     return None
 
 
+def _summary_radius(desc, key, default, name, path):
+    """A zone radius of scenario ``name`` in ``path``: metres in (0, MAX_RADIUS_M]."""
+    value = desc.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not (math.isfinite(value) and 0 < value <= MAX_RADIUS_M):
+        raise ReportError("%r: scenario %s: %s=%r is out of range: expected metres in (0, %g]"
+                          % (path, name, key, value, MAX_RADIUS_M))
+    return float(value)
+
+
+def _summary_peak(value, name, path):
+    """The source of scenario ``name`` in ``path``: two finite numbers of metres."""
+    if not isinstance(value, list) or len(value) != 2 or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+            for v in value):
+        raise ReportError("%r: scenario %s: peak %r is invalid: expected [x, y] in metres"
+                          % (path, name, value))
+    return (float(value[0]), float(value[1]))
+
+
 def load_sim_dir(directory):
     """The studies (one per scenario) of a ``minitaxis sim --out`` directory."""
     path = os.path.join(directory, "summary.json")
@@ -188,9 +209,9 @@ def load_sim_dir(directory):
             mine = [r for r in runs if r["scenario"] == name]
             if not mine:
                 continue
-            peak = tuple(desc["peak"])
-            rc = desc.get("capture_radius_m", CAPTURE_RADIUS_M)
-            rx = desc.get("crossing_radius_m", CROSSING_RADIUS_M)
+            peak = _summary_peak(desc["peak"], name, path)
+            rc = _summary_radius(desc, "capture_radius_m", CAPTURE_RADIUS_M, name, path)
+            rx = _summary_radius(desc, "crossing_radius_m", CROSSING_RADIUS_M, name, path)
             loaded = []
             for r in mine:
                 if not r.get("trace"):

@@ -57,7 +57,7 @@ import os
 
 from minitaxis.errors import BadParameter
 from minitaxis.robot import SENSOR_OFFSET_M
-from sim.fields import GaussianField, LampField, ProfileField
+from sim.fields import GaussianField, LampField, ProfileField, check_sensor
 from sim.profile import EXAMPLE_PROFILE, load_profile
 from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
@@ -186,6 +186,8 @@ class Scenario:
         if self.sensor_noise < 0 or self.quantum < 0:
             raise BadParameter("sensor_noise=%r, quantum=%r: expected both >= 0"
                                % (self.sensor_noise, self.quantum))
+        # readings that overflow are refused here, where every command builds its scenarios
+        check_sensor(field, self.sensor_noise, self.quantum)
         self.capture_radius = _num("capture_radius", settings["capture_radius"])
         self.crossing_radius = _num("crossing_radius", settings["crossing_radius"])
         if not 0.0 < self.crossing_radius <= self.capture_radius:

@@ -2,6 +2,8 @@
 documented behaviour (bounds, BOM, the spline's overshoot cap, strict traces)."""
 
 import json
+import os
+import re
 import subprocess
 import sys
 
@@ -152,3 +154,133 @@ def test_huge_seeds_and_runs_are_refused_before_any_memory_grows():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 2 and "too many" in proc.stderr
+
+
+# ----- the gaps closed after the merge ----------------------------------------------------------
+
+def _settable(name, setting):
+    from sim import scenarios as sc
+
+    return setting in sc.setting_names(name)
+
+
+@pytest.mark.parametrize("setting,value", [("sensor_noise", 1e308), ("quantum", 1e-308)])
+def test_every_scenario_refuses_readings_that_overflow_where_it_is_built(setting, value):
+    """The overflow check runs in the scenario itself (every command builds its scenarios
+    there), under the current setting names: skipping it lets these through."""
+    from minitaxis.errors import BadParameter
+    from sim import scenarios as sc
+
+    names = [n for n in sc.NAMES if _settable(n, setting)]
+    assert names  # the setting still exists under this name
+    for name in names:
+        with pytest.raises(BadParameter, match=re.escape("%s=%r" % (setting, value))):
+            sc.scenario(name, **{setting: value})
+        sc.scenario(name, **{setting: 0.5})  # an ordinary value is fine
+
+
+@pytest.mark.parametrize("param,expected", [
+    ("sensor_noise=1e308", "sensor_noise=1e+308"), ("quantum=1e-308", "quantum=1e-308"),
+    ("spread_far=1e-308", "spread_far=1e-308 is too small"),
+])
+def test_twin_validates_its_scenario_settings_as_sim_does(param, expected, capsys):
+    one_line_2(["twin", "--scenario", "angled-lamp", "--param", param, "--duration", "0.1"],
+               capsys, expected)
+
+
+def test_compare_bootstrap_has_a_documented_upper_bound(capsys):
+    from minitaxis.cli.compare_cmd import MAX_BOOTSTRAP
+
+    one_line_2(["compare", "--duration", "3", "--scenario", "gaussian-orientation",
+                "--bootstrap", MAX_BOOTSTRAP + 1], capsys,
+               "--bootstrap '%d' is too many: expected at most %d" % (MAX_BOOTSTRAP + 1,
+                                                                       MAX_BOOTSTRAP))
+    with pytest.raises(SystemExit):
+        cli(["compare", "--help"], capsys)
+    assert "1 to %d" % MAX_BOOTSTRAP in capsys.readouterr().out.replace("\n", " ") \
+        .replace("  ", " ")
+
+
+@pytest.mark.parametrize("key,value", [("capture_radius_m", 1e300), ("crossing_radius_m", -1),
+                                       ("capture_radius_m", "x"), ("peak", [1e400, 0]),
+                                       ("peak", [0, 0, 0])])
+def test_report_bounds_what_summary_json_says(tmp_path, capsys, key, value):
+    """A radius (or peak) from summary.json beyond what the figures draw is one line, not a
+    hang in matplotlib."""
+    out = tmp_path / "s"
+    status, _, err = cli(["sim", "--duration", "3", "--scenario", "gaussian-orientation",
+                          "--seeds", 1, "--out", out], capsys)
+    assert status == 0, err
+    doc = json.loads((out / "summary.json").read_text())
+    doc["scenarios"]["gaussian-orientation"][key] = value
+    (out / "summary.json").write_text(json.dumps(doc))
+    one_line_2(["report", out, "--out", tmp_path / "r"], capsys, "scenario gaussian-orientation")
+
+
+def test_a_presets_file_of_garbage_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "p.toml"
+    for data, expected in ((bytes(range(256)), "is not UTF-8 text"),
+                           (b"[learner]\nepsilon = " + b"9" * 5000 + b"\n", "cannot read"),
+                           (b"a = " + b"[" * 5000, "not valid TOML")):
+        bad.write_bytes(data)
+        one_line_2(["compare", "--duration", "3", "--scenario", "gaussian-orientation",
+                    "--presets", bad], capsys, expected)
+    one_line_2(["compare", "--duration", "3", "--presets", "/dev/zero"], capsys,
+               "not a regular file")
+
+
+def test_tune_refuses_what_its_storage_cannot_hold(tmp_path, capsys):
+    base = ["tune", "--trials", 1, "--seeds", 1, "--duration", 3, "--scenario",
+            "gaussian-orientation", "--storage", "sqlite:///%s" % (tmp_path / "t.db")]
+    one_line_2(base + ["--study", "caf\udce9"], capsys, "--study 'caf\\udce9' is invalid")
+    one_line_2(base + ["--study", " "], capsys, "is invalid")
+    for seed in ("-1", str(2 ** 40)):  # Optuna's sampler takes [0, 2**32): folded there
+        status, out, err = cli(base + ["--seed", seed, "--study", "s" + seed], capsys)
+        assert status == 0 and "Traceback" not in err, err
+
+
+def test_profile_and_ros_commands_refuse_bad_values_in_one_line(tmp_path, capsys):
+    one_line_2(["profile", "--sensor", "tsl2591:emulated=200", "--distances", "0,1,2",
+                "--out", "", "--every", "0.001"], capsys, "--out '' is empty")
+    for command in (["twin", "--duration", "0.1"],
+                    ["publish-light", "--sensor", "tsl2591:emulated", "--duration", "0.1"]):
+        one_line_2(command + ["--domain-id", "9" * 20], capsys, "is invalid: expected an integer")
+    one_line_2(["publish-light", "--sensor", "tsl2591:emulated", "--rate", "1e-300"], capsys,
+               "--rate 1e-300 is invalid: expected 0.01 <= HZ <= 200")
+
+
+def test_profile_never_replaces_a_device_or_a_pipe(tmp_path, capsys):
+    """The profile is written by renaming a temporary file over --out: over a device (as
+    root, /dev/null) or a pipe that would replace it, so such an --out is refused."""
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    one_line_2(["profile", "--sensor", "tsl2591:emulated=200", "--distances", "0,1,2",
+                "--out", fifo, "--every", "0.001"], capsys, "is not a regular file")
+    assert not fifo.is_file() and fifo.is_fifo()
+
+
+def test_profile_prints_a_name_that_is_not_utf8(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    status, out, err = cli(["profile", "--sensor", "tsl2591:emulated=200", "--distances",
+                            "0,1,2", "--readings", 1, "--every", "0.001", "--out",
+                            "p\udcff.csv"], capsys)
+    assert status == 0, err
+    assert "wrote p\\xff.csv" in out and (tmp_path / "p\udcff.csv").exists()
+
+
+def test_twin_on_a_full_disk_stops_its_record_and_says_so(capsys, monkeypatch):
+    """--record on /dev/full: the twin serves its duration, then one line, exit 1. (The
+    in-memory transport stands in for DDS: the record, not the wire, is under test.)"""
+    from hal.ros2 import transport
+
+    real = transport.open_transport
+    monkeypatch.setattr(transport, "open_transport",
+                        lambda kind, domain, needs, required=None:
+                        real(transport.MEMORY, domain, needs, required))
+    status, out, err = cli(["twin", "--scenario", "gaussian-orientation", "--duration", "0.1",
+                            "--record", "/dev/full"], capsys)
+    assert status == 1, err
+    assert "Traceback" not in err
+    assert err.splitlines()[-1].startswith("minitaxis twin: error: cannot write --record "
+                                           "'/dev/full': No space left on device")
+    assert json.loads(out)["scenario"] == "gaussian-orientation"

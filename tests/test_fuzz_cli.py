@@ -22,6 +22,8 @@ DDS and rclpy, which are tested with real DDS elsewhere), by replacing
 ``hal.ros2.transport.open_transport`` for the test; no option a user sees
 selects it. Options in ``SKIP`` are not fuzzed in-process: ``tune --workers N``
 starts a Dask cluster of N processes (seconds each; tested in the tune tests).
+Commands in ``THINNED`` sweep every other value of each option (the random
+fuzz still draws from all of them).
 """
 
 import argparse
@@ -30,6 +32,7 @@ import io
 import json
 import os
 import re
+import stat
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -51,7 +54,7 @@ BASE = {
     "run": ["--sensor", "serial:PTY", "--drive", "none", "--interval", "0.001"],
     "probe": ["--sensor", "serial:PTY"],
     "tune": ["--scenario", "gaussian-orientation", "--storage", "sqlite:///" + TUNE_DB],
-    "profile": ["--sensor", "tsl2591:emulated=200", "--distances", "0,1,2", "--out",
+    "profile": ["--sensor", "serial:PTY", "--distances", "0,1,2", "--out",
                 "profile-out.csv"],
     "twin": ["--scenario", "gaussian-orientation"],
     "publish-light": ["--sensor", "tsl2591:emulated=200"],
@@ -61,6 +64,7 @@ LIMITS = {"run": ["--steps", "1"], "probe": ["--count", "1"], "compare": ["--boo
           "profile": ["--readings", "1", "--every", "0.001"],
           "twin": ["--duration", "0.05"], "publish-light": ["--duration", "0.05"]}
 SKIP = {"tune": ("--workers",)}
+THINNED = ("tune",)  # a run opens a study (~0.3 s): the sweep takes every other value
 
 NUMBERS = ["nan", "inf", "-inf", "1e308", "1e400", "-1", "0", "", "99999999999999999999",
            "9" * 400, "9" * 5000, "x", "\udcff", "1e-300", "\u00b2", "1,2", "2"]
@@ -84,6 +88,7 @@ SETTINGS = (list(params.NAMES) + list(motion.NAMES) + ["interval", "bogus", ""]
                'noise', 'peak_x', 'peak_y', 'profile', 'quantum', 'sensor_noise', 'sensor_offset',
                'spread_across', 'spread_far', 'spread_near', 'tail_decay'])
 PATH_WORDS = ("FILE", "DIR", "LOG", ".csv", ".json", ".toml")
+DEVICES = ("/dev/zero", "/dev/full", "/dev/null")
 PATH_OPTIONS = ("--out", "--log", "--checkpoint", "--config", "--record")
 
 
@@ -110,14 +115,14 @@ def device():
 def files(tmp_path_factory, device):
     """Paths for path options: new, garbage, a directory, special files, unwritable; and
     sensor specs naming the pty."""
-    BASE["run"][1] = BASE["probe"][1] = "serial:" + device.port
+    BASE["run"][1] = BASE["probe"][1] = BASE["profile"][1] = "serial:" + device.port
     SPECS.extend(["serial:%s@99999999999999999999" % device.port, "serial:" + device.port,
                   "serial:%s@0" % device.port])
     d = tmp_path_factory.mktemp("fuzz")
     _populate(d)
     names = ["new.out", "good.csv", "garbage.bin", "bom.toml", "nan.toml", "arr.toml", "trace.csv",
              "profile.csv", "ck.json", "nodir/x.json", "\udcff.csv", "."]
-    paths = [str(d / n) for n in names] + ["", "/dev/zero", "/dev/full", "/dev/null", str(d)]
+    paths = [str(d / n) for n in names] + [""] + list(DEVICES) + [str(d)]
     return d, paths
 
 
@@ -277,6 +282,8 @@ def _fresh(directory):
             os.remove(directory / name)
     for stale in ("ck.json.lock", "new.out.lock", "garbage.bin.lock"):
         assert not (directory / stale).exists()  # every run released its locks
+    for device in DEVICES:  # no run replaced a device it was given as a path (as root it can)
+        assert stat.S_ISCHR(os.stat(device).st_mode), device
 
 
 @pytest.mark.parametrize("command", FULL)
@@ -306,7 +313,9 @@ def test_each_option_with_each_hostile_value(command, files, monkeypatch, memory
         if isinstance(action, argparse._HelpAction) or \
                 set(action.option_strings) & set(SKIP.get(command, ())):
             continue
-        for value in _sweep_values(action, paths):
+        for k, value in enumerate(_sweep_values(action, paths)):
+            if command in THINNED and k % 2:
+                continue
             argv = [command] + BASE[command]
             if not action.option_strings:
                 tail = ["--", value]

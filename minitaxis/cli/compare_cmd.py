@@ -19,6 +19,9 @@ _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpForm
 
 FORMATS = ("table", "json")
 ENGINE_NAMES = ("scalar", "batch")
+MAX_BOOTSTRAP = 100000
+"""The most bootstrap resamples per interval (50 times the default): the resamples are
+held in memory, so an unbounded count grows it until the machine gives out."""
 
 _EPILOG = """\
 controllers (default: all, in this order):
@@ -99,7 +102,8 @@ def register(subparsers):
     parser.add_argument("--format", metavar="FORMAT", default="table",
                         help="table (default) or json")
     parser.add_argument("--bootstrap", metavar="B", default="2000",
-                        help="bootstrap resamples per interval (default 2000)")
+                        help="bootstrap resamples per interval, 1 to %d (default 2000)"
+                             % MAX_BOOTSTRAP)
     parser.add_argument("--out", metavar="DIR",
                         help="also write every run's trace and, per controller, DIR/CONTROLLER/"
                              "summary.json in the format of 'minitaxis sim --out', so "
@@ -154,6 +158,9 @@ def build(args):
         except BadParameter as e:
             raise UsageError(str(e))
     resamples = int_option("--bootstrap", args.bootstrap, 1)
+    if resamples > MAX_BOOTSTRAP:
+        raise UsageError("--bootstrap %r is too many: expected at most %d resamples"
+                         % (args.bootstrap, MAX_BOOTSTRAP))
     choice_option("--format", args.format, FORMATS)
     choice_option("--engine", args.engine, ENGINE_NAMES)
     plain, baseline = split_baseline_settings(gather_settings(args))

@@ -245,7 +245,6 @@ def plan_study(args, settings):
     from minitaxis.errors import BadParameter
     from minitaxis.loop import DEFAULT_INTERVAL_S
     from sim import scenarios as sc
-    from sim.fields import check_sensor
 
     path_option("--out", getattr(args, "out", None))
     names = list(dict.fromkeys(args.scenario)) or list(sc.NAMES)
@@ -278,9 +277,7 @@ def plan_study(args, settings):
         own[name] = dict((k, v) for k, v in groups["scenario"].items()
                          if k in sc.setting_names(name))
         try:
-            scenarios[name] = built = sc.scenario(name, **own[name])
-            check_sensor(built.field, getattr(built, "sensor_noise", 0.0),
-                         getattr(built, "quantum", 0.0))
+            scenarios[name] = sc.scenario(name, **own[name])  # checks the sensor too
         except BadParameter as e:
             raise UsageError("scenario %s: %s" % (name, e))
     runs = sum(len(scenarios[name].starts) for name in names) * seeds

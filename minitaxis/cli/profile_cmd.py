@@ -125,6 +125,9 @@ def check_out(path: str) -> None:
     path_option("--out", path)
     if os.path.isdir(path):
         raise UsageError("--out %r is a directory: expected a file name such as my.csv" % path)
+    if os.path.exists(path) and not os.path.isfile(path):  # the rename would replace it
+        raise UsageError("--out %r is not a regular file (a device or a pipe): expected a file "
+                         "name such as my.csv" % path)
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise UsageError("--out %r: the folder %r does not exist" % (path, folder))

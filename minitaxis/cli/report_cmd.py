@@ -58,7 +58,6 @@ def register(subparsers):
     return parser
 
 
-MAX_RADIUS_M = 1000.0  # a zone beyond any arena a robot runs in (and the figures can draw)
 
 
 def _metres(option, text):
@@ -66,6 +65,8 @@ def _metres(option, text):
         value = float(text)
     except (TypeError, ValueError):
         raise UsageError("%s %r is not a number of metres" % (option, text))
+    from sim.report import MAX_RADIUS_M
+
     if not (math.isfinite(value) and 0 < value <= MAX_RADIUS_M):
         raise UsageError("%s %r is out of range: expected metres in (0, %g]"
                          % (option, text, MAX_RADIUS_M))
