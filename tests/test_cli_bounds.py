@@ -284,3 +284,21 @@ def test_twin_on_a_full_disk_stops_its_record_and_says_so(capsys, monkeypatch):
     assert err.splitlines()[-1].startswith("minitaxis twin: error: cannot write --record "
                                            "'/dev/full': No space left on device")
     assert json.loads(out)["scenario"] == "gaussian-orientation"
+
+
+def test_a_second_run_on_a_live_runs_checkpoint_names_the_holder(tmp_path, capsys):
+    """Without --resume, the checkpoint "exists" message says to remove it: never of the
+    checkpoint of a run still going; that one names the holder instead."""
+    from minitaxis import checkpoint
+
+    ck = tmp_path / "ck.json"
+    argv = ["run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1,
+            "--interval", "0.1", "--checkpoint", ck]
+    assert cli(argv, capsys)[0] == 0
+    held = checkpoint.Lock(str(ck), "checkpoint")  # a live run's lock (another description)
+    try:
+        one_line_2(argv, capsys, "is in use by another run (PID %d" % os.getpid())
+    finally:
+        held.release()
+    one_line_2(argv, capsys, "exists: pass --resume")
+    assert not (tmp_path / "ck.json.lock").exists()

@@ -65,7 +65,10 @@ def parse_params(pairs):
         name = name.strip()
         if not sep or not name or not value.strip():
             raise UsageError("--param %r is malformed: expected NAME=VALUE" % pair)
-        out[name] = parse_value(value.strip())
+        try:
+            out[name] = parse_value(value.strip())
+        except UsageError as e:  # name the setting as well as the value
+            raise UsageError("--param %s: %s" % (_shorten(name), e))
     return out
 
 

@@ -174,10 +174,25 @@ def _plan(args):
     if args.override_params and not args.resume:
         raise UsageError("--override-params only makes sense with --resume")
     if args.checkpoint and not args.resume and os.path.exists(args.checkpoint):
+        _refuse_if_held(args.checkpoint)  # "remove it" must not be said of a live run's
         raise UsageError("checkpoint %r exists: pass --resume to continue that run, or remove it "
                          "(or choose another file) to start afresh" % (args.checkpoint,))
     run = {"seed": args.seed, "interval": interval, "learner": params.to_dict(), "motion": motion}
     return run, params, motion, interval, duration
+
+
+def _refuse_if_held(path):
+    """A UsageError naming the holder's PID when a live run holds checkpoint ``path``."""
+    from minitaxis import checkpoint
+
+    if not os.path.isfile(path):
+        return
+    try:
+        checkpoint.Lock(path, "checkpoint").release()
+    except checkpoint.LockHeld as e:
+        raise UsageError(str(e))
+    except OSError:
+        pass  # no lock can be made there: the message that it exists is the right one
 
 
 def _is_file(path):
