@@ -65,7 +65,10 @@ def parse_params(pairs):
         name = name.strip()
         if not sep or not name or not value.strip():
             raise UsageError("--param %r is malformed: expected NAME=VALUE" % pair)
-        out[name] = parse_value(value.strip())
+        try:
+            out[name] = parse_value(value.strip())
+        except UsageError as e:  # name the setting as well as the value
+            raise UsageError("--param %s: %s" % (_shorten(name), e))
     return out
 
 
@@ -216,6 +219,16 @@ def path_option(option, value):
     return value
 
 
+def shown_path(path):
+    """``path`` printable on a strict UTF-8 stream: the bytes of a name that is not valid
+    UTF-8 (a surrogate-escaped one) shown as backslash escapes."""
+    try:
+        raw = path.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:  # a lone surrogate no file name decodes to
+        return path.encode("utf-8", "backslashreplace").decode("utf-8")
+    return raw.decode("utf-8", "backslashreplace")
+
+
 def choice_option(option, value, choices):
     """``value`` if it is one of ``choices``; else a UsageError naming them."""
     if value not in choices:
@@ -235,7 +248,6 @@ def plan_study(args, settings):
     from minitaxis.errors import BadParameter
     from minitaxis.loop import DEFAULT_INTERVAL_S
     from sim import scenarios as sc
-    from sim.fields import check_sensor
 
     path_option("--out", getattr(args, "out", None))
     names = list(dict.fromkeys(args.scenario)) or list(sc.NAMES)
@@ -268,9 +280,7 @@ def plan_study(args, settings):
         own[name] = dict((k, v) for k, v in groups["scenario"].items()
                          if k in sc.setting_names(name))
         try:
-            scenarios[name] = built = sc.scenario(name, **own[name])
-            check_sensor(built.field, getattr(built, "sensor_noise", 0.0),
-                         getattr(built, "quantum", 0.0))
+            scenarios[name] = sc.scenario(name, **own[name])  # checks the sensor too
         except BadParameter as e:
             raise UsageError("scenario %s: %s" % (name, e))
     runs = sum(len(scenarios[name].starts) for name in names) * seeds

@@ -11,7 +11,7 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import UsageError, path_option
+from minitaxis.cli.options import UsageError, path_option, shown_path
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -58,7 +58,6 @@ def register(subparsers):
     return parser
 
 
-MAX_RADIUS_M = 1000.0  # a zone beyond any arena a robot runs in (and the figures can draw)
 
 
 def _metres(option, text):
@@ -66,6 +65,8 @@ def _metres(option, text):
         value = float(text)
     except (TypeError, ValueError):
         raise UsageError("%s %r is not a number of metres" % (option, text))
+    from sim.report import MAX_RADIUS_M
+
     if not (math.isfinite(value) and 0 < value <= MAX_RADIUS_M):
         raise UsageError("%s %r is out of range: expected metres in (0, %g]"
                          % (option, text, MAX_RADIUS_M))
@@ -117,9 +118,5 @@ def handle(args):
         print("minitaxis report: error: %s" % e, file=sys.stderr)
         return 1
     for path in written:
-        try:
-            sys.stdout.write(path + "\n")
-        except UnicodeEncodeError:  # a file name that is not valid UTF-8: its bytes, escaped
-            sys.stdout.write(path.encode("utf-8", "surrogateescape")
-                             .decode("utf-8", "backslashreplace") + "\n")
+        sys.stdout.write(shown_path(path) + "\n")
     return 0
