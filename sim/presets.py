@@ -18,6 +18,7 @@ tuning protocol; ``minitaxis compare`` layers them as
 
 import os
 
+from minitaxis import files
 from minitaxis import motion as motion_mod
 from minitaxis import params as params_mod
 from minitaxis.baselines import NAMES as BASELINE_NAMES, setting_names
@@ -28,7 +29,7 @@ from sim.controllers import is_learner, learner_settings
 __all__ = ["PRESETS_PATH", "uses_motion", "own_names", "split", "param_names",
            "from_params", "full_settings", "load", "dumps_toml", "plan"]
 
-MAX_PRESETS_BYTES = 1 << 20
+MAX_PRESETS_BYTES = files.MAX_FILE_BYTES
 """The largest presets file read (1 MiB; the shipped one is a few kB)."""
 
 PRESETS_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "presets.toml")
@@ -125,29 +126,7 @@ def load(path=None):
 
 
 def _read_toml(path):
-    try:
-        import tomllib
-    except ImportError:  # Python 3.10
-        import tomli as tomllib
-    try:
-        with open(path, "rb") as f:
-            if not os.path.isfile(path):
-                raise BadParameter("presets %r is not a regular file" % (path,))
-            data = f.read(MAX_PRESETS_BYTES + 1)
-    except OSError as e:
-        raise BadParameter("cannot read presets %r: %s" % (path, e.strerror or e))
-    if len(data) > MAX_PRESETS_BYTES:
-        raise BadParameter("presets %r is larger than %d bytes" % (path, MAX_PRESETS_BYTES))
-    try:
-        return tomllib.loads(data.decode("utf-8-sig"))  # a BOM is fine
-    except UnicodeDecodeError as e:
-        raise BadParameter("presets %r is not UTF-8 text: byte %d is invalid" % (path, e.start))
-    except tomllib.TOMLDecodeError as e:
-        raise BadParameter("presets %r is not valid TOML: %s" % (path, e))
-    except RecursionError:
-        raise BadParameter("presets %r is not valid TOML: nested too deeply" % (path,))
-    except ValueError as e:  # e.g. an integer of more digits than Python converts
-        raise BadParameter("presets %r holds a value Python cannot read: %s" % (path, e))
+    return files.load_toml(path, "presets", MAX_PRESETS_BYTES)
 
 
 def _toml_value(value):

@@ -32,13 +32,14 @@ import bisect
 import math
 import os
 
+from minitaxis import files
 from minitaxis.errors import BadParameter
 
 __all__ = ["ProfileCurve", "load_profile", "EXAMPLE_PROFILE", "natural_spline"]
 
 EXAMPLE_PROFILE = os.path.join(os.path.dirname(__file__), "data", "example_profile.csv")
 DEFAULT_TAIL_DECAY = 0.5  # 1/m^2, the thesis's Gaussian decay (lambda), used when no slope fits
-MAX_PROFILE_BYTES = 1 << 20  # a profile is a few hundred pairs at most
+MAX_PROFILE_BYTES = files.MAX_FILE_BYTES  # a profile is a few hundred pairs at most
 
 
 def natural_spline(xs: list[float], ys: list[float]) -> list[float]:
@@ -260,21 +261,12 @@ def load_profile(path=None, tail_decay=None) -> ProfileCurve:
     if path is None:
         path = EXAMPLE_PROFILE
     path = os.fspath(path)
+    expected = "a CSV of distance_m,reading"
+    data = files.read_bytes(path, "profile", MAX_PROFILE_BYTES, expected)
     try:
-        with open(path, "rb") as f:
-            if not os.path.isfile(path):
-                raise BadParameter("profile %r is not a regular file: expected a CSV of "
-                                   "distance_m,reading" % (path,))
-            data = f.read(MAX_PROFILE_BYTES + 1)
-        if len(data) > MAX_PROFILE_BYTES:
-            raise BadParameter("profile %r is larger than %d bytes: expected a CSV of "
-                               "distance_m,reading" % (path, MAX_PROFILE_BYTES))
-        lines = data.decode("utf-8-sig").splitlines()  # a BOM (spreadsheets write one) is fine
-    except OSError as e:
-        raise BadParameter("cannot read profile %r: %s" % (path, e.strerror or e))
+        lines = data.decode("utf-8").splitlines()
     except UnicodeDecodeError:
-        raise BadParameter("profile %r is not a text file: expected a CSV of distance_m,reading"
-                           % path)
+        raise BadParameter("profile %r is not a text file: expected %s" % (path, expected))
     distances, readings = [], []
     header_seen = False
     for number, line in enumerate(lines, 1):

@@ -8,7 +8,8 @@ them (learner, motion, loop, scenario, ...) with :func:`split_settings`.
 import json
 import math
 
-from minitaxis import motion, params
+from minitaxis import files, motion, params
+from minitaxis.errors import BadParameter
 from minitaxis.errors import UsageError  # noqa: F401 (defined there so hal can raise it too)
 
 LOOP_NAMES = ("interval",)
@@ -72,55 +73,29 @@ def parse_params(pairs):
     return out
 
 
-MAX_FILE_BYTES = 1 << 20
-"""The largest settings file or profile a command reads (1 MiB; a config is a few lines)."""
-
-BOM = b"\xef\xbb\xbf"  # a UTF-8 byte-order mark, as spreadsheets and some editors save
+MAX_FILE_BYTES = files.MAX_FILE_BYTES
+BOM = files.BOM
 
 
 def read_small_file(path, what, limit=MAX_FILE_BYTES):
-    """The bytes of a regular file of at most ``limit`` bytes (a UTF-8 BOM removed);
-    UsageError naming ``what`` otherwise (a directory, a device such as /dev/zero, a FIFO)."""
-    import os
-    import stat
-
+    """:func:`minitaxis.files.read_bytes`, its error as a UsageError."""
     try:
-        with open(path, "rb") as f:
-            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
-                raise UsageError("%s %r is not a regular file" % (what, path))
-            data = f.read(limit + 1)
-    except OSError as e:
-        raise UsageError("cannot read %s %r: %s" % (what, path, e.strerror or e))
-    if len(data) > limit:
-        raise UsageError("%s %r is larger than %d bytes" % (what, path, limit))
-    return data[len(BOM):] if data.startswith(BOM) else data
+        return files.read_bytes(path, what, limit)
+    except BadParameter as e:
+        raise UsageError(str(e))
 
 
 def load_config(path):
     """The top-level settings of a TOML file; unreadable or invalid is a UsageError.
 
-    Only a regular file (at most :data:`MAX_FILE_BYTES`, UTF-8, a BOM allowed)
-    holding top-level ``name = value`` pairs of booleans, integers, finite
-    floats or strings.
+    Only a regular file (at most :data:`MAX_FILE_BYTES`, UTF-8, a BOM allowed;
+    read by :func:`minitaxis.files.load_toml`) holding top-level
+    ``name = value`` pairs of booleans, integers, finite floats or strings.
     """
     try:
-        import tomllib
-    except ImportError:  # Python 3.10
-        import tomli as tomllib
-    data = read_small_file(path, "config")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise UsageError("config %r is not UTF-8 text: byte %d (%r) is invalid"
-                         % (path, e.start, data[e.start:e.start + 1]))
-    try:
-        settings = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise UsageError("config %r is not valid TOML: %s" % (path, e))
-    except RecursionError:
-        raise UsageError("config %r is not valid TOML: nested too deeply" % (path,))
-    except ValueError as e:  # e.g. an integer of more digits than Python converts
-        raise UsageError("config %r holds a value Python cannot read: %s" % (path, e))
+        settings = files.load_toml(path, "config")
+    except BadParameter as e:
+        raise UsageError(str(e))
     for key, value in settings.items():
         if isinstance(value, dict):
             raise UsageError("config %r: table [%s] is not supported: put the settings at "
