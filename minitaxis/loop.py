@@ -18,6 +18,9 @@ from minitaxis.learner import Learner
 from minitaxis.motion import Motion
 
 DEFAULT_INTERVAL_S = 1.5  # decision interval, s; chosen with tools/sweep.py (README)
+# Search space of ``minitaxis tune`` (``sim/tune.py``) for the decision interval, s:
+# rows ``(name, low, high, scale)`` as motion.SPACE.
+SPACE = (("interval", 0.5, 3.0, "log"),)
 
 
 class LearnerController:

@@ -53,6 +53,19 @@ _SPEC = (
     ("stay_fraction", 0.8, 0.0, 1.0, False, False, "0 <= x <= 1"),
 )
 
+# Search space of ``minitaxis tune`` (``sim/tune.py``) for the thesis rule: rows
+# ``(name, low, high, scale)``, scale ``"linear"``, ``"log"`` or ``"int"``, each inside
+# the range above (learner.md's semantics are untouched: only values change).
+# p_active_to_passive stays below 1: at 1 both actions end every active phase.
+# The variants add theirs (``SPACES`` in minitaxis/variants.py).
+SPACE = (
+    ("p_active_to_passive", 0.01, 0.99, "log"),
+    ("p_passive_to_active", 0.005, 0.99, "log"),
+    ("epsilon", 0.0, 0.3, "linear"),
+    ("learning_rate", 0.01, 1.0, "log"),
+    ("discount", 0.0, 0.95, "linear"),
+)
+
 # Parameters that take one of a few names, and the names.
 CHOICES = {
     "reward_rule": ("thesis", "active-penalty"),

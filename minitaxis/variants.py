@@ -268,6 +268,17 @@ VARIANTS = {
     "stay-explore": {"epsilon_schedule": "stay-explore"},
 }
 
+# Search spaces of ``minitaxis tune`` (``sim/tune.py``): what each named variant adds
+# to the thesis rule's (``minitaxis.params.SPACE``), rows ``(name, low, high, scale)``;
+# its own switch stays on (filter_window >= 2, etc.).
+SPACES = {
+    "active-penalty": (),
+    "filter": (("filter_window", 2, 8, "int"),),
+    "decay": (("epsilon_decay", 0.98, 0.9999, "linear"), ("epsilon_min", 0.0, 0.05, "linear")),
+    "stay-explore": (("epsilon_explore", 0.0, 0.6, "linear"),
+                     ("stay_fraction", 0.5, 0.99, "linear")),
+}
+
 # One-line descriptions, for tables and --help (numbers from VARIANTS).
 DESCRIPTIONS = {
     "active-penalty": "active steps that do not improve get passive_penalty",

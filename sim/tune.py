@@ -8,9 +8,12 @@ A dimension is ``(name, low, high, scale)`` with scale ``"linear"``, ``"log"``
 or ``"int"``, in the controller's own setting names (:mod:`sim.presets`). Each
 controller's code declares its own (``SPACE`` in :mod:`minitaxis.motion`,
 :mod:`minitaxis.baselines.random_walk`, :mod:`~minitaxis.baselines.extremum`,
-:mod:`~minitaxis.baselines.braitenberg`); the learner's and its variants' are
-:data:`LEARNER_SPACE` and :data:`VARIANT_SPACES` here (beside :data:`LOOP_SPACE`,
-the decision interval). :func:`default_space` assembles a controller's space.
+:mod:`~minitaxis.baselines.braitenberg`); the thesis rule's is ``SPACE`` in
+:mod:`minitaxis.params` (beside :class:`~minitaxis.Params`), each variant's
+``SPACES[name]`` in :mod:`minitaxis.variants`, the decision interval's ``SPACE``
+in :mod:`minitaxis.loop` (:data:`LEARNER_SPACE`, :data:`VARIANT_SPACES` and
+:data:`LOOP_SPACE` here are the same objects under their old names).
+:func:`default_space` assembles a controller's space.
 
 The objective (:func:`score`), the same for every controller
 -------------------------------------------------------------
@@ -47,7 +50,10 @@ import math
 import statistics
 import time
 
+from minitaxis import loop as loop_mod
 from minitaxis import motion as motion_mod
+from minitaxis import params as params_mod
+from minitaxis import variants as variants_mod
 from minitaxis.baselines import braitenberg, extremum, random_walk
 from minitaxis.errors import BadParameter
 from sim import presets
@@ -65,24 +71,10 @@ TIE_WEIGHT = 0.001
 BATCH_MIN_RUNS = 200  # learner runs per trial from which the batch engine is faster (bench_tune)
 META_KEY = "minitaxis"
 
-LOOP_SPACE = (("interval", 0.5, 3.0, "log"),)
-# The thesis rule's settings (learner.md's semantics are untouched: only values change).
-# p_active_to_passive stays below 1: at 1 both actions end every active phase.
-LEARNER_SPACE = (
-    ("p_active_to_passive", 0.01, 0.99, "log"),
-    ("p_passive_to_active", 0.005, 0.99, "log"),
-    ("epsilon", 0.0, 0.3, "linear"),
-    ("learning_rate", 0.01, 1.0, "log"),
-    ("discount", 0.0, 0.95, "linear"),
-)
-# What each named variant adds (its own switch stays on: filter_window >= 2, etc.).
-VARIANT_SPACES = {
-    "active-penalty": (),
-    "filter": (("filter_window", 2, 8, "int"),),
-    "decay": (("epsilon_decay", 0.98, 0.9999, "linear"), ("epsilon_min", 0.0, 0.05, "linear")),
-    "stay-explore": (("epsilon_explore", 0.0, 0.6, "linear"),
-                     ("stay_fraction", 0.5, 0.99, "linear")),
-}
+# Old names of the spaces, now declared beside their code (module docstring).
+LOOP_SPACE = loop_mod.SPACE
+LEARNER_SPACE = params_mod.SPACE
+VARIANT_SPACES = variants_mod.SPACES
 SCALES = ("linear", "log", "int")
 
 
