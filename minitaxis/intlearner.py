@@ -75,11 +75,21 @@ Variants (:mod:`minitaxis.variants`), with the same meaning:
   with ``D = round(epsilon_decay * 2**28)``,
   ``e_min = ceil(min(epsilon_min, epsilon) * 2**28)`` and ``mul28(a, F) =
   round(a * F / 2**28)``; explore when ``16 * n_explore < e_k``.
-* ``epsilon_schedule="stay-explore"`` (with ``filter_window = 1``):
-  readings must be ints with ``|x| < 2**24``; ``best = max(best, x)``; the
-  threshold is ``ceil(epsilon * 2**24)`` when
-  ``x >= best - floor(M * |best| / 2**28)``, ``M = round((1 -
-  stay_fraction) * 2**28)``, else ``ceil(epsilon_explore * 2**24)``.
+* ``epsilon_schedule="stay-explore"``: readings must be ints with
+  ``|x| < 2**24``. The compared value ``y`` is ``x`` itself for
+  ``filter_window = 1`` and, for ``w > 1``, the window's mean in fixed
+  point, ``y = floor(16 * sum / n)`` (units of 2**-4 of a reading), computed
+  exactly as ``16 * q + floor(16 * rem / n)`` from ``sum = q * n + rem``,
+  ``0 <= rem < n`` (``|y| < 2**28``). ``best = max(best, y)`` (``best = y``
+  at the first decision; for ``w > 1`` ``best`` is in the same units, which
+  ``to_dict`` writes as ``best_reading``, so ``best = floor(16 * b)`` for the
+  float rule's best mean ``b``); the threshold is ``ceil(epsilon * 2**24)``
+  when ``y >= best - floor(M * |best| / 2**28)``, ``M = round((1 -
+  stay_fraction) * 2**28)`` (exact from 14-bit limbs), else
+  ``ceil(epsilon_explore * 2**24)``. Against the float rule's
+  ``y >= best - (1 - stay_fraction) * |best|`` the test differs only where
+  the float threshold lies within about one unit (2**-4 of a reading for
+  ``w > 1``, one count for ``w = 1``) of the compared value.
 
 What overflows where: nothing on the decision path, given the parameters'
 ranges (checked by :class:`Params`) and the reading limits above; an int
@@ -107,6 +117,7 @@ HALF_DRAW = DRAWS >> 1  # u_action < 0.5
 Q_LIMIT_BITS = 50  # |Q|, |R|, |m| <= 2**50
 MAX_SCALE = 100
 READING_LIMIT = 1 << 24  # variant readings: ints with |x| < READING_LIMIT
+MEAN_BITS = 4  # stay-explore with filter_window > 1: the mean in units of 2**-4
 _M13 = 0x1FFF
 _M14 = 0x3FFF
 _ROUND28 = 1 << 27
@@ -218,17 +229,14 @@ class IntVariants(Ring):
 
     __slots__ = ("active_penalty", "window", "ints_only", "schedule", "_ring", "_held",
                  "_next_slot", "_sum", "_epsilon", "_explore", "e_next", "_e_min", "_decay",
-                 "_margin", "best", "_stay_from", "explore_used", "_e0")
+                 "_margin", "best", "_stay_from", "explore_used", "_e0", "_mean_bits")
 
     def __init__(self, params):
-        if params.filter_window > 1 and params.epsilon_schedule == "stay-explore":
-            raise BadParameter("filter_window=%r with epsilon_schedule='stay-explore' is not "
-                               "supported by IntLearner: expected filter_window=1 with "
-                               "stay-explore (or use Learner)" % (params.filter_window,))
         self.active_penalty = params.reward_rule == "active-penalty"
         self.window = params.filter_window
         self.schedule = params.epsilon_schedule
         self.ints_only = self.window > 1 or self.schedule == "stay-explore"
+        self._mean_bits = MEAN_BITS if self.window > 1 else 0  # stay-explore's y: x * 2**bits
         self._ring = [0] * self.window
         self._epsilon = threshold(params.epsilon)
         self._explore = threshold(params.epsilon_explore)
@@ -299,6 +307,8 @@ class IntVariants(Ring):
             self.e_next = nxt if nxt > self._e_min else self._e_min
             self.explore_used = e
             return (n << 4) < e
+        if self._mean_bits:  # y = floor(mean * 2**4), exact: |y| < 2**28
+            x = self.mean16()
         best = self.best
         if best is None or x > best:
             self.best = x
@@ -306,6 +316,14 @@ class IntVariants(Ring):
         t = self._epsilon if x >= self._stay_from else self._explore
         self.explore_used = t
         return n < t
+
+    def mean16(self):
+        """``floor(16 * sum / n)`` of the ring: ``16 q + floor(16 rem / n)`` for
+        ``sum = q n + rem``, ``0 <= rem < n`` (every int below 2**29)."""
+        n = self._held
+        total = self._sum
+        q = total // n
+        return (q << MEAN_BITS) + (((total - q * n) << MEAN_BITS) // n)
 
     def restore(self, window, e_next, explore_used, best):
         self.restore_ring(window)
@@ -701,10 +719,12 @@ def _restore_variants(learner, d):
             raise _bad("epsilon_used", used, "one of %s" % ", ".join("%d" % a for a in allowed))
     best = d.get("best_reading")
     if v.schedule == "stay-explore" and steps > 0:
-        best = _int_field("best_reading", best, 1 - READING_LIMIT, READING_LIMIT - 1)
-        if best < learner._previous:
-            raise _bad("best_reading", best, "an int >= previous_reading (%r)"
-                       % (learner._previous,))
+        limit = READING_LIMIT << v._mean_bits  # y in units of 2**-bits
+        best = _int_field("best_reading", best, 1 - limit, limit - 1)
     elif best is not None:
         raise _bad("best_reading", best, "null (only stay-explore, after a step, keeps one)")
     v.restore(window, e_next if e_next is not None else v._e0, used, best)
+    if best is not None:
+        y = v.mean16() if v._mean_bits else learner._previous
+        if best < y:
+            raise _bad("best_reading", best, "an int >= the last compared value (%r)" % (y,))

@@ -125,7 +125,8 @@ finite_params = st.fixed_dictionaries({
     "filter_window": st.sampled_from([1, 1, 2, 5, 64]),
     "epsilon_schedule": st.sampled_from(["static", "decay", "stay-explore"]),
     "epsilon_decay": st.floats(0.5, 1.0),
-}).filter(lambda p: not (p["filter_window"] > 1 and p["epsilon_schedule"] == "stay-explore"))
+    "stay_fraction": st.floats(0.0, 1.0),
+})
 
 
 @settings(max_examples=150, deadline=None)
@@ -170,7 +171,8 @@ def test_readings_int_float_and_numpy_all_compare():
 
 
 def test_variant_readings_must_be_small_ints():
-    for params in (Params(filter_window=3), Params(epsilon_schedule="stay-explore")):
+    for params in (Params(filter_window=3), Params(epsilon_schedule="stay-explore"),
+                   Params(filter_window=64, epsilon_schedule="stay-explore")):
         lrn = IntLearner(params)
         lrn.step(5)
         for bad in (2.5, 2**24, -2**24):
@@ -181,9 +183,57 @@ def test_variant_readings_must_be_small_ints():
         lrn.step(2**24 - 1)
 
 
-def test_window_with_stay_explore_is_refused():
-    with pytest.raises(BadParameter, match="stay-explore"):
-        IntLearner(Params(filter_window=2, epsilon_schedule="stay-explore"))
+STAY_ONLY = dict(epsilon_schedule="stay-explore", epsilon=0.0, epsilon_explore=1.0)
+
+
+def _stay_explore_pair(seed, **kwargs):
+    params = Params(**dict(STAY_ONLY, **kwargs))
+    return (Learner(params, rng=XorShift32(seed).random),
+            IntLearner(params, rng=XorShift32(seed).next24))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_window_with_stay_explore_makes_the_float_rules_choices(seed):
+    # readings multiples of 48 and a window of 4: every mean is an int, and with
+    # stay_fraction 0.75 the float threshold best - 0.25 * |best| is exact too, so the
+    # float and the integer stay test must agree at every decision (epsilon 0 against 1
+    # makes the test's outcome the decision's epsilon)
+    flt, fix = _stay_explore_pair(seed, filter_window=4, stay_fraction=0.75)
+    rnd = random.Random(seed)
+    level = rnd.randrange(100, 1000)
+    explored = 0
+    for k in range(3000):
+        level = max(0, level + rnd.randrange(-20, 21))
+        assert flt.step(48 * level) == fix.step(48 * level), k
+        assert flt.epsilon_used == fix.epsilon_used, k
+        explored += fix.epsilon_used == 1.0
+    assert 0 < explored < 3000  # both branches taken
+    assert fix.to_dict()["best_reading"] == 16 * flt.to_dict()["best_reading"]
+
+
+def test_window_with_stay_explore_tracks_fractional_means():
+    # stay_fraction 1: stay only at the best mean itself; means of 3 readings differ
+    # by thirds, which 2**-4 units tell apart: 0, 1/2, 2/3, 1/3 (below the best: explore),
+    # 2/3 (the best again: stay), 1, 7/3, 2/3 (explore)
+    flt, fix = _stay_explore_pair(1, filter_window=3, stay_fraction=1.0)
+    for x, want in ((0, 0.0), (1, 0.0), (1, 0.0), (-1, 1.0), (2, 0.0), (2, 0.0), (3, 0.0),
+                    (-3, 1.0)):
+        flt.step(x)
+        fix.step(x)
+        assert fix.epsilon_used == flt.epsilon_used == want, x
+    assert fix.to_dict()["best_reading"] == 16 * 7 // 3  # floor(16 * 7/3): mean of 2, 2, 3
+
+
+def test_window_with_stay_explore_round_trip_checks_the_best_mean():
+    flt, fix = _stay_explore_pair(2, filter_window=3)
+    for x in (5, 9, 20, 1, 1):
+        fix.step(x)
+    d = fix.to_dict()
+    assert d["best_reading"] == 16 * 34 // 3  # the mean of 5, 9, 20, in units of 2**-4
+    assert IntLearner.from_dict(d).to_dict() == d
+    d["best_reading"] = 16 * 22 // 3 - 1  # below the ring's own mean (1, 1, 20)
+    with pytest.raises(BadParameter, match="best_reading"):
+        IntLearner.from_dict(d)
 
 
 def test_window_compares_exact_means():
@@ -225,7 +275,8 @@ def _run(params, n=300, seed=4):
 
 @pytest.mark.parametrize("params", [Params(), Params(filter_window=5, epsilon_schedule="decay"),
                                     Params(epsilon_schedule="stay-explore",
-                                           reward_rule="active-penalty")])
+                                           reward_rule="active-penalty"),
+                                    Params(epsilon_schedule="stay-explore", filter_window=3)])
 def test_round_trip_continues_bit_for_bit(params):
     lrn, g = _run(params)
     d = json.loads(json.dumps(lrn.to_dict()))

@@ -34,7 +34,7 @@ def int_params(rnd):
         "passive_penalty": -rnd.choice((0.0, 2.0, 1e-9, 1e290, 10.0 * rnd.random())),
         "initial_phase": rnd.randrange(2),
         "reward_rule": rnd.choice(("thesis", "active-penalty")),
-        "filter_window": 1 if schedule == "stay-explore" else rnd.choice((1, 2, 7, 64)),
+        "filter_window": rnd.choice((1, 2, 7, 64)),
         "epsilon_schedule": schedule,
         "epsilon_decay": 1.0 - 0.1 * rnd.random(),
         "epsilon_min": 0.1 * rnd.random(),
@@ -144,6 +144,8 @@ for kwargs in PARAMS:
 
 ALLOC_PARAMS = [{}, {"epsilon": 0.3, "filter_window": 4, "reward_rule": "active-penalty"},
                 {"epsilon_schedule": "decay"}, {"epsilon_schedule": "stay-explore"},
+                {"epsilon_schedule": "stay-explore", "filter_window": 5, "epsilon": 0.05,
+                 "epsilon_explore": 0.5},
                 {"epsilon": 0.0, "p_active_to_passive": 0.0, "p_passive_to_active": 0.0,
                  "passive_penalty": -1e290, "initial_phase": 0}]
 

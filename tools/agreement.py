@@ -4,8 +4,7 @@
     python tools/agreement.py --runs 100 --decisions 2000 --seed 7
 
 Each run draws a random parameter set (every Params range, the variants
-included, except what IntLearner does not take: a window with stay-explore)
-and a random stream of integer readings (a noisy walk with ties, as a light
+included, in every combination) and a random stream of integer readings (a noisy walk with ties, as a light
 sensor's counts), then feeds both learners the same readings and the same
 draws: IntLearner takes ints ``n`` from ``XorShift32(seed).next24``, the
 float Learner the uniforms ``n / 2**24`` of an identical source. One
@@ -50,7 +49,7 @@ def random_params(rnd, edges=False):
         else -10.0 * rnd.random(),
         initial_phase=rnd.randrange(2),
         reward_rule=rnd.choice(("thesis", "thesis", "active-penalty")),
-        filter_window=1 if schedule == "stay-explore" else rnd.choice((1, 1, 1, 2, 3, 8)),
+        filter_window=rnd.choice((1, 1, 1, 2, 3, 8)),
         epsilon_schedule=schedule, epsilon_decay=1.0 - 0.01 * rnd.random(),
         epsilon_min=0.05 * rnd.random(), epsilon_explore=unit(), stay_fraction=unit())
 
