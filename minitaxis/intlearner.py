@@ -12,7 +12,7 @@ Arithmetic, exactly
 
 *Wide values.* Q values, rewards, the memory and the penalty are integers
 ``V`` in units of ``2**-scale`` (the real value is ``V / 2**scale``), with
-``|V| <= 2**51``, each held as two small ints ``hi = V >> 26`` (floor, signed)
+``|V| <= 2**54``, each held as two small ints ``hi = V >> 26`` (floor, signed)
 and ``lo = V & (2**26 - 1)``. Sums and differences carry between the two
 exactly; comparisons are lexicographic on ``(hi, lo)``.
 
@@ -30,12 +30,14 @@ comparison into a tie; and a Q value moving towards a non-zero target
 reaches it exactly, as a double does, instead of stalling one unit short
 (a rounded step is never past the target).
 
-*Scale.* The largest ``S <= 100`` with ``|P| + 1 <= 2**24 * (2**26 - G)``,
+*Scale.* The largest ``S <= 100`` with ``|P| + 1 <= 2**27 * (2**26 - G)``,
 ``P = round(passive_penalty * 2**S)``: then every Q value, target and memory
-stays in ``[-2**50, 0]`` (the thesis rule's bound ``P / (1 - G)``, plus one
+stays in ``[-2**53, 0]`` (the thesis rule's bound ``P / (1 - G)``, plus one
 unit of rounding per product) and every difference ``target - Q`` within
-``2**51``. Defaults: ``scale = 48`` (a unit is ``3.6e-15``; a double near 1
-has ``2.2e-16``).
+``2**54``: every ``hi`` is within ``2**28`` and every sum of two, carry
+included, below ``2**29``. Defaults: ``scale = 51`` (a unit is ``4.4e-16``;
+a double near 1 has ``2.2e-16``). The scale is three bits finer than a bound
+of ``2**50`` would give (``tools/agreement.py`` measures what that gains).
 
 One decision, with ``x`` the reading and ``(s, a)`` the previous state and
 action:
@@ -114,7 +116,8 @@ SCHEDULE_ONE = 1 << SCHEDULE_BITS
 DRAW_BITS = 24
 DRAWS = 1 << DRAW_BITS  # the random source returns ints in [0, DRAWS)
 HALF_DRAW = DRAWS >> 1  # u_action < 0.5
-Q_LIMIT_BITS = 50  # |Q|, |R|, |m| <= 2**50
+Q_LIMIT_BITS = 53  # |Q|, |R|, |m| <= 2**53
+ROOM_BITS = Q_LIMIT_BITS - FRACTION_BITS  # |P| + 1 <= 2**27 * (2**26 - G)
 MAX_SCALE = 100
 READING_LIMIT = 1 << 24  # variant readings: ints with |x| < READING_LIMIT
 MEAN_BITS = 4  # stay-explore with filter_window > 1: the mean in units of 2**-4
@@ -128,7 +131,7 @@ _KIND = "int"
 def mul_wide(out, k, hi, lo, f, up=0):
     """``out[k], out[k+1] = floor(V * f / 2**26)`` (``up = 0``) or ``ceil(...)``
     (``up = 8191``) as ``(hi, lo)``, exactly, for ``V = hi * 2**26 + lo``,
-    ``|V| < 2**51``, ``0 <= f <= 2**26``.
+    ``|V| < 2**55``, ``0 <= f <= 2**26`` (every intermediate below 2**30).
 
     ``V = v3*2**39 + v2*2**26 + v1*2**13 + v0`` (``v3`` signed, the others in
     [0, 2**13)) and ``f = f2*2**26 + f1*2**13 + f0``; the columns of the
@@ -191,8 +194,8 @@ def threshold(p, bits=DRAW_BITS):
 
 
 def choose_scale(penalty, discount):
-    """``(scale, P)``: the largest ``S <= 100`` with ``|P| + 1 <= 2**24 * (2**26 - G)``."""
-    room = float(DRAWS) * (ONE - discount)
+    """``(scale, P)``: the largest ``S <= 100`` with ``|P| + 1 <= 2**27 * (2**26 - G)``."""
+    room = float(1 << ROOM_BITS) * (ONE - discount)
     s = MAX_SCALE
     while s > -1100:
         p = float(int(-penalty * (2.0 ** s) + 0.5)) if -penalty * (2.0 ** s) < 2.0 ** 60 \
@@ -645,8 +648,8 @@ def _apply_constants(learner, given):
         _int_field("constants." + key, given[key], max(low, mine - 1), min(high, mine + 1))
     pen = int(-learner._params.passive_penalty * (2.0 ** scale) + 0.5)
     penalty = _int_field("constants.penalty", given["penalty"], -pen - 1, min(0, -pen + 1))
-    if 1 - penalty > DRAWS * (ONE - given["discount"]):
-        raise _bad("constants.penalty", penalty, "|penalty| + 1 <= 2**24 * (2**26 - discount)")
+    if 1 - penalty > (1 << ROOM_BITS) * (ONE - given["discount"]):
+        raise _bad("constants.penalty", penalty, "|penalty| + 1 <= 2**27 * (2**26 - discount)")
     learner.scale = scale
     learner._penalty_hi, learner._penalty_lo = split(penalty)
     learner._learning_rate = given["learning_rate"]

@@ -62,11 +62,11 @@ for _op in ("__add__", "__radd__", "__sub__", "__rsub__", "__mul__", "__rmul__",
             "__floordiv__", "__xor__"):
     setattr(Watch, _op, _watched(_op))
 
-wide = st.integers(-(1 << 51) + 1, (1 << 51) - 1)
+wide = st.integers(-(1 << 55) + 1, (1 << 55) - 1)
 
 
 @settings(max_examples=3000, deadline=None)
-@given(v=st.one_of(wide, st.sampled_from([0, -1, 1, (1 << 51) - 1, -(1 << 51) + 1, -(1 << 26)])),
+@given(v=st.one_of(wide, st.sampled_from([0, -1, 1, (1 << 55) - 1, -(1 << 55) + 1, -(1 << 26)])),
        f=st.one_of(st.integers(0, il.ONE), st.sampled_from([0, 1, il.ONE, il.ONE - 1])))
 def test_mul_wide_floor_and_ceil_are_exact_and_stay_small(v, f):
     hi, lo = il.split(v)
@@ -103,12 +103,12 @@ def test_thresholds_make_the_float_and_int_tests_agree(p):
 
 def test_scale_of_the_defaults_and_its_bound():
     lrn = IntLearner()
-    assert lrn.scale == 48 and lrn.penalty == -2 * 2**48
+    assert lrn.scale == 51 and lrn.penalty == -2 * 2**51
     g = lrn._discount
-    assert abs(lrn.penalty) + 1 <= 2**24 * (il.ONE - g)
+    assert abs(lrn.penalty) + 1 <= 2**27 * (il.ONE - g)
     for pen, gamma in ((-1e294, 0.0), (-1e-300, 0.5), (0.0, 0.999999), (-10.0, 0.999999)):
         s = IntLearner(Params(passive_penalty=pen, discount=gamma))
-        assert abs(s.penalty) + 1 <= 2**24 * (il.ONE - s._discount), (pen, gamma)
+        assert abs(s.penalty) + 1 <= 2**27 * (il.ONE - s._discount), (pen, gamma)
 
 
 # -- the rule --------------------------------------------------------------------------
@@ -141,7 +141,7 @@ def test_invariants_and_small_ints(p, readings, seed):
         assert lrn.penalty <= lrn.reward <= 0 and lrn.penalty <= lrn.memory <= 0
         for row in lrn.q:
             for v in row:
-                assert -(1 << 50) <= v <= 0
+                assert -(1 << 53) <= v <= 0
         assert all(abs(v) < SMALL for v in lrn._q)  # every limb a small int
     assert lrn.steps == len(readings)
 
