@@ -72,11 +72,17 @@ Variants (:mod:`minitaxis.variants`), with the same meaning:
   compares the mean of the last ``n = min(k + 1, w)`` readings, ``sum / n``,
   with the previous mean exactly (quotient, then remainders cross-multiplied;
   the sum stays below 2**30).
-* ``epsilon_schedule="decay"``: ``e`` is an int at scale 2**28,
-  ``e_0 = ceil(epsilon * 2**28)``, ``e_{k+1} = max(e_min, mul28(e_k, D))``
-  with ``D = round(epsilon_decay * 2**28)``,
-  ``e_min = ceil(min(epsilon_min, epsilon) * 2**28)`` and ``mul28(a, F) =
-  round(a * F / 2**28)``; explore when ``16 * n_explore < e_k``.
+* ``epsilon_schedule="decay"``: ``e`` is a wide value at scale 2**50 (``e =
+  hi * 2**26 + lo``, ``hi <= 2**24``), ``e_0 = ceil(epsilon * 2**50)``,
+  ``e_{k+1} = max(e_min, floor(e_k * D1 / 2**26) + floor(e_k * D2 / 2**52))``
+  (two exact limb products, each rounded down) with ``D1 = floor(epsilon_decay
+  * 2**26)``, ``D2 = round((epsilon_decay * 2**26 - D1) * 2**26)`` (``D`` to
+  within 2**-53, as the double itself) and ``e_min = ceil(min(epsilon_min,
+  epsilon) * 2**50)``; explore when ``n_explore * 2**26 < e_k``, i.e.
+  ``n_explore < hi`` or ``n_explore == hi and lo > 0``, which is the float test
+  ``u < e`` for ``u = n / 2**24``. The two rules' ``e_k`` then differ by at
+  most ``2k`` units of 2**-50 after ``k`` decisions (2e-11 after 10,000),
+  where a ``D`` rounded to 2**-28 compounds its own error to about 1e-7.
 * ``epsilon_schedule="stay-explore"``: readings must be ints with
   ``|x| < 2**24``. The compared value ``y`` is ``x`` itself for
   ``filter_window = 1`` and, for ``w > 1``, the window's mean in fixed
@@ -111,7 +117,8 @@ WIDE_BITS = 26  # a wide value is hi * 2**26 + lo
 LOW_MASK = (1 << WIDE_BITS) - 1
 FRACTION_BITS = 26  # learning_rate and discount
 ONE = 1 << FRACTION_BITS
-SCHEDULE_BITS = 28  # epsilon_decay, 1 - stay_fraction and the decayed epsilon
+SCHEDULE_BITS = 28  # 1 - stay_fraction
+DECAY_BITS = 50  # the decayed epsilon, a wide value
 SCHEDULE_ONE = 1 << SCHEDULE_BITS
 DRAW_BITS = 24
 DRAWS = 1 << DRAW_BITS  # the random source returns ints in [0, DRAWS)
@@ -156,20 +163,6 @@ def mul_wide(out, k, hi, lo, f, up=0):
     z = (y >> 13) + v3 * f1
     out[k] = z
     out[k + 1] = (r1 << 13) | r0
-
-
-def mul28(a, f):
-    """``round(a * f / 2**28)``, half away from zero, ``|a| <= 2**28``, ``0 <= f <= 2**28``;
-    exact from 14-bit limbs (every intermediate below 2**30)."""
-    neg = a < 0
-    if neg:
-        a = -a
-    a1 = a >> 14
-    a0 = a & _M14
-    f1 = f >> 14
-    f0 = f & _M14
-    r = a1 * f1 + ((a1 * f0 + a0 * f1 + ((a0 * f0 + _ROUND28) >> 14)) >> 14)
-    return -r if neg else r
 
 
 def mul28_floor(a, f):
@@ -231,8 +224,10 @@ class IntVariants(Ring):
     """The variants of one :class:`Params` in integer arithmetic (module docstring)."""
 
     __slots__ = ("active_penalty", "window", "ints_only", "schedule", "_ring", "_held",
-                 "_next_slot", "_sum", "_epsilon", "_explore", "e_next", "_e_min", "_decay",
-                 "_margin", "best", "_stay_from", "explore_used", "_e0", "_mean_bits")
+                 "_next_slot", "_sum", "_epsilon", "_explore", "_margin", "best", "_stay_from",
+                 "_used", "_mean_bits", "_w",
+                 # decay: e_k and the e of the last decision as (hi, lo); D1, D2; e_min, e_0
+                 "_eh", "_el", "_uh", "_ul", "_d1", "_d2", "_e_min", "_e0")
 
     def __init__(self, params):
         self.active_penalty = params.reward_rule == "active-penalty"
@@ -244,10 +239,13 @@ class IntVariants(Ring):
         self._epsilon = threshold(params.epsilon)
         self._explore = threshold(params.epsilon_explore)
         eps_min = params.epsilon_min if params.epsilon_min < params.epsilon else params.epsilon
-        self._e_min = threshold(eps_min, SCHEDULE_BITS)
-        self._decay = fraction(params.epsilon_decay, SCHEDULE_BITS)
+        self._e_min = split(threshold(eps_min, DECAY_BITS))
+        t = params.epsilon_decay * ONE  # exact: a power-of-two scaling
+        self._d1 = int(t)
+        self._d2 = fraction(t - self._d1)
+        self._w = [0, 0, 0, 0]
         self._margin = fraction(1.0 - params.stay_fraction, SCHEDULE_BITS)
-        self._e0 = threshold(params.epsilon, SCHEDULE_BITS)
+        self._e0 = split(threshold(params.epsilon, DECAY_BITS))
         self.reset()
 
     def reset(self):
@@ -257,10 +255,10 @@ class IntVariants(Ring):
         self._held = 0
         self._next_slot = 0
         self._sum = 0
-        self.e_next = self._e0
+        self._eh, self._el = self._uh, self._ul = self._e0
         self.best = None
         self._stay_from = 0
-        self.explore_used = self._e0 if self.schedule == "decay" else self._epsilon
+        self._used = self._epsilon
 
     def check(self, x):
         """BadReading unless ``x`` is an int with ``|x| < 2**24`` (the variants that compute)."""
@@ -302,14 +300,10 @@ class IntVariants(Ring):
         schedule = self.schedule
         if schedule == "static":
             t = self._epsilon
-            self.explore_used = t
+            self._used = t
             return n < t
         if schedule == "decay":
-            e = self.e_next
-            nxt = mul28(e, self._decay)
-            self.e_next = nxt if nxt > self._e_min else self._e_min
-            self.explore_used = e
-            return (n << 4) < e
+            return self._decays(n)
         if self._mean_bits:  # y = floor(mean * 2**4), exact: |y| < 2**28
             x = self.mean16()
         best = self.best
@@ -317,8 +311,38 @@ class IntVariants(Ring):
             self.best = x
             self._stay_from = x - mul28_floor(x if x >= 0 else -x, self._margin)
         t = self._epsilon if x >= self._stay_from else self._explore
-        self.explore_used = t
+        self._used = t
         return n < t
+
+    def _decays(self, n):
+        """Decay: explore when ``n * 2**26 < e_k``; then ``e_{k+1}`` (module docstring)."""
+        eh = self._eh
+        el = self._el
+        self._uh = eh
+        self._ul = el
+        w = self._w
+        mul_wide(w, 0, eh, el, self._d1)
+        mul_wide(w, 2, eh, el, self._d2)  # floor(e * D2 / 2**52) is w[2]
+        nh = w[0]
+        nl = w[1] + w[2]
+        if nl > LOW_MASK:
+            nl -= _WIDE_ONE
+            nh += 1
+        low = self._e_min
+        if nh < low[0] or (nh == low[0] and nl < low[1]):
+            nh = low[0]
+            nl = low[1]
+        self._eh = nh
+        self._el = nl
+        return n < eh or (n == eh and el > 0)
+
+    def used(self):
+        """The threshold of the last decision: an int at scale 2**24, or 2**50 for decay."""
+        return join(self._uh, self._ul) if self.schedule == "decay" else self._used
+
+    def e_next(self):
+        """Decay: ``e_k`` of the coming decision, an int at scale 2**50."""
+        return join(self._eh, self._el)
 
     def mean16(self):
         """``floor(16 * sum / n)`` of the ring: ``16 q + floor(16 rem / n)`` for
@@ -331,8 +355,11 @@ class IntVariants(Ring):
     def restore(self, window, e_next, explore_used, best):
         self.restore_ring(window)
         self._sum = sum(window)
-        self.e_next = e_next
-        self.explore_used = explore_used
+        if self.schedule == "decay":
+            self._eh, self._el = split(e_next)
+            self._uh, self._ul = split(explore_used)
+        else:
+            self._used = explore_used
         self.best = best
         if best is not None:
             self._stay_from = best - mul28_floor(best if best >= 0 else -best, self._margin)
@@ -522,8 +549,8 @@ class IntLearner(Readouts):
         if v is None:
             return self._epsilon / DRAWS
         if v.schedule == "decay":
-            return v.explore_used / SCHEDULE_ONE
-        return v.explore_used / DRAWS
+            return v.used() / (2.0 ** DECAY_BITS)
+        return v.used() / DRAWS
 
     @property
     def q(self):
@@ -553,8 +580,8 @@ class IntLearner(Readouts):
             "previous_reading": self._previous,
             "steps": self._steps,
             "filter_readings": [] if v is None else v.filter_readings(),
-            "epsilon_next": None if v is None or v.schedule != "decay" else v.e_next,
-            "epsilon_used": self._epsilon if v is None else v.explore_used,
+            "epsilon_next": None if v is None or v.schedule != "decay" else v.e_next(),
+            "epsilon_used": self._epsilon if v is None else v.used(),
             "best_reading": None if v is None else v.best,
         }
 
@@ -710,8 +737,9 @@ def _restore_variants(learner, d):
     e_next = d.get("epsilon_next")
     used = d.get("epsilon_used")
     if v.schedule == "decay":
-        e_next = _int_field("epsilon_next", e_next, v._e_min, v._e0)
-        used = _int_field("epsilon_used", used, v._e_min, v._e0)
+        low, high = join(v._e_min[0], v._e_min[1]), join(v._e0[0], v._e0[1])
+        e_next = _int_field("epsilon_next", e_next, low, high)
+        used = _int_field("epsilon_used", used, low, high)
     else:
         if e_next is not None:
             raise _bad("epsilon_next", e_next, "null (no decay)")
@@ -726,7 +754,7 @@ def _restore_variants(learner, d):
         best = _int_field("best_reading", best, 1 - limit, limit - 1)
     elif best is not None:
         raise _bad("best_reading", best, "null (only stay-explore, after a step, keeps one)")
-    v.restore(window, e_next if e_next is not None else v._e0, used, best)
+    v.restore(window, e_next if e_next is not None else join(v._e0[0], v._e0[1]), used, best)
     if best is not None:
         y = v.mean16() if v._mean_bits else learner._previous
         if best < y:

@@ -81,16 +81,40 @@ def test_mul_wide_floor_and_ceil_are_exact_and_stay_small(v, f):
 
 
 @settings(max_examples=2000, deadline=None)
-@given(a=st.integers(-il.SCHEDULE_ONE, il.SCHEDULE_ONE), f=st.integers(0, il.SCHEDULE_ONE))
-def test_mul28_rounds_half_away_from_zero_and_stays_small(a, f):
+@given(a=st.integers(0, il.SCHEDULE_ONE), f=st.integers(0, il.SCHEDULE_ONE))
+def test_mul28_floor_is_exact_and_stays_small(a, f):
     Watch.biggest = 0
-    got = il.mul28(Watch(a), Watch(f))
-    q, rem = divmod(abs(a) * f, il.SCHEDULE_ONE)
-    q += rem >= il.SCHEDULE_ONE // 2
-    assert got == (q if a >= 0 else -q)
+    assert il.mul28_floor(Watch(a), Watch(f)) == (a * f) >> 28
     assert Watch.biggest < SMALL
-    if a >= 0:
-        assert il.mul28_floor(Watch(a), Watch(f)) == (a * f) >> 28
+
+
+@pytest.mark.parametrize("decay", [1.0, 0.999, 0.995, 0.9, 0.5, 1 - 2**-53, 0.7071067811865476])
+def test_decayed_epsilon_follows_the_double_to_its_own_precision(decay):
+    params = Params(epsilon_schedule="decay", epsilon=0.3, epsilon_decay=decay,
+                    epsilon_min=0.001)
+    flt = Learner(params, rng=XorShift32(2).random)
+    fix = IntLearner(params, rng=XorShift32(2).next24)
+    v = fix._variants
+    assert abs(v._d1 / 2.0**26 + v._d2 / 2.0**52 - decay) <= 2.0**-53
+    for k in range(20000):
+        flt.step(k % 7)
+        fix.step(k % 7)
+        e_f, e_i = flt.epsilon_used, fix.epsilon_used
+        # two products rounded down per decision: at most 2 units of 2**-50 each
+        assert abs(e_f - e_i) <= (2 * k + 2) * 2.0**-50, (k, e_f, e_i)
+        assert all(abs(part) < SMALL for part in (v._eh, v._el, v._uh, v._ul))
+
+
+def test_decayed_epsilon_test_is_the_float_test_at_the_boundary():
+    fix = IntLearner(Params(epsilon_schedule="decay", epsilon_decay=1.0))
+    v = fix._variants
+    for hi in (0, 1, 5, 2**24):
+        for lo in (0, 1, 2**26 - 1):
+            for n in (hi - 1, hi, hi + 1):
+                if 0 <= n < il.DRAWS and hi * 2**26 + lo <= 2**50:
+                    v._eh, v._el = hi, lo
+                    want = n / il.DRAWS < (hi * 2**26 + lo) / 2.0**50
+                    assert v.explores(n, 0) == want, (hi, lo, n)
 
 
 @pytest.mark.parametrize("p", [0.0, 0.1, 0.5, 0.9, 1.0, 5e-324, 0.02, 1 - 2**-53])
@@ -318,9 +342,10 @@ def test_from_dict_constants_must_match_the_params(key, delta):
 
 # -- the decision path: small ints only ------------------------------------------------------
 
-DECISION_PATH = (il.IntLearner.step, il.IntLearner._update, il.mul_wide, il.mul28,
+DECISION_PATH = (il.IntLearner.step, il.IntLearner._update, il.mul_wide,
                  il.mul28_floor, il.IntVariants.check, il.IntVariants.improved,
-                 il.IntVariants.explores, FirstDrawCheck.__call__, XorShift32.next24)
+                 il.IntVariants.explores, il.IntVariants._decays, il.IntVariants.mean16,
+                 FirstDrawCheck.__call__, XorShift32.next24)
 
 
 def float_work(func):
