@@ -16,12 +16,17 @@ Arithmetic, exactly
 and ``lo = V & (2**26 - 1)``. Sums and differences carry between the two
 exactly; comparisons are lexicographic on ``(hi, lo)``.
 
-*Fractions.* ``learning_rate`` is ``L = round(learning_rate * 2**26)`` and
-``discount`` ``G = floor(discount * 2**26)`` (rounded down, so the integer
-rule contracts at least as fast as the real one). The product of a wide
-value and a fraction, ``V * F / 2**26``, is computed exactly from 13-bit
-limbs of ``V`` and ``F`` (every partial product and column sum stays below
-2**30) and rounded to an integer: down (``floor``) for ``G * best``, for a
+*Fractions.* ``learning_rate`` is ``L = round(learning_rate * 2**52)`` and
+``discount`` ``G = floor(discount * 2**52)`` (rounded down, so the integer
+rule contracts at least as fast as the real one), each held as two 26-bit
+limbs ``(F >> 26, F & (2**26 - 1))``: a double in [0.5, 1] has 53 bits, so
+the fraction is the double itself to within 2**-53 (at 2**-26 the rounding
+of ``L`` alone moved Q by 1e-8 relative within a few decisions, far more
+than the double's own error). The product of a wide value and a fraction,
+``V * F / 2**52``, is computed exactly (:func:`mul_frac`: two products
+``V * F1`` and ``V * F2`` from 13-bit limbs, every partial product and
+column sum below 2**30, their remainders carried) and rounded to an
+integer: down (``floor``) for ``G * best``, for a
 step down and for a step up to a target of exactly 0; up (``ceil``) for a
 step up to any other target. So a value that is negative in exact
 arithmetic stays negative, as a double keeps a tiny negative Q value (down
@@ -30,7 +35,7 @@ comparison into a tie; and a Q value moving towards a non-zero target
 reaches it exactly, as a double does, instead of stalling one unit short
 (a rounded step is never past the target).
 
-*Scale.* The largest ``S <= 100`` with ``|P| + 1 <= 2**27 * (2**26 - G)``,
+*Scale.* The largest ``S <= 100`` with ``|P| + 1 <= 2 * (2**52 - G)``,
 ``P = round(passive_penalty * 2**S)``: then every Q value, target and memory
 stays in ``[-2**53, 0]`` (the thesis rule's bound ``P / (1 - G)``, plus one
 unit of rounding per product) and every difference ``target - Q`` within
@@ -52,8 +57,8 @@ action:
 4. Reward: passive ``R = 0 if r else P``; active ``R = m >> 1``
    (``floor(m / 2)``: a memory that was negative stays at least one unit
    negative); then ``m = R``. First step: ``R = 0``, ``m`` untouched.
-5. ``T = R + floor(G * max(Q[s'][0], Q[s'][1]) / 2**26)``, then
-   ``Q[s][a] += round(L * (T - Q[s][a]) / 2**26)``, rounded as above.
+5. ``T = R + floor(G * max(Q[s'][0], Q[s'][1]) / 2**52)``, then
+   ``Q[s][a] += round(L * (T - Q[s][a]) / 2**52)``, rounded as above.
 6. Explore if ``n_explore < ceil(epsilon * 2**24)``: then
    ``a' = 1 if n_action < 2**23 else 0``; else the argmax, a tie to 0.
 7. ``a' == 1`` flips the phase; else it flips if
@@ -74,15 +79,15 @@ Variants (:mod:`minitaxis.variants`), with the same meaning:
   the sum stays below 2**30).
 * ``epsilon_schedule="decay"``: ``e`` is a wide value at scale 2**50 (``e =
   hi * 2**26 + lo``, ``hi <= 2**24``), ``e_0 = ceil(epsilon * 2**50)``,
-  ``e_{k+1} = max(e_min, floor(e_k * D1 / 2**26) + floor(e_k * D2 / 2**52))``
-  (two exact limb products, each rounded down) with ``D1 = floor(epsilon_decay
-  * 2**26)``, ``D2 = round((epsilon_decay * 2**26 - D1) * 2**26)`` (``D`` to
-  within 2**-53, as the double itself) and ``e_min = ceil(min(epsilon_min,
+  ``e_{k+1} = max(e_min, floor(e_k * D / 2**52))`` (exact, :func:`mul_frac`)
+  with ``D = round(epsilon_decay * 2**52)`` (the double to within 2**-53)
+  and ``e_min = ceil(min(epsilon_min,
   epsilon) * 2**50)``; explore when ``n_explore * 2**26 < e_k``, i.e.
   ``n_explore < hi`` or ``n_explore == hi and lo > 0``, which is the float test
   ``u < e`` for ``u = n / 2**24``. The two rules' ``e_k`` then differ by at
-  most ``2k`` units of 2**-50 after ``k`` decisions (2e-11 after 10,000),
-  where a ``D`` rounded to 2**-28 compounds its own error to about 1e-7.
+  most about ``k`` units of 2**-50 after ``k`` decisions (1e-11 after
+  10,000), where a ``D`` rounded to 2**-28 compounds its own error to about
+  1e-7 within a few hundred.
 * ``epsilon_schedule="stay-explore"``: readings must be ints with
   ``|x| < 2**24``. The compared value ``y`` is ``x`` itself for
   ``filter_window = 1`` and, for ``w > 1``, the window's mean in fixed
@@ -115,8 +120,8 @@ from minitaxis.variants import Ring, is_thesis_rule
 
 WIDE_BITS = 26  # a wide value is hi * 2**26 + lo
 LOW_MASK = (1 << WIDE_BITS) - 1
-FRACTION_BITS = 26  # learning_rate and discount
-ONE = 1 << FRACTION_BITS
+FRACTION_BITS = 52  # learning_rate, discount and epsilon_decay, as two 26-bit limbs
+ONE = 1 << 26  # a limb's fraction
 SCHEDULE_BITS = 28  # 1 - stay_fraction
 DECAY_BITS = 50  # the decayed epsilon, a wide value
 SCHEDULE_ONE = 1 << SCHEDULE_BITS
@@ -124,7 +129,7 @@ DRAW_BITS = 24
 DRAWS = 1 << DRAW_BITS  # the random source returns ints in [0, DRAWS)
 HALF_DRAW = DRAWS >> 1  # u_action < 0.5
 Q_LIMIT_BITS = 53  # |Q|, |R|, |m| <= 2**53
-ROOM_BITS = Q_LIMIT_BITS - FRACTION_BITS  # |P| + 1 <= 2**27 * (2**26 - G)
+FRACTION_ONE = 1 << FRACTION_BITS  # a big int on MicroPython: constructor and checks only
 MAX_SCALE = 100
 READING_LIMIT = 1 << 24  # variant readings: ints with |x| < READING_LIMIT
 MEAN_BITS = 4  # stay-explore with filter_window > 1: the mean in units of 2**-4
@@ -135,15 +140,15 @@ _FORMAT = 1
 _KIND = "int"
 
 
-def mul_wide(out, k, hi, lo, f, up=0):
-    """``out[k], out[k+1] = floor(V * f / 2**26)`` (``up = 0``) or ``ceil(...)``
-    (``up = 8191``) as ``(hi, lo)``, exactly, for ``V = hi * 2**26 + lo``,
-    ``|V| < 2**55``, ``0 <= f <= 2**26`` (every intermediate below 2**30).
+def mul_wide(out, k, hi, lo, f):
+    """``V * f = (out[k] * 2**26 + out[k+1]) * 2**26 + out[k+2]``, exactly: the
+    floor of ``V * f / 2**26`` as ``(hi, lo)`` and the remainder in
+    ``[0, 2**26)``, for ``V = hi * 2**26 + lo``, ``|V| < 2**55``,
+    ``0 <= f <= 2**26`` (every intermediate below 2**30).
 
     ``V = v3*2**39 + v2*2**26 + v1*2**13 + v0`` (``v3`` signed, the others in
     [0, 2**13)) and ``f = f2*2**26 + f1*2**13 + f0``; the columns of the
-    product are summed; the two lowest give the carry, plus ``2**26 - 1`` for
-    ``ceil``.
+    product are summed; the two lowest are the remainder.
     """
     v0 = lo & _M13
     v1 = lo >> 13
@@ -154,8 +159,10 @@ def mul_wide(out, k, hi, lo, f, up=0):
     if f >> 26:  # f == 2**26: the value itself
         out[k] = hi
         out[k + 1] = lo
+        out[k + 2] = 0
         return
-    carry = ((v0 * f0 + up) >> 13) + v1 * f0 + v0 * f1 + up
+    c0 = v0 * f0
+    carry = (c0 >> 13) + v1 * f0 + v0 * f1
     x = (carry >> 13) + v2 * f0 + v1 * f1  # column 2: the result's lowest 13 bits and up
     r0 = x & _M13
     y = (x >> 13) + v3 * f0 + v2 * f1
@@ -163,6 +170,25 @@ def mul_wide(out, k, hi, lo, f, up=0):
     z = (y >> 13) + v3 * f1
     out[k] = z
     out[k + 1] = (r1 << 13) | r0
+    out[k + 2] = ((carry & _M13) << 13) | (c0 & _M13)
+
+
+def mul_frac(out, hi, lo, f1, f2, up):
+    """``out[0], out[1] = floor(V * F / 2**52)`` (``up = 0``) or ``ceil(...)``
+    (``up = 1``) as ``(hi, lo)``, exactly, for ``F = f1 * 2**26 + f2 <= 2**52``
+    (``f2 < 2**26``) and ``V`` as in :func:`mul_wide`; ``out`` holds 6 ints.
+
+    With ``V * f1 = H1 * 2**26 + R1`` and ``V * f2 = (h * 2**26 + l) * 2**26 + R2``
+    (two :func:`mul_wide`), ``V * F / 2**52 = H1 + h + (R1 + l + R2 / 2**26) / 2**26``.
+    """
+    mul_wide(out, 0, hi, lo, f1)
+    mul_wide(out, 3, hi, lo, f2)
+    t = out[2] + out[4]  # R1 + l, below 2**27
+    if up:
+        t += LOW_MASK if out[5] == 0 else _WIDE_ONE
+    t = out[1] + out[3] + (t >> WIDE_BITS)
+    out[0] += t >> WIDE_BITS
+    out[1] = t & LOW_MASK
 
 
 def mul28_floor(a, f):
@@ -187,8 +213,8 @@ def threshold(p, bits=DRAW_BITS):
 
 
 def choose_scale(penalty, discount):
-    """``(scale, P)``: the largest ``S <= 100`` with ``|P| + 1 <= 2**27 * (2**26 - G)``."""
-    room = float(1 << ROOM_BITS) * (ONE - discount)
+    """``(scale, P)``: the largest ``S <= 100`` with ``|P| + 1 <= 2 * (2**52 - G)``."""
+    room = 2.0 * (FRACTION_ONE - discount)
     s = MAX_SCALE
     while s > -1100:
         p = float(int(-penalty * (2.0 ** s) + 0.5)) if -penalty * (2.0 ** s) < 2.0 ** 60 \
@@ -208,6 +234,11 @@ def split(v):
 def join(hi, lo):
     """``hi * 2**26 + lo`` (a big int on MicroPython: not for the decision path)."""
     return hi * 67108864 + lo
+
+
+def limbs(f):
+    """A fraction at scale 2**52 as ``(f >> 26, f & (2**26 - 1))``, two small ints."""
+    return f >> WIDE_BITS, f & LOW_MASK
 
 
 def _default_source():
@@ -240,10 +271,8 @@ class IntVariants(Ring):
         self._explore = threshold(params.epsilon_explore)
         eps_min = params.epsilon_min if params.epsilon_min < params.epsilon else params.epsilon
         self._e_min = split(threshold(eps_min, DECAY_BITS))
-        t = params.epsilon_decay * ONE  # exact: a power-of-two scaling
-        self._d1 = int(t)
-        self._d2 = fraction(t - self._d1)
-        self._w = [0, 0, 0, 0]
+        self._d1, self._d2 = limbs(fraction(params.epsilon_decay))
+        self._w = [0, 0, 0, 0, 0, 0]
         self._margin = fraction(1.0 - params.stay_fraction, SCHEDULE_BITS)
         self._e0 = split(threshold(params.epsilon, DECAY_BITS))
         self.reset()
@@ -321,13 +350,9 @@ class IntVariants(Ring):
         self._uh = eh
         self._ul = el
         w = self._w
-        mul_wide(w, 0, eh, el, self._d1)
-        mul_wide(w, 2, eh, el, self._d2)  # floor(e * D2 / 2**52) is w[2]
+        mul_frac(w, eh, el, self._d1, self._d2, 0)
         nh = w[0]
-        nl = w[1] + w[2]
-        if nl > LOW_MASK:
-            nl -= _WIDE_ONE
-            nh += 1
+        nl = w[1]
         low = self._e_min
         if nh < low[0] or (nh == low[0] and nl < low[1]):
             nh = low[0]
@@ -391,6 +416,7 @@ class IntLearner(Readouts):
 
     __slots__ = (
         "_params", "_random", "scale", "_q", "_scratch", "_learning_rate", "_discount",
+        "_l1", "_l2", "_g1", "_g2",  # the two fractions' limbs
         "_penalty_hi", "_penalty_lo", "_epsilon", "_p_active_to_passive",
         "_p_passive_to_active", "_phase", "_state", "_action", "_reward_hi", "_reward_lo",
         "_memory_hi", "_memory_lo", "_previous", "_steps",
@@ -400,16 +426,21 @@ class IntLearner(Readouts):
     def __init__(self, params=None, rng=None):
         params = self._take(params, rng, _default_source, _is_draw, "an int in [0, 2**24)")
         self._learning_rate = fraction(params.learning_rate)
-        self._discount = int(params.discount * ONE)  # rounded down: see the docstring
+        self._discount = int(params.discount * FRACTION_ONE)  # rounded down: see the docstring
         self.scale, penalty = choose_scale(params.passive_penalty, self._discount)
         self._penalty_hi, self._penalty_lo = split(penalty)
         self._epsilon = threshold(params.epsilon)
         self._p_active_to_passive = threshold(params.p_active_to_passive)
         self._p_passive_to_active = threshold(params.p_passive_to_active)
         self._q = [0] * 16  # Q[s][a] is (q[4s + 2a], q[4s + 2a + 1]) = (hi, lo)
-        self._scratch = [0, 0]
+        self._scratch = [0, 0, 0, 0, 0, 0]
+        self._set_limbs()
         self._variants = None if is_thesis_rule(params) else IntVariants(params)
         self.reset()
+
+    def _set_limbs(self):
+        self._l1, self._l2 = limbs(self._learning_rate)
+        self._g1, self._g2 = limbs(self._discount)
 
     def reset(self):
         """Back to the start: Q all zero, memory zero, the initial phase."""
@@ -505,7 +536,7 @@ class IntLearner(Readouts):
             bh = ch
             bl = cl
         w = self._scratch
-        mul_wide(w, 0, bh, bl, self._discount)
+        mul_frac(w, bh, bl, self._g1, self._g2, 0)
         th = rh + w[0]  # the target R + G * best
         tl = rl + w[1]
         if tl > LOW_MASK:
@@ -517,8 +548,7 @@ class IntLearner(Readouts):
         if dl < 0:
             dl += _WIDE_ONE
             dh -= 1
-        mul_wide(w, 0, dh, dl, self._learning_rate,
-                 _M13 if dh >= 0 and (th != 0 or tl != 0) else 0)
+        mul_frac(w, dh, dl, self._l1, self._l2, 1 if dh >= 0 and (th != 0 or tl != 0) else 0)
         nh = q[k] + w[0]
         nl = q[k + 1] + w[1]
         if nl > LOW_MASK:
@@ -668,19 +698,20 @@ def _apply_constants(learner, given):
         if key not in given:
             raise BadParameter("int learner state is incomplete: constants.%s is missing" % key)
     scale = _int_field("constants.scale", given["scale"], own["scale"] - 1, own["scale"] + 1)
-    for key, low, high in (("learning_rate", 1, ONE), ("discount", 0, ONE - 1),
+    for key, low, high in (("learning_rate", 1, FRACTION_ONE), ("discount", 0, FRACTION_ONE - 1),
                            ("epsilon", 0, DRAWS), ("p_active_to_passive", 0, DRAWS),
                            ("p_passive_to_active", 0, DRAWS)):
         mine = own[key]
         _int_field("constants." + key, given[key], max(low, mine - 1), min(high, mine + 1))
     pen = int(-learner._params.passive_penalty * (2.0 ** scale) + 0.5)
     penalty = _int_field("constants.penalty", given["penalty"], -pen - 1, min(0, -pen + 1))
-    if 1 - penalty > (1 << ROOM_BITS) * (ONE - given["discount"]):
-        raise _bad("constants.penalty", penalty, "|penalty| + 1 <= 2**27 * (2**26 - discount)")
+    if 1 - penalty > 2 * (FRACTION_ONE - given["discount"]):
+        raise _bad("constants.penalty", penalty, "|penalty| + 1 <= 2 * (2**52 - discount)")
     learner.scale = scale
     learner._penalty_hi, learner._penalty_lo = split(penalty)
     learner._learning_rate = given["learning_rate"]
     learner._discount = given["discount"]
+    learner._set_limbs()
     learner._epsilon = given["epsilon"]
     learner._p_active_to_passive = given["p_active_to_passive"]
     learner._p_passive_to_active = given["p_passive_to_active"]

@@ -68,13 +68,29 @@ wide = st.integers(-(1 << 55) + 1, (1 << 55) - 1)
 @settings(max_examples=3000, deadline=None)
 @given(v=st.one_of(wide, st.sampled_from([0, -1, 1, (1 << 55) - 1, -(1 << 55) + 1, -(1 << 26)])),
        f=st.one_of(st.integers(0, il.ONE), st.sampled_from([0, 1, il.ONE, il.ONE - 1])))
-def test_mul_wide_floor_and_ceil_are_exact_and_stay_small(v, f):
+def test_mul_wide_gives_floor_and_remainder_exactly_and_stays_small(v, f):
     hi, lo = il.split(v)
     assert 0 <= lo < (1 << 26) and il.join(hi, lo) == v
-    for up, exact in ((0, (v * f) >> 26), (8191, -((-v * f) >> 26))):  # floor, ceil
-        out = [0, 0]
+    out = [0, 0, 0]
+    Watch.biggest = 0
+    il.mul_wide(out, 0, Watch(hi), Watch(lo), Watch(f))
+    assert il.join(int(out[0]), int(out[1])) == (v * f) >> 26
+    assert 0 <= out[1] < (1 << 26) and out[2] == (v * f) & ((1 << 26) - 1)
+    assert Watch.biggest < SMALL, Watch.biggest
+
+
+@settings(max_examples=3000, deadline=None)
+@given(v=st.one_of(st.integers(-(1 << 54), 1 << 54),
+                   st.sampled_from([0, -1, 1, (1 << 54), -(1 << 54), -(1 << 26)])),
+       f=st.one_of(st.integers(0, il.FRACTION_ONE),
+                   st.sampled_from([0, 1, il.FRACTION_ONE, il.FRACTION_ONE - 1, il.ONE])))
+def test_mul_frac_floor_and_ceil_are_exact_and_stay_small(v, f):
+    hi, lo = il.split(v)
+    f1, f2 = il.limbs(f)
+    for up, exact in ((0, (v * f) >> 52), (1, -((-v * f) >> 52))):  # floor, ceil
+        out = [0] * 6
         Watch.biggest = 0
-        il.mul_wide(out, 0, Watch(hi), Watch(lo), Watch(f), Watch(up))
+        il.mul_frac(out, Watch(hi), Watch(lo), Watch(f1), Watch(f2), Watch(up))
         assert il.join(int(out[0]), int(out[1])) == exact
         assert 0 <= out[1] < (1 << 26)
         assert Watch.biggest < SMALL, Watch.biggest
@@ -129,10 +145,10 @@ def test_scale_of_the_defaults_and_its_bound():
     lrn = IntLearner()
     assert lrn.scale == 51 and lrn.penalty == -2 * 2**51
     g = lrn._discount
-    assert abs(lrn.penalty) + 1 <= 2**27 * (il.ONE - g)
+    assert abs(lrn.penalty) + 1 <= 2 * (il.FRACTION_ONE - g)
     for pen, gamma in ((-1e294, 0.0), (-1e-300, 0.5), (0.0, 0.999999), (-10.0, 0.999999)):
         s = IntLearner(Params(passive_penalty=pen, discount=gamma))
-        assert abs(s.penalty) + 1 <= 2**27 * (il.ONE - s._discount), (pen, gamma)
+        assert abs(s.penalty) + 1 <= 2 * (il.FRACTION_ONE - s._discount), (pen, gamma)
 
 
 # -- the rule --------------------------------------------------------------------------
@@ -342,7 +358,7 @@ def test_from_dict_constants_must_match_the_params(key, delta):
 
 # -- the decision path: small ints only ------------------------------------------------------
 
-DECISION_PATH = (il.IntLearner.step, il.IntLearner._update, il.mul_wide,
+DECISION_PATH = (il.IntLearner.step, il.IntLearner._update, il.mul_wide, il.mul_frac,
                  il.mul28_floor, il.IntVariants.check, il.IntVariants.improved,
                  il.IntVariants.explores, il.IntVariants._decays, il.IntVariants.mean16,
                  FirstDrawCheck.__call__, XorShift32.next24)

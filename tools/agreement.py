@@ -86,6 +86,9 @@ def compare_run(seed, decisions, edges=False):
         if action_diff is None and flt.action != fix.action:
             action_diff = (k, _why(flt, fix))
         if flt.phase != fix.phase:
+            if action_diff is not None and action_diff[0] < k:  # the tables differ since then
+                return (k, "after the differing action at decision %d: %s" % action_diff), \
+                    action_diff
             return (k, _why(flt, fix)), action_diff
     return None, action_diff
 
@@ -101,7 +104,12 @@ def _why(flt, fix):
     if flt.action != fix.action and gap <= 64 * unit:
         return ("near-tie in Q[%d]: float %r vs %r (gap %.3g = %.1f units of 2**-%d); "
                 "int %d vs %d" % (s, qf[0], qf[1], gap, gap / unit, fix.scale, qi[0], qi[1]))
-    if flt.epsilon_used != fix.epsilon_used:
+    size = max(abs(qf[0]), abs(qf[1]))
+    if flt.action != fix.action and gap <= 1e-6 * size:
+        return ("near-tie in Q[%d] (relative gap %.2g, beyond 64 units): float %r vs %r; "
+                "int %r vs %r"
+                % (s, gap / size, qf[0], qf[1], fix.real(qi[0]), fix.real(qi[1])))
+    if abs(flt.epsilon_used - fix.epsilon_used) > 2.0 ** -24:
         return "epsilon threshold: float %r vs int %r" % (flt.epsilon_used, fix.epsilon_used)
     return "action %d vs %d, Q[%d] float %r int %r" % (flt.action, fix.action, s, qf, qi)
 
