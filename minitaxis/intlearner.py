@@ -12,16 +12,21 @@ Arithmetic, exactly
 
 *Wide values.* Q values, rewards, the memory and the penalty are integers
 ``V`` in units of ``2**-scale`` (the real value is ``V / 2**scale``), with
-``|V| <= 2**51``, each held as two small ints ``hi = V >> 26`` (floor, signed)
+``|V| <= 2**54``, each held as two small ints ``hi = V >> 26`` (floor, signed)
 and ``lo = V & (2**26 - 1)``. Sums and differences carry between the two
 exactly; comparisons are lexicographic on ``(hi, lo)``.
 
-*Fractions.* ``learning_rate`` is ``L = round(learning_rate * 2**26)`` and
-``discount`` ``G = floor(discount * 2**26)`` (rounded down, so the integer
-rule contracts at least as fast as the real one). The product of a wide
-value and a fraction, ``V * F / 2**26``, is computed exactly from 13-bit
-limbs of ``V`` and ``F`` (every partial product and column sum stays below
-2**30) and rounded to an integer: down (``floor``) for ``G * best``, for a
+*Fractions.* ``learning_rate`` is ``L = round(learning_rate * 2**52)`` and
+``discount`` ``G = floor(discount * 2**52)`` (rounded down, so the integer
+rule contracts at least as fast as the real one), each held as two 26-bit
+limbs ``(F >> 26, F & (2**26 - 1))``: a double in [0.5, 1] has 53 bits, so
+the fraction is the double itself to within 2**-53 (at 2**-26 the rounding
+of ``L`` alone moved Q by 1e-8 relative within a few decisions, far more
+than the double's own error). The product of a wide value and a fraction,
+``V * F / 2**52``, is computed exactly (:func:`mul_frac`: two products
+``V * F1`` and ``V * F2`` from 13-bit limbs, every partial product and
+column sum below 2**30, their remainders carried) and rounded to an
+integer: down (``floor``) for ``G * best``, for a
 step down and for a step up to a target of exactly 0; up (``ceil``) for a
 step up to any other target. So a value that is negative in exact
 arithmetic stays negative, as a double keeps a tiny negative Q value (down
@@ -30,12 +35,14 @@ comparison into a tie; and a Q value moving towards a non-zero target
 reaches it exactly, as a double does, instead of stalling one unit short
 (a rounded step is never past the target).
 
-*Scale.* The largest ``S <= 100`` with ``|P| + 1 <= 2**24 * (2**26 - G)``,
+*Scale.* The largest ``S <= 100`` with ``|P| + 1 <= 2 * (2**52 - G)``,
 ``P = round(passive_penalty * 2**S)``: then every Q value, target and memory
-stays in ``[-2**50, 0]`` (the thesis rule's bound ``P / (1 - G)``, plus one
+stays in ``[-2**53, 0]`` (the thesis rule's bound ``P / (1 - G)``, plus one
 unit of rounding per product) and every difference ``target - Q`` within
-``2**51``. Defaults: ``scale = 48`` (a unit is ``3.6e-15``; a double near 1
-has ``2.2e-16``).
+``2**54``: every ``hi`` is within ``2**28`` and every sum of two, carry
+included, below ``2**29``. Defaults: ``scale = 51`` (a unit is ``4.4e-16``;
+a double near 1 has ``2.2e-16``). The scale is three bits finer than a bound
+of ``2**50`` would give (``tools/agreement.py`` measures what that gains).
 
 One decision, with ``x`` the reading and ``(s, a)`` the previous state and
 action:
@@ -50,8 +57,8 @@ action:
 4. Reward: passive ``R = 0 if r else P``; active ``R = m >> 1``
    (``floor(m / 2)``: a memory that was negative stays at least one unit
    negative); then ``m = R``. First step: ``R = 0``, ``m`` untouched.
-5. ``T = R + floor(G * max(Q[s'][0], Q[s'][1]) / 2**26)``, then
-   ``Q[s][a] += round(L * (T - Q[s][a]) / 2**26)``, rounded as above.
+5. ``T = R + floor(G * max(Q[s'][0], Q[s'][1]) / 2**52)``, then
+   ``Q[s][a] += round(L * (T - Q[s][a]) / 2**52)``, rounded as above.
 6. Explore if ``n_explore < ceil(epsilon * 2**24)``: then
    ``a' = 1 if n_action < 2**23 else 0``; else the argmax, a tie to 0.
 7. ``a' == 1`` flips the phase; else it flips if
@@ -70,16 +77,32 @@ Variants (:mod:`minitaxis.variants`), with the same meaning:
   compares the mean of the last ``n = min(k + 1, w)`` readings, ``sum / n``,
   with the previous mean exactly (quotient, then remainders cross-multiplied;
   the sum stays below 2**30).
-* ``epsilon_schedule="decay"``: ``e`` is an int at scale 2**28,
-  ``e_0 = ceil(epsilon * 2**28)``, ``e_{k+1} = max(e_min, mul28(e_k, D))``
-  with ``D = round(epsilon_decay * 2**28)``,
-  ``e_min = ceil(min(epsilon_min, epsilon) * 2**28)`` and ``mul28(a, F) =
-  round(a * F / 2**28)``; explore when ``16 * n_explore < e_k``.
-* ``epsilon_schedule="stay-explore"`` (with ``filter_window = 1``):
-  readings must be ints with ``|x| < 2**24``; ``best = max(best, x)``; the
-  threshold is ``ceil(epsilon * 2**24)`` when
-  ``x >= best - floor(M * |best| / 2**28)``, ``M = round((1 -
-  stay_fraction) * 2**28)``, else ``ceil(epsilon_explore * 2**24)``.
+* ``epsilon_schedule="decay"``: ``e`` is a wide value at scale 2**50 (``e =
+  hi * 2**26 + lo``, ``hi <= 2**24``), ``e_0 = ceil(epsilon * 2**50)``,
+  ``e_{k+1} = max(e_min, floor(e_k * D / 2**52))`` (exact, :func:`mul_frac`)
+  with ``D = round(epsilon_decay * 2**52)`` (the double to within 2**-53)
+  and ``e_min = ceil(min(epsilon_min,
+  epsilon) * 2**50)``; explore when ``n_explore * 2**26 < e_k``, i.e.
+  ``n_explore < hi`` or ``n_explore == hi and lo > 0``, which is the float test
+  ``u < e`` for ``u = n / 2**24``. The two rules' ``e_k`` then differ by at
+  most about ``k`` units of 2**-50 after ``k`` decisions (1e-11 after
+  10,000), where a ``D`` rounded to 2**-28 compounds its own error to about
+  1e-7 within a few hundred.
+* ``epsilon_schedule="stay-explore"``: readings must be ints with
+  ``|x| < 2**24``. The compared value ``y`` is ``x`` itself for
+  ``filter_window = 1`` and, for ``w > 1``, the window's mean in fixed
+  point, ``y = floor(16 * sum / n)`` (units of 2**-4 of a reading), computed
+  exactly as ``16 * q + floor(16 * rem / n)`` from ``sum = q * n + rem``,
+  ``0 <= rem < n`` (``|y| < 2**28``). ``best = max(best, y)`` (``best = y``
+  at the first decision; for ``w > 1`` ``best`` is in the same units, which
+  ``to_dict`` writes as ``best_reading``, so ``best = floor(16 * b)`` for the
+  float rule's best mean ``b``); the threshold is ``ceil(epsilon * 2**24)``
+  when ``y >= best - floor(M * |best| / 2**28)``, ``M = round((1 -
+  stay_fraction) * 2**28)`` (exact from 14-bit limbs), else
+  ``ceil(epsilon_explore * 2**24)``. Against the float rule's
+  ``y >= best - (1 - stay_fraction) * |best|`` the test differs only where
+  the float threshold lies within about one unit (2**-4 of a reading for
+  ``w > 1``, one count for ``w = 1``) of the compared value.
 
 What overflows where: nothing on the decision path, given the parameters'
 ranges (checked by :class:`Params`) and the reading limits above; an int
@@ -97,16 +120,19 @@ from minitaxis.variants import Ring, is_thesis_rule
 
 WIDE_BITS = 26  # a wide value is hi * 2**26 + lo
 LOW_MASK = (1 << WIDE_BITS) - 1
-FRACTION_BITS = 26  # learning_rate and discount
-ONE = 1 << FRACTION_BITS
-SCHEDULE_BITS = 28  # epsilon_decay, 1 - stay_fraction and the decayed epsilon
+FRACTION_BITS = 52  # learning_rate, discount and epsilon_decay, as two 26-bit limbs
+ONE = 1 << 26  # a limb's fraction
+SCHEDULE_BITS = 28  # 1 - stay_fraction
+DECAY_BITS = 50  # the decayed epsilon, a wide value
 SCHEDULE_ONE = 1 << SCHEDULE_BITS
 DRAW_BITS = 24
 DRAWS = 1 << DRAW_BITS  # the random source returns ints in [0, DRAWS)
 HALF_DRAW = DRAWS >> 1  # u_action < 0.5
-Q_LIMIT_BITS = 50  # |Q|, |R|, |m| <= 2**50
+Q_LIMIT_BITS = 53  # |Q|, |R|, |m| <= 2**53
+FRACTION_ONE = 1 << FRACTION_BITS  # a big int on MicroPython: constructor and checks only
 MAX_SCALE = 100
 READING_LIMIT = 1 << 24  # variant readings: ints with |x| < READING_LIMIT
+MEAN_BITS = 4  # stay-explore with filter_window > 1: the mean in units of 2**-4
 _M13 = 0x1FFF
 _M14 = 0x3FFF
 _ROUND28 = 1 << 27
@@ -114,15 +140,15 @@ _FORMAT = 1
 _KIND = "int"
 
 
-def mul_wide(out, k, hi, lo, f, up=0):
-    """``out[k], out[k+1] = floor(V * f / 2**26)`` (``up = 0``) or ``ceil(...)``
-    (``up = 8191``) as ``(hi, lo)``, exactly, for ``V = hi * 2**26 + lo``,
-    ``|V| < 2**51``, ``0 <= f <= 2**26``.
+def mul_wide(out, k, hi, lo, f):
+    """``V * f = (out[k] * 2**26 + out[k+1]) * 2**26 + out[k+2]``, exactly: the
+    floor of ``V * f / 2**26`` as ``(hi, lo)`` and the remainder in
+    ``[0, 2**26)``, for ``V = hi * 2**26 + lo``, ``|V| < 2**55``,
+    ``0 <= f <= 2**26`` (every intermediate below 2**30).
 
     ``V = v3*2**39 + v2*2**26 + v1*2**13 + v0`` (``v3`` signed, the others in
     [0, 2**13)) and ``f = f2*2**26 + f1*2**13 + f0``; the columns of the
-    product are summed; the two lowest give the carry, plus ``2**26 - 1`` for
-    ``ceil``.
+    product are summed; the two lowest are the remainder.
     """
     v0 = lo & _M13
     v1 = lo >> 13
@@ -133,8 +159,10 @@ def mul_wide(out, k, hi, lo, f, up=0):
     if f >> 26:  # f == 2**26: the value itself
         out[k] = hi
         out[k + 1] = lo
+        out[k + 2] = 0
         return
-    carry = ((v0 * f0 + up) >> 13) + v1 * f0 + v0 * f1 + up
+    c0 = v0 * f0
+    carry = (c0 >> 13) + v1 * f0 + v0 * f1
     x = (carry >> 13) + v2 * f0 + v1 * f1  # column 2: the result's lowest 13 bits and up
     r0 = x & _M13
     y = (x >> 13) + v3 * f0 + v2 * f1
@@ -142,20 +170,25 @@ def mul_wide(out, k, hi, lo, f, up=0):
     z = (y >> 13) + v3 * f1
     out[k] = z
     out[k + 1] = (r1 << 13) | r0
+    out[k + 2] = ((carry & _M13) << 13) | (c0 & _M13)
 
 
-def mul28(a, f):
-    """``round(a * f / 2**28)``, half away from zero, ``|a| <= 2**28``, ``0 <= f <= 2**28``;
-    exact from 14-bit limbs (every intermediate below 2**30)."""
-    neg = a < 0
-    if neg:
-        a = -a
-    a1 = a >> 14
-    a0 = a & _M14
-    f1 = f >> 14
-    f0 = f & _M14
-    r = a1 * f1 + ((a1 * f0 + a0 * f1 + ((a0 * f0 + _ROUND28) >> 14)) >> 14)
-    return -r if neg else r
+def mul_frac(out, hi, lo, f1, f2, up):
+    """``out[0], out[1] = floor(V * F / 2**52)`` (``up = 0``) or ``ceil(...)``
+    (``up = 1``) as ``(hi, lo)``, exactly, for ``F = f1 * 2**26 + f2 <= 2**52``
+    (``f2 < 2**26``) and ``V`` as in :func:`mul_wide`; ``out`` holds 6 ints.
+
+    With ``V * f1 = H1 * 2**26 + R1`` and ``V * f2 = (h * 2**26 + l) * 2**26 + R2``
+    (two :func:`mul_wide`), ``V * F / 2**52 = H1 + h + (R1 + l + R2 / 2**26) / 2**26``.
+    """
+    mul_wide(out, 0, hi, lo, f1)
+    mul_wide(out, 3, hi, lo, f2)
+    t = out[2] + out[4]  # R1 + l, below 2**27
+    if up:
+        t += LOW_MASK if out[5] == 0 else _WIDE_ONE
+    t = out[1] + out[3] + (t >> WIDE_BITS)
+    out[0] += t >> WIDE_BITS
+    out[1] = t & LOW_MASK
 
 
 def mul28_floor(a, f):
@@ -180,8 +213,8 @@ def threshold(p, bits=DRAW_BITS):
 
 
 def choose_scale(penalty, discount):
-    """``(scale, P)``: the largest ``S <= 100`` with ``|P| + 1 <= 2**24 * (2**26 - G)``."""
-    room = float(DRAWS) * (ONE - discount)
+    """``(scale, P)``: the largest ``S <= 100`` with ``|P| + 1 <= 2 * (2**52 - G)``."""
+    room = 2.0 * (FRACTION_ONE - discount)
     s = MAX_SCALE
     while s > -1100:
         p = float(int(-penalty * (2.0 ** s) + 0.5)) if -penalty * (2.0 ** s) < 2.0 ** 60 \
@@ -203,6 +236,11 @@ def join(hi, lo):
     return hi * 67108864 + lo
 
 
+def limbs(f):
+    """A fraction at scale 2**52 as ``(f >> 26, f & (2**26 - 1))``, two small ints."""
+    return f >> WIDE_BITS, f & LOW_MASK
+
+
 def _default_source():
     from minitaxis.prng import XorShift32
 
@@ -217,26 +255,26 @@ class IntVariants(Ring):
     """The variants of one :class:`Params` in integer arithmetic (module docstring)."""
 
     __slots__ = ("active_penalty", "window", "ints_only", "schedule", "_ring", "_held",
-                 "_next_slot", "_sum", "_epsilon", "_explore", "e_next", "_e_min", "_decay",
-                 "_margin", "best", "_stay_from", "explore_used", "_e0")
+                 "_next_slot", "_sum", "_epsilon", "_explore", "_margin", "best", "_stay_from",
+                 "_used", "_mean_bits", "_w",
+                 # decay: e_k and the e of the last decision as (hi, lo); D1, D2; e_min, e_0
+                 "_eh", "_el", "_uh", "_ul", "_d1", "_d2", "_e_min", "_e0")
 
     def __init__(self, params):
-        if params.filter_window > 1 and params.epsilon_schedule == "stay-explore":
-            raise BadParameter("filter_window=%r with epsilon_schedule='stay-explore' is not "
-                               "supported by IntLearner: expected filter_window=1 with "
-                               "stay-explore (or use Learner)" % (params.filter_window,))
         self.active_penalty = params.reward_rule == "active-penalty"
         self.window = params.filter_window
         self.schedule = params.epsilon_schedule
         self.ints_only = self.window > 1 or self.schedule == "stay-explore"
+        self._mean_bits = MEAN_BITS if self.window > 1 else 0  # stay-explore's y: x * 2**bits
         self._ring = [0] * self.window
         self._epsilon = threshold(params.epsilon)
         self._explore = threshold(params.epsilon_explore)
         eps_min = params.epsilon_min if params.epsilon_min < params.epsilon else params.epsilon
-        self._e_min = threshold(eps_min, SCHEDULE_BITS)
-        self._decay = fraction(params.epsilon_decay, SCHEDULE_BITS)
+        self._e_min = split(threshold(eps_min, DECAY_BITS))
+        self._d1, self._d2 = limbs(fraction(params.epsilon_decay))
+        self._w = [0, 0, 0, 0, 0, 0]
         self._margin = fraction(1.0 - params.stay_fraction, SCHEDULE_BITS)
-        self._e0 = threshold(params.epsilon, SCHEDULE_BITS)
+        self._e0 = split(threshold(params.epsilon, DECAY_BITS))
         self.reset()
 
     def reset(self):
@@ -246,10 +284,10 @@ class IntVariants(Ring):
         self._held = 0
         self._next_slot = 0
         self._sum = 0
-        self.e_next = self._e0
+        self._eh, self._el = self._uh, self._ul = self._e0
         self.best = None
         self._stay_from = 0
-        self.explore_used = self._e0 if self.schedule == "decay" else self._epsilon
+        self._used = self._epsilon
 
     def check(self, x):
         """BadReading unless ``x`` is an int with ``|x| < 2**24`` (the variants that compute)."""
@@ -291,27 +329,62 @@ class IntVariants(Ring):
         schedule = self.schedule
         if schedule == "static":
             t = self._epsilon
-            self.explore_used = t
+            self._used = t
             return n < t
         if schedule == "decay":
-            e = self.e_next
-            nxt = mul28(e, self._decay)
-            self.e_next = nxt if nxt > self._e_min else self._e_min
-            self.explore_used = e
-            return (n << 4) < e
+            return self._decays(n)
+        if self._mean_bits:  # y = floor(mean * 2**4), exact: |y| < 2**28
+            x = self.mean16()
         best = self.best
         if best is None or x > best:
             self.best = x
             self._stay_from = x - mul28_floor(x if x >= 0 else -x, self._margin)
         t = self._epsilon if x >= self._stay_from else self._explore
-        self.explore_used = t
+        self._used = t
         return n < t
+
+    def _decays(self, n):
+        """Decay: explore when ``n * 2**26 < e_k``; then ``e_{k+1}`` (module docstring)."""
+        eh = self._eh
+        el = self._el
+        self._uh = eh
+        self._ul = el
+        w = self._w
+        mul_frac(w, eh, el, self._d1, self._d2, 0)
+        nh = w[0]
+        nl = w[1]
+        low = self._e_min
+        if nh < low[0] or (nh == low[0] and nl < low[1]):
+            nh = low[0]
+            nl = low[1]
+        self._eh = nh
+        self._el = nl
+        return n < eh or (n == eh and el > 0)
+
+    def used(self):
+        """The threshold of the last decision: an int at scale 2**24, or 2**50 for decay."""
+        return join(self._uh, self._ul) if self.schedule == "decay" else self._used
+
+    def e_next(self):
+        """Decay: ``e_k`` of the coming decision, an int at scale 2**50."""
+        return join(self._eh, self._el)
+
+    def mean16(self):
+        """``floor(16 * sum / n)`` of the ring: ``16 q + floor(16 rem / n)`` for
+        ``sum = q n + rem``, ``0 <= rem < n`` (every int below 2**29)."""
+        n = self._held
+        total = self._sum
+        q = total // n
+        return (q << MEAN_BITS) + (((total - q * n) << MEAN_BITS) // n)
 
     def restore(self, window, e_next, explore_used, best):
         self.restore_ring(window)
         self._sum = sum(window)
-        self.e_next = e_next
-        self.explore_used = explore_used
+        if self.schedule == "decay":
+            self._eh, self._el = split(e_next)
+            self._uh, self._ul = split(explore_used)
+        else:
+            self._used = explore_used
         self.best = best
         if best is not None:
             self._stay_from = best - mul28_floor(best if best >= 0 else -best, self._margin)
@@ -343,6 +416,7 @@ class IntLearner(Readouts):
 
     __slots__ = (
         "_params", "_random", "scale", "_q", "_scratch", "_learning_rate", "_discount",
+        "_l1", "_l2", "_g1", "_g2",  # the two fractions' limbs
         "_penalty_hi", "_penalty_lo", "_epsilon", "_p_active_to_passive",
         "_p_passive_to_active", "_phase", "_state", "_action", "_reward_hi", "_reward_lo",
         "_memory_hi", "_memory_lo", "_previous", "_steps",
@@ -352,16 +426,21 @@ class IntLearner(Readouts):
     def __init__(self, params=None, rng=None):
         params = self._take(params, rng, _default_source, _is_draw, "an int in [0, 2**24)")
         self._learning_rate = fraction(params.learning_rate)
-        self._discount = int(params.discount * ONE)  # rounded down: see the docstring
+        self._discount = int(params.discount * FRACTION_ONE)  # rounded down: see the docstring
         self.scale, penalty = choose_scale(params.passive_penalty, self._discount)
         self._penalty_hi, self._penalty_lo = split(penalty)
         self._epsilon = threshold(params.epsilon)
         self._p_active_to_passive = threshold(params.p_active_to_passive)
         self._p_passive_to_active = threshold(params.p_passive_to_active)
         self._q = [0] * 16  # Q[s][a] is (q[4s + 2a], q[4s + 2a + 1]) = (hi, lo)
-        self._scratch = [0, 0]
+        self._scratch = [0, 0, 0, 0, 0, 0]
+        self._set_limbs()
         self._variants = None if is_thesis_rule(params) else IntVariants(params)
         self.reset()
+
+    def _set_limbs(self):
+        self._l1, self._l2 = limbs(self._learning_rate)
+        self._g1, self._g2 = limbs(self._discount)
 
     def reset(self):
         """Back to the start: Q all zero, memory zero, the initial phase."""
@@ -457,7 +536,7 @@ class IntLearner(Readouts):
             bh = ch
             bl = cl
         w = self._scratch
-        mul_wide(w, 0, bh, bl, self._discount)
+        mul_frac(w, bh, bl, self._g1, self._g2, 0)
         th = rh + w[0]  # the target R + G * best
         tl = rl + w[1]
         if tl > LOW_MASK:
@@ -469,8 +548,7 @@ class IntLearner(Readouts):
         if dl < 0:
             dl += _WIDE_ONE
             dh -= 1
-        mul_wide(w, 0, dh, dl, self._learning_rate,
-                 _M13 if dh >= 0 and (th != 0 or tl != 0) else 0)
+        mul_frac(w, dh, dl, self._l1, self._l2, 1 if dh >= 0 and (th != 0 or tl != 0) else 0)
         nh = q[k] + w[0]
         nl = q[k + 1] + w[1]
         if nl > LOW_MASK:
@@ -501,8 +579,8 @@ class IntLearner(Readouts):
         if v is None:
             return self._epsilon / DRAWS
         if v.schedule == "decay":
-            return v.explore_used / SCHEDULE_ONE
-        return v.explore_used / DRAWS
+            return v.used() / (2.0 ** DECAY_BITS)
+        return v.used() / DRAWS
 
     @property
     def q(self):
@@ -532,8 +610,8 @@ class IntLearner(Readouts):
             "previous_reading": self._previous,
             "steps": self._steps,
             "filter_readings": [] if v is None else v.filter_readings(),
-            "epsilon_next": None if v is None or v.schedule != "decay" else v.e_next,
-            "epsilon_used": self._epsilon if v is None else v.explore_used,
+            "epsilon_next": None if v is None or v.schedule != "decay" else v.e_next(),
+            "epsilon_used": self._epsilon if v is None else v.used(),
             "best_reading": None if v is None else v.best,
         }
 
@@ -620,19 +698,20 @@ def _apply_constants(learner, given):
         if key not in given:
             raise BadParameter("int learner state is incomplete: constants.%s is missing" % key)
     scale = _int_field("constants.scale", given["scale"], own["scale"] - 1, own["scale"] + 1)
-    for key, low, high in (("learning_rate", 1, ONE), ("discount", 0, ONE - 1),
+    for key, low, high in (("learning_rate", 1, FRACTION_ONE), ("discount", 0, FRACTION_ONE - 1),
                            ("epsilon", 0, DRAWS), ("p_active_to_passive", 0, DRAWS),
                            ("p_passive_to_active", 0, DRAWS)):
         mine = own[key]
         _int_field("constants." + key, given[key], max(low, mine - 1), min(high, mine + 1))
     pen = int(-learner._params.passive_penalty * (2.0 ** scale) + 0.5)
     penalty = _int_field("constants.penalty", given["penalty"], -pen - 1, min(0, -pen + 1))
-    if 1 - penalty > DRAWS * (ONE - given["discount"]):
-        raise _bad("constants.penalty", penalty, "|penalty| + 1 <= 2**24 * (2**26 - discount)")
+    if 1 - penalty > 2 * (FRACTION_ONE - given["discount"]):
+        raise _bad("constants.penalty", penalty, "|penalty| + 1 <= 2 * (2**52 - discount)")
     learner.scale = scale
     learner._penalty_hi, learner._penalty_lo = split(penalty)
     learner._learning_rate = given["learning_rate"]
     learner._discount = given["discount"]
+    learner._set_limbs()
     learner._epsilon = given["epsilon"]
     learner._p_active_to_passive = given["p_active_to_passive"]
     learner._p_passive_to_active = given["p_passive_to_active"]
@@ -689,8 +768,9 @@ def _restore_variants(learner, d):
     e_next = d.get("epsilon_next")
     used = d.get("epsilon_used")
     if v.schedule == "decay":
-        e_next = _int_field("epsilon_next", e_next, v._e_min, v._e0)
-        used = _int_field("epsilon_used", used, v._e_min, v._e0)
+        low, high = join(v._e_min[0], v._e_min[1]), join(v._e0[0], v._e0[1])
+        e_next = _int_field("epsilon_next", e_next, low, high)
+        used = _int_field("epsilon_used", used, low, high)
     else:
         if e_next is not None:
             raise _bad("epsilon_next", e_next, "null (no decay)")
@@ -701,10 +781,12 @@ def _restore_variants(learner, d):
             raise _bad("epsilon_used", used, "one of %s" % ", ".join("%d" % a for a in allowed))
     best = d.get("best_reading")
     if v.schedule == "stay-explore" and steps > 0:
-        best = _int_field("best_reading", best, 1 - READING_LIMIT, READING_LIMIT - 1)
-        if best < learner._previous:
-            raise _bad("best_reading", best, "an int >= previous_reading (%r)"
-                       % (learner._previous,))
+        limit = READING_LIMIT << v._mean_bits  # y in units of 2**-bits
+        best = _int_field("best_reading", best, 1 - limit, limit - 1)
     elif best is not None:
         raise _bad("best_reading", best, "null (only stay-explore, after a step, keeps one)")
-    v.restore(window, e_next if e_next is not None else v._e0, used, best)
+    v.restore(window, e_next if e_next is not None else join(v._e0[0], v._e0[1]), used, best)
+    if best is not None:
+        y = v.mean16() if v._mean_bits else learner._previous
+        if best < y:
+            raise _bad("best_reading", best, "an int >= the last compared value (%r)" % (y,))

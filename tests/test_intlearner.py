@@ -62,35 +62,75 @@ for _op in ("__add__", "__radd__", "__sub__", "__rsub__", "__mul__", "__rmul__",
             "__floordiv__", "__xor__"):
     setattr(Watch, _op, _watched(_op))
 
-wide = st.integers(-(1 << 51) + 1, (1 << 51) - 1)
+wide = st.integers(-(1 << 55) + 1, (1 << 55) - 1)
 
 
 @settings(max_examples=3000, deadline=None)
-@given(v=st.one_of(wide, st.sampled_from([0, -1, 1, (1 << 51) - 1, -(1 << 51) + 1, -(1 << 26)])),
+@given(v=st.one_of(wide, st.sampled_from([0, -1, 1, (1 << 55) - 1, -(1 << 55) + 1, -(1 << 26)])),
        f=st.one_of(st.integers(0, il.ONE), st.sampled_from([0, 1, il.ONE, il.ONE - 1])))
-def test_mul_wide_floor_and_ceil_are_exact_and_stay_small(v, f):
+def test_mul_wide_gives_floor_and_remainder_exactly_and_stays_small(v, f):
     hi, lo = il.split(v)
     assert 0 <= lo < (1 << 26) and il.join(hi, lo) == v
-    for up, exact in ((0, (v * f) >> 26), (8191, -((-v * f) >> 26))):  # floor, ceil
-        out = [0, 0]
+    out = [0, 0, 0]
+    Watch.biggest = 0
+    il.mul_wide(out, 0, Watch(hi), Watch(lo), Watch(f))
+    assert il.join(int(out[0]), int(out[1])) == (v * f) >> 26
+    assert 0 <= out[1] < (1 << 26) and out[2] == (v * f) & ((1 << 26) - 1)
+    assert Watch.biggest < SMALL, Watch.biggest
+
+
+@settings(max_examples=3000, deadline=None)
+@given(v=st.one_of(st.integers(-(1 << 54), 1 << 54),
+                   st.sampled_from([0, -1, 1, (1 << 54), -(1 << 54), -(1 << 26)])),
+       f=st.one_of(st.integers(0, il.FRACTION_ONE),
+                   st.sampled_from([0, 1, il.FRACTION_ONE, il.FRACTION_ONE - 1, il.ONE])))
+def test_mul_frac_floor_and_ceil_are_exact_and_stay_small(v, f):
+    hi, lo = il.split(v)
+    f1, f2 = il.limbs(f)
+    for up, exact in ((0, (v * f) >> 52), (1, -((-v * f) >> 52))):  # floor, ceil
+        out = [0] * 6
         Watch.biggest = 0
-        il.mul_wide(out, 0, Watch(hi), Watch(lo), Watch(f), Watch(up))
+        il.mul_frac(out, Watch(hi), Watch(lo), Watch(f1), Watch(f2), Watch(up))
         assert il.join(int(out[0]), int(out[1])) == exact
         assert 0 <= out[1] < (1 << 26)
         assert Watch.biggest < SMALL, Watch.biggest
 
 
 @settings(max_examples=2000, deadline=None)
-@given(a=st.integers(-il.SCHEDULE_ONE, il.SCHEDULE_ONE), f=st.integers(0, il.SCHEDULE_ONE))
-def test_mul28_rounds_half_away_from_zero_and_stays_small(a, f):
+@given(a=st.integers(0, il.SCHEDULE_ONE), f=st.integers(0, il.SCHEDULE_ONE))
+def test_mul28_floor_is_exact_and_stays_small(a, f):
     Watch.biggest = 0
-    got = il.mul28(Watch(a), Watch(f))
-    q, rem = divmod(abs(a) * f, il.SCHEDULE_ONE)
-    q += rem >= il.SCHEDULE_ONE // 2
-    assert got == (q if a >= 0 else -q)
+    assert il.mul28_floor(Watch(a), Watch(f)) == (a * f) >> 28
     assert Watch.biggest < SMALL
-    if a >= 0:
-        assert il.mul28_floor(Watch(a), Watch(f)) == (a * f) >> 28
+
+
+@pytest.mark.parametrize("decay", [1.0, 0.999, 0.995, 0.9, 0.5, 1 - 2**-53, 0.7071067811865476])
+def test_decayed_epsilon_follows_the_double_to_its_own_precision(decay):
+    params = Params(epsilon_schedule="decay", epsilon=0.3, epsilon_decay=decay,
+                    epsilon_min=0.001)
+    flt = Learner(params, rng=XorShift32(2).random)
+    fix = IntLearner(params, rng=XorShift32(2).next24)
+    v = fix._variants
+    assert abs(v._d1 / 2.0**26 + v._d2 / 2.0**52 - decay) <= 2.0**-53
+    for k in range(20000):
+        flt.step(k % 7)
+        fix.step(k % 7)
+        e_f, e_i = flt.epsilon_used, fix.epsilon_used
+        # two products rounded down per decision: at most 2 units of 2**-50 each
+        assert abs(e_f - e_i) <= (2 * k + 2) * 2.0**-50, (k, e_f, e_i)
+        assert all(abs(part) < SMALL for part in (v._eh, v._el, v._uh, v._ul))
+
+
+def test_decayed_epsilon_test_is_the_float_test_at_the_boundary():
+    fix = IntLearner(Params(epsilon_schedule="decay", epsilon_decay=1.0))
+    v = fix._variants
+    for hi in (0, 1, 5, 2**24):
+        for lo in (0, 1, 2**26 - 1):
+            for n in (hi - 1, hi, hi + 1):
+                if 0 <= n < il.DRAWS and hi * 2**26 + lo <= 2**50:
+                    v._eh, v._el = hi, lo
+                    want = n / il.DRAWS < (hi * 2**26 + lo) / 2.0**50
+                    assert v.explores(n, 0) == want, (hi, lo, n)
 
 
 @pytest.mark.parametrize("p", [0.0, 0.1, 0.5, 0.9, 1.0, 5e-324, 0.02, 1 - 2**-53])
@@ -103,12 +143,12 @@ def test_thresholds_make_the_float_and_int_tests_agree(p):
 
 def test_scale_of_the_defaults_and_its_bound():
     lrn = IntLearner()
-    assert lrn.scale == 48 and lrn.penalty == -2 * 2**48
+    assert lrn.scale == 51 and lrn.penalty == -2 * 2**51
     g = lrn._discount
-    assert abs(lrn.penalty) + 1 <= 2**24 * (il.ONE - g)
+    assert abs(lrn.penalty) + 1 <= 2 * (il.FRACTION_ONE - g)
     for pen, gamma in ((-1e294, 0.0), (-1e-300, 0.5), (0.0, 0.999999), (-10.0, 0.999999)):
         s = IntLearner(Params(passive_penalty=pen, discount=gamma))
-        assert abs(s.penalty) + 1 <= 2**24 * (il.ONE - s._discount), (pen, gamma)
+        assert abs(s.penalty) + 1 <= 2 * (il.FRACTION_ONE - s._discount), (pen, gamma)
 
 
 # -- the rule --------------------------------------------------------------------------
@@ -125,7 +165,8 @@ finite_params = st.fixed_dictionaries({
     "filter_window": st.sampled_from([1, 1, 2, 5, 64]),
     "epsilon_schedule": st.sampled_from(["static", "decay", "stay-explore"]),
     "epsilon_decay": st.floats(0.5, 1.0),
-}).filter(lambda p: not (p["filter_window"] > 1 and p["epsilon_schedule"] == "stay-explore"))
+    "stay_fraction": st.floats(0.0, 1.0),
+})
 
 
 @settings(max_examples=150, deadline=None)
@@ -140,7 +181,7 @@ def test_invariants_and_small_ints(p, readings, seed):
         assert lrn.penalty <= lrn.reward <= 0 and lrn.penalty <= lrn.memory <= 0
         for row in lrn.q:
             for v in row:
-                assert -(1 << 50) <= v <= 0
+                assert -(1 << 53) <= v <= 0
         assert all(abs(v) < SMALL for v in lrn._q)  # every limb a small int
     assert lrn.steps == len(readings)
 
@@ -170,7 +211,8 @@ def test_readings_int_float_and_numpy_all_compare():
 
 
 def test_variant_readings_must_be_small_ints():
-    for params in (Params(filter_window=3), Params(epsilon_schedule="stay-explore")):
+    for params in (Params(filter_window=3), Params(epsilon_schedule="stay-explore"),
+                   Params(filter_window=64, epsilon_schedule="stay-explore")):
         lrn = IntLearner(params)
         lrn.step(5)
         for bad in (2.5, 2**24, -2**24):
@@ -181,9 +223,57 @@ def test_variant_readings_must_be_small_ints():
         lrn.step(2**24 - 1)
 
 
-def test_window_with_stay_explore_is_refused():
-    with pytest.raises(BadParameter, match="stay-explore"):
-        IntLearner(Params(filter_window=2, epsilon_schedule="stay-explore"))
+STAY_ONLY = dict(epsilon_schedule="stay-explore", epsilon=0.0, epsilon_explore=1.0)
+
+
+def _stay_explore_pair(seed, **kwargs):
+    params = Params(**dict(STAY_ONLY, **kwargs))
+    return (Learner(params, rng=XorShift32(seed).random),
+            IntLearner(params, rng=XorShift32(seed).next24))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_window_with_stay_explore_makes_the_float_rules_choices(seed):
+    # readings multiples of 48 and a window of 4: every mean is an int, and with
+    # stay_fraction 0.75 the float threshold best - 0.25 * |best| is exact too, so the
+    # float and the integer stay test must agree at every decision (epsilon 0 against 1
+    # makes the test's outcome the decision's epsilon)
+    flt, fix = _stay_explore_pair(seed, filter_window=4, stay_fraction=0.75)
+    rnd = random.Random(seed)
+    level = rnd.randrange(100, 1000)
+    explored = 0
+    for k in range(3000):
+        level = max(0, level + rnd.randrange(-20, 21))
+        assert flt.step(48 * level) == fix.step(48 * level), k
+        assert flt.epsilon_used == fix.epsilon_used, k
+        explored += fix.epsilon_used == 1.0
+    assert 0 < explored < 3000  # both branches taken
+    assert fix.to_dict()["best_reading"] == 16 * flt.to_dict()["best_reading"]
+
+
+def test_window_with_stay_explore_tracks_fractional_means():
+    # stay_fraction 1: stay only at the best mean itself; means of 3 readings differ
+    # by thirds, which 2**-4 units tell apart: 0, 1/2, 2/3, 1/3 (below the best: explore),
+    # 2/3 (the best again: stay), 1, 7/3, 2/3 (explore)
+    flt, fix = _stay_explore_pair(1, filter_window=3, stay_fraction=1.0)
+    for x, want in ((0, 0.0), (1, 0.0), (1, 0.0), (-1, 1.0), (2, 0.0), (2, 0.0), (3, 0.0),
+                    (-3, 1.0)):
+        flt.step(x)
+        fix.step(x)
+        assert fix.epsilon_used == flt.epsilon_used == want, x
+    assert fix.to_dict()["best_reading"] == 16 * 7 // 3  # floor(16 * 7/3): mean of 2, 2, 3
+
+
+def test_window_with_stay_explore_round_trip_checks_the_best_mean():
+    flt, fix = _stay_explore_pair(2, filter_window=3)
+    for x in (5, 9, 20, 1, 1):
+        fix.step(x)
+    d = fix.to_dict()
+    assert d["best_reading"] == 16 * 34 // 3  # the mean of 5, 9, 20, in units of 2**-4
+    assert IntLearner.from_dict(d).to_dict() == d
+    d["best_reading"] = 16 * 22 // 3 - 1  # below the ring's own mean (1, 1, 20)
+    with pytest.raises(BadParameter, match="best_reading"):
+        IntLearner.from_dict(d)
 
 
 def test_window_compares_exact_means():
@@ -225,7 +315,8 @@ def _run(params, n=300, seed=4):
 
 @pytest.mark.parametrize("params", [Params(), Params(filter_window=5, epsilon_schedule="decay"),
                                     Params(epsilon_schedule="stay-explore",
-                                           reward_rule="active-penalty")])
+                                           reward_rule="active-penalty"),
+                                    Params(epsilon_schedule="stay-explore", filter_window=3)])
 def test_round_trip_continues_bit_for_bit(params):
     lrn, g = _run(params)
     d = json.loads(json.dumps(lrn.to_dict()))
@@ -267,9 +358,10 @@ def test_from_dict_constants_must_match_the_params(key, delta):
 
 # -- the decision path: small ints only ------------------------------------------------------
 
-DECISION_PATH = (il.IntLearner.step, il.IntLearner._update, il.mul_wide, il.mul28,
+DECISION_PATH = (il.IntLearner.step, il.IntLearner._update, il.mul_wide, il.mul_frac,
                  il.mul28_floor, il.IntVariants.check, il.IntVariants.improved,
-                 il.IntVariants.explores, FirstDrawCheck.__call__, XorShift32.next24)
+                 il.IntVariants.explores, il.IntVariants._decays, il.IntVariants.mean16,
+                 FirstDrawCheck.__call__, XorShift32.next24)
 
 
 def float_work(func):
