@@ -28,7 +28,8 @@ TOP = sorted(p.name for p in ROOT.iterdir() if p.name not in (".git", ".venv")
              and not p.name.endswith(".egg-info"))
 SOURCE_EXT = (".py", ".md", ".csv", ".toml", ".json", ".txt", ".cfg", ".yml", ".yaml")
 # Folders the README's own commands create (each must follow --out, -o or mkdir in the README,
-# so this list cannot hide a missing repository path).
+# so this list cannot hide a missing repository path). They count as outputs even when they
+# exist: a non-editable `pip install .` leaves a build/ in the tree.
 OUTPUT_DIRS = ("study", "cmp", "mine", "build", "results")
 PATH = re.compile(r"(?<![\w/:.<@$-])((?:\.\./)*[A-Za-z0-9_.\-]+(?:/[A-Za-z0-9_.\-{},*]*)+)")
 FORBIDDEN = ("shared/", "learner.md", "scenarios.md", "design.md", "style.md")
@@ -50,7 +51,7 @@ def named_paths(text):
     for m in PATH.finditer(text):
         path = m.group(1).rstrip(".,;:")
         first = path.split("/", 1)[0]
-        if first in TOP or first == "..":
+        if (first in TOP and first not in OUTPUT_DIRS) or first == "..":
             out.add(path)
         elif first not in OUTPUT_DIRS and path.endswith(SOURCE_EXT) and "<" not in path:
             out.add(path)
