@@ -129,17 +129,19 @@ def figures_of(study):
     return FIGURES
 
 
-def read_trace(path):
+def read_trace(path, data=None):
     """The rows of a trace CSV as dicts; :class:`ReportError` when it is not one.
 
     Read strictly (:func:`minitaxis.trace.read_rows`): every cell a finite number
     of its kind, ``t`` strictly increasing; a torn last line is left out.
+    ``data``: the trace's bytes when they do not come from ``path`` (a bag's, say).
     """
     from minitaxis.trace import TraceError, read_rows
 
     try:
-        with open(path, "rb") as f:
-            data = f.read()
+        if data is None:
+            with open(path, "rb") as f:
+                data = f.read()
     except OSError as e:
         raise ReportError("cannot read trace %r: %s" % (path, e.strerror or e))
     try:
@@ -246,9 +248,11 @@ def _text(name):
     return name.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
 
 
-def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSING_RADIUS_M):
-    """A study of one ``minitaxis run --log`` trace; ``peak`` is the source's ``(x, y)``."""
-    rows = read_trace(path)
+def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSING_RADIUS_M,
+             data=None):
+    """A study of one ``minitaxis run --log`` trace; ``peak`` is the source's ``(x, y)``;
+    ``data`` the trace's bytes when not read from ``path`` (a ``run --bag``'s)."""
+    rows = read_trace(path, data)
     if not any(r["x"] not in ("", None) for r in rows):
         raise ReportError("trace %r has no poses (x, y empty): the figures need a pose "
                           "source (odometry) in the log" % path)

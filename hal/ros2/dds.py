@@ -94,12 +94,27 @@ def _decode_battery(m):
     return values.Battery(_stamp(m.header), m.percentage, m.voltage)
 
 
+def _encode_diagnostics(d):
+    return msgs.DiagnosticArray(_header(d.stamp), [
+        msgs.DiagnosticStatus(int(st.level), st.name, st.message, st.hardware_id,
+                              [msgs.KeyValue(k, v) for k, v in st.values])
+        for st in d.statuses])
+
+
+def _decode_diagnostics(m):
+    return values.Diagnostics(_stamp(m.header), tuple(
+        values.Status(st.level, st.name, st.message, st.hardware_id,
+                      tuple((kv.key, kv.value) for kv in st.values))
+        for st in m.status))
+
+
 CODECS = {
     values.TWIST: (msgs.Twist, _encode_twist, _decode_twist),
     values.ODOMETRY: (msgs.Odometry, _encode_odom, _decode_odom),
     values.ILLUMINANCE: (msgs.Illuminance, _encode_light, _decode_light),
     values.HAZARDS: (msgs.HazardDetectionVector, _encode_hazards, _decode_hazards),
     values.BATTERY: (msgs.BatteryState, _encode_battery, _decode_battery),
+    values.DIAGNOSTICS: (msgs.DiagnosticArray, _encode_diagnostics, _decode_diagnostics),
 }
 """kind -> (message class, encode(value) -> message, decode(message) -> value)."""
 

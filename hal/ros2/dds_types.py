@@ -5,7 +5,7 @@ A ROS 2 message ``pkg/msg/Name`` travels over DDS as the type
 keyless, encoded as XCDR1 (plain CDR, little endian); its fields come in the
 order of the ``.msg`` file. Each class below mirrors one ``.msg`` file of ROS 2
 Humble (``builtin_interfaces``, ``std_msgs``, ``geometry_msgs``, ``nav_msgs``,
-``sensor_msgs``) or of ``irobot_create_msgs`` (``HazardDetection``,
+``sensor_msgs``, ``diagnostic_msgs``) or of ``irobot_create_msgs`` (``HazardDetection``,
 ``HazardDetectionVector``). ``tests/test_ros2_msgs.py`` checks their bytes
 against ``rosbags``, an independent CDR implementation.
 
@@ -15,7 +15,7 @@ Requires the ``cyclonedds`` package (``pip install minitaxis[dds]``).
 from dataclasses import dataclass, field
 
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32
+from cyclonedds.idl.types import array, byte, float32, float64, int32, sequence, uint8, uint32
 
 # -- builtin_interfaces, std_msgs -------------------------------------------------
 
@@ -151,3 +151,31 @@ class HazardDetectionVector(IdlStruct,
     """irobot_create_msgs/msg/HazardDetectionVector: every hazard detected right now."""
     header: Header = field(default_factory=Header)
     detections: sequence[HazardDetection] = field(default_factory=list)
+
+
+# -- diagnostic_msgs ------------------------------------------------------------------------
+
+
+@dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    """diagnostic_msgs/msg/KeyValue: one named value of a status, as text."""
+    key: str = ""
+    value: str = ""
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    """diagnostic_msgs/msg/DiagnosticStatus: ``level`` is OK 0, WARN 1, ERROR 2, STALE 3 (a
+    ``byte``, an IDL octet)."""
+    level: byte = 0
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: sequence[KeyValue] = field(default_factory=list)
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    """diagnostic_msgs/msg/DiagnosticArray: what ``/diagnostics`` carries."""
+    header: Header = field(default_factory=Header)
+    status: sequence[DiagnosticStatus] = field(default_factory=list)

@@ -29,7 +29,7 @@ from hal.ros2 import messages as values
 
 VALUE_TYPES = {values.TWIST: values.Velocity, values.ODOMETRY: values.Odom,
                values.ILLUMINANCE: values.Light, values.HAZARDS: values.Hazards,
-               values.BATTERY: values.Battery}
+               values.BATTERY: values.Battery, values.DIAGNOSTICS: values.Diagnostics}
 
 _bus_lock = threading.Lock()
 _endpoints = []  # (transport, domain, topic, kind) of every open transport

@@ -15,7 +15,14 @@ kind                   value                                   ROS 2 type
 ``HAZARDS``            ``Hazards(stamp, types)``               irobot_create_msgs/
                                                                HazardDetectionVector
 ``BATTERY``            ``Battery(stamp, percentage, voltage)`` sensor_msgs/BatteryState
+``DIAGNOSTICS``        ``Diagnostics(stamp, statuses)``, each  diagnostic_msgs/
+                       a ``Status(level, name, message,        DiagnosticArray
+                       hardware_id, values)``
 ====================== ======================================= ===================
+
+``KINDS`` are the robot's messages (what ``--transport auto`` chooses by);
+``DIAGNOSTICS`` is what ``minitaxis run`` publishes about itself, beside them
+(``ALL_KINDS``).
 """
 
 import math
@@ -27,7 +34,9 @@ ODOMETRY = "odometry"
 ILLUMINANCE = "illuminance"
 HAZARDS = "hazards"
 BATTERY = "battery"
+DIAGNOSTICS = "diagnostics"
 KINDS = (TWIST, ODOMETRY, ILLUMINANCE, HAZARDS, BATTERY)
+ALL_KINDS = KINDS + (DIAGNOSTICS,)
 
 ROS_TYPES = {
     TWIST: ("geometry_msgs", "Twist"),
@@ -35,6 +44,7 @@ ROS_TYPES = {
     ILLUMINANCE: ("sensor_msgs", "Illuminance"),
     HAZARDS: ("irobot_create_msgs", "HazardDetectionVector"),
     BATTERY: ("sensor_msgs", "BatteryState"),
+    DIAGNOSTICS: ("diagnostic_msgs", "DiagnosticArray"),
 }
 """kind -> (ROS 2 package, message name): the type is ``<package>/msg/<name>``."""
 PACKAGE_HINTS = {"irobot_create_msgs": "sudo apt install ros-humble-irobot-create-msgs"}
@@ -50,6 +60,19 @@ Hazards = namedtuple("Hazards", "stamp types")
 Hazards.__doc__ = "The hazards detected now: a tuple of HazardDetection type codes."
 Battery = namedtuple("Battery", "stamp percentage voltage")
 Battery.__doc__ = "Battery state: charge as a fraction 0..1 and voltage (V)."
+Status = namedtuple("Status", "level name message hardware_id values")
+Status.__doc__ = ("One diagnostic_msgs/DiagnosticStatus: a level (OK, WARN, ERROR, STALE), "
+                  "names, and values as a tuple of (key, value) strings.")
+Diagnostics = namedtuple("Diagnostics", "stamp statuses")
+Diagnostics.__doc__ = "A diagnostic_msgs/DiagnosticArray: a tuple of Status."
+
+# diagnostic_msgs/msg/DiagnosticStatus levels (a ``byte`` on the wire).
+OK = 0
+WARN = 1
+ERROR = 2
+STALE = 3
+LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
+DIAGNOSTICS_TOPIC = "/diagnostics"  # absolute, as diagnostic_updater publishes and aggregators read
 
 # irobot_create_msgs/msg/HazardDetection type codes (HazardDetection.msg).
 BACKUP_LIMIT = 0

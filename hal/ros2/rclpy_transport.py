@@ -100,7 +100,20 @@ def _encode(kind, cls, value):
         msg.percentage = float(value.percentage)
         msg.voltage = float(value.voltage)
         msg.present = True
+    elif kind == values.DIAGNOSTICS:
+        _fill_header(msg.header, value.stamp)
+        msg.status = [_status(st) for st in value.statuses]
     return msg
+
+
+def _status(st):
+    """A diagnostic_msgs/DiagnosticStatus from a :class:`values.Status`."""
+    module = importlib.import_module("diagnostic_msgs.msg")
+    out = module.DiagnosticStatus()
+    out.level = bytes((int(st.level),))  # a ROS 2 ``byte`` is a bytes of length 1 in rclpy
+    out.name, out.message, out.hardware_id = st.name, st.message, st.hardware_id
+    out.values = [module.KeyValue(key=k, value=v) for k, v in st.values]
+    return out
 
 
 def _decode(kind, msg):
@@ -115,6 +128,11 @@ def _decode(kind, msg):
         return values.Light(_stamp(msg.header), msg.illuminance, msg.variance)
     if kind == values.HAZARDS:
         return values.Hazards(_stamp(msg.header), tuple(d.type for d in msg.detections))
+    if kind == values.DIAGNOSTICS:
+        return values.Diagnostics(_stamp(msg.header), tuple(
+            values.Status(ord(st.level), st.name, st.message, st.hardware_id,
+                          tuple((kv.key, kv.value) for kv in st.values))
+            for st in msg.status))
     return values.Battery(_stamp(msg.header), msg.percentage, msg.voltage)
 
 

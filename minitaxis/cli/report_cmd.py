@@ -1,7 +1,8 @@
 """``minitaxis report``: the thesis's figures and one HTML page from traces.
 
 ``minitaxis report DIR`` reads what ``minitaxis sim --out DIR`` wrote;
-``minitaxis report LOG.csv --peak X,Y`` one trace of ``minitaxis run --log``.
+``minitaxis report LOG.csv --peak X,Y`` one trace of ``minitaxis run --log``;
+``minitaxis report BAG_DIR --peak X,Y`` the bag of ``minitaxis run --bag``, as its log.
 See :mod:`sim.report` for the figures. Needs matplotlib (the ``plot`` extra).
 """
 
@@ -33,19 +34,21 @@ def register(subparsers):
     from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
     parser = subparsers.add_parser(
-        "report", help="figures (PNG) and an HTML page from sim --out or run --log traces",
+        "report", help="figures (PNG) and an HTML page from sim --out, run --log or run --bag",
         description=textwrap.fill(
             "Draw the thesis's figures from the traces of 'minitaxis sim --out DIR' (or one "
-            "'minitaxis run --log' CSV) and write an HTML page showing them with the summary "
-            "table.", _WIDTH),
+            "'minitaxis run --log' CSV, or the bag of 'minitaxis run --bag', read as its log) and "
+            "write an HTML page showing them with the summary table.", _WIDTH),
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("source", metavar="DIR|LOG.csv",
-                        help="a directory written by 'minitaxis sim --out', or a trace CSV")
+    parser.add_argument("source", metavar="DIR|LOG.csv|BAG_DIR",
+                        help="a directory written by 'minitaxis sim --out', a trace CSV, or a "
+                             "bag directory written by 'minitaxis run --bag'")
     parser.add_argument("--out", metavar="DIR",
                         help="where to write the figures and index.html (default: "
                              "DIR/report, or LOG-report beside a CSV)")
     parser.add_argument("--peak", metavar="X,Y",
-                        help="the source's position in metres (required for a trace CSV)")
+                        help="the source's position in metres (required for a trace CSV or a "
+                             "bag)")
     parser.add_argument("--capture-radius", metavar="M", default=str(CAPTURE_RADIUS_M),
                         help="capture zone radius for a trace CSV (default %g m)"
                              % CAPTURE_RADIUS_M)
@@ -84,6 +87,34 @@ def _peak(text):
     return x, y
 
 
+def _is_bag(source):
+    return os.path.isdir(source) and os.path.isfile(os.path.join(source, "metadata.yaml"))
+
+
+def _load_bag(args, source):
+    """The study of a ``run --bag`` directory, read as the run's log."""
+    from sim import report
+
+    if not args.peak:
+        raise UsageError("a bag needs --peak X,Y (where the source is): the bag does not know it")
+    try:
+        import rosbags  # noqa: F401
+    except ImportError:
+        from hal.optional_packages import needs
+
+        raise UsageError(needs("reading a bag", "rosbags", "bag"))
+    from hal.ros2 import bag
+
+    try:
+        text = bag.trace_text(source)
+    except bag.BagError as e:
+        raise UsageError(str(e))
+    return report.load_log(source.rstrip("/"), _peak(args.peak),
+                           _metres("--capture-radius", args.capture_radius),
+                           _metres("--crossing-radius", args.crossing_radius),
+                           data=text.encode("ascii"))
+
+
 def handle(args):
     """Load the traces, write the figures and the page; exit status."""
     from sim import report
@@ -95,7 +126,9 @@ def handle(args):
         raise UsageError("--title %r is not valid text: expected UTF-8" % (args.title,))
     path_option("--out", args.out)
     try:
-        if os.path.isdir(source):
+        if _is_bag(source):
+            studies, out = _load_bag(args, source), args.out or source.rstrip("/") + "-report"
+        elif os.path.isdir(source):
             studies = report.load_sim_dir(source)
             out = args.out or os.path.join(source, "report")
         elif os.path.isfile(source):

@@ -5,8 +5,10 @@
     minitaxis run --sensor SPEC --drive SPEC [--duration S | --steps N] [--interval S]
                   [--config FILE] [--param NAME=VALUE] [--seed N] [--log FILE.csv]
                   [--checkpoint FILE.json [--checkpoint-every N] [--resume [--override-params]]]
+                  [--bag DIR] [--diagnostics auto|on|off]
 
-Specs are those of :mod:`hal.specs`. Three steps (:func:`handle`):
+Specs are those of :mod:`hal.specs`. The bag and ``/diagnostics`` are
+:mod:`minitaxis.cli.run_outputs`. Three steps (:func:`handle`):
 
 1. **open** (:func:`_open`): validate the options, lock the checkpoint and the
    log (:class:`minitaxis.checkpoint.Lock`; a second run is refused naming
@@ -57,6 +59,7 @@ from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
 from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, UsageError, add_setting_options,
                                    gather_settings, interval_option, path_option,
                                    seconds_option, split_settings)
+from minitaxis.cli import run_outputs
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
                               SensorError)
@@ -137,6 +140,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--override-params", action="store_true",
                    help="with --resume: continue even if the requested parameters differ from "
                         "the checkpoint's (the requested ones are used from now on)")
+    run_outputs.add_options(p)
     specs.add_sensor_options(p)
     specs.add_plugin_arguments(p)
     p.set_defaults(func=handle)
@@ -177,6 +181,7 @@ def _plan(args):
         _refuse_if_held(args.checkpoint)  # "remove it" must not be said of a live run's
         raise UsageError("checkpoint %r exists: pass --resume to continue that run, or remove it "
                          "(or choose another file) to start afresh" % (args.checkpoint,))
+    run_outputs.Outputs(args, None).plan()
     run = {"seed": args.seed, "interval": interval, "learner": params.to_dict(), "motion": motion}
     return run, params, motion, interval, duration
 
@@ -369,6 +374,7 @@ class _Run:
         self.drive = None
         self.recorder = None
         self.save = None
+        self.outputs = run_outputs.Outputs(args, err)  # --bag and /diagnostics
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -425,6 +431,7 @@ def _open(run, stack):
                          "time %g s: use --interval %g or more (or a shorter --integration-ms)"
                          % (run.interval, minimum, minimum))
     _open_traces(run, stack)
+    run.outputs.open(stack)  # the bag, proven writable like the log
     journal = next((tr for path, tr in run.traces if path == run.journal), None)
     log_info = (lambda: None) if journal is None else (lambda: {
         "path": os.path.abspath(run.journal), "rows": run.log_rows + journal.rows})
@@ -485,6 +492,7 @@ def _drive(run):
         try:
             run.drive = drive = specs.open_drive(args.drive, args)
             pose = drive if callable(getattr(drive, "pose", None)) else None
+            pose, loop_recorder = run.outputs.attach(run, drive, pose, recorder)
             for trace in recorder.traces:
                 trace.pose = pose
             hazards = drive if callable(getattr(drive, "hazard", None)) else None
@@ -498,7 +506,7 @@ def _drive(run):
             forever = run.duration is None and args.steps is None
             run_loop(run.controller, run.sensor, drive, MonotonicClock(), run.interval,
                      duration=math.inf if forever else run.duration, max_steps=args.steps,
-                     hazards=hazards, recorder=recorder)
+                     hazards=hazards, recorder=loop_recorder)
         finally:
             run.guard.hold_all()  # from here on, signals wait until the way out is done
     except BaseException as e:  # noqa: B902 -- every way out is in OUTCOMES
@@ -511,6 +519,7 @@ def _shut(run, status, reason, then, error):
     args, err, recorder = run.args, run.err, run.recorder
     if run.drive is not None:
         status = _shut_down(run.drive, err, status)
+    status = run.outputs.finish(status, reason, error)  # after the stop: bag, last diagnostics
     saved = False
     if run.save is not None and then != "unsaved":
         try:
