@@ -85,6 +85,9 @@ def test_type_names_are_the_ros2_dds_names():
         msgs.HazardDetectionVector: "irobot_create_msgs::msg::dds_::HazardDetectionVector_",
         msgs.HazardDetection: "irobot_create_msgs::msg::dds_::HazardDetection_",
         msgs.BatteryState: "sensor_msgs::msg::dds_::BatteryState_",
+        msgs.DiagnosticArray: "diagnostic_msgs::msg::dds_::DiagnosticArray_",
+        msgs.DiagnosticStatus: "diagnostic_msgs::msg::dds_::DiagnosticStatus_",
+        msgs.KeyValue: "diagnostic_msgs::msg::dds_::KeyValue_",
         msgs.Header: "std_msgs::msg::dds_::Header_",
         msgs.Time: "builtin_interfaces::msg::dds_::Time_",
     }
@@ -193,6 +196,30 @@ def test_battery_state(sec, nanosec, frame, floats, codes, present, cells, temps
         header=rheader, cell_voltage=np.array(cells, dtype=np.float32),
         cell_temperature=np.array(temps, dtype=np.float32), **fields)
     same_bytes(ours, theirs, "sensor_msgs/msg/BatteryState")
+
+
+statuses = st.lists(st.tuples(st.integers(0, 3), text, text, text,
+                              st.lists(st.tuples(text, text), max_size=5)), max_size=5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(int32, uint32, text, statuses)
+def test_diagnostic_array(sec, nanosec, frame, items):
+    header, rheader = ours_and_theirs_header(sec, nanosec, frame)
+    ours = msgs.DiagnosticArray(header, [
+        msgs.DiagnosticStatus(level, name, message, hw, [msgs.KeyValue(k, v) for k, v in kvs])
+        for level, name, message, hw, kvs in items])
+    status, kv = T["diagnostic_msgs/msg/DiagnosticStatus"], T["diagnostic_msgs/msg/KeyValue"]
+    theirs = T["diagnostic_msgs/msg/DiagnosticArray"](rheader, [
+        status(level=level, name=name, message=message, hardware_id=hw,
+               values=[kv(key=k, value=v) for k, v in kvs])
+        for level, name, message, hw, kvs in items])
+    back = same_bytes(ours, theirs, "diagnostic_msgs/msg/DiagnosticArray")
+    assert [s.level for s in back.status] == [item[0] for item in items]
+    encode, decode = dds.CODECS[values.DIAGNOSTICS][1:]
+    value = values.Diagnostics(1.5, tuple(values.Status(level, name, message, hw, tuple(kvs))
+                                          for level, name, message, hw, kvs in items))
+    assert decode(msgs.DiagnosticArray.deserialize(encode(value).serialize())) == value
 
 
 @settings(max_examples=60, deadline=None)
