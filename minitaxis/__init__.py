@@ -3,6 +3,8 @@
 The core (this package) is standard library only and runs under MicroPython:
 :class:`Params`, :class:`Learner` (floats), :class:`IntLearner` (the same rule
 in small-int fixed point, for microcontrollers), :class:`Motion`,
+:class:`IntRunTumble` and :class:`IntMotion` (run-and-tumble in integers, for
+microcontrollers),
 :func:`run_loop` and the ports it drives. Hardware adapters live in ``hal``, the simulator in ``sim``.
 """
 
@@ -10,9 +12,10 @@ from minitaxis.errors import (BadParameter, BadReading, MinitaxisError, SensorEr
 from minitaxis.params import Params
 from minitaxis.learner import Learner
 from minitaxis.intlearner import IntLearner
+from minitaxis.intruntumble import IntMotion, IntRunTumble
 from minitaxis.motion import Motion
 from minitaxis.loop import DEFAULT_INTERVAL_S, LearnerController, run_loop
 
 __version__ = "0.1.0"
-__all__ = ["Params", "Learner", "IntLearner", "Motion", "LearnerController", "run_loop", "DEFAULT_INTERVAL_S",
+__all__ = ["Params", "Learner", "IntLearner", "IntRunTumble", "IntMotion", "Motion", "LearnerController", "run_loop", "DEFAULT_INTERVAL_S",
            "MinitaxisError", "BadParameter", "BadReading", "SensorError"]

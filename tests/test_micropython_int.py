@@ -163,12 +163,14 @@ def test_the_allocation_measure_sees_an_allocating_step(board):
 
 
 def test_the_board_benchmark_runs():
-    """tools/mp_bench.py, tiny sizes: the table has every row, IntLearner allocates 0 B."""
+    """tools/mp_bench.py, tiny sizes: the table has every row, IntLearner and the integer
+    controllers allocate 0 B."""
     proc = subprocess.run([sys.executable, str(ROOT / "tools" / "mp_bench.py"),
                            "--decisions", "200", "--repeats", "1", "--no-heapsize"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     rows = [line for line in proc.stdout.splitlines() if "MicroPython, ." in line]
-    assert len(rows) == 8
-    assert all(line.split()[-3] == "0.0" for line in rows if line.startswith("IntLearner"))
+    assert len(rows) == 12
+    assert all(line.split()[-3] == "0.0" for line in rows
+               if line.startswith(("IntLearner", "IntRunTumble")) or "IntMotion" in line)
     assert "board files (%d)" % len(BOARD_FILES) in proc.stdout

@@ -1,4 +1,4 @@
-"""The core on MicroPython: time, heap and size of Learner and IntLearner.
+"""The core on MicroPython: time, heap and size of Learner, IntLearner and IntRunTumble.
 
     python tools/mp_bench.py                 # the full table (about a minute)
     python tools/mp_bench.py --repeats 3 --decisions 5000
@@ -9,8 +9,10 @@ source and once compiled with ``mpy-cross``, and the same code under this
 CPython. For each learner (``Learner`` with a float source: the boards'
 default ``XorShift32.random`` and, for comparison, ``WichmannHill.random``;
 ``IntLearner`` with ``XorShift32.next24``; ``LearnerController.act`` with
-``IntLearner`` and ``Motion``, a whole decision with its float command) it
-measures:
+``IntLearner`` and ``Motion``, a whole decision with its float command;
+``IntRunTumble.act`` with ``IntMotion``, run-and-tumble in integers; and
+``LearnerController.act`` with ``IntLearner`` and ``IntMotion``, a whole
+decision in integers) it measures:
 
 * us per decision: the median over ``--repeats`` of the mean time of
   ``--decisions`` ``step`` calls on varied integer readings, after a
@@ -38,8 +40,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-BOARD_FILES = ("__init__", "errors", "params", "variants", "learner", "intlearner", "motion",
-               "loop", "robot", "ports", "prng")
+BOARD_FILES = ("__init__", "errors", "params", "variants", "learner", "intlearner",
+               "intruntumble", "motion", "loop", "robot", "ports", "prng")
 
 LEARNERS = (
     ("Learner, XorShift32.random (board default)",
@@ -56,6 +58,14 @@ LEARNERS = (
      "from minitaxis.prng import XorShift32\n"
      "lrn = LearnerController(IntLearner(rng=XorShift32(5).next24),\n"
      "                        Motion(rng=XorShift32(6).random))\n"),
+    ("IntRunTumble(IntMotion).act",
+     "from minitaxis import IntMotion, IntRunTumble\nfrom minitaxis.prng import XorShift32\n"
+     "lrn = IntRunTumble(IntMotion(XorShift32(6).next24))\n"),
+    ("LearnerController(IntLearner, IntMotion).act",
+     "from minitaxis import IntLearner, IntMotion, LearnerController\n"
+     "from minitaxis.prng import XorShift32\n"
+     "lrn = LearnerController(IntLearner(rng=XorShift32(5).next24),\n"
+     "                        IntMotion(XorShift32(6).next24))\n"),
 )
 
 # One measurement script, the same text for both interpreters.
@@ -175,9 +185,10 @@ def smallest_heap(exe, lib, make, low=2, high=2048):
 def sizes(src, mpy):
     py = sum(os.path.getsize(src / "minitaxis" / (n + ".py")) for n in BOARD_FILES)
     mp = sum(os.path.getsize(mpy / "minitaxis" / (n + ".mpy")) for n in BOARD_FILES)
-    one_py = os.path.getsize(src / "minitaxis" / "intlearner.py")
-    one_mpy = os.path.getsize(mpy / "minitaxis" / "intlearner.mpy")
-    return py, mp, one_py, one_mpy
+    one = dict((name, (os.path.getsize(src / "minitaxis" / (name + ".py")),
+                       os.path.getsize(mpy / "minitaxis" / (name + ".mpy"))))
+               for name in ("intlearner", "intruntumble"))
+    return py, mp, one
 
 
 def fmt(v, spec):
@@ -185,7 +196,7 @@ def fmt(v, spec):
 
 
 def table(rows):
-    header = ("learner", "interpreter", "us/decision", "B/decision", "heap after import B",
+    header = ("learner or controller", "interpreter", "us/decision", "B/decision", "heap after import B",
               "min heapsize KiB")
     body = [header] + rows
     widths = [max(len(r[i]) for r in body) for i in range(len(header))]
@@ -236,7 +247,7 @@ def main(argv=None):
                         fit = smallest_heap(exe, lib, make)
                     rows.append((name, label, "%.2f" % us, fmt(per, "%.1f"), fmt(heap, "%d"),
                                  fmt(fit, "%d")))
-            py, mp_size, one_py, one_mpy = sizes(src, mpy)
+            py, mp_size, one = sizes(src, mpy)
     except (RuntimeError, subprocess.SubprocessError, OSError) as e:
         sys.stderr.write("\nmp_bench: %s\n" % (e,))
         return 1
@@ -247,8 +258,9 @@ def main(argv=None):
                              text=True).stdout.strip()
     print(table(rows))
     print()
-    print("board files (%d): %d B source, %d B compiled; intlearner: %d B source, %d B compiled"
-          % (len(BOARD_FILES), py, mp_size, one_py, one_mpy))
+    print("board files (%d): %d B source, %d B compiled; %s"
+          % (len(BOARD_FILES), py, mp_size, "; ".join(
+              "%s: %d B source, %d B compiled" % (name, a, b) for name, (a, b) in one.items())))
     print("MicroPython %s (unix port, %s); %d decisions x %d repeats, median; %s"
           % (version, "64-bit" if sys.maxsize > 2**32 else "32-bit", args.decisions,
              args.repeats, time.strftime("%Y-%m-%d")))

@@ -21,7 +21,9 @@ Case kinds: ``learner`` (readings and a recorded uniform stream through
 in-memory ports: sensor, drive, clock, hazards), ``errors`` (bad parameters
 and arguments), ``clock`` (``ports.MonotonicClock``), ``int`` (readings
 through ``IntLearner.step`` with ``XorShift32(seed).next24``, or a recorded
-stream of ints, then a ``to_dict``/``from_dict`` round trip) and
+stream of ints, then a ``to_dict``/``from_dict`` round trip), ``intrt``
+(readings through ``IntRunTumble.act`` with ``IntMotion`` on
+``XorShift32(seed).next24`` or recorded draws, then the round trip) and
 ``ticks`` (``ports.TicksClock`` on a fake wrapping ticks source).
 """
 
@@ -291,6 +293,37 @@ def run_int(case, out):
     out("int restored_equal=%s" % (enc(restored.to_dict()) == enc(state)))
 
 
+def run_intrt(case, out):
+    from minitaxis import IntMotion, IntRunTumble
+    from minitaxis.prng import XorShift32
+
+    rng = XorShift32(case["seed"]).next24 if "seed" in case else Replay(case["draws"])
+    try:
+        controller = IntRunTumble(IntMotion(rng, **dec(case["settings"])),
+                                  case.get("initial_phase", 1))
+    except ValueError as e:
+        out(error_line("intrt settings", e))
+        return
+    m = controller.motion
+    out("intrt motion active=%d noise=%d passive=%d rate_min=%d span=%d"
+        % (m.active, m.noise, m.passive, m.rate_min, m.span))
+    for k, token in enumerate(case["readings"]):
+        before = enc(controller.to_dict())
+        try:
+            controller.act(dec(token))
+        except ValueError as e:
+            out(error_line("intrt %d" % k, e))
+            out("unchanged=%s" % (enc(controller.to_dict()) == before))
+            continue
+        out("intrt %d phase=%d state=%d action=%d reward=%d linear=%d angular=%d steps=%d"
+            % (k, controller.phase, controller.state, controller.action, controller.reward,
+               controller.linear, controller.angular, controller.steps))
+    state = controller.to_dict()
+    restored = IntRunTumble.from_dict(json.loads(json.dumps(state)), rng=rng)
+    out("intrt state " + enc(state))
+    out("intrt restored_equal=%s" % (enc(restored.to_dict()) == enc(state)))
+
+
 def run_ticks(case, out):
     from minitaxis.ports import TicksClock
 
@@ -320,7 +353,8 @@ class FakeTicks:
         return ((a - b + half) % self.period) - half
 
 
-RUNNERS = {"learner": run_learner, "int": run_int, "ticks": run_ticks, "motion": run_motion,
+RUNNERS = {"learner": run_learner, "int": run_int, "intrt": run_intrt, "ticks": run_ticks,
+           "motion": run_motion,
            "loop": run_loop_case,
            "errors": run_errors, "clock": run_clock}
 
