@@ -83,13 +83,14 @@ def ros2_plugin(what: str) -> ModuleType:
     return plugin
 
 
-def add_plugin_arguments(parser: argparse.ArgumentParser) -> bool:
-    """Let the ROS 2 plugin add its options (``--domain-id``, ...) if it is importable."""
+def add_plugin_arguments(parser: argparse.ArgumentParser, **which) -> bool:
+    """Let the ROS 2 plugin add its options (``--domain-id``, ...) if it is importable;
+    ``which`` is passed on (``drive=False`` for a command that opens only a sensor)."""
     try:
         plugin = importlib.import_module(PLUGIN)
     except ImportError:
         return False
-    plugin.add_arguments(parser)
+    plugin.add_arguments(parser, **which)
     return True
 
 

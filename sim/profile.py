@@ -290,3 +290,29 @@ def load_profile(path=None, tail_decay=None) -> ProfileCurve:
         readings.append(r)
     return ProfileCurve(distances, readings, tail_decay, source=os.path.basename(path),
                         path=path)
+
+
+def shape_warning(distances, readings, what="the profile"):
+    """One line when a profile is flat, or rises with distance anywhere; else None.
+
+    Distances are from the brightest spot, so readings should fall (or hold) as they
+    grow. A flat profile (every reading equal: a constant sensor, such as the emulated
+    ``tsl2591:emulated=V``, which reads V everywhere) gives the simulated robot no
+    gradient to follow; a rise is noise or a reflection (``minitaxis profile`` pools
+    it, the spline follows it).
+    """
+    xs = [float(d) for d in distances]
+    ys = [float(r) for r in readings]
+    if not ys:
+        return None
+    if max(ys) == min(ys):
+        return ("%s is flat: every distance reads %.6g, so the light gives no gradient to "
+                "follow (a constant sensor, such as tsl2591:emulated=V, reads V everywhere)"
+                % (what, ys[0]))
+    rises = [i for i in range(len(ys) - 1) if ys[i + 1] > ys[i]]
+    if not rises:
+        return None
+    i = rises[0]
+    return ("%s rises with distance at %d of its %d steps (first from %.6g at %g m to %.6g "
+            "at %g m): distances are from the brightest spot, so a rise is noise or a "
+            "reflection" % (what, len(rises), len(ys) - 1, ys[i], xs[i], ys[i + 1], xs[i + 1]))

@@ -33,7 +33,9 @@ def add_arguments(parser, sensor: bool = True, drive: bool = True, hazards: bool
 
     ``hazards`` (default: ``drive``) adds ``--hazards``.
     """
-    group = parser.add_argument_group("ROS 2 (drive create3[:NAMESPACE], sensor ros:TOPIC)")
+    what = [w for w, used in (("drive create3[:NAMESPACE]", drive), ("sensor ros:TOPIC", sensor))
+            if used]
+    group = parser.add_argument_group("ROS 2 (%s)" % ", ".join(what) if what else "ROS 2")
     group.add_argument("--domain-id", type=int, default=None, metavar="N",
                        help="ROS 2 domain id (default: $ROS_DOMAIN_ID, else 0); must equal "
                             "the robot's")

@@ -94,7 +94,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="no keyboard: wait S seconds at each distance (to move the sensor) "
                         "instead of waiting for Enter")
     specs.add_sensor_options(p)
-    specs.add_plugin_arguments(p)
+    specs.add_plugin_arguments(p, drive=False)  # a sensor only: no --hazards, --odom-timeout
     p.set_defaults(func=handle)
 
 
@@ -319,7 +319,13 @@ def _finish(args: argparse.Namespace, points: Sequence[Point], unit: str, n: int
     from minitaxis.errors import BadParameter
     from sim.profile import ProfileCurve
 
-    fitted = non_increasing_fit([p.stats["mean"] for p in points])
+    from sim.profile import shape_warning
+
+    means = [p.stats["mean"] for p in points]
+    warning = shape_warning([p.distance for p in points], means, "the recorded profile")
+    if warning:
+        print("minitaxis profile: warning: %s" % warning, file=sys.stderr)
+    fitted = non_increasing_fit(means)
     try:  # what the simulator will check when it loads the file
         ProfileCurve([p.distance for p in points], fitted)
     except BadParameter as e:

@@ -264,9 +264,24 @@ def _progress():
     return show
 
 
+def _warn_profiles(scenarios):
+    """One line per light profile that is flat or rises with distance (sim.profile)."""
+    from sim.profile import shape_warning
+
+    for name, scen in scenarios.items():
+        curve = getattr(getattr(scen, "field", None), "curve", None)
+        if curve is None:
+            continue
+        warning = shape_warning(curve.distances, curve.readings,
+                                "%s: the profile %s" % (name, curve.source or "given"))
+        if warning:
+            print("minitaxis sim: warning: %s" % warning, file=sys.stderr)
+
+
 def handle(args):
     """Run the study; print the table or JSON; exit status."""
     jobs, scenarios, used = plan(args)
+    _warn_profiles(scenarios)
     from sim.engine import get_engine
 
     try:

@@ -287,6 +287,8 @@ def document(plan, study, ran, seconds):
 
 def format_table(doc):
     """The text report: the study, the best trial per scenario, the tuned settings."""
+    from sim import tune
+
     meta = doc["study_settings"]
     lines = ["tune: %s on %s; %d seed%s per start from seed %d, %g s runs" % (
         doc["controller"], ", ".join(n for n, _ in meta["scenarios"]), meta["seeds"],
@@ -297,9 +299,12 @@ def format_table(doc):
     best = doc["best"]
     if best is None:
         return "\n".join(lines + ["no complete trial yet"]) + "\n"
-    lines.append("best: trial %d, score %.4f" % (best["trial"], best["score"]))
+    lines.append("best: trial %d, objective %.4f = mean of the scenarios' reach x retention "
+                 "below - %g x mean arrival median / duration" % (best["trial"], best["score"],
+                                                                 tune.TIE_WEIGHT))
     lines.append("")
-    rows = [("scenario", "reached", "retention median %", "arrival median s", "score")]
+    rows = [("scenario", "reached", "retention median %", "arrival median s",
+             "reach x retention")]
     for name, s in (best["scenarios"] or {}).items():
         rows.append((name, "%d/%d" % (s["reached"], s["runs"]),
                      "%.1f" % (100 * s["retention_median"]), "%.1f" % s["arrival_median_s"],

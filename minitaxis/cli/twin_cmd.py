@@ -11,8 +11,11 @@ It subscribes ``cmd_vel`` and publishes ``odom``, ``hazard_detection`` and
 ``battery_state`` under the namespace, and the scenario's reading on
 ``--light-topic`` (default ``/light``), so that
 ``minitaxis run --drive create3[:NS] --sensor ros:/light`` runs the real
-adapter against it. See :mod:`hal.ros2.twin`. Prints a JSON summary on exit;
-exit status 0 (duration over), 130 (Ctrl-C), 143 (SIGTERM), 1 (middleware
+adapter against it. See :mod:`hal.ros2.twin`. When it stops it says so in a
+last line on stderr (how it ended, seconds served, commands, watchdog stops,
+bumps) and prints a JSON summary on stdout. Ctrl-C or SIGTERM stops it within
+a second, also while it is still starting (it checks between the steps of its
+start and serves no tick after the signal); exit status 0 (duration over), 130 (Ctrl-C), 143 (SIGTERM), 1 (middleware
 failure, or ``--record`` could not be written to the end), 2 (usage, or the middleware's package is missing: cyclonedds, or
 rclpy without a sourced ROS 2).
 """
@@ -129,8 +132,27 @@ def _serve(args, domain, hazards, scen, pose, arena, record):
     return tr, twin
 
 
+def _final_line(signals, state, duration):
+    """The last line on stderr: how the twin stopped and what it served."""
+    from minitaxis.cli.signals import REASON
+
+    how = ("stopped: %s" % REASON[signals.received] if signals.received is not None
+           else "done: --duration %g s over" % duration)
+    return ("minitaxis twin: %s after %.1f s serving: %d commands, %d ignored, %d watchdog "
+            "stops, %d bumps" % (how, state["t"], state["commands"], state["ignored"],
+                                 state["watchdog_stops"], state["bumps"]))
+
+
 def handle(args):
     """Serve the twin; returns the exit status."""
+    signals = StopOnSignal().install()  # first: a signal while starting stops it too
+    try:
+        return _handle(args, signals)
+    finally:
+        signals.restore()
+
+
+def _handle(args, signals):
     from minitaxis.errors import BadParameter, DriveError
     from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
     from hal.ros2 import names, session
@@ -151,9 +173,13 @@ def handle(args):
             record = open(args.record, "w", newline="")
         except OSError as e:
             raise UsageError("cannot open --record %r: %s" % (args.record, e.strerror or e))
-    signals = StopOnSignal().install()
     stop = signals.event
     try:
+        if stop.is_set():  # stopped while starting: nothing is served
+            print(_final_line(signals, {"t": 0.0, "commands": 0, "ignored": 0,
+                                        "watchdog_stops": 0, "bumps": 0}, args.duration),
+                  file=sys.stderr, flush=True)
+            return signals.status
         try:
             tr, twin = _serve(args, domain, hazards, scen, pose, arena, record)
         except DriveError as e:
@@ -173,7 +199,6 @@ def handle(args):
         finally:
             tr.close()
     finally:
-        signals.restore()
         if record is not None:
             try:
                 record.close()
@@ -182,7 +207,8 @@ def handle(args):
     print(dumps({"scenario": scen.name, "start": list(pose), "final": {
         "x": state["x"], "y": state["y"], "heading_rad": state["heading"]},
         "seconds": state["t"], "commands": state["commands"], "ignored": state["ignored"],
-        "watchdog_stops": state["watchdog_stops"], "bumps": state["bumps"]}))
+        "watchdog_stops": state["watchdog_stops"], "bumps": state["bumps"]}), flush=True)
+    print(_final_line(signals, state, args.duration), file=sys.stderr, flush=True)
     if twin.record_error is not None:
         print("minitaxis twin: error: cannot write --record %r: %s; the record stops there"
               % (args.record, twin.record_error.strerror or twin.record_error), file=sys.stderr)
