@@ -12,6 +12,7 @@ IntRunTumble and for a whole learner decision with IntMotion.
 import random
 import struct
 import subprocess
+import sys
 import types
 
 import pytest
@@ -237,3 +238,18 @@ def test_the_measure_sees_a_float_command(board):
     code = ALLOC.replace("measure(c.act, 10000)", "measure(lambda x: c.act(x * 1.0), 10000)")
     lines = run_micropython(board, ["-c", code])[-3:]
     assert all(int(line.split()[0]) >= 10000 * 8 for line in lines), lines
+
+
+def test_it_is_loaded_on_first_use_only(board):
+    code = ("import sys\nsys.path.insert(0, '.')\nimport minitaxis\n"
+            "print('minitaxis.intruntumble' in sys.modules)\n"
+            "c = minitaxis.IntRunTumble()\n"
+            "print('minitaxis.intruntumble' in sys.modules, type(c).__name__)\n")
+    assert run_micropython(board, ["-c", code])[-2:] == ["False", "True IntRunTumble"]
+    cpython = subprocess.run([sys.executable, "-c", code], cwd=str(ROOT), capture_output=True,
+                             text=True, timeout=60)
+    assert cpython.stdout.split("\n")[:2] == ["False", "True IntRunTumble"], cpython.stderr
+    with pytest.raises(AttributeError, match="IntRunTumbel"):
+        import minitaxis
+
+        minitaxis.IntRunTumbel

@@ -281,9 +281,11 @@ ERRORS_CASE = {
 
 def test_board_files_are_exactly_what_the_core_imports(board):
     """The core imports, under MicroPython, only the board files, none of the CPython-only
-    modules; and every board file is needed by `import minitaxis` or the ports."""
+    modules; and every board file is needed by `import minitaxis`, the ports or
+    `minitaxis.IntRunTumble` (loaded on first use)."""
     code = ("import sys\nsys.path.insert(0, '.')\nimport minitaxis, minitaxis.ports\n"
             "from minitaxis import Params, Learner, Motion, LearnerController, run_loop\n"
+            "from minitaxis import IntRunTumble\n"  # loaded on first use
             "from minitaxis.ports import MonotonicClock, NullDrive\n"
             "LearnerController()\n"  # default sources: the board's XorShift32
             "print(' '.join(sorted(k for k in sys.modules if k.startswith('minitaxis'))))\n")
