@@ -8,9 +8,10 @@ spec                            opens
                                 default ``0x29``; options ``--gain``, ``--integration-ms``,
                                 ``--auto-range``, ``--gain-scale``
 ``tsl2591:emulated[=LUX]``      the same driver on an emulated chip
-                                (:mod:`hal.emulated_tsl2591`) lit with LUX (default 100),
-                                integrating in real time: for tests and trying the CLI
-                                without hardware
+                                (:mod:`hal.emulated_tsl2591`) lit by a constant LUX
+                                (default 100): every reading the same, wherever the robot
+                                is; integrating in real time: for tests and trying the
+                                CLI without hardware
 ``serial:PORT[@BAUD]``          :class:`hal.serial_sensor.SerialSensor`, BAUD default
                                 115200; options ``--field``, ``--serial-timeout``,
                                 ``--max-bad-lines``

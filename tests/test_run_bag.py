@@ -42,6 +42,13 @@ def rosbags_messages(path):
     return out
 
 
+def summary_start(bag_dir):
+    """The footer's summary offset: 0 for a bag cut short, the summary's start once closed."""
+    with open(os.path.join(bag_dir, os.path.basename(bag_dir) + ".mcap"), "rb") as f:
+        f.seek(-37 + 9, 2)
+        return struct.unpack("<Q", f.read(8))[0]
+
+
 def check_against_log(bag_dir, log, poses=False):
     """Every decision of the bag equals its row of the log; the reading, odometry and command
     of the same decision agree with it. Returns (rows, decisions)."""
@@ -98,9 +105,7 @@ def test_a_bench_run_bag_matches_its_log_message_by_message(tmp_path):
 
     with Reader(out) as reader:  # the clean close: metadata.yaml counts every message
         assert reader.message_count == len(got)
-    with open(os.path.join(out, "run.bag.mcap"), "rb") as f:
-        f.seek(-37 + 9, 2)
-        assert struct.unpack("<Q", f.read(8))[0] > 0  # and the footer points at a summary
+    assert summary_start(out) > 0  # and the footer points at a summary
 
 
 def test_a_twin_run_bag_matches_its_log_and_reports_as_the_log(tmp_path):
@@ -143,6 +148,7 @@ def test_sigkill_at_random_instants_leaves_a_readable_bag(tmp_path):
         proc.communicate(timeout=30)
         assert ok and proc.returncode == -signal.SIGKILL
         rows, decisions, got = check_against_log(out, log)  # rosbags reads it, every message
+        assert summary_start(out) == 0  # no close ran: the summary-less footer of a commit
         assert len(rows) - 1 <= len(decisions) <= len(rows), (len(rows), len(decisions))
         assert len(decisions) >= want - 1
 
@@ -157,6 +163,7 @@ def test_sigint_closes_the_bag_and_the_last_command_is_a_stop(tmp_path):
     assert proc.returncode == 130, err
     rows, decisions, got = check_against_log(out, log)
     assert len(decisions) == len(rows)
+    assert summary_start(out) > 0  # the way out closed the bag
     last = [m for t, _, _, m in got if t == "/cmd_vel"][-1]
     assert (last.linear.x, last.angular.z) == (0.0, 0.0)
     assert [m for _, ty, _, m in got if ty == bag.DIAGNOSTIC_ARRAY][-1].status[-1].message \
@@ -225,3 +232,12 @@ def test_report_refuses_a_directory_that_is_not_a_run_bag(tmp_path):
     assert result.returncode == 2
     assert "holds no minitaxis_msgs/msg/Decision messages" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_the_bag_benchmark_runs(tmp_path):
+    proc = subprocess.run([sys.executable, str(os.path.join(
+        os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tools", "bench_bag.py")),
+        "--dir", str(tmp_path), "--decisions", "10"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert [line.split()[0] for line in proc.stdout.splitlines()[1:4]] == ["log", "bag", "bag"]
+    assert os.listdir(tmp_path) == []  # its files went with its temporary directory
