@@ -241,3 +241,29 @@ def test_the_bag_benchmark_runs(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert [line.split()[0] for line in proc.stdout.splitlines()[1:4]] == ["log", "bag", "bag"]
     assert os.listdir(tmp_path) == []  # its files went with its temporary directory
+
+
+def test_a_bag_that_cannot_be_written_ends_the_run_with_the_drive_stopped(tmp_path, capsys,
+                                                                          monkeypatch):
+    """A full disk under the bag: exit status 1 naming the bag, and the drive's last word is
+    its stop (the bench drive prints what it is told)."""
+    from minitaxis.cli import main
+
+    real = bag.BagRecorder.decision
+    calls = []
+
+    def failing(self, *a, **kw):
+        calls.append(1)
+        if len(calls) == 4:
+            raise OSError(28, "No space left on device")
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(bag.BagRecorder, "decision", failing)
+    status = main(["run", *BENCH, "--steps", "10", "--interval", "0.1", "--bag",
+                   str(tmp_path / "full"), "--log", str(tmp_path / "full.csv")])
+    out, err = capsys.readouterr()
+    assert status == 1
+    assert "cannot write the bag" in err and "No space left on device" in err
+    assert out.strip().splitlines()[-1] == "drive: stop"
+    rows, decisions, _ = check_against_log(tmp_path / "full", tmp_path / "full.csv")
+    assert len(decisions) == 3 and len(rows) == 4  # the log has the row the bag could not take
