@@ -38,10 +38,11 @@ raise ``BadReading`` and change nothing. It makes the phases, states and
 actions of ``RunAndTumble`` for the same readings, bit for bit.
 """
 
-from minitaxis.errors import BadParameter, BadReading
+from minitaxis.errors import BadParameter
+from minitaxis.intlearner import _int_reading as int_reading
 from minitaxis.learner import as_reading
 from minitaxis.motion import NAMES, SPEC
-from minitaxis.params import as_integer, check_number, check_phase
+from minitaxis.params import check_number, check_phase
 
 DRAW_BITS = 24
 DRAWS = 1 << DRAW_BITS  # the random source returns ints in [0, DRAWS)
@@ -167,8 +168,7 @@ class IntRunTumble:
             if x != x or x == _INF or x == -_INF:
                 as_reading(x)  # raises BadReading
         elif t is not int:
-            n = as_integer(x)
-            x = n if n is not None else as_reading(x)
+            x = int_reading(x)  # numpy ints stay ints; the rest as Learner takes them
         f = self.phase
         prev = self._prev
         if prev is None:
