@@ -1,7 +1,8 @@
 """``minitaxis run --bag DIR``: the run as a rosbag2 (MCAP), checked message by message against its log.
 
-Every bag here is opened with rosbags' own reader (``rosbags.rosbag2.Reader``),
-not with ours. The runs are real processes: on the bench (the emulated
+Every bag here is opened with rosbags' own reader (``rosbags.highlevel.AnyReader``
+over ``rosbags.rosbag2.Reader``), not with ours, and decoded with the message
+definitions the bag carries (an empty type store). The runs are real processes: on the bench (the emulated
 TSL2591) and against the twin over Cyclone DDS on loopback; the crash is a
 real SIGKILL at random instants.
 """
@@ -31,14 +32,17 @@ BENCH = ("--sensor", "tsl2591:emulated=200", "--drive", "none")
 
 
 def rosbags_messages(path):
-    """``[(topic, msgtype, ns, message)]`` as rosbags' Reader gives them (no code of ours)."""
-    from rosbags.rosbag2 import Reader
+    """``[(topic, msgtype, ns, message)]`` as rosbags' reader gives them, decoded with the
+    message definitions the bag carries (an empty type store: no code or types of ours)."""
+    from pathlib import Path
 
-    store = bag.typestore()  # the Jazzy store, plus the Decision type from the bag's schema
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
     out = []
-    with Reader(path) as reader:
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
         for conn, ns, raw in reader.messages():
-            out.append((conn.topic, conn.msgtype, ns, store.deserialize_cdr(raw, conn.msgtype)))
+            out.append((conn.topic, conn.msgtype, ns, reader.deserialize(raw, conn.msgtype)))
     return out
 
 
@@ -85,7 +89,7 @@ def check_against_log(bag_dir, log, poses=False):
 
 
 def test_a_bench_run_bag_matches_its_log_message_by_message(tmp_path):
-    log, out = tmp_path / "run.csv", tmp_path / "run.bag"
+    log, out = tmp_path / "run.csv", tmp_path / "run-bag"
     result = helpers.cli("run", *BENCH, "--steps", 25, "--interval", 0.1, "--log", log,
                          "--bag", out, domain=helpers.domain_id())
     assert result.returncode == 0, result.stderr

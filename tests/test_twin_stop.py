@@ -21,8 +21,8 @@ helpers.require("sim.world")
 STOP_BOUND_S = 1.0
 ATTEMPTS = 3
 LAST_LINE = re.compile(r"minitaxis twin: stopped: (interrupted \(Ctrl-C\)|terminated \(SIGTERM\)) "
-                       r"after \d+\.\d s serving: \d+ commands, \d+ ignored, \d+ watchdog stops, "
-                       r"\d+ bumps$")
+                       r"after \d+\.\d s serving: \d+ commands?, \d+ ignored, \d+ watchdog stops?, "
+                       r"\d+ bumps?$")
 
 
 def stop_once(tmp_path, transport, k, signum):

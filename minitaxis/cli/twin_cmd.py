@@ -138,9 +138,13 @@ def _final_line(signals, state, duration):
 
     how = ("stopped: %s" % REASON[signals.received] if signals.received is not None
            else "done: --duration %g s over" % duration)
-    return ("minitaxis twin: %s after %.1f s serving: %d commands, %d ignored, %d watchdog "
-            "stops, %d bumps" % (how, state["t"], state["commands"], state["ignored"],
-                                 state["watchdog_stops"], state["bumps"]))
+    counts = ", ".join("%d %s%s" % (state[key], word, "" if state[key] == 1 or not plural
+                                     else plural)
+                       for key, word, plural in (("commands", "command", "s"),
+                                                 ("ignored", "ignored", ""),
+                                                 ("watchdog_stops", "watchdog stop", "s"),
+                                                 ("bumps", "bump", "s")))
+    return "minitaxis twin: %s after %.1f s serving: %s" % (how, state["t"], counts)
 
 
 def handle(args):
