@@ -19,6 +19,9 @@ module               job
 ``session``          specs, options and the one transport a command shares
 ``probe``            the report of ``minitaxis probe --drive create3``
 ``plugin``           what ``minitaxis run`` / ``probe`` call
+``diagnostics``      what ``run`` publishes on ``/diagnostics`` (levels, 1 Hz)
+``bag``              ``run --bag``: the run as a rosbag2 (MCAP, ``rosbags``), crash-safe;
+                     read back for ``report``
 ==================== ===========================================================
 
 Imports go one way: ``contract`` and ``messages`` import no transport; the
