@@ -129,7 +129,7 @@ def test_a_decision_keeps_nothing_on_cpython():
     """The project's measure (tests/test_alloc.py): tracemalloc and gc over many decisions,
     and no container built on the decision path."""
     c = IntRunTumble(IntMotion(XorShift32(4).next24))
-    assert_allocation_free(learner_run(types.SimpleNamespace(step=c.act)))
+    assert_allocation_free(learner_run(types.SimpleNamespace(step=c.act)), few=5000, many=20000)
     assert container_builds(IntRunTumble.act) == container_builds(IntMotion.command) == []
     assert container_builds(mul_draw) == []
 

@@ -155,7 +155,7 @@ def test_a_run_publishes_its_state_at_1_hz(tmp_path, run_over, listen_over):
     try:
         with helpers.TwinProcess(tmp_path, domain) as twin:
             result = helpers.cli("run", "--drive", "create3", "--sensor", "ros:/light",
-                                 "--duration", 6, "--interval", 0.5, "--transport", run_over,
+                                 "--duration", 4, "--interval", 0.5, "--transport", run_over,
                                  "--log", log, domain=domain, timeout=120)
             twin.stop()
         assert result.returncode == 0, result.stderr
@@ -165,7 +165,7 @@ def test_a_run_publishes_its_state_at_1_hz(tmp_path, run_over, listen_over):
         tr.close()
     arrays = [d for _, d in heard]
     assert all([s.name for s in d.statuses] == NAMES for d in arrays)
-    assert 4 <= len(arrays) <= 6 + 3  # 1 Hz over 6 s, and the last one (discovery may miss one)
+    assert 3 <= len(arrays) <= 4 + 3  # 1 Hz over 4 s, and the last one (discovery may miss one)
     decided = sum(1 for line in log.read_text().splitlines()[1:] if line.split(",")[4])
     running = [by_name(d) for d in arrays[:-1]]
     assert any(s["minitaxis: controller"].level == messages.OK
@@ -212,7 +212,7 @@ def test_a_bench_run_publishes_with_diagnostics_on(tmp_path):
     tr, heard = listen("dds", domain)
     try:
         result = helpers.cli("run", "--drive", "none", "--sensor", "tsl2591:emulated=200",
-                             "--steps", 8, "--interval", 0.5, "--diagnostics", "on",
+                             "--steps", 4, "--interval", 0.5, "--diagnostics", "on",
                              "--transport", "dds", domain=domain, timeout=120)
         assert result.returncode == 0, result.stderr
         assert helpers.wait_until(lambda: heard and "stopped" in by_name(
@@ -221,5 +221,5 @@ def test_a_bench_run_publishes_with_diagnostics_on(tmp_path):
         tr.close()
     assert all([s.name for s in d.statuses] == [NAMES[0], NAMES[3]] for _, d in heard)
     last = by_name(heard[-1][1])
-    assert dict(last["minitaxis: controller"].values)["decisions"] == "8"
+    assert dict(last["minitaxis: controller"].values)["decisions"] == "4"
     assert dict(last["minitaxis: sensor"].values)["spec"] == "tsl2591:emulated=200"

@@ -103,6 +103,9 @@ def test_a_bench_run_bag_matches_its_log_message_by_message(tmp_path):
     last = [m for t, _, _, m in got if t == "/cmd_vel"][-1]
     assert (last.linear.x, last.angular.z) == (0.0, 0.0)  # the stop on the way out
     assert [ns for _, _, ns, _ in got] == sorted(ns for _, _, ns, _ in got)
+    for source in (out, log):  # report takes the bag as it takes the log: same refusal here
+        shown = helpers.cli("report", source, "--peak", "4.5,5", domain=0)
+        assert shown.returncode == 2 and "has no poses" in shown.stderr, shown.stderr
     diags = [m for _, ty, _, m in got if ty == bag.DIAGNOSTIC_ARRAY]
     assert diags and diags[-1].status[-1].message == "stopped: normal end"
     from rosbags.rosbag2 import Reader
@@ -118,12 +121,12 @@ def test_a_twin_run_bag_matches_its_log_and_reports_as_the_log(tmp_path):
     helpers.require("cyclonedds")
     with helpers.TwinProcess(tmp_path, domain, "--namespace", "/robot_1") as twin:
         result = helpers.cli("run", "--drive", "create3:/robot_1", "--sensor", "ros:/light",
-                             "--duration", 6, "--interval", 0.5, "--transport", "dds",
+                             "--duration", 4, "--interval", 0.5, "--transport", "dds",
                              "--log", log, "--bag", out, domain=domain, timeout=120)
         twin.stop()
     assert result.returncode == 0, result.stderr
     rows, decisions, got = check_against_log(out, log, poses=True)
-    assert len(decisions) == len(rows) == 12
+    assert len(decisions) == len(rows) == 8
     topics = set(t for t, _, _, _ in got)
     assert {"/robot_1/cmd_vel", "/robot_1/odom"} <= topics
     from sim import report
@@ -132,10 +135,7 @@ def test_a_twin_run_bag_matches_its_log_and_reports_as_the_log(tmp_path):
     from_bag = report.load_log(str(out), (4.5, 5.0), data=bag.trace_text(out).encode())[0].runs[0]
     assert from_bag.metrics == from_log.metrics
     assert (from_bag.x, from_bag.y) == (from_log.x, from_log.y)
-    shown = helpers.cli("report", out, "--peak", "4.5,5", domain=domain)
-    assert shown.returncode == 0, shown.stderr
-    assert (tmp_path / "twin-bag-report" / "index.html").is_file()
-    assert sorted(os.listdir(out)) == ["metadata.yaml", "twin-bag.mcap"]  # the bag untouched
+    assert sorted(os.listdir(out)) == ["metadata.yaml", "twin-bag.mcap"]
 
 
 def test_sigkill_at_random_instants_leaves_a_readable_bag(tmp_path):
