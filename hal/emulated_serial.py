@@ -16,7 +16,6 @@ hardware::
 
     python -m hal.emulated_serial --rate 20
 
-(Formerly ``hal.serial_device``; that name is kept as an alias.)
 """
 
 import errno

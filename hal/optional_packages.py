@@ -1,5 +1,5 @@
 """An optional package that is not installed: one kind of error, one message form, one exit
-status (formerly ``hal.missing``, kept as an alias).
+status.
 
 The adapters need packages the core does not: ``smbus2`` and ``pyserial``
 (extra ``hal``), ``cyclonedds`` (extra ``dds``), ``rclpy`` (a sourced ROS 2

@@ -100,8 +100,6 @@ def as_reading(reading):
     return x
 
 
-_as_float = as_reading  # the old private name, kept for code that imported it
-
 
 def _is_uniform(u):
     return isinstance(u, float) and 0.0 <= u < 1.0

@@ -294,7 +294,6 @@ class BatchMetrics:
         if self._queued >= self.queue_limit:
             self.solve()
 
-    piece = add_motion  # the method's old name, kept for a release
 
     @staticmethod
     def _turns(w, dt):

@@ -17,8 +17,7 @@ advances them all by one piece of motion per call, with the semantics of
 * the watchdog: a command lapses ``watchdog`` s after it was given.
 
 Every piece of motion is handed to a :class:`sim.batch_metrics.BatchMetrics`
-(its ``add_motion``; an object with only the old name ``piece`` still works, for
-a release), which solves arrival, crossing, retention and closest approach on
+(its ``add_motion``), which solves arrival, crossing, retention and closest approach on
 it exactly.
 
 Speed: besides ``x``, ``y`` and the heading angle, each robot keeps its
@@ -240,7 +239,7 @@ class BatchWorld:
         dot0 = self._dot(metrics)
         np.multiply(dx1, c1, out=dot1)
         dot1 += np.multiply(dy1, s1, out=t1)
-        _add_motion(metrics)(t0, x0, y0, h0, v, w, tau, x1, y1, d1, dot0, dot1, c0=c0, s0=s0)
+        metrics.add_motion(t0, x0, y0, h0, v, w, tau, x1, y1, d1, dot0, dot1, c0=c0, s0=s0)
         self._spare = (x0, y0, h0, c0, s0) + self._swap_d(d1, dot1)
         self.x, self.y, self.h, self.c, self.s = x1, y1, h1, c1, s1
         self._dotp = (metrics, dot1)
@@ -299,7 +298,7 @@ class BatchWorld:
             return
         zero = np.zeros(len(idx))
         x, y, h = self.x[idx], self.y[idx], self.h[idx]
-        _add_motion(metrics)(t0 + tau, x, y, h, zero, zero, rest, x, y, d1, dot1, dot1, idx=idx)
+        metrics.add_motion(t0 + tau, x, y, h, zero, zero, rest, x, y, d1, dot1, dot1, idx=idx)
 
     @staticmethod
     def _wrap(h):
@@ -345,12 +344,6 @@ class BatchWorld:
         s1[hit] = np.sin(hs)
         tau[hit] = th
         return tau, hit
-
-
-def _add_motion(metrics):
-    """The metrics' ``add_motion`` (or ``piece``, its old name)."""
-    add = getattr(metrics, "add_motion", None)
-    return metrics.piece if add is None else add
 
 
 def _clipped(a, limit):

@@ -60,7 +60,7 @@ def controller_names():
 class ComparisonRun:
     """One planned run of the comparison: a controller name, the engine's
     :class:`~sim.engine.Job` (whose ``trace_path``, when set, receives the run's trace
-    CSV) and the baseline's own settings. (Not :class:`sim.report.Run`, a run loaded
+    CSV) and the baseline's own settings. (Not :class:`sim.report.loading.Run`, a run loaded
     for the figures.)"""
 
     __slots__ = ("controller", "job", "baseline_settings")
@@ -70,8 +70,6 @@ class ComparisonRun:
         self.job = job
         self.baseline_settings = baseline_settings or {}
 
-
-Run = ComparisonRun  # the old name, kept for a release
 
 
 def trace_dir_name(controller):
@@ -138,20 +136,15 @@ def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=DEFAULT
     return runs
 
 
-def make_controller(run):
-    """The controller of ``run`` on its seeded streams (:func:`sim.controllers.build`;
-    kept for a release)."""
-    job = run.job
-    return _controllers.build(run.controller, job.seed, job.learner_settings,
-                             job.motion_settings, run.baseline_settings)
-
-
 def run_one(run, scen):
     """Run one :class:`ComparisonRun` through :func:`sim.engine.simulate` (its trace to
     ``job.trace_path`` when set); the result has ``controller``."""
     from sim.engine import run_job
 
-    result = run_job(run.job, scen, controller=make_controller(run),
+    job = run.job
+    controller = _controllers.build(run.controller, job.seed, job.learner_settings,
+                                    job.motion_settings, run.baseline_settings)
+    result = run_job(job, scen, controller=controller,
                      sensor_model=_controllers.sensor_model(run.controller))
     result["controller"] = run.controller
     return result

@@ -39,7 +39,7 @@ from sim.scenarios import Scenario, scenario as build_scenario
 from sim.world import SimPorts, World, ports
 
 __all__ = ["Job", "simulate", "sim_ports", "result_row", "RESULT_KEYS", "trace_recorder",
-           "rows_recorder", "run", "run_job", "run_jobs", "make_controller", "get_engine",
+           "rows_recorder", "run", "run_job", "run_jobs", "get_engine",
            "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
 
 DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
@@ -49,18 +49,16 @@ RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arriv
                "crossing_s", "closest_m", "retention", "decisions", "bumps", "final")
 
 
-@dataclasses.dataclass(frozen=True, init=False)
+@dataclasses.dataclass(frozen=True)
 class Job:
     """Everything that determines one run (two equal jobs give the same result, bit for bit).
 
     ``start_index`` picks one of the scenario's starts; ``start`` and
     ``heading_deg`` override it when given. ``learner_settings``,
     ``motion_settings`` and ``scenario_settings`` hold only the settings that
-    differ from the defaults (``learner=`` and ``motion=``, and the attributes
-    ``.learner`` and ``.motion``, are their old names, kept for a release).
-    ``trace_path``: write the trace CSV there. ``action_bins``: also count
-    action 0 by heading-error bin. ``watchdog_s``: enable the drive watchdog
-    (None: off, as in the study).
+    differ from the defaults. ``trace_path``: write the trace CSV there.
+    ``action_bins``: also count action 0 by heading-error bin. ``watchdog_s``:
+    enable the drive watchdog (None: off, as in the study).
     """
 
     scenario: str
@@ -77,28 +75,6 @@ class Job:
     action_bins: bool = False
     watchdog_s: Optional[float] = None
 
-    def __init__(self, scenario, start_index=0, seed=0, duration_s=DEFAULT_DURATION_S,
-                 interval_s=DEFAULT_INTERVAL_S, learner_settings=None, motion_settings=None,
-                 scenario_settings=None, start=None, heading_deg=None, trace_path=None,
-                 action_bins=False, watchdog_s=None, *, learner=None, motion=None):
-        learner_settings = _renamed("learner", learner, learner_settings)
-        motion_settings = _renamed("motion", motion, motion_settings)
-        values = (scenario, start_index, seed, duration_s, interval_s, learner_settings,
-                  motion_settings, {} if scenario_settings is None else scenario_settings, start,
-                  heading_deg, trace_path, action_bins, watchdog_s)
-        for f, value in zip(dataclasses.fields(self), values):
-            object.__setattr__(self, f.name, value)
-
-    @property
-    def learner(self) -> Mapping[str, Any]:
-        """Old name of :attr:`learner_settings` (kept for a release)."""
-        return self.learner_settings
-
-    @property
-    def motion(self) -> Mapping[str, Any]:
-        """Old name of :attr:`motion_settings` (kept for a release)."""
-        return self.motion_settings
-
     def build_scenario(self) -> Scenario:
         """The job's :class:`~sim.scenarios.Scenario`."""
         return build_scenario(self.scenario, **dict(self.scenario_settings))
@@ -111,15 +87,6 @@ class Job:
         if self.heading_deg is not None:
             h = self.heading_deg
         return float(x), float(y), float(h)
-
-
-def _renamed(old, old_value, new_value):
-    if old_value is None:
-        return {} if new_value is None else new_value
-    if new_value is not None:
-        raise TypeError("Job() got both %s= and its old name %s=: give %s_settings= only"
-                        % (old + "_settings", old, old))
-    return old_value
 
 
 class RowRecorder:
@@ -235,13 +202,6 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
                       None if bins is None else bins.result())
 
 
-def make_controller(job: Job):
-    """The thesis's controller for ``job`` (:func:`sim.controllers.build` of ``"learner"``;
-    kept for a release)."""
-    return controllers.build(controllers.LEARNER, job.seed, job.learner_settings,
-                             job.motion_settings)
-
-
 def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
         rows: Optional[list] = None, sensor_model=None) -> dict:
     """Run ``job`` once through :func:`simulate`; return its result dict.
@@ -255,7 +215,8 @@ def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
     if scen is None:
         scen = job.build_scenario()
     if controller is None:
-        controller = make_controller(job)
+        controller = controllers.build(controllers.LEARNER, job.seed, job.learner_settings,
+                                       job.motion_settings)
     recorders = []
     if trace is not None:
         recorders.append(trace_recorder(trace))

@@ -223,7 +223,6 @@ class Metrics:
                 piece = _Piece(x0, y0, h0, v, w, dt, self.px, self.py)
             self.inside += piece.time_within(rc)
 
-    arc = add_motion  # the method's old name, kept for a release
 
     @property
     def closest(self):

@@ -203,15 +203,6 @@ class Scenario:
                                % (index, self.name, len(self.starts) - 1))
         return self.starts[index]
 
-    def world(self, x, y, heading_deg, observer=None, watchdog=None):
-        """Deprecated, kept for a release: a :class:`~sim.world.World` at ``(x, y,
-        heading_deg)`` with this scenario's walls. A scenario is data; a run's world is
-        built where the run is assembled, :func:`sim.engine.simulate`."""
-        from sim.world import World
-
-        return World(x, y, math.radians(heading_deg), arena=self.arena, observer=observer,
-                     watchdog=watchdog)
-
     def describe(self):
         """JSON-compatible description: enough for a report to redraw the field and zones."""
         return {

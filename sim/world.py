@@ -52,8 +52,7 @@ adapter re-sends the command to keep it alive; a digital twin can enable it.
 Observer: ``observer.add_motion(t0, x0, y0, h0, v, w, dt, x1, y1)`` is called for
 every piece of motion (constant ``v``, ``w`` over ``dt`` from pose
 ``(x0, y0, h0)`` at ``t0`` to ``(x1, y1)``); :class:`sim.metrics.Metrics`
-uses it to find crossings between decisions exactly. (An observer with only
-the method's old name, ``arc``, is still called through it, for a release.)
+uses it to find crossings between decisions exactly.
 """
 
 import math
@@ -121,7 +120,7 @@ class World:
     def observer(self, observer):
         observe = None
         if observer is not None:
-            observe = getattr(observer, "add_motion", None) or getattr(observer, "arc", None)
+            observe = getattr(observer, "add_motion", None)
             if not callable(observe):
                 raise BadParameter("observer=%r is invalid: expected an object with "
                                    "add_motion(t0, x0, y0, h0, v, w, dt, x1, y1)" % (observer,))
@@ -450,8 +449,7 @@ class SimPorts:
     (:class:`SimDrive`), ``sensor`` (:class:`SimSensor`, or what a sensor model
     put in its place), ``pose`` (:class:`SimPose`) and ``hazards``
     (:class:`SimHazards`, None when the world has no walls: nothing can pause the
-    run). Iterating gives ``(clock, drive, sensor, pose, hazards)``, the tuple
-    :func:`ports` used to return (kept for a release).
+    run).
     """
 
     __slots__ = ("world", "clock", "drive", "sensor", "pose", "hazards")
@@ -463,9 +461,6 @@ class SimPorts:
         self.sensor = sensor
         self.pose = SimPose(world)
         self.hazards = SimHazards(world) if world.arena is not None else None
-
-    def __iter__(self):
-        return iter((self.clock, self.drive, self.sensor, self.pose, self.hazards))
 
 
 def ports(world, field, offset=0.0, noise=0.0, quantum=0.0, rng=None):

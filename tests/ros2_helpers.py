@@ -17,7 +17,6 @@
   (so every rclpy the tests start stays on loopback) and in every child's environment.
 - :data:`STAND_IN`, :func:`start_stand_in`: a Create 3 stand-in written on real rclpy
   (not on minitaxis), for the dds transport to drive across vendors.
-- :func:`wait_until`: poll a condition with a timeout (no fixed sleeps in tests).
 - :func:`require` / :func:`require_tool`: a module or command the tests need;
   missing, the tests skip, except under CI (``$CI`` set, as CI services do),
   where they fail: a broken install must not turn CI green by skipping.
@@ -91,16 +90,6 @@ def require_tool(path, name, hint):
     return path
 
 
-def wait_until(predicate, timeout=10.0, step=0.01):
-    """Poll ``predicate`` until it holds (True) or ``timeout`` seconds pass (False)."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(step)
-    return True
-
-
 @contextlib.contextmanager
 def serving_twin(tr, pose=(0.6, 3.0, 180.0), namespace="/robot_1", scenario="angled-lamp"):
     """A :class:`hal.ros2.twin.Twin` on transport ``tr`` served by a thread of this process
@@ -131,11 +120,6 @@ def env(domain=None):
     if domain is not None:
         out["ROS_DOMAIN_ID"] = str(domain)
     return out
-
-
-def use_loopback(monkeypatch):
-    """Make this process's Cyclone DDS domains loopback-only (before any participant exists)."""
-    monkeypatch.setenv("CYCLONEDDS_URI", LOOPBACK_URI)
 
 
 def cli(*argv, domain, timeout=120, hidden=(), extra_env=None, **kw):

@@ -11,7 +11,6 @@ and readings must also be those of the scalar kinematics and fields.
 """
 
 import math
-import struct
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -22,13 +21,11 @@ from sim.batch import run_batch, run_jobs
 from sim.engine import Job
 from sim.kinematics import arc
 from sim.scenarios import NAMES
+from support import bits
 
 VARIANTS = [{}, {}, {"reward_rule": "active-penalty"}, {"filter_window": 2},
             {"epsilon_schedule": "decay"}, {"epsilon_schedule": "stay-explore"}]
 
-
-def bits(x):
-    return struct.pack("<d", float(x))
 
 
 @st.composite
@@ -56,8 +53,8 @@ def batches(draw):
                   "heading_noise": float(rng.uniform(0.0, 0.5)),
                   "turn_rate_min": float(lo), "turn_rate_max": float(hi)}
         jobs.append(Job(name, start_index=int(rng.integers(0, 5)), seed=seed0 + i,
-                        duration_s=duration, interval_s=interval, learner=learner,
-                        motion=motion, scenario_settings=settings_))
+                        duration_s=duration, interval_s=interval, learner_settings=learner,
+                        motion_settings=motion, scenario_settings=settings_))
     return jobs
 
 
@@ -78,7 +75,7 @@ def test_every_robot_replays_bit_for_bit_through_the_scalar_core(jobs):
 
 def test_bumped_robots_replay_too():
     jobs = [Job("angled-lamp", start_index=i % 5, seed=i, duration_s=45.5, interval_s=0.5,
-                learner={"epsilon": 0.3}) for i in range(150)]
+                learner_settings={"epsilon": 0.3}) for i in range(150)]
     assert check_replay(jobs) > 0
 
 
@@ -93,8 +90,8 @@ def check_replay(jobs):
     assert slots == k
     for i, job in enumerate(jobs):
         src, msrc = Replay(), Replay()
-        learner = Learner(Params(**job.learner), src)
-        motion = Motion(msrc, **job.motion)
+        learner = Learner(Params(**job.learner_settings), src)
+        motion = Motion(msrc, **job.motion_settings)
         decided = 0
         for k in range(slots):
             if not rec.decided[k, i]:
@@ -144,7 +141,7 @@ def check_replay(jobs):
 
 def test_a_run_does_not_depend_on_its_batch_mates():
     jobs = [Job("gaussian-orientation", start_index=i % 5, seed=i, duration_s=120.0,
-                learner={"epsilon": 0.05 * (i % 3)}) for i in range(40)]
+                learner_settings={"epsilon": 0.05 * (i % 3)}) for i in range(40)]
     together = run_jobs(jobs)
     alone = [run_jobs([j])[0] for j in jobs[::7]]
     assert alone == together[::7]
@@ -153,7 +150,7 @@ def test_a_run_does_not_depend_on_its_batch_mates():
 
 def test_mixed_jobs_are_grouped_and_returned_in_order():
     jobs = [Job(name, start_index=i % 5, seed=i, duration_s=60.0,
-                learner={"filter_window": 1 + i % 2}, interval_s=(1.5, 0.5)[i % 3 == 0])
+                learner_settings={"filter_window": 1 + i % 2}, interval_s=(1.5, 0.5)[i % 3 == 0])
             for i, name in enumerate(list(NAMES) * 4)]
     seen = []
     results = run_jobs(jobs, progress=lambda done, total, job: seen.append((done, total, job)))

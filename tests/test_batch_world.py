@@ -34,8 +34,8 @@ class Recorder:
         self.px, self.py = px, py
         self.pieces = []
 
-    def piece(self, t0, x0, y0, h0, v, w, dt, x1, y1, d1, dot0, dot1, idx=None, c0=None,
-              s0=None):
+    def add_motion(self, t0, x0, y0, h0, v, w, dt, x1, y1, d1, dot0, dot1, idx=None, c0=None,
+                   s0=None):
         self.pieces.append((t0, x0.copy(), y0.copy(), np.broadcast_to(dt, x0.shape).copy(),
                             x1.copy(), y1.copy(), idx))
 
@@ -147,7 +147,7 @@ def test_batch_metrics_equal_scalar_metrics_on_the_same_arcs(seed, dt, queue):
         x0, y0, h0 = world.x.copy(), world.y.copy(), world.h.copy()
         world.advance(k * dt, dt, metrics)
         for i in range(n):
-            refs[i].arc(k * dt, x0[i], y0[i], h0[i], float(v[i]), float(w[i]), dt,
+            refs[i].add_motion(k * dt, x0[i], y0[i], h0[i], float(v[i]), float(w[i]), dt,
                         float(world.x[i]), float(world.y[i]))
     metrics.t = steps * dt
     for i in range(n):

@@ -9,12 +9,11 @@ import sys
 
 import pytest
 
-from hal.serial_device import PtyDevice
-from test_run_support import cli
+from hal.emulated_serial import PtyDevice
 
 
-def one_line_2(argv, capsys, expected):
-    status, out, err = cli(argv, capsys)
+def one_line_2(argv, cli, expected):
+    status, out, err = cli(*argv)
     assert status == 2, err
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
     assert expected in err, err
@@ -38,23 +37,22 @@ def one_line_2(argv, capsys, expected):
     (["--config", ""], "--config '' is empty"),
     (["--config", "/dev/zero"], "config '/dev/zero' is not a regular file"),
 ])
-def test_sim_refuses_in_one_line(argv, expected, capsys):
-    one_line_2(["sim", "--duration", "3"] + argv, capsys, expected)
+def test_sim_refuses_in_one_line(argv, expected, cli):
+    one_line_2(["sim", "--duration", "3"] + argv, cli, expected)
 
 
-def test_a_config_that_is_not_utf8_or_not_plain_settings_is_one_line(tmp_path, capsys):
+def test_a_config_that_is_not_utf8_or_not_plain_settings_is_one_line(tmp_path, cli):
     bad = tmp_path / "bad.toml"
     bad.write_bytes(b"epsilon = 0.2\n\xff\xfe\n")
-    one_line_2(["sim", "--config", bad], capsys, "is not UTF-8 text: byte 14")
+    one_line_2(["sim", "--config", bad], cli, "is not UTF-8 text: byte 14")
     bad.write_text("epsilon = nan\n")
-    one_line_2(["sim", "--config", bad], capsys, "epsilon = nan is not finite")
+    one_line_2(["sim", "--config", bad], cli, "epsilon = nan is not finite")
     bad.write_text("interval = %s\n" % ("9" * 5000))
-    one_line_2(["sim", "--config", bad], capsys, "holds a value Python cannot read")
+    one_line_2(["sim", "--config", bad], cli, "holds a value Python cannot read")
     bad.write_text("epsilon = [0.1]\n")
-    one_line_2(["sim", "--config", bad], capsys, "is a list")
+    one_line_2(["sim", "--config", bad], cli, "is a list")
     bad.write_bytes(b"\xef\xbb\xbfepsilon = 0.2\n")  # a BOM is fine
-    status, _, err = cli(["sim", "--duration", "3", "--scenario", "gaussian-orientation",
-                          "--config", bad, "--format", "json"], capsys)
+    status, _, err = cli("sim", "--duration", "3", "--scenario", "gaussian-orientation", "--config", bad, "--format", "json")
     assert status == 0, err
 
 
@@ -105,44 +103,44 @@ TRACE = "t,x,y,heading,reading,phase,state,action,reward,hazard\n"
     ("0.000000,0.0,0.0,0.0,nan,0,0,0,0.0,\n", "reading 'nan' is not finite"),
     ("0.000000,0.0,0.0,0.0,1.0,7,0,0,0.0,\n", "phase '7' is invalid"),
 ])
-def test_report_reads_a_trace_strictly(tmp_path, capsys, body, expected):
+def test_report_reads_a_trace_strictly(tmp_path, cli, body, expected):
     path = tmp_path / "log.csv"
     path.write_text(TRACE + body)
-    one_line_2(["report", path, "--peak", "1,1", "--out", tmp_path / "r"], capsys, expected)
+    one_line_2(["report", path, "--peak", "1,1", "--out", tmp_path / "r"], cli, expected)
 
 
-def test_report_refuses_binary_files(tmp_path, capsys):
+def test_report_refuses_binary_files(tmp_path, cli):
     path = tmp_path / "log.csv"
     path.write_bytes(TRACE.encode() + bytes(range(256)))
-    one_line_2(["report", path, "--peak", "1,1"], capsys, "line 2 is malformed")
+    one_line_2(["report", path, "--peak", "1,1"], cli, "line 2 is malformed")
     path.write_bytes(bytes(range(256)))
-    one_line_2(["report", path, "--peak", "1,1"], capsys, "is not a minitaxis trace")
+    one_line_2(["report", path, "--peak", "1,1"], cli, "is not a minitaxis trace")
 
 
-def test_a_baud_rate_beyond_any_uart_is_one_line(capsys):
+def test_a_baud_rate_beyond_any_uart_is_one_line(cli):
     with PtyDevice() as device:
         device.stream([1.0, 2.0], period_s=0.01, repeat=True)
         for baud in ("99999999999999999999", "\u00b2", "0"):
             one_line_2(["run", "--sensor", "serial:%s@%s" % (device.port, baud), "--drive",
-                        "none", "--steps", 1], capsys, "baud rate %r is invalid" % baud)
+                        "none", "--steps", 1], cli, "baud rate %r is invalid" % baud)
 
 
-def test_run_refuses_empty_paths_and_too_short_intervals(capsys):
+def test_run_refuses_empty_paths_and_too_short_intervals(cli):
     base = ["run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1]
-    one_line_2(base + ["--log", ""], capsys, "--log '' is empty")
-    one_line_2(base + ["--checkpoint", ""], capsys, "--checkpoint '' is empty")
-    one_line_2(base + ["--interval", "0.0001"], capsys, "--interval 0.0001 is too short")
+    one_line_2(base + ["--log", ""], cli, "--log '' is empty")
+    one_line_2(base + ["--checkpoint", ""], cli, "--checkpoint '' is empty")
+    one_line_2(base + ["--interval", "0.0001"], cli, "--interval 0.0001 is too short")
 
 
-def test_a_checkpoint_whose_learner_disagrees_with_its_run_is_refused(tmp_path, capsys):
+def test_a_checkpoint_whose_learner_disagrees_with_its_run_is_refused(tmp_path, cli):
     """A checkpoint may not say one epsilon in its run and hold a learner with another."""
     argv = ["run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1,
             "--interval", "0.1", "--checkpoint", tmp_path / "ck.json"]
-    assert cli(argv, capsys)[0] == 0
+    assert cli(*argv)[0] == 0
     data = json.loads((tmp_path / "ck.json").read_text())
     data["learner"]["params"]["epsilon"] = 0.9
     (tmp_path / "ck.json").write_text(json.dumps(data))
-    one_line_2(argv + ["--resume"], capsys, "learner.params")
+    one_line_2(argv + ["--resume"], cli, "learner.params")
 
 
 def test_huge_seeds_and_runs_are_refused_before_any_memory_grows():
@@ -183,20 +181,20 @@ def test_every_scenario_refuses_readings_that_overflow_where_it_is_built(setting
     ("sensor_noise=1e308", "sensor_noise=1e+308"), ("quantum=1e-308", "quantum=1e-308"),
     ("spread_far=1e-308", "spread_far=1e-308 is too small"),
 ])
-def test_twin_validates_its_scenario_settings_as_sim_does(param, expected, capsys):
+def test_twin_validates_its_scenario_settings_as_sim_does(param, expected, cli):
     one_line_2(["twin", "--scenario", "angled-lamp", "--param", param, "--duration", "0.1"],
-               capsys, expected)
+               cli, expected)
 
 
-def test_compare_bootstrap_has_a_documented_upper_bound(capsys):
+def test_compare_bootstrap_has_a_documented_upper_bound(capsys, cli):
     from minitaxis.cli.compare_cmd import MAX_BOOTSTRAP
 
     one_line_2(["compare", "--duration", "3", "--scenario", "gaussian-orientation",
-                "--bootstrap", MAX_BOOTSTRAP + 1], capsys,
+                "--bootstrap", MAX_BOOTSTRAP + 1], cli,
                "--bootstrap '%d' is too many: expected at most %d" % (MAX_BOOTSTRAP + 1,
                                                                        MAX_BOOTSTRAP))
     with pytest.raises(SystemExit):
-        cli(["compare", "--help"], capsys)
+        cli("compare", "--help")
     assert "1 to %d" % MAX_BOOTSTRAP in capsys.readouterr().out.replace("\n", " ") \
         .replace("  ", " ")
 
@@ -204,81 +202,77 @@ def test_compare_bootstrap_has_a_documented_upper_bound(capsys):
 @pytest.mark.parametrize("key,value", [("capture_radius_m", 1e300), ("crossing_radius_m", -1),
                                        ("capture_radius_m", "x"), ("peak", [1e400, 0]),
                                        ("peak", [0, 0, 0])])
-def test_report_bounds_what_summary_json_says(tmp_path, capsys, key, value):
+def test_report_bounds_what_summary_json_says(tmp_path, cli, key, value):
     """A radius (or peak) from summary.json beyond what the figures draw is one line, not a
     hang in matplotlib."""
     out = tmp_path / "s"
-    status, _, err = cli(["sim", "--duration", "3", "--scenario", "gaussian-orientation",
-                          "--seeds", 1, "--out", out], capsys)
+    status, _, err = cli("sim", "--duration", "3", "--scenario", "gaussian-orientation", "--seeds", 1, "--out", out)
     assert status == 0, err
     doc = json.loads((out / "summary.json").read_text())
     doc["scenarios"]["gaussian-orientation"][key] = value
     (out / "summary.json").write_text(json.dumps(doc))
-    one_line_2(["report", out, "--out", tmp_path / "r"], capsys, "scenario gaussian-orientation")
+    one_line_2(["report", out, "--out", tmp_path / "r"], cli, "scenario gaussian-orientation")
 
 
-def test_a_presets_file_of_garbage_is_one_line(tmp_path, capsys):
+def test_a_presets_file_of_garbage_is_one_line(tmp_path, cli):
     bad = tmp_path / "p.toml"
     for data, expected in ((bytes(range(256)), "is not UTF-8 text"),
                            (b"[learner]\nepsilon = " + b"9" * 5000 + b"\n", "cannot read"),
                            (b"a = " + b"[" * 5000, "not valid TOML")):
         bad.write_bytes(data)
         one_line_2(["compare", "--duration", "3", "--scenario", "gaussian-orientation",
-                    "--presets", bad], capsys, expected)
-    one_line_2(["compare", "--duration", "3", "--presets", "/dev/zero"], capsys,
+                    "--presets", bad], cli, expected)
+    one_line_2(["compare", "--duration", "3", "--presets", "/dev/zero"], cli,
                "not a regular file")
 
 
-def test_tune_refuses_what_its_storage_cannot_hold(tmp_path, capsys):
+def test_tune_refuses_what_its_storage_cannot_hold(tmp_path, cli):
     base = ["tune", "--trials", 1, "--seeds", 1, "--duration", 3, "--scenario",
             "gaussian-orientation", "--storage", "sqlite:///%s" % (tmp_path / "t.db")]
-    one_line_2(base + ["--study", "caf\udce9"], capsys, "--study 'caf\\udce9' is invalid")
-    one_line_2(base + ["--study", " "], capsys, "is invalid")
+    one_line_2(base + ["--study", "caf\udce9"], cli, "--study 'caf\\udce9' is invalid")
+    one_line_2(base + ["--study", " "], cli, "is invalid")
     for seed in ("-1", str(2 ** 40)):  # Optuna's sampler takes [0, 2**32): folded there
-        status, out, err = cli(base + ["--seed", seed, "--study", "s" + seed], capsys)
+        status, out, err = cli(*base + ["--seed", seed, "--study", "s" + seed])
         assert status == 0 and "Traceback" not in err, err
 
 
-def test_profile_and_ros_commands_refuse_bad_values_in_one_line(tmp_path, capsys):
+def test_profile_and_ros_commands_refuse_bad_values_in_one_line(tmp_path, cli):
     one_line_2(["profile", "--sensor", "tsl2591:emulated=200", "--distances", "0,1,2",
-                "--out", "", "--every", "0.001"], capsys, "--out '' is empty")
+                "--out", "", "--every", "0.001"], cli, "--out '' is empty")
     for command in (["twin", "--duration", "0.1"],
                     ["publish-light", "--sensor", "tsl2591:emulated", "--duration", "0.1"]):
-        one_line_2(command + ["--domain-id", "9" * 20], capsys, "is invalid: expected an integer")
-    one_line_2(["publish-light", "--sensor", "tsl2591:emulated", "--rate", "1e-300"], capsys,
+        one_line_2(command + ["--domain-id", "9" * 20], cli, "is invalid: expected an integer")
+    one_line_2(["publish-light", "--sensor", "tsl2591:emulated", "--rate", "1e-300"], cli,
                "--rate 1e-300 is invalid: expected 0.01 <= HZ <= 200")
 
 
-def test_profile_never_replaces_a_device_or_a_pipe(tmp_path, capsys):
+def test_profile_never_replaces_a_device_or_a_pipe(tmp_path, cli):
     """The profile is written by renaming a temporary file over --out: over a device (as
     root, /dev/null) or a pipe that would replace it, so such an --out is refused."""
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
     one_line_2(["profile", "--sensor", "tsl2591:emulated=200", "--distances", "0,1,2",
-                "--out", fifo, "--every", "0.001"], capsys, "is not a regular file")
+                "--out", fifo, "--every", "0.001"], cli, "is not a regular file")
     assert not fifo.is_file() and fifo.is_fifo()
 
 
-def test_profile_prints_a_name_that_is_not_utf8(tmp_path, capsys, monkeypatch):
+def test_profile_prints_a_name_that_is_not_utf8(tmp_path, cli, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    status, out, err = cli(["profile", "--sensor", "tsl2591:emulated=200", "--distances",
-                            "0,1,2", "--readings", 1, "--every", "0.001", "--out",
-                            "p\udcff.csv"], capsys)
+    status, out, err = cli("profile", "--sensor", "tsl2591:emulated=200", "--distances", "0,1,2", "--readings", 1, "--every", "0.001", "--out", "p\udcff.csv")
     assert status == 0, err
     assert "wrote p\\xff.csv" in out and (tmp_path / "p\udcff.csv").exists()
 
 
-def test_twin_on_a_full_disk_stops_its_record_and_says_so(capsys, monkeypatch):
+def test_twin_on_a_full_disk_stops_its_record_and_says_so(cli, monkeypatch):
     """--record on /dev/full: the twin serves its duration, then one line, exit 1. (The
     in-memory transport stands in for DDS: the record, not the wire, is under test.)"""
-    from hal.ros2 import transport
+    from hal.ros2 import contract, transport
 
     real = transport.open_transport
     monkeypatch.setattr(transport, "open_transport",
                         lambda kind, domain, needs, required=None:
-                        real(transport.MEMORY, domain, needs, required))
-    status, out, err = cli(["twin", "--scenario", "gaussian-orientation", "--duration", "0.1",
-                            "--record", "/dev/full"], capsys)
+                        real(contract.MEMORY, domain, needs, required))
+    status, out, err = cli("twin", "--scenario", "gaussian-orientation", "--duration", "0.1", "--record", "/dev/full")
     assert status == 1, err
     assert "Traceback" not in err
     assert err.splitlines()[-1].startswith("minitaxis twin: error: cannot write --record "
@@ -286,7 +280,7 @@ def test_twin_on_a_full_disk_stops_its_record_and_says_so(capsys, monkeypatch):
     assert json.loads(out)["scenario"] == "gaussian-orientation"
 
 
-def test_a_second_run_on_a_live_runs_checkpoint_names_the_holder(tmp_path, capsys):
+def test_a_second_run_on_a_live_runs_checkpoint_names_the_holder(tmp_path, cli):
     """Without --resume, the checkpoint "exists" message says to remove it: never of the
     checkpoint of a run still going; that one names the holder instead."""
     from minitaxis import checkpoint
@@ -294,11 +288,11 @@ def test_a_second_run_on_a_live_runs_checkpoint_names_the_holder(tmp_path, capsy
     ck = tmp_path / "ck.json"
     argv = ["run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1,
             "--interval", "0.1", "--checkpoint", ck]
-    assert cli(argv, capsys)[0] == 0
+    assert cli(*argv)[0] == 0
     held = checkpoint.Lock(str(ck), "checkpoint")  # a live run's lock (another description)
     try:
-        one_line_2(argv, capsys, "is in use by another run (PID %d" % os.getpid())
+        one_line_2(argv, cli, "is in use by another run (PID %d" % os.getpid())
     finally:
         held.release()
-    one_line_2(argv, capsys, "exists: pass --resume")
+    one_line_2(argv, cli, "exists: pass --resume")
     assert not (tmp_path / "ck.json.lock").exists()

@@ -15,12 +15,6 @@ from sim.scenarios import scenario
 SMALL = ["--seeds", "1", "--duration", "60"]
 
 
-def cli(capsys, *argv):
-    code = main(["compare"] + list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 # -- bootstrap -----------------------------------------------------------------------------
 
 values_st = st.lists(st.one_of(st.floats(min_value=-1e6, max_value=1e6),
@@ -80,23 +74,23 @@ def test_summary_counts_not_reached_runs_and_never_averages_them():
 
 # -- the command -----------------------------------------------------------------------------
 
-def test_same_seeds_twice_give_the_same_table(capsys):
+def test_same_seeds_twice_give_the_same_table(cli):
     args = SMALL + ["--scenario", "gaussian-orientation", "--scenario", "angled-lamp"]
-    code1, out1, _ = cli(capsys, *args)
-    code2, out2, _ = cli(capsys, *args)
+    code1, out1, _ = cli("compare", *args)
+    code2, out2, _ = cli("compare", *args)
     assert code1 == code2 == 0 and out1 == out2
     for name in compare.CONTROLLERS:
         assert out1.count("\n" + name + " ") == 2  # one row per scenario
     assert "reached" in out1 and "[95% CI]" in out1
-    _, other, _ = cli(capsys, *(args + ["--seed", "1"]))
+    _, other, _ = cli("compare", *(args + ["--seed", "1"]))
     assert other != out1
 
 
-def test_closest_median_has_sims_three_decimals(capsys):
+def test_closest_median_has_sims_three_decimals(cli):
     args = SMALL + ["--scenario", "angled-lamp", "--controller", "learner", "--controller",
                     "random-walk"]
-    _, table, _ = cli(capsys, *args)
-    _, doc, _ = cli(capsys, *(args + ["--format", "json"]))
+    _, table, _ = cli("compare", *args)
+    _, doc, _ = cli("compare", *(args + ["--format", "json"]))
     summary = json.loads(doc)["summary"]["angled-lamp"]
     for name in ("learner", "random-walk"):
         row = next(line for line in table.splitlines() if line.startswith(name + " "))
@@ -105,12 +99,12 @@ def test_closest_median_has_sims_three_decimals(capsys):
         assert float(cell) == pytest.approx(summary[name]["closest_median_m"], abs=6e-4)
 
 
-def test_json_output_is_deterministic_and_every_controller_sees_the_same_seeds(capsys):
+def test_json_output_is_deterministic_and_every_controller_sees_the_same_seeds(cli):
     args = SMALL + ["--scenario", "gaussian-position", "--format", "json", "--bootstrap", "300"]
-    code, out, _ = cli(capsys, *args)
+    code, out, _ = cli("compare", *args)
     assert code == 0
     doc = json.loads(out)
-    assert cli(capsys, *args)[1] == out
+    assert cli("compare", *args)[1] == out
     pairs = {}
     for run in doc["runs"]:
         pairs.setdefault(run["controller"], set()).add((run["start_index"], run["seed"]))
@@ -124,23 +118,20 @@ def test_json_output_is_deterministic_and_every_controller_sees_the_same_seeds(c
             assert s["retention_ci"][0] <= s["retention_median"] <= s["retention_ci"][1]
 
 
-def test_the_learner_row_is_the_sim_study(capsys):
+def test_the_learner_row_is_the_sim_study(capsys, cli):
     common = ["--seeds", "2", "--duration", "120", "--scenario", "light-profile", "--format",
               "json", "--param", "epsilon=0.1"]
     assert main(["sim"] + common) == 0
     sim_doc = json.loads(capsys.readouterr()[0])
-    code, out, _ = cli(capsys, *(common + ["--controller", "learner", "--presets", "none"]))
+    code, out, _ = cli("compare", *(common + ["--controller", "learner", "--presets", "none"]))
     assert code == 0
     runs = json.loads(out)["runs"]
     key = lambda r: (r["seed"], r["arrival_s"], r["crossing_s"], r["closest_m"])  # noqa: E731
     assert sorted(map(key, runs)) == sorted(map(key, sim_doc["runs"]))
 
 
-def test_variants_and_baselines_run_with_their_own_settings(capsys):
-    code, out, _ = cli(capsys, "--seeds", "1", "--duration", "30", "--format", "json",
-                       "--scenario", "gaussian-orientation", "--controller", "learner:filter",
-                       "--controller", "extremum-seeking", "--param", "extremum-seeking.gain=5",
-                       "--param", "filter_window=6")
+def test_variants_and_baselines_run_with_their_own_settings(cli):
+    code, out, _ = cli("compare", "--seeds", "1", "--duration", "30", "--format", "json", "--scenario", "gaussian-orientation", "--controller", "learner:filter", "--controller", "extremum-seeking", "--param", "extremum-seeking.gain=5", "--param", "filter_window=6")
     assert code == 0
     doc = json.loads(out)
     assert doc["settings"]["baseline"] == {"extremum-seeking": {"gain": 5}}
@@ -148,7 +139,8 @@ def test_variants_and_baselines_run_with_their_own_settings(capsys):
     runs = compare.plan(["learner:filter", "extremum-seeking"], scen, 1, duration=30.0,
                         learner={"filter_window": 6}, baseline_settings={
                             "extremum-seeking": {"gain": 5}})
-    assert runs[0].job.learner == {"filter_window": 6}  # the user's value over the variant's 4
+    # the user's value over the variant's 4
+    assert runs[0].job.learner_settings == {"filter_window": 6}
     es = [r for r in runs if r.controller == "extremum-seeking"]
     assert all(r.job.interval_s == 0.1 for r in es)  # its own decision interval
     result = compare.run_one(es[0], scen["gaussian-orientation"])
@@ -174,17 +166,15 @@ def test_braitenberg_runs_on_two_sensors():
     (["--param", "moon.gain=1"], "'moon' is not a baseline"),
     (["--param", "gain=1"], "unknown setting 'gain'"),
 ])
-def test_usage_errors_are_one_line_and_exit_2(capsys, argv, word):
-    code, out, err = cli(capsys, *argv)
+def test_usage_errors_are_one_line_and_exit_2(cli, argv, word):
+    code, out, err = cli("compare", *argv)
     assert code == 2 and out == ""
     assert word in err and err.count("\n") == 1
 
 
-def test_out_writes_traces_the_report_can_draw_for_every_controller(tmp_path, capsys):
+def test_out_writes_traces_the_report_can_draw_for_every_controller(tmp_path, capsys, cli):
     out = tmp_path / "cmp"
-    code, table, _ = cli(capsys, "--seeds", "1", "--duration", "30", "--scenario",
-                         "angled-lamp", "--controller", "braitenberg", "--controller",
-                         "learner:decay", "--out", str(out), "--presets", "none")
+    code, table, _ = cli("compare", "--seeds", "1", "--duration", "30", "--scenario", "angled-lamp", "--controller", "braitenberg", "--controller", "learner:decay", "--out", str(out), "--presets", "none")
     assert code == 0
     assert (out / "compare.txt").read_text() == table
     assert json.loads((out / "compare.json").read_text())["settings"]["seeds"] == 1
@@ -199,7 +189,7 @@ def test_out_writes_traces_the_report_can_draw_for_every_controller(tmp_path, ca
     assert main(["report", str(out / "braitenberg")]) == 0
     assert (out / "braitenberg" / "report" / "index.html").exists()
     capsys.readouterr()
-    code, _, err = cli(capsys, "--out", str(out), "--engine", "batch")
+    code, _, err = cli("compare", "--out", str(out), "--engine", "batch")
     assert code == 2 and "scalar engine only" in err
 
 

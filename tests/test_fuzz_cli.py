@@ -39,8 +39,8 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from minitaxis import checkpoint, motion, params
 from minitaxis.cli import build_parser, main
-from minitaxis.cli.options import UsageError, load_config
-from minitaxis.errors import BadParameter, CheckpointError
+from minitaxis.cli.options import load_config
+from minitaxis.errors import BadParameter, CheckpointError, UsageError
 from minitaxis.trace import TraceError, read_rows
 
 STATUSES = {0, 1, 2, 130, 143}
@@ -101,23 +101,17 @@ def _subparsers():
 PARSER, COMMANDS = _subparsers()
 
 
-@pytest.fixture(scope="module")
-def device():
-    """A serial light sensor (a real pty) for ``serial:`` specs."""
-    from hal.serial_device import PtyDevice
-
-    with PtyDevice() as d:
-        d.stream([float(i % 97 + 1) for i in range(2000)], period_s=0.002, repeat=True)
-        yield d
+# the module_device fixture's readings: a serial light sensor (a real pty) for serial: specs
+DEVICE_STREAM = {"readings": [float(i % 97 + 1) for i in range(2000)], "period_s": 0.002}
 
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory, device):
+def files(tmp_path_factory, module_device):
     """Paths for path options: new, garbage, a directory, special files, unwritable; and
     sensor specs naming the pty."""
-    BASE["run"][1] = BASE["probe"][1] = BASE["profile"][1] = "serial:" + device.port
-    SPECS.extend(["serial:%s@99999999999999999999" % device.port, "serial:" + device.port,
-                  "serial:%s@0" % device.port])
+    BASE["run"][1] = BASE["probe"][1] = BASE["profile"][1] = "serial:" + module_device.port
+    port = module_device.port
+    SPECS.extend(["serial:%s@99999999999999999999" % port, "serial:" + port, "serial:%s@0" % port])
     d = tmp_path_factory.mktemp("fuzz")
     _populate(d)
     names = ["new.out", "good.csv", "garbage.bin", "bom.toml", "nan.toml", "arr.toml", "trace.csv",
@@ -263,13 +257,13 @@ def test_every_subcommand_is_fuzzed():
 @pytest.fixture
 def memory_transport(monkeypatch):
     """Every ROS 2 transport a command opens is the in-memory one (see the docstring)."""
-    from hal.ros2 import transport
+    from hal.ros2 import contract, messages, transport
 
     real = transport.open_transport
 
-    def memory(kind=transport.AUTO, domain_id=None, needs=transport.KINDS, required=None):
+    def memory(kind=contract.AUTO, domain_id=None, needs=messages.KINDS, required=None):
         transport.choose(kind, needs, required)  # the option is still checked as given
-        return real(transport.MEMORY, domain_id, needs, required)
+        return real(contract.MEMORY, domain_id, needs, required)
 
     monkeypatch.setattr(transport, "open_transport", memory)
 

@@ -26,7 +26,7 @@ from minitaxis import intlearner as il
 from minitaxis.learner import FirstDrawCheck
 from minitaxis.prng import XorShift32
 
-from test_alloc import assert_allocation_free, container_builds, learner_run
+from alloc_support import assert_allocation_free, container_builds, learner_run
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = 1 << 30  # a MicroPython small int on a 32-bit port is below this in magnitude

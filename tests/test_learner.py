@@ -3,13 +3,13 @@
 import json
 import math
 import random
-import struct
 
 import pytest
 from hypothesis import given, settings, strategies as st
 
 from minitaxis import BadReading, Learner, Params
 from minitaxis.params import NAMES
+from support import bits
 
 
 class Reference:
@@ -55,9 +55,6 @@ class Reference:
         self.prev, self.s, self.a, self.R = reading, s2, a2, R
         return self.f
 
-
-def bits(x):
-    return struct.pack("<d", x)
 
 
 unit = st.floats(min_value=0.0, max_value=1.0)

@@ -1,6 +1,6 @@
 """IntLearner under MicroPython: no allocation per decision, the same bits as CPython.
 
-Runs the board's files (``test_micropython.BOARD_FILES``, as a board holds
+Runs the board's files (``micropython_support.BOARD_FILES``, as a board holds
 them) under MicroPython's unix port, from source and compiled with
 mpy-cross, and compares the event logs of ``tools/mp_replay.py`` with
 CPython's line for line: phases, states, actions, rewards, memories and Q
@@ -14,13 +14,9 @@ import struct
 import subprocess
 import sys
 
-import pytest
-
-from test_micropython import (BOARD_FILES, MICROPYTHON, MPY_CROSS, ROOT, assert_same_log,
-                              board, encode_params, replay_cpython, replay_micropython,
-                              require_tool, run_micropython)
-
-assert board and MICROPYTHON  # the fixture and the tool (skips the module when missing)
+from micropython_support import (BOARD_FILES, MPY_CROSS, ROOT, assert_same_log, encode_params,
+                                 replay_cpython, replay_micropython, run_micropython)
+from ros2_helpers import require_tool
 
 
 def int_params(rnd):

@@ -6,17 +6,16 @@ import sys
 
 import pytest
 
-from hal.serial_device import PtyDevice
+from hal.emulated_serial import PtyDevice
 from minitaxis.cli.probe_cmd import spread
-from test_run_support import cli, sim_plugin
+from run_support import sim_plugin
 
 
-def test_probe_a_serial_sensor(capsys):
+def test_probe_a_serial_sensor(cli):
     with PtyDevice() as device:
         device.stream(["%d,%.2f" % (i, 100 + (i % 5)) for i in range(100000)], period_s=0.005,
                       fmt="%s")
-        status, out, err = cli(["probe", "--sensor", "serial:%s@9600" % device.port,
-                                "--field", 1, "--count", 4], capsys)
+        status, out, err = cli("probe", "--sensor", "serial:%s@9600" % device.port, "--field", 1, "--count", 4)
     assert status == 0, err
     lines = out.splitlines()
     assert lines[0] == ("sensor 'serial:%s@9600': serial sensor on %s at 9600 baud, reading field "
@@ -37,9 +36,8 @@ def test_probe_a_serial_sensor(capsys):
                           pytest.approx(max(shown) - min(shown), abs=1e-3)]
 
 
-def test_probe_the_emulated_tsl2591(capsys):
-    status, out, err = cli(["probe", "--sensor", "tsl2591:emulated=25", "--gain", 428,
-                            "--integration-ms", 200, "--count", 2], capsys)
+def test_probe_the_emulated_tsl2591(cli):
+    status, out, err = cli("probe", "--sensor", "tsl2591:emulated=25", "--gain", 428, "--integration-ms", 200, "--count", 2)
     assert status == 0, err
     lines = out.splitlines()
     assert lines[0] == ("sensor 'tsl2591:emulated=25': TSL2591 (ID 0x50) at 0x29 on emulated, "
@@ -51,48 +49,47 @@ def test_probe_the_emulated_tsl2591(capsys):
                           "  spread  0.0000  (0 % of the mean)", "  sd      0.0000"]
 
 
-def test_probe_reports_a_missing_bus_chip_or_port(capsys):
+def test_probe_reports_a_missing_bus_chip_or_port(cli):
     n = 99
     while os.path.exists("/dev/i2c-%d" % n):
         n += 1
-    status, out, _ = cli(["probe", "--sensor", "tsl2591:%d" % n], capsys)
+    status, out, _ = cli("probe", "--sensor", "tsl2591:%d" % n)
     assert status == 1 and "not found" in out and "/dev/i2c-%d" % n in out
-    status, out, _ = cli(["probe", "--sensor", "tsl2591:emulated:0x39"], capsys)
+    status, out, _ = cli("probe", "--sensor", "tsl2591:emulated:0x39")
     assert status == 1 and "no TSL2591 answered at address 0x39" in out
-    status, out, _ = cli(["probe", "--sensor", "serial:/dev/ttyNOPE-minitaxis"], capsys)
+    status, out, _ = cli("probe", "--sensor", "serial:/dev/ttyNOPE-minitaxis")
     assert status == 1 and "/dev/ttyNOPE-minitaxis" in out
 
 
-def test_probe_reports_a_sensor_that_answers_nothing(capsys):
+def test_probe_reports_a_sensor_that_answers_nothing(cli):
     with PtyDevice() as device:
-        status, out, _ = cli(["probe", "--sensor", "serial:" + device.port,
-                              "--serial-timeout", "0.2"], capsys)
+        status, out, _ = cli("probe", "--sensor", "serial:" + device.port, "--serial-timeout", "0.2")
     assert status == 1
     assert "reading 1: failed: serial sensor on %s: no complete reading within 0.2 s" \
         % device.port in out
 
 
-def test_probe_reports_saturation(capsys):
-    status, out, _ = cli(["probe", "--sensor", "tsl2591:emulated=30000"], capsys)
+def test_probe_reports_saturation(cli):
+    status, out, _ = cli("probe", "--sensor", "tsl2591:emulated=30000")
     assert status == 1 and "reading 1: failed" in out and "saturated" in out
 
 
-def test_probe_drives(capsys, monkeypatch):
-    status, out, _ = cli(["probe", "--drive", "none"], capsys)
+def test_probe_drives(cli, monkeypatch):
+    status, out, _ = cli("probe", "--drive", "none")
     assert status == 0 and "nothing moves" in out
     plugin = sim_plugin()
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, _ = cli(["probe", "--drive", "create3:/r2", "--sim-plugin-flag"], capsys)
+    status, out, _ = cli("probe", "--drive", "create3:/r2", "--sim-plugin-flag")
     assert status == 0 and out == "simulated drive for create3:/r2\n"
     assert plugin.calls == [("probe_drive", "create3:/r2", True)]  # its own options reach it
-    status, out, _ = cli(["probe", "--sensor", "ros:/light", "--count", 2], capsys)
+    status, out, _ = cli("probe", "--sensor", "ros:/light", "--count", 2)
     assert status == 0 and plugin.calls[-1] == ("open_sensor", "ros:/light")
 
 
-def test_probe_without_the_ros2_plugin_says_why(capsys, monkeypatch):
+def test_probe_without_the_ros2_plugin_says_why(cli, monkeypatch):
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", None)
     for argv in (["--drive", "create3"], ["--sensor", "ros:/light"]):
-        status, _, err = cli(["probe"] + argv, capsys)
+        status, _, err = cli(*["probe"] + argv)
         assert status == 2 and "is not available" in err and "minitaxis[dds]" in err
 
 
@@ -102,8 +99,8 @@ def test_probe_without_the_ros2_plugin_says_why(capsys, monkeypatch):
     (["--drive", "tank"], "drive 'tank' is unknown"),
     (["--sensor", "gizmo"], "sensor 'gizmo' is unknown"),
 ])
-def test_probe_usage_errors(argv, expected, capsys):
-    status, _, err = cli(["probe"] + argv, capsys)
+def test_probe_usage_errors(argv, expected, cli):
+    status, _, err = cli(*["probe"] + argv)
     assert status == 2 and expected in err
 
 
@@ -123,13 +120,13 @@ def test_spread():
 
 
 @pytest.mark.parametrize("transport", ["auto", "dds"])
-def test_probe_drive_without_cyclonedds_is_one_line_and_exit_2(transport, capsys, monkeypatch):
+def test_probe_drive_without_cyclonedds_is_one_line_and_exit_2(transport, cli, monkeypatch):
     import ros2_helpers
 
     ros2_helpers.hide(monkeypatch, "cyclonedds")
     if transport == "auto":  # else auto picks the real rclpy that the test extra installs
         ros2_helpers.hide(monkeypatch, "rclpy")
-    status, out, err = cli(["probe", "--drive", "create3", "--transport", transport], capsys)
+    status, out, err = cli("probe", "--drive", "create3", "--transport", transport)
     assert status == 2, (out, err)
     assert out.splitlines() == [
         "drive: create3, namespace (none)",
@@ -139,16 +136,16 @@ def test_probe_drive_without_cyclonedds_is_one_line_and_exit_2(transport, capsys
     assert err == ""
 
 
-def test_probe_drive_rclpy_without_ros2_says_source_it(capsys, monkeypatch):
+def test_probe_drive_rclpy_without_ros2_says_source_it(cli, monkeypatch):
     monkeypatch.setitem(sys.modules, "rclpy", None)
-    status, out, _ = cli(["probe", "--drive", "create3:/r1", "--transport", "rclpy"], capsys)
+    status, out, _ = cli("probe", "--drive", "create3:/r1", "--transport", "rclpy")
     assert status == 2
     assert out.splitlines()[-1].startswith("transport: unavailable: transport 'rclpy' needs a "
                                            "ROS 2 installation")
     assert "source /opt/ros/humble/setup.bash" in out
 
 
-def test_probe_drive_failures_from_the_plugin_are_one_line(capsys, monkeypatch):
+def test_probe_drive_failures_from_the_plugin_are_one_line(cli, monkeypatch):
     from minitaxis.errors import DriveError
 
     plugin = sim_plugin()
@@ -158,15 +155,15 @@ def test_probe_drive_failures_from_the_plugin_are_one_line(capsys, monkeypatch):
 
     plugin.probe_drive = probe_drive
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, _ = cli(["probe", "--drive", "create3"], capsys)
+    status, out, _ = cli("probe", "--drive", "create3")
     assert status == 1 and out == "drive 'create3': the robot said no\n"
 
 
 @pytest.mark.parametrize("spec,package", [("tsl2591:1", "smbus2"),
                                           ("serial:/dev/ttyUSB0", "pyserial")])
-def test_probe_a_sensor_whose_package_is_missing_says_so(spec, package, capsys, monkeypatch):
+def test_probe_a_sensor_whose_package_is_missing_says_so(spec, package, cli, monkeypatch):
     monkeypatch.setitem(sys.modules, "smbus2" if package == "smbus2" else "serial", None)
-    status, out, _ = cli(["probe", "--sensor", spec], capsys)
+    status, out, _ = cli("probe", "--sensor", spec)
     assert status == 2
     assert "not found" not in out
     assert out.splitlines() == ["sensor %r: cannot open: the %s needs the %s package, which is "
@@ -176,21 +173,19 @@ def test_probe_a_sensor_whose_package_is_missing_says_so(spec, package, capsys, 
                                    "serial sensor", package)]
 
 
-def test_probe_help_lists_the_exit_statuses(capsys):
+def test_probe_help_lists_the_exit_statuses(capsys, cli):
     with pytest.raises(SystemExit):
-        cli(["probe", "--help"], capsys)
+        cli("probe", "--help")
     text = " ".join(capsys.readouterr()[0].split())
     assert "2 usage error or an optional package missing" in text
 
 
-def test_probe_with_a_measured_gain_scale(capsys):
-    status, out, err = cli(["probe", "--sensor", "tsl2591:emulated=250", "--gain-scale",
-                            "25=1.25", "--count", 1], capsys)  # an emulated chip at nominal gain
+def test_probe_with_a_measured_gain_scale(cli):
+    status, out, err = cli("probe", "--sensor", "tsl2591:emulated=250", "--gain-scale", "25=1.25", "--count", 1)  # an emulated chip at nominal gain
     assert status == 0, err
     assert out.splitlines()[0].endswith("auto-range off, gain scale 25x*1.25")
     assert float(out.splitlines()[1].split()[2]) == pytest.approx(250 / 1.25, rel=2e-3)
     for bad, expected in (("25:1.02", "is malformed"), ("24=1.0", "gain 24 is invalid"),
                           ("25=3", "gain_scale[25]=3.0 is invalid")):
-        status, _, err = cli(["probe", "--sensor", "tsl2591:emulated", "--gain-scale", bad],
-                             capsys)
+        status, _, err = cli("probe", "--sensor", "tsl2591:emulated", "--gain-scale", bad)
         assert status == 2 and expected in err, err

@@ -12,12 +12,12 @@ import pytest
 from hypothesis import given, strategies as st
 
 from hal.emulated_tsl2591 import EmulatedTSL2591, VirtualClock
-from hal.serial_device import PtyDevice
+from hal.emulated_serial import PtyDevice
 from hal.tsl2591 import TSL2591
 from minitaxis.cli import main
 from minitaxis.cli.profile_cmd import non_increasing_fit, record
 from sim.profile import load_profile
-from test_run_support import CLI
+from run_support import CLI
 
 DEADLINE_S = 30.0  # only a hung child gets near it
 

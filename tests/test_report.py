@@ -9,6 +9,7 @@ import pytest
 
 from minitaxis.cli import main
 from sim import report
+from sim.report import figures
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 SCENARIOS = ("gaussian-orientation", "angled-lamp")
@@ -47,7 +48,7 @@ def test_report_writes_every_figure_and_a_page_that_shows_them(sim_dir, capsys):
     out = sim_dir / "report"
     assert main(["report", str(sim_dir)]) == 0
     printed = capsys.readouterr()[0].split()
-    expected = ["%s-%s.png" % (s, k) for s in SCENARIOS for k in report.FIGURES]
+    expected = ["%s-%s.png" % (s, k) for s in SCENARIOS for k in figures.FIGURES]
     for name in expected:
         path = out / name
         assert str(path) in printed
@@ -74,7 +75,7 @@ def test_a_small_plot_is_not_empty(sim_dir):
     study.runs = study.runs[:1]  # one run: its line is colour 0
 
     def blue_in_plots():
-        fig = report.xy_figure(study, size=(2.4, 1.8))
+        fig = figures.xy_figure(study, size=(2.4, 1.8))
         buf = io.BytesIO()
         fig.savefig(buf, format="png")
         img = pixels(buf.getvalue())[..., :3]
@@ -114,7 +115,7 @@ def test_report_from_a_run_log(sim_dir, tmp_path, capsys):
     log = sim_dir / "angled-lamp-start1-seed0.csv"
     out = tmp_path / "log-report"
     assert main(["report", str(log), "--peak", "4.5,5", "--out", str(out)]) == 0
-    for kind in report.FIGURES:
+    for kind in figures.FIGURES:
         assert (out / ("angled-lamp-start1-seed0-%s.png" % kind)).read_bytes()[:8] == PNG_MAGIC
     assert "angled-lamp-start1-seed0-actions.png" in (out / "index.html").read_text()
     capsys.readouterr()
@@ -164,7 +165,7 @@ def _legend_of(fig):
 
 def test_the_trajectory_legend_hides_no_start_marker_and_no_label(sim_dir):
     study = _lamp(sim_dir)
-    fig = report.trajectories_figure(study)
+    fig = figures.trajectories_figure(study)
     fig.canvas.draw()
     ax = fig.axes[0]
     legend = _legend_of(fig).get_window_extent()
@@ -179,11 +180,11 @@ def test_the_trajectory_legend_hides_no_start_marker_and_no_label(sim_dir):
 def test_a_robot_logs_key_does_not_run_into_the_x_label(sim_dir):
     """A robot log's map is wide and low: the key used to overlap its x label."""
     study = report.load_log(str(sim_dir / "angled-lamp-start1-seed0.csv"), (4.5, 5))[0]
-    for make in (report.trajectories_figure, report.xy_figure, report.bars_figure,
-                 report.actions_figure):
+    for make in (figures.trajectories_figure, figures.xy_figure, figures.bars_figure,
+                 figures.actions_figure):
         fig = make(study)
         fig.canvas.draw()
-        if make is report.bars_figure:  # one run: its tick label names it, no key
+        if make is figures.bars_figure:  # one run: its tick label names it, no key
             assert [t.get_text() for t in fig.axes[-1].get_xticklabels()] == [study.runs[0].label]
             continue
         key = _legend_of(fig).get_window_extent()
@@ -198,7 +199,7 @@ def test_a_robot_logs_key_does_not_run_into_the_x_label(sim_dir):
 
 def test_the_zoom_panel_shows_the_crossing_disc_larger_than_the_source_marker(sim_dir):
     study = _lamp(sim_dir)
-    fig = report.trajectories_figure(study)
+    fig = figures.trajectories_figure(study)
     fig.canvas.draw()
     zoom = fig.axes[1]
     x0, x1 = zoom.get_xlim()
@@ -217,25 +218,25 @@ def test_the_zoom_panel_shows_the_crossing_disc_larger_than_the_source_marker(si
 def test_the_colourbar_has_ticks_along_the_whole_bar(sim_dir):
     import math
 
-    fig = report.trajectories_figure(_lamp(sim_dir))
+    fig = figures.trajectories_figure(_lamp(sim_dir))
     bar = next(a for a in fig.axes if a.get_ylabel() == "reading facing the source")
     lo, hi = bar.get_ylim()
-    where = sorted(((t - lo) / (hi - lo)) ** report.HEAT_GAMMA for t in bar.get_yticks()
+    where = sorted(((t - lo) / (hi - lo)) ** figures.HEAT_GAMMA for t in bar.get_yticks()
                    if lo <= t <= hi)  # positions along the bar, 0..1
     assert where[0] < 0.05 and where[-1] > 0.95
     assert max(b - a for a, b in zip(where, where[1:])) < 0.3  # no bare stretch
     labels = [t.get_text() for t in bar.get_yticklabels()]
     assert all(label and not label.endswith(".0") for label in labels)
-    vmin, vmax, ticks = report.colour_scale([[20.0, 30.0], [500.0, 1020.0]])
+    vmin, vmax, ticks = figures.colour_scale([[20.0, 30.0], [500.0, 1020.0]])
     assert (vmin, vmax) == (20.0, 1020.0) and ticks[0] == 20.0 and ticks[-1] == 1000.0
-    assert report.colour_scale([[0.0, 1e-9], [3.0, 39.99]])[:2] == (0.0, 40.0)
-    assert report.colour_scale([[5.0, 5.0]])[2] is None
+    assert figures.colour_scale([[0.0, 1e-9], [3.0, 39.99]])[:2] == (0.0, 40.0)
+    assert figures.colour_scale([[5.0, 5.0]])[2] is None
     assert all(math.isfinite(t) for t in ticks)
 
 
 def test_bars_are_labelled_with_start_heading_and_seed(sim_dir):
     study = _lamp(sim_dir)
-    fig = report.bars_figure(study)
+    fig = figures.bars_figure(study)
     labels = [t.get_text() for t in fig.axes[-1].get_xticklabels()]
     assert labels == ["(%g,%g) %g° s%d" % (r.meta["start"][0], r.meta["start"][1],
                                           r.meta["heading_deg"], r.meta["seed"])
@@ -243,7 +244,7 @@ def test_bars_are_labelled_with_start_heading_and_seed(sim_dir):
     assert labels[1] == "(1.5,5) 180° s1"
     many = report.Study(study.name, study.description, study.peak, study.capture_radius,
                         study.crossing_radius, study.runs * 4)
-    rotated = report.bars_figure(many).axes[-1].get_xticklabels()
+    rotated = figures.bars_figure(many).axes[-1].get_xticklabels()
     assert rotated[0].get_rotation() == 60  # 20 labels do not fit side by side
 
 
@@ -281,24 +282,24 @@ def _ink(img, box, height):
 
 
 @pytest.mark.parametrize("n", [1, 5, 20, 200])
-@pytest.mark.parametrize("kind", report.FIGURES)
+@pytest.mark.parametrize("kind", figures.FIGURES)
 def test_every_figure_has_a_short_readable_key_and_its_data_at_any_number_of_runs(
         many_dir, kind, n):
     study = _subset(report.load_sim_dir(str(many_dir))[0], n)
     assert len(study.runs) == n
-    fig = report._MAKERS[kind](study)
+    fig = figures.MAKERS[kind](study)
     img = _rendered(fig)
-    if kind == "bars" and n <= report.MAX_RUN_KEYS:  # each bar named below, no key
+    if kind == "bars" and n <= figures.MAX_RUN_KEYS:  # each bar named below, no key
         labels = [t.get_text() for t in fig.axes[-1].get_xticklabels()]
-        assert labels == [report.run_label(r) for r in study.runs]
+        assert labels == [figures.run_label(r) for r in study.runs]
         for ax in fig.axes:  # every run: a bar, or its n.r. mark
             marks = sum(1 for t in ax.texts if t.get_text() == "n.r.")
             assert _data_drawn(kind, ax) + marks == n
         return
     legend = _legend_of(fig)
     texts = [t.get_text() for t in legend.get_texts()]
-    assert texts and len(texts) <= report.MAX_RUN_KEYS + 3  # past 10 runs: one per start
-    if kind != "actions" and n > report.MAX_RUN_KEYS:
+    assert texts and len(texts) <= figures.MAX_RUN_KEYS + 3  # past 10 runs: one per start
+    if kind != "actions" and n > figures.MAX_RUN_KEYS:
         assert sum("runs)" in t for t in texts) == 5  # the five starts, with their counts
     box = legend.get_window_extent()
     assert _ink(img, box, img.shape[0]) > 0.01  # the key is drawn: text and handles
@@ -325,12 +326,12 @@ def test_an_empty_plot_or_a_missing_key_fails_the_image_check(many_dir):
     study = _subset(report.load_sim_dir(str(many_dir))[0], 5)
     for run in study.runs:
         run.x, run.y, run.t = [], [], []
-    fig = report.xy_figure(study)
+    fig = figures.xy_figure(study)
     ax = fig.axes[0]
     img = _rendered(fig)
     assert _ink(img, ax.get_window_extent(), img.shape[0]) < 0.025
     assert _data_drawn("xy", ax) == 0
-    assert _data_drawn("trajectories", report.trajectories_figure(study).axes[0]) == 0
+    assert _data_drawn("trajectories", figures.trajectories_figure(study).axes[0]) == 0
     legend = _legend_of(fig)
     legend.set_visible(False)
     img = _rendered(fig)

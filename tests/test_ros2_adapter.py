@@ -13,11 +13,11 @@ import time
 import pytest
 from hypothesis import given, strategies as st
 
-from minitaxis.cli.options import UsageError
-from minitaxis.errors import BadParameter, BadReading, DriveError
-from hal.ros2 import names, plugin, values
+from minitaxis.errors import BadParameter, BadReading, DriveError, UsageError
+from hal.ros2 import messages, names, plugin, session
 
 import ros2_helpers as helpers
+from support import wait_until
 
 
 @pytest.mark.parametrize("text, expected", [
@@ -55,28 +55,29 @@ def test_domain_id_comes_from_the_option_then_ros_domain_id_then_zero():
 
 @given(st.floats(-math.pi + 1e-9, math.pi))
 def test_yaw_survives_the_quaternion(h):
-    assert values.quaternion_to_yaw(*values.yaw_to_quaternion(h)) == pytest.approx(h, abs=1e-12)
+    back = messages.quaternion_to_yaw(*messages.yaw_to_quaternion(h))
+    assert back == pytest.approx(h, abs=1e-12)
 
 
 @given(st.floats(0, 4e9))
 def test_stamps_split_into_valid_time_fields(t):
-    sec, nanosec = values.split_stamp(t)
+    sec, nanosec = messages.split_stamp(t)
     assert 0 <= nanosec < 10 ** 9
-    assert values.join_stamp(sec, nanosec) == pytest.approx(t, abs=1e-6)
+    assert messages.join_stamp(sec, nanosec) == pytest.approx(t, abs=1e-6)
 
 
 def test_only_bump_cliff_and_wheel_drop_pause_the_run():
-    assert values.pausing_hazard(()) is None
-    assert values.pausing_hazard((values.BACKUP_LIMIT, values.OBJECT_PROXIMITY)) is None
-    assert values.pausing_hazard((values.STALL, values.CLIFF)) == "cliff"
-    assert values.pausing_hazard((values.WHEEL_DROP,)) == "wheel_drop"
+    assert messages.pausing_hazard(()) is None
+    assert messages.pausing_hazard((messages.BACKUP_LIMIT, messages.OBJECT_PROXIMITY)) is None
+    assert messages.pausing_hazard((messages.STALL, messages.CLIFF)) == "cliff"
+    assert messages.pausing_hazard((messages.WHEEL_DROP,)) == "wheel_drop"
 
 
 def test_specs():
-    assert plugin.drive_namespace("create3") == ""
-    assert plugin.drive_namespace("create3:/robot_1") == "/robot_1"
-    assert plugin.sensor_topic("ros:/light") == "/light"
-    assert plugin.sensor_topic("ros:lab/lux") == "/lab/lux"
+    assert session.drive_namespace("create3") == ""
+    assert session.drive_namespace("create3:/robot_1") == "/robot_1"
+    assert session.sensor_topic("ros:/light") == "/light"
+    assert session.sensor_topic("ros:lab/lux") == "/lab/lux"
     for bad in ("create4", "roomba:/x"):
         with pytest.raises(UsageError, match="not a Create 3"):
             plugin.open_drive(bad, argparse.Namespace())
@@ -117,11 +118,10 @@ def test_without_cyclonedds_the_dds_transport_says_how_to_install_it(monkeypatch
 
 
 @pytest.fixture
-def dds(monkeypatch):
+def dds(loopback):
     helpers.require("cyclonedds")
     from hal.ros2 import transport
 
-    helpers.use_loopback(monkeypatch)
     tr = transport.open_transport("dds", helpers.domain_id())
     yield tr
     tr.close()
@@ -161,15 +161,15 @@ def test_stop_halts_the_keepalive(dds):
 
 
 def test_a_non_finite_illuminance_is_a_bad_reading(dds):
-    from hal.ros2 import transport
+    from hal.ros2 import contract
     from hal.ros2.light import LightPublisher, RosLight
 
     light = RosLight(dds, "/lux", max_age_s=0.5, first_timeout_s=5.0)
     with pytest.raises(BadReading):
         LightPublisher(dds, "/lux").publish(math.nan)  # the publisher refuses to send it
-    raw = dds.publisher("/lux", values.ILLUMINANCE, transport.SENSOR)
+    raw = dds.publisher("/lux", messages.ILLUMINANCE, contract.SENSOR)
     time.sleep(0.3)
-    raw.publish(values.Light(None, math.nan, 0.0))  # someone else's publisher does send it
+    raw.publish(messages.Light(None, math.nan, 0.0))  # someone else's publisher does send it
     with pytest.raises(BadReading, match="/lux"):
         light.read()
 
@@ -206,15 +206,14 @@ class BreakableTransport:
         pass
 
 
-wait_until = helpers.wait_until
 
 
 def odometry_flowing(dds, drive):
     """Publish odometry on the drive's topic until the drive has some."""
-    from hal.ros2 import transport
+    from hal.ros2 import contract
 
-    odom = dds.publisher(drive.topics["odom"], values.ODOMETRY, transport.SENSOR)
-    return wait_until(lambda: odom.publish(values.Odom(None, 0.0, 0.0, 0.0, 0.0, 0.0))
+    odom = dds.publisher(drive.topics["odom"], messages.ODOMETRY, contract.SENSOR)
+    return wait_until(lambda: odom.publish(messages.Odom(None, 0.0, 0.0, 0.0, 0.0, 0.0))
                       or drive.odometry()[0] is not None), odom
 
 
@@ -323,19 +322,10 @@ def test_a_broken_cyclonedds_install_fails_ci_instead_of_skipping(ci):
         assert "1 skipped" in result.stdout and "cyclonedds cannot be imported" in result.stdout
 
 
-def test_old_module_names_are_the_new_modules():
-    """Renamed modules keep their old import paths (aliases for users' code)."""
+def test_renamed_modules_are_gone_under_their_old_names():
+    """No alias outlives a rename (CHANGELOG.md lists the old names and the new ones)."""
     import importlib
 
-    from minitaxis import errors
-    from minitaxis.cli import options
-
-    assert options.UsageError is errors.UsageError
-    assert issubclass(errors.UsageError, errors.MinitaxisError)
-    for old, new in (("hal.missing", "hal.optional_packages"),
-                     ("hal.serial_device", "hal.emulated_serial"),
-                     ("hal.ros2.values", "hal.ros2.messages")):
-        assert importlib.import_module(old) is importlib.import_module(new), old
-    from hal.ros2 import contract, transport  # the factory re-exports the contract's names
-
-    assert transport.Transport is contract.Transport and transport.SENSOR == contract.SENSOR
+    for old in ("hal.missing", "hal.serial_device", "hal.ros2.values", "hal.ros2.msgs"):
+        with pytest.raises(ModuleNotFoundError):
+            importlib.import_module(old)

@@ -22,6 +22,7 @@ import time
 import pytest
 
 import ros2_helpers as helpers
+from support import wait_until
 
 helpers.require("cyclonedds")
 helpers.require("sim.world")
@@ -37,14 +38,7 @@ HAZARD_NOTE = ("minitaxis: hazards: %s/hazard_detection is not read (the Create 
                % NS)
 
 
-@pytest.fixture(autouse=True)
-def loopback(monkeypatch):
-    helpers.use_loopback(monkeypatch)
-    monkeypatch.delenv("RMW_IMPLEMENTATION", raising=False)
-
-
-def wait_until(predicate, timeout=10.0):
-    return helpers.wait_until(predicate, timeout, 0.02)
+pytestmark = pytest.mark.usefixtures("loopback")  # every test: DDS on loopback only
 
 
 def test_run_over_rclpy_drives_the_twin_on_dds_without_hazards(tmp_path):

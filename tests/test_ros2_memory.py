@@ -10,6 +10,7 @@ Cyclone DDS and real rclpy in test_ros2_twin.py and test_ros2_rclpy.py.
 import pytest
 
 import ros2_helpers
+from support import wait_until
 
 ros2_helpers.require("sim.world")
 
@@ -18,10 +19,6 @@ from minitaxis.errors import DriveError, StaleReading  # noqa: E402
 from hal.optional_packages import PackageMissing  # noqa: E402
 from hal.ros2 import contract, create3, light, messages, transport  # noqa: E402
 from hal.ros2.memory import MemoryTransport  # noqa: E402
-
-
-def wait_until(predicate, timeout=5.0):
-    return ros2_helpers.wait_until(predicate, timeout, 0.005)
 
 
 @pytest.fixture

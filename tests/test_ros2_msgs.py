@@ -1,4 +1,4 @@
-"""The DDS message types of hal.ros2.msgs produce the CDR bytes ROS 2 puts on the wire.
+"""The DDS message types of hal.ros2.dds_types produce the CDR bytes ROS 2 puts on the wire.
 
 The reference is rosbags, an independent CDR implementation with its own ROS 2
 Humble type definitions; the iRobot messages are registered from the text of
@@ -14,7 +14,7 @@ import ros2_helpers  # noqa: E402
 ros2_helpers.require("cyclonedds")
 rosbags_typesys = ros2_helpers.require("rosbags.typesys")
 
-from hal.ros2 import dds, msgs, values  # noqa: E402
+from hal.ros2 import dds, dds_types, messages  # noqa: E402
 
 HAZARD_DETECTION_MSG = """\
 # This message describes a detected hazard.
@@ -61,7 +61,7 @@ covariance = st.lists(f64, min_size=36, max_size=36)
 
 
 def ours_and_theirs_header(sec, nanosec, frame):
-    return (msgs.Header(stamp=msgs.Time(sec=sec, nanosec=nanosec), frame_id=frame),
+    return (dds_types.Header(stamp=dds_types.Time(sec=sec, nanosec=nanosec), frame_id=frame),
             T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=sec,
                                                                            nanosec=nanosec),
                                      frame_id=frame))
@@ -79,14 +79,14 @@ def same_bytes(ours, theirs, typename):
 
 def test_type_names_are_the_ros2_dds_names():
     expected = {
-        msgs.Twist: "geometry_msgs::msg::dds_::Twist_",
-        msgs.Odometry: "nav_msgs::msg::dds_::Odometry_",
-        msgs.Illuminance: "sensor_msgs::msg::dds_::Illuminance_",
-        msgs.HazardDetectionVector: "irobot_create_msgs::msg::dds_::HazardDetectionVector_",
-        msgs.HazardDetection: "irobot_create_msgs::msg::dds_::HazardDetection_",
-        msgs.BatteryState: "sensor_msgs::msg::dds_::BatteryState_",
-        msgs.Header: "std_msgs::msg::dds_::Header_",
-        msgs.Time: "builtin_interfaces::msg::dds_::Time_",
+        dds_types.Twist: "geometry_msgs::msg::dds_::Twist_",
+        dds_types.Odometry: "nav_msgs::msg::dds_::Odometry_",
+        dds_types.Illuminance: "sensor_msgs::msg::dds_::Illuminance_",
+        dds_types.HazardDetectionVector: "irobot_create_msgs::msg::dds_::HazardDetectionVector_",
+        dds_types.HazardDetection: "irobot_create_msgs::msg::dds_::HazardDetection_",
+        dds_types.BatteryState: "sensor_msgs::msg::dds_::BatteryState_",
+        dds_types.Header: "std_msgs::msg::dds_::Header_",
+        dds_types.Time: "builtin_interfaces::msg::dds_::Time_",
     }
     for cls, name in expected.items():
         idl = cls.__idl__
@@ -98,17 +98,17 @@ def test_type_names_are_the_ros2_dds_names():
 
 def test_encapsulation_is_plain_little_endian_cdr():
     # 0x0001 = CDR_LE, which is XCDR1 for a final type: what ROS 2 Humble sends.
-    assert msgs.Twist().serialize()[:4] == b"\x00\x01\x00\x00"
+    assert dds_types.Twist().serialize()[:4] == b"\x00\x01\x00\x00"
 
 
 def vector3(ours, x, y, z):
     if ours:
-        return msgs.Vector3(x=x, y=y, z=z)
+        return dds_types.Vector3(x=x, y=y, z=z)
     return T["geometry_msgs/msg/Vector3"](x=x, y=y, z=z)
 
 
 def twist(ours, v):
-    cls = msgs.Twist if ours else T["geometry_msgs/msg/Twist"]
+    cls = dds_types.Twist if ours else T["geometry_msgs/msg/Twist"]
     return cls(linear=vector3(ours, *v[:3]), angular=vector3(ours, *v[3:]))
 
 
@@ -121,7 +121,7 @@ def test_twist(v):
 
 def odometry(ours, header, child, pose, pose_cov, vel, vel_cov):
     import numpy as np
-    name = (lambda n: getattr(msgs, n)) if ours else (
+    name = (lambda n: getattr(dds_types, n)) if ours else (
         lambda n: T[("nav_msgs/msg/" if n == "Odometry" else "geometry_msgs/msg/") + n])
     if not ours:
         pose_cov = np.array(pose_cov, dtype=np.float64)
@@ -151,7 +151,7 @@ def test_odometry(sec, nanosec, frame, child, pose, pose_cov, vel, vel_cov):
 @given(int32, uint32, text, f64, f64)
 def test_illuminance(sec, nanosec, frame, lux, variance):
     header, rheader = ours_and_theirs_header(sec, nanosec, frame)
-    back = same_bytes(msgs.Illuminance(header=header, illuminance=lux, variance=variance),
+    back = same_bytes(dds_types.Illuminance(header=header, illuminance=lux, variance=variance),
                       T["sensor_msgs/msg/Illuminance"](header=rheader, illuminance=lux,
                                                        variance=variance),
                       "sensor_msgs/msg/Illuminance")
@@ -163,9 +163,10 @@ def test_illuminance(sec, nanosec, frame, lux, variance):
        st.lists(st.tuples(int32, uint32, text, uint8), max_size=6))
 def test_hazard_detection_vector(sec, nanosec, frame, items):
     header, rheader = ours_and_theirs_header(sec, nanosec, frame)
-    ours = msgs.HazardDetectionVector(header, [
-        msgs.HazardDetection(header=msgs.Header(stamp=msgs.Time(sec=s, nanosec=n), frame_id=f),
-                             type=code) for s, n, f, code in items])
+    ours = dds_types.HazardDetectionVector(header, [
+        dds_types.HazardDetection(
+            header=dds_types.Header(stamp=dds_types.Time(sec=s, nanosec=n), frame_id=f), type=code)
+        for s, n, f, code in items])
     theirs = T["irobot_create_msgs/msg/HazardDetectionVector"](rheader, [
         T["irobot_create_msgs/msg/HazardDetection"](header=ours_and_theirs_header(s, n, f)[1],
                                                     type=code)
@@ -188,7 +189,8 @@ def test_battery_state(sec, nanosec, frame, floats, codes, present, cells, temps
     fields = dict(zip(BATTERY_FLOATS, floats))
     fields.update(zip(BATTERY_CODES, codes))
     fields.update(present=present, location=loc, serial_number=serial)
-    ours = msgs.BatteryState(header=header, cell_voltage=cells, cell_temperature=temps, **fields)
+    ours = dds_types.BatteryState(header=header, cell_voltage=cells, cell_temperature=temps,
+                                  **fields)
     theirs = T["sensor_msgs/msg/BatteryState"](
         header=rheader, cell_voltage=np.array(cells, dtype=np.float32),
         cell_temperature=np.array(temps, dtype=np.float32), **fields)
@@ -199,13 +201,13 @@ def test_battery_state(sec, nanosec, frame, floats, codes, present, cells, temps
 @given(st.floats(-1e6, 1e6), st.floats(-1e6, 1e6), st.floats(-math.pi + 1e-9, math.pi),
        st.floats(-1, 1), st.floats(-2, 2), st.floats(0, 2e9))
 def test_codecs_round_trip_the_neutral_values(x, y, heading, v, w, stamp):
-    encode, decode = dds.CODECS[values.ODOMETRY][1:]
-    odom = decode(msgs.Odometry.deserialize(encode(
-        values.Odom(stamp, x, y, heading, v, w)).serialize()))
+    encode, decode = dds.CODECS[messages.ODOMETRY][1:]
+    odom = decode(dds_types.Odometry.deserialize(encode(
+        messages.Odom(stamp, x, y, heading, v, w)).serialize()))
     assert (odom.x, odom.y, odom.linear, odom.angular) == (x, y, v, w)
     assert abs(math.remainder(odom.heading - heading, 2 * math.pi)) < 1e-9
     assert abs(odom.stamp - stamp) < 1e-6
-    encode, decode = dds.CODECS[values.TWIST][1:]
-    assert decode(encode(values.Velocity(v, w))) == (v, w)
-    encode, decode = dds.CODECS[values.HAZARDS][1:]
-    assert decode(encode(values.Hazards(stamp, (1, 2, 4)))).types == (1, 2, 4)
+    encode, decode = dds.CODECS[messages.TWIST][1:]
+    assert decode(encode(messages.Velocity(v, w))) == (v, w)
+    encode, decode = dds.CODECS[messages.HAZARDS][1:]
+    assert decode(encode(messages.Hazards(stamp, (1, 2, 4)))).types == (1, 2, 4)

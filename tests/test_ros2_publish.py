@@ -20,11 +20,6 @@ from hal.ros2 import transport  # noqa: E402
 from hal.ros2.light import RosLight  # noqa: E402
 
 
-@pytest.fixture
-def loopback(monkeypatch):
-    helpers.use_loopback(monkeypatch)
-
-
 def test_readings_of_a_local_sensor_arrive_on_the_topic(loopback):
     domain = helpers.domain_id()
     proc = subprocess.Popen(

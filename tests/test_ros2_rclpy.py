@@ -17,6 +17,7 @@ import sys
 import pytest
 
 import ros2_helpers as helpers
+from support import wait_until
 
 helpers.require("sim.world")
 helpers.require("rclpy", "pip install -e '.[test]' (ros-jazzy-rclpy: x86_64 Linux, "
@@ -30,7 +31,6 @@ from hal.ros2 import create3, light, messages, session, transport  # noqa: E402
 DRIVE_KINDS = session.DRIVE_KINDS
 
 
-wait_until = helpers.wait_until
 
 
 def test_auto_picks_rclpy_only_when_it_carries_what_the_command_uses(monkeypatch):
@@ -155,7 +155,7 @@ def test_plugin_drive_and_sensor_share_one_transport(twin_over_rclpy, domain, ca
         drive.close()
         assert sensor.read() > 0.0  # the sensor still holds the transport
         sensor.close()
-    assert session._shared == {} and plugin._shared is session._shared
+    assert session._shared == {}
     err = capsys.readouterr().err
     assert [line for line in err.splitlines() if "irobot_create_msgs" in line] == [
         line for line in err.splitlines() if line.startswith("minitaxis: hazards: ")]

@@ -13,28 +13,21 @@ import time
 import pytest
 
 import ros2_helpers as helpers  # noqa: E402
+from support import wait_until  # noqa: E402
 
 helpers.require("cyclonedds")
 helpers.require("sim.world")
 
 from minitaxis import robot  # noqa: E402
 from minitaxis.errors import DriveError, StaleReading  # noqa: E402
-from hal.ros2 import create3, transport  # noqa: E402
+from hal.ros2 import contract, create3, transport  # noqa: E402
 from hal.ros2.light import RosLight  # noqa: E402
 NS = "/robot_1"
 START = (1.0, 3.0, 0.0)  # in the angled-lamp arena: 4.85 m of room ahead
 
 
 @pytest.fixture(scope="module")
-def loopback():
-    with pytest.MonkeyPatch.context() as mp:
-        helpers.use_loopback(mp)
-        mp.delenv("ROS_DOMAIN_ID", raising=False)
-        yield
-
-
-@pytest.fixture(scope="module")
-def twin(loopback, tmp_path_factory):
+def twin(module_loopback, tmp_path_factory):
     domain = helpers.domain_id()
     with helpers.TwinProcess(tmp_path_factory.mktemp("twin"), domain, "--namespace", NS,
                              "--pose", "%g,%g,%g" % START) as proc:
@@ -52,10 +45,6 @@ def drive(twin):
 
 def commands_since(twin, t):
     return [e for e in twin.events("cmd") if e["time"] >= t]
-
-
-def wait_until(predicate, timeout=5.0):
-    return helpers.wait_until(predicate, timeout, 0.02)
 
 
 def test_commands_arrive_with_their_values_and_are_kept_alive(twin, drive):
@@ -168,12 +157,12 @@ def test_the_wire_carries_ros2_names_types_qos_and_xcdr1(twin, drive):
     from cyclonedds.sub import DataReader
     from cyclonedds.topic import Topic
     from cyclonedds._clayer import ddspy_take
-    from hal.ros2 import dds, msgs
+    from hal.ros2 import dds, dds_types
 
     dp = DomainParticipant(twin.domain)
     publications = BuiltinDataReader(dp, BuiltinTopicDcpsPublication)
-    raw = DataReader(dp, Topic(dp, "rt/robot_1/odom", msgs.Odometry),
-                     qos=dds._QOS[transport.SENSOR])
+    raw = DataReader(dp, Topic(dp, "rt/robot_1/odom", dds_types.Odometry),
+                     qos=dds._QOS[contract.SENSOR])
     seen = {}
     assert wait_until(lambda: seen.update((p.topic_name, p) for p in publications.take(N=50))
                       or {"rt/robot_1/cmd_vel", "rt/robot_1/odom", "rt/light",
@@ -192,7 +181,7 @@ def test_the_wire_carries_ros2_names_types_qos_and_xcdr1(twin, drive):
     assert wait_until(lambda: samples.extend(ddspy_take(raw._ref, mask, 5)) or samples)
     data, info = samples[0]
     assert data[:4] == b"\x00\x01\x00\x00"  # CDR little endian: XCDR1, what ROS 2 Humble speaks
-    odom = msgs.Odometry.deserialize(data)
+    odom = dds_types.Odometry.deserialize(data)
     assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base_link")
 
 

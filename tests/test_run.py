@@ -2,26 +2,21 @@
 
 import json
 import os
-import random
 import re
 import sys
 
 import pytest
 
-from hal.serial_device import PtyDevice
+from hal.emulated_serial import PtyDevice
 from minitaxis import checkpoint
 from minitaxis.params import Params
-from test_run_support import assert_checkpoint_is, cli, decisions, replay, rows, sim_plugin
+from run_support import assert_checkpoint_is, decisions, replay, rows, sim_plugin
+from support import random_readings
 
 
-@pytest.fixture
-def device():
-    """A serial light sensor printing a new random reading every 5 ms."""
-    rng = random.Random(7)
-    with PtyDevice() as d:
-        d.stream([round(rng.uniform(10.0, 500.0), 3) for _ in range(5000)], period_s=0.005,
-                 fmt="%.3f", repeat=True)
-        yield d
+# the device fixture's readings: a new random one every 5 ms
+DEVICE_STREAM = {"readings": random_readings(7, 10.0, 500.0, 5000, 3), "period_s": 0.005,
+                 "fmt": "%.3f"}
 
 
 def bench(device, tmp_path, *extra):
@@ -29,8 +24,8 @@ def bench(device, tmp_path, *extra):
             "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json", *extra]
 
 
-def test_bench_run_writes_the_log_and_checkpoint_and_stops_the_drive(device, tmp_path, capsys):
-    status, out, err = cli(bench(device, tmp_path, "--steps", 8, "--checkpoint-every", 3), capsys)
+def test_bench_run_writes_the_log_and_checkpoint_and_stops_the_drive(device, tmp_path, cli):
+    status, out, err = cli(*bench(device, tmp_path, "--steps", 8, "--checkpoint-every", 3))
     assert status == 0, err
     log = rows(tmp_path / "log.csv")
     assert len(log) == 8
@@ -58,13 +53,13 @@ def test_bench_run_writes_the_log_and_checkpoint_and_stops_the_drive(device, tmp
     assert "normal end after 8 decisions" in err
 
 
-def test_resume_continues_exactly_like_an_uninterrupted_run(device, tmp_path, capsys):
+def test_resume_continues_exactly_like_an_uninterrupted_run(device, tmp_path, cli):
     first = bench(device, tmp_path, "--steps", 7, "--seed", 5, "--param", "epsilon=0.3")
-    assert cli(first, capsys)[0] == 0
+    assert cli(*first)[0] == 0
     after_first = checkpoint.load(str(tmp_path / "ck.json"))
     second = bench(device, tmp_path, "--steps", 9, "--seed", 5, "--param", "epsilon=0.3",
                    "--resume")
-    status, out, err = cli(second, capsys)
+    status, out, err = cli(*second)
     assert status == 0, err
     assert "resuming after decision 7" in err
     log = rows(tmp_path / "log.csv")  # one header, rows of both sessions
@@ -79,16 +74,16 @@ def test_resume_continues_exactly_like_an_uninterrupted_run(device, tmp_path, ca
     assert data["decisions"] == 16 and after_first["decisions"] == 7
 
 
-def test_resume_refuses_other_parameters_unless_overridden(device, tmp_path, capsys):
-    assert cli(bench(device, tmp_path, "--steps", 3), capsys)[0] == 0
-    status, _, err = cli(bench(device, tmp_path, "--steps", 3, "--resume",
-                               "--param", "epsilon=0.2", "--seed", 1), capsys)
+def test_resume_refuses_other_parameters_unless_overridden(device, tmp_path, cli):
+    assert cli(*bench(device, tmp_path, "--steps", 3))[0] == 0
+    status, _, err = cli(*bench(device, tmp_path, "--steps", 3, "--resume",
+                               "--param", "epsilon=0.2", "--seed", 1))
     assert status == 2
     assert "learner.epsilon: checkpoint %r, requested 0.2" % Params().epsilon in err
     assert "seed: checkpoint 0, requested 1" in err and "--override-params" in err
     assert len(rows(tmp_path / "log.csv")) == 3  # nothing ran
-    status, _, err = cli(bench(device, tmp_path, "--steps", 3, "--resume", "--override-params",
-                               "--param", "epsilon=0.2"), capsys)
+    status, _, err = cli(*bench(device, tmp_path, "--steps", 3, "--resume", "--override-params",
+                               "--param", "epsilon=0.2"))
     assert status == 0, err
     data = checkpoint.load(str(tmp_path / "ck.json"))
     assert data["run"]["learner"]["epsilon"] == 0.2
@@ -96,7 +91,7 @@ def test_resume_refuses_other_parameters_unless_overridden(device, tmp_path, cap
 
 
 @pytest.mark.parametrize("case", ["exists", "needs-file", "missing", "torn", "override-alone"])
-def test_checkpoint_usage_errors(device, tmp_path, capsys, case):
+def test_checkpoint_usage_errors(device, tmp_path, cli, case):
     ck = tmp_path / "ck.json"
     argv = bench(device, tmp_path, "--steps", 2)
     if case == "exists":
@@ -115,15 +110,13 @@ def test_checkpoint_usage_errors(device, tmp_path, capsys, case):
     else:
         argv.append("--override-params")
         expected = "only makes sense with --resume"
-    status, out, err = cli(argv, capsys)
+    status, out, err = cli(*argv)
     assert status == 2 and expected in err
     assert "drive:" not in out  # no drive was opened
 
 
-def test_the_emulated_tsl2591_end_to_end(tmp_path, capsys):
-    status, out, err = cli(["run", "--sensor", "tsl2591:emulated=250", "--drive", "none",
-                            "--steps", 3, "--interval", "0.1", "--log", tmp_path / "log.csv"],
-                           capsys)
+def test_the_emulated_tsl2591_end_to_end(tmp_path, cli):
+    status, out, err = cli("run", "--sensor", "tsl2591:emulated=250", "--drive", "none", "--steps", 3, "--interval", "0.1", "--log", tmp_path / "log.csv")
     assert status == 0, err
     assert "TSL2591 (ID 0x50) at 0x29 on emulated, gain 25x, integration 100 ms" in err
     readings = [float(r["reading"]) for r in rows(tmp_path / "log.csv")]
@@ -159,40 +152,37 @@ def test_the_bench_drive_prints_commands_or_decisions_and_a_stop_once():
      "shorter than the sensor's integration time 0.3 s"),
     (["--param", "interval=0.15", "--integration-ms", "200"], "0.15 s is shorter"),
 ])
-def test_the_interval_is_never_shorter_than_the_integration_time(argv, expected, capsys):
-    status, out, err = cli(["run", "--sensor", "tsl2591:emulated", "--drive", "none",
-                            "--steps", 1] + argv, capsys)
+def test_the_interval_is_never_shorter_than_the_integration_time(argv, expected, cli):
+    status, out, err = cli(*["run", "--sensor", "tsl2591:emulated", "--drive", "none",
+                            "--steps", 1] + argv)
     assert status == 2 and expected in err and "--interval" in err
     assert "drive:" not in out
 
 
-def test_an_interval_as_long_as_the_integration_time_is_accepted(capsys):
-    status, _, err = cli(["run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1,
-                          "--integration-ms", "200", "--interval", "0.2"], capsys)
+def test_an_interval_as_long_as_the_integration_time_is_accepted(cli):
+    status, _, err = cli("run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1, "--integration-ms", "200", "--interval", "0.2")
     assert status == 0, err
 
 
-def test_saturation_stops_the_run_with_a_message_naming_the_sensor(tmp_path, capsys):
+def test_saturation_stops_the_run_with_a_message_naming_the_sensor(tmp_path, cli):
     argv = ["run", "--sensor", "tsl2591:emulated=20000", "--drive", "none", "--steps", 3,
             "--interval", "0.1", "--checkpoint", tmp_path / "ck.json"]
-    status, out, err = cli(argv, capsys)
+    status, out, err = cli(*argv)
     assert status == 1
     assert "sensor 'tsl2591:emulated=20000' failed" in err and "saturated" in err
     assert "--auto-range" in err
     assert out.splitlines()[-1] == "drive: stop"
     assert checkpoint.load(str(tmp_path / "ck.json"))["decisions"] == 0
     os.unlink(tmp_path / "ck.json")
-    status, out, err = cli(argv + ["--auto-range"], capsys)  # steps down to 1x and measures
+    status, out, err = cli(*argv + ["--auto-range"])  # steps down to 1x and measures
     assert status == 0, err
 
 
-def test_a_sensor_that_fails_mid_run_stops_the_drive_and_saves(tmp_path, capsys):
+def test_a_sensor_that_fails_mid_run_stops_the_drive_and_saves(tmp_path, cli):
     with PtyDevice() as device:
         device.play([("line", "%d" % i) if i % 2 == 0 else ("sleep", 0.03) for i in range(20)]
                     + [("disconnect",)])
-        status, out, err = cli(["run", "--sensor", "serial:" + device.port, "--drive", "none",
-                                "--interval", "0.02", "--log", tmp_path / "log.csv",
-                                "--checkpoint", tmp_path / "ck.json"], capsys)
+        status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json")
     assert status == 1
     assert "sensor 'serial:%s' failed" % device.port in err and "unplugged" in err
     assert out.splitlines()[-1] == "drive: stop"
@@ -202,25 +192,22 @@ def test_a_sensor_that_fails_mid_run_stops_the_drive_and_saves(tmp_path, capsys)
     assert_checkpoint_is(data, learner, streams)  # the log and the checkpoint agree
 
 
-def test_a_sensor_that_is_not_there_fails_before_the_drive_opens(tmp_path, capsys):
-    status, out, err = cli(["run", "--sensor", "serial:/dev/ttyNOPE-minitaxis", "--drive", "none",
-                            "--checkpoint", tmp_path / "ck.json"], capsys)
+def test_a_sensor_that_is_not_there_fails_before_the_drive_opens(tmp_path, cli):
+    status, out, err = cli("run", "--sensor", "serial:/dev/ttyNOPE-minitaxis", "--drive", "none", "--checkpoint", tmp_path / "ck.json")
     assert status == 1 and "/dev/ttyNOPE-minitaxis" in err and "does not exist" in err
     assert out == "" and not (tmp_path / "ck.json").exists()
 
 
-def test_an_unwritable_log_is_refused_before_the_drive_opens(device, tmp_path, capsys):
+def test_an_unwritable_log_is_refused_before_the_drive_opens(device, tmp_path, cli):
     if not os.path.exists("/dev/full"):
         pytest.skip("needs /dev/full")
-    status, out, err = cli(["run", "--sensor", "serial:" + device.port, "--drive", "none",
-                            "--interval", "0.02", "--steps", 50, "--log", "/dev/full",
-                            "--checkpoint", tmp_path / "ck.json"], capsys)
+    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--steps", 50, "--log", "/dev/full", "--checkpoint", tmp_path / "ck.json")
     assert status == 2 and "cannot write log '/dev/full'" in err and "No space left" in err
     assert out == "" and len(err.splitlines()) == 1  # nothing opened the drive
     assert not (tmp_path / "ck.json").exists()
 
 
-def test_a_log_write_failure_stops_the_drive_and_saves(device, tmp_path, capsys, monkeypatch):
+def test_a_log_write_failure_stops_the_drive_and_saves(device, tmp_path, cli, monkeypatch):
     """The disk fills up mid-run: a fault injected into the trace writer (no real disk here
     can be made full on demand), after the header and two rows reached the file."""
     import errno
@@ -235,9 +222,7 @@ def test_a_log_write_failure_stops_the_drive_and_saves(device, tmp_path, capsys,
         return real(self, *a)
 
     monkeypatch.setattr(trace.CsvTrace, "__call__", full_after_two)
-    status, out, err = cli(["run", "--sensor", "serial:" + device.port, "--drive", "none",
-                            "--interval", "0.02", "--steps", 50, "--log", tmp_path / "log.csv",
-                            "--checkpoint", tmp_path / "ck.json"], capsys)
+    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--steps", 50, "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json")
     assert status == 1 and "cannot write the log %r" % str(tmp_path / "log.csv") in err
     assert "No space left" in err
     assert out.splitlines()[-1] == "drive: stop"
@@ -247,7 +232,7 @@ def test_a_log_write_failure_stops_the_drive_and_saves(device, tmp_path, capsys,
 
 
 def test_an_unexpected_exception_still_stops_the_drive_and_saves(device, tmp_path, capsys,
-                                                                monkeypatch):
+                                                                monkeypatch, cli):
     from minitaxis.loop import LearnerController
 
     def broken(self, reading):
@@ -258,19 +243,16 @@ def test_an_unexpected_exception_still_stops_the_drive_and_saves(device, tmp_pat
 
     monkeypatch.setattr(LearnerController, "act", broken)
     with pytest.raises(ZeroDivisionError):
-        cli(bench(device, tmp_path), capsys)
+        cli(*bench(device, tmp_path))
     out, err = capsys.readouterr()
     assert out.splitlines()[-1] == "drive: stop" and "unexpected error" in err
     assert checkpoint.load(str(tmp_path / "ck.json"))["decisions"] == 3
 
 
-def test_a_drive_with_pose_and_hazards_fills_the_log(device, tmp_path, capsys, monkeypatch):
+def test_a_drive_with_pose_and_hazards_fills_the_log(device, tmp_path, cli, monkeypatch):
     plugin = sim_plugin()
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, err = cli(["run", "--sensor", "serial:" + device.port, "--drive", "create3:/r1",
-                            "--interval", "0.02", "--steps", 40, "--sim-plugin-flag",
-                            "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json"],
-                           capsys)
+    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "create3:/r1", "--interval", "0.02", "--steps", 40, "--sim-plugin-flag", "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json")
     assert status == 0, err
     assert plugin.calls == [("open_drive", "create3:/r1")]
     drive = plugin.drives[0]
@@ -287,11 +269,11 @@ def test_a_drive_with_pose_and_hazards_fills_the_log(device, tmp_path, capsys, m
 
 @pytest.mark.parametrize("spec,kind", [("create3", "drive"), ("create3:/robot1", "drive"),
                                        ("ros:/light", "sensor")])
-def test_ros2_specs_without_the_plugin_say_why_and_exit_2(spec, kind, device, capsys, monkeypatch):
+def test_ros2_specs_without_the_plugin_say_why_and_exit_2(spec, kind, device, cli, monkeypatch):
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", None)  # as if not importable
     sensor = spec if kind == "sensor" else "serial:" + device.port
     drive = spec if kind == "drive" else "none"
-    status, out, err = cli(["run", "--sensor", sensor, "--drive", drive, "--steps", 1], capsys)
+    status, out, err = cli("run", "--sensor", sensor, "--drive", drive, "--steps", 1)
     assert status == 2
     assert "%s %r is not available" % (kind, spec) in err
     assert "pip install 'minitaxis[dds]'" in err and "rclpy" in err
@@ -318,7 +300,7 @@ def test_ros2_specs_without_the_plugin_say_why_and_exit_2(spec, kind, device, ca
     (["--param", "interval=fast"], "--param interval 'fast' is invalid"),
     (["--serial-timeout", "0"], "timeout=0.0 is invalid"),
 ])
-def test_usage_errors_exit_2_with_the_bad_value(argv, expected, capsys):
+def test_usage_errors_exit_2_with_the_bad_value(argv, expected, cli):
     base = {"--sensor": "tsl2591:emulated", "--drive": "none"}
     full = ["run"]
     for key, value in base.items():
@@ -326,17 +308,16 @@ def test_usage_errors_exit_2_with_the_bad_value(argv, expected, capsys):
             full += [key, value]
     if "--serial-timeout" in argv:
         full[full.index("tsl2591:emulated")] = "serial:/dev/null"
-    status, out, err = cli(full + argv + ["--steps" if "--steps" not in argv else "--seed", "1"],
-                           capsys)
+    status, out, err = cli(*full + argv + ["--steps" if "--steps" not in argv else "--seed", "1"])
     assert status == 2, err
     assert expected in err
     assert "drive:" not in out
 
 
-def test_the_config_file_sets_parameters(device, tmp_path, capsys):
+def test_the_config_file_sets_parameters(device, tmp_path, cli):
     config = tmp_path / "run.toml"
     config.write_text("epsilon = 0.4\nactive_speed = 0.2\ninterval = 0.03\n")
-    status, _, err = cli(bench(device, tmp_path, "--steps", 2, "--config", config), capsys)
+    status, _, err = cli(*bench(device, tmp_path, "--steps", 2, "--config", config))
     assert status == 0, err
     data = json.loads((tmp_path / "ck.json").read_text())
     assert data["run"]["learner"]["epsilon"] == 0.4
@@ -344,11 +325,10 @@ def test_the_config_file_sets_parameters(device, tmp_path, capsys):
     assert data["run"]["interval"] == 0.02  # --interval wins over the file
 
 
-def test_a_ros_sensor_through_the_plugin(tmp_path, capsys, monkeypatch):
+def test_a_ros_sensor_through_the_plugin(tmp_path, cli, monkeypatch):
     plugin = sim_plugin()
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, _, err = cli(["run", "--sensor", "ros:/light", "--drive", "none", "--steps", 3,
-                          "--interval", "0.01", "--log", tmp_path / "log.csv"], capsys)
+    status, _, err = cli("run", "--sensor", "ros:/light", "--drive", "none", "--steps", 3, "--interval", "0.01", "--log", tmp_path / "log.csv")
     assert status == 0, err
     assert plugin.calls == [("open_sensor", "ros:/light")]
     assert len(rows(tmp_path / "log.csv")) == 3
@@ -379,27 +359,26 @@ def test_serial_specs(spec, expected):
     assert parse_serial(spec) == expected
 
 
-def test_a_duration_ends_the_run_normally(device, tmp_path, capsys):
-    status, _, err = cli(bench(device, tmp_path, "--duration", "0.2"), capsys)
+def test_a_duration_ends_the_run_normally(device, tmp_path, cli):
+    status, _, err = cli(*bench(device, tmp_path, "--duration", "0.2"))
     assert status == 0, err
     n = len(rows(tmp_path / "log.csv"))
     assert 1 <= n <= 10  # decisions at 0, 0.02, ... below 0.2 s
     assert checkpoint.load(str(tmp_path / "ck.json"))["decisions"] == n
 
 
-def test_a_sensor_giving_nan_is_a_sensor_failure(tmp_path, capsys, monkeypatch):
+def test_a_sensor_giving_nan_is_a_sensor_failure(tmp_path, cli, monkeypatch):
     plugin = sim_plugin()
     nan_light = type("NanLight", (), {"read": lambda self: float("nan")})  # a broken sensor
     plugin.open_sensor = lambda spec, args: nan_light()
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, err = cli(["run", "--sensor", "ros:/light", "--drive", "none", "--steps", 3,
-                            "--checkpoint", tmp_path / "ck.json"], capsys)
+    status, out, err = cli("run", "--sensor", "ros:/light", "--drive", "none", "--steps", 3, "--checkpoint", tmp_path / "ck.json")
     assert status == 1 and "sensor 'ros:/light' failed" in err and "nan" in err
     assert out.splitlines()[-1] == "drive: stop"
     assert checkpoint.load(str(tmp_path / "ck.json"))["learner"]["steps"] == 0  # unchanged
 
 
-def test_a_drive_plugin_refusing_its_options_is_a_usage_error(tmp_path, capsys, monkeypatch):
+def test_a_drive_plugin_refusing_its_options_is_a_usage_error(tmp_path, cli, monkeypatch):
     from minitaxis.errors import BadParameter
 
     plugin = sim_plugin()
@@ -409,8 +388,7 @@ def test_a_drive_plugin_refusing_its_options_is_a_usage_error(tmp_path, capsys, 
 
     plugin.open_drive = refuse
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, err = cli(["run", "--sensor", "tsl2591:emulated", "--drive", "create3:bad ns",
-                            "--steps", 1, "--checkpoint", tmp_path / "ck.json"], capsys)
+    status, out, err = cli("run", "--sensor", "tsl2591:emulated", "--drive", "create3:bad ns", "--steps", 1, "--checkpoint", tmp_path / "ck.json")
     assert status == 2 and "namespace 'bad ns' is invalid" in err
     assert out == ""  # no drive was opened, so there was nothing to stop
 
@@ -432,9 +410,9 @@ def _q_overflows_after(monkeypatch, steps):
 
 
 def test_a_final_checkpoint_that_cannot_be_written_is_one_line_and_exit_1(device, tmp_path,
-                                                                          capsys, monkeypatch):
+                                                                          cli, monkeypatch):
     _q_overflows_after(monkeypatch, 5)
-    status, out, err = cli(bench(device, tmp_path, "--steps", 5), capsys)  # no periodic save
+    status, out, err = cli(*bench(device, tmp_path, "--steps", 5))  # no periodic save
     assert status == 1
     lines = err.splitlines()
     assert lines[-2] == ("minitaxis run: cannot write checkpoint %r: the run's state is not "
@@ -447,10 +425,10 @@ def test_a_final_checkpoint_that_cannot_be_written_is_one_line_and_exit_1(device
     assert kept["reason"] == "started" and kept["decisions"] == 0
 
 
-def test_a_periodic_checkpoint_that_cannot_be_written_ends_the_run(device, tmp_path, capsys,
+def test_a_periodic_checkpoint_that_cannot_be_written_ends_the_run(device, tmp_path, cli,
                                                                    monkeypatch):
     _q_overflows_after(monkeypatch, 5)
-    status, out, err = cli(bench(device, tmp_path, "--steps", 50, "--checkpoint-every", 3), capsys)
+    status, out, err = cli(*bench(device, tmp_path, "--steps", 50, "--checkpoint-every", 3))
     assert status == 1
     assert "Traceback" not in err and err.count("not storable as JSON") == 1
     assert err.splitlines()[-1].startswith("minitaxis run: checkpoint failed: cannot write ")
@@ -461,18 +439,17 @@ def test_a_periodic_checkpoint_that_cannot_be_written_ends_the_run(device, tmp_p
     assert len(rows(tmp_path / "log.csv")) == 6
 
 
-def test_snapshots_are_made_only_for_a_checkpoint(device, tmp_path, capsys, monkeypatch):
+def test_snapshots_are_made_only_for_a_checkpoint(device, tmp_path, cli, monkeypatch):
     """Without --checkpoint no decision pays for copying the learner and two random states."""
     made = []
     real = checkpoint.make
     monkeypatch.setattr(checkpoint, "make", lambda *a, **k: made.append(a) or real(*a, **k))
     argv = ["run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02",
             "--steps", 6]
-    status, _, err = cli(argv, capsys)
+    status, _, err = cli(*argv)
     assert status == 0, err
     assert made == [] and "normal end after 6 decisions (6 in all)" in err
-    status, _, err = cli(argv + ["--checkpoint", tmp_path / "ck.json", "--checkpoint-every", 4],
-                         capsys)
+    status, _, err = cli(*argv + ["--checkpoint", tmp_path / "ck.json", "--checkpoint-every", 4])
     assert status == 0, err
     assert len(made) == 1 + 6  # the start, then one per decision
     assert checkpoint.load(str(tmp_path / "ck.json"))["decisions"] == 6

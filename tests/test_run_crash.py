@@ -18,21 +18,16 @@ import time
 
 import pytest
 
-from hal.serial_device import PtyDevice
 from minitaxis import checkpoint
-from test_run_support import assert_checkpoint_is, cli, replay, rows, subprocess_cli
+from run_support import assert_checkpoint_is, replay, rows, subprocess_cli
+from support import random_readings
 
 DEADLINE_S = 30.0  # generous: only a hung child ever gets near it
 SEED = 4
 
 
-@pytest.fixture
-def device():
-    rng = random.Random(5)
-    with PtyDevice() as d:
-        d.stream([round(rng.uniform(1.0, 100.0), 4) for _ in range(4000)], period_s=0.003,
-                 fmt="%.4f", repeat=True)
-        yield d
+DEVICE_STREAM = {"readings": random_readings(5, 1.0, 100.0, 4000, 4), "period_s": 0.003,
+                 "fmt": "%.4f"}
 
 
 def argv(device, tmp_path, *extra):
@@ -124,19 +119,19 @@ def _cut_the_last_row(tmp_path, rng):
     return 1
 
 
-def test_a_torn_last_line_is_dropped_and_said(device, tmp_path, capsys):
-    assert cli(argv(device, tmp_path, "--steps", 9), capsys)[0] == 0
+def test_a_torn_last_line_is_dropped_and_said(device, tmp_path, cli):
+    assert cli(*argv(device, tmp_path, "--steps", 9))[0] == 0
     with open(tmp_path / "log.csv", "a") as f:
         f.write("0.180000,,,,42.5,1,3")  # the power went while this row was written
-    status, _, err = cli(argv(device, tmp_path, "--steps", 4, "--resume"), capsys)
+    status, _, err = cli(*argv(device, tmp_path, "--steps", 4, "--resume"))
     assert status == 0, err
     assert "dropped the torn last line of %r (20 bytes" % str(tmp_path / "log.csv") in err
     assert len(assert_consistent(tmp_path)) == 13
 
 
-def test_decisions_logged_after_the_checkpoint_are_replayed(device, tmp_path, capsys):
+def test_decisions_logged_after_the_checkpoint_are_replayed(device, tmp_path, cli):
     """What a SIGKILL between periodic checkpoints leaves: a checkpoint behind the log."""
-    assert cli(argv(device, tmp_path, "--steps", 10), capsys)[0] == 0
+    assert cli(*argv(device, tmp_path, "--steps", 10))[0] == 0
     log = rows(tmp_path / "log.csv")
     learner, streams = replay(log[:3], seed=SEED)
     old = checkpoint.load(str(tmp_path / "ck.json"))
@@ -144,15 +139,15 @@ def test_decisions_logged_after_the_checkpoint_are_replayed(device, tmp_path, ca
                              float(log[2]["t"]), "periodic",
                              {"path": str(tmp_path / "log.csv"), "rows": 3})
     checkpoint.save(str(tmp_path / "ck.json"), behind)
-    status, _, err = cli(argv(device, tmp_path, "--steps", 2, "--resume"), capsys)
+    status, _, err = cli(*argv(device, tmp_path, "--steps", 2, "--resume"))
     assert status == 0, err
     assert "replayed the 7 decisions logged after the checkpoint" in err
     assert "resuming after decision 10" in err
     assert len(assert_consistent(tmp_path)) == 12
 
 
-def test_a_log_that_does_not_follow_from_the_checkpoint_is_refused(device, tmp_path, capsys):
-    assert cli(argv(device, tmp_path, "--steps", 6), capsys)[0] == 0
+def test_a_log_that_does_not_follow_from_the_checkpoint_is_refused(device, tmp_path, cli):
+    assert cli(*argv(device, tmp_path, "--steps", 6))[0] == 0
     data = checkpoint.load(str(tmp_path / "ck.json"))
     data["log"]["rows"] = 2  # so rows 3..6 are replayed, and one of them was altered:
     checkpoint.save(str(tmp_path / "ck.json"), data)
@@ -161,21 +156,21 @@ def test_a_log_that_does_not_follow_from_the_checkpoint_is_refused(device, tmp_p
     cells[5] = "1" if cells[5] == "0" else "0"  # another phase than the learner chose
     text[5] = ",".join(cells)
     (tmp_path / "log.csv").write_text("".join(text))
-    status, out, err = cli(argv(device, tmp_path, "--steps", 2, "--resume"), capsys)
+    status, out, err = cli(*argv(device, tmp_path, "--steps", 2, "--resume"))
     assert status == 2 and "does not follow from checkpoint" in err and "line " in err
     assert out == "" and len(err.splitlines()) == 1
 
 
-def test_resuming_with_another_log_is_refused(device, tmp_path, capsys):
-    assert cli(argv(device, tmp_path, "--steps", 3), capsys)[0] == 0
+def test_resuming_with_another_log_is_refused(device, tmp_path, cli):
+    assert cli(*argv(device, tmp_path, "--steps", 3))[0] == 0
     other = argv(device, tmp_path, "--steps", 3, "--resume")
     other[other.index("--log") + 1] = tmp_path / "other.csv"
-    status, out, err = cli(other, capsys)
+    status, out, err = cli(*other)
     assert status == 2 and "continues the log %r" % str(tmp_path / "log.csv") in err
     assert out == ""
 
 
-def test_a_second_run_on_the_same_files_is_refused_naming_the_holder(device, tmp_path, capsys):
+def test_a_second_run_on_the_same_files_is_refused_naming_the_holder(device, tmp_path, cli):
     proc, out = subprocess_cli(argv(device, tmp_path), tmp_path / "out.txt")
     try:
         wait_for_rows(tmp_path / "log.csv", 1, proc)
@@ -183,7 +178,7 @@ def test_a_second_run_on_the_same_files_is_refused_naming_the_holder(device, tmp
             second = argv(device, tmp_path, "--steps", 1, *extra)
             if not extra:  # a fresh run on another checkpoint, but the same log
                 second[second.index("--checkpoint") + 1] = tmp_path / "other.json"
-            status, printed, err = cli(second, capsys)
+            status, printed, err = cli(*second)
             assert status == 2 and printed == "", err
             assert "is in use by another run (PID %d" % proc.pid in err
             assert len(err.splitlines()) == 1
@@ -193,21 +188,19 @@ def test_a_second_run_on_the_same_files_is_refused_naming_the_holder(device, tmp
     assert_consistent(tmp_path)
 
 
-def test_a_stale_lock_is_taken_over_and_said(device, tmp_path, capsys):
+def test_a_stale_lock_is_taken_over_and_said(device, tmp_path, cli):
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()  # a PID that no longer runs
     (tmp_path / "ck.json.lock").write_text("%d\n" % dead.pid)
-    status, _, err = cli(argv(device, tmp_path, "--steps", 2), capsys)
+    status, _, err = cli(*argv(device, tmp_path, "--steps", 2))
     assert status == 0, err
     assert ("took over the stale lock of checkpoint %r from PID %d"
             % (str(tmp_path / "ck.json"), dead.pid)) in err
     assert not (tmp_path / "ck.json.lock").exists()  # released at the end
 
 
-def test_an_unwritable_checkpoint_is_found_before_the_drive_opens(device, tmp_path, capsys):
-    status, out, err = cli(["run", "--sensor", "serial:" + device.port, "--drive", "none",
-                            "--interval", "0.02", "--steps", 3,
-                            "--checkpoint", tmp_path / "nodir" / "x.json"], capsys)
+def test_an_unwritable_checkpoint_is_found_before_the_drive_opens(device, tmp_path, cli):
+    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--steps", 3, "--checkpoint", tmp_path / "nodir" / "x.json")
     assert status == 2 and "nodir" in err and "No such file or directory" in err
     assert out == "" and len(err.splitlines()) == 1
 
@@ -230,8 +223,8 @@ def test_without_a_log_the_journal_beside_the_checkpoint_keeps_every_decision(de
     assert data["decisions"] == logged + 1
 
 
-def _good_checkpoint(device, tmp_path, capsys):
-    assert cli(argv(device, tmp_path, "--steps", 3), capsys)[0] == 0
+def _good_checkpoint(device, tmp_path, cli):
+    assert cli(*argv(device, tmp_path, "--steps", 3))[0] == 0
     return json.loads((tmp_path / "ck.json").read_text())
 
 
@@ -257,11 +250,11 @@ DAMAGE = {
 
 
 @pytest.mark.parametrize("case", sorted(DAMAGE))
-def test_every_damaged_checkpoint_field_is_one_line_and_exit_2(device, tmp_path, capsys, case):
-    data = _good_checkpoint(device, tmp_path, capsys)
+def test_every_damaged_checkpoint_field_is_one_line_and_exit_2(device, tmp_path, cli, case):
+    data = _good_checkpoint(device, tmp_path, cli)
     DAMAGE[case](data)
     (tmp_path / "ck.json").write_text(json.dumps(data))
-    status, out, err = cli(argv(device, tmp_path, "--steps", 1, "--resume"), capsys)
+    status, out, err = cli(*argv(device, tmp_path, "--steps", 1, "--resume"))
     assert status == 2 and out == "", err
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
 
@@ -270,10 +263,10 @@ def test_every_damaged_checkpoint_field_is_one_line_and_exit_2(device, tmp_path,
                                   '{"kind": "minitaxis-run-checkpoint", "format": 1, "run": '
                                   '{}, "learner": {}, "streams": {}, "decisions": 0, "x": '
                                   + "[" * 5000 + "]" * 5000 + "}"])
-def test_deeply_nested_or_non_json_checkpoints_are_one_line(device, tmp_path, capsys, text):
+def test_deeply_nested_or_non_json_checkpoints_are_one_line(device, tmp_path, cli, text):
     (tmp_path / "ck.json").write_bytes(text.encode("utf-8", "surrogateescape")
                                        if "\xff" not in text else b"\xff\xfe{}")
-    status, out, err = cli(argv(device, tmp_path, "--steps", 1, "--resume"), capsys)
+    status, out, err = cli(*argv(device, tmp_path, "--steps", 1, "--resume"))
     assert status == 2 and out == "" and len(err.splitlines()) == 1, err
 
 
@@ -307,11 +300,11 @@ def test_sigint_during_start_up_is_one_line_and_130(tmp_path):
     assert statuses <= {0, 130, -signal.SIGINT} and 130 in statuses
 
 
-def test_a_log_that_is_not_a_trace_is_refused_on_resume(device, tmp_path, capsys):
-    assert cli(argv(device, tmp_path, "--steps", 3), capsys)[0] == 0
+def test_a_log_that_is_not_a_trace_is_refused_on_resume(device, tmp_path, cli):
+    assert cli(*argv(device, tmp_path, "--steps", 3))[0] == 0
     (tmp_path / "log.csv").write_bytes(b"t,x,y,heading,reading,phase,state,action,reward,"
                                        b"hazard\n" + bytes(range(256)) + b"\n")
-    status, out, err = cli(argv(device, tmp_path, "--steps", 1, "--resume"), capsys)
+    status, out, err = cli(*argv(device, tmp_path, "--steps", 1, "--resume"))
     assert status == 2 and out == "" and len(err.splitlines()) == 1
     assert "line 2 is malformed" in err
 

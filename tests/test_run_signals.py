@@ -7,26 +7,19 @@ those of an uninterrupted run fed the same readings.
 """
 
 import os
-import random
 import signal
 import time
 
-import pytest
-
-from hal.serial_device import PtyDevice
+from hal.emulated_serial import PtyDevice
 from minitaxis import checkpoint
-from test_run_support import assert_checkpoint_is, replay, rows, subprocess_cli
+from run_support import assert_checkpoint_is, replay, rows, subprocess_cli
+from support import random_readings
 
 DEADLINE_S = 30.0  # generous: only a hung child ever gets near it
 
 
-@pytest.fixture
-def device():
-    rng = random.Random(11)
-    with PtyDevice() as d:
-        d.stream([round(rng.uniform(1.0, 100.0), 4) for _ in range(4000)], period_s=0.004,
-                 fmt="%.4f", repeat=True)
-        yield d
+DEVICE_STREAM = {"readings": random_readings(11, 1.0, 100.0, 4000, 4), "period_s": 0.004,
+                 "fmt": "%.4f"}
 
 
 def wait_for_rows(path, n, proc):

@@ -1,16 +1,9 @@
-"""SerialSensor through real pyserial against a pseudo-terminal device (hal.serial_device)."""
+"""SerialSensor through real pyserial against a pseudo-terminal device (hal.emulated_serial)."""
 
 import pytest
 
-from hal.serial_device import PtyDevice
 from hal.serial_sensor import SerialSensor
 from minitaxis.errors import BadParameter, SensorError, SensorNotFound, SensorTimeout
-
-
-@pytest.fixture
-def device():
-    with PtyDevice() as d:
-        yield d
 
 
 def send(device, data):

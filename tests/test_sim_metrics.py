@@ -129,7 +129,7 @@ def test_metrics_from_exact_arcs_see_a_pass_through_the_peak():
     t = 0.0
     for _ in range(8):  # eight decisions of 0.5 s along the circle
         x1, y1, h1 = arc(x, y, h, 0.5, 1.0, 0.5)
-        m.arc(t, x, y, h, 0.5, 1.0, 0.5, x1, y1)
+        m.add_motion(t, x, y, h, 0.5, 1.0, 0.5, x1, y1)
         x, y, h, t = x1, y1, h1, t + 0.5
     r = m.result()
     assert r["crossing_s"] is not None

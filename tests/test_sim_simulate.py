@@ -130,16 +130,15 @@ def test_controllers_by_name():
         assert (a.linear, a.angular) == (b.linear, b.angular)
 
 
-def test_job_settings_names_and_their_old_aliases():
-    new = Job("gaussian-position", learner_settings={"epsilon": 0.2},
+def test_job_settings_have_one_name_each():
+    job = Job("gaussian-position", learner_settings={"epsilon": 0.2},
               motion_settings={"active_speed": 0.2})
-    old = Job("gaussian-position", learner={"epsilon": 0.2}, motion={"active_speed": 0.2})
-    assert new == old
-    assert old.learner == old.learner_settings == {"epsilon": 0.2}
-    assert old.motion == old.motion_settings == {"active_speed": 0.2}
+    assert job.learner_settings == {"epsilon": 0.2}
+    assert job.motion_settings == {"active_speed": 0.2}
     assert Job("gaussian-position").learner_settings == {}
-    with pytest.raises(TypeError, match="learner_settings"):
-        Job("gaussian-position", learner={}, learner_settings={})
+    with pytest.raises(TypeError):
+        Job("gaussian-position", learner={})  # the names before 0.1.0 are gone (CHANGELOG.md)
+    assert not hasattr(job, "learner") and not hasattr(job, "motion")
 
 
 def _imports(path):
@@ -164,43 +163,26 @@ def test_scenarios_are_data_world_and_metrics_are_not_imported_at_module_level()
     assert math.isclose(scenario("light-profile").capture_radius, 1.0)
 
 
-# -- names that explain themselves, and their old names (kept for a release) ---------------
+# -- one name for each thing ----------------------------------------------------------------
 
-def test_the_world_tells_its_observer_add_motion_or_the_old_arc():
-    from sim.metrics import Metrics
-
-    class New:
+def test_the_world_tells_its_observer_add_motion():
+    class Observer:
         def __init__(self):
             self.pieces = []
 
         def add_motion(self, *args):
             self.pieces.append(args)
 
-    class Old:
-        def __init__(self):
-            self.pieces = []
+    obs = Observer()
+    world = World(0.0, 0.0, 0.0, observer=obs)
+    world.v, world.w = 0.3, 0.1
+    world.advance(2.0)
+    assert world.observer is obs and len(obs.pieces) == 1
 
+    class OnlyArc:  # the method's name before 0.1.0: not an observer any more
         def arc(self, *args):
-            self.pieces.append(args)
+            pass
 
-    new, old = New(), Old()
-    for obs in (new, old):
-        world = World(0.0, 0.0, 0.0, observer=obs)
-        world.v, world.w = 0.3, 0.1
-        world.advance(2.0)
-        assert world.observer is obs
-    assert new.pieces == old.pieces and len(new.pieces) == 1
-    with pytest.raises(BadParameter, match="add_motion"):
-        World(observer=object())
-    assert Metrics.arc is Metrics.add_motion
-
-
-def test_old_names_are_the_new_ones():
-    from sim import compare
-
-    assert compare.Run is compare.ComparisonRun
-    assert compare.CONTROLLERS is controllers.CONTROLLERS
-    pytest.importorskip("numpy")
-    from sim.batch_metrics import BatchMetrics
-
-    assert BatchMetrics.piece is BatchMetrics.add_motion
+    for bad in (object(), OnlyArc()):
+        with pytest.raises(BadParameter, match="add_motion"):
+            World(observer=bad)

@@ -34,7 +34,7 @@ def test_contact_time_is_exact():
         def __init__(self):
             self.pieces = []
 
-        def arc(self, *args):
+        def add_motion(self, *args):
             self.pieces.append(args)
 
     log = Log()
@@ -136,7 +136,8 @@ def test_normals_are_standard():
 
 def test_the_core_loop_runs_in_the_world_and_stops_the_drive():
     world = World(0.0, 0.0, 0.0)
-    clock, drive, sensor, pose, hazards = ports(world, GaussianField(), rng=random.Random(1))
+    sim = ports(world, GaussianField(), rng=random.Random(1))
+    clock, drive, sensor, pose, hazards = sim.clock, sim.drive, sim.sensor, sim.pose, sim.hazards
     assert hazards is None and isinstance(clock, SimClock) and isinstance(pose, SimPose)
     steps = run_loop(LearnerController(), sensor, drive, clock, 0.5, duration=10.0)
     assert steps == 20 and world.t == 10.0
@@ -145,8 +146,8 @@ def test_the_core_loop_runs_in_the_world_and_stops_the_drive():
 
 def test_bumps_pause_the_learner_in_the_loop():
     world = World(5.5, 3.0, 0.0, arena=ARENA)
-    clock, drive, sensor, pose, hazards = ports(world, LampField(), SENSOR_OFFSET_M,
-                                                rng=random.Random(1))
+    sim = ports(world, LampField(), SENSOR_OFFSET_M, rng=random.Random(1))
+    clock, drive, sensor, hazards = sim.clock, sim.drive, sim.sensor, sim.hazards
 
     class Forward:
         linear, angular, phase, state, action, reward = 0.3, 0.0, 1, 3, 0, 0.0

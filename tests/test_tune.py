@@ -4,7 +4,6 @@ commands load; bad input is one line, exit 2, and leaves a study untouched."""
 
 import hashlib
 import json
-import os
 import signal
 import sqlite3
 import subprocess
@@ -15,20 +14,14 @@ import pytest
 
 optuna = pytest.importorskip("optuna")
 
-from minitaxis.cli import build_parser, main  # noqa: E402
+from minitaxis.cli import build_parser  # noqa: E402
 from minitaxis.motion import Motion  # noqa: E402
 from minitaxis.params import Params  # noqa: E402
+from run_support import CLI  # noqa: E402
 from sim import presets, tune  # noqa: E402
 
-CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
 # A small, fast study: one scenario, 5 runs of 60 s per trial.
 SMALL = ["--scenario", "angled-lamp", "--seeds", "1", "--duration", "60"]
-
-
-def cli(capsys, *argv):
-    status = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return status, out, err
 
 
 def url(path):
@@ -68,13 +61,9 @@ def test_the_optimizer_finds_a_known_optimum_in_few_trials(tmp_path):
     assert abs(study.best_trial.user_attrs["settings"]["x"] - 0.3) < 0.05
 
 
-def test_a_one_dimensional_real_space_prefers_the_setting_that_reaches(tmp_path, capsys):
+def test_a_one_dimensional_real_space_prefers_the_setting_that_reaches(tmp_path, cli):
     # run-tumble with active speed near 0 never gets anywhere; the tuner must move it up.
-    code, out, err = cli(capsys, "tune", "--controller", "run-tumble", "--trials", "8",
-                         "--space", "active_speed=0.0:0.3", "--param", "interval=1.5",
-                         "--param", "turn_rate_min=1.5", "--param", "turn_rate_max=1.9",
-                         *SMALL, "--duration", "200", "--storage", url(tmp_path / "rt.db"),
-                         "--format", "json")
+    code, out, err = cli("tune", "--controller", "run-tumble", "--trials", "8", "--space", "active_speed=0.0:0.3", "--param", "interval=1.5", "--param", "turn_rate_min=1.5", "--param", "turn_rate_max=1.9", *SMALL, "--duration", "200", "--storage", url(tmp_path / "rt.db"), "--format", "json")
     assert code == 0, err
     doc = json.loads(out)
     assert list(doc["best"]["tuned"]) == ["active_speed"]
@@ -99,12 +88,12 @@ def test_the_score_prefers_reaching_and_staying_then_arriving_sooner():
 
 # -- storage: resume, signals ---------------------------------------------------------------
 
-def test_a_resumed_study_ends_with_exactly_the_requested_trials(tmp_path, capsys):
+def test_a_resumed_study_ends_with_exactly_the_requested_trials(tmp_path, cli):
     db = tmp_path / "s.db"
     base = ["tune", "--controller", "run-tumble", *SMALL, "--storage", url(db), "--study", "s"]
-    assert cli(capsys, *base, "--trials", "3")[0] == 0
+    assert cli(*base, "--trials", "3")[0] == 0
     assert len(complete(load(db, "s"))) == 3
-    code, out, err = cli(capsys, *base, "--trials", "7")
+    code, out, err = cli(*base, "--trials", "7")
     assert code == 0, err
     assert "7 complete trials (4 in this call" in out
     study = load(db, "s")
@@ -112,7 +101,7 @@ def test_a_resumed_study_ends_with_exactly_the_requested_trials(tmp_path, capsys
     assert sorted(t.number for t in trials) == list(range(7))  # none lost, none twice
     drawn = [tuple(sorted(t.params.items())) for t in trials]
     assert len(set(drawn)) == 7  # the resumed sampler did not re-propose the first points
-    assert cli(capsys, *base, "--trials", "7")[0] == 0  # already there: nothing more runs
+    assert cli(*base, "--trials", "7")[0] == 0  # already there: nothing more runs
     assert len(load(db, "s").trials) == 7
 
 
@@ -162,11 +151,10 @@ def test_a_signal_mid_trial_keeps_finished_trials_and_a_readable_study(tmp_path,
 
 # -- Dask ------------------------------------------------------------------------------------
 
-def test_two_workers_on_a_local_cluster_give_a_valid_study(tmp_path, capsys):
+def test_two_workers_on_a_local_cluster_give_a_valid_study(tmp_path, cli):
     pytest.importorskip("distributed")
     db = tmp_path / "w.db"
-    code, out, err = cli(capsys, "tune", "--controller", "braitenberg", *SMALL, "--trials", "4",
-                         "--workers", "2", "--storage", url(db), "--format", "json")
+    code, out, err = cli("tune", "--controller", "braitenberg", *SMALL, "--trials", "4", "--workers", "2", "--storage", url(db), "--format", "json")
     assert code == 0, err
     doc = json.loads(out)
     assert doc["trials_complete"] == 4 and doc["best"] is not None
@@ -175,13 +163,13 @@ def test_two_workers_on_a_local_cluster_give_a_valid_study(tmp_path, capsys):
     assert all("scenarios" in t.user_attrs for t in study.trials)
 
 
-def test_one_worker_and_a_seed_reproduce_the_best_settings(tmp_path, capsys):
+def test_one_worker_and_a_seed_reproduce_the_best_settings(tmp_path, cli):
     pytest.importorskip("distributed")
     args = ["tune", "--controller", "learner", *SMALL, "--trials", "4", "--format", "json"]
-    code, out, err = cli(capsys, *args, "--storage", url(tmp_path / "a.db"), "--workers", "1")
+    code, out, err = cli(*args, "--storage", url(tmp_path / "a.db"), "--workers", "1")
     assert code == 0, err
     first = json.loads(out)["best"]
-    code, out, err = cli(capsys, *args, "--storage", url(tmp_path / "b.db"))
+    code, out, err = cli(*args, "--storage", url(tmp_path / "b.db"))
     assert code == 0, err
     second = json.loads(out)["best"]
     assert first["settings"] == second["settings"] and first["score"] == second["score"]
@@ -222,11 +210,10 @@ def dask_cluster(tmp_path):
         log.close()
 
 
-def test_an_existing_cluster_runs_the_trials(tmp_path, capsys, dask_cluster):
+def test_an_existing_cluster_runs_the_trials(tmp_path, cli, dask_cluster):
     assert dask_cluster.startswith("tcp://127.0.0.1:")
     db = tmp_path / "c.db"
-    code, out, err = cli(capsys, "tune", "--controller", "random-walk", *SMALL, "--trials", "3",
-                         "--scheduler", dask_cluster, "--storage", url(db), "--format", "json")
+    code, out, err = cli("tune", "--controller", "random-walk", *SMALL, "--trials", "3", "--scheduler", dask_cluster, "--storage", url(db), "--format", "json")
     assert code == 0, err
     assert json.loads(out)["trials_complete"] == 3
     assert states(load(db, "random-walk")) == ["COMPLETE"] * 3
@@ -234,11 +221,9 @@ def test_an_existing_cluster_runs_the_trials(tmp_path, capsys, dask_cluster):
 
 # -- --out -----------------------------------------------------------------------------------
 
-def test_out_round_trips_through_sim_compare_and_run(tmp_path, capsys):
+def test_out_round_trips_through_sim_compare_and_run(tmp_path, cli):
     toml = tmp_path / "best.toml"
-    code, out, err = cli(capsys, "tune", "--controller", "learner:active-penalty", *SMALL,
-                         "--trials", "2", "--storage", url(tmp_path / "o.db"), "--format", "json",
-                         "--out", toml)
+    code, out, err = cli("tune", "--controller", "learner:active-penalty", *SMALL, "--trials", "2", "--storage", url(tmp_path / "o.db"), "--format", "json", "--out", toml)
     assert code == 0, err
     best = json.loads(out)["best"]["settings"]
     learner = dict((k, v) for k, v in best.items() if k in Params().to_dict())
@@ -256,25 +241,23 @@ def test_out_round_trips_through_sim_compare_and_run(tmp_path, capsys):
                               "learner:active-penalty"] + SMALL)
     runs = compare_cmd.build(args)[0]
     job = runs[0].job
-    assert Params(**job.learner).to_dict() == learner
-    assert Motion(**job.motion).to_dict() == motion and job.interval_s == best["interval"]
+    assert Params(**job.learner_settings).to_dict() == learner
+    assert Motion(**job.motion_settings).to_dict() == motion and job.interval_s == best["interval"]
 
-    from hal.serial_device import PtyDevice
+    from hal.emulated_serial import PtyDevice
 
     with PtyDevice() as dev:
         dev.stream([10.0 + i for i in range(200)], period_s=0.005, fmt="%.3f", repeat=True)
-        code, _, err = cli(capsys, "run", "--sensor", "serial:" + dev.port, "--drive", "none",
-                           "--steps", "1", "--config", toml, "--checkpoint", tmp_path / "ck.json")
+        code, _, err = cli("run", "--sensor", "serial:" + dev.port, "--drive", "none", "--steps", "1", "--config", toml, "--checkpoint", tmp_path / "ck.json")
     assert code == 0, err
     saved = json.loads((tmp_path / "ck.json").read_text())["run"]
     assert saved["learner"] == learner and saved["motion"] == motion
     assert saved["interval"] == best["interval"]
 
 
-def test_out_of_a_baseline_loads_in_compare(tmp_path, capsys):
+def test_out_of_a_baseline_loads_in_compare(tmp_path, cli):
     toml = tmp_path / "es.toml"
-    assert cli(capsys, "tune", "--controller", "braitenberg", *SMALL, "--trials", "2",
-               "--storage", url(tmp_path / "b.db"), "--out", toml)[0] == 0
+    assert cli("tune", "--controller", "braitenberg", *SMALL, "--trials", "2", "--storage", url(tmp_path / "b.db"), "--out", toml)[0] == 0
     text = toml.read_text()
     assert '"braitenberg.gain" = ' in text
     from minitaxis.cli import compare_cmd
@@ -307,12 +290,12 @@ def _digest(path):
     (["--trials", "0"], "--trials"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "exclude each other"),
 ])
-def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, capsys, extra,
+def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, cli, extra,
                                                                     word):
     db = tmp_path / "keep.db"
     base = ["tune", "--controller", "run-tumble", *SMALL, "--storage", url(db),
             "--study", "keep", "--trials", "2"]
-    assert cli(capsys, *base)[0] == 0
+    assert cli(*base)[0] == 0
     before = _digest(db)
     argv = base[:]
     if "--controller" in extra:
@@ -324,7 +307,7 @@ def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, c
     if "--trials" in extra:
         argv[argv.index("--trials") + 1] = extra[1]
         extra = []
-    code, out, err = cli(capsys, *argv, *extra)
+    code, out, err = cli(*argv, *extra)
     assert code == 2
     assert out == "" and len(err.strip().splitlines()) == 1 and word in err, err
     assert _digest(db) == before
@@ -333,9 +316,8 @@ def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, c
 
 @pytest.mark.parametrize("storage", ["nonsense", "sqlite:////no/such/dir/x.db",
                                      "nosuchdb://x/y"])
-def test_a_bad_storage_url_is_one_line_exit_2(capsys, storage):
-    code, out, err = cli(capsys, "tune", "--controller", "run-tumble", *SMALL, "--trials", "1",
-                         "--storage", storage)
+def test_a_bad_storage_url_is_one_line_exit_2(cli, storage):
+    code, out, err = cli("tune", "--controller", "run-tumble", *SMALL, "--trials", "1", "--storage", storage)
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and repr(storage) in err, err
 
@@ -359,7 +341,7 @@ def test_every_controller_declares_a_space_within_the_robot_limits():
         presets.full_settings(c, high)
 
 
-def test_presets_layer_under_the_users_settings(tmp_path, capsys):
+def test_presets_layer_under_the_users_settings(tmp_path, cli):
     p = tmp_path / "p.toml"
     p.write_text('note = 1\n[learner]\nepsilon = 0.25\ninterval = 2.0\n'
                  '["extremum-seeking"]\ngain = 7.0\n')
@@ -372,13 +354,13 @@ def test_presets_layer_under_the_users_settings(tmp_path, capsys):
     runs, _, _, used = compare_cmd.build(args)
     learner = [r for r in runs if r.controller == "learner"][0]
     es = [r for r in runs if r.controller == "extremum-seeking"][0]
-    assert learner.job.learner == {"epsilon": 0.05} and learner.job.interval_s == 2.0
+    assert learner.job.learner_settings == {"epsilon": 0.05} and learner.job.interval_s == 2.0
     assert es.baseline_settings == {"gain": 7.0} and es.job.interval_s == 0.1
     assert used["preset_settings"]["learner"] == {"epsilon": 0.25, "interval": 2.0}
     args = parser.parse_args(["compare", "--presets", "none", "--controller", "learner"] + SMALL)
     assert compare_cmd.build(args)[0][0].job.interval_s == 1.5
     p.write_text("[learner]\nnope = 1\n")
-    code, _, err = cli(capsys, "compare", "--presets", p, *SMALL)
+    code, _, err = cli("compare", "--presets", p, *SMALL)
     assert code == 2 and "nope" in err and len(err.strip().splitlines()) == 1
 
 

@@ -16,7 +16,7 @@ import ros2_helpers as helpers  # noqa: E402
 
 helpers.require("sim.world")
 from minitaxis import robot  # noqa: E402
-from hal.ros2 import transport, values  # noqa: E402
+from hal.ros2 import messages, transport  # noqa: E402
 from hal.ros2.twin import REFLEX_S, REFLEX_SPEED_M_S, Twin  # noqa: E402
 from sim.scenarios import scenario  # noqa: E402
 
@@ -54,7 +54,7 @@ def events(record, kind):
 
 def test_the_watchdog_stops_the_robot_half_a_second_after_the_last_command(make):
     twin, clock, record = make()
-    twin.receive(values.Velocity(0.2, 0.0))
+    twin.receive(messages.Velocity(0.2, 0.0))
     clock.t += 0.3
     assert twin.state()["x"] == pytest.approx(1.06)
     clock.t += 0.7
@@ -68,7 +68,7 @@ def test_the_watchdog_stops_the_robot_half_a_second_after_the_last_command(make)
 def test_commands_within_the_watchdog_keep_it_moving(make):
     twin, clock, _ = make()
     for _ in range(10):  # 10 Hz for 1 s
-        twin.receive(values.Velocity(0.1, 0.0))
+        twin.receive(messages.Velocity(0.1, 0.0))
         clock.t += 0.1
     state = twin.state()
     assert state["watchdog_stops"] == 0 and state["v"] == 0.1
@@ -77,7 +77,7 @@ def test_commands_within_the_watchdog_keep_it_moving(make):
 
 def test_commands_are_clipped_to_the_robot_limits(make):
     twin, clock, record = make()
-    twin.receive(values.Velocity(1.0, -5.0))
+    twin.receive(messages.Velocity(1.0, -5.0))
     state = twin.state()
     assert (state["v"], state["w"]) == (robot.MAX_LINEAR_M_S, -robot.MAX_ANGULAR_RAD_S)
     (row,) = events(record, "cmd")
@@ -86,8 +86,8 @@ def test_commands_are_clipped_to_the_robot_limits(make):
 
 def test_a_non_finite_command_is_ignored(make):
     twin, clock, _ = make()
-    twin.receive(values.Velocity(0.1, 0.0))
-    twin.receive(values.Velocity(math.nan, 0.0))
+    twin.receive(messages.Velocity(0.1, 0.0))
+    twin.receive(messages.Velocity(math.nan, 0.0))
     state = twin.state()
     assert state["ignored"] == 1 and state["v"] == 0.1
 
@@ -95,11 +95,11 @@ def test_a_non_finite_command_is_ignored(make):
 def test_a_wall_bumps_and_the_reflex_backs_off_ignoring_commands(make):
     twin, clock, record = make(pose=(0.5, 3.0, 180.0))  # facing the wall x = 0, 0.35 m away
     for _ in range(14):  # contact after 1.17 s
-        twin.receive(values.Velocity(0.3, 0.0))
+        twin.receive(messages.Velocity(0.3, 0.0))
         clock.t += 0.1
     state = twin.state()
     assert state["bumps"] == 1 and state["hazard"] == "bump"
-    assert twin.hazard_types() == (values.BUMP,)
+    assert twin.hazard_types() == (messages.BUMP,)
     bump_t = float(events(record, "bump")[0][0])
     # contact at 0.35 / 0.3 s; detected at the next command; reflex backs off from there
     assert 100.0 + 0.35 / 0.3 <= bump_t <= 100.0 + 0.35 / 0.3 + 0.1
@@ -109,24 +109,23 @@ def test_a_wall_bumps_and_the_reflex_backs_off_ignoring_commands(make):
     assert state["hazard"] is None and (state["v"], state["w"]) == (0.0, 0.0)
     assert state["x"] == pytest.approx(robot.BODY_RADIUS_M + REFLEX_SPEED_M_S * REFLEX_S)
     assert events(record, "clear")
-    twin.receive(values.Velocity(0.1, 0.0))  # commands are obeyed again
+    twin.receive(messages.Velocity(0.1, 0.0))  # commands are obeyed again
     assert twin.state()["v"] == 0.1
 
 
 def test_open_plane_scenarios_have_no_walls(make):
     twin, clock, _ = make(pose=(0.0, 0.0, 180.0), name="gaussian-orientation")
     for _ in range(10):
-        twin.receive(values.Velocity(0.3, 0.0))
+        twin.receive(messages.Velocity(0.3, 0.0))
         clock.t += 0.1
     state = twin.state()
     assert state["bumps"] == 0 and state["x"] == pytest.approx(-0.3)
 
 
-def test_the_command_line_twin_ends_on_sigterm_with_143_and_a_summary(tmp_path, monkeypatch):
+def test_the_command_line_twin_ends_on_sigterm_with_143_and_a_summary(tmp_path, loopback):
     import json
 
     helpers.require("cyclonedds")
-    helpers.use_loopback(monkeypatch)
     twin = helpers.TwinProcess(tmp_path, helpers.domain_id(), "--scenario", "light-profile",
                                "--start", "3")
     assert twin.stop() == 143

@@ -10,7 +10,6 @@ nothing per decision.
 import json
 import math
 import random
-import struct
 import sys
 
 import pytest
@@ -20,11 +19,9 @@ from minitaxis import BadParameter, BadReading, Learner, Params
 from minitaxis import variants
 from minitaxis.params import DEFAULTS
 
-from test_alloc import assert_allocation_free, container_builds, learner_run
+from alloc_support import assert_allocation_free, container_builds, learner_run
+from support import bits
 
-
-def bits(x):
-    return struct.pack("<d", x)
 
 
 class Reference:

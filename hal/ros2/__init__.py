@@ -5,9 +5,8 @@ module               job
 ==================== ===========================================================
 ``names``            namespaces, topic names, DDS topic names, the domain id
 ``messages``         transport-neutral message values, hazard codes, stamps, the
-                     ROS 2 type of each kind (old name: ``values``)
+                     ROS 2 type of each kind
 ``dds_types``        ROS 2 message types as Cyclone DDS structs, no ROS needed
-                     (old name: ``msgs``)
 ``contract``         what a transport must do; QoS profiles; transport names
 ``transport``        the factory: ``open_transport``, what ``auto`` picks and why
 ``dds``              the ``dds`` transport (``cyclonedds`` package)

@@ -42,8 +42,8 @@ from minitaxis import robot
 from minitaxis.errors import BadParameter, DriveError
 from minitaxis.ports import Drive
 from hal.optional_packages import DrivePackageMissing
-from hal.ros2 import contract as _transport, names
-from hal.ros2 import messages as values
+from hal.ros2 import contract, names
+from hal.ros2 import messages
 
 KEEPALIVE_HZ = 20.0  # >= 10 Hz (issue 4): 10 messages inside the robot's 0.5 s watchdog
 STOP_REPEATS = 3  # zero commands sent by stop()
@@ -67,7 +67,7 @@ def what_to_check(transport, namespace: str) -> str:
             "Configuration); (3) the domain id (here %d, from --domain-id or ROS_DOMAIN_ID; "
             "it must equal the robot's ROS_DOMAIN_ID); (4) %s; "
             "(5) the network (same subnet, multicast allowed)"
-            % (shown, transport.domain_id, _transport.rmw_hint(transport.name)))
+            % (shown, transport.domain_id, contract.rmw_hint(transport.name)))
 
 
 NOT_READ = "is not read (the Create 3's own reflexes still act)"
@@ -77,15 +77,15 @@ def hazard_policy(transport, hazards: str, topic: str, outcome: str = NOT_READ) 
     """None if ``transport`` carries hazards; else, for ``hazards="auto"``, the one line
     saying that ``topic`` ``outcome`` and which package would bring it, or, for
     ``"required"``, DrivePackageMissing."""
-    if hazards not in _transport.HAZARD_POLICIES:
+    if hazards not in contract.HAZARD_POLICIES:
         raise BadParameter("hazards=%r is invalid: expected one of %s"
-                           % (hazards, ", ".join(_transport.HAZARD_POLICIES)))
+                           % (hazards, ", ".join(contract.HAZARD_POLICIES)))
     unavailable = getattr(transport, "unavailable", None)  # duck-typed transports carry all
-    why = unavailable(values.HAZARDS) if unavailable is not None else None
+    why = unavailable(messages.HAZARDS) if unavailable is not None else None
     if why is None:
         return None
-    package = values.ROS_TYPES[values.HAZARDS][0]
-    if hazards == _transport.HAZARDS_REQUIRED:
+    package = messages.ROS_TYPES[messages.HAZARDS][0]
+    if hazards == contract.HAZARDS_REQUIRED:
         raise DrivePackageMissing("--hazards required, but %s" % why, package)
     return "hazards: %s %s: %s" % (topic, outcome, why)
 
@@ -95,7 +95,7 @@ class Create3Drive(Drive):
 
     def __init__(self, transport, namespace: str = "", odom_timeout_s: float = ODOM_TIMEOUT_S,
                  keepalive_hz: float = KEEPALIVE_HZ, owns_transport: bool = False,
-                 wait: bool = True, hazards: str = _transport.HAZARDS_AUTO):
+                 wait: bool = True, hazards: str = contract.HAZARDS_AUTO):
         self.namespace = names.namespace(namespace)
         self.odom_timeout_s = _finite(odom_timeout_s, "odom_timeout_s")
         if not self.odom_timeout_s > 0:
@@ -140,16 +140,16 @@ class Create3Drive(Drive):
     def _connect(self, transport, hazards):
         """The endpoints; the hazard topic only if the transport can carry it (see
         :func:`hazard_policy`)."""
-        self._cmd = transport.publisher(self.topics["cmd_vel"], values.TWIST,
-                                        _transport.RELIABLE)
-        transport.subscribe(self.topics["odom"], values.ODOMETRY, _transport.SENSOR,
+        self._cmd = transport.publisher(self.topics["cmd_vel"], messages.TWIST,
+                                        contract.RELIABLE)
+        transport.subscribe(self.topics["odom"], messages.ODOMETRY, contract.SENSOR,
                             self._on_odom)
         self.hazards_missing = hazard_policy(transport, hazards, self.topics["hazard_detection"])
         if self.hazards_missing is None:
-            transport.subscribe(self.topics["hazard_detection"], values.HAZARDS,
-                                _transport.SENSOR, self._on_hazards)
-        transport.subscribe(self.topics["battery_state"], values.BATTERY,
-                            _transport.SENSOR, self._on_battery)
+            transport.subscribe(self.topics["hazard_detection"], messages.HAZARDS,
+                                contract.SENSOR, self._on_hazards)
+        transport.subscribe(self.topics["battery_state"], messages.BATTERY,
+                            contract.SENSOR, self._on_battery)
 
     def describe(self) -> str:
         """One line for the run's log."""
@@ -176,7 +176,7 @@ class Create3Drive(Drive):
         with self._data:
             self._battery = battery
 
-    def wait_for_odom(self, timeout_s: float) -> values.Odom:
+    def wait_for_odom(self, timeout_s: float) -> messages.Odom:
         """The newest odometry, waiting up to ``timeout_s`` for the first; else DriveError."""
         deadline = time.monotonic() + timeout_s
         with self._data:
@@ -189,8 +189,8 @@ class Create3Drive(Drive):
                 self._data.wait(left)
             return self._odom
 
-    def odometry(self) -> tuple[values.Odom | None, float | None]:
-        """The newest :class:`values.Odom` and its age in seconds, or ``(None, None)``."""
+    def odometry(self) -> tuple[messages.Odom | None, float | None]:
+        """The newest :class:`messages.Odom` and its age in seconds, or ``(None, None)``."""
         with self._data:
             if self._odom is None:
                 return None, None
@@ -228,17 +228,17 @@ class Create3Drive(Drive):
                 what_to_check(self.transport, self.namespace)))
         if hazards is None or now - hazards_at > HAZARD_STALE_S:
             return None
-        return values.pausing_hazard(hazards.types)
+        return messages.pausing_hazard(hazards.types)
 
-    def battery(self) -> values.Battery | None:
-        """The newest :class:`values.Battery`, or None if the robot published none."""
+    def battery(self) -> messages.Battery | None:
+        """The newest :class:`messages.Battery`, or None if the robot published none."""
         with self._data:
             return self._battery
 
     # -- outgoing ---------------------------------------------------------------
 
     def _publish(self, linear, angular):
-        self._cmd.publish(values.Velocity(linear, angular))
+        self._cmd.publish(messages.Velocity(linear, angular))
         self.sent += 1
 
     def _check_keepalive(self):

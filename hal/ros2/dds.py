@@ -19,8 +19,8 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 from hal.ros2 import contract, names
-from hal.ros2 import dds_types as msgs
-from hal.ros2 import messages as values
+from hal.ros2 import dds_types
+from hal.ros2 import messages
 
 _XCDR1 = Policy.DataRepresentation(use_cdrv0_representation=True)
 _QOS = {
@@ -35,71 +35,72 @@ _TAKE_BATCH = 16
 
 
 def _header(stamp, frame_id=""):
-    sec, nanosec = values.split_stamp(values.now_stamp() if stamp is None else stamp)
-    return msgs.Header(msgs.Time(sec, nanosec), frame_id)
+    sec, nanosec = messages.split_stamp(messages.now_stamp() if stamp is None else stamp)
+    return dds_types.Header(dds_types.Time(sec, nanosec), frame_id)
 
 
 def _stamp(header):
-    return values.join_stamp(header.stamp.sec, header.stamp.nanosec)
+    return messages.join_stamp(header.stamp.sec, header.stamp.nanosec)
 
 
 def _encode_twist(v):
-    return msgs.Twist(msgs.Vector3(float(v.linear), 0.0, 0.0),
-                      msgs.Vector3(0.0, 0.0, float(v.angular)))
+    return dds_types.Twist(dds_types.Vector3(float(v.linear), 0.0, 0.0),
+                      dds_types.Vector3(0.0, 0.0, float(v.angular)))
 
 
 def _decode_twist(m):
-    return values.Velocity(m.linear.x, m.angular.z)
+    return messages.Velocity(m.linear.x, m.angular.z)
 
 
 def _encode_odom(o):
-    qx, qy, qz, qw = values.yaw_to_quaternion(o.heading)
-    pose = msgs.Pose(msgs.Point(float(o.x), float(o.y), 0.0), msgs.Quaternion(qx, qy, qz, qw))
-    twist = msgs.Twist(msgs.Vector3(float(o.linear), 0.0, 0.0),
-                       msgs.Vector3(0.0, 0.0, float(o.angular)))
-    return msgs.Odometry(_header(o.stamp, values.ODOM_FRAME), values.BASE_FRAME,
-                         msgs.PoseWithCovariance(pose), msgs.TwistWithCovariance(twist))
+    qx, qy, qz, qw = messages.yaw_to_quaternion(o.heading)
+    pose = dds_types.Pose(dds_types.Point(float(o.x), float(o.y), 0.0),
+                          dds_types.Quaternion(qx, qy, qz, qw))
+    twist = dds_types.Twist(dds_types.Vector3(float(o.linear), 0.0, 0.0),
+                       dds_types.Vector3(0.0, 0.0, float(o.angular)))
+    return dds_types.Odometry(_header(o.stamp, messages.ODOM_FRAME), messages.BASE_FRAME,
+                         dds_types.PoseWithCovariance(pose), dds_types.TwistWithCovariance(twist))
 
 
 def _decode_odom(m):
     p, q, t = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
-    return values.Odom(_stamp(m.header), p.x, p.y, values.quaternion_to_yaw(q.x, q.y, q.z, q.w),
-                       t.linear.x, t.angular.z)
+    yaw = messages.quaternion_to_yaw(q.x, q.y, q.z, q.w)
+    return messages.Odom(_stamp(m.header), p.x, p.y, yaw, t.linear.x, t.angular.z)
 
 
 def _encode_light(light):
-    return msgs.Illuminance(_header(light.stamp), float(light.lux), float(light.variance))
+    return dds_types.Illuminance(_header(light.stamp), float(light.lux), float(light.variance))
 
 
 def _decode_light(m):
-    return values.Light(_stamp(m.header), m.illuminance, m.variance)
+    return messages.Light(_stamp(m.header), m.illuminance, m.variance)
 
 
 def _encode_hazards(h):
-    header = _header(h.stamp, values.BASE_FRAME)
-    return msgs.HazardDetectionVector(header, [msgs.HazardDetection(header, int(t))
+    header = _header(h.stamp, messages.BASE_FRAME)
+    return dds_types.HazardDetectionVector(header, [dds_types.HazardDetection(header, int(t))
                                                for t in h.types])
 
 
 def _decode_hazards(m):
-    return values.Hazards(_stamp(m.header), tuple(d.type for d in m.detections))
+    return messages.Hazards(_stamp(m.header), tuple(d.type for d in m.detections))
 
 
 def _encode_battery(b):
-    return msgs.BatteryState(_header(b.stamp), voltage=float(b.voltage),
+    return dds_types.BatteryState(_header(b.stamp), voltage=float(b.voltage),
                              percentage=float(b.percentage), present=True)
 
 
 def _decode_battery(m):
-    return values.Battery(_stamp(m.header), m.percentage, m.voltage)
+    return messages.Battery(_stamp(m.header), m.percentage, m.voltage)
 
 
 CODECS = {
-    values.TWIST: (msgs.Twist, _encode_twist, _decode_twist),
-    values.ODOMETRY: (msgs.Odometry, _encode_odom, _decode_odom),
-    values.ILLUMINANCE: (msgs.Illuminance, _encode_light, _decode_light),
-    values.HAZARDS: (msgs.HazardDetectionVector, _encode_hazards, _decode_hazards),
-    values.BATTERY: (msgs.BatteryState, _encode_battery, _decode_battery),
+    messages.TWIST: (dds_types.Twist, _encode_twist, _decode_twist),
+    messages.ODOMETRY: (dds_types.Odometry, _encode_odom, _decode_odom),
+    messages.ILLUMINANCE: (dds_types.Illuminance, _encode_light, _decode_light),
+    messages.HAZARDS: (dds_types.HazardDetectionVector, _encode_hazards, _decode_hazards),
+    messages.BATTERY: (dds_types.BatteryState, _encode_battery, _decode_battery),
 }
 """kind -> (message class, encode(value) -> message, decode(message) -> value)."""
 

@@ -140,7 +140,7 @@ class BatteryState(IdlStruct, typename="sensor_msgs::msg::dds_::BatteryState_"):
 
 @dataclass
 class HazardDetection(IdlStruct, typename="irobot_create_msgs::msg::dds_::HazardDetection_"):
-    """irobot_create_msgs/msg/HazardDetection: ``type`` is one of ``values.HAZARD_*``."""
+    """irobot_create_msgs/msg/HazardDetection: ``type`` is one of ``messages.HAZARD_*``."""
     header: Header = field(default_factory=Header)
     type: uint8 = 0
 

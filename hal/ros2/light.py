@@ -18,8 +18,8 @@ import time
 
 from minitaxis.errors import BadParameter, BadReading, StaleReading
 from minitaxis.ports import Sensor
-from hal.ros2 import contract as _transport, names
-from hal.ros2 import messages as values
+from hal.ros2 import contract, names
+from hal.ros2 import messages
 
 MAX_AGE_S = 1.0  # default: a reading older than this is stale (the twin publishes at 20 Hz)
 FIRST_TIMEOUT_S = 5.0  # the first reading may wait for discovery
@@ -48,7 +48,7 @@ class RosLight(Sensor):
         self._received = 0
         self._used = 0  # value of _received when read() last returned
         self._closed = False
-        transport.subscribe(self.topic, values.ILLUMINANCE, _transport.SENSOR, self._on_light)
+        transport.subscribe(self.topic, messages.ILLUMINANCE, contract.SENSOR, self._on_light)
 
     def _on_light(self, light):
         with self._cond:
@@ -112,7 +112,7 @@ class LightPublisher:
     def __init__(self, transport, topic: str = "/light"):
         self.topic = names.topic(topic)
         self.transport = transport
-        self._publisher = transport.publisher(self.topic, values.ILLUMINANCE, _transport.SENSOR)
+        self._publisher = transport.publisher(self.topic, messages.ILLUMINANCE, contract.SENSOR)
         self.published = 0
 
     def publish(self, lux: float, variance: float = 0.0, stamp: float | None = None) -> None:
@@ -120,6 +120,6 @@ class LightPublisher:
         lux = float(lux)
         if not math.isfinite(lux):
             raise BadReading("reading %r is not a finite number; not published" % (lux,))
-        self._publisher.publish(values.Light(values.now_stamp() if stamp is None else stamp,
+        self._publisher.publish(messages.Light(messages.now_stamp() if stamp is None else stamp,
                                              lux, float(variance)))
         self.published += 1

@@ -25,11 +25,11 @@ import threading
 
 from hal.optional_packages import DrivePackageMissing
 from hal.ros2 import contract, names
-from hal.ros2 import messages as values
+from hal.ros2 import messages
 
-VALUE_TYPES = {values.TWIST: values.Velocity, values.ODOMETRY: values.Odom,
-               values.ILLUMINANCE: values.Light, values.HAZARDS: values.Hazards,
-               values.BATTERY: values.Battery}
+VALUE_TYPES = {messages.TWIST: messages.Velocity, messages.ODOMETRY: messages.Odom,
+               messages.ILLUMINANCE: messages.Light, messages.HAZARDS: messages.Hazards,
+               messages.BATTERY: messages.Battery}
 
 _bus_lock = threading.Lock()
 _endpoints = []  # (transport, domain, topic, kind) of every open transport
@@ -76,7 +76,7 @@ class MemoryTransport(contract.Transport):
 
     def unavailable(self, kind):
         if kind in self.without:
-            package = values.ROS_TYPES[kind][0]
+            package = messages.ROS_TYPES[kind][0]
             return ("the memory transport was made without %s (as rclpy without the ROS 2 "
                     "message package %r)" % (kind, package))
         return None
@@ -87,7 +87,7 @@ class MemoryTransport(contract.Transport):
                              % (qos, ", ".join(contract.QOS_PROFILES)))
         why = self.unavailable(kind)
         if why:
-            raise DrivePackageMissing(why, values.ROS_TYPES[kind][0])
+            raise DrivePackageMissing(why, messages.ROS_TYPES[kind][0])
         topic = names.topic(topic)
         with _bus_lock:
             if any(d == self.domain_id and t == topic and k != kind

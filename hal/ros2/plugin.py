@@ -19,13 +19,9 @@ cannot be read, are said once on stderr.
 from minitaxis.errors import DriveError, SensorError
 from hal.optional_packages import PackageMissing, SensorPackageMissing
 from hal.ros2 import contract, create3, light, probe, session
-from hal.ros2.session import (DRIVE_NAME, SENSOR_PREFIX, drive_namespace,  # noqa: F401
-                              sensor_topic, shared_transport)
+from hal.ros2.session import drive_namespace, sensor_topic
 
-__all__ = ["DRIVE_NAME", "SENSOR_PREFIX", "add_arguments", "drive_namespace", "open_drive",
-           "open_sensor", "probe_drive", "sensor_topic", "shared_transport"]
-PROBE_WINDOW_S = probe.PROBE_WINDOW_S
-_shared = session._shared  # the process's open transports (tests check it empties)
+__all__ = ["add_arguments", "open_drive", "open_sensor", "probe_drive"]
 
 
 def add_arguments(parser, sensor: bool = True, drive: bool = True, hazards: bool | None = None):

@@ -23,7 +23,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from minitaxis.errors import DriveError
 from hal.optional_packages import DrivePackageMissing
 from hal.ros2 import contract
-from hal.ros2 import messages as values
+from hal.ros2 import messages
 
 _SPIN_TIMEOUT_S = 0.05  # how often the spin thread checks whether to stop
 _names = itertools.count()
@@ -33,13 +33,13 @@ _names = itertools.count()
 def _message_class(kind, module=None, name=None):
     """The rclpy message class of ``kind``; DrivePackageMissing naming the package if absent."""
     if not module:
-        package, name = values.ROS_TYPES[kind]
+        package, name = messages.ROS_TYPES[kind]
         module = package + ".msg"
     try:
         return getattr(importlib.import_module(module), name)
     except ImportError as e:
         package = module.split(".")[0]
-        hint = values.PACKAGE_HINTS.get(package, "install the ROS 2 package %s" % package)
+        hint = messages.PACKAGE_HINTS.get(package, "install the ROS 2 package %s" % package)
         raise DrivePackageMissing("the ROS 2 message package %r is missing, so the rclpy "
                                   "transport cannot carry %s: %s (or --transport dds)"
                                   % (package, kind, hint), package) from e
@@ -56,7 +56,7 @@ def _qos(profile):
 
 
 def _fill_header(header, stamp, frame_id=""):
-    sec, nanosec = values.split_stamp(values.now_stamp() if stamp is None else stamp)
+    sec, nanosec = messages.split_stamp(messages.now_stamp() if stamp is None else stamp)
     header.stamp.sec = sec
     header.stamp.nanosec = nanosec
     header.frame_id = frame_id
@@ -64,38 +64,38 @@ def _fill_header(header, stamp, frame_id=""):
 
 
 def _stamp(header):
-    return values.join_stamp(header.stamp.sec, header.stamp.nanosec)
+    return messages.join_stamp(header.stamp.sec, header.stamp.nanosec)
 
 
 def _encode(kind, cls, value):
     msg = cls()
-    if kind == values.TWIST:
+    if kind == messages.TWIST:
         msg.linear.x = float(value.linear)
         msg.angular.z = float(value.angular)
-    elif kind == values.ODOMETRY:
-        _fill_header(msg.header, value.stamp, values.ODOM_FRAME)
-        msg.child_frame_id = values.BASE_FRAME
+    elif kind == messages.ODOMETRY:
+        _fill_header(msg.header, value.stamp, messages.ODOM_FRAME)
+        msg.child_frame_id = messages.BASE_FRAME
         pose = msg.pose.pose
         pose.position.x, pose.position.y = float(value.x), float(value.y)
         q = pose.orientation
-        q.x, q.y, q.z, q.w = values.yaw_to_quaternion(value.heading)
+        q.x, q.y, q.z, q.w = messages.yaw_to_quaternion(value.heading)
         msg.twist.twist.linear.x = float(value.linear)
         msg.twist.twist.angular.z = float(value.angular)
-    elif kind == values.ILLUMINANCE:
+    elif kind == messages.ILLUMINANCE:
         _fill_header(msg.header, value.stamp)
         msg.illuminance = float(value.lux)
         msg.variance = float(value.variance)
-    elif kind == values.HAZARDS:
-        _fill_header(msg.header, value.stamp, values.BASE_FRAME)
+    elif kind == messages.HAZARDS:
+        _fill_header(msg.header, value.stamp, messages.BASE_FRAME)
         item_cls = _message_class(kind, "irobot_create_msgs.msg", "HazardDetection")
         detections = []
         for code in value.types:
             item = item_cls()
-            _fill_header(item.header, value.stamp, values.BASE_FRAME)
+            _fill_header(item.header, value.stamp, messages.BASE_FRAME)
             item.type = int(code)
             detections.append(item)
         msg.detections = detections
-    elif kind == values.BATTERY:
+    elif kind == messages.BATTERY:
         _fill_header(msg.header, value.stamp)
         msg.percentage = float(value.percentage)
         msg.voltage = float(value.voltage)
@@ -104,18 +104,18 @@ def _encode(kind, cls, value):
 
 
 def _decode(kind, msg):
-    if kind == values.TWIST:
-        return values.Velocity(msg.linear.x, msg.angular.z)
-    if kind == values.ODOMETRY:
+    if kind == messages.TWIST:
+        return messages.Velocity(msg.linear.x, msg.angular.z)
+    if kind == messages.ODOMETRY:
         p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-        return values.Odom(_stamp(msg.header), p.x, p.y,
-                           values.quaternion_to_yaw(q.x, q.y, q.z, q.w),
+        return messages.Odom(_stamp(msg.header), p.x, p.y,
+                           messages.quaternion_to_yaw(q.x, q.y, q.z, q.w),
                            t.linear.x, t.angular.z)
-    if kind == values.ILLUMINANCE:
-        return values.Light(_stamp(msg.header), msg.illuminance, msg.variance)
-    if kind == values.HAZARDS:
-        return values.Hazards(_stamp(msg.header), tuple(d.type for d in msg.detections))
-    return values.Battery(_stamp(msg.header), msg.percentage, msg.voltage)
+    if kind == messages.ILLUMINANCE:
+        return messages.Light(_stamp(msg.header), msg.illuminance, msg.variance)
+    if kind == messages.HAZARDS:
+        return messages.Hazards(_stamp(msg.header), tuple(d.type for d in msg.detections))
+    return messages.Battery(_stamp(msg.header), msg.percentage, msg.voltage)
 
 
 class _Publisher:
@@ -163,7 +163,7 @@ class RclpyTransport(contract.Transport):
     def unavailable(self, kind):
         try:
             _message_class(kind)
-            if kind == values.HAZARDS:
+            if kind == messages.HAZARDS:
                 _message_class(kind, "irobot_create_msgs.msg", "HazardDetection")
         except DriveError as e:
             return str(e)

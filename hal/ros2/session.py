@@ -20,12 +20,12 @@ import threading
 
 from minitaxis.errors import BadParameter, UsageError
 from hal.ros2 import contract, names, transport as factory
-from hal.ros2 import messages as values
+from hal.ros2 import messages
 
 DRIVE_NAME = "create3"
 SENSOR_PREFIX = "ros"
-DRIVE_KINDS = (values.TWIST, values.ODOMETRY, values.HAZARDS, values.BATTERY)
-SENSOR_KINDS = (values.ILLUMINANCE,)
+DRIVE_KINDS = (messages.TWIST, messages.ODOMETRY, messages.HAZARDS, messages.BATTERY)
+SENSOR_KINDS = (messages.ILLUMINANCE,)
 
 
 def drive_namespace(spec: str) -> str:
@@ -84,7 +84,7 @@ def needs(args) -> tuple[tuple, tuple]:
         used = used + SENSOR_KINDS
     required = used
     if hazards(args) != contract.HAZARDS_REQUIRED:
-        required = tuple(k for k in used if k != values.HAZARDS)
+        required = tuple(k for k in used if k != messages.HAZARDS)
     return used, required
 
 

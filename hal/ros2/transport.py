@@ -1,8 +1,7 @@
 """Pick and open a ROS 2 transport: ``rclpy``, plain Cyclone DDS (``dds``) or ``memory``.
 
 The contract every transport keeps (and the QoS profiles) is in
-:mod:`hal.ros2.contract`; its names are re-exported here, so
-``transport.RELIABLE`` and ``transport.Transport`` keep working.
+:mod:`hal.ros2.contract`; this module is the factory.
 
 ``--transport auto`` picks ``rclpy`` only when it can serve every message the
 command needs (rclpy importable, the ``RMW_IMPLEMENTATION`` it names
@@ -17,22 +16,12 @@ import os
 
 from hal.optional_packages import DrivePackageMissing, needs as _needs
 from hal.ros2 import names
-from hal.ros2.contract import (AUTO, DDS, HAZARD_POLICIES, HAZARDS_AUTO,  # noqa: F401
-                               HAZARDS_REQUIRED, MEMORY, QOS_PROFILES, RCLPY, RELIABLE,
-                               RELIABLE_DEPTH, SENSOR, SENSOR_DEPTH, TRANSPORTS, Transport,
-                               rmw_hint)
+from hal.ros2.contract import AUTO, DDS, MEMORY, RCLPY, TRANSPORTS, Transport
 from hal.ros2.messages import KINDS, PACKAGE_HINTS, ROS_TYPES
 from minitaxis.errors import DriveError
 
-__all__ = [
-    # the contract's names, re-exported (old import paths)
-    "AUTO", "DDS", "HAZARD_POLICIES", "HAZARDS_AUTO", "HAZARDS_REQUIRED", "MEMORY",
-    "QOS_PROFILES", "RCLPY", "RELIABLE", "RELIABLE_DEPTH", "SENSOR", "SENSOR_DEPTH",
-    "TRANSPORTS", "Transport", "rmw_hint",
-    # the factory
-    "choice_line", "choose", "open_transport", "rclpy_available", "rclpy_cannot", "resolve",
-    "rmw_missing",
-]
+__all__ = ["choice_line", "choose", "open_transport", "rclpy_available", "rclpy_cannot",
+           "resolve", "rmw_missing"]
 RMW_ENV = "RMW_IMPLEMENTATION"
 
 

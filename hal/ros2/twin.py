@@ -42,15 +42,15 @@ import time
 from minitaxis import seeding
 from minitaxis.robot import WATCHDOG_S
 from sim.world import SimDrive, SimSensor, World
-from hal.ros2 import contract as _transport, names
+from hal.ros2 import contract, names
 from hal.ros2.create3 import hazard_policy
-from hal.ros2 import messages as values
+from hal.ros2 import messages
 
 ODOM_HZ = 20.0  # the Create 3's odom rate (create3_docs, Odometry)
 BATTERY_HZ = 1.0
 REFLEX_SPEED_M_S = 0.1  # the twin's bump reflex: back off at this speed ...
 REFLEX_S = 0.75  # ... for this long (7.5 cm)
-FULL_BATTERY = values.Battery(None, 1.0, 16.8)  # 4S Li-ion, charged
+FULL_BATTERY = messages.Battery(None, 1.0, 16.8)  # 4S Li-ion, charged
 RECORD_COLUMNS = ("time", "event", "linear", "angular", "x", "y", "heading")
 
 
@@ -63,7 +63,7 @@ class Twin:
 
     def __init__(self, transport, scen, pose: tuple[float, float, float], namespace: str = "",
                  light_topic: str = "/light", seed: int = 0, arena="scenario", record=None,
-                 clock=time.monotonic, hazards: str = _transport.HAZARDS_AUTO):
+                 clock=time.monotonic, hazards: str = contract.HAZARDS_AUTO):
         self.scenario = scen
         self.namespace = names.namespace(namespace)
         self.transport = transport
@@ -90,17 +90,17 @@ class Twin:
         self.topics = dict((name, names.topic(name, self.namespace))
                            for name in ("cmd_vel", "odom", "hazard_detection", "battery_state"))
         self.topics["light"] = names.topic(light_topic)
-        self._odom = transport.publisher(self.topics["odom"], values.ODOMETRY, _transport.SENSOR)
+        self._odom = transport.publisher(self.topics["odom"], messages.ODOMETRY, contract.SENSOR)
         self.hazards_missing = hazard_policy(transport, hazards, self.topics["hazard_detection"],
                                              "is not published (the twin's bump reflex still "
                                              "acts)")
         self._hazards = None if self.hazards_missing else transport.publisher(
-            self.topics["hazard_detection"], values.HAZARDS, _transport.SENSOR)
-        self._battery = transport.publisher(self.topics["battery_state"], values.BATTERY,
-                                            _transport.SENSOR)
-        self._light = transport.publisher(self.topics["light"], values.ILLUMINANCE,
-                                          _transport.SENSOR)
-        transport.subscribe(self.topics["cmd_vel"], values.TWIST, _transport.RELIABLE,
+            self.topics["hazard_detection"], messages.HAZARDS, contract.SENSOR)
+        self._battery = transport.publisher(self.topics["battery_state"], messages.BATTERY,
+                                            contract.SENSOR)
+        self._light = transport.publisher(self.topics["light"], messages.ILLUMINANCE,
+                                          contract.SENSOR)
+        transport.subscribe(self.topics["cmd_vel"], messages.TWIST, contract.RELIABLE,
                             self.receive)
 
     # -- state ---------------------------------------------------------------------
@@ -159,8 +159,8 @@ class Twin:
             self.watchdog_stops += 1
             self._log(self._t0 + lapse, "watchdog")
 
-    def receive(self, velocity: values.Velocity) -> None:
-        """A ``cmd_vel`` message (a :class:`values.Velocity`) arriving now."""
+    def receive(self, velocity: messages.Velocity) -> None:
+        """A ``cmd_vel`` message (a :class:`messages.Velocity`) arriving now."""
         now = self._clock()
         with self._lock:
             if self._t0 is None:
@@ -181,7 +181,7 @@ class Twin:
 
     def hazard_types(self) -> tuple[int, ...]:
         """The HazardDetection codes the twin reports now."""
-        return (values.BUMP,) if self._reflex_until is not None else ()
+        return (messages.BUMP,) if self._reflex_until is not None else ()
 
     def state(self) -> dict:
         """A snapshot: ``t``, ``x``, ``y``, ``heading`` (rad), ``v``, ``w``, counters."""
@@ -192,7 +192,7 @@ class Twin:
             return {"t": w.t, "x": w.x, "y": w.y, "heading": w.heading, "v": w.v, "w": w.w,
                     "commands": self.commands, "ignored": self.ignored, "bumps": self.bumps,
                     "watchdog_stops": self.watchdog_stops,
-                    "hazard": values.pausing_hazard(self.hazard_types())}
+                    "hazard": messages.pausing_hazard(self.hazard_types())}
 
     # -- serving ---------------------------------------------------------------------
 
@@ -201,13 +201,13 @@ class Twin:
         with self._lock:
             self._advance(now)
             w = self.world
-            odom = values.Odom(None, w.x, w.y, w.heading, w.v, w.w)
+            odom = messages.Odom(None, w.x, w.y, w.heading, w.v, w.w)
             reading = self._sensor.read()
-            hazards = values.Hazards(None, self.hazard_types())
+            hazards = messages.Hazards(None, self.hazard_types())
         self._odom.publish(odom)
         if self._hazards is not None:
             self._hazards.publish(hazards)
-        self._light.publish(values.Light(None, reading, 0.0))
+        self._light.publish(messages.Light(None, reading, 0.0))
         if tick % int(ODOM_HZ / BATTERY_HZ) == 0:
             self._battery.publish(FULL_BATTERY)
 

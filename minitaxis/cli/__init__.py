@@ -15,7 +15,7 @@ import importlib
 import signal
 import sys
 
-from minitaxis.cli.options import UsageError
+from minitaxis.errors import UsageError
 from minitaxis.cli.signals import EXIT_STATUS, Terminated
 
 # (module, what it adds); the order is the order in --help.

@@ -12,8 +12,9 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
-                                   gather_settings, int_option, plan_study)
+from minitaxis.cli.options import (add_setting_options, choice_option, dumps, gather_settings,
+                                   int_option, plan_study)
+from minitaxis.errors import UsageError
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 

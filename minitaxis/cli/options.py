@@ -9,8 +9,7 @@ import json
 import math
 
 from minitaxis import files, motion, params
-from minitaxis.errors import BadParameter
-from minitaxis.errors import UsageError  # noqa: F401 (defined there so hal can raise it too)
+from minitaxis.errors import BadParameter, UsageError
 
 LOOP_NAMES = ("interval",)
 
@@ -73,11 +72,7 @@ def parse_params(pairs):
     return out
 
 
-MAX_FILE_BYTES = files.MAX_FILE_BYTES
-BOM = files.BOM
-
-
-def read_small_file(path, what, limit=MAX_FILE_BYTES):
+def read_small_file(path, what, limit=files.MAX_FILE_BYTES):
     """:func:`minitaxis.files.read_bytes`, its error as a UsageError."""
     try:
         return files.read_bytes(path, what, limit)
@@ -88,7 +83,7 @@ def read_small_file(path, what, limit=MAX_FILE_BYTES):
 def load_config(path):
     """The top-level settings of a TOML file; unreadable or invalid is a UsageError.
 
-    Only a regular file (at most :data:`MAX_FILE_BYTES`, UTF-8, a BOM allowed;
+    Only a regular file (at most :data:`minitaxis.files.MAX_FILE_BYTES`, UTF-8, a BOM allowed;
     read by :func:`minitaxis.files.load_toml`) holding top-level
     ``name = value`` pairs of booleans, integers, finite floats or strings.
     """

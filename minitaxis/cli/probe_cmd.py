@@ -37,7 +37,7 @@ import math
 import sys
 from typing import List, Optional, TextIO
 
-from minitaxis.cli.options import UsageError
+from minitaxis.errors import UsageError
 
 DEFAULT_COUNT = 5
 SIGNIFICANT_DIGITS = 6  # shown of a reading: more than the sensors resolve, no float noise

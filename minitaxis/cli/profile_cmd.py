@@ -39,8 +39,8 @@ import textwrap
 import time
 from typing import Callable, List, Optional, Sequence, TextIO
 
-from minitaxis.cli.options import (UsageError, int_option, path_option, seconds_option,
-                                   shown_path)
+from minitaxis.cli.options import int_option, path_option, seconds_option, shown_path
+from minitaxis.errors import UsageError
 from minitaxis.cli.signals import EXIT_STATUS, StopOnSignal, Terminated
 
 DEFAULT_READINGS = 10
@@ -271,7 +271,7 @@ def write_profile(path: str, points: Sequence[Point], fitted: Sequence[float],
 def handle(args: argparse.Namespace, stdin: Optional[TextIO] = None) -> int:
     """Record and write the profile; the exit status (see the module docstring)."""
     from hal import specs
-    from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
+    from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
     from minitaxis.errors import SensorError
 
     err = sys.stderr

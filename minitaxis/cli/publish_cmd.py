@@ -20,7 +20,8 @@ printed on exit.
 import sys
 import time
 
-from minitaxis.cli.options import UsageError, dumps
+from minitaxis.cli.options import dumps
+from minitaxis.errors import UsageError
 from minitaxis.cli.signals import StopOnSignal
 
 DEFAULT_RATE_HZ = 10.0  # 5 readings per 0.5 s decision: the newest is at most 0.1 s old

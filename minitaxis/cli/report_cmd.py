@@ -11,7 +11,8 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import UsageError, path_option, shown_path
+from minitaxis.cli.options import path_option, shown_path
+from minitaxis.errors import UsageError
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -87,6 +88,7 @@ def _peak(text):
 def handle(args):
     """Load the traces, write the figures and the page; exit status."""
     from sim import report
+    from sim.report.figures import matplotlib_classes
 
     source = path_option("source", args.source)
     try:
@@ -109,7 +111,7 @@ def handle(args):
         else:
             raise UsageError("%r does not exist: expected a 'minitaxis sim --out' directory or "
                              "a trace CSV" % source)
-        report._matplotlib()
+        matplotlib_classes()
     except report.ReportError as e:
         raise UsageError(str(e))
     try:

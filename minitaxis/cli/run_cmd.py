@@ -36,14 +36,11 @@ any other exception               1, with its traceback
 ================================= ===========
 
 One signal mechanism serves every command (:mod:`minitaxis.cli.signals`).
-A signal never splits a decision's log row from its checkpoint snapshot. The
-log (or, without a regular-file ``--log``, a journal beside the checkpoint)
-is the record ``--resume`` trusts: after SIGKILL or a power cut the
-checkpoint may be behind it, and the rows after the checkpoint's ``log.rows``
-are replayed through the learner (each must be the decision the learner takes
-again), so the run continues from the last decision that reached the log,
-exactly (learner, Q-table, the learner's and motion's random streams). A torn
-last line is dropped and said.
+A signal never splits a decision's log row from its checkpoint snapshot. Resume,
+replay and the loop's recorder are library logic in :mod:`minitaxis.session`
+(the log, or without a regular-file ``--log`` a journal beside the checkpoint,
+is the record ``--resume`` trusts; the rows after the checkpoint are replayed);
+this module turns its :class:`~minitaxis.session.ResumeError` into a usage error.
 """
 
 import argparse
@@ -53,16 +50,16 @@ import os
 import signal
 import sys
 
-from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
-from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, UsageError, add_setting_options,
-                                   gather_settings, interval_option, path_option,
-                                   seconds_option, split_settings)
+from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
+from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, add_setting_options,
+                                   gather_settings, interval_option, path_option, seconds_option,
+                                   split_settings)
+from minitaxis import session
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
-                              SensorError)
+                              SensorError, UsageError)
 
 DEFAULT_CHECKPOINT_EVERY = 10
-JOURNAL_SUFFIX = ".journal.csv"  # the log kept beside a checkpoint when --log is not a file
 EXIT_SIGINT = EXIT_STATUS[signal.SIGINT]
 EXIT_SIGTERM = EXIT_STATUS[signal.SIGTERM]
 EPILOG = ("exit status: 0 duration or steps done; 1 a sensor, drive or I/O failure; "
@@ -128,7 +125,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", metavar="FILE.json",
                    help="save the learner here at the start, every --checkpoint-every "
                         "decisions and on exit (locked for the run as FILE.json.lock; without "
-                        "--log its decisions are journalled in FILE.json%s)" % JOURNAL_SUFFIX)
+                        "--log its decisions are journalled in FILE.json%s)" % session.JOURNAL_SUFFIX)
     p.add_argument("--checkpoint-every", type=int, default=DEFAULT_CHECKPOINT_EVERY, metavar="N",
                    help="decisions between checkpoints (default %(default)s)")
     p.add_argument("--resume", action="store_true",
@@ -195,19 +192,6 @@ def _refuse_if_held(path):
         pass  # no lock can be made there: the message that it exists is the right one
 
 
-def _is_file(path):
-    """A path a run can lock, replay and fsync: a regular file, or one still to be made."""
-    return not os.path.exists(path) or os.path.isfile(path)
-
-
-def _journal(args):
-    """The file the run's decisions are replayed from: the log when it is a regular file,
-    else (with a checkpoint) a journal beside the checkpoint; None without either."""
-    if args.log and _is_file(args.log):
-        return args.log
-    return args.checkpoint + JOURNAL_SUFFIX if args.checkpoint else None
-
-
 def _lock(run, stack):
     """Hold the checkpoint, log and journal for the life of the run (refused if held)."""
     from minitaxis import checkpoint
@@ -216,7 +200,7 @@ def _lock(run, stack):
     paths = [("checkpoint", args.checkpoint), ("log", args.log), ("journal", run.journal)]
     done, stale = set(), []
     for what, path in paths:
-        if not path or not _is_file(path) or os.path.abspath(path) in done:
+        if not path or not session.is_file(path) or os.path.abspath(path) in done:
             continue
         done.add(os.path.abspath(path))
         try:
@@ -238,121 +222,20 @@ def _lock(run, stack):
 
 
 def _resume(run, plan, params):
-    """(learner, streams, t of its last decision) from the checkpoint and the log after it."""
-    from minitaxis import checkpoint
-    from minitaxis.learner import Learner
-    from minitaxis.motion import Motion
+    """(learner, streams, t of its last decision) from the checkpoint and the log after it
+    (:func:`minitaxis.session.resume`; its refusals are usage errors)."""
+    from minitaxis import session
 
     args = run.args
     try:
-        data = checkpoint.load(args.checkpoint)
-    except CheckpointError as e:
-        raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
-    diffs = checkpoint.differences(data["run"], plan)
-    if diffs and not args.override_params:
-        raise UsageError("checkpoint %r was saved with other parameters (%s): pass the same "
-                         "settings, or --override-params to continue with the new ones"
-                         % (args.checkpoint, "; ".join(diffs)))
-    try:
-        streams = checkpoint.restore_streams(data)
-        learner = Learner.from_dict(data["learner"], rng=streams["learner"].random)
-        motion = Motion(rng=streams["motion"].random, **data["run"]["motion"])
-    except (CheckpointError, BadParameter, TypeError, ValueError, KeyError, AttributeError,
-            OverflowError, RecursionError) as e:
-        raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
-    last_t = _replay(run, data, learner, motion)
-    if args.override_params:
-        learner = Learner.from_dict(dict(learner.to_dict(), params=params.to_dict()),
-                                    rng=streams["learner"].random)
-    return learner, streams, last_t
-
-
-def _replay(run, data, learner, motion):
-    """Take again the decisions the journal holds after the checkpoint; t of the last one."""
-    from minitaxis.trace import TraceError, read_rows
-
-    args, path, last_t = run.args, run.journal, data.get("t")
-    recorded = data.get("log")
-    if recorded is not None and (path is None or os.path.abspath(path) != recorded["path"]):
-        raise UsageError("checkpoint %r continues the log %r: resume with the --log of the run "
-                         "it continues" % (args.checkpoint, recorded["path"]))
-    if path is None or not os.path.exists(path):
-        if recorded is not None and recorded["rows"]:
-            raise UsageError("the log %r of checkpoint %r is missing: it holds the decisions "
-                             "to continue from" % (recorded["path"], args.checkpoint))
-        return last_t
-    try:
-        rows, valid, torn = read_rows(path)
-    except TraceError as e:
-        raise UsageError("cannot resume from %r: %s" % (args.checkpoint, e))
-    if torn:
-        os.truncate(path, valid)
-        print("minitaxis run: dropped the torn last line of %r (%d bytes, cut short when the "
-              "run was): %r" % (path, len(torn), torn[:40]), file=run.err)
-    start = len(rows) if recorded is None else recorded["rows"]
-    if len(rows) < start:
-        raise UsageError("log %r has %d rows, but checkpoint %r was saved after row %d: the log "
-                         "is not the one of this checkpoint" % (path, len(rows), args.checkpoint,
-                                                                start))
-    replayed = 0
-    for i, row in enumerate(rows[start:], start + 2):
-        if row.hazard is not None:
-            continue
-        try:
-            motion.command(learner.step(row.reading))
-        except BadReading as e:
-            raise UsageError("log %r line %d: %s" % (path, i, e))
-        got = (learner.phase, learner.state, learner.action, learner.reward)
-        logged = (row.phase, row.state, row.action, row.reward)
-        if got != logged:
-            raise UsageError("log %r line %d does not follow from checkpoint %r (phase, state, "
-                             "action, reward logged %r, replayed %r): it is another run's log"
-                             % (path, i, args.checkpoint, logged, got))
-        replayed += 1
-    run.log_rows = len(rows)
-    if replayed:
-        print("minitaxis run: replayed the %d decision%s logged after the checkpoint"
-              % (replayed, "" if replayed == 1 else "s"), file=run.err)
-    return rows[-1].t if rows else last_t
-
-
-class _Recorder:
-    """The loop's recorder: log rows (fsynced), then the checkpoint snapshot, signals held.
-
-    Snapshots (the learner and two 625-word random states) are made only when
-    there is a checkpoint to save them to (``save`` not None).
-    """
-
-    def __init__(self, guard, traces, snapshot, save, every, offset, start_decisions,
-                 last_t=None):
-        self.guard = guard
-        self.traces = traces
-        self.show = None  # show(t, reading, phase) after each decision (the bench drive's)
-        self.snapshot = snapshot
-        self.save = save
-        self.every = every
-        self.offset = offset
-        self.start_decisions = start_decisions
-        self.decisions = 0
-        self.last = snapshot(last_t) if save is not None else None
-
-    def __call__(self, t, reading, controller, hazard):
-        with self.guard.held():
-            t += self.offset
-            for trace in self.traces:
-                try:
-                    trace(t, reading, controller, hazard)
-                except OSError as e:
-                    raise OSError(e.errno, "cannot write the log %r: %s"
-                                  % (trace.file.name, e.strerror or e))
-            if reading is not None:
-                if self.show is not None:
-                    self.show(t, reading, controller.phase)
-                self.decisions += 1
-                if self.save is not None:
-                    self.last = self.snapshot(t)
-                    if self.decisions % self.every == 0:
-                        self.save(self.last, "periodic")
+        resumed = session.resume(args.checkpoint, run.journal, plan,
+                                 params if args.override_params else None)
+    except session.ResumeError as e:
+        raise UsageError(str(e))
+    for note in resumed.notes:
+        print("minitaxis run: %s" % note, file=run.err)
+    run.log_rows = resumed.log_rows
+    return resumed.learner, resumed.streams, resumed.last_t
 
 
 class _Run:
@@ -362,7 +245,7 @@ class _Run:
         self.args = args
         self.err = err
         self.guard = StopOnSignal(interrupt=True)
-        self.journal = _journal(args)
+        self.journal = session.journal_path(args.log, args.checkpoint)
         self.log_rows = 0  # rows the journal held before this session
         self.traces = []  # (path, CsvTrace): the log, and the journal when it is another file
         self.sensor = None
@@ -436,7 +319,7 @@ def _open(run, stack):
         checkpoint.save(args.checkpoint, dict(data, reason=reason))
 
     run.save = save if args.checkpoint else None
-    run.recorder = _Recorder(run.guard, [tr for _, tr in run.traces], snapshot, run.save,
+    run.recorder = session.Recorder(run.guard, [tr for _, tr in run.traces], snapshot, run.save,
                              args.checkpoint_every, offset, learner.steps, last_t)
     if run.save is not None:  # proves the checkpoint writable, and covers what was replayed
         try:

@@ -12,9 +12,9 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, MIN_INTERVAL_S, UsageError,
-                                   add_setting_options, choice_option, dumps, gather_settings,
-                                   plan_study)
+from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, MIN_INTERVAL_S, add_setting_options,
+                                   choice_option, dumps, gather_settings, plan_study)
+from minitaxis.errors import UsageError
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 

@@ -12,8 +12,9 @@ import sys
 import textwrap
 import time
 
-from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
-                                   gather_settings, int_option, plan_study)
+from minitaxis.cli.options import (add_setting_options, choice_option, dumps, gather_settings,
+                                   int_option, plan_study)
+from minitaxis.errors import UsageError
 
 _WIDTH = 78
 FORMATS = ("table", "json")

@@ -19,7 +19,8 @@ rclpy without a sourced ROS 2).
 
 import sys
 
-from minitaxis.cli.options import UsageError, add_setting_options, dumps, gather_settings
+from minitaxis.cli.options import add_setting_options, dumps, gather_settings
+from minitaxis.errors import UsageError
 from minitaxis.cli.signals import StopOnSignal
 
 DEFAULT_SCENARIO = "angled-lamp"  # the lab: a walled arena, so bumps happen as on the robot
@@ -106,11 +107,11 @@ def _serve(args, domain, hazards, scen, pose, arena, record):
     carry are said on stderr. A DriveError (the transport's package missing, ...) closes
     what was opened."""
     from minitaxis.errors import BadParameter
-    from hal.ros2 import messages, transport
+    from hal.ros2 import contract, messages, transport
     from hal.ros2.twin import Twin
 
     required = tuple(k for k in messages.KINDS
-                     if k != messages.HAZARDS or hazards == transport.HAZARDS_REQUIRED)
+                     if k != messages.HAZARDS or hazards == contract.HAZARDS_REQUIRED)
     tr = transport.open_transport(args.transport, domain, messages.KINDS, required)
     try:
         chosen = transport.choice_line(tr)

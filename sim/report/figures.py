@@ -1,58 +1,26 @@
-"""The thesis's figures from traces: PNG files and one HTML page (``minitaxis report``).
+"""The report's figures (the thesis's figures 4-10, section 5.2), one function per kind.
 
-Input: a directory written by ``minitaxis sim --out DIR`` (``summary.json``,
-which names each run's trace CSV and describes each scenario's field, peak
-and zones), or one trace CSV written by ``minitaxis run --log`` (with the
-peak given, since a robot's log does not know where the source is).
-
-Figures, per scenario (the thesis's figures 4-10, section 5.2):
-
-===================== ===================================================================
-file                  content
-===================== ===================================================================
-``*-trajectories``    the paths over the field as a heat map (the reading facing the
-                      source, when the field is known), the source, the 1 m capture zone
-                      and 0.1 m disc, start markers pointing along the start heading;
-                      beside it a zoom on the 0.5 m around the source (the 0.1 m disc and
-                      the last metres of every path); the key below both
-``*-xy``              x(t) and y(t) of every run, the peak's coordinates dashed
-``*-bars``            per run (labelled start, heading, seed up to 40 runs): arrival in
-                      the 1 m zone, first 0.1 m crossing (marked "n.r." when never),
-                      retention
-``*-actions``         share of decisions choosing action 0, by heading-error bin
-                      (heading minus bearing to the peak), with the decision counts; not
-                      drawn for a controller without actions (:data:`NO_ACTIONS`)
-===================== ===================================================================
+Matplotlib is optional (the ``plot`` extra) and imported only here, with the
+Agg backend: no display needed. Each ``*_figure(study)`` returns a matplotlib
+``Figure``; :data:`MAKERS` maps a kind of :data:`FIGURES` to its function and
+:func:`figures_of` says which kinds a study gets.
 
 The key stays short at any number of runs: up to :data:`MAX_RUN_KEYS` runs it
 names each run; beyond that it names each start, ``(x, y) heading° (n runs)``,
 and every run from one start is drawn in that start's colour
 (:func:`run_groups`). Keys sit outside the plots, where they hide no data and
 no axis label.
-
-Metrics: for a simulator directory, arrival, crossing, closest approach and
-retention are the simulator's exact values from ``summary.json``; the action
-bins (and everything for a robot's log) come from the trace rows through
-:func:`sim.metrics.from_trace` (poses joined by straight segments). Matplotlib
-is optional (the ``plot`` extra) and imported only here, with the Agg backend:
-no display needed.
 """
 
-import csv
-import io
-import html
-import json
 import math
-import os
 
-from minitaxis.errors import MinitaxisError
-from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace, summarize
+from sim.report.loading import ReportError
 
-__all__ = ["ReportError", "load_sim_dir", "load_log", "write_report", "field_from_description",
-           "FIGURES", "figures_of"]
+__all__ = ["FIGURES", "MAKERS", "figures_of", "trajectories_figure", "xy_figure",
+           "bars_figure", "actions_figure", "colour_scale", "run_label", "run_groups",
+           "zoom_extent", "action_bins"]
 
 FIGURES = ("trajectories", "xy", "bars", "actions")
-_EXACT = ("arrival_s", "crossing_s", "closest_m", "retention")  # taken from summary.json
 DPI = 110
 HEAT_CELLS = 160  # heat-map resolution per axis
 HEAT_GAMMA = 0.5  # the heat map's PowerNorm exponent: spreads out the low readings
@@ -60,7 +28,6 @@ COLORBAR_TICKS = 6  # ticks on the heat map's colourbar, evenly spaced along the
 MAX_RUN_KEYS = 10  # up to this many runs the figures' key names each run, beyond it each start
 MIN_BAR_SLOTS = 6  # the bars' axis spans at least this many runs' width
 MAX_BAR_LABELS = 40  # up to this many runs the bars are labelled one by one
-MAX_RADIUS_M = 1000.0  # a zone beyond any arena a robot runs in (and the figures can draw)
 ZOOM_CROSSINGS = 5.0  # the zoom panel spans the crossing radius times this, each side
 DISC_ON_MAP = "#39ff14"  # the 0.1 m disc on the heat map: a green no run colour is near
 NO_ACTIONS = ("extremum-seeking", "braitenberg")  # controllers whose action is always 0
@@ -68,11 +35,8 @@ _COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e
            "#7f7f7f", "#bcbd22", "#17becf")
 
 
-class ReportError(MinitaxisError, ValueError):
-    """The report's input is missing, malformed, or a dependency is not installed."""
 
-
-def _matplotlib():
+def matplotlib_classes():
     """``(Figure, FigureCanvasAgg)``, or :class:`ReportError` naming the ``plot`` extra."""
     try:
         import matplotlib
@@ -86,41 +50,6 @@ def _matplotlib():
     return Figure, FigureCanvasAgg
 
 
-# -- input ---------------------------------------------------------------------------------
-
-class Run:
-    """One run: its label, trace rows (dicts of CSV strings) and metrics."""
-
-    def __init__(self, label, rows, metrics, meta=None):
-        self.label = label
-        self.rows = rows
-        self.metrics = metrics
-        self.meta = meta or {}
-        self.t = [float(r["t"]) for r in rows if r["x"] not in ("", None)]
-        self.x = [float(r["x"]) for r in rows if r["x"] not in ("", None)]
-        self.y = [float(r["y"]) for r in rows if r["x"] not in ("", None)]
-
-
-class Study:
-    """One scenario's runs and what is known about its world."""
-
-    def __init__(self, name, description, peak, capture_radius, crossing_radius, runs,
-                 field=None, arena=None, starts=None, summary=None, duration=None,
-                 controller="learner"):
-        self.name = name
-        self.description = description
-        self.peak = peak
-        self.capture_radius = capture_radius
-        self.crossing_radius = crossing_radius
-        self.runs = runs
-        self.field = field
-        self.arena = arena
-        self.starts = starts or []
-        self.summary = summary
-        self.duration = duration
-        self.controller = controller
-
-
 def figures_of(study):
     """The figure kinds drawn for ``study``: every one of :data:`FIGURES`, except the
     action panel for a controller without actions (:data:`NO_ACTIONS`)."""
@@ -129,141 +58,6 @@ def figures_of(study):
     return FIGURES
 
 
-def read_trace(path):
-    """The rows of a trace CSV as dicts; :class:`ReportError` when it is not one.
-
-    Read strictly (:func:`minitaxis.trace.read_rows`): every cell a finite number
-    of its kind, ``t`` strictly increasing; a torn last line is left out.
-    """
-    from minitaxis.trace import TraceError, read_rows
-
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as e:
-        raise ReportError("cannot read trace %r: %s" % (path, e.strerror or e))
-    try:
-        _, valid, _ = read_rows(path, data)
-    except TraceError as e:
-        raise ReportError(str(e))
-    return list(csv.DictReader(io.StringIO(data[:valid].decode("ascii"), newline="")))
-
-
-def field_from_description(desc):
-    """The :mod:`sim.fields` field a scenario's ``describe()["field"]`` describes, or None."""
-    from sim.fields import GaussianField, LampField, ProfileField
-    from sim.profile import ProfileCurve
-
-    kind = desc.get("kind")
-    if kind == "gaussian":
-        return GaussianField(desc["peak"], desc["amplitude"], desc["decay"], desc["noise"],
-                             orientation=desc["orientation"])
-    if kind == "profile":
-        curve = ProfileCurve(desc["distances_m"], desc["readings"], desc.get("tail_decay"))
-        return ProfileField(curve, desc["peak"], desc["noise"])
-    if kind == "lamp":
-        return LampField(desc["peak"], desc["beam_deg"], desc["amplitude"], desc["ambient"],
-                         desc["spread_far"], desc["spread_near"], desc["spread_across"])
-    return None
-
-
-def _summary_radius(desc, key, default, name, path):
-    """A zone radius of scenario ``name`` in ``path``: metres in (0, MAX_RADIUS_M]."""
-    value = desc.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            not (math.isfinite(value) and 0 < value <= MAX_RADIUS_M):
-        raise ReportError("%r: scenario %s: %s=%r is out of range: expected metres in (0, %g]"
-                          % (path, name, key, value, MAX_RADIUS_M))
-    return float(value)
-
-
-def _summary_peak(value, name, path):
-    """The source of scenario ``name`` in ``path``: two finite numbers of metres."""
-    if not isinstance(value, list) or len(value) != 2 or any(
-            isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-            for v in value):
-        raise ReportError("%r: scenario %s: peak %r is invalid: expected [x, y] in metres"
-                          % (path, name, value))
-    return (float(value[0]), float(value[1]))
-
-
-def load_sim_dir(directory):
-    """The studies (one per scenario) of a ``minitaxis sim --out`` directory."""
-    path = os.path.join(directory, "summary.json")
-    try:
-        with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
-    except OSError as e:
-        raise ReportError("cannot read %r: %s (expected a directory written by "
-                          "'minitaxis sim --out DIR')" % (path, e.strerror or e))
-    except ValueError as e:
-        raise ReportError("%r is not valid JSON: %s" % (path, e))
-    try:
-        scenarios = doc["scenarios"]
-        runs = doc["runs"]
-        duration = doc.get("settings", {}).get("duration_s")
-        studies = []
-        order = list(dict.fromkeys(r["scenario"] for r in runs))  # as the study ran them
-        for name in order + [n for n in scenarios if n not in order]:
-            desc = scenarios[name]
-            mine = [r for r in runs if r["scenario"] == name]
-            if not mine:
-                continue
-            peak = _summary_peak(desc["peak"], name, path)
-            rc = _summary_radius(desc, "capture_radius_m", CAPTURE_RADIUS_M, name, path)
-            rx = _summary_radius(desc, "crossing_radius_m", CROSSING_RADIUS_M, name, path)
-            loaded = []
-            for r in mine:
-                if not r.get("trace"):
-                    raise ReportError("run %r in %r names no trace file: run 'minitaxis sim "
-                                      "--out DIR' to write them" % (r, path))
-                rows = read_trace(os.path.join(directory, r["trace"]))
-                metrics = from_trace(rows, peak, rc, rx, duration=duration)
-                for key in _EXACT:  # the simulator's exact values, not the trace's chords
-                    if key in r:
-                        metrics[key] = r[key]
-                label = "(%g, %g) %g° s%d" % (r["start"][0], r["start"][1], r["heading_deg"],
-                                              r["seed"])
-                loaded.append(Run(label, rows, metrics, r))
-            try:
-                field = field_from_description(desc["field"])
-            except Exception:  # an unknown or damaged description: draw without a heat map
-                field = None
-            studies.append(Study(name, desc.get("description", name), peak, rc, rx, loaded,
-                                 field, desc.get("arena"), desc.get("starts"),
-                                 doc.get("summary", {}).get(name), duration,
-                                 doc.get("settings", {}).get("controller") or "learner"))
-    except (KeyError, TypeError, IndexError) as e:
-        raise ReportError("%r is malformed (%r missing or wrong): expected the summary.json "
-                          "of 'minitaxis sim --out DIR'" % (path, e))
-    if not studies:
-        raise ReportError("%r lists no runs" % path)
-    return studies
-
-
-def _text(name):
-    """A file name as text a page can hold (bytes that are not UTF-8 shown as U+FFFD)."""
-    return name.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
-
-
-def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSING_RADIUS_M):
-    """A study of one ``minitaxis run --log`` trace; ``peak`` is the source's ``(x, y)``."""
-    rows = read_trace(path)
-    if not any(r["x"] not in ("", None) for r in rows):
-        raise ReportError("trace %r has no poses (x, y empty): the figures need a pose "
-                          "source (odometry) in the log" % path)
-    try:
-        metrics = from_trace(rows, peak, capture_radius, crossing_radius)
-    except ValueError as e:
-        raise ReportError("trace %r: %s" % (path, e))
-    name = _text(os.path.splitext(os.path.basename(path))[0])
-    first = next(r for r in rows if r["x"] not in ("", None))
-    start = [float(first["x"]), float(first["y"]), float(first["heading"] or 0.0)]
-    return [Study(name, "robot log %s" % _text(os.path.basename(path)), tuple(peak),
-                  capture_radius, crossing_radius, [Run(name, rows, metrics)], starts=[start])]
-
-
-# -- figures -------------------------------------------------------------------------------
 
 def _extent(study):
     if study.arena:
@@ -432,7 +226,7 @@ def zoom_extent(study):
 def trajectories_figure(study, size=(11.0, 6.4)):
     """Paths over the heat map, source, zones and starts, beside a zoom on the source (the
     0.1 m disc and the last metres); the key below both, one entry per run or per start."""
-    Figure, Canvas = _matplotlib()
+    Figure, Canvas = matplotlib_classes()
     from matplotlib.lines import Line2D
 
     groups = run_groups(study)
@@ -474,7 +268,7 @@ def trajectories_figure(study, size=(11.0, 6.4)):
 
 def xy_figure(study, size=(8.6, 5.0)):
     """x(t) and y(t) with the peak's coordinates dashed; the key right of the plots."""
-    Figure, Canvas = _matplotlib()
+    Figure, Canvas = matplotlib_classes()
     from matplotlib.lines import Line2D
 
     fig = _figure(Figure, Canvas, size, constrained=True)
@@ -506,7 +300,7 @@ def bars_figure(study, size=(8.0, 6.0)):
     """Arrival, first crossing and retention per run (labelled with start, heading and
     seed up to :data:`MAX_BAR_LABELS` runs; coloured by start past :data:`MAX_RUN_KEYS`);
     never-reached runs marked."""
-    Figure, Canvas = _matplotlib()
+    Figure, Canvas = matplotlib_classes()
     from matplotlib.patches import Patch
 
     groups = run_groups(study)
@@ -586,7 +380,7 @@ def action_bins(study):
 def actions_figure(study, size=(7.0, 4.2)):
     """Action-0 share per heading-error bin (and the number of decisions per bin); the key
     above the plot, where no bar can reach."""
-    Figure, Canvas = _matplotlib()
+    Figure, Canvas = matplotlib_classes()
     fig = _figure(Figure, Canvas, size, constrained=True)
     ax = fig.add_subplot(1, 1, 1)
     width, n, action0 = action_bins(study)
@@ -613,102 +407,5 @@ def actions_figure(study, size=(7.0, 4.2)):
     return fig
 
 
-_MAKERS = {"trajectories": trajectories_figure, "xy": xy_figure, "bars": bars_figure,
+MAKERS = {"trajectories": trajectories_figure, "xy": xy_figure, "bars": bars_figure,
            "actions": actions_figure}
-
-
-# -- HTML ----------------------------------------------------------------------------------
-
-def _cell(v, fmt, scale=1.0):
-    return "not reached" if v is None else fmt % (v * scale)
-
-
-def _study_html(study, images):
-    e = html.escape
-    parts = ["<section><h2>%s</h2><p>%s; peak (%g, %g) m, capture zone %g m, crossing "
-             "%g m.</p>" % (e(study.name), e(study.description), study.peak[0], study.peak[1],
-                            study.capture_radius, study.crossing_radius)]
-    runs = study.runs
-    s = summarize([r.metrics for r in runs])
-    arrival = "not reached in any run"
-    if s["reached"]:
-        arrival = "%.1f (mean %.1f%s)" % (s["arrival_median_s"], s["arrival_mean_s"],
-                                          "" if s["arrival_sd_s"] is None
-                                          else " &plusmn; %.1f" % s["arrival_sd_s"])
-    parts.append("<table class='summary'><tr><th>runs</th><th>reached 1 m zone</th>"
-                 "<th>crossed 0.1 m</th><th>arrival median of the arrived (s)</th>"
-                 "<th>retention median (%)</th><th>closest median (m)</th></tr>")
-    parts.append("<tr><td>%d</td><td>%d/%d</td><td>%d/%d</td><td>%s</td><td>%s</td><td>%s</td>"
-                 "</tr></table>" % (
-                     s["runs"], s["reached"], s["runs"], s["crossed"], s["runs"], arrival,
-                     _cell(s["retention_median"], "%.1f", 100.0),
-                     _cell(s["closest_median_m"], "%.3f")))
-    parts.append("<table class='runs'><tr><th>#</th><th>run</th><th>arrival (s)</th>"
-                 "<th>first crossing (s)</th><th>retention (%)</th><th>closest (m)</th></tr>")
-    for i, r in enumerate(runs):
-        m = r.metrics
-        parts.append("<tr><td>%d</td><td>%s</td><td>%s</td><td>%s</td><td>%s</td><td>%.3f</td>"
-                     "</tr>" % (i + 1, e(r.label), _cell(m["arrival_s"], "%.1f"),
-                                _cell(m["crossing_s"], "%.1f"),
-                                "-" if m["retention"] is None else "%.1f" % (100 * m["retention"]),
-                                m["closest_m"]))
-    parts.append("</table>")
-    for kind in figures_of(study):
-        src = images[kind]
-        parts.append("<figure><img src='%s' alt='%s %s'><figcaption>%s</figcaption></figure>"
-                     % (e(src), e(study.name), kind, e(_CAPTIONS[kind])))
-    parts.append("</section>")
-    return "\n".join(parts)
-
-
-_CAPTIONS = {
-    "trajectories": "Trajectories over the field (heat map: the reading facing the source), "
-                    "source (star), capture zone (dashed) and 0.1 m disc, start markers.",
-    "xy": "x(t) and y(t) of each run; dashed: the peak's coordinates.",
-    "bars": "Per run: arrival in the capture zone, first crossing of the 0.1 m disc "
-            "(n.r.: never), retention after arrival.",
-    "actions": "Share of decisions choosing action 0 per 10 degree heading-error bin; line: "
-               "decisions per bin.",
-}
-
-
-def page(studies, images, title="minitaxis report"):
-    """The HTML page showing every figure with the summary tables."""
-    e = html.escape
-    body = "\n".join(_study_html(s, images[s.name]) for s in studies)
-    return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>%s</title>\n"
-            "<style>body{font-family:sans-serif;max-width:60em;margin:auto}"
-            "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;"
-            "padding:.2em .5em;text-align:right}img{max-width:100%%}</style></head>\n"
-            "<body><h1>%s</h1>\n%s\n</body></html>\n" % (e(title), e(title), body))
-
-
-def write_report(studies, out_dir, title="minitaxis report"):
-    """Write every figure and ``index.html`` into ``out_dir``; returns the paths written."""
-    _matplotlib()  # fail before writing anything when matplotlib is missing
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        raise ReportError("cannot create %r: %s" % (out_dir, e.strerror or e))
-    written = []
-    images = {}
-    for study in studies:
-        images[study.name] = {}
-        for kind in figures_of(study):
-            fig = _MAKERS[kind](study)
-            name = "%s-%s.png" % (study.name, kind)
-            path = os.path.join(out_dir, name)
-            try:
-                fig.savefig(path, format="png")
-            except OSError as e:
-                raise ReportError("cannot write %r: %s" % (path, e.strerror or e))
-            images[study.name][kind] = name
-            written.append(path)
-    index = os.path.join(out_dir, "index.html")
-    try:
-        with open(index, "w", encoding="utf-8") as f:
-            f.write(page(studies, images, title))
-    except OSError as e:
-        raise ReportError("cannot write %r: %s" % (index, e.strerror or e))
-    written.append(index)
-    return written

@@ -1,6 +1,6 @@
-"""Helpers shared by the run and probe tests (no tests here).
+"""Helpers shared by the run and probe tests (``minitaxis`` in this process is the ``cli``
+fixture of ``conftest.py``).
 
-- :func:`cli`: ``minitaxis`` in this process, with its exit status and output;
 - :func:`subprocess_cli`: ``minitaxis`` in a child process;
 - :func:`replay`: an *uninterrupted* run fed the readings of a log, checked
   decision by decision against the log, built from the core alone (not from
@@ -21,15 +21,6 @@ from minitaxis.motion import Motion
 from minitaxis.params import Params
 
 CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
-
-
-def cli(argv, capsys):
-    """(status, stdout, stderr) of ``minitaxis argv`` run in this process."""
-    from minitaxis.cli import main
-
-    status = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return status, out, err
 
 
 def subprocess_cli(argv, out_path, **kwargs):

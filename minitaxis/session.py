@@ -1,0 +1,204 @@
+"""A run's session on the robot: resume from a checkpoint and its log, replay, record.
+
+``minitaxis run`` (:mod:`minitaxis.cli.run_cmd`) is the command line around
+this module; here is the library logic, which raises library errors
+(:class:`ResumeError`, a :class:`~minitaxis.errors.CheckpointError`) and prints
+nothing: what a user should be told comes back as ``notes``.
+
+The record a resumed run trusts is its *journal*: the run's log when that is a
+regular file, else a journal beside the checkpoint (:func:`journal_path`).
+After SIGKILL or a power cut the checkpoint may be behind it; :func:`resume`
+restores the checkpoint and then :func:`replay` takes again every decision the
+journal holds after the checkpoint's ``log.rows`` (each must be the decision
+the controller takes again), so the run continues from the last decision that
+reached the log, exactly (the learner, its Q-table, the learner's and motion's
+random streams). A torn last line is cut off (and said in the notes).
+
+:class:`Recorder` is the loop's recorder: each decision's log rows (fsynced),
+then its checkpoint snapshot, with signals held, so a signal never splits a
+row from its snapshot. CPython only (files, fsync); standard library only.
+"""
+
+import os
+
+from minitaxis import checkpoint
+from minitaxis.errors import BadParameter, BadReading, CheckpointError
+
+__all__ = ["JOURNAL_SUFFIX", "ResumeError", "Resumed", "journal_path", "is_file", "resume",
+           "replay", "Recorder"]
+
+JOURNAL_SUFFIX = ".journal.csv"  # the log kept beside a checkpoint when --log is not a file
+
+
+class ResumeError(CheckpointError):
+    """A checkpoint or its log cannot continue the requested run (the message says why)."""
+
+
+class Resumed:
+    """What :func:`resume` restored: ``learner``, ``motion``, ``streams`` (name ->
+    ``random.Random``), ``last_t`` (seconds of the last decision, or None), ``log_rows``
+    (rows the journal held) and ``notes`` (lines to tell the user)."""
+
+    __slots__ = ("learner", "motion", "streams", "last_t", "log_rows", "notes")
+
+    def __init__(self, learner, motion, streams, last_t, log_rows, notes):
+        self.learner = learner
+        self.motion = motion
+        self.streams = streams
+        self.last_t = last_t
+        self.log_rows = log_rows
+        self.notes = notes
+
+
+def is_file(path):
+    """A path a run can lock, replay and fsync: a regular file, or one still to be made."""
+    return not os.path.exists(path) or os.path.isfile(path)
+
+
+def journal_path(log, checkpoint_path):
+    """The file a run's decisions are replayed from: ``log`` when it is a regular file,
+    else (with a checkpoint) a journal beside it; None without either."""
+    if log and is_file(log):
+        return log
+    return checkpoint_path + JOURNAL_SUFFIX if checkpoint_path else None
+
+
+def resume(checkpoint_path, journal, plan, params=None):
+    """The run saved in ``checkpoint_path``, continued through ``journal`` (:class:`Resumed`).
+
+    ``plan`` is the requested run (the checkpoint's ``"run"`` layout); ``params``, when
+    given, are :class:`~minitaxis.Params` that replace the saved ones after the replay
+    (``--override-params``); without them a checkpoint saved with other settings is
+    refused. Every refusal is a :class:`ResumeError` naming the file and the cause.
+    """
+    from minitaxis.learner import Learner
+    from minitaxis.motion import Motion
+
+    try:
+        data = checkpoint.load(checkpoint_path)
+    except CheckpointError as e:
+        raise ResumeError("cannot resume from %r: %s" % (checkpoint_path, e))
+    diffs = checkpoint.differences(data["run"], plan)
+    if diffs and params is None:
+        raise ResumeError("checkpoint %r was saved with other parameters (%s): pass the same "
+                          "settings, or --override-params to continue with the new ones"
+                          % (checkpoint_path, "; ".join(diffs)))
+    try:
+        streams = checkpoint.restore_streams(data)
+        learner = Learner.from_dict(data["learner"], rng=streams["learner"].random)
+        motion = Motion(rng=streams["motion"].random, **data["run"]["motion"])
+    except (CheckpointError, BadParameter, TypeError, ValueError, KeyError, AttributeError,
+            OverflowError, RecursionError) as e:
+        raise ResumeError("cannot resume from %r: %s" % (checkpoint_path, e))
+    notes = []
+    last_t, log_rows = _replay_journal(checkpoint_path, journal, data, learner, motion, notes)
+    if params is not None:
+        learner = Learner.from_dict(dict(learner.to_dict(), params=params.to_dict()),
+                                    rng=streams["learner"].random)
+    return Resumed(learner, motion, streams, last_t, log_rows, notes)
+
+
+def _replay_journal(checkpoint_path, path, data, learner, motion, notes):
+    """Take again the decisions ``path`` holds after the checkpoint: ``(t of the last
+    decision, rows the journal holds)``."""
+    from minitaxis.loop import LearnerController
+    from minitaxis.trace import TraceError, read_rows
+
+    last_t = data.get("t")
+    recorded = data.get("log")
+    if recorded is not None and (path is None or os.path.abspath(path) != recorded["path"]):
+        raise ResumeError("checkpoint %r continues the log %r: resume with the --log of the run "
+                          "it continues" % (checkpoint_path, recorded["path"]))
+    if path is None or not os.path.exists(path):
+        if recorded is not None and recorded["rows"]:
+            raise ResumeError("the log %r of checkpoint %r is missing: it holds the decisions "
+                              "to continue from" % (recorded["path"], checkpoint_path))
+        return last_t, 0
+    try:
+        rows, valid, torn = read_rows(path)
+    except TraceError as e:
+        raise ResumeError("cannot resume from %r: %s" % (checkpoint_path, e))
+    if torn:
+        os.truncate(path, valid)
+        notes.append("dropped the torn last line of %r (%d bytes, cut short when the run was): "
+                     "%r" % (path, len(torn), torn[:40]))
+    start = len(rows) if recorded is None else recorded["rows"]
+    if len(rows) < start:
+        raise ResumeError("log %r has %d rows, but checkpoint %r was saved after row %d: the "
+                          "log is not the one of this checkpoint"
+                          % (path, len(rows), checkpoint_path, start))
+    replayed = replay(LearnerController(learner, motion), rows, start, path, checkpoint_path)
+    if replayed:
+        notes.append("replayed the %d decision%s logged after the checkpoint"
+                     % (replayed, "" if replayed == 1 else "s"))
+    return (rows[-1].t if rows else last_t), len(rows)
+
+
+def replay(controller, rows, start, path="log", source="the checkpoint"):
+    """Feed ``controller`` the readings of ``rows[start:]`` (hazard rows skipped), checking
+    that each decision is the logged one; how many were replayed.
+
+    A reading the controller refuses, or a decision (phase, state, action, reward) other
+    than the logged one, is a :class:`ResumeError` naming ``path`` and the line.
+    """
+    replayed = 0
+    for i, row in enumerate(rows[start:], start + 2):
+        if row.hazard is not None:
+            continue
+        try:
+            controller.act(row.reading)
+        except BadReading as e:
+            raise ResumeError("log %r line %d: %s" % (path, i, e))
+        got = (controller.phase, controller.state, controller.action, controller.reward)
+        logged = (row.phase, row.state, row.action, row.reward)
+        if got != logged:
+            raise ResumeError("log %r line %d does not follow from checkpoint %r (phase, state, "
+                              "action, reward logged %r, replayed %r): it is another run's log"
+                              % (path, i, source, logged, got))
+        replayed += 1
+    return replayed
+
+
+class Recorder:
+    """The loop's recorder: log rows (fsynced), then the checkpoint snapshot, signals held.
+
+    ``Recorder(guard, traces, snapshot, save, every, offset, start_decisions, last_t=None)``:
+    ``guard.held()`` a context in which signals wait; ``traces`` the
+    :class:`~minitaxis.trace.CsvTrace` s each decision is written to; ``snapshot(t)`` a
+    checkpoint dict of the state after the decision at ``t``; ``save(data, reason)``
+    writes one (None: no checkpoint, and no snapshots are made); a save every ``every``
+    decisions; ``offset`` added to the loop's time (a resumed run's log goes on);
+    ``start_decisions`` taken before this session. ``show(t, reading, phase)``, when
+    set, is told each decision (the bench drive's display).
+    """
+
+    def __init__(self, guard, traces, snapshot, save, every, offset, start_decisions,
+                 last_t=None):
+        self.guard = guard
+        self.traces = traces
+        self.show = None
+        self.snapshot = snapshot
+        self.save = save
+        self.every = every
+        self.offset = offset
+        self.start_decisions = start_decisions
+        self.decisions = 0
+        self.last = snapshot(last_t) if save is not None else None
+
+    def __call__(self, t, reading, controller, hazard):
+        with self.guard.held():
+            t += self.offset
+            for trace in self.traces:
+                try:
+                    trace(t, reading, controller, hazard)
+                except OSError as e:
+                    raise OSError(e.errno, "cannot write the log %r: %s"
+                                  % (trace.file.name, e.strerror or e))
+            if reading is not None:
+                if self.show is not None:
+                    self.show(t, reading, controller.phase)
+                self.decisions += 1
+                if self.save is not None:
+                    self.last = self.snapshot(t)
+                    if self.decisions % self.every == 0:
+                        self.save(self.last, "periodic")

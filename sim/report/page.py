@@ -1,0 +1,110 @@
+"""The report's HTML page and the writing of every file of a report.
+
+:func:`write_report` draws each study's figures (:mod:`sim.report.figures`)
+into PNG files and writes ``index.html`` (:func:`page`): per scenario the
+summary table, one row per run, and every figure with its caption.
+"""
+
+import html
+import os
+
+from sim.metrics import summarize
+from sim.report.figures import MAKERS, figures_of, matplotlib_classes
+from sim.report.loading import ReportError
+
+__all__ = ["page", "write_report"]
+
+
+def _cell(v, fmt, scale=1.0):
+    return "not reached" if v is None else fmt % (v * scale)
+
+
+def _study_html(study, images):
+    e = html.escape
+    parts = ["<section><h2>%s</h2><p>%s; peak (%g, %g) m, capture zone %g m, crossing "
+             "%g m.</p>" % (e(study.name), e(study.description), study.peak[0], study.peak[1],
+                            study.capture_radius, study.crossing_radius)]
+    runs = study.runs
+    s = summarize([r.metrics for r in runs])
+    arrival = "not reached in any run"
+    if s["reached"]:
+        arrival = "%.1f (mean %.1f%s)" % (s["arrival_median_s"], s["arrival_mean_s"],
+                                          "" if s["arrival_sd_s"] is None
+                                          else " &plusmn; %.1f" % s["arrival_sd_s"])
+    parts.append("<table class='summary'><tr><th>runs</th><th>reached 1 m zone</th>"
+                 "<th>crossed 0.1 m</th><th>arrival median of the arrived (s)</th>"
+                 "<th>retention median (%)</th><th>closest median (m)</th></tr>")
+    parts.append("<tr><td>%d</td><td>%d/%d</td><td>%d/%d</td><td>%s</td><td>%s</td><td>%s</td>"
+                 "</tr></table>" % (
+                     s["runs"], s["reached"], s["runs"], s["crossed"], s["runs"], arrival,
+                     _cell(s["retention_median"], "%.1f", 100.0),
+                     _cell(s["closest_median_m"], "%.3f")))
+    parts.append("<table class='runs'><tr><th>#</th><th>run</th><th>arrival (s)</th>"
+                 "<th>first crossing (s)</th><th>retention (%)</th><th>closest (m)</th></tr>")
+    for i, r in enumerate(runs):
+        m = r.metrics
+        parts.append("<tr><td>%d</td><td>%s</td><td>%s</td><td>%s</td><td>%s</td><td>%.3f</td>"
+                     "</tr>" % (i + 1, e(r.label), _cell(m["arrival_s"], "%.1f"),
+                                _cell(m["crossing_s"], "%.1f"),
+                                "-" if m["retention"] is None else "%.1f" % (100 * m["retention"]),
+                                m["closest_m"]))
+    parts.append("</table>")
+    for kind in figures_of(study):
+        src = images[kind]
+        parts.append("<figure><img src='%s' alt='%s %s'><figcaption>%s</figcaption></figure>"
+                     % (e(src), e(study.name), kind, e(_CAPTIONS[kind])))
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
+_CAPTIONS = {
+    "trajectories": "Trajectories over the field (heat map: the reading facing the source), "
+                    "source (star), capture zone (dashed) and 0.1 m disc, start markers.",
+    "xy": "x(t) and y(t) of each run; dashed: the peak's coordinates.",
+    "bars": "Per run: arrival in the capture zone, first crossing of the 0.1 m disc "
+            "(n.r.: never), retention after arrival.",
+    "actions": "Share of decisions choosing action 0 per 10 degree heading-error bin; line: "
+               "decisions per bin.",
+}
+
+
+def page(studies, images, title="minitaxis report"):
+    """The HTML page showing every figure with the summary tables."""
+    e = html.escape
+    body = "\n".join(_study_html(s, images[s.name]) for s in studies)
+    return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>%s</title>\n"
+            "<style>body{font-family:sans-serif;max-width:60em;margin:auto}"
+            "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;"
+            "padding:.2em .5em;text-align:right}img{max-width:100%%}</style></head>\n"
+            "<body><h1>%s</h1>\n%s\n</body></html>\n" % (e(title), e(title), body))
+
+
+def write_report(studies, out_dir, title="minitaxis report"):
+    """Write every figure and ``index.html`` into ``out_dir``; returns the paths written."""
+    matplotlib_classes()  # fail before writing anything when matplotlib is missing
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as e:
+        raise ReportError("cannot create %r: %s" % (out_dir, e.strerror or e))
+    written = []
+    images = {}
+    for study in studies:
+        images[study.name] = {}
+        for kind in figures_of(study):
+            fig = MAKERS[kind](study)
+            name = "%s-%s.png" % (study.name, kind)
+            path = os.path.join(out_dir, name)
+            try:
+                fig.savefig(path, format="png")
+            except OSError as e:
+                raise ReportError("cannot write %r: %s" % (path, e.strerror or e))
+            images[study.name][kind] = name
+            written.append(path)
+    index = os.path.join(out_dir, "index.html")
+    try:
+        with open(index, "w", encoding="utf-8") as f:
+            f.write(page(studies, images, title))
+    except OSError as e:
+        raise ReportError("cannot write %r: %s" % (index, e.strerror or e))
+    written.append(index)
+    return written

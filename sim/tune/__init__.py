@@ -1,0 +1,29 @@
+"""Tuning a controller's settings by simulation: search spaces, one objective, Optuna, Dask.
+
+``minitaxis tune`` (:mod:`minitaxis.cli.tune_cmd`) is a thin shell over this package,
+one module per job:
+
+=============== ====================================================================
+module          job
+=============== ====================================================================
+``space``       search spaces: :class:`Dim`, a controller's default space, ``--space``
+``objective``   the runs of one trial and their score, the same for every controller
+``study``       the Optuna study: seeded TPE, ask and tell, a storage that resumes
+``executors``   where trials run: this process or a Dask cluster
+=============== ====================================================================
+
+The names below are the package's API (each defined in the module that has its job).
+"""
+
+from sim.tune.executors import DaskExecutor, LocalExecutor
+from sim.tune.objective import (BATCH_MIN_RUNS, DEFAULT_SEED, TIE_WEIGHT, Stopped, engine_for,
+                                evaluate, make_task, score, simulate)
+from sim.tune.space import SCALES, Dim, build_space, default_space, parse_space, trial_settings
+from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_settings,
+                            check_storage, complete_trials, open_study, optimize, study_meta)
+
+__all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "META_KEY",
+           "SCALES", "Dim", "default_space", "parse_space", "build_space", "trial_settings",
+           "score", "engine_for", "simulate", "evaluate", "make_task", "Stopped",
+           "StudyMismatch", "study_meta", "check_storage", "open_study", "optimize",
+           "complete_trials", "best_settings", "LocalExecutor", "DaskExecutor"]

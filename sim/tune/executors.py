@@ -1,0 +1,91 @@
+"""Where tuning trials run: here, one at a time, or on a Dask cluster.
+
+An executor has ``width`` (trials in flight at once), ``submit(task)`` ->
+pending, ``wait(pending, timeout)`` -> the finished ones, ``result(p)``,
+``cancel(pending)`` and ``close()``. The workers only simulate
+(:func:`sim.tune.objective.evaluate`); they never see the storage.
+"""
+
+from sim.tune.objective import evaluate
+
+__all__ = ["LocalExecutor", "DaskExecutor"]
+
+
+class _Pending:
+    __slots__ = ("task", "outcome", "error")
+
+    def __init__(self, task):
+        self.task, self.outcome, self.error = task, None, None
+
+
+class LocalExecutor:
+    """Trials one at a time in this process; ``stop`` interrupts a trial between runs."""
+
+    width = 1
+
+    def __init__(self, stop=None):
+        self.stop = stop
+
+    def submit(self, task):
+        return _Pending(task)
+
+    def wait(self, pending, timeout):
+        p = pending[0]
+        try:
+            p.outcome = evaluate(p.task, self.stop)
+        except Exception as e:  # handed back to the loop, which records the trial as failed
+            p.error = e
+        return [p]
+
+    def result(self, p):
+        if p.error is not None:
+            raise p.error
+        return p.outcome
+
+    def cancel(self, pending):
+        pass
+
+    def close(self):
+        pass
+
+
+class DaskExecutor:
+    """Trials on a Dask cluster: a new ``LocalCluster`` of ``workers`` processes, or the
+    existing one at ``scheduler`` (``tcp://HOST:PORT``); as many trials in flight as it has
+    workers. The workers only simulate (:func:`evaluate`); they never see the storage."""
+
+    def __init__(self, workers=None, scheduler=None, timeout=20):
+        from distributed import Client, LocalCluster
+
+        self._cluster = None
+        if scheduler is not None:
+            self.client = Client(scheduler, timeout=timeout)
+        else:
+            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                         processes=True, dashboard_address=None)
+            self.client = Client(self._cluster)
+        self.width = max(1, len(self.client.scheduler_info().get("workers", {})) or (workers or 1))
+
+    def submit(self, task):
+        return self.client.submit(evaluate, task, pure=False)
+
+    def wait(self, pending, timeout):
+        from distributed import wait
+
+        try:
+            done, _ = wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
+        except Exception:  # distributed raises a TimeoutError of its own kind
+            return []
+        return list(done)
+
+    def result(self, fut):
+        return fut.result()
+
+    def cancel(self, pending):
+        if pending:
+            self.client.cancel(pending)
+
+    def close(self):
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()

@@ -1,0 +1,31 @@
+"""Small helpers every kind of test uses (fixtures are in ``conftest.py``).
+
+- :func:`bits`: a float's IEEE-754 bits, for bit-for-bit comparisons;
+- :func:`wait_until`: poll a condition with a timeout (no fixed sleeps in tests);
+- :func:`random_readings`: a seeded list of readings for an emulated sensor.
+"""
+
+import random
+import struct
+import time
+
+
+def bits(x):
+    """The 8 bytes of ``x`` as an IEEE-754 double (little-endian): equal bits, equal bytes."""
+    return struct.pack("<d", float(x))
+
+
+def wait_until(predicate, timeout=10.0, step=0.01):
+    """Poll ``predicate`` until it holds (True) or ``timeout`` seconds pass (False)."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(step)
+    return True
+
+
+def random_readings(seed, low, high, count, digits):
+    """``count`` readings uniform in ``[low, high]``, rounded to ``digits``, from ``seed``."""
+    rng = random.Random(seed)
+    return [round(rng.uniform(low, high), digits) for _ in range(count)]
