@@ -24,13 +24,13 @@ from minitaxis.errors import BadParameter, BadReading
 from minitaxis.intruntumble import DRAWS, mul_draw
 from minitaxis.prng import XorShift32
 
-from test_alloc import assert_allocation_free, container_builds, learner_run
+from alloc_support import assert_allocation_free, container_builds, learner_run
 
-from test_micropython import (BOARD_FILES, MICROPYTHON, MPY_CROSS, ROOT, assert_same_log,
-                              board, replay_cpython, replay_micropython, require_tool,
-                              run_micropython)
+from micropython_support import (BOARD_FILES, MICROPYTHON, MPY_CROSS, ROOT, assert_same_log,
+                                 replay_cpython, replay_micropython, require_tool,
+                                 run_micropython)
 
-assert board and MICROPYTHON  # the fixture and the tool (skips the module when missing)
+assert MICROPYTHON  # the tool (skips the module when missing); `board` is conftest's fixture
 
 
 @settings(max_examples=300, deadline=None)

@@ -14,6 +14,7 @@ import types
 import pytest
 
 import ros2_helpers as helpers
+from support import wait_until
 
 helpers.require("cyclonedds")
 helpers.require("sim.world")
@@ -117,7 +118,7 @@ def test_a_failing_publish_ends_the_diagnostics_not_the_caller():
     err = io.StringIO()
     m = diagnostics.RunMonitor("x", "none", 0.5, clock=Clock())
     pub = diagnostics.DiagnosticsPublisher(m, Broken(), period_s=0.01, err=err)
-    assert helpers.wait_until(lambda: pub.failure is not None, 5.0)
+    assert wait_until(lambda: pub.failure is not None, 5.0)
     pub.close()
     assert err.getvalue().count("diagnostics stopped") == 1
 
@@ -125,9 +126,8 @@ def test_a_failing_publish_ends_the_diagnostics_not_the_caller():
 # -- from another process, over real DDS -------------------------------------------------------
 
 @pytest.fixture(autouse=True)
-def loopback(monkeypatch):
-    helpers.use_loopback(monkeypatch)
-    monkeypatch.delenv("RMW_IMPLEMENTATION", raising=False)
+def on_loopback(loopback):
+    """conftest's ``loopback`` for every test here: this process's DDS stays on loopback."""
 
 
 def listen(kind, domain):
@@ -159,7 +159,7 @@ def test_a_run_publishes_its_state_at_1_hz(tmp_path, run_over, listen_over):
                                  "--log", log, domain=domain, timeout=120)
             twin.stop()
         assert result.returncode == 0, result.stderr
-        assert helpers.wait_until(lambda: heard and "stopped" in by_name(
+        assert wait_until(lambda: heard and "stopped" in by_name(
             heard[-1][1])["minitaxis: controller"].message, 5.0), heard[-1:]
     finally:
         tr.close()
@@ -195,7 +195,7 @@ def test_a_sensor_that_never_reads_is_stale_then_an_error(tmp_path):
                                  "--duration", 10, "--odom-timeout", 2.5, "--transport", "dds",
                                  domain=domain, timeout=120)
         assert result.returncode == 1, result.stderr
-        assert helpers.wait_until(lambda: heard and by_name(heard[-1][1])[
+        assert wait_until(lambda: heard and by_name(heard[-1][1])[
             "minitaxis: sensor"].level == messages.ERROR, 5.0)
     finally:
         tr.close()
@@ -215,7 +215,7 @@ def test_a_bench_run_publishes_with_diagnostics_on(tmp_path):
                              "--steps", 4, "--interval", 0.5, "--diagnostics", "on",
                              "--transport", "dds", domain=domain, timeout=120)
         assert result.returncode == 0, result.stderr
-        assert helpers.wait_until(lambda: heard and "stopped" in by_name(
+        assert wait_until(lambda: heard and "stopped" in by_name(
             heard[-1][1])["minitaxis: controller"].message, 5.0)
     finally:
         tr.close()

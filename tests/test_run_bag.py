@@ -21,6 +21,7 @@ import types
 import pytest
 
 import ros2_helpers as helpers
+from support import wait_until
 
 helpers.require("rosbags.rosbag2")
 
@@ -145,7 +146,7 @@ def test_sigkill_at_random_instants_leaves_a_readable_bag(tmp_path):
         proc = helpers.spawn("run", *BENCH, "--interval", 0.1, "--log", log, "--bag", out,
                              domain=helpers.domain_id())
         want = rnd.randrange(2, 14)
-        ok = helpers.wait_until(lambda: log.exists() and log.read_text().count("\n") > want,
+        ok = wait_until(lambda: log.exists() and log.read_text().count("\n") > want,
                                 timeout=60)
         time.sleep(rnd.uniform(0.0, 0.1))  # anywhere within a decision, writes included
         proc.send_signal(signal.SIGKILL)
@@ -161,7 +162,7 @@ def test_sigint_closes_the_bag_and_the_last_command_is_a_stop(tmp_path):
     log, out = tmp_path / "i.csv", tmp_path / "i"
     proc = helpers.spawn("run", *BENCH, "--interval", 0.1, "--log", log, "--bag", out,
                          domain=helpers.domain_id())
-    assert helpers.wait_until(lambda: log.exists() and log.read_text().count("\n") > 6, 60)
+    assert wait_until(lambda: log.exists() and log.read_text().count("\n") > 6, 60)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err

@@ -14,6 +14,7 @@ import time
 import pytest
 
 import ros2_helpers as helpers
+from support import wait_until
 
 helpers.require("cyclonedds")
 helpers.require("sim.world")
@@ -31,7 +32,7 @@ def stop_once(tmp_path, transport, k, signum):
     twin = helpers.TwinProcess(tmp_path, domain, name="stop%d" % k, transport=transport)
     controller = helpers.start_controller(domain, "", 0.1, 0.2, transport="dds")
     try:
-        assert helpers.wait_until(lambda: twin.events("cmd"), 20.0)
+        assert wait_until(lambda: twin.events("cmd"), 20.0)
         sent = time.monotonic()
         twin.proc.send_signal(signum)
         twin.proc.wait(timeout=30)

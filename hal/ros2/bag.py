@@ -51,7 +51,7 @@ import time
 from pathlib import Path
 
 from minitaxis.errors import MinitaxisError
-from hal.ros2 import messages as values
+from hal.ros2 import messages
 
 BAG_VERSION = 8  # rosbag2's metadata format of Jazzy
 READING_TOPIC = "/minitaxis/reading"
@@ -220,7 +220,7 @@ class BagRecorder:
         self._conn["reading"] = add(READING_TOPIC, ILLUMINANCE, typestore=self.store)
         self._conn["decision"] = add(DECISION_TOPIC, DECISION_MSGTYPE, typestore=self.store)
         if diagnostics:
-            self._conn["diagnostics"] = add(values.DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY,
+            self._conn["diagnostics"] = add(messages.DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY,
                                             typestore=self.store)
         self._commit()  # proves the bag writable before anything moves
 
@@ -255,20 +255,20 @@ class BagRecorder:
         import numpy as np
 
         T = self.store.types
-        qx, qy, qz, qw = values.yaw_to_quaternion(odom.heading)
+        qx, qy, qz, qw = messages.yaw_to_quaternion(odom.heading)
         header = self._header(ns if odom.stamp is None else int(round(odom.stamp * 1e9)),
-                              values.ODOM_FRAME)
+                              messages.ODOM_FRAME)
         pose = T["geometry_msgs/msg/Pose"](
             position=T["geometry_msgs/msg/Point"](x=float(odom.x), y=float(odom.y), z=0.0),
             orientation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw))
         return T[ODOMETRY](
-            header=header, child_frame_id=values.BASE_FRAME,
+            header=header, child_frame_id=messages.BASE_FRAME,
             pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
             twist=T["geometry_msgs/msg/TwistWithCovariance"](
                 twist=self._twist(odom.linear, odom.angular), covariance=np.zeros(36)))
 
     def decision(self, t, reading, controller, hazard, odom=None, command=(0.0, 0.0)):
-        """One row of the log: ``odom`` a :class:`values.Odom` (or None), ``command`` what
+        """One row of the log: ``odom`` a :class:`messages.Odom` (or None), ``command`` what
         the drive was told, ``(linear, angular)``; written and committed before it returns."""
         T = self.store.types
         with self._lock:
@@ -300,7 +300,7 @@ class BagRecorder:
                 self._commit()
 
     def diagnostics(self, array) -> None:
-        """A :class:`values.Diagnostics` published on ``/diagnostics``."""
+        """A :class:`messages.Diagnostics` published on ``/diagnostics``."""
         T = self.store.types
         with self._lock:
             if self.closed or "diagnostics" not in self._conn:
@@ -409,7 +409,7 @@ def decisions(path) -> list:
         if msgtype == ODOMETRY:
             q = msg.pose.pose.orientation
             seen["pose"] = (msg.pose.pose.position.x, msg.pose.pose.position.y,
-                            values.quaternion_to_yaw(q.x, q.y, q.z, q.w))
+                            messages.quaternion_to_yaw(q.x, q.y, q.z, q.w))
         elif msgtype == TWIST:
             seen["command"] = (msg.linear.x, msg.angular.z)
         elif msgtype == DECISION_MSGTYPE:

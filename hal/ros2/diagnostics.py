@@ -43,7 +43,7 @@ import threading
 import time
 
 from hal.ros2 import contract
-from hal.ros2 import messages as values
+from hal.ros2 import messages
 
 PERIOD_S = 1.0  # 1 Hz, as diagnostic_updater's default
 SENSOR_WARN_INTERVALS = 2.0
@@ -105,12 +105,12 @@ class RunMonitor:
         (``"sensor"`` or ``"controller"``) ERROR."""
         with self._lock:
             if fault is None:
-                self._end = (values.OK, "controller", "stopped: %s" % reason)
+                self._end = (messages.OK, "controller", "stopped: %s" % reason)
             else:
-                self._end = (values.ERROR, part, fault)
+                self._end = (messages.ERROR, part, fault)
 
     def statuses(self) -> tuple:
-        """The statuses now, as :class:`values.Status` (sensor, odometry, battery, controller)."""
+        """The statuses now, as :class:`messages.Status` (sensor, odometry, battery, controller)."""
         now = self._clock()
         with self._lock:
             state = dict(read_at=self._read_at, reading=self._reading, readings=self._readings,
@@ -125,14 +125,14 @@ class RunMonitor:
         out.append(self._controller(now, state))
         return tuple(out)
 
-    def array(self) -> values.Diagnostics:
-        """The statuses now as one :class:`values.Diagnostics` (stamped now)."""
-        return values.Diagnostics(values.now_stamp(), self.statuses())
+    def array(self) -> messages.Diagnostics:
+        """The statuses now as one :class:`messages.Diagnostics` (stamped now)."""
+        return messages.Diagnostics(messages.now_stamp(), self.statuses())
 
     # -- one status each -------------------------------------------------------------------
 
     def _status(self, level, part, message, hardware_id, pairs):
-        return values.Status(level, PREFIX + part, message, hardware_id,
+        return messages.Status(level, PREFIX + part, message, hardware_id,
                              tuple((k, v) for k, v in pairs))
 
     def _sensor(self, now, s):
@@ -141,17 +141,17 @@ class RunMonitor:
         pairs = [("reading", _fmt(s["reading"], "%r")), ("reading age s", _fmt(age, "%.3f")),
                  ("readings", "%d" % s["readings"]), ("spec", self.sensor_spec)]
         if end is not None and end[1] == "sensor":
-            return self._status(values.ERROR, "sensor", end[2], self.sensor_spec, pairs)
+            return self._status(messages.ERROR, "sensor", end[2], self.sensor_spec, pairs)
         limit = SENSOR_WARN_INTERVALS * self.interval
         if age is None:
-            level, message = values.STALE, "no reading yet"
+            level, message = messages.STALE, "no reading yet"
         elif age > limit:
-            level = values.WARN
+            level = messages.WARN
             message = "the newest reading is %.2f s old (over %g intervals of %g s)%s" % (
                 age, SENSOR_WARN_INTERVALS, self.interval,
                 "; paused by %s" % s["hazard"] if s["hazard"] else "")
         else:
-            level, message = values.OK, "reading"
+            level, message = messages.OK, "reading"
         return self._status(level, "sensor", message, self.sensor_spec, pairs)
 
     def _odometry(self, odom, age):
@@ -164,27 +164,27 @@ class RunMonitor:
         if callable(rate):
             pairs.append(("rate Hz", _fmt(rate(), "%.1f")))
         if odom is None:
-            level, message = values.STALE, "no odometry yet"
+            level, message = messages.STALE, "no odometry yet"
         elif timeout is not None and age > timeout:
-            level, message = values.ERROR, "no odometry for %.1f s (timeout %g s)" % (age, timeout)
+            level, message = messages.ERROR, "no odometry for %.1f s (timeout %g s)" % (age, timeout)
         elif age > ODOM_WARN_S:
-            level, message = values.WARN, "the newest odometry is %.2f s old" % age
+            level, message = messages.WARN, "the newest odometry is %.2f s old" % age
         else:
-            level, message = values.OK, "arriving"
+            level, message = messages.OK, "arriving"
         return self._status(level, "odometry", message, self.drive_spec, pairs)
 
     def _battery(self, battery):
         if battery is None:
-            return self._status(values.STALE, "battery", "no battery state received yet",
+            return self._status(messages.STALE, "battery", "no battery state received yet",
                                 self.drive_spec, ())
         share = battery.percentage
         pairs = [("charge %", "%.1f" % (100.0 * share)), ("voltage V", "%.2f" % battery.voltage)]
         if share < BATTERY_ERROR:
-            level, message = values.ERROR, "charge below %g %%" % (100 * BATTERY_ERROR)
+            level, message = messages.ERROR, "charge below %g %%" % (100 * BATTERY_ERROR)
         elif share < BATTERY_WARN:
-            level, message = values.WARN, "charge below %g %%" % (100 * BATTERY_WARN)
+            level, message = messages.WARN, "charge below %g %%" % (100 * BATTERY_WARN)
         else:
-            level, message = values.OK, "charge %.0f %%" % (100.0 * share)
+            level, message = messages.OK, "charge %.0f %%" % (100.0 * share)
         return self._status(level, "battery", message, self.drive_spec, pairs)
 
     def _controller(self, now, s):
@@ -199,16 +199,16 @@ class RunMonitor:
         pairs.append(("hazard", s["hazard"] or ""))
         end = s["end"]
         if end is not None:
-            level = end[0] if end[1] == "controller" else values.ERROR
+            level = end[0] if end[1] == "controller" else messages.ERROR
             message = end[2] if end[1] == "controller" else "stopped: the %s failed" % end[1]
         elif s["decided_at"] is None:
-            level, message = values.STALE, "no decision yet"
+            level, message = messages.STALE, "no decision yet"
         elif s["hazard"]:
-            level, message = values.WARN, "paused by %s (the drive is stopped)" % s["hazard"]
+            level, message = messages.WARN, "paused by %s (the drive is stopped)" % s["hazard"]
         elif now - s["decided_at"] > CONTROLLER_WARN_INTERVALS * self.interval:
-            level, message = values.WARN, "no decision for %.1f s" % (now - s["decided_at"])
+            level, message = messages.WARN, "no decision for %.1f s" % (now - s["decided_at"])
         else:
-            level = values.OK
+            level = messages.OK
             message = "deciding" if decision is None else "phase %d (%s)" % (
                 decision[0], PHASE_NAMES.get(decision[0], "?"))
         return self._status(level, "controller", message, self.controller, pairs)
@@ -233,7 +233,7 @@ class DiagnosticsPublisher:
         self.published = 0
         self.failure = None
         self._publisher = None if transport is None else transport.publisher(
-            values.DIAGNOSTICS_TOPIC, values.DIAGNOSTICS, contract.RELIABLE)
+            messages.DIAGNOSTICS_TOPIC, messages.DIAGNOSTICS, contract.RELIABLE)
         self._send_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="minitaxis-diagnostics",
@@ -260,7 +260,7 @@ class DiagnosticsPublisher:
             except Exception as e:  # the run goes on; its log and drive do not depend on this
                 self.failure = e
                 print("minitaxis run: diagnostics stopped: publishing on %s failed (%s: %s)"
-                      % (values.DIAGNOSTICS_TOPIC, type(e).__name__, e),
+                      % (messages.DIAGNOSTICS_TOPIC, type(e).__name__, e),
                       file=sys.stderr if self.err is None else self.err, flush=True)
                 return
             self.published += 1
