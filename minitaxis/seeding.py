@@ -2,12 +2,13 @@
 
 The learner, the motion primitives and the simulated world each draw from a
 stream of their own, so changing one (say, the field's noise) never shifts
-another (the learner's three draws per decision).
+another (the learner's three draws per decision). ``"start"`` is a simulated
+room's random start pose (the same for every engine).
 """
 
 import random
 
-STREAMS = ("learner", "motion", "world")
+STREAMS = ("learner", "motion", "world", "start")
 
 
 def stream(seed, name):

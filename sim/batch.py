@@ -46,7 +46,8 @@ from minitaxis.trace import CsvTrace
 from sim.batch_learner import VARIANT_KEYS, BatchLearner, _per_robot
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Words, keys, normal_pair, word
-from sim.batch_world import BatchSensor, BatchWorld
+from sim.batch_world import BatchWorld
+from sim.batch_zones import BatchDecoys, ended_at_many
 from sim.engine import result_row
 
 __all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "MAX_ROBOTS"]
@@ -225,8 +226,9 @@ def _motions(jobs):
 def _poses(jobs, scen):
     cache = {}
     out = []
+    drawn = scen.random_starts  # then each seed has its own start
     for j in jobs:
-        key = (j.start_index, j.start, j.heading_deg)
+        key = (j.start_index, j.start, j.heading_deg, j.seed if drawn else None)
         p = cache.get(key)
         if p is None:
             p = cache[key] = j.pose(scen)
@@ -269,7 +271,10 @@ def run_batch(jobs, scen=None, record=False, _params=None):
         raise BadParameter(_name_robot(str(e), jobs))
     metrics = BatchMetrics(scen.peak, world.x, world.y, scen.capture_radius, scen.crossing_radius)
     metrics.may_turn_pi = MAX_ANGULAR_RAD_S * world.dt_max >= math.pi
-    sensor = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
+    decoys = BatchDecoys(metrics, scen.decoys, world.x, world.y, scen.capture_radius) \
+        if scen.decoys else None
+    watch = metrics if decoys is None else decoys  # what the world tells of every motion
+    sensor = scen.batch_sensor()
     learner = BatchLearner(params)
     motion = BatchMotion(motions)
     seeds = [j.seed for j in jobs]
@@ -284,11 +289,11 @@ def run_batch(jobs, scen=None, record=False, _params=None):
     walls = world.box is not None
     t_prev = 0.0
     try:
-        t_prev = _slots(times, world, metrics, sensor, learner, motion, words, normals, bins,
+        t_prev = _slots(times, world, watch, sensor, learner, motion, words, normals, bins,
                         traced, trace_rows, traced_idx, rec, n, walls)
     except BadReading as e:
         raise BadReading(_name_robot(str(e), jobs))
-    world.advance(t_prev, duration - t_prev, metrics)
+    world.advance(t_prev, duration - t_prev, watch)
     world.finish()
     metrics.t = max(duration, t_prev)
     for i in traced:
@@ -300,10 +305,13 @@ def run_batch(jobs, scen=None, record=False, _params=None):
     fh[fh == -180.0] = 180.0
     fx, fy, fh = world.x.tolist(), world.y.tolist(), fh.tolist()
     arrival, crossing, closest, retention = metrics.columns()
+    decoy_arrival = [None] * n if decoys is None else decoys.arrivals()
+    ended = ended_at_many(world.x, world.y, scen.peak, scen.decoys, scen.capture_radius)
     name = scen.name
     for i, job in enumerate(jobs):
         metrics_i = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],
-                     "retention": retention[i]}
+                     "retention": retention[i], "decoy_arrival_s": decoy_arrival[i],
+                     "ended_at": ended[i]}
         results.append(result_row(name, job.start_index, job.seed, poses[i], metrics_i,
                                   decisions[i], bumps[i], (fx[i], fy[i], fh[i]),
                                   bins.result(i) if want_bins[i] else None))

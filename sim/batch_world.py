@@ -32,7 +32,9 @@ steps, so the two never drift apart by more than a few 1e-15.
 :class:`BatchSensor` reads the field at every robot's sensor point with the
 sensor model of :class:`sim.world.SimSensor` (offset ahead of the centre, the
 field's own noise, additive sensor noise, quantisation), using
-``field.sample_many``.
+``field.sample_many``, and with a room's whole model
+(:mod:`sim.sensor_model`: shot noise, the recorded spread, saturation, several
+flickering lamps), its settings one number or one per robot.
 """
 
 import math
@@ -439,40 +441,124 @@ def contact_times(x0, y0, h0, v, w, dt, box):
 
 
 class BatchSensor:
-    """:class:`sim.world.SimSensor` for N robots: field at the sensor point, noise, quantum.
+    """:class:`sim.world.SimSensor` for N robots: field at the sensor point, noise, quantum;
+    with a room's whole sensor model (:mod:`sim.sensor_model`: several flickering lamps,
+    shot noise, the recorded spread, saturation) when built by :meth:`from_model`.
+
+    ``BatchSensor(field, offset=0.0, noise=0.0, quantum=0.0, shot_noise=0.0,
+    saturation=None, recorded=())``. ``offset`` (the mounting offset, m),
+    ``noise``, ``quantum``, ``shot_noise`` and ``saturation`` may each be one
+    number or an array with one value per robot (robots of different rooms that
+    share the field and :attr:`normals_per_reading` can share a batch).
 
     ``read(world, normals)`` returns one reading per robot; ``normals`` is the
     list of standard-normal arrays of this reading (:attr:`normals_per_reading`
-    of them: first the field's own noise when ``field.noisy``, then the
-    additive sensor noise when ``noise > 0``).
+    of them: first the field's own, ``field.normals``, then one for the
+    sensor's noise when it has any).
     """
 
-    def __init__(self, field, offset=0.0, noise=0.0, quantum=0.0):
-        for name, value in (("offset", offset), ("noise", noise), ("quantum", quantum)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or (name != "offset" and value < 0.0):
-                raise BadParameter("sensor %s=%r is invalid: expected a finite number%s"
-                                   % (name, value, "" if name == "offset" else " >= 0"))
+    def __init__(self, field, offset=0.0, noise=0.0, quantum=0.0, shot_noise=0.0,
+                 saturation=None, recorded=()):
+        values = {"offset": offset, "noise": noise, "quantum": quantum, "shot_noise": shot_noise}
+        if saturation is not None:
+            values["saturation"] = saturation
+        for name, value in values.items():
+            values[name] = _setting(name, value, name != "offset")
         self.field = field
-        self.offset = float(offset)
-        self.noise = float(noise)
-        self.quantum = float(quantum)
+        self.offset = values["offset"]
+        self.noise = values["noise"]
+        self.quantum = values["quantum"]
+        self.shot_noise = values["shot_noise"]
+        self.saturation = values.get("saturation")
+        self.recorded = tuple(recorded)
         self.noisy = bool(field.noisy)
-        self.normals_per_reading = int(self.noisy) + int(self.noise > 0.0)
+        self.field_normals = int(getattr(field, "normals", int(self.noisy)))
+        self.sensor_noisy = bool(_any(self.noise) or _any(self.shot_noise) or self.recorded)
+        self.normals_per_reading = self.field_normals + int(self.sensor_noisy)
+        self._plain = not (_any(self.shot_noise) or self.recorded)
+
+    @classmethod
+    def from_model(cls, field, model):
+        """The batch sensor of a :class:`sim.sensor_model.SensorModel` reading ``field``."""
+        return cls(field, model.sensor_offset, model.noise_sd, model.quantum, model.shot_noise,
+                   model.saturation, model.recorded)
+
+    @classmethod
+    def per_robot(cls, field, models):
+        """One sensor for robots with their own :class:`~sim.sensor_model.SensorModel`
+        each (one per robot, in order), reading one ``field``: their settings as arrays
+        (a setting every robot shares stays one number). Every model must draw the same
+        normals per reading (all noisy or none; the same recorded spread)."""
+        models = list(models)
+        if not models:
+            raise BadParameter("per_robot needs at least one sensor model")
+        noisy = set(m.noisy for m in models)
+        recorded = set(tuple(id(c) for _, _, c in m.recorded) for m in models)
+        if len(noisy) > 1 or len(recorded) > 1:
+            raise BadParameter("sensor models that draw different normals per reading cannot "
+                               "share a batch: group robots with and without sensor noise apart")
+
+        def column(name):
+            vals = [getattr(m, name) for m in models]
+            return vals[0] if all(v == vals[0] for v in vals) else np.array(vals, dtype=float)
+
+        sats = [m.saturation for m in models]
+        saturation = sats[0] if all(v == sats[0] for v in sats) else np.array(
+            [np.inf if v is None else v for v in sats])
+        return cls(field, column("sensor_offset"), column("noise_sd"), column("quantum"),
+                   column("shot_noise"), saturation, models[0].recorded)
 
     def read(self, world, normals):
         c, s = world.c, world.s
         off = self.offset
-        if off:
+        if _any(off):
             px = world.x + off * c
             py = world.y + off * s
         else:
             px, py = world.x, world.y
-        xi = normals[0] if self.noisy else None
+        k = self.field_normals
+        xi = None if k == 0 else normals[0] if k == 1 else normals[:k]
         out = self.field.sample_many(px, py, c, s, xi)
-        if self.noise:
-            out = out + self.noise * normals[-1]
+        if self.sensor_noisy:
+            if self._plain:
+                out = out + self.noise * normals[-1]
+            else:
+                var = np.multiply(self.noise, self.noise) + np.multiply(
+                    np.multiply(self.shot_noise, self.shot_noise), np.maximum(out, 0.0))
+                for xc, yc, curve in self.recorded:
+                    r = curve.sd_many(np.hypot(px - xc, py - yc))
+                    var = var + r * r
+                out = out + np.sqrt(var) * normals[-1]
         q = self.quantum
-        if q:
+        if isinstance(q, np.ndarray):
+            safe = np.where(q > 0.0, q, 1.0)
+            out = np.where(q > 0.0, safe * np.floor(out / safe + 0.5), out)
+        elif q:
             out = q * np.floor(out / q + 0.5)
+        if self.saturation is not None:
+            out = np.minimum(out, self.saturation)
         return out
+
+
+def _any(value):
+    """Whether a setting (a number or a per-robot array) is nonzero anywhere."""
+    return bool(np.any(value)) if isinstance(value, np.ndarray) else bool(value)
+
+
+def _setting(name, value, nonnegative):
+    """A sensor setting as a float or a float array, finite (and >= 0 unless the offset)."""
+    if isinstance(value, np.ndarray):
+        arr = value.astype(np.float64)
+        bad = ~np.isfinite(arr) | ((arr < 0.0) if nonnegative else False)
+        if name == "saturation":
+            bad = np.isnan(arr) | (arr <= 0.0)
+        if bad.any():
+            raise BadParameter("sensor %s=%r (robot %d) is invalid: expected a finite number%s"
+                               % (name, float(arr[bad][0]), int(np.flatnonzero(bad)[0]),
+                                  " >= 0" if nonnegative else ""))
+        return arr
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or (nonnegative and value < 0.0):
+        raise BadParameter("sensor %s=%r is invalid: expected a finite number%s"
+                           % (name, value, " >= 0" if nonnegative else ""))
+    return float(value)

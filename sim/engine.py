@@ -20,9 +20,11 @@ order, one normal each per reading when that noise is on).
 Result dict, the *result row* of both engines (JSON-compatible,
 :func:`result_row`, keys :data:`RESULT_KEYS`): ``scenario``, ``start_index``, ``start``
 ``[x, y]``, ``heading_deg``, ``seed``, ``arrival_s``, ``crossing_s``,
-``closest_m``, ``retention`` (see :mod:`sim.metrics`), ``decisions``,
-``bumps``, ``final`` ``[x, y, heading_deg]``, and ``action_bins`` when the job
-asks for them.
+``closest_m``, ``retention``, ``decoy_arrival_s``, ``ended_at`` (see
+:mod:`sim.metrics`), ``decisions``, ``bumps``, ``final`` ``[x, y,
+heading_deg]``, ``start_x``, ``start_y``, ``start_heading_deg`` (the start
+pose again, flat: drawn from the seed in a room with random starts), and
+``action_bins`` when the job asks for them.
 """
 
 import dataclasses
@@ -34,9 +36,9 @@ from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
 from sim import controllers
-from sim.metrics import ActionBins, Metrics
+from sim.metrics import ActionBins, Decoys, Metrics
 from sim.scenarios import Scenario, scenario as build_scenario
-from sim.world import SimPorts, World, ports
+from sim.world import SimPorts, World
 
 __all__ = ["Job", "simulate", "sim_ports", "result_row", "RESULT_KEYS", "trace_recorder",
            "rows_recorder", "run", "run_job", "run_jobs", "make_controller", "get_engine",
@@ -46,7 +48,8 @@ DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
 
 # The result row of one run, in this order (both engines): see the module docstring.
 RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arrival_s",
-               "crossing_s", "closest_m", "retention", "decisions", "bumps", "final")
+               "crossing_s", "closest_m", "retention", "decoy_arrival_s", "ended_at",
+               "decisions", "bumps", "final", "start_x", "start_y", "start_heading_deg")
 
 
 @dataclasses.dataclass(frozen=True, init=False)
@@ -104,8 +107,9 @@ class Job:
         return build_scenario(self.scenario, **dict(self.scenario_settings))
 
     def pose(self, scen: Scenario) -> tuple:
-        """``(x, y, heading_deg)`` the run starts from."""
-        x, y, h = scen.start(self.start_index)
+        """``(x, y, heading_deg)`` the run starts from (a random start: drawn from the
+        job's seed)."""
+        x, y, h = scen.start(self.start_index, self.seed)
         if self.start is not None:
             x, y = self.start
         if self.heading_deg is not None:
@@ -161,12 +165,12 @@ def rows_recorder(rows: list) -> Callable[[SimPorts], Callable]:
 
 
 def sim_ports(world: World, scen: Scenario, seed: int, sensor_model=None) -> SimPorts:
-    """The run's ports over ``world`` (:class:`~sim.world.SimPorts`): the scenario's
-    sensor (its field, offset, noise and quantum) on ``stream(seed, "world")``, or
-    what ``sensor_model.sensor(world, scen, front, rng)`` makes of it, ``rng`` a fresh
-    copy of that stream (:class:`sim.stereo.StereoModel`: two sensors)."""
-    sim = ports(world, scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum,
-                stream(seed, "world"))
+    """The run's ports over ``world`` (:class:`~sim.world.SimPorts`): the room's
+    sensor (:meth:`sim.rooms.Room.sensor`: its light, offset, noise, quantum, ...) on
+    ``stream(seed, "world")``, or what ``sensor_model.sensor(world, scen, front, rng)``
+    makes of it, ``rng`` a fresh copy of that stream (:class:`sim.stereo.StereoModel`:
+    two sensors)."""
+    sim = SimPorts(world, scen.sensor(world, stream(seed, "world")))
     if sensor_model is not None:
         sim.sensor = sensor_model.sensor(world, scen, sim.sensor, stream(seed, "world"))
     return sim
@@ -177,15 +181,18 @@ def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metri
     """One run's result row, :data:`RESULT_KEYS` in order (both engines build it here).
 
     ``pose``: the start ``(x, y, heading_deg)``; ``metrics``: the
-    :meth:`sim.metrics.Metrics.result` keys; ``final``: ``(x, y, heading_deg)``
-    at the end; ``action_bins`` (:meth:`sim.metrics.ActionBins.result`) is added
-    when given.
+    :meth:`sim.metrics.Metrics.result` keys, and ``decoy_arrival_s`` and
+    ``ended_at`` (None when left out); ``final``: ``(x, y, heading_deg)`` at the
+    end; ``action_bins`` (:meth:`sim.metrics.ActionBins.result`) is added when
+    given.
     """
     x, y, h = pose
     out = {"scenario": scenario, "start_index": start_index, "start": [x, y], "heading_deg": h,
            "seed": seed, "arrival_s": metrics["arrival_s"], "crossing_s": metrics["crossing_s"],
            "closest_m": metrics["closest_m"], "retention": metrics["retention"],
-           "decisions": decisions, "bumps": bumps, "final": list(final)}
+           "decoy_arrival_s": metrics.get("decoy_arrival_s"),
+           "ended_at": metrics.get("ended_at"), "decisions": decisions, "bumps": bumps,
+           "final": list(final), "start_x": x, "start_y": y, "start_heading_deg": h}
     if action_bins is not None:
         out["action_bins"] = action_bins
     return out
@@ -220,7 +227,9 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
     """
     x, y, h = pose
     metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
-    world = World(x, y, math.radians(h), arena=scen.arena, observer=metrics, watchdog=watchdog_s)
+    decoys = scen.decoys
+    watch = Decoys(metrics, decoys, (x, y), scen.capture_radius) if decoys else metrics
+    world = World(x, y, math.radians(h), arena=scen.arena, observer=watch, watchdog=watchdog_s)
     sim = sim_ports(world, scen, seed, sensor_model)
     chain = [make(sim) for make in recorders]
     bins = None
@@ -230,7 +239,10 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
     recorder = None if not chain else chain[0] if len(chain) == 1 else _Fanout(chain)
     decisions = run_loop(controller, sim.sensor, sim.drive, sim.clock, interval_s,
                          duration=duration_s, hazards=sim.hazards, recorder=recorder)
-    return result_row(scen.name, start_index, seed, (x, y, h), metrics.result(), decisions,
+    measured = metrics.result()
+    measured["decoy_arrival_s"] = watch.arrival if decoys else None
+    measured["ended_at"] = scen.ended_at(world.x, world.y)
+    return result_row(scen.name, start_index, seed, (x, y, h), measured, decisions,
                       world.bumps, (world.x, world.y, heading_deg(world.heading)),
                       None if bins is None else bins.result())
 

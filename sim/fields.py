@@ -26,12 +26,21 @@ Where the sensor sits on the robot (at its centre, or 0.14 m ahead) is not
 the field's business: :class:`sim.world.SimSensor` works out the sensor's
 point and passes it in. Sensor noise and quantisation also live there.
 
+Several lamps: ``normals`` is the number of standard normals a reading takes
+(0 or 1 for one lamp; one per noisy lamp for a :class:`SumField`, whose
+``sample`` then takes them as a sequence, in lamp order, and ``sample_many``
+as a list of arrays).
+
 Fields
 ------
 :class:`GaussianField` thesis eq. 5-7 (orientation factor on or off);
 :class:`ProfileField` a measured radial profile (spline + Gaussian tail);
 :class:`LampField` the light of a lamp aimed at an angle: a split, rotated
-anisotropic Gaussian about the bright spot plus an ambient level.
+anisotropic Gaussian about the bright spot plus an ambient level;
+:class:`Oriented` any of them seen through the thesis's orientation factor;
+:class:`SumField` several lamps whose readings add, plus an ambient level (a
+room's light, :mod:`sim.rooms`). :func:`from_description` rebuilds any of them
+from its ``describe()``.
 """
 
 import math
@@ -39,7 +48,8 @@ import math
 from minitaxis.errors import BadParameter
 from sim.profile import ProfileCurve
 
-__all__ = ["GaussianField", "ProfileField", "LampField", "ORIENTATION_FLOOR", "check_sensor"]
+__all__ = ["GaussianField", "ProfileField", "LampField", "Oriented", "SumField", "ORIENTATION_FLOOR",
+           "check_sensor", "from_description"]
 
 ORIENTATION_FLOOR = 0.1  # f(phi) = max(0.1, cos(phi - theta)), thesis eq. 5
 
@@ -76,15 +86,17 @@ def _inverse_square(name, spread):
     return 0.5 / sq
 
 
-def check_sensor(field, sensor_noise=0.0, quantum=0.0):
+def check_sensor(field, sensor_noise=0.0, quantum=0.0, names=("sensor_noise", "quantum")):
     """BadParameter when a simulated sensor's readings of ``field`` would overflow: the
     field's largest reading plus :data:`NOISE_SIGMAS` sd of ``sensor_noise`` must be a
-    finite float, and so must that reading divided by the ``quantum`` it is rounded to."""
+    finite float, and so must that reading divided by the ``quantum`` it is rounded to.
+    ``names``: what the messages call the two settings."""
+    noise_name, quantum_name = names
     top = _finite(field.max_reading + NOISE_SIGMAS * sensor_noise,
-                  "sensor_noise=%r" % (sensor_noise,),
-                  "the largest reading + %g sensor_noise" % NOISE_SIGMAS)
+                  "%s=%r" % (noise_name, sensor_noise),
+                  "the largest reading + %g %s" % (NOISE_SIGMAS, noise_name))
     if quantum:
-        _finite(top / quantum, "quantum=%r" % (quantum,),
+        _finite(top / quantum, "%s=%r" % (quantum_name, quantum),
                 "the largest reading %r in quanta" % (top,))
 
 
@@ -137,6 +149,11 @@ class GaussianField:
     @property
     def directional(self) -> bool:
         return self.orientation
+
+    @property
+    def normals(self) -> int:
+        """Standard normals per reading: 1 with noise, else 0."""
+        return 1 if self.noisy else 0
 
     @property
     def max_reading(self) -> float:
@@ -215,6 +232,11 @@ class ProfileField:
     __slots__ = ("curve", "peak", "noise", "noisy", "_xc", "_yc", "_rel")
 
     directional = False
+
+    @property
+    def normals(self) -> int:
+        """Standard normals per reading: 1 with noise, else 0."""
+        return 1 if self.noisy else 0
 
     def __init__(self, curve, peak=(3.5, 3.5), noise=0.1):
         if not isinstance(curve, ProfileCurve):
@@ -305,6 +327,7 @@ class LampField:
 
     directional = False
     noisy = False
+    normals = 0
 
     def __init__(self, peak=(4.5, 5.0), beam_deg=180.0, amplitude=1000.0, ambient=20.0,
                  spread_far=2.5, spread_near=0.8, spread_across=1.2):
@@ -357,3 +380,173 @@ class LampField:
                 "amplitude": self.amplitude, "ambient": self.ambient,
                 "spread_far": self.spread_far, "spread_near": self.spread_near,
                 "spread_across": self.spread_across}
+
+
+def _orientation_factor(heading, dx, dy):
+    """``max(ORIENTATION_FLOOR, cos(heading - atan2(dy, dx)))`` (thesis eq. 5)."""
+    f = math.cos(heading - math.atan2(dy, dx))
+    return f if f > ORIENTATION_FLOOR else ORIENTATION_FLOOR
+
+
+def _orientation_many(np, cos_h, sin_h, dx, dy):
+    """:func:`_orientation_factor` over arrays (heading as its unit vector; at the lamp
+    itself the factor is ``max(floor, cos_h)``, as ``atan2(0, 0) = 0`` makes it)."""
+    d = np.sqrt(dx * dx + dy * dy)
+    f = cos_h * dx + sin_h * dy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.where(d > 0.0, f / d, cos_h)
+    return np.maximum(f, ORIENTATION_FLOOR)
+
+
+class Oriented:
+    """``inner`` (a field without an orientation factor) read through the thesis's factor.
+
+    ``C = f(phi) * inner(x, y)`` with ``f = max(0.1, cos(phi - theta))`` and
+    ``theta`` the bearing from ``(x, y)`` to the field's peak, as
+    :class:`GaussianField` with ``orientation=True`` (which has it built in).
+    """
+
+    __slots__ = ("inner", "peak", "noisy", "normals", "_xc", "_yc")
+
+    directional = True
+
+    def __init__(self, inner):
+        if getattr(inner, "directional", False):
+            raise BadParameter("%r already depends on the heading: expected a field without "
+                               "an orientation factor" % (inner,))
+        self.inner = inner
+        self.peak = inner.peak
+        self.noisy = inner.noisy
+        self.normals = inner.normals
+        self._xc, self._yc = self.peak
+
+    @property
+    def max_reading(self) -> float:
+        return self.inner.max_reading
+
+    def value(self, x: float, y: float, heading: float = 0.0) -> float:
+        return self.inner.value(x, y, heading) * _orientation_factor(heading, self._xc - x,
+                                                                     self._yc - y)
+
+    def sample(self, x: float, y: float, heading: float, xi: float) -> float:
+        return self.inner.sample(x, y, heading, xi) * _orientation_factor(heading, self._xc - x,
+                                                                          self._yc - y)
+
+    def sample_many(self, x, y, cos_h, sin_h, xi=None):
+        import numpy as np
+
+        c = self.inner.sample_many(x, y, cos_h, sin_h, xi)
+        return c * _orientation_many(np, cos_h, sin_h, self._xc - x, self._yc - y)
+
+    def describe(self) -> dict:
+        d = dict(self.inner.describe())
+        d["orientation"] = True
+        return d
+
+
+class SumField:
+    """Several lamps whose readings add, plus an ambient level: the light of a room.
+
+    ``SumField(parts, ambient=0.0, peak=None)``: ``parts`` the lamps' fields
+    (any of this module's), ``ambient`` a constant reading everywhere (>= 0),
+    ``peak`` the capture zone's centre (default the first part's peak)::
+
+        C = ambient + sum_i C_i(x, y, phi)
+
+    Each noisy part takes its own standard normal (``normals`` of them a
+    reading, in part order): :meth:`sample` takes them as one float when there
+    is one, else as a sequence; :meth:`sample_many` as an array or a list of
+    arrays.
+    """
+
+    __slots__ = ("parts", "ambient", "peak", "noisy", "normals", "directional", "_flags")
+
+    def __init__(self, parts, ambient=0.0, peak=None):
+        parts = tuple(parts)
+        if not parts:
+            raise BadParameter("a SumField needs at least one lamp")
+        self.parts = parts
+        self.ambient = _number("ambient", ambient, 0.0)
+        self.peak = parts[0].peak if peak is None else _point("peak", peak)
+        self._flags = tuple(bool(p.noisy) for p in parts)
+        self.normals = sum(p.normals for p in parts)
+        if any(p.normals > 1 for p in parts):
+            raise BadParameter("a SumField's parts take one normal each at most")
+        self.noisy = self.normals > 0
+        self.directional = any(p.directional for p in parts)
+        _finite(self.max_reading, "ambient=%r with %d lamps" % (self.ambient, len(parts)),
+                "the brightest reading, every lamp at its peak")
+
+    @property
+    def max_reading(self) -> float:
+        """A bound on the magnitude of any reading: the parts' bounds and the ambient, added."""
+        return self.ambient + math.fsum(p.max_reading for p in self.parts)
+
+    def value(self, x: float, y: float, heading: float = 0.0) -> float:
+        c = self.ambient
+        for p in self.parts:
+            c += p.value(x, y, heading)
+        return c
+
+    def sample(self, x: float, y: float, heading: float, xi) -> float:
+        c = self.ambient
+        if self.normals == 1:
+            for p, noisy in zip(self.parts, self._flags):
+                c += p.sample(x, y, heading, xi if noisy else 0.0)
+            return c
+        j = 0
+        for p, noisy in zip(self.parts, self._flags):
+            if noisy:
+                c += p.sample(x, y, heading, xi[j])
+                j += 1
+            else:
+                c += p.sample(x, y, heading, 0.0)
+        return c
+
+    def sample_many(self, x, y, cos_h, sin_h, xi=None):
+        """:meth:`sample` over numpy arrays (``xi``: an array, a list of arrays, or None)."""
+        if xi is not None and self.normals == 1:
+            xi = [xi]
+        out = None
+        j = 0
+        for p, noisy in zip(self.parts, self._flags):
+            z = None
+            if noisy and xi is not None:
+                z = xi[j]
+                j += 1
+            c = p.sample_many(x, y, cos_h, sin_h, z)
+            if out is None:
+                out = c + self.ambient
+            else:
+                out += c
+        return out
+
+    def describe(self) -> dict:
+        return {"kind": "sum", "peak": list(self.peak), "ambient": self.ambient,
+                "lamps": [p.describe() for p in self.parts]}
+
+
+def from_description(desc):
+    """The field a ``describe()`` dict describes (every kind of this module), or None for
+    a kind it does not know."""
+    from sim.profile import ProfileCurve
+
+    kind = desc.get("kind")
+    if kind == "gaussian":
+        return GaussianField(desc["peak"], desc["amplitude"], desc["decay"], desc["noise"],
+                             orientation=desc["orientation"])
+    if kind == "profile":
+        curve = ProfileCurve(desc["distances_m"], desc["readings"], desc.get("tail_decay"),
+                             sds=desc.get("sd"), counts=desc.get("n"))
+        field = ProfileField(curve, desc["peak"], desc["noise"])
+    elif kind == "lamp":
+        field = LampField(desc["peak"], desc["beam_deg"], desc["amplitude"], desc["ambient"],
+                          desc["spread_far"], desc["spread_near"], desc["spread_across"])
+    elif kind == "sum":
+        parts = [from_description(d) for d in desc["lamps"]]
+        if any(p is None for p in parts):
+            return None
+        return SumField(parts, desc["ambient"], desc["peak"])
+    else:
+        return None
+    return Oriented(field) if desc.get("orientation") else field

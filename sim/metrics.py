@@ -1,17 +1,23 @@
 """The metrics of ``scenarios.md`` (thesis section 5.1), computed exactly along the path.
 
-============== =====================================================================
-metric         definition
-============== =====================================================================
-arrival_s      first time the robot centre is within ``capture_radius`` (1.0 m) of
-               the peak; None when it never is ("not reached", never a number)
-crossing_s     first time within ``crossing_radius`` (0.1 m); None when never
-retention      share of the time after arrival spent inside the capture zone
-               (0..1); None when never arrived (1.0 if it arrived at the very end)
-closest_m      minimum distance to the peak over the whole run
-action bins    per heading-error bin (heading minus bearing to the peak, deg), the
-               number of decisions and how many chose action 0 (:class:`ActionBins`)
-============== =====================================================================
+=============== ====================================================================
+metric          definition
+=============== ====================================================================
+arrival_s       first time the robot centre is within ``capture_radius`` (1.0 m) of
+                the peak (the target lamp's); None when it never is ("not reached",
+                never a number)
+decoy_arrival_s first time within ``capture_radius`` of any other lamp (a decoy,
+                :class:`Decoys`); None when never (or the room has no decoy)
+ended_at        where the run ended: ``"target"`` when the final position is in the
+                target's zone, else ``"decoy"`` in a decoy's, else None
+                (:func:`sim.zones.ended_at`)
+crossing_s      first time within ``crossing_radius`` (0.1 m); None when never
+retention       share of the time after arrival spent inside the capture zone
+                (0..1); None when never arrived (1.0 if it arrived at the very end)
+closest_m       minimum distance to the peak over the whole run
+action bins     per heading-error bin (heading minus bearing to the peak, deg), the
+                number of decisions and how many chose action 0 (:class:`ActionBins`)
+=============== ====================================================================
 
 Resolution: nothing is sampled. Between decisions the robot holds a constant
 command, so it moves along a circle arc (or a straight segment, or stays put);
@@ -35,10 +41,11 @@ difference is the sagitta of each arc, below 1 mm with the default motion.
 import math
 import statistics
 
+from sim.intervals import wilson_interval
 from sim.kinematics import arc
-from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
+from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, DECOY, ended_at
 
-__all__ = ["Metrics", "ActionBins", "from_trace", "summarize", "CAPTURE_RADIUS_M",
+__all__ = ["Metrics", "Decoys", "ActionBins", "from_trace", "summarize", "CAPTURE_RADIUS_M",
            "CROSSING_RADIUS_M"]
 
 _TWO_PI = 2.0 * math.pi
@@ -251,6 +258,33 @@ class Metrics:
                 "closest_m": self.closest, "retention": retention}
 
 
+class Decoys:
+    """The world's observer in a room with decoys: the target's :class:`Metrics` and the
+    first entry into any decoy's zone (:attr:`arrival`), exactly along the path.
+
+    ``Decoys(metrics, decoys, start, capture_radius)``: ``metrics`` the
+    target's, ``decoys`` the other lamps' peaks, ``start`` the start ``(x, y)``.
+    """
+
+    __slots__ = ("metrics", "_each")
+
+    def __init__(self, metrics, decoys, start, capture_radius=CAPTURE_RADIUS_M):
+        self.metrics = metrics
+        self._each = [Metrics(d, start, capture_radius, capture_radius) for d in decoys]
+
+    def add_motion(self, t0, x0, y0, h0, v, w, dt, x1, y1):
+        self.metrics.add_motion(t0, x0, y0, h0, v, w, dt, x1, y1)
+        for m in self._each:
+            if m.arrival is None:
+                m.add_motion(t0, x0, y0, h0, v, w, dt, x1, y1)
+
+    @property
+    def arrival(self):
+        """First entry into any decoy's zone, s, or None."""
+        times = [m.arrival for m in self._each if m.arrival is not None]
+        return min(times) if times else None
+
+
 class ActionBins:
     """Loop recorder: decisions and action-0 choices per heading-error bin.
 
@@ -303,12 +337,14 @@ _COLUMN_INDEX = {n: i for i, n in enumerate(("t", "x", "y", "heading", "reading"
 
 
 def from_trace(rows, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSING_RADIUS_M,
-               duration=None, width_deg=10.0):
+               duration=None, width_deg=10.0, decoys=()):
     """Metrics and action bins from trace rows (dicts or sequences in ``COLUMNS`` order).
 
     Values may be numbers or CSV strings. Poses are joined by straight segments;
     the last pose is held until ``duration`` when given. Rows without a pose are
-    skipped. Returns ``metrics`` (as :meth:`Metrics.result`) plus ``action_bins``.
+    skipped. Returns ``metrics`` (as :meth:`Metrics.result`) plus ``action_bins``,
+    ``decoy_arrival_s`` (first entry into the zone of any of ``decoys``, the
+    other lamps' peaks) and ``ended_at`` (the last pose's zone).
     """
     poses = []
     bins = ActionBins(None, peak, width_deg)
@@ -324,24 +360,29 @@ def from_trace(rows, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROS
         raise ValueError("trace has no rows with t, x and y: cannot compute metrics")
     t0, x0, y0 = poses[0]
     m = Metrics(peak, (x0, y0), capture_radius, crossing_radius, t0=t0)
+    watch = Decoys(m, decoys, (x0, y0), capture_radius)
     for (ta, xa, ya), (tb, xb, yb) in zip(poses, poses[1:]):
         dt = tb - ta
         if dt <= 0.0:
             raise ValueError("trace time goes from %r to %r: expected increasing t" % (ta, tb))
         dist = math.hypot(xb - xa, yb - ya)
-        m.add_motion(ta, xa, ya, math.atan2(yb - ya, xb - xa), dist / dt, 0.0, dt, xb, yb)
+        watch.add_motion(ta, xa, ya, math.atan2(yb - ya, xb - xa), dist / dt, 0.0, dt, xb, yb)
     tl, xl, yl = poses[-1]
     if duration is not None and duration > tl:
-        m.add_motion(tl, xl, yl, 0.0, 0.0, 0.0, duration - tl, xl, yl)
+        watch.add_motion(tl, xl, yl, 0.0, 0.0, 0.0, duration - tl, xl, yl)
     out = m.result()
     out["action_bins"] = bins.result()
+    out["decoy_arrival_s"] = watch.arrival
+    out["ended_at"] = ended_at(xl, yl, peak, decoys, capture_radius)
     return out
 
 
 def summarize(results):
     """Summary of a list of run results (dicts with the :meth:`Metrics.result` keys).
 
-    ``runs``, ``reached`` (arrived), ``crossed``; ``arrival_median_s``,
+    ``runs``, ``reached`` (arrived) with ``reach_ci`` (its Wilson 95 % interval
+    as shares, :func:`sim.intervals.wilson_interval`), ``crossed``,
+    ``ended_at_decoy`` (runs whose ``ended_at`` is ``"decoy"``); ``arrival_median_s``,
     ``arrival_mean_s``, ``arrival_sd_s`` (sample sd; None below two arrivals)
     over the runs that arrived only (None when none did); ``retention_median``
     over the runs that arrived; ``closest_median_m`` over all runs. Runs that
@@ -355,7 +396,9 @@ def summarize(results):
     return {
         "runs": len(results),
         "reached": len(arrivals),
+        "reach_ci": wilson_interval(len(arrivals), len(results)),
         "crossed": sum(1 for r in results if r["crossing_s"] is not None),
+        "ended_at_decoy": sum(1 for r in results if r.get("ended_at") == DECOY),
         "arrival_median_s": statistics.median(arrivals) if arrivals else None,
         "arrival_mean_s": statistics.fmean(arrivals) if arrivals else None,
         "arrival_sd_s": statistics.stdev(arrivals) if len(arrivals) > 1 else None,

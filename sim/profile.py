@@ -9,12 +9,21 @@ there); when the spline does not fall at ``d_n`` the tail uses ``k = 0.5``
 1/m^2, the decay of the thesis's Gaussian. Below the first measured distance
 the curve holds the first value.
 
-CSV format (``load_profile``): a header line ``distance_m,reading``, then
-one pair per line; ``#`` starts a comment; distances in metres from the
-brightest spot, >= 0 and strictly increasing; at least three pairs; readings
-in any unit, none above the first (the one nearest the peak). A UTF-8
-byte-order mark (as spreadsheets save CSV) is accepted; only a regular file of
-at most ``MAX_PROFILE_BYTES`` is read.
+CSV format (``load_profile``): a header line ``distance_m,reading`` or
+``distance_m,reading,sd,n`` (what ``minitaxis profile`` writes), then one
+row per distance; ``#`` starts a comment; distances in metres from the
+brightest spot, >= 0 and strictly increasing; at least three rows; readings
+in any unit, none above the first (the one nearest the peak); ``sd`` the
+sample standard deviation of the readings taken there (>= 0, the reading's
+unit) and ``n`` how many were taken (an integer >= 1). Without a header the
+columns are these, by their count (2, 3 or 4). A UTF-8 byte-order mark (as
+spreadsheets save CSV) is accepted; only a regular file of at most
+``MAX_PROFILE_BYTES`` is read.
+
+The spread: with an ``sd`` column, :meth:`ProfileCurve.sd_at` interpolates it
+linearly in the distance (held at the first and last measured values
+outside them): the noise a room's sensor takes with ``noise = "recorded"``
+(:mod:`sim.rooms`).
 
 Overshoot rule: the curve never rises above the first reading. A cubic
 spline through a flat top (equal readings near the peak, a legitimate
@@ -40,6 +49,8 @@ __all__ = ["ProfileCurve", "load_profile", "EXAMPLE_PROFILE", "natural_spline"]
 EXAMPLE_PROFILE = os.path.join(os.path.dirname(__file__), "data", "example_profile.csv")
 DEFAULT_TAIL_DECAY = 0.5  # 1/m^2, the thesis's Gaussian decay (lambda), used when no slope fits
 MAX_PROFILE_BYTES = files.MAX_FILE_BYTES  # a profile is a few hundred pairs at most
+COLUMNS = ("distance_m", "reading", "sd", "n")  # the columns a profile may have, in order
+MAX_COUNT = 10 ** 9  # readings at one distance (n): more than any recording takes
 
 
 def natural_spline(xs: list[float], ys: list[float]) -> list[float]:
@@ -70,20 +81,26 @@ def natural_spline(xs: list[float], ys: list[float]) -> list[float]:
 class ProfileCurve:
     """Reading as a function of the distance from the peak (spline + Gaussian tail).
 
-    ``ProfileCurve(distances, readings, tail_decay=None, source="", path=None)``;
-    ``curve(d)`` evaluates it (pure Python). ``tail_decay`` None matches the
-    spline's slope at the last point (see the module docstring). ``source``
-    names the data in :meth:`describe`, ``path`` (default ``source``) in errors.
+    ``ProfileCurve(distances, readings, tail_decay=None, source="", path=None,
+    sds=None, counts=None)``; ``curve(d)`` evaluates it (pure Python).
+    ``tail_decay`` None matches the spline's slope at the last point (see the
+    module docstring). ``source`` names the data in :meth:`describe`, ``path``
+    (default ``source``) in errors. ``sds`` and ``counts``: the spread of the
+    readings at each distance and how many there were (None when not recorded);
+    :meth:`sd_at` interpolates the spread.
     Distances are from the peak, so no reading may exceed the first one (the
     one nearest the peak): a profile whose largest reading lies farther out is
     rejected, since the field's peak would then not be its brightest point.
     """
 
-    def __init__(self, distances, readings, tail_decay=None, source="", path=None):
+    def __init__(self, distances, readings, tail_decay=None, source="", path=None, sds=None,
+                 counts=None):
         xs = [float(d) for d in distances]
         ys = [float(r) for r in readings]
         label = path or source
         where = " in %s" % label if label else ""
+        self.sds = None if sds is None else _spreads(sds, len(xs), where)
+        self.counts = None if counts is None else _counts(counts, len(xs), where)
         if len(xs) != len(ys):
             raise BadParameter("profile%s has %d distances but %d readings: expected pairs"
                                % (where, len(xs), len(ys)))
@@ -173,6 +190,33 @@ class ProfileCurve:
         return [xs[i] + b for b in roots if math.isfinite(b) and 0.0 < b < h]
 
     @property
+    def has_sd(self) -> bool:
+        """Whether the spread of the readings was recorded (an ``sd`` column)."""
+        return self.sds is not None
+
+    def sd_at(self, d: float) -> float:
+        """The recorded spread at distance ``d``: linear between the measured distances,
+        the first (last) value before (beyond) them. ValueError without an ``sd`` column."""
+        sds = self.sds
+        if sds is None:
+            raise ValueError("this profile has no sd column")
+        xs = self.distances
+        if d <= xs[0]:
+            return sds[0]
+        if d >= xs[-1]:
+            return sds[-1]
+        i = bisect.bisect_right(xs, d) - 1
+        return sds[i] + (sds[i + 1] - sds[i]) * ((d - xs[i]) / (xs[i + 1] - xs[i]))
+
+    def sd_many(self, d):
+        """:meth:`sd_at` at every distance of the numpy array ``d`` (``numpy.interp``)."""
+        import numpy as np
+
+        if self.sds is None:
+            raise ValueError("this profile has no sd column")
+        return np.interp(d, self.distances, self.sds)
+
+    @property
     def peak_reading(self) -> float:
         """The curve's value at distance 0."""
         return self(0.0)
@@ -248,45 +292,90 @@ class ProfileCurve:
 
     def describe(self) -> dict:
         """The curve's data, enough to redraw it."""
-        return {"source": self.source, "distances_m": list(self.distances),
-                "readings": list(self.readings), "tail_decay": self.tail_decay}
+        d = {"source": self.source, "distances_m": list(self.distances),
+             "readings": list(self.readings), "tail_decay": self.tail_decay}
+        if self.sds is not None:
+            d["sd"] = list(self.sds)
+        if self.counts is not None:
+            d["n"] = list(self.counts)
+        return d
+
+
+def _spreads(values, n, where):
+    out = [float(v) for v in values]
+    if len(out) != n:
+        raise BadParameter("profile%s has %d distances but %d sd values: expected one per "
+                           "distance" % (where, n, len(out)))
+    for v in out:
+        if not (math.isfinite(v) and v >= 0.0):
+            raise BadParameter("profile%s has sd %r: expected a finite spread >= 0" % (where, v))
+    return tuple(out)
+
+
+def _counts(values, n, where):
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or v != int(v) or not 1 <= v <= MAX_COUNT:
+            raise BadParameter("profile%s has n %r: expected a whole number of readings, 1 to "
+                               "%d" % (where, v, MAX_COUNT))
+        out.append(int(v))
+    if len(out) != n:
+        raise BadParameter("profile%s has %d distances but %d n values: expected one per "
+                           "distance" % (where, n, len(out)))
+    return tuple(out)
 
 
 def load_profile(path=None, tail_decay=None) -> ProfileCurve:
     """A :class:`ProfileCurve` from a CSV file (the shipped example when ``path`` is None).
 
-    Raises :class:`~minitaxis.errors.BadParameter` naming the file (and line)
-    when it cannot be read or holds anything but (distance, reading) pairs.
+    Columns ``distance_m,reading`` and optionally ``sd`` then ``n`` (see the
+    module docstring). Raises :class:`~minitaxis.errors.BadParameter` naming
+    the file (and line) when it cannot be read or holds anything else.
     """
     if path is None:
         path = EXAMPLE_PROFILE
     path = os.fspath(path)
-    expected = "a CSV of distance_m,reading"
+    expected = "a CSV of distance_m,reading (and optionally sd,n)"
     data = files.read_bytes(path, "profile", MAX_PROFILE_BYTES, expected)
     try:
         lines = data.decode("utf-8").splitlines()
     except UnicodeDecodeError:
         raise BadParameter("profile %r is not a text file: expected %s" % (path, expected))
-    distances, readings = [], []
-    header_seen = False
+    columns = None
+    rows = []
     for number, line in enumerate(lines, 1):
         text = line.split("#", 1)[0].strip()
         if not text:
             continue
         cells = [c.strip() for c in text.split(",")]
-        if not header_seen:
-            header_seen = True
+        if columns is None:
             if cells[0].lower().startswith("distance"):
+                columns = _header(path, number, cells)
                 continue
-        if len(cells) != 2:
-            raise BadParameter("profile %r line %d: %r has %d fields: expected distance_m,reading"
-                               % (path, number, line, len(cells)))
+            columns = COLUMNS[:len(cells)] if 2 <= len(cells) <= 4 else COLUMNS[:2]
+        if len(cells) != len(columns):
+            raise BadParameter("profile %r line %d: %r has %d fields: expected %s"
+                               % (path, number, line, len(cells), ",".join(columns)))
         try:
-            d, r = float(cells[0]), float(cells[1])
+            values = [float(c) for c in cells]
         except ValueError:
-            raise BadParameter("profile %r line %d: %r is not two numbers: expected "
-                               "distance_m,reading" % (path, number, line))
-        distances.append(d)
-        readings.append(r)
-    return ProfileCurve(distances, readings, tail_decay, source=os.path.basename(path),
-                        path=path)
+            raise BadParameter("profile %r line %d: %r is not %d numbers: expected %s"
+                               % (path, number, line, len(cells), ",".join(columns)))
+        rows.append(values)
+    columns = columns or COLUMNS[:2]
+    table = list(zip(*rows)) if rows else [()] * len(columns)
+    sds = table[2] if len(columns) > 2 else None
+    counts = table[3] if len(columns) > 3 else None
+    return ProfileCurve(table[0], table[1], tail_decay, source=os.path.basename(path),
+                        path=path, sds=sds, counts=counts)
+
+
+def _header(path, number, cells):
+    """The columns of a header line: distance and reading (under any names, as before the
+    spread was recorded), then optionally ``sd`` and ``n``."""
+    extra = tuple(c.lower() for c in cells[2:])  # the first two may carry any names
+    if len(cells) < 2 or extra not in ((), COLUMNS[2:3], COLUMNS[2:]):
+        raise BadParameter("profile %r line %d: header %r: expected distance_m,reading or "
+                           "distance_m,reading,sd,n" % (path, number, ",".join(cells)))
+    return COLUMNS[:len(cells)]

@@ -1,4 +1,8 @@
-"""The scenarios of the thesis's study (``scenarios.md``) and their settings.
+"""The scenarios of the thesis's study and their settings: four rooms shipped as files.
+
+Each scenario is a room file under ``sim/data/rooms/`` (:mod:`sim.rooms`, the
+one description of a world), built by :func:`scenario` with its ``--param``
+settings over it; the defaults below are the files' values.
 
 ======================== ===========================================================
 name                     what the robot senses
@@ -56,51 +60,60 @@ import math
 import os
 
 from minitaxis.errors import BadParameter
-from minitaxis.robot import SENSOR_OFFSET_M
-from sim.fields import GaussianField, LampField, ProfileField, check_sensor
-from sim.profile import EXAMPLE_PROFILE, load_profile
-from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
+from sim import rooms
+from sim.profile import EXAMPLE_PROFILE
+from sim.rooms import Room
 
 __all__ = ["Scenario", "scenario", "NAMES", "SETTINGS", "THESIS_STARTS", "LAMP_STARTS",
-           "ARENA_M", "setting_names", "DESCRIPTIONS"]
+           "ARENA_M", "setting_names", "DESCRIPTIONS", "ROOM"]
 
-# (x m, y m, heading deg): thesis section 5.2
-THESIS_STARTS = ((0.0, 0.0, 0.0), (0.0, 0.0, 180.0), (7.0, 0.0, 0.0), (0.0, 7.0, 0.0),
-                 (7.0, 7.0, 0.0))
-# inside the 6 m x 6 m arena, near the beam's path (see the module docstring)
-LAMP_STARTS = ((1.5, 5.0, 0.0), (1.5, 5.0, 180.0), (1.5, 3.0, 0.0), (3.0, 2.0, 90.0),
-               (5.5, 2.5, 90.0))
-ARENA_M = (0.0, 0.0, 6.0, 6.0)  # the thesis's lab arena, xmin, ymin, xmax, ymax
+Scenario = Room  # a scenario is a room (the name every study module uses)
 
 NAMES = ("gaussian-orientation", "gaussian-position", "light-profile", "angled-lamp")
 
-_COMMON = (
-    ("capture_radius", CAPTURE_RADIUS_M, "m, arrival zone"),
-    ("crossing_radius", CROSSING_RADIUS_M, "m, exact crossing"),
-)
-_GAUSS = (
-    ("peak_x", 3.5, "m"), ("peak_y", 3.5, "m"), ("amplitude", 40.0, "L0"),
-    ("decay", 0.5, "1/m^2, lambda"), ("noise", 0.1, "sigma"),
-    ("sensor_offset", 0.0, "m"), ("sensor_noise", 0.0, "sd"), ("quantum", 0.0, "step, 0 off"),
-)
-SETTINGS = {
-    "gaussian-orientation": _GAUSS + _COMMON,
-    "gaussian-position": _GAUSS + _COMMON,
+ROOM = "room"
+"""The scenario setting that names a room file (``--room FILE.toml`` sets it): the scenario
+is then that file's room, the other settings over it."""
+
+# The shipped files, parsed once; their rooms give the defaults.
+_DOCS = dict((name, rooms._read(rooms.shipped(name))) for name in NAMES)
+_ROOMS = dict((name, rooms.build(_DOCS[name], name=name, base_dir=rooms.ROOMS_DIR,
+                                 source=rooms.shipped(name)))
+              for name in NAMES)
+
+# (x m, y m, heading deg): thesis section 5.2
+THESIS_STARTS = _ROOMS["gaussian-orientation"].starts
+# inside the 6 m x 6 m arena, near the beam's path (see the module docstring)
+LAMP_STARTS = _ROOMS["angled-lamp"].starts
+ARENA_M = _ROOMS["angled-lamp"].arena  # the thesis's lab arena, xmin, ymin, xmax, ymax
+
+# setting -> what it is, per scenario (the defaults are the room files'); the profile's
+# None is the room's own (the shipped example), the tail's None the matched decay
+_COMMON = (("capture_radius", "m, arrival zone"), ("crossing_radius", "m, exact crossing"))
+_GAUSS = (("peak_x", "m"), ("peak_y", "m"), ("amplitude", "L0"), ("decay", "1/m^2, lambda"),
+          ("noise", "sigma"), ("sensor_offset", "m"), ("sensor_noise", "sd"),
+          ("quantum", "step, 0 off")) + _COMMON
+_UNITS = {
+    "gaussian-orientation": _GAUSS,
+    "gaussian-position": _GAUSS,
     "light-profile": (
-        ("profile", None, "CSV path, default the shipped example"),
-        ("tail_decay", None, "1/m^2, default matches the spline's slope"),
-        ("peak_x", 3.5, "m"), ("peak_y", 3.5, "m"), ("noise", 0.1, "sigma at the peak"),
-        ("sensor_offset", SENSOR_OFFSET_M, "m"), ("sensor_noise", 0.0, "sd"),
-        ("quantum", 0.0, "step, 0 off"),
+        ("profile", "CSV path, default the shipped example"),
+        ("tail_decay", "1/m^2, default matches the spline's slope"),
+        ("peak_x", "m"), ("peak_y", "m"), ("noise", "sigma at the peak"),
+        ("sensor_offset", "m"), ("sensor_noise", "sd"), ("quantum", "step, 0 off"),
     ) + _COMMON,
     "angled-lamp": (
-        ("peak_x", 4.5, "m"), ("peak_y", 5.0, "m"), ("beam_deg", 180.0, "deg"),
-        ("amplitude", 1000.0, "counts above ambient"), ("ambient", 20.0, "counts"),
-        ("spread_far", 2.5, "m"), ("spread_near", 0.8, "m"), ("spread_across", 1.2, "m"),
-        ("sensor_offset", SENSOR_OFFSET_M, "m"), ("sensor_noise", 2.0, "counts"),
-        ("quantum", 1.0, "counts"),
+        ("peak_x", "m"), ("peak_y", "m"), ("beam_deg", "deg"),
+        ("amplitude", "counts above ambient"), ("ambient", "counts"),
+        ("spread_far", "m"), ("spread_near", "m"), ("spread_across", "m"),
+        ("sensor_offset", "m"), ("sensor_noise", "counts"), ("quantum", "counts"),
     ) + _COMMON,
 }
+_OWN_DEFAULT = {"profile": None, "tail_decay": None}
+SETTINGS = dict(
+    (name, tuple((n, _OWN_DEFAULT[n] if n in _OWN_DEFAULT else _ROOMS[name].settings[n], unit)
+                 for n, unit in spec))
+    for name, spec in _UNITS.items())
 
 
 def _lamp_description(peak, beam_deg):
@@ -128,9 +141,9 @@ def _default(name, setting):
 
 # One line per scenario (with its default settings), for tables and --help.
 DESCRIPTIONS = {
-    "gaussian-orientation": "Gaussian field (thesis eq. 5-7) with the orientation factor",
-    "gaussian-position": "Gaussian field (thesis eq. 5-7) without the orientation factor",
-    "light-profile": "measured light profile (example), spline + Gaussian tail, front sensor",
+    "gaussian-orientation": _ROOMS["gaussian-orientation"].description,
+    "gaussian-position": _ROOMS["gaussian-position"].description,
+    "light-profile": _ROOMS["light-profile"].description,
     "angled-lamp": _lamp_description((_default("angled-lamp", "peak_x"),
                                       _default("angled-lamp", "peak_y")),
                                      _default("angled-lamp", "beam_deg")),
@@ -163,81 +176,21 @@ def _num(name, value):
     return float(value)
 
 
-class Scenario:
-    """One scenario, built: field, sensor model, arena, starts, metric radii.
-
-    Attributes: ``name``, ``description``, ``field`` (see :mod:`sim.fields`),
-    ``peak``, ``starts`` (tuple of ``(x, y, heading_deg)``), ``sensor_offset``,
-    ``sensor_noise``, ``quantum``, ``arena`` (None or ``(xmin, ymin, xmax,
-    ymax)``), ``capture_radius``, ``crossing_radius``, ``settings`` (every
-    setting with its value). Immutable by convention: shared between runs.
-    """
-
-    def __init__(self, name, field, starts, settings, arena=None, description=None):
-        self.name = name
-        self.description = DESCRIPTIONS[name] if description is None else description
-        self.field = field
-        self.peak = field.peak
-        self.starts = tuple(starts)
-        self.settings = dict(settings)
-        self.sensor_offset = _num("sensor_offset", settings["sensor_offset"])
-        self.sensor_noise = _num("sensor_noise", settings["sensor_noise"])
-        self.quantum = _num("quantum", settings["quantum"])
-        if self.sensor_noise < 0 or self.quantum < 0:
-            raise BadParameter("sensor_noise=%r, quantum=%r: expected both >= 0"
-                               % (self.sensor_noise, self.quantum))
-        # readings that overflow are refused here, where every command builds its scenarios
-        check_sensor(field, self.sensor_noise, self.quantum)
-        self.capture_radius = _num("capture_radius", settings["capture_radius"])
-        self.crossing_radius = _num("crossing_radius", settings["crossing_radius"])
-        if not 0.0 < self.crossing_radius <= self.capture_radius:
-            raise BadParameter("crossing_radius=%r, capture_radius=%r: expected 0 < crossing "
-                               "<= capture" % (self.crossing_radius, self.capture_radius))
-        self.arena = arena
-
-    def start(self, index):
-        """Start ``index`` (0-based) as ``(x, y, heading_deg)``."""
-        if isinstance(index, bool) or not isinstance(index, int) \
-                or not 0 <= index < len(self.starts):
-            raise BadParameter("start %r of %s is invalid: expected 0..%d"
-                               % (index, self.name, len(self.starts) - 1))
-        return self.starts[index]
-
-    def world(self, x, y, heading_deg, observer=None, watchdog=None):
-        """Deprecated, kept for a release: a :class:`~sim.world.World` at ``(x, y,
-        heading_deg)`` with this scenario's walls. A scenario is data; a run's world is
-        built where the run is assembled, :func:`sim.engine.simulate`."""
-        from sim.world import World
-
-        return World(x, y, math.radians(heading_deg), arena=self.arena, observer=observer,
-                     watchdog=watchdog)
-
-    def describe(self):
-        """JSON-compatible description: enough for a report to redraw the field and zones."""
-        return {
-            "name": self.name,
-            "description": self.description,
-            "peak": list(self.peak),
-            "capture_radius_m": self.capture_radius,
-            "crossing_radius_m": self.crossing_radius,
-            "arena": None if self.arena is None else list(self.arena),
-            "starts": [list(s) for s in self.starts],
-            "sensor": {"offset_m": self.sensor_offset, "noise": self.sensor_noise,
-                       "quantum": self.quantum},
-            "field": self.field.describe(),
-            "settings": dict(self.settings),
-        }
-
-    def __repr__(self):
-        return "Scenario(%r)" % self.name
-
-
 def scenario(name, **settings):
-    """Build scenario ``name`` with some settings changed (see the module docstring).
+    """Build scenario ``name`` with some settings changed (see the module docstring): its
+    shipped room file with the settings over it, a :class:`~sim.rooms.Room`.
 
+    With the setting ``room`` (a path), the scenario is that room file's room,
+    named ``name``, the other settings over it (:func:`sim.rooms.load`).
     Unknown names or settings and bad values raise
     :class:`~minitaxis.errors.BadParameter` naming them.
     """
+    if ROOM in settings:
+        path = settings.pop(ROOM)
+        if not isinstance(path, str) or not path.strip():
+            raise BadParameter("room=%r is invalid: expected a path to a room file (TOML)"
+                               % (path,))
+        return rooms.load(path, name=name, **settings)
     _check_name(name)
     spec = SETTINGS[name]
     known = dict((n, d) for n, d, _ in spec)
@@ -250,23 +203,19 @@ def scenario(name, **settings):
     for key, value in values.items():
         if key not in ("profile", "tail_decay"):
             values[key] = _num(key, value)
-    peak = (values["peak_x"], values["peak_y"])
-    if name.startswith("gaussian-"):
-        field = GaussianField(peak, values["amplitude"], values["decay"], values["noise"],
-                              orientation=(name == "gaussian-orientation"))
-        return Scenario(name, field, THESIS_STARTS, values)
+    if values.get("tail_decay") is not None:
+        values["tail_decay"] = _num("tail_decay", values["tail_decay"])
+    changed = dict((k, v) for k, v in values.items() if k in settings)
     if name == "light-profile":
-        profile = values["profile"]
-        if profile is not None and not isinstance(profile, str):
-            raise BadParameter("profile=%r is invalid: expected a path to a CSV file" % (profile,))
-        tail = values["tail_decay"]
-        if tail is not None:
-            tail = _num("tail_decay", tail)
-        curve = load_profile(profile, tail)
-        field = ProfileField(curve, peak, values["noise"])
-        return Scenario(name, field, THESIS_STARTS, values,
-                        description=_profile_description(profile))
-    field = LampField(peak, values["beam_deg"], values["amplitude"], values["ambient"],
-                      values["spread_far"], values["spread_near"], values["spread_across"])
-    return Scenario(name, field, LAMP_STARTS, values, arena=ARENA_M,
-                    description=_lamp_description(peak, values["beam_deg"]))
+        description = _profile_description(values["profile"])
+        if values["profile"] is None:
+            changed.pop("profile", None)  # the room's own: the shipped example
+    elif name == "angled-lamp":
+        description = _lamp_description((values["peak_x"], values["peak_y"]),
+                                        values["beam_deg"])
+    else:
+        description = DESCRIPTIONS[name]
+    room = rooms.build(_DOCS[name], name=name, base_dir=rooms.ROOMS_DIR, settings=changed,
+                       description=description, settings_names=True)
+    room.settings = values
+    return room

@@ -79,13 +79,16 @@ class StereoSensor:
     """Two sensors left and right of the heading; ``read_pair() -> (left, right)``.
 
     ``StereoSensor(world, field, offset=SENSOR_OFFSET_M, angle=DEFAULT_ANGLE_RAD,
-    noise=0.0, quantum=0.0, rng=None)``; ``noise``, ``quantum`` and ``rng`` as
-    for :class:`sim.world.SimSensor`. :meth:`port` gives the ordinary sensor
-    port (``read()`` returns a ``PairReading``) for :func:`minitaxis.run_loop`.
+    noise=0.0, quantum=0.0, rng=None, model=None)``; ``noise``, ``quantum`` and
+    ``rng`` as for :class:`sim.world.SimSensor`, or a room's whole
+    ``model`` (:class:`sim.sensor_model.SensorModel`, its mounting offset
+    replaced by ``offset``) instead of ``noise`` and ``quantum``. :meth:`port`
+    gives the ordinary sensor port (``read()`` returns a ``PairReading``) for
+    :func:`minitaxis.run_loop`.
     """
 
     def __init__(self, world, field, offset=SENSOR_OFFSET_M, angle=DEFAULT_ANGLE_RAD,
-                 noise=0.0, quantum=0.0, rng=None):
+                 noise=0.0, quantum=0.0, rng=None, model=None):
         _check_geometry(offset, angle)
         import random
 
@@ -94,8 +97,12 @@ class StereoSensor:
         self.field = field
         self.offset = float(offset)
         self.angle = float(angle)
-        self.left = SimSensor(_TurnedView(world, self.angle), field, offset, noise, quantum, rng)
-        self.right = SimSensor(_TurnedView(world, -self.angle), field, offset, noise, quantum, rng)
+        views = (_TurnedView(world, self.angle), _TurnedView(world, -self.angle))
+        if model is None:
+            self.left, self.right = (SimSensor(v, field, offset, noise, quantum, rng)
+                                     for v in views)
+        else:
+            self.left, self.right = (model.port(v, field, rng, self.offset) for v in views)
 
     def read_pair(self):
         """``(left, right)``: one fresh reading from each sensor, left first."""
@@ -145,7 +152,7 @@ class StereoModel:
     """The two-sensor sensor model for :func:`sim.engine.simulate` (see the module docstring).
 
     ``StereoModel(offset=SENSOR_OFFSET_M, angle=DEFAULT_ANGLE_RAD)``: the pair's
-    geometry; its noise and quantisation are the scenario's sensor model.
+    geometry; its noise and quantisation are the room's sensor model.
     """
 
     __slots__ = ("offset", "angle")
@@ -158,7 +165,7 @@ class StereoModel:
     def sensor(self, world, scenario, front, rng):
         """The run's sensor port: ``front`` and a :class:`StereoSensor` drawing from ``rng``."""
         pair = StereoSensor(world, scenario.field, offset=self.offset, angle=self.angle,
-                            noise=scenario.sensor_noise, quantum=scenario.quantum, rng=rng)
+                            rng=rng, model=scenario.sensor_model)
         return _FrontAndPair(front, pair)
 
     def __repr__(self):
