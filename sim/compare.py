@@ -17,6 +17,9 @@ core's ``run_loop``.
 Summary per scenario and controller (:func:`summarize`):
 
 * ``reached`` / ``crossed``: runs that entered the 1 m zone / the 0.1 m disc;
+  ``reach_ci`` the Wilson 95 % interval of the reach share
+  (:func:`sim.intervals.wilson_interval`); ``ended_at_decoy``: runs that ended
+  in a decoy lamp's zone (a room with decoys);
 * arrival: the median over *all* runs with a run that never arrived ranked
   after every arrival (as if at +infinity, never as a number): when more than
   half never arrived the median is "not reached" (``None`` in JSON), and so is
@@ -41,6 +44,7 @@ from minitaxis.loop import DEFAULT_INTERVAL_S
 from minitaxis.motion import Motion
 from sim import controllers as _controllers
 from sim.controllers import CONTROLLERS, check_controller
+from sim.intervals import format_count, wilson_interval
 
 __all__ = ["CONTROLLERS", "controller_names", "check_controller", "ComparisonRun", "plan",
            "run_one", "run_comparison", "bootstrap_median", "summarize", "summaries",
@@ -234,10 +238,13 @@ def summarize(results, seed=0, scenario="", controller="", resamples=DEFAULT_BOO
     closest = [r["closest_m"] for r in results]
     a_med, a_lo, a_hi = boot(arrivals, "arrival")
     r_med, r_lo, r_hi = boot(retention, "retention")
+    reached = sum(1 for r in results if r["arrival_s"] is not None)
     return {
         "runs": len(results),
-        "reached": sum(1 for r in results if r["arrival_s"] is not None),
+        "reached": reached,
+        "reach_ci": wilson_interval(reached, len(results)),
         "crossed": sum(1 for r in results if r["crossing_s"] is not None),
+        "ended_at_decoy": sum(1 for r in results if r.get("ended_at") == "decoy"),
         "arrival_median_s": _finite(a_med),
         "arrival_ci_s": [_finite(a_lo), _finite(a_hi)] if results else [None, None],
         "retention_median": r_med,
@@ -270,12 +277,16 @@ def _interval(lo, hi, fmt):
 
 
 def format_tables(summary, scenarios, seeds=None):
-    """The text tables, one per scenario. ``n.r.``: not reached (see the module docstring)."""
-    header = ("controller", "reached", "arrival median s [95% CI]", "crossed",
-              "retention median % [95% CI]", "closest median m")
+    """The text tables, one per scenario. ``n.r.``: not reached (see the module docstring);
+    reached with its Wilson 95 % interval; a room with decoys adds the runs that ended at
+    one."""
     lines = []
     for name, per in summary.items():
         scen = scenarios[name]
+        decoys = bool(getattr(scen, "decoys", ()))
+        header = ("controller", "reached [95% CI]", "arrival median s [95% CI]", "crossed",
+                  "retention median % [95% CI]", "closest median m") + (
+                      ("ended at decoy",) if decoys else ())
         rows = []
         for c, s in per.items():
             n = s["runs"]
@@ -284,9 +295,10 @@ def format_tables(summary, scenarios, seeds=None):
             ret = "-" if s["retention_median"] is None else "%.1f" % (100 * s["retention_median"])
             rci = "" if s["retention_median"] is None else "[%.1f, %.1f]" % (
                 100 * s["retention_ci"][0], 100 * s["retention_ci"][1])
-            rows.append((c, "%d/%d" % (s["reached"], n), (arrival + " " + ci).strip(),
+            rows.append((c, format_count(s["reached"], n), (arrival + " " + ci).strip(),
                          "%d/%d" % (s["crossed"], n), (ret + " " + rci).strip(),
-                         "-" if s["closest_median_m"] is None else "%.3f" % s["closest_median_m"]))
+                         "-" if s["closest_median_m"] is None else "%.3f" % s["closest_median_m"])
+                        + ((format_count(s["ended_at_decoy"], n),) if decoys else ()))
         widths = [max(len(r[i]) for r in rows + [header]) for i in range(len(header))]
         fmt = "  ".join(["%%-%ds" % widths[0]] + ["%%%ds" % w for w in widths[1:]])
         note = ""

@@ -8,7 +8,7 @@ from minitaxis.cli import main
 from minitaxis.trace import HEADER
 
 RUN_KEYS = {"scenario", "start", "heading_deg", "seed", "arrival_s", "crossing_s", "closest_m",
-            "retention"}
+            "retention", "decoy_arrival_s", "ended_at", "start_x", "start_y", "start_heading_deg"}
 
 
 def sim(capsys, *argv):
@@ -34,7 +34,8 @@ def test_table_rows_line_up_and_say_not_reached(capsys):
         end = header.index(col) + len(col)
         assert all(r[end - 1] != " " for r in rows)
     assert all("not reached" in r for r in rows)  # 30 s is too short from 4.95 m
-    assert summary == "summary: reached 0/5; crossed 0/5; arrival: not reached in any run"
+    assert summary == ("summary: reached 0/5 [0.0-43.4 %]; crossed 0/5; arrival: not reached "
+                       "in any run")
 
 
 def test_table_summary_with_arrivals(capsys):
@@ -63,13 +64,15 @@ def test_summary_line_says_the_arrival_statistics_are_over_the_runs_that_arrived
     results = [_row(0, 400.0), _row(1, None), _row(2, 500.0), _row(3, None), _row(4, None)]
     doc = report(results, scen)
     assert table(doc, scen).splitlines()[-1] == (
-        "summary: reached 2/5; crossed 0/5; arrival median 450.0 s, mean 450.0 +- 70.7 s "
+        "summary: reached 2/5 [11.8-76.9 %]; crossed 0/5; arrival median 450.0 s, mean 450.0 "
+        "+- 70.7 s "
         "over the 2 runs that arrived; median retention 50.0 %")
     assert doc["summary"]["gaussian-position"]["arrival_median_s"] == 450.0  # the arrived only
     assert compare_summary(results)["arrival_median_s"] is None  # compare: 3/5 never, n.r.
     one = [_row(0, 400.0), _row(1, None)]
     assert table(report(one, scen), scen).splitlines()[-1] == (
-        "summary: reached 1/2; crossed 0/2; arrival median 400.0 s, mean 400.0 s over the 1 "
+        "summary: reached 1/2 [9.5-90.5 %]; crossed 0/2; arrival median 400.0 s, mean 400.0 s "
+        "over the 1 "
         "run that arrived; median retention 50.0 %")
 
 

@@ -11,8 +11,9 @@ what issue 17 adds:
   ``decoy_arrival_s``, ``ended_at``, ``start_x``, ``start_y``,
   ``start_heading_deg``; the summaries' ``reach_ci`` and ``ended_at_decoy``;
   the scenario descriptions' ``room``);
-* text tables: the Wilson interval after a reach count (``5/5 [57-100 %]`` ->
-  ``5/5``), and the column padding that the wider reach column changes.
+* text tables: the Wilson interval after a reach count (``5/5 [56.6-100.0 %]``
+  -> ``5/5``) and in the reach column's header (``reached [95% CI]``), and the
+  column padding that the wider reach column changes.
 
 Trace CSVs are compared by their SHA-256 (they are large); every other output
 in full. Engine cases compare the raw result rows at full float precision.
@@ -135,7 +136,7 @@ def table_text(text):
     between columns made one (the reach column is wider with its interval)."""
     out = []
     for line in text.splitlines():
-        line = _WILSON.sub(r"\1", line)
+        line = _WILSON.sub(r"\1", line).replace("reached [95% CI]", "reached")
         out.append(re.sub(r" {2,}", "  ", line).rstrip())
     return "\n".join(out) + "\n"
 
@@ -205,6 +206,7 @@ def test_the_normalisation_removes_only_what_issue_17_adds():
     row = {"arrival_s": 1.5, "ended_at": "target", "start_x": 0.0, "nested": [{"reach_ci": 1}]}
     assert strip_added(row) == {"arrival_s": 1.5, "nested": [{}]}
     assert table_text("reached  5/5 [56.6-100 %]  x\n") == "reached  5/5  x\n"
+    assert table_text("controller  reached [95% CI]  y\n") == "controller  reached  y\n"
     assert table_text("summary: reached 5/5 [57-100 %]; crossed 5/5\n") == \
         "summary: reached 5/5; crossed 5/5\n"
 

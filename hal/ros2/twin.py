@@ -20,9 +20,9 @@ publishes ``<ns>/odom`` at 20 Hz    the world's pose and held velocity, in the
                                     off (``REFLEX_SPEED_M_S`` for ``REFLEX_S``; cmd_vel
                                     is ignored meanwhile, as during a robot's reflex)
 ``<ns>/battery_state``              1 Hz, a constant full battery (it is a twin)
-(the Jetson's light sensor)         the scenario's reading at the sensor's point
-                                    (:class:`sim.world.SimSensor`: field noise, sensor
-                                    noise, quantisation) on ``light_topic`` as
+(the Jetson's light sensor)         the room's reading at the sensor's point
+                                    (:meth:`sim.rooms.Room.sensor`: lamps, noise,
+                                    quantisation, saturation) on ``light_topic`` as
                                     ``sensor_msgs/Illuminance`` at 20 Hz
 =================================== ==================================================
 
@@ -41,7 +41,7 @@ import time
 
 from minitaxis import seeding
 from minitaxis.robot import WATCHDOG_S
-from sim.world import SimDrive, SimSensor, World
+from sim.world import SimDrive, World
 from hal.ros2 import contract as _transport, names
 from hal.ros2.create3 import hazard_policy
 from hal.ros2 import messages as values
@@ -73,8 +73,7 @@ class Twin:
                            arena=scen.arena if arena == "scenario" else arena,
                            watchdog=WATCHDOG_S)
         self._drive = SimDrive(self.world)
-        self._sensor = SimSensor(self.world, scen.field, scen.sensor_offset, scen.sensor_noise,
-                                 scen.quantum, rng=seeding.stream(seed, "world"))
+        self._sensor = scen.sensor(self.world, seeding.stream(seed, "world"))
         self._lock = threading.Lock()
         self._t0 = None
         self._reflex_until = None

@@ -12,8 +12,8 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
-                                   gather_settings, int_option, plan_study)
+from minitaxis.cli.options import (UsageError, add_room_option, add_setting_options,
+                                   choice_option, dumps, gather_settings, int_option, plan_study)
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -36,11 +36,13 @@ settings for --param / --config: the learner, motion, interval and scenario
   controller starts from its tuned preset (--presets; 'none' for the code
   defaults): code defaults <- variant <- preset <- --config <- --param.
 
-statistics: arrival median over all runs, a run that never arrived ranking
-  after every arrival ("n.r." when more than half never arrived); retention
-  median over the runs that arrived; 95 %% percentile-bootstrap intervals of
-  the medians with --bootstrap resamples from a seeded generator: the same
-  command prints the same output, byte for byte. In --format json,
+statistics: reached n/N with its Wilson 95 %% score interval (reach_ci in
+  JSON, as shares; in a room with decoys also the runs that ended at one,
+  ended_at_decoy); arrival median over all runs, a run that never arrived
+  ranking after every arrival ("n.r." when more than half never arrived);
+  retention median over the runs that arrived; 95 %% percentile-bootstrap
+  intervals of the medians with --bootstrap resamples from a seeded generator:
+  the same command prints the same output, byte for byte. In --format json,
   arrival_median_s and arrival_ci_s are this median and interval (null for
   n.r.), unlike 'minitaxis sim', whose arrival_median_s is over the runs that
   arrived only (as are the summary.json files --out writes per controller).
@@ -92,7 +94,9 @@ def register(subparsers):
     parser.add_argument("--controller", action="append", metavar="NAME", default=[],
                         help="a controller (repeatable; default: all)")
     parser.add_argument("--scenario", action="append", metavar="NAME", default=[],
-                        help="a scenario (repeatable; default: the four thesis scenarios)")
+                        help="a scenario (repeatable; default: the four thesis scenarios, "
+                             "unless --room is given)")
+    add_room_option(parser)
     parser.add_argument("--seeds", metavar="N", default="4",
                         help="seeded runs per start (default 4: 20 runs per scenario)")
     parser.add_argument("--seed", metavar="S", default="0", help="master seed (default 0)")
@@ -206,14 +210,19 @@ def document(results, summary, used):
     runs = [{"controller": r["controller"], "scenario": r["scenario"],
              "start_index": r["start_index"], "seed": r["seed"],
              "arrival_s": _rounded(r["arrival_s"], 3), "crossing_s": _rounded(r["crossing_s"], 3),
-             "closest_m": _rounded(r["closest_m"], 4), "retention": _rounded(r["retention"], 4)}
+             "closest_m": _rounded(r["closest_m"], 4), "retention": _rounded(r["retention"], 4),
+             "decoy_arrival_s": _rounded(r["decoy_arrival_s"], 3), "ended_at": r["ended_at"],
+             "start_x": r["start_x"], "start_y": r["start_y"],
+             "start_heading_deg": r["start_heading_deg"]}
             for r in results]
     rounded = {}
     for scen, per in summary.items():
         rounded[scen] = {}
         for c, s in per.items():
             rounded[scen][c] = {
-                "runs": s["runs"], "reached": s["reached"], "crossed": s["crossed"],
+                "runs": s["runs"], "reached": s["reached"],
+                "reach_ci": [_rounded(v, 4) for v in s["reach_ci"]], "crossed": s["crossed"],
+                "ended_at_decoy": s["ended_at_decoy"],
                 "arrival_median_s": _rounded(s["arrival_median_s"], 3),
                 "arrival_ci_s": [_rounded(v, 3) for v in s["arrival_ci_s"]],
                 "retention_median": _rounded(s["retention_median"], 4),

@@ -211,25 +211,64 @@ def choice_option(option, value, choices):
     return value
 
 
-def plan_study(args, settings):
-    """What ``sim`` and ``compare`` share: scenarios, seeds, duration and settings.
+def add_room_option(parser, repeatable=True):
+    """Add ``--room FILE.toml`` (a room file, :mod:`sim.rooms`; repeatable by default)."""
+    parser.add_argument(
+        "--room", action="append" if repeatable else "store", metavar="FILE.toml",
+        default=[] if repeatable else None,
+        help="a room file: lamps, arena, sensor model and starts (see docs/rooms.md; the "
+             "thesis scenarios are such files under sim/data/rooms/)%s" % (
+                 "; repeatable, run beside any --scenario (without --scenario, only the "
+                 "rooms run)" if repeatable else ""))
 
-    Validates ``--scenario``, ``--seeds``, ``--seed``, ``--duration`` and
-    ``settings`` (learner, motion, loop and the chosen scenarios' settings) and
-    builds each scenario. Returns ``(names, seeds, seed, duration, groups,
-    interval, scenarios, own)``: ``scenarios[name]`` the built scenario and
-    ``own[name]`` the settings that apply to it.
+
+def load_rooms(paths, taken=()):
+    """``{name: (absolute path, Room)}`` of the room files ``paths``; UsageError on a bad
+    file (one line naming it and the key) or two rooms of one name (or one of ``taken``)."""
+    from minitaxis.errors import BadParameter
+    import os
+
+    from sim import rooms
+
+    out = {}
+    for path in paths or ():
+        path_option("--room", path)
+        try:
+            room = rooms.load(path)
+        except BadParameter as e:
+            raise UsageError(str(e))
+        if room.name in out or room.name in taken:
+            raise UsageError("--room %r: a room or scenario named %r is already chosen: give "
+                             "the room a name of its own (name = \"...\" in the file)"
+                             % (path, room.name))
+        out[room.name] = (os.path.abspath(path), room)
+    return out
+
+
+def plan_study(args, settings):
+    """What ``sim`` and ``compare`` share: scenarios and rooms, seeds, duration, settings.
+
+    Validates ``--scenario``, ``--room``, ``--seeds``, ``--seed``,
+    ``--duration`` and ``settings`` (learner, motion, loop and the chosen
+    scenarios' settings) and builds each scenario (a room file's under its
+    name, with the setting ``room`` naming the file). Returns ``(names, seeds,
+    seed, duration, groups, interval, scenarios, own)``: ``scenarios[name]``
+    the built scenario and ``own[name]`` the settings that apply to it.
     """
     from minitaxis.errors import BadParameter
     from minitaxis.loop import DEFAULT_INTERVAL_S
+    from sim import rooms as rooms_mod
     from sim import scenarios as sc
 
     path_option("--out", getattr(args, "out", None))
-    names = list(dict.fromkeys(args.scenario)) or list(sc.NAMES)
+    room_paths = getattr(args, "room", None) or []
+    names = list(dict.fromkeys(args.scenario)) or ([] if room_paths else list(sc.NAMES))
     for name in names:
         if name not in sc.NAMES:
             raise UsageError("unknown scenario %r: expected one of %s"
                              % (name, ", ".join(sc.NAMES)))
+    files = load_rooms(room_paths, names)
+    names += list(files)
     seeds = int_option("--seeds", args.seeds, 1)
     if seeds > MAX_RUNS:
         raise UsageError("--seeds %r is too many: expected at most %d runs in all"
@@ -239,7 +278,12 @@ def plan_study(args, settings):
         raise UsageError("--seed %r is out of range: expected an integer of magnitude at most "
                          "2**63" % (_shorten(str(args.seed)),))
     duration = seconds_option("--duration", args.duration)
-    scenario_names = sorted(set(n for name in names for n in sc.setting_names(name)))
+    def names_of(name):
+        if name in files:
+            return rooms_mod.setting_names(files[name][1])
+        return sc.setting_names(name)
+
+    scenario_names = sorted(set(n for name in names for n in names_of(name)))
     groups = split_settings(settings, LEARNER_GROUPS + (("scenario", scenario_names),))
     interval = groups["loop"].get("interval", DEFAULT_INTERVAL_S)
     if isinstance(interval, bool) or not isinstance(interval, (int, float)) \
@@ -252,8 +296,9 @@ def plan_study(args, settings):
                              duration, interval, duration / interval, MAX_DECISIONS))
     scenarios, own = {}, {}
     for name in names:
-        own[name] = dict((k, v) for k, v in groups["scenario"].items()
-                         if k in sc.setting_names(name))
+        own[name] = dict((k, v) for k, v in groups["scenario"].items() if k in names_of(name))
+        if name in files:
+            own[name][sc.ROOM] = files[name][0]
         try:
             scenarios[name] = sc.scenario(name, **own[name])  # checks the sensor too
         except BadParameter as e:

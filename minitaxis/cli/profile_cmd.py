@@ -9,8 +9,11 @@ For each distance (metres from the brightest spot, nearest first) it says on
 stderr where to put the sensor and waits for Enter (or ``--every S`` seconds,
 without a keyboard), then takes ``--readings`` readings and shows their mean
 and spread. At the end it prints the table on stdout and writes
-``distance_m,reading``, which ``minitaxis sim --scenario light-profile --param
-profile=FILE.csv`` loads (:func:`sim.profile.load_profile`).
+``distance_m,reading,sd,n`` (the reading, the sample sd of the readings taken
+there and how many), which ``minitaxis sim --scenario light-profile --param
+profile=FILE.csv`` loads (:func:`sim.profile.load_profile`), and a room's lamp
+``profile = "FILE.csv"`` with ``noise = "recorded"`` turns into the sensor's
+noise, interpolated by distance (:mod:`sim.rooms`).
 
 The rule for noise: the simulator refuses a profile whose reading rises above
 its first one, since the distances are from the brightest spot. The written
@@ -44,14 +47,15 @@ from minitaxis.cli.options import (UsageError, int_option, path_option, seconds_
 from minitaxis.cli.signals import EXIT_STATUS, StopOnSignal, Terminated
 
 DEFAULT_READINGS = 10
-HEADER = "distance_m,reading"
+HEADER = "distance_m,reading,sd,n"
 _WIDTH = 78
 
 _DESCRIPTION = (
     "Record a light profile with a real sensor: at each distance from the brightest spot "
     "(nearest first), put the sensor there, press Enter, and the command takes --readings "
-    "readings and shows their mean and spread. The file it writes (distance_m,reading) is what "
-    "'minitaxis sim --scenario light-profile --param profile=FILE.csv' loads.")
+    "readings and shows their mean and spread. The file it writes (distance_m,reading,sd,n) is "
+    "what 'minitaxis sim --scenario light-profile --param profile=FILE.csv' loads, and what a "
+    "room's lamp takes as its profile (with noise = \"recorded\", the sd as the sensor's noise).")
 
 EPILOG = """\
 noise: the simulator refuses a profile whose reading rises above its first one
@@ -245,16 +249,13 @@ def write_profile(path: str, points: Sequence[Point], fitted: Sequence[float],
                   note: str) -> None:
     """Write the profile atomically (a temporary file renamed over ``path``)."""
     lines = ["# light profile recorded by minitaxis profile: %s" % note,
-             "# reading = non-increasing fit of the means (pool-adjacent-violators);"
-             " raw mean and sd after each row",
+             "# reading = non-increasing fit of the means (pool-adjacent-violators); sd = the"
+             " sample sd of the n readings; the raw mean after each row",
              HEADER]
-    from minitaxis.cli.probe_cmd import decimals_for
-
     for p, w in zip(points, fitted):
         s = p.stats
-        lines.append("%.9g,%.9g  # mean %.9g, sd %.*f, n %d%s" % (
-            p.distance, w, s["mean"], decimals_for(s["mean"]), s["stdev"], s["n"],
-            ", pooled" if w != s["mean"] else ""))
+        lines.append("%.9g,%.9g,%.9g,%d  # mean %.9g%s" % (
+            p.distance, w, s["stdev"], s["n"], s["mean"], ", pooled" if w != s["mean"] else ""))
     tmp = "%s.tmp%d" % (path, os.getpid())
     try:
         with open(tmp, "w", encoding="utf-8") as f:

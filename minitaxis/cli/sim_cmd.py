@@ -13,18 +13,19 @@ import sys
 import textwrap
 
 from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, MIN_INTERVAL_S, UsageError,
-                                   add_setting_options, choice_option, dumps, gather_settings,
-                                   plan_study)
+                                   add_room_option, add_setting_options, choice_option, dumps,
+                                   gather_settings, plan_study)
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
 FORMATS = ("table", "json")
 ENGINE_NAMES = ("scalar", "batch")
 _RUN_KEYS = ("scenario", "start", "heading_deg", "seed", "arrival_s", "crossing_s", "closest_m",
-             "retention")
+             "retention", "decoy_arrival_s", "ended_at", "start_x", "start_y",
+             "start_heading_deg")
 _ROUND = {"arrival_s": 3, "crossing_s": 3, "closest_m": 4, "retention": 4,
           "arrival_median_s": 3, "arrival_mean_s": 3, "arrival_sd_s": 3,
-          "retention_median": 4, "closest_median_m": 4}
+          "retention_median": 4, "closest_median_m": 4, "decoy_arrival_s": 3, "reach_ci": 4}
 
 _EPILOG = """\
 scenarios:
@@ -36,16 +37,27 @@ settings for --param / --config:
   loop      interval (decision interval, s)
 %(scenario)s
 
-output: a table per scenario (one row per run, then reached n/N, median and
-mean +- sd of the arrival time over the runs that arrived, median retention)
-or, with --format json, one object {"runs": [...], "summary": {scenario:
-{...}}}. Runs that never reach the 1 m zone are "not reached" (null in JSON),
-never a number, and are left out of the arrival statistics (counted in
-"reached" instead). Summary keys: runs, reached, crossed; arrival_median_s,
-arrival_mean_s, arrival_sd_s: over the runs that arrived only (null when none
-did; sd null below two); retention_median: over the runs that arrived;
-closest_median_m: over all runs. ('minitaxis compare' ranks runs that never
-arrived last instead, so its arrival median can be "n.r.".)
+rooms: --room FILE.toml runs a room file of your own (lamps, arena, sensor
+model, starts; docs/rooms.md), named by its name (or file name); scenario
+settings apply to it as to a scenario (the target lamp's, the sensor's, the
+zones'; plus shot_noise and saturation).
+
+output: a table per scenario (one row per run, then reached n/N [Wilson 95 %%
+interval], median and mean +- sd of the arrival time over the runs that
+arrived, median retention; in a room with decoys also when each run entered
+a decoy's zone and where it ended) or, with --format json, one object
+{"runs": [...], "summary": {scenario: {...}}}. Runs that never reach the 1 m
+zone are "not reached" (null in JSON), never a number, and are left out of
+the arrival statistics (counted in "reached" instead). Run keys: the start
+(start_x, start_y, start_heading_deg), arrival_s, crossing_s, closest_m,
+retention, decoy_arrival_s (first entry into another lamp's zone) and
+ended_at ("target", "decoy" or null: the zone the run ended in). Summary
+keys: runs, reached, reach_ci (Wilson 95 %%, shares), crossed, ended_at_decoy;
+arrival_median_s, arrival_mean_s, arrival_sd_s: over the runs that arrived
+only (null when none did; sd null below two); retention_median: over the
+runs that arrived; closest_median_m: over all runs. ('minitaxis compare'
+ranks runs that never arrived last instead, so its arrival median can be
+"n.r.".)
 
 exit status: 0 done, 1 a run failed, 2 a usage error (unknown name, bad value,
 unreadable file)."""
@@ -115,7 +127,8 @@ def register(subparsers):
         epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", action="append", metavar="NAME", default=[],
                         help="a scenario to run (repeatable; default: all four, in the order "
-                             "listed below)")
+                             "listed below, unless --room is given)")
+    add_room_option(parser)
     parser.add_argument("--seeds", metavar="N", default="1",
                         help="seeded runs per start (default 1; at most %d runs in all, "
                              "scenarios x starts x seeds)" % MAX_RUNS)
@@ -179,10 +192,16 @@ def plan(args):
     return jobs, built, used
 
 
+def _round(v, digits):
+    if isinstance(v, list):
+        return [None if x is None else round(x, digits) for x in v]
+    return None if v is None else round(v, digits)
+
+
 def _rounded(d):
     out = {}
     for k, v in d.items():
-        out[k] = round(v, _ROUND[k]) if (k in _ROUND and v is not None) else v
+        out[k] = _round(v, _ROUND[k]) if k in _ROUND else v
     return out
 
 
@@ -190,7 +209,7 @@ def report(results, scenarios):
     """The JSON document: ``{"runs": [...], "summary": {scenario: {...}}}``."""
     from sim.metrics import summarize
 
-    runs = [_rounded(dict((k, r[k]) for k in _RUN_KEYS)) for r in results]
+    runs = [_rounded(dict((k, r.get(k)) for k in _RUN_KEYS)) for r in results]
     summary = {}
     for name in scenarios:
         summary[name] = _rounded(summarize([r for r in results if r["scenario"] == name]))
@@ -217,15 +236,22 @@ def _g(v):
 
 
 def table(doc, scenarios):
-    """The text table: per scenario, aligned rows then the summary line."""
+    """The text table: per scenario, aligned rows then the summary line (a room with decoys
+    adds when each run entered a decoy's zone and where it ended)."""
+    from sim.intervals import format_count
+
     lines = []
-    header = ("start", "heading", "seed", "arrival s", "crossing s", "closest m", "retention %")
     for name, scen in scenarios.items():
+        decoys = bool(getattr(scen, "decoys", ()))
+        header = ("start", "heading", "seed", "arrival s", "crossing s", "closest m",
+                  "retention %") + (("decoy s", "ended at") if decoys else ())
         runs = [r for r in doc["runs"] if r["scenario"] == name]
         rows = [("(%s, %s)" % (_g(r["start"][0]), _g(r["start"][1])), _g(r["heading_deg"]),
                  str(r["seed"]), _num(r["arrival_s"], "%.1f"), _num(r["crossing_s"], "%.1f"),
                  "%.3f" % r["closest_m"],
                  "-" if r["retention"] is None else "%.1f" % (100.0 * r["retention"]))
+                + ((_num(r.get("decoy_arrival_s"), "%.1f").replace("not reached", "-"),
+                    r.get("ended_at") or "-") if decoys else ())
                 for r in runs]
         widths = [max(len(c) for c in col) for col in zip(header, *rows)]
         peak = scen.peak
@@ -237,8 +263,10 @@ def table(doc, scenarios):
         for row in rows:
             lines.append(fmt % row)
         s = doc["summary"][name]
-        parts = ["reached %d/%d" % (s["reached"], s["runs"]),
+        parts = ["reached %s" % format_count(s["reached"], s["runs"]),
                  "crossed %d/%d" % (s["crossed"], s["runs"])]
+        if decoys:
+            parts.append("ended at a decoy %s" % format_count(s["ended_at_decoy"], s["runs"]))
         if s["reached"]:
             arrival = "arrival median %.1f s, mean %.1f" % (s["arrival_median_s"],
                                                            s["arrival_mean_s"])

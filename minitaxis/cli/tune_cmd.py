@@ -12,8 +12,8 @@ import sys
 import textwrap
 import time
 
-from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
-                                   gather_settings, int_option, plan_study)
+from minitaxis.cli.options import (UsageError, add_room_option, add_setting_options,
+                                   choice_option, dumps, gather_settings, int_option, plan_study)
 
 _WIDTH = 78
 FORMATS = ("table", "json")
@@ -74,7 +74,9 @@ def register(subparsers):
                         help="the controller to tune, any name 'minitaxis compare' knows "
                              "(default learner)")
     parser.add_argument("--scenario", action="append", metavar="NAME", default=[],
-                        help="a scenario (repeatable; default the four thesis scenarios)")
+                        help="a scenario (repeatable; default the four thesis scenarios, "
+                             "unless --room is given)")
+    add_room_option(parser)
     parser.add_argument("--trials", metavar="N", default="50",
                         help="complete trials the study should hold (default 50)")
     parser.add_argument("--seeds", metavar="N", default="2",
@@ -287,6 +289,8 @@ def document(plan, study, ran, seconds):
 
 def format_table(doc):
     """The text report: the study, the best trial per scenario, the tuned settings."""
+    from sim.intervals import format_count
+
     meta = doc["study_settings"]
     lines = ["tune: %s on %s; %d seed%s per start from seed %d, %g s runs" % (
         doc["controller"], ", ".join(n for n, _ in meta["scenarios"]), meta["seeds"],
@@ -299,9 +303,10 @@ def format_table(doc):
         return "\n".join(lines + ["no complete trial yet"]) + "\n"
     lines.append("best: trial %d, score %.4f" % (best["trial"], best["score"]))
     lines.append("")
-    rows = [("scenario", "reached", "retention median %", "arrival median s", "score")]
+    rows = [("scenario", "reached [95% CI]", "retention median %", "arrival median s",
+             "score")]
     for name, s in (best["scenarios"] or {}).items():
-        rows.append((name, "%d/%d" % (s["reached"], s["runs"]),
+        rows.append((name, format_count(s["reached"], s["runs"]),
                      "%.1f" % (100 * s["retention_median"]), "%.1f" % s["arrival_median_s"],
                      "%.4f" % s["score"]))
     lines += _aligned(rows)

@@ -2,7 +2,8 @@
 
 ::
 
-    minitaxis twin [--scenario NAME] [--start N | --pose X,Y,DEG] [--namespace NS]
+    minitaxis twin [--scenario NAME | --room FILE.toml] [--start N | --pose X,Y,DEG]
+                   [--namespace NS]
                    [--domain-id N] [--transport auto|dds|rclpy] [--duration S]
                    [--light-topic TOPIC] [--arena none|XMIN,YMIN,XMAX,YMAX]
                    [--param NAME=VALUE] [--seed N] [--record FILE.csv]
@@ -19,7 +20,8 @@ rclpy without a sourced ROS 2).
 
 import sys
 
-from minitaxis.cli.options import UsageError, add_setting_options, dumps, gather_settings
+from minitaxis.cli.options import (UsageError, add_room_option, add_setting_options, dumps,
+                                   gather_settings)
 from minitaxis.cli.signals import StopOnSignal
 
 DEFAULT_SCENARIO = "angled-lamp"  # the lab: a walled arena, so bumps happen as on the robot
@@ -38,6 +40,7 @@ def register(subparsers):
         epilog=EPILOG)
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, metavar="NAME",
                    help="scenario (default %(default)s); see `minitaxis sim --help`")
+    add_room_option(p, repeatable=False)
     where = p.add_mutually_exclusive_group()
     where.add_argument("--start", type=int, default=1, metavar="N",
                        help="start N (1-based) of the scenario (default 1)")
@@ -50,7 +53,9 @@ def register(subparsers):
                    help="where the reading is published (default %(default)s)")
     p.add_argument("--duration", type=float, metavar="S", help="seconds to serve (default: "
                                                                "until Ctrl-C)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the field's noise (default 0)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the field's and sensor's noise, and of a room's random start "
+                        "(default 0)")
     p.add_argument("--record", metavar="FILE.csv",
                    help="write every event (commands, watchdog stops, bumps) to FILE.csv")
     add_setting_options(p, 'scenario')
@@ -75,23 +80,31 @@ def _numbers(text, count, what):
 def build(args):
     """``(scenario, pose, arena)`` from the options; UsageError on bad ones."""
     from minitaxis.errors import BadParameter
-    from sim import scenarios
-    from minitaxis.cli.options import split_settings
+    from sim import rooms, scenarios
+    from minitaxis.cli.options import load_rooms, split_settings
 
-    if args.scenario not in scenarios.NAMES:
+    room = None
+    if args.room:
+        name, (path, room) = next(iter(load_rooms([args.room]).items()))
+        names = rooms.setting_names(room)
+    elif args.scenario not in scenarios.NAMES:
         raise UsageError("unknown scenario %r: expected one of %s"
                          % (args.scenario, ", ".join(scenarios.NAMES)))
-    settings = split_settings(gather_settings(args),
-                              (("scenario", scenarios.setting_names(args.scenario)),))
+    else:
+        names = scenarios.setting_names(args.scenario)
+    settings = split_settings(gather_settings(args), (("scenario", names),))
     try:
-        scen = scenarios.scenario(args.scenario, **settings["scenario"])
+        if room is not None:
+            scen = scenarios.scenario(name, room=path, **settings["scenario"])
+        else:
+            scen = scenarios.scenario(args.scenario, **settings["scenario"])
         if args.pose:
             pose = tuple(_numbers(args.pose, 3, "--pose"))
         elif not 1 <= args.start <= len(scen.starts):
             raise UsageError("--start %d is invalid: %s has starts 1..%d"
                              % (args.start, scen.name, len(scen.starts)))
         else:
-            pose = scen.start(args.start - 1)
+            pose = scen.start(args.start - 1, args.seed)
     except BadParameter as e:
         raise UsageError(str(e))
     arena = "scenario"
