@@ -105,7 +105,8 @@ def _point(name, value):
         x, y = value
     except (TypeError, ValueError):
         raise BadParameter("%s=%r is invalid: expected a point (x, y) in metres" % (name, value))
-    return (_number(name + "_x", x), _number(name + "_y", y))
+    # + 0.0 turns -0.0 into 0.0: at the peak itself atan2(0, 0) must give the documented 0
+    return (_number(name + "_x", x) + 0.0, _number(name + "_y", y) + 0.0)
 
 
 class GaussianField:
@@ -480,7 +481,7 @@ class SumField:
     @property
     def max_reading(self) -> float:
         """A bound on the magnitude of any reading: the parts' bounds and the ambient, added."""
-        return self.ambient + math.fsum(p.max_reading for p in self.parts)
+        return self.ambient + sum(p.max_reading for p in self.parts)  # inf if it overflows
 
     def value(self, x: float, y: float, heading: float = 0.0) -> float:
         c = self.ambient

@@ -771,7 +771,8 @@ def build(doc, name=None, base_dir=None, source=None, settings=None, description
         lamps[target] = _lamp(where, _apply(where, base, groups["lamp"]), target, None)
     for i, lamp in enumerate(lamps):
         lamp.target = i == target
-    model = _sensor(where, _apply(where, doc.get("sensor", {}), groups["sensor"]), lamps)
+    sensor = where.keys("sensor", doc.get("sensor", {}), SENSOR_KEYS)
+    model = _sensor(where, _apply(where, sensor, groups["sensor"]), lamps)
     try:
         field = _field(lamps, model)
         names = (where.name("sensor", "noise_sd"), where.name("sensor", "quantum"))
@@ -788,7 +789,8 @@ def build(doc, name=None, base_dir=None, source=None, settings=None, description
         raise where.error("the room has no [starts]: expected poses = [[x, y, heading_deg], "
                           "...] or random = true")
     starts = _starts(where, doc["starts"], arena, lamps[target].peak)
-    rc, cr = _zones(where, _apply(where, doc.get("zones", {}), groups["zones"]))
+    rc, cr = _zones(where, _apply(where, where.keys("zones", doc.get("zones", {}), ZONE_KEYS),
+                                  groups["zones"]))
     room = Room(name, lamps, target, model, field, starts, arena, rc, cr, description,
                 source=source)
     room.settings = _settings_of(room)

@@ -30,6 +30,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import os
 import re
 import stat
@@ -44,6 +45,34 @@ from minitaxis.errors import BadParameter, CheckpointError
 from minitaxis.trace import TraceError, read_rows
 
 STATUSES = {0, 1, 2, 130, 143}
+GOOD_ROOM = """\
+[arena]
+width = 8.0
+height = 8.0
+[[lamp]]
+x = 5.0
+y = 5.0
+amplitude = 40.0
+decay = 0.5
+flicker = 0.1
+[[lamp]]
+x = 1.0
+y = 7.0
+amplitude = 20.0
+decay = 0.4
+[sensor]
+orientation = true
+noise_sd = 0.05
+shot_noise = 0.1
+quantum = 0.01
+saturation = 100.0
+[starts]
+random = true
+min_distance = 2.0
+max_distance = 5.0
+[zones]
+capture_radius = 1.0
+"""
 MAX_ERROR_LINES = 6
 
 TUNE_DB = "tune-fuzz.db"  # in the fuzz folder, removed before each run
@@ -121,7 +150,8 @@ def files(tmp_path_factory, device):
     d = tmp_path_factory.mktemp("fuzz")
     _populate(d)
     names = ["new.out", "good.csv", "garbage.bin", "bom.toml", "nan.toml", "arr.toml", "trace.csv",
-             "profile.csv", "ck.json", "nodir/x.json", "\udcff.csv", "."]
+             "profile.csv", "ck.json", "nodir/x.json", "\udcff.csv", ".", "room.toml",
+             "badroom.toml", "hugeroom.toml"]
     paths = [str(d / n) for n in names] + [""] + list(DEVICES) + [str(d)]
     return d, paths
 
@@ -141,6 +171,10 @@ def _populate(d):
     (d / "profile.csv").write_bytes(b"\xef\xbb\xbfdistance_m,reading\n0,1e308\n1,1.7e308\n2,0\n")
     (d / "ck.json").write_text(json.dumps({"kind": checkpoint.KIND, "format": 1, "run": {},
                                            "learner": 5, "streams": "x", "decisions": 0}))
+    (d / "room.toml").write_text(GOOD_ROOM)
+    (d / "badroom.toml").write_text(GOOD_ROOM.replace("noise_sd = 0.05", "noise_sd = -1"))
+    (d / "hugeroom.toml").write_text(GOOD_ROOM.replace("amplitude = 40.0", "amplitude = 1.7e308")
+                                     .replace("amplitude = 20.0", "amplitude = 1e308"))
 
 
 def _sweep_values(action, paths):
@@ -352,6 +386,7 @@ BYTES = st.one_of(st.binary(max_size=300), st.sampled_from([GOOD, b"\xef\xbb\xbf
 @settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
 @given(data=BYTES)
 def test_random_bytes_in_every_loader_are_its_own_error(tmp_path_factory, data):
+    from sim import rooms
     from sim.profile import load_profile
     from sim.report import ReportError, read_trace
 
@@ -359,7 +394,7 @@ def test_random_bytes_in_every_loader_are_its_own_error(tmp_path_factory, data):
     path.write_bytes(data)
     for load, errors in ((checkpoint.load, CheckpointError), (load_config, UsageError),
                          (load_profile, BadParameter), (read_rows, TraceError),
-                         (read_trace, ReportError)):
+                         (read_trace, ReportError), (rooms.load, BadParameter)):
         try:
             load(str(path))
         except errors:
@@ -400,3 +435,52 @@ def test_a_checkpoint_with_any_field_replaced_resumes_or_is_one_line(tmp_path_fa
     if status == 0:  # what was resumed is a checkpoint the strict loader accepts again
         checkpoint.load(str(d / "ck.json"))
     assert os.listdir(d) == ["ck.json"] or "ck.json.journal.csv" in os.listdir(d)
+
+
+def _room_doc():
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
+    return tomllib.loads(GOOD_ROOM)
+
+
+ROOM_PATHS = [p for p in _key_paths(_room_doc())] + [("lamp",), ("lamp", 0), ("lamp", 1)]
+TOML_VALUES = st.recursive(st.none() | st.booleans() | st.integers(-10 ** 30, 10 ** 30)
+                           | st.floats() | st.text(max_size=6),
+                           lambda kids: st.lists(kids, max_size=3)
+                           | st.dictionaries(st.sampled_from(["x", "y", "amplitude", "decay",
+                                                              "profile", "bogus", "target"]),
+                                             kids, max_size=3), max_leaves=8)
+
+
+def _room_mutate(doc, keys, value):
+    node = doc
+    for k in keys[:-1]:
+        node = node[k]
+    node[keys[-1]] = value
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=list(HealthCheck))
+@given(keys=st.sampled_from(ROOM_PATHS), value=TOML_VALUES, extra=st.booleans())
+def test_a_room_with_any_field_replaced_builds_or_is_one_line(keys, value, extra):
+    """Any key of a good room replaced by any TOML-like value (or a key added): the room
+    builds, or the loader says what is wrong in one line; nothing else escapes."""
+    from sim import rooms
+
+    doc = _room_doc()
+    if extra:
+        node = doc
+        for k in keys[:-1]:
+            node = node[k]
+        if isinstance(node, dict):
+            node["extra_key"] = value
+    else:
+        _room_mutate(doc, keys, value)
+    try:
+        room = rooms.build(doc, source="fuzz.toml")
+    except BadParameter as e:
+        assert "\n" not in str(e) and str(e).startswith("room 'fuzz.toml': ")
+        return
+    top = room.field.max_reading
+    assert math.isfinite(top) and room.start(0, 1) is not None
