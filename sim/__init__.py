@@ -10,14 +10,20 @@ module           what it holds
 ``fields``       light fields with one API: ``value(x, y, heading)`` (noiseless),
                  ``sample(x, y, heading, xi)``, ``peak``, ``describe()``
 ``profile``      measured profile -> natural cubic spline + Gaussian tail; CSV load
-``zones``        the study's capture and crossing radii (thesis 5.1)
-``scenarios``    the four named scenarios as data (field, starts, arena, sensor
-                 model, zones), their ``--param`` settings
+``zones``        the study's capture and crossing radii (thesis 5.1), where a run
+                 ended (target, decoy)
+``rooms``        rooms: the one description of a world (lamps that add, arena,
+                 sensor model, listed or random starts, zones) from a TOML file
+``sensor_model`` the room's sensor: ambient, additive and shot noise, the recorded
+                 spread, quantum, saturation; its scalar port
+``scenarios``    the four named scenarios, shipped room files, and their
+                 ``--param`` settings
 ``world``        the physics (pose, walls, watchdog) and the port adapters: clock,
                  drive, sensor, pose, hazards, built together as ``SimPorts``
 ``stereo``       two sensors on the robot and their sensor model (``StereoModel``)
-``metrics``      arrival, crossing, retention, closest approach (exact along arcs),
-                 action-0 share by heading-error bin, summaries
+``metrics``      arrival, crossing, retention, closest approach, decoy arrival
+                 (exact along arcs), action-0 share by heading-error bin, summaries
+``intervals``    the Wilson interval of every count
 ``controllers``  every controller by name (learner, variants, baselines), built
                  on a run's seeded streams; its sensor model and interval
 ``engine``       ``simulate``: the one place a run is assembled; a run =
@@ -39,6 +45,9 @@ API in five lines::
                      scenario_settings={"noise": 0.2}), scen)
     result["arrival_s"], result["retention"]                # None when never arrived
 
+* **Rooms**: ``sim.rooms.load("my-room.toml", **settings)`` -> :class:`~sim.rooms.Room`
+  (``docs/rooms.md``); a :class:`~sim.engine.Job` runs one with the scenario
+  setting ``room``: ``Job(room.name, scenario_settings={"room": path})``.
 * **Scenarios**: ``scenario(name, **settings)`` -> :class:`~sim.scenarios.Scenario`
   with ``field``, ``peak``, ``starts`` ((x, y, heading_deg) tuples), the sensor
   model (``sensor_offset``, ``sensor_noise``, ``quantum``), ``arena`` and the

@@ -47,7 +47,7 @@ from sim.batch_learner import VARIANT_KEYS, BatchLearner, _per_robot
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Words, keys, normal_pair, word
 from sim.batch_world import BatchWorld
-from sim.batch_zones import BatchDecoys, ended_at_many
+from sim.batch_zones import RoomZones
 from sim.engine import result_row
 
 __all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "MAX_ROBOTS"]
@@ -271,9 +271,7 @@ def run_batch(jobs, scen=None, record=False, _params=None):
         raise BadParameter(_name_robot(str(e), jobs))
     metrics = BatchMetrics(scen.peak, world.x, world.y, scen.capture_radius, scen.crossing_radius)
     metrics.may_turn_pi = MAX_ANGULAR_RAD_S * world.dt_max >= math.pi
-    decoys = BatchDecoys(metrics, scen.decoys, world.x, world.y, scen.capture_radius) \
-        if scen.decoys else None
-    watch = metrics if decoys is None else decoys  # what the world tells of every motion
+    zones = RoomZones(metrics, scen, world.x, world.y)  # decoys; zones.observer sees motion
     sensor = scen.batch_sensor()
     learner = BatchLearner(params)
     motion = BatchMotion(motions)
@@ -289,11 +287,11 @@ def run_batch(jobs, scen=None, record=False, _params=None):
     walls = world.box is not None
     t_prev = 0.0
     try:
-        t_prev = _slots(times, world, watch, sensor, learner, motion, words, normals, bins,
+        t_prev = _slots(times, world, zones.observer, sensor, learner, motion, words, normals, bins,
                         traced, trace_rows, traced_idx, rec, n, walls)
     except BadReading as e:
         raise BadReading(_name_robot(str(e), jobs))
-    world.advance(t_prev, duration - t_prev, watch)
+    world.advance(t_prev, duration - t_prev, zones.observer)
     world.finish()
     metrics.t = max(duration, t_prev)
     for i in traced:
@@ -305,8 +303,7 @@ def run_batch(jobs, scen=None, record=False, _params=None):
     fh[fh == -180.0] = 180.0
     fx, fy, fh = world.x.tolist(), world.y.tolist(), fh.tolist()
     arrival, crossing, closest, retention = metrics.columns()
-    decoy_arrival = [None] * n if decoys is None else decoys.arrivals()
-    ended = ended_at_many(world.x, world.y, scen.peak, scen.decoys, scen.capture_radius)
+    decoy_arrival, ended = zones.columns(world.x, world.y)
     name = scen.name
     for i, job in enumerate(jobs):
         metrics_i = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],

@@ -13,7 +13,7 @@ import numpy as np
 from sim.batch_metrics import BatchMetrics
 from sim.zones import DECOY, TARGET
 
-__all__ = ["BatchDecoys", "ended_at_many"]
+__all__ = ["BatchDecoys", "RoomZones", "ended_at_many"]
 
 
 class BatchDecoys:
@@ -68,3 +68,21 @@ def ended_at_many(x, y, target, decoys, radius):
         at_decoy |= np.hypot(x - dx, y - dy) <= radius
     return [TARGET if t else DECOY if d else None
             for t, d in zip(at_target.tolist(), at_decoy.tolist())]
+
+
+class RoomZones:
+    """A room's zones in one batch: :attr:`observer` is what the world tells of every
+    motion (the target's metrics, or a :class:`BatchDecoys` over them when the room has
+    decoys); :meth:`columns` gives each robot's decoy arrival and where it ended."""
+
+    def __init__(self, metrics, room, x, y):
+        self.room = room
+        self.decoys = BatchDecoys(metrics, room.decoys, x, y, room.capture_radius) \
+            if room.decoys else None
+        self.observer = metrics if self.decoys is None else self.decoys
+
+    def columns(self, x, y):
+        """``(decoy_arrival_s, ended_at)`` as lists over the robots at final ``x``, ``y``."""
+        room = self.room
+        arrivals = [None] * len(x) if self.decoys is None else self.decoys.arrivals()
+        return arrivals, ended_at_many(x, y, room.peak, room.decoys, room.capture_radius)

@@ -47,6 +47,7 @@ import os
 
 from minitaxis.errors import MinitaxisError
 from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace, summarize
+from sim.zones import MAX_RADIUS_M  # a zone beyond any arena a robot runs in (or the figures)
 
 __all__ = ["ReportError", "load_sim_dir", "load_log", "write_report", "field_from_description",
            "FIGURES", "figures_of"]
@@ -60,7 +61,6 @@ COLORBAR_TICKS = 6  # ticks on the heat map's colourbar, evenly spaced along the
 MAX_RUN_KEYS = 10  # up to this many runs the figures' key names each run, beyond it each start
 MIN_BAR_SLOTS = 6  # the bars' axis spans at least this many runs' width
 MAX_BAR_LABELS = 40  # up to this many runs the bars are labelled one by one
-MAX_RADIUS_M = 1000.0  # a zone beyond any arena a robot runs in (and the figures can draw)
 ZOOM_CROSSINGS = 5.0  # the zoom panel spans the crossing radius times this, each side
 DISC_ON_MAP = "#39ff14"  # the 0.1 m disc on the heat map: a green no run colour is near
 NO_ACTIONS = ("extremum-seeking", "braitenberg")  # controllers whose action is always 0
@@ -150,21 +150,11 @@ def read_trace(path):
 
 
 def field_from_description(desc):
-    """The :mod:`sim.fields` field a scenario's ``describe()["field"]`` describes, or None."""
-    from sim.fields import GaussianField, LampField, ProfileField
-    from sim.profile import ProfileCurve
+    """The :mod:`sim.fields` field a scenario's ``describe()["field"]`` describes, or None
+    (:func:`sim.fields.from_description`: a room's several lamps too)."""
+    from sim.fields import from_description
 
-    kind = desc.get("kind")
-    if kind == "gaussian":
-        return GaussianField(desc["peak"], desc["amplitude"], desc["decay"], desc["noise"],
-                             orientation=desc["orientation"])
-    if kind == "profile":
-        curve = ProfileCurve(desc["distances_m"], desc["readings"], desc.get("tail_decay"))
-        return ProfileField(curve, desc["peak"], desc["noise"])
-    if kind == "lamp":
-        return LampField(desc["peak"], desc["beam_deg"], desc["amplitude"], desc["ambient"],
-                         desc["spread_far"], desc["spread_near"], desc["spread_across"])
-    return None
+    return from_description(desc)
 
 
 def _summary_radius(desc, key, default, name, path):
