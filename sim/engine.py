@@ -56,8 +56,10 @@ RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arriv
 class Job:
     """Everything that determines one run (two equal jobs give the same result, bit for bit).
 
-    ``start_index`` picks one of the scenario's starts; ``start`` and
-    ``heading_deg`` override it when given. ``learner_settings``,
+    ``start_index`` picks one of the scenario's starts (a room with random
+    starts draws it from ``seed``); ``start`` and ``heading_deg`` override it
+    when given. A room file runs with the scenario setting ``room`` (its path):
+    ``Job(name, scenario_settings={"room": "my-room.toml"})``. ``learner_settings``,
     ``motion_settings`` and ``scenario_settings`` hold only the settings that
     differ from the defaults (``learner=`` and ``motion=``, and the attributes
     ``.learner`` and ``.motion``, are their old names, kept for a release).

@@ -475,7 +475,7 @@ class SumField:
             raise BadParameter("a SumField's parts take one normal each at most")
         self.noisy = self.normals > 0
         self.directional = any(p.directional for p in parts)
-        _finite(self.max_reading, "ambient=%r with %d lamps" % (self.ambient, len(parts)),
+        _finite(self.max_reading, "%d lamps and ambient=%r" % (len(parts), self.ambient),
                 "the brightest reading, every lamp at its peak")
 
     @property

@@ -359,18 +359,28 @@ class RandomStarts:
         return self.centre[0] + r * math.cos(a), self.centre[1] + r * math.sin(a)
 
     def pose(self, seed):
-        """``(x, y, heading_deg)`` of the run with ``seed`` (``minitaxis.seeding.stream(seed,
-        "start")``: three uniforms a try, rejected until inside the box)."""
+        """``(x, y, heading_deg)`` of the run with ``seed``: :meth:`draw` from
+        ``minitaxis.seeding.stream(seed, "start")``."""
+        return self.draw(seeding.stream(seed, "start").random)
+
+    def poses(self, seed, count):
+        """``count`` poses from the run's stream, one after the other (several robots in one
+        run; the first is :meth:`pose`)."""
         rng = seeding.stream(seed, "start").random
+        return [self.draw(rng) for _ in range(count)]
+
+    def draw(self, uniform):
+        """One pose from ``uniform`` (a zero-argument callable of floats in [0, 1), e.g. a
+        ``random.Random``'s or a numpy Generator's ``random``): three uniforms a try (radius,
+        angle, heading), rejected until inside the box."""
         for _ in range(_TRIES):
-            u1, u2, u3 = rng(), rng(), rng()
+            u1, u2, u3 = uniform(), uniform(), uniform()
             x, y = self._point(u1, u2)
             if self._inside(x, y):
                 return (x, y, 360.0 * u3 - 180.0)
-        raise BadParameter("no random start found for seed %d in %d tries: the ring between "
-                           "%g and %g m barely meets the arena" % (seed, _TRIES,
-                                                                    self.min_distance,
-                                                                    self.max_distance))
+        raise BadParameter("no random start found in %d tries: the ring between %g and %g m "
+                           "barely meets the arena" % (_TRIES, self.min_distance,
+                                                       self.max_distance))
 
     def to_dict(self) -> dict:
         return {"random": True, "count": self.count, "min_distance": self.min_distance,

@@ -43,36 +43,11 @@ from minitaxis.cli import build_parser, main
 from minitaxis.cli.options import UsageError, load_config
 from minitaxis.errors import BadParameter, CheckpointError
 from minitaxis.trace import TraceError, read_rows
+from test_rooms import ROOM  # a good room with a decoy and random starts
 
 STATUSES = {0, 1, 2, 130, 143}
-GOOD_ROOM = """\
-[arena]
-width = 8.0
-height = 8.0
-[[lamp]]
-x = 5.0
-y = 5.0
-amplitude = 40.0
-decay = 0.5
-flicker = 0.1
-[[lamp]]
-x = 1.0
-y = 7.0
-amplitude = 20.0
-decay = 0.4
-[sensor]
-orientation = true
-noise_sd = 0.05
-shot_noise = 0.1
-quantum = 0.01
-saturation = 100.0
-[starts]
-random = true
-min_distance = 2.0
-max_distance = 5.0
-[zones]
-capture_radius = 1.0
-"""
+GOOD_ROOM = ROOM.replace("noise_sd = 0.05", "noise_sd = 0.05\nshot_noise = 0.1\nquantum = 0.01\n"
+                         "saturation = 100.0") + "[zones]\ncapture_radius = 1.0\n"
 MAX_ERROR_LINES = 6
 
 TUNE_DB = "tune-fuzz.db"  # in the fuzz folder, removed before each run
@@ -103,7 +78,8 @@ PARAMS = ["noise=1e308", "spread_far=1e-308", "ambient=1.7e308", "amplitude=1.7e
           "filter_window=99999999999999999999", "filter_window=0.5", "seed=1",
           "reward_rule=\udcff", "epsilon_schedule=", "turn_rate_min=9", "quantum=1e-308",
           "sensor_noise=1e308", "sensor_offset=1.7e308", "tail_decay=0", "decay=1e-320",
-          "peak_x=1e308", "capture_radius=1e308", "beam_deg=1e308", "initial_phase=2"]
+          "peak_x=1e308", "capture_radius=1e308", "beam_deg=1e308", "initial_phase=2",
+          "shot_noise=1e308", "saturation=-1"]
 HOSTILE = ["nan", "inf", "-inf", "1e308", "1e400", "-1e400", "-1", "0", "", " ", "-",
            "99999999999999999999", "9" * 400, "x", "\udcff", "caf\udce9", "1", "0.5", "2",
            "1,2", "1,2,3", "nan,nan", "1,2,3,4", "inf,0", "=", "a=b", "0x10", "1_000", "-0",
@@ -115,7 +91,8 @@ SPECS = ["serial:/dev/null@99999999999999999999", "serial:/dev/null@\u00b2", "se
 SETTINGS = (list(params.NAMES) + list(motion.NAMES) + ["interval", "bogus", ""]
             + ['ambient', 'amplitude', 'beam_deg', 'capture_radius', 'crossing_radius', 'decay',
                'noise', 'peak_x', 'peak_y', 'profile', 'quantum', 'sensor_noise', 'sensor_offset',
-               'spread_across', 'spread_far', 'spread_near', 'tail_decay'])
+               'spread_across', 'spread_far', 'spread_near', 'tail_decay', 'shot_noise',
+               'saturation'])
 PATH_WORDS = ("FILE", "DIR", "LOG", ".csv", ".json", ".toml")
 DEVICES = ("/dev/zero", "/dev/full", "/dev/null")
 PATH_OPTIONS = ("--out", "--log", "--checkpoint", "--config", "--record")
@@ -174,7 +151,7 @@ def _populate(d):
     (d / "room.toml").write_text(GOOD_ROOM)
     (d / "badroom.toml").write_text(GOOD_ROOM.replace("noise_sd = 0.05", "noise_sd = -1"))
     (d / "hugeroom.toml").write_text(GOOD_ROOM.replace("amplitude = 40.0", "amplitude = 1.7e308")
-                                     .replace("amplitude = 20.0", "amplitude = 1e308"))
+                                     .replace("amplitude = 30.0", "amplitude = 1e308"))
 
 
 def _sweep_values(action, paths):

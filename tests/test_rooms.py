@@ -443,6 +443,10 @@ def test_random_starts_are_the_same_per_seed_and_differ_across_seeds(tmp_path):
     assert [again.start(0, s) for s in range(200)] == poses
     with pytest.raises(BadParameter, match="random: expected the run's seed"):
         room.start(0)
+    several = room.starts.poses(7, 4)  # several robots in one run: the first is the run's
+    assert several[0] == room.start(0, 7) and len(set(several)) == 4
+    gen = np.random.default_rng(3)  # any uniform source, e.g. an environment's np_random
+    assert room.starts.draw(gen.random) == room.starts.draw(np.random.default_rng(3).random)
 
 
 def test_random_starts_are_the_runs_start_in_both_engines(tmp_path):
@@ -599,3 +603,56 @@ def test_the_docs_example_room_and_code_run(tmp_path, monkeypatch):
     room = rooms.load("my-room.toml")
     assert room.name == "kitchen" and len(room.decoys) == 1 and room.random_starts
     exec(compile(code, "docs/rooms.md", "exec"), {})
+
+
+# -- the commands ---------------------------------------------------------------------------
+
+def test_sim_runs_a_room_and_says_where_each_run_ended(tmp_path, capsys):
+    path = write(tmp_path, DECOY_ROOM)
+    out = tmp_path / "out"
+    assert main(["sim", "--room", path, "--seeds", "2", "--duration", "200", "--out",
+                 str(out)]) == 0
+    text = capsys.readouterr().out
+    lines = text.splitlines()
+    assert lines[0].startswith("two-lamps: room: Gaussian lamp at (5, 5), 1 decoy")
+    assert lines[1].split()[-4:] == ["decoy", "s", "ended", "at"]
+    assert re.search(r"summary: reached \d+/10 \[[\d.]+-[\d.]+ %\]; crossed \d+/10; ended at a "
+                     r"decoy \d+/10 \[", text)
+    doc = json.loads((out / "summary.json").read_text())
+    room = doc["scenarios"]["two-lamps"]["room"]
+    assert len(room["lamp"]) == 2 and room["decoys"] == [[1.0, 7.0]]
+    assert doc["scenarios"]["two-lamps"]["field"]["kind"] == "sum"
+    for run in doc["runs"]:
+        assert run["ended_at"] in ("target", "decoy", None)
+        assert [run["start_x"], run["start_y"]] == run["start"]
+        assert (out / run["trace"]).exists()
+    assert doc["summary"]["two-lamps"]["ended_at_decoy"] == sum(
+        r["ended_at"] == "decoy" for r in doc["runs"])
+
+
+def test_compare_runs_rooms_beside_scenarios_with_wilson_intervals(tmp_path, capsys):
+    path = write(tmp_path, DECOY_ROOM)
+    assert main(["compare", "--room", path, "--scenario", "gaussian-orientation", "--seeds", "1",
+                 "--duration", "100", "--bootstrap", "20", "--controller", "learner",
+                 "--controller", "run-tumble", "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc["summary"]) == {"gaussian-orientation", "two-lamps"}
+    s = doc["summary"]["two-lamps"]["run-tumble"]
+    assert s["reach_ci"] == [round(v, 4) for v in wilson_interval(s["reached"], s["runs"])]
+    assert "ended_at_decoy" in s and all("ended_at" in r for r in doc["runs"])
+    assert main(["compare", "--room", path, "--seeds", "1", "--duration", "100", "--bootstrap",
+                 "20", "--controller", "run-tumble"]) == 0
+    table = capsys.readouterr().out
+    assert "ended at decoy" in table and "reached [95% CI]" in table
+
+
+def test_twin_serves_a_room_from_its_seeded_random_start(tmp_path):
+    from minitaxis.cli import build_parser
+    from minitaxis.cli import twin_cmd
+
+    path = write(tmp_path, ROOM)
+    args = build_parser().parse_args(["twin", "--room", path, "--seed", "4", "--start", "2",
+                                      "--param", "sensor_noise=0.3"])
+    scen, pose, _ = twin_cmd.build(args)
+    assert scen.name == "two-lamps" and scen.sensor_noise == 0.3
+    assert pose == rooms.load(path).start(1, 4)
