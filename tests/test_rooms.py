@@ -18,7 +18,7 @@ from sim.batch_world import BatchSensor, BatchWorld
 from sim.engine import Job, get_engine
 from sim.intervals import format_count, wilson_interval
 from sim.metrics import from_trace
-from sim.sensor_model import ModelSensor, SensorModel
+from sim.sensor_model import ModelSensor
 from sim.world import SimSensor, World
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -413,17 +413,10 @@ def test_both_engines_read_a_multi_lamp_room_alike():
     assert len(normals) == 3
     batch = room.batch_sensor().read(BatchWorld(x, y, h, 1.0), normals)
 
-    class Fixed:  # the scalar sensor's normals, from the same arrays
-        def __init__(self, values):
-            self.values = list(values)
-
-        def random(self):
-            raise AssertionError("not used")
-
     for i in range(n):
         world = World(x[i], y[i], h[i])
         sensor = room.sensor(world, random.Random(0))
-        sensor._buf = [float(z[i]) for z in normals]
+        sensor._buf = [float(z[i]) for z in normals]  # this robot's normals, in draw order
         sensor._i = 0
         assert sensor.read() == pytest.approx(batch[i], abs=0.011), i
 
@@ -656,3 +649,19 @@ def test_twin_serves_a_room_from_its_seeded_random_start(tmp_path):
     scen, pose, _ = twin_cmd.build(args)
     assert scen.name == "two-lamps" and scen.sensor_noise == 0.3
     assert pose == rooms.load(path).start(1, 4)
+
+
+def test_profile_writes_the_spread_and_count_that_recorded_noise_reads(tmp_path, capsys):
+    from sim.profile import load_profile
+
+    out = tmp_path / "p.csv"
+    assert main(["profile", "--sensor", "tsl2591:emulated=200", "--distances", "0,1,2",
+                 "--readings", "4", "--every", "0.001", "--out", str(out)]) == 0
+    capsys.readouterr()
+    lines = [l for l in out.read_text().splitlines() if not l.startswith("#")]
+    assert lines[0] == "distance_m,reading,sd,n"
+    curve = load_profile(str(out))
+    assert curve.has_sd and curve.counts == (4, 4, 4) and all(s >= 0.0 for s in curve.sds)
+    room = rooms.load(write(tmp_path, '[[lamp]]\nx = 0\ny = 0\nprofile = "p.csv"\n[sensor]\n'
+                                      'noise = "recorded"\n[starts]\nposes = [[1, 0, 0]]\n'))
+    assert room.sensor_model.recorded[0][2].sds == curve.sds
