@@ -101,6 +101,34 @@ def as_reading(reading):
 
 
 
+def shaped_reward(phase, improved, memory, passive_penalty):
+    """The thesis's shaped reward ``R`` of a decision after the first (``learner.md`` step 3).
+
+    ``phase`` the phase ``f`` that produced the reading, ``improved`` its ``r``
+    (1 when the reading beat the previous one), ``memory`` the reward memory
+    ``m``: passive (``f = 0``): ``0.0`` if improved else ``passive_penalty``;
+    active (``f = 1``): ``m / 2``. The caller keeps ``m = R``. The learner and
+    the environments (``sim.envs``) both use it.
+    """
+    if phase == 0:
+        return 0.0 if improved == 1 else passive_penalty
+    return memory / 2
+
+
+def next_phase(phase, action, u_switch, p_active_to_passive, p_passive_to_active):
+    """The phase for the next interval (``learner.md`` step 7): ``action`` 1 flips
+    ``phase``; ``action`` 0 lets the two-state Markov switch flip it when
+    ``u_switch < p`` (``p = p_active_to_passive`` when active, else
+    ``p_passive_to_active``). The learner and the environments' ``thesis`` action
+    mode (``sim.envs``) both use it.
+    """
+    if action == 1:
+        return 1 - phase
+    if u_switch < (p_active_to_passive if phase == 1 else p_passive_to_active):
+        return 1 - phase
+    return phase
+
+
 def _is_uniform(u):
     return isinstance(u, float) and 0.0 <= u < 1.0
 
@@ -257,12 +285,10 @@ class Learner(Readouts):
             reward = 0.0
         else:
             r = 1 if x > prev else 0  # 2.
-            if f == 0:  # 3. passive
-                reward = 0.0 if r == 1 else self._penalty
-            elif r == 0 and variants is not None and variants.active_penalty:
+            if f == 1 and r == 0 and variants is not None and variants.active_penalty:
                 reward = self._penalty  # variant active-penalty: active, no gain
-            else:  # active: the memory halves
-                reward = self._memory / 2
+            else:  # 3. passive: 0 or the penalty; active: the memory halves
+                reward = shaped_reward(f, r, self._memory, self._penalty)
             self._memory = reward
         s2 = f + f + r  # 4.
         j = s2 + s2  # Q[s'] is q[j], q[j + 1]
@@ -277,10 +303,8 @@ class Learner(Readouts):
             a = 1 if u_action < 0.5 else 0
         else:
             a = 1 if q[j + 1] > q[j] else 0  # argmax, tie to 0
-        if a == 1:  # 7.
-            f = 1 - f
-        elif u_switch < (self._p_active_to_passive if f == 1 else self._p_passive_to_active):
-            f = 1 - f
+        f = next_phase(f, a, u_switch, self._p_active_to_passive,  # 7.
+                       self._p_passive_to_active)
         self._previous = x  # 8.
         self._state = s2
         self._action = a
