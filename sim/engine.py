@@ -40,7 +40,7 @@ from sim.metrics import ActionBins, Decoys, Metrics
 from sim.scenarios import Scenario, scenario as build_scenario
 from sim.world import SimPorts, World
 
-__all__ = ["Job", "simulate", "sim_ports", "result_row", "RESULT_KEYS", "trace_recorder",
+__all__ = ["Job", "simulate", "sim_ports", "run_observer", "run_measured", "result_row", "RESULT_KEYS", "trace_recorder",
            "rows_recorder", "run", "run_job", "run_jobs", "get_engine",
            "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
 
@@ -167,6 +167,26 @@ def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metri
     return out
 
 
+def run_observer(scen: Scenario, x: float, y: float) -> tuple:
+    """``(metrics, observer)`` of a run from ``(x, y)`` in ``scen``: the target's
+    :class:`~sim.metrics.Metrics`, and the world's observer (the metrics themselves, or a
+    :class:`~sim.metrics.Decoys` over them in a room with decoys)."""
+    metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
+    if scen.decoys:
+        return metrics, Decoys(metrics, scen.decoys, (x, y), scen.capture_radius)
+    return metrics, metrics
+
+
+def run_measured(scen: Scenario, metrics: Metrics, observer, world: World) -> dict:
+    """The measured part of a result row (:meth:`sim.metrics.Metrics.result`,
+    ``decoy_arrival_s`` and ``ended_at``) of a run whose :func:`run_observer` gave
+    ``(metrics, observer)``, its robot now where ``world`` holds it."""
+    measured = metrics.result()
+    measured["decoy_arrival_s"] = observer.arrival if observer is not metrics else None
+    measured["ended_at"] = scen.ended_at(world.x, world.y)
+    return measured
+
+
 def simulate(scen: Scenario, pose: tuple, controller, seed: int,
              duration_s: float = DEFAULT_DURATION_S, interval_s: float = DEFAULT_INTERVAL_S,
              recorders: Iterable[Callable[[SimPorts], Callable]] = (), sensor_model=None, *,
@@ -195,9 +215,7 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
     row, bit for bit.
     """
     x, y, h = pose
-    metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
-    decoys = scen.decoys
-    watch = Decoys(metrics, decoys, (x, y), scen.capture_radius) if decoys else metrics
+    metrics, watch = run_observer(scen, x, y)
     world = World(x, y, math.radians(h), arena=scen.arena, observer=watch, watchdog=watchdog_s)
     sim = sim_ports(world, scen, seed, sensor_model)
     chain = [make(sim) for make in recorders]
@@ -208,9 +226,7 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
     recorder = None if not chain else chain[0] if len(chain) == 1 else _Fanout(chain)
     decisions = run_loop(controller, sim.sensor, sim.drive, sim.clock, interval_s,
                          duration=duration_s, hazards=sim.hazards, recorder=recorder)
-    measured = metrics.result()
-    measured["decoy_arrival_s"] = watch.arrival if decoys else None
-    measured["ended_at"] = scen.ended_at(world.x, world.y)
+    measured = run_measured(scen, metrics, watch, world)
     return result_row(scen.name, start_index, seed, (x, y, h), measured, decisions,
                       world.bumps, (world.x, world.y, heading_deg(world.heading)),
                       None if bins is None else bins.result())
