@@ -125,11 +125,11 @@ def test_velocity_is_clipped_to_the_robots_limits_and_pose_stays_out_of_obs():
                         reward="potential", history=3, duration_s=30.0)
     obs, info = env.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
     assert obs.shape == (5,) and info["pose"].tolist() == [0.0, 0.0, 0.0]
+    first = info["reading"]
     obs, r, _, _, info = env.step(np.array([5.0, 0.0], dtype=np.float32))
     assert info["pose"][0] == pytest.approx(0.306 * 1.5) and info["phase"] == 1
     assert obs[-2:].tolist() == [1.0, 0.0]
-    assert r == pytest.approx((info["reading"] - env._history[-2] * env.config.reading_scale)
-                              / env.config.reading_scale)
+    assert r == (info["reading"] - first) / env.config.reading_scale
     for x in (0.0, 0.459):
         assert not np.isclose(obs[:3], x).any()  # no coordinate in the observation
 

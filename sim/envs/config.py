@@ -225,10 +225,11 @@ class EnvConfig:
 
     # -- starts ------------------------------------------------------------------------
     def start_pose(self, uniform, options=None) -> tuple:
-        """``(x, y, heading_deg)`` of an episode: ``options["pose"]`` or
+        """``((x, y, heading_deg), index)`` of an episode: ``options["pose"]`` or
         ``options["start"]`` (an index) when given, else the ``start`` argument, else a
         start drawn from ``uniform`` (one of the listed starts, uniformly; a room with
-        random starts: :meth:`sim.rooms.RandomStarts.draw`)."""
+        random starts: :meth:`sim.rooms.RandomStarts.draw`); ``index`` the listed start's,
+        or None."""
         room = self.room
         options = {} if options is None else options
         if not isinstance(options, dict):
@@ -238,7 +239,7 @@ class EnvConfig:
                 raise BadParameter("unknown option %r: expected start (an index) or pose "
                                    "(x, y, heading_deg)" % (key,))
         if "pose" in options:
-            return self._pose(options["pose"])
+            return self._pose(options["pose"]), None
         index = self.start
         if "start" in options:
             index = as_integer(options["start"])
@@ -246,10 +247,10 @@ class EnvConfig:
                 raise BadParameter("start=%r is invalid: expected an index 0..%d of %s's starts"
                                    % (options["start"], len(room.starts) - 1, room.name))
         if room.random_starts:
-            return room.starts.draw(uniform)
+            return room.starts.draw(uniform), None
         if index is None:
             index = min(int(uniform() * len(room.starts)), len(room.starts) - 1)
-        return tuple(float(v) for v in room.starts[index])
+        return tuple(float(v) for v in room.starts[index]), index
 
     def _pose(self, pose):
         try:

@@ -74,13 +74,10 @@ import numpy as np
 from gymnasium.error import ResetNeeded
 
 from minitaxis.errors import BadParameter
-from minitaxis.learner import next_phase, shaped_reward
-from minitaxis.motion import Motion
-from minitaxis.params import as_integer
-from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
 from minitaxis.trace import heading_deg
 from sim.engine import result_row, run_measured, run_observer
-from sim.envs.config import OBS_BOUND, EnvConfig, Uniforms
+from sim.envs.config import EnvConfig, Uniforms
+from sim.envs.modes import RobotModes, in_zone
 from sim.world import SimPorts, World
 
 __all__ = ["PhototaxisEnv", "RENDER_MODES"]
@@ -132,39 +129,35 @@ class PhototaxisEnv(gym.Env):
         super().reset(seed=seed)
         cfg = self.config
         room = cfg.room
-        u = self._uniform = Uniforms(self.np_random)
-        x, y, h = self._start = cfg.start_pose(u, options)
+        u = Uniforms(self.np_random)
+        self._start, self._start_index = cfg.start_pose(u, options)
+        x, y, h = self._start
         self._metrics, self._observer = run_observer(room, x, y)
         world = self._world = World(x, y, math.radians(h), arena=room.arena,
                                     observer=self._observer)
         self._ports = SimPorts(world, room.sensor(world, u))
-        self._motion = Motion(u, **cfg.motion_settings)
-        self._phase = cfg.params.initial_phase
-        self._memory = 0.0
+        self._robot = RobotModes(cfg, u)
         self._k = 0
         self._pending = False  # the robot met a wall: the next decision is paused
         self._done = False
-        self._command = (0.0, 0.0)
         reading = self._ports.sensor.read()
-        self._reading = reading
-        self._history = [self._scaled(reading)] * cfg.history
+        obs = self._robot.start(reading)
         self._trail = [(x, y)]
         self._bounds = None
-        return self._observation(0), self._info(reading, False, False)
+        return obs, self._info(reading, False, False)
 
     def step(self, action):
         if self._world is None or self._done:
             raise ResetNeeded("step() before reset() or after the episode ended: call reset()")
         cfg = self.config
         ports = self._ports
+        robot = self._robot
         paused = self._pending
         if paused:
             ports.drive.stop()
-            self._command = (0.0, 0.0)
+            robot.pause()
         else:
-            v, w = self._act(action)
-            ports.drive.command(v, w)
-            self._command = (ports.world.v, ports.world.w)
+            ports.drive.command(*robot.act(action))
         self._k += 1
         k = self._k
         world = self._world
@@ -173,12 +166,7 @@ class PhototaxisEnv(gym.Env):
         bump = hazards is not None and hazards.hazard() == "bump"
         self._pending = bump
         reading = ports.sensor.read()
-        improved = 1 if reading > self._reading else 0
-        reward = self._reward(reading, improved)
-        self._reading = reading
-        hist = self._history
-        del hist[0]
-        hist.append(self._scaled(reading))
+        improved, reward = robot.consume(reading, in_zone(cfg.room, world.x, world.y))
         self._trail.append((world.x, world.y))
         truncated = k >= cfg.steps
         terminated = cfg.end_at_arrival and self._metrics.arrival is not None
@@ -186,63 +174,8 @@ class PhototaxisEnv(gym.Env):
         info = self._info(reading, bump, paused)
         if self._done:
             info["outcome"] = self.outcome()
-        return self._observation(improved), reward, terminated, truncated and not terminated, info
-
-    def _act(self, action):
-        """The command ``(v, w)`` of ``action``; sets the phase."""
-        mode = self.config.action
-        if mode == "velocity":
-            a = np.asarray(action, dtype=np.float64)
-            if a.shape != (2,) or not np.isfinite(a).all():
-                raise BadParameter("action=%r is invalid: expected 2 finite numbers (v, w) in "
-                                   "[-1, 1]" % (action,))
-            a = np.clip(a, -1.0, 1.0)
-            v, w = float(a[0]) * MAX_LINEAR_M_S, float(a[1]) * MAX_ANGULAR_RAD_S
-            self._phase = 1 if v > 0.0 else 0
-            return v, w
-        a = as_integer(action)
-        if a is None and isinstance(action, np.ndarray) and action.shape == ():
-            a = as_integer(action.item())
-        if a not in (0, 1):
-            raise BadParameter("action=%r is invalid: expected 0 or 1" % (action,))
-        if mode == "thesis":
-            p = self.config.params
-            self._phase = next_phase(self._phase, a, self._uniform(), p.p_active_to_passive,
-                                     p.p_passive_to_active)
-        else:
-            self._phase = a
-        motion = self._motion
-        motion.command(self._phase)
-        return motion.linear, motion.angular
-
-    def _reward(self, reading, improved):
-        cfg = self.config
-        if cfg.reward == "thesis":
-            r = shaped_reward(self._phase, improved, self._memory, cfg.params.passive_penalty)
-            self._memory = r
-            return float(r)
-        if cfg.reward == "potential":
-            return (reading - self._reading) / cfg.reading_scale
-        room = cfg.room
-        d = math.hypot(self._world.x - room.peak[0], self._world.y - room.peak[1])
-        return 1.0 if d <= room.capture_radius else 0.0
-
-    def _scaled(self, reading):
-        s = reading / self.config.reading_scale
-        return OBS_BOUND if s > OBS_BOUND else -OBS_BOUND if s < -OBS_BOUND else s
-
-    def _observation(self, improved):
-        cfg = self.config
-        if cfg.obs == "thesis":
-            return np.int64(2 * self._phase + improved)
-        if cfg.obs == "reading":
-            return np.array(self._history[-1:], dtype=np.float32)
-        if cfg.action == "velocity":
-            v, w = self._command
-            tail = [v / MAX_LINEAR_M_S, w / MAX_ANGULAR_RAD_S]
-        else:
-            tail = [float(self._phase)]
-        return np.array(self._history + tail, dtype=np.float32)
+        return robot.observation(improved), reward, terminated, truncated and not terminated, \
+            info
 
     def _info(self, reading, bump, paused):
         w = self._world
@@ -253,7 +186,7 @@ class PhototaxisEnv(gym.Env):
             after = m.t - arrival
             retention = min(1.0, m.inside / after) if after > 0.0 else 1.0
         return {"t": w.t, "pose": np.array([w.x, w.y, w.heading]), "reading": reading,
-                "phase": self._phase, "bump": bump, "paused": paused,
+                "phase": self._robot.phase, "bump": bump, "paused": paused,
                 "reached": arrival is not None, "arrival_s": arrival, "retention": retention,
                 "ended_at": self.config.room.ended_at(w.x, w.y)}
 
@@ -265,7 +198,7 @@ class PhototaxisEnv(gym.Env):
             raise ResetNeeded("outcome() before reset(): call reset()")
         room = self.config.room
         measured = run_measured(room, self._metrics, self._observer, w)
-        return result_row(room.name, self.config.start, None, self._start, measured,
+        return result_row(room.name, self._start_index, None, self._start, measured,
                           self._k - w.bumps + (1 if self._pending else 0), w.bumps,
                           (w.x, w.y, heading_deg(w.heading)))
 
@@ -282,7 +215,7 @@ class PhototaxisEnv(gym.Env):
         w = self._world
         robots = [(w.x, w.y, w.heading, self._trail)]
         status = "t %6.1f s  reading %9.3f  phase %d  %s" % (
-            w.t, self._reading, self._phase,
+            w.t, self._robot.reading, self._robot.phase,
             "reached" if self._metrics.arrival is not None else "not reached")
         if self.render_mode == "ansi":
             return render.ansi(self.config.room, robots, self._view(), status)
