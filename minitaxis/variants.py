@@ -143,6 +143,13 @@ class Ring:
         self._next_slot = len(window) % self.window
 
 
+def near_best(y, best, margin):
+    """The stay-explore test: ``y >= best - margin * |best|`` (``margin = 1 -
+    stay_fraction``): the reading is near the best one (its own, or the team's in the
+    several-robot environment, ``sim.envs.swarm``)."""
+    return y >= best - margin * abs(best)
+
+
 class Variants(Ring):
     """The reward-design variants selected by one :class:`~minitaxis.Params`, with their state.
 
@@ -248,7 +255,7 @@ class Variants(Ring):
             if best is None or y > best:
                 best = y
                 self.best = y
-            eps = self._epsilon if y >= best - self._stay_margin * abs(best) \
+            eps = self._epsilon if near_best(y, best, self._stay_margin) \
                 else self._epsilon_explore
         self.epsilon_used = eps
         return eps
