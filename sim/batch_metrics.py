@@ -444,6 +444,23 @@ class BatchMetrics:
         if q is not None:
             np.add.at(self.inside, q["id"], self._pieces(q).time_within(self.rc))
 
+    def restart(self, idx, x, y, t):
+        """Robots ``idx`` start a new run at ``(x, y)`` at time ``t`` (the queue is solved
+        first, so nothing pending belongs to their old run): the vector environment."""
+        if self._queued:
+            self.solve()
+        self._lists = None
+        d = np.hypot(x - self.px, y - self.py)
+        self.d[idx] = d
+        self.near[idx] = d
+        self.arrival[idx] = np.where(d <= self.rc, t, np.nan)
+        self.crossing[idx] = np.where(d <= self.cr, t, np.nan)
+        self.inside[idx] = 0.0
+        self.arrived[idx] = d <= self.rc
+        self.crossed[idx] = d <= self.cr
+        self.all_arrived = bool(self.arrived.all())
+        self.all_crossed = bool(self.crossed.all())
+
     def columns(self):
         """``(arrival_s, crossing_s, closest_m, retention)`` as lists over the robots,
         None for "never" (retention None when never arrived), as :meth:`result`."""

@@ -192,6 +192,27 @@ class BatchWorld:
         self.v[mask] = 0.0
         self.w[mask] = 0.0
 
+    def place(self, idx, x, y, heading):
+        """Put robots ``idx`` at ``(x, y, heading)`` (arrays, rad), standing still, no bump
+        pending, no bumps counted: a new episode for them (the vector environment)."""
+        h = np.arctan2(np.sin(heading), np.cos(heading))
+        h = np.where(h == -_PI, _PI, h)
+        if self.box is not None:
+            bx0, by0, bx1, by1 = self.box
+            out = ~((bx0 <= x) & (x <= bx1) & (by0 <= y) & (y <= by1))
+            if np.any(out):
+                raise BadParameter("start (%r, %r) is outside the arena %r" % (
+                    float(np.asarray(x)[out][0]), float(np.asarray(y)[out][0]), self.arena))
+        self.x[idx], self.y[idx], self.h[idx] = x, y, h
+        self.c[idx], self.s[idx] = np.cos(h), np.sin(h)
+        self.v = self.v.copy()
+        self.w = self.w.copy()
+        self.v[idx] = 0.0
+        self.w[idx] = 0.0
+        self.bumped[idx] = False
+        self.bumps[idx] = 0
+        self._dotp = None  # the kept heading products are stale now
+
     # -- physics ------------------------------------------------------------------
     def advance(self, t0, dt, metrics):
         """Integrate every robot's held command from ``t0`` for ``dt`` seconds."""

@@ -49,6 +49,12 @@ class BatchDecoys:
                 e0 = e1 = np.zeros(len(dd))
             m.add_motion(t0, x0, y0, h0, v, w, dt, x1, y1, dd, e0, e1, idx=idx, c0=c0, s0=s0)
 
+    def restart(self, idx, x, y, t):
+        """Robots ``idx`` start a new run at ``(x, y)`` at time ``t`` (every decoy's metrics;
+        the target's are the caller's)."""
+        for m in self._each:
+            m.restart(idx, x, y, t)
+
     def arrivals(self):
         """First entry into any decoy's zone per robot, as a list (None: never)."""
         when = np.full(self.metrics.n, np.nan)
