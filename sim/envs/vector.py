@@ -40,11 +40,12 @@ from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
 from sim.batch import BatchMotion
 from sim.batch_metrics import BatchMetrics
 from sim.batch_world import BatchWorld
-from sim.batch_zones import BatchDecoys, ended_at_many
+from sim.batch_zones import BatchDecoys
 from sim.engine import result_row
 from sim.envs.config import OBS_BOUND, EnvConfig, Uniforms
 from sim.envs.modes import discrete_action
 from sim.envs.phototaxis import RENDER_MODES
+from sim.zones import DECOY, TARGET
 
 __all__ = ["PhototaxisVectorEnv", "MAX_ENVS", "markov_switch", "thesis_reward"]
 
@@ -373,9 +374,7 @@ class PhototaxisVectorEnv(VectorEnv):
             after = now - m.arrival
             retention = np.where(after > 0.0, np.minimum(1.0, inside / after), 1.0)
         retention = np.where(np.isnan(arrival), np.nan, retention)
-        room = self.config.room
-        ended = np.array(ended_at_many(world.x, world.y, room.peak, room.decoys,
-                                       room.capture_radius), dtype=object)
+        ended = self._ended_at()
         info = {"t": t, "pose": np.stack([world.x, world.y, np.arctan2(world.s, world.c)],
                                          axis=1),
                 "reading": self._reading.copy(), "phase": self._phase.astype(np.int64),
@@ -386,6 +385,16 @@ class PhototaxisVectorEnv(VectorEnv):
         for key in list(info):
             info["_" + key] = mask
         return info
+
+    def _ended_at(self):
+        """:func:`sim.batch_zones.ended_at_many` as an object array, without a Python loop."""
+        room, world = self.config.room, self._world
+        rc = room.capture_radius
+        out = np.full(self.num_envs, None, dtype=object)
+        for dx, dy in room.decoys:
+            out[np.hypot(world.x - dx, world.y - dy) <= rc] = DECOY
+        out[np.hypot(world.x - room.peak[0], world.y - room.peak[1]) <= rc] = TARGET
+        return out
 
     def _rows(self, done, info):
         """The result rows of the robots whose episodes end now (an object array)."""
