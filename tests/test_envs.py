@@ -12,7 +12,9 @@ import warnings
 import numpy as np
 import pytest
 
-gym = pytest.importorskip("gymnasium")
+from ros2_helpers import require  # noqa: E402  (skips, or fails under CI, when missing)
+
+gym = require("gymnasium")
 
 import sim.envs  # noqa: E402  (registers the id)
 from gymnasium.utils.env_checker import check_env  # noqa: E402

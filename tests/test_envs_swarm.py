@@ -9,8 +9,10 @@ import warnings
 import numpy as np
 import pytest
 
-pytest.importorskip("gymnasium")
-pytest.importorskip("pettingzoo")
+from ros2_helpers import require  # noqa: E402  (skips, or fails under CI, when missing)
+
+require("gymnasium")
+require("pettingzoo")
 
 from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
 from minitaxis.errors import BadParameter  # noqa: E402

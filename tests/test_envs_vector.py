@@ -16,7 +16,9 @@ import math
 import numpy as np
 import pytest
 
-gym = pytest.importorskip("gymnasium")
+from ros2_helpers import require  # noqa: E402  (skips, or fails under CI, when missing)
+
+gym = require("gymnasium")
 
 from gymnasium.vector import AutoresetMode  # noqa: E402
 from minitaxis.errors import BadParameter  # noqa: E402
