@@ -204,22 +204,17 @@ class PhototaxisEnv(gym.Env):
 
     # -- rendering ---------------------------------------------------------------------
     def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() without a render_mode: make the environment with "
-                            "render_mode='rgb_array' or 'ansi'")
-            return None
         from sim.envs import render
 
         if self._world is None:
             raise ResetNeeded("render() before reset(): call reset()")
         w = self._world
-        robots = [(w.x, w.y, w.heading, self._trail)]
         status = "t %6.1f s  reading %9.3f  phase %d  %s" % (
             w.t, self._robot.reading, self._robot.phase,
             "reached" if self._metrics.arrival is not None else "not reached")
-        if self.render_mode == "ansi":
-            return render.ansi(self.config.room, robots, self._view(), status)
-        return render.rgb(self.config.room, robots, self._view(), self._render_cache)
+        return render.frame(self.render_mode, self.config.room,
+                            [(w.x, w.y, w.heading, self._trail)], self._view(), status,
+                            self._render_cache)
 
     def _view(self):
         from sim.envs import render

@@ -23,7 +23,7 @@ import numpy as np
 
 from minitaxis.robot import BODY_RADIUS_M
 
-__all__ = ["view", "rgb", "ansi", "SIZE_PX"]
+__all__ = ["view", "rgb", "ansi", "frame", "SIZE_PX"]
 
 SIZE_PX = 400  # the longer side of an RGB frame
 MARGIN_M = 1.5  # around the lamps and starts on an open plane
@@ -182,3 +182,17 @@ def ansi(room, robots, bounds, status=""):
     else:
         lines = ["".join(row) for row in chars]
     return "\n".join(lines + [status]) + "\n"
+
+
+def frame(mode, room, robots, bounds, status, cache):
+    """The frame of an environment's ``render_mode``: :func:`ansi` or :func:`rgb`; None
+    (and a warning naming the modes) when it has none."""
+    if mode is None:
+        import gymnasium
+
+        gymnasium.logger.warn("render() without a render_mode: make the environment with "
+                              "render_mode='rgb_array' or 'ansi'")
+        return None
+    if mode == "ansi":
+        return ansi(room, robots, bounds, status)
+    return rgb(room, robots, bounds, cache)

@@ -113,6 +113,7 @@ class SwarmEnv(ParallelEnv):
         self.state_space = self._state_space()
         self.world = None
         self._np_random = None
+        self._render_cache = {}
 
     # -- spaces: one object per agent, the same every call ------------------------------
     def _observation_space(self):
@@ -334,24 +335,17 @@ class SwarmEnv(ParallelEnv):
 
     # -- rendering -----------------------------------------------------------------------
     def render(self):
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() without a render_mode: make the environment with "
-                                  "render_mode='rgb_array' or 'ansi'")
-            return None
-        if self.world is None:
-            raise gymnasium.error.ResetNeeded("render() before reset(): call reset()")
         from sim.envs import render
 
+        if self.world is None:
+            raise gymnasium.error.ResetNeeded("render() before reset(): call reset()")
         robots = [self.world.pose(i) + (self._trails[i],) for i in range(self.n_robots)]
-        bounds = render.view(self.config.room, self._start)
-        if self.render_mode == "ansi":
-            status = "t %6.1f s  %d robots  reached %d" % (
-                self.world.t, self.n_robots,
-                sum(self.world.arrival(i) is not None for i in range(self.n_robots)))
-            return render.ansi(self.config.room, robots, bounds, status)
-        if not hasattr(self, "_render_cache"):
-            self._render_cache = {}
-        return render.rgb(self.config.room, robots, bounds, self._render_cache)
+        status = "t %6.1f s  %d robots  reached %d" % (
+            self.world.t, self.n_robots,
+            sum(self.world.arrival(i) is not None for i in range(self.n_robots)))
+        return render.frame(self.render_mode, self.config.room, robots,
+                            render.view(self.config.room, self._start), status,
+                            self._render_cache)
 
     def close(self):
         self.world = None

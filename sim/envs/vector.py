@@ -420,18 +420,19 @@ class PhototaxisVectorEnv(VectorEnv):
         return out
 
     def render(self):
-        if self.render_mode is None or self._world is None:
-            return None
+        """One frame of every robot in the room (None without a ``render_mode``)."""
         from sim.envs import render
 
+        if self._world is None:
+            raise ResetNeeded("render() before reset(): call reset()")
         w = self._world
-        robots = [(float(w.x[i]), float(w.y[i]), float(w.h[i]), self._trails[i])
+        robots = [(float(w.x[i]), float(w.y[i]), float(w.h[i]),
+                   self._trails[i] if self._trails is not None else [])
                   for i in range(self.num_envs)]
-        bounds = render.view(self.config.room, [tuple(p) for p in self._start])
-        if self.render_mode == "ansi":
-            return render.ansi(self.config.room, robots, bounds, "t %6.1f s  %d robots"
-                               % (self._clock, self.num_envs))
-        return render.rgb(self.config.room, robots, bounds, self._render_cache)
+        return render.frame(self.render_mode, self.config.room, robots,
+                            render.view(self.config.room, [tuple(p) for p in self._start]),
+                            "t %6.1f s  %d robots" % (self._clock, self.num_envs),
+                            self._render_cache)
 
     def close_extras(self, **kwargs):
         self._world = None
