@@ -107,6 +107,8 @@ class PhototaxisVectorEnv(VectorEnv):
     # -- resets ------------------------------------------------------------------------
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
+        if seed is not None and self._world is not None:
+            self._uniform = Uniforms(self.np_random)  # the new generator's
         options = {} if options is None else dict(options)
         mask = options.pop("reset_mask", None)
         if mask is not None:
