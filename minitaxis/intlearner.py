@@ -115,7 +115,9 @@ of a state made on CPython gives the very same constants everywhere.
 
 from minitaxis.errors import BadParameter, BadReading
 from minitaxis.learner import Readouts, as_reading
-from minitaxis.params import Params, as_integer, is_bool
+from minitaxis.params import Params
+from minitaxis.setting import as_integer, is_bool
+from minitaxis.statecheck import INT, StateCheck, core_rows
 from minitaxis.variants import Ring, is_thesis_rule
 
 WIDE_BITS = 26  # a wide value is hi * 2**26 + lo
@@ -639,50 +641,28 @@ class IntLearner(Readouts):
             raise BadParameter("int learner state: variant fields are set but params select "
                                "the thesis rule: expected [], null, null")
         elif d.get("epsilon_used", learner._epsilon) != learner._epsilon:
-            raise _bad("epsilon_used", d.get("epsilon_used"), "%d" % learner._epsilon)
+            raise _CHECK.bad("epsilon_used", d.get("epsilon_used"), "%d" % learner._epsilon)
         return learner
 
 
 
-# -- from_dict: every field checked -------------------------------------------------------
+# -- from_dict: every field checked (the shared table-driven checker, ints) -----------------
 
 _KEYS = ("format", "kind", "params", "constants", "q", "phase", "state", "action", "reward",
          "memory", "previous_reading", "steps", "filter_readings", "epsilon_next",
          "epsilon_used", "best_reading")
-
-
-def _bad(field, value, expected):
-    return BadParameter("int learner state: %s=%r is invalid: expected %s"
-                        % (field, value, expected))
-
-
-def _int_field(field, value, low, high):
-    n = value if type(value) is int else None
-    if n is None or n < low or n > high:
-        raise _bad(field, value, "an int in [%d, %d]" % (low, high))
-    return n
+_CHECK = StateCheck("int learner state", INT, "IntLearner.to_dict()")
 
 
 def _checked_header(d):
-    if not isinstance(d, dict):
-        raise BadParameter("int learner state %r is invalid: expected a dict from "
-                           "IntLearner.to_dict()" % (type(d).__name__,))
-    for key in d:
-        if key not in _KEYS:
-            raise BadParameter("int learner state: unknown field %r: expected only %s"
-                               % (key, ", ".join(_KEYS)))
-    for key in _KEYS[:12]:
-        if key not in d:
-            raise BadParameter("int learner state is incomplete: %s is missing" % (key,))
-    if is_bool(d["format"]) or d["format"] != _FORMAT:
-        raise BadParameter("int learner format %r is not supported: expected %r"
-                           % (d["format"], _FORMAT))
+    _CHECK.fields(d, _KEYS, _KEYS[:12])
+    _CHECK.version("int learner format", d["format"], _FORMAT)
     if d["kind"] != _KIND:
-        raise _bad("kind", d["kind"], repr(_KIND))
+        raise _CHECK.bad("kind", d["kind"], repr(_KIND))
     if not isinstance(d["params"], dict):
-        raise _bad("params", d["params"], "a dict of learner parameters")
+        raise _CHECK.bad("params", d["params"], "a dict of learner parameters")
     if not isinstance(d["constants"], dict):
-        raise _bad("constants", d["constants"], "a dict of the integer constants")
+        raise _CHECK.bad("constants", d["constants"], "a dict of the integer constants")
     return Params.from_dict(d["params"]), d["constants"]
 
 
@@ -697,16 +677,16 @@ def _apply_constants(learner, given):
     for key in own:
         if key not in given:
             raise BadParameter("int learner state is incomplete: constants.%s is missing" % key)
-    scale = _int_field("constants.scale", given["scale"], own["scale"] - 1, own["scale"] + 1)
+    scale = _CHECK.integer("constants.scale", given["scale"], own["scale"] - 1, own["scale"] + 1)
     for key, low, high in (("learning_rate", 1, FRACTION_ONE), ("discount", 0, FRACTION_ONE - 1),
                            ("epsilon", 0, DRAWS), ("p_active_to_passive", 0, DRAWS),
                            ("p_passive_to_active", 0, DRAWS)):
         mine = own[key]
-        _int_field("constants." + key, given[key], max(low, mine - 1), min(high, mine + 1))
+        _CHECK.integer("constants." + key, given[key], max(low, mine - 1), min(high, mine + 1))
     pen = int(-learner._params.passive_penalty * (2.0 ** scale) + 0.5)
-    penalty = _int_field("constants.penalty", given["penalty"], -pen - 1, min(0, -pen + 1))
+    penalty = _CHECK.integer("constants.penalty", given["penalty"], -pen - 1, min(0, -pen + 1))
     if 1 - penalty > 2 * (FRACTION_ONE - given["discount"]):
-        raise _bad("constants.penalty", penalty, "|penalty| + 1 <= 2 * (2**52 - discount)")
+        raise _CHECK.bad("constants.penalty", penalty, "|penalty| + 1 <= 2 * (2**52 - discount)")
     learner.scale = scale
     learner._penalty_hi, learner._penalty_lo = split(penalty)
     learner._learning_rate = given["learning_rate"]
@@ -718,37 +698,18 @@ def _apply_constants(learner, given):
 
 
 def _restore_core(learner, d):
-    rows = d["q"]
-    if not isinstance(rows, list) or len(rows) != 4:
-        raise _bad("q", rows, "4 rows of 2 ints")
-    limit = 1 << Q_LIMIT_BITS
-    for k in range(4):
-        row = rows[k]
-        if not isinstance(row, list) or len(row) != 2:
-            raise _bad("q[%d]" % k, row, "a list of 2 ints")
-        for a in range(2):
-            v = _int_field("q[%d][%d]" % (k, a), row[a], -limit, 0)
-            learner._q[4 * k + 2 * a], learner._q[4 * k + 2 * a + 1] = split(v)
-    for key, allowed in (("phase", (0, 1)), ("state", (0, 1, 2, 3)), ("action", (0, 1))):
-        if type(d[key]) is not int or d[key] not in allowed:
-            raise _bad(key, d[key], "one of %s" % ", ".join("%d" % a for a in allowed))
-    learner._phase, learner._state, learner._action = d["phase"], d["state"], d["action"]
+    flat = _CHECK.q_table(d["q"], -(1 << Q_LIMIT_BITS), 0, "ints")
+    for i in range(8):
+        learner._q[2 * i], learner._q[2 * i + 1] = split(flat[i])
     pen = learner.penalty
-    learner._reward_hi, learner._reward_lo = split(_int_field("reward", d["reward"], pen, 0))
-    learner._memory_hi, learner._memory_lo = split(_int_field("memory", d["memory"], pen, 0))
-    steps = d["steps"]
-    if type(steps) is not int or steps < 0:
-        raise _bad("steps", steps, "an int >= 0")
-    prev = d["previous_reading"]
-    if prev is not None:
-        if type(prev) is not int:
-            if type(prev) is not float or prev != prev or prev in (_INF, -_INF):
-                raise _bad("previous_reading", prev, "null, an int or a finite float")
-        v = learner._variants
-        if v is not None and v.ints_only:
-            v.check(prev)
-    if (prev is None) != (steps == 0):
-        raise _bad("previous_reading", prev, "null exactly when steps == 0 (steps=%d)" % steps)
+    phase, state, action, reward, memory, steps, prev = _CHECK.table(d, core_rows(pen, 0))
+    v = learner._variants
+    if prev is not None and v is not None and v.ints_only:
+        v.check(prev)
+    _CHECK.first_step(prev, steps)
+    learner._phase, learner._state, learner._action = phase, state, action
+    learner._reward_hi, learner._reward_lo = split(reward)
+    learner._memory_hi, learner._memory_lo = split(memory)
     learner._previous = prev
     learner._steps = steps
 
@@ -759,34 +720,36 @@ def _restore_variants(learner, d):
     window = d.get("filter_readings", [])
     want = 0 if v.window == 1 else min(steps, v.window)
     if not isinstance(window, list) or len(window) != want:
-        raise _bad("filter_readings", window, "a list of %d ints (filter_window=%d, steps=%d)"
-                   % (want, v.window, steps))
+        raise _CHECK.bad("filter_readings", window, "a list of %d ints (filter_window=%d, "
+                         "steps=%d)" % (want, v.window, steps))
     for i in range(len(window)):
-        _int_field("filter_readings[%d]" % i, window[i], 1 - READING_LIMIT, READING_LIMIT - 1)
+        _CHECK.integer("filter_readings[%d]" % i, window[i], 1 - READING_LIMIT,
+                       READING_LIMIT - 1)
     if want and window[-1] != learner._previous:
-        raise _bad("filter_readings", window, "the last one equal to previous_reading")
+        raise _CHECK.bad("filter_readings", window, "the last one equal to previous_reading")
     e_next = d.get("epsilon_next")
     used = d.get("epsilon_used")
     if v.schedule == "decay":
         low, high = join(v._e_min[0], v._e_min[1]), join(v._e0[0], v._e0[1])
-        e_next = _int_field("epsilon_next", e_next, low, high)
-        used = _int_field("epsilon_used", used, low, high)
+        e_next = _CHECK.integer("epsilon_next", e_next, low, high)
+        used = _CHECK.integer("epsilon_used", used, low, high)
     else:
         if e_next is not None:
-            raise _bad("epsilon_next", e_next, "null (no decay)")
+            raise _CHECK.bad("epsilon_next", e_next, "null (no decay)")
         allowed = (v._epsilon, v._explore) if v.schedule == "stay-explore" else (v._epsilon,)
         if used is None:
             used = v._epsilon
-        if type(used) is not int or used not in allowed:
-            raise _bad("epsilon_used", used, "one of %s" % ", ".join("%d" % a for a in allowed))
+        used = _CHECK.choice("epsilon_used", used, allowed)
     best = d.get("best_reading")
     if v.schedule == "stay-explore" and steps > 0:
         limit = READING_LIMIT << v._mean_bits  # y in units of 2**-bits
-        best = _int_field("best_reading", best, 1 - limit, limit - 1)
+        best = _CHECK.integer("best_reading", best, 1 - limit, limit - 1)
     elif best is not None:
-        raise _bad("best_reading", best, "null (only stay-explore, after a step, keeps one)")
+        raise _CHECK.bad("best_reading", best,
+                         "null (only stay-explore, after a step, keeps one)")
     v.restore(window, e_next if e_next is not None else join(v._e0[0], v._e0[1]), used, best)
     if best is not None:
         y = v.mean16() if v._mean_bits else learner._previous
         if best < y:
-            raise _bad("best_reading", best, "an int >= the last compared value (%r)" % (y,))
+            raise _CHECK.bad("best_reading", best,
+                             "an int >= the last compared value (%r)" % (y,))

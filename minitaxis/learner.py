@@ -49,8 +49,10 @@ The module runs unchanged under MicroPython.
 """
 
 from minitaxis.errors import BadParameter, BadReading
-from minitaxis.params import Q_BOUND, Params, as_integer, as_number, is_bool
 from minitaxis import variants as variants_module
+from minitaxis.params import Q_BOUND, Params
+from minitaxis.setting import is_bool
+from minitaxis.statecheck import FLOAT, StateCheck, core_rows
 
 _FORMAT = 1  # version of the to_dict() layout
 _STATE_KEYS = ("format", "params", "q", "phase", "state", "action", "reward", "memory",
@@ -359,81 +361,29 @@ class Learner(Readouts):
         return learner
 
 
-# -- from_dict: every field checked -------------------------------------------------------
+# -- from_dict: every field checked (the shared table-driven checker, floats) ---------------
 
-def _bad(field, value, expected):
-    return BadParameter("learner state: %s=%r is invalid: expected %s" % (field, value, expected))
+_CHECK = StateCheck("learner state", FLOAT, "Learner.to_dict()")
 
 
 def _checked_params(d):
     """The format and the :class:`Params` of a state dict, checked."""
-    if not isinstance(d, dict):
-        raise BadParameter("learner state %r is invalid: expected a dict from Learner.to_dict()"
-                           % (type(d).__name__,))
-    for key in d:
-        if key not in _STATE_KEYS:
-            raise BadParameter("learner state: unknown field %r: expected only %s"
-                               % (key, ", ".join(_STATE_KEYS)))
-    fmt = d.get("format")
-    if is_bool(fmt) or fmt != _FORMAT:
-        raise BadParameter("learner format %r is not supported: expected %r" % (fmt, _FORMAT))
-    for key in _STATE_KEYS[:10]:
-        if key not in d:
-            raise BadParameter("learner state is incomplete: %s is missing" % (key,))
+    _CHECK.fields(d, _STATE_KEYS, _STATE_KEYS[:10])
+    _CHECK.version("learner format", d["format"], _FORMAT)
     p = d["params"]
     if not isinstance(p, dict):
-        raise _bad("params", p, "a dict of learner parameters")
+        raise _CHECK.bad("params", p, "a dict of learner parameters")
     return Params.from_dict(p)
-
-
-def _finite(field, value, low=None, high=None, expected="a finite number"):
-    """``value`` as a finite float within ``[low, high]``, or a one-line ``BadParameter``."""
-    x = as_number(value)
-    if x is not None and x - x != 0.0:
-        raise BadParameter("learner state: %s=%r is non-finite: expected %s"
-                           % (field, value, expected))
-    if x is None or (low is not None and x < low) or (high is not None and x > high):
-        raise _bad(field, value, expected)
-    return x
-
-
-def _choice(field, value, allowed):
-    n = as_integer(value)
-    if n is None or n not in allowed:
-        raise _bad(field, value, "one of %s" % (", ".join("%d" % a for a in allowed),))
-    return n
 
 
 def _checked_core_state(d, params):
     """The thesis rule's state from ``d``: Q, phase, state, action, reward, memory,
     previous reading and steps, each checked."""
     pen = params.passive_penalty
-    rows = d["q"]
-    if not isinstance(rows, (list, tuple)) or len(rows) != 4:
-        raise _bad("q", rows, "4 rows of 2 numbers")
-    flat = []
-    for k in range(4):
-        row = rows[k]
-        if not isinstance(row, (list, tuple)) or len(row) != 2:
-            raise _bad("q[%d]" % k, row, "a list of 2 numbers")
-        for a in range(2):
-            flat.append(_finite("q[%d][%d]" % (k, a), row[a], -Q_BOUND, Q_BOUND,
-                                "a finite number, |x| <= %r (so no update overflows)"
-                                % (Q_BOUND,)))
-    phase = _choice("phase", d["phase"], (0, 1))
-    state = _choice("state", d["state"], (0, 1, 2, 3))
-    action = _choice("action", d["action"], (0, 1))
-    in_penalty = "a finite number in [passive_penalty, 0] = [%r, 0]" % (pen,)
-    reward = _finite("reward", d["reward"], pen, 0.0, in_penalty)
-    memory = _finite("memory", d["memory"], pen, 0.0, in_penalty)
-    steps = as_integer(d["steps"])
-    if steps is None or steps < 0:
-        raise _bad("steps", d["steps"], "an integer >= 0")
-    prev = d["previous_reading"]
-    if prev is not None:
-        prev = _finite("previous_reading", prev)
-    if (prev is None) != (steps == 0):
-        raise _bad("previous_reading", prev, "null exactly when steps == 0 (steps=%d)" % steps)
+    flat = _CHECK.q_table(d["q"], -Q_BOUND, Q_BOUND, "numbers")
+    rows = core_rows(pen, 0.0, "a finite number in [passive_penalty, 0] = [%r, 0]" % (pen,))
+    phase, state, action, reward, memory, steps, prev = _CHECK.table(d, rows)
+    _CHECK.first_step(prev, steps)
     return flat, phase, state, action, reward, memory, prev, steps
 
 
@@ -443,13 +393,13 @@ def _checked_variant_state(d, p, steps, prev):
     w = p.filter_window
     window = d.get("filter_readings", [])
     if not isinstance(window, list):
-        raise _bad("filter_readings", window, "a list")
+        raise _CHECK.bad("filter_readings", window, "a list")
     want = 0 if w == 1 else min(steps, w)
     if len(window) != want:
         raise BadParameter("learner state: filter_readings holds %d readings: expected %d "
                            "(filter_window=%d, steps=%d)" % (len(window), want, w, steps))
-    window = [_finite("filter_readings[%d]" % i, window[i], expected="a finite number "
-                      "(non-finite readings are never held)") for i in range(len(window))]
+    window = [_CHECK.number("filter_readings[%d]" % i, window[i], expected="a finite number "
+                            "(non-finite readings are never held)") for i in range(len(window))]
     schedule = p.epsilon_schedule
     eps_next = d.get("epsilon_next")
     if eps_next is None:
@@ -458,14 +408,16 @@ def _checked_variant_state(d, p, steps, prev):
         eps_next = p.epsilon
     # Range only: a state saved with other parameters (minitaxis run --resume
     # --override-params) carries the old schedule's values, and continues from them.
-    eps_next = _finite("epsilon_next", eps_next, 0.0, 1.0, "0 <= x <= 1")
-    eps_used = _finite("epsilon_used", d.get("epsilon_used", p.epsilon), 0.0, 1.0, "0 <= x <= 1")
+    eps_next = _CHECK.number("epsilon_next", eps_next, 0.0, 1.0, "0 <= x <= 1")
+    eps_used = _CHECK.number("epsilon_used", d.get("epsilon_used", p.epsilon), 0.0, 1.0,
+                             "0 <= x <= 1")
     best = d.get("best_reading")
     if best is not None:
-        best = _finite("best_reading", best)
+        best = _CHECK.number("best_reading", best)
     if schedule == variants_module.STAY_EXPLORE and steps > 0:
         if best is None:
             raise BadParameter("learner state is incomplete: best_reading is missing")
         if p.filter_window == 1 and best < prev:
-            raise _bad("best_reading", best, "a finite number >= previous_reading (%r)" % (prev,))
+            raise _CHECK.bad("best_reading", best,
+                             "a finite number >= previous_reading (%r)" % (prev,))
     return window, eps_next, eps_used, best

@@ -16,15 +16,33 @@ same two methods.
 from minitaxis.errors import BadParameter
 from minitaxis.learner import Learner
 from minitaxis.motion import Motion
+from minitaxis.params import Params
+from minitaxis.setting import Setting
 
 DEFAULT_INTERVAL_S = 1.5  # decision interval, s; chosen with tools/sweep.py (README)
-# Search space of ``minitaxis tune`` (``sim/tune.py``) for the decision interval, s:
-# rows ``(name, low, high, scale)`` as motion.SPACE.
+MIN_INTERVAL_S = 0.001
+"""The shortest decision interval any command accepts, s: a decision a millisecond is
+beyond what a sensor integrates or a drive follows, and it bounds a simulated run's
+decisions (``duration / interval``)."""
+
+# The loop's setting: the decision interval of every controller without one of its own.
+SETTINGS = (Setting("interval", DEFAULT_INTERVAL_S, MIN_INTERVAL_S, None, "s",
+                    "decision interval: a reading, a decision and a command each interval",
+                    expected="seconds >= %g" % MIN_INTERVAL_S),)
+# Search space of ``minitaxis tune`` for the decision interval, s: rows
+# ``(name, low, high, scale)`` as motion.SPACE.
 SPACE = (("interval", 0.5, 3.0, "log"),)
 
 
 class LearnerController:
-    """The learner and a motion primitive, as a controller for :func:`run_loop`."""
+    """The learner and a motion primitive, as a controller for :func:`run_loop`.
+
+    ``LearnerController(learner=None, motion=None)``; :meth:`build` makes one from a
+    random source, a motion and the learner's settings (the registry's factory,
+    :mod:`minitaxis.controllers`). Its checkpoint state is the learner's
+    (:meth:`to_dict`, :meth:`from_dict`); the motion's settings and random stream are
+    kept by the run.
+    """
 
     __slots__ = ("learner", "motion", "linear", "angular")
 
@@ -33,6 +51,21 @@ class LearnerController:
         self.motion = Motion() if motion is None else motion
         self.linear = 0.0
         self.angular = 0.0
+
+    @classmethod
+    def build(cls, rng=None, motion=None, settings=None):
+        """The learner with :class:`~minitaxis.Params` ``settings`` on ``rng``, over
+        ``motion``."""
+        return cls(Learner(Params(**dict(settings or {})), rng), motion)
+
+    def to_dict(self):
+        """The checkpoint state: the learner's :meth:`~minitaxis.Learner.to_dict`."""
+        return self.learner.to_dict()
+
+    @classmethod
+    def from_dict(cls, d, rng=None, motion=None):
+        """A controller restored from :meth:`to_dict` (every field checked)."""
+        return cls(Learner.from_dict(d, rng), motion)
 
     def act(self, reading):
         """One decision: learner step, then the motion primitive for its phase."""

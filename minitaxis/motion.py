@@ -19,24 +19,29 @@ tumbles turning at 1.5-1.9 rad/s (near the robot's 1.9 rad/s maximum) in place.
 """
 
 from minitaxis.errors import BadParameter
-from minitaxis.params import check_number
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
+from minitaxis.setting import Setting, apply, values
 
-# name -> (default, low, high, unit); the one source of the motion defaults.
-SPEC = (
-    ("active_speed", 0.2, 0.0, MAX_LINEAR_M_S, "m/s"),
-    ("heading_noise", 0.1, 0.0, MAX_ANGULAR_RAD_S, "rad/s"),
-    ("passive_speed", 0.0, 0.0, MAX_LINEAR_M_S, "m/s"),
-    ("turn_rate_min", 1.5, 0.0, MAX_ANGULAR_RAD_S, "rad/s"),
-    ("turn_rate_max", 1.9, 0.0, MAX_ANGULAR_RAD_S, "rad/s"),
+# The one source of the motion settings, their defaults and ranges (within the Create 3 limits).
+SETTINGS = (
+    Setting("active_speed", 0.2, 0.0, MAX_LINEAR_M_S, "m/s", "forward speed in the active phase "
+            "(run)"),
+    Setting("heading_noise", 0.1, 0.0, MAX_ANGULAR_RAD_S, "rad/s", "largest angular rate of the "
+            "active phase's heading noise"),
+    Setting("passive_speed", 0.0, 0.0, MAX_LINEAR_M_S, "m/s", "forward speed in the passive "
+            "phase (0: turn in place)"),
+    Setting("turn_rate_min", 1.5, 0.0, MAX_ANGULAR_RAD_S, "rad/s", "slowest turn rate of the "
+            "passive phase (tumble)"),
+    Setting("turn_rate_max", 1.9, 0.0, MAX_ANGULAR_RAD_S, "rad/s", "fastest turn rate of the "
+            "passive phase (tumble)"),
 )
-NAMES = tuple(row[0] for row in SPEC)
-DEFAULTS = dict((row[0], row[1]) for row in SPEC)
+NAMES = tuple(s.name for s in SETTINGS)
+DEFAULTS = dict((s.name, s.default) for s in SETTINGS)
 
-# Search space of ``minitaxis tune`` (``sim/tune.py``): rows ``(name, low, high, scale)``,
-# scale ``"linear"``, ``"log"`` or ``"int"``; within the Create 3 limits. A drawn
-# turn_rate_min above turn_rate_max is swapped before use (the run uses the sorted pair).
-# passive_speed and heading_noise stay at their defaults (turn in place, straight runs).
+# Search space of ``minitaxis tune``: rows ``(name, low, high, scale)``, scale ``"linear"``,
+# ``"log"`` or ``"int"``; within the Create 3 limits. A drawn turn_rate_min above
+# turn_rate_max is swapped before use (the run uses the sorted pair). passive_speed and
+# heading_noise stay at their defaults (turn in place, straight runs).
 SPACE = (
     ("active_speed", 0.05, MAX_LINEAR_M_S, "linear"),
     ("turn_rate_min", 0.3, MAX_ANGULAR_RAD_S, "linear"),
@@ -67,14 +72,7 @@ class Motion:
     __slots__ = NAMES + ("_rng", "linear", "angular")
 
     def __init__(self, rng=None, **settings):
-        for key in settings:
-            if key not in DEFAULTS:
-                raise BadParameter("unknown motion setting %r: expected one of %s"
-                                   % (key, ", ".join(NAMES)))
-        for name, default, low, high, unit in SPEC:
-            setattr(self, name, check_number(name, settings.get(name, default), low, high,
-                                             expected="%r <= x <= %r %s"
-                                             % (low, high, unit)))
+        apply(self, SETTINGS, settings, "motion")
         if self.turn_rate_min > self.turn_rate_max:
             raise BadParameter("turn_rate_min=%r is above turn_rate_max=%r: expected min <= max"
                                % (self.turn_rate_min, self.turn_rate_max))
@@ -100,4 +98,4 @@ class Motion:
 
     def to_dict(self):
         """The settings as a JSON-compatible dict."""
-        return dict((name, getattr(self, name)) for name in NAMES)
+        return values(self, SETTINGS)

@@ -1,4 +1,4 @@
-"""Parameters of the learner (``learner.md``, "Parameters").
+"""Parameters of the learner (the README, "The learner's rule, exactly").
 
 ========================= ============ ===================================== ===========
 name                      thesis       meaning                               valid range
@@ -20,8 +20,10 @@ name                      thesis       meaning                               val
 ========================= ============ ===================================== ===========
 
 The last seven select the reward-design variants of RQ2 (specified exactly
-in :mod:`minitaxis.variants`); at their defaults the learner is exactly
-``learner.md``.
+in :mod:`minitaxis.variants`); at their defaults the learner is exactly the
+thesis rule. Each parameter is a :class:`minitaxis.setting.Setting` in
+:data:`SETTINGS` (name, default, range, description), the one source of the
+table above, of ``--help`` and of ``docs/settings.md``.
 
 The defaults are the project's, chosen by measurement with ``tools/sweep.py``
 (see the README, "How the defaults were chosen"): a high ``p_active_to_passive``
@@ -30,34 +32,51 @@ low ``discount`` (0.1), as the thesis used; it did not publish its values.
 """
 
 from minitaxis.errors import BadParameter
+from minitaxis.setting import CHOICE, INTEGER, PHASE, Setting
 
-# name -> (default, low, high, low_open, high_open, description of the range).
-# The one source of truth for names, defaults and ranges.
-_SPEC = (
-    ("learning_rate", 0.1, 0.0, 1.0, True, False, "0 < x <= 1"),
-    ("discount", 0.1, 0.0, 1.0, False, True, "0 <= x < 1"),
-    ("epsilon", 0.1, 0.0, 1.0, False, False, "0 <= x <= 1"),
-    ("p_active_to_passive", 0.9, 0.0, 1.0, False, False, "0 <= x <= 1"),
-    ("p_passive_to_active", 0.02, 0.0, 1.0, False, False, "0 <= x <= 1"),
-    ("passive_penalty", -2.0, None, 0.0, False, False, "x <= 0"),
-    ("initial_phase", 1, 0, 1, False, False, "0 or 1"),
-    # Variants (RQ2), all off by default: the defaults are exactly learner.md.
+# The one source of truth for the learner's names, defaults and ranges, in this order.
+SETTINGS = (
+    Setting("learning_rate", 0.1, 0.0, 1.0, "", "Q-learning step size (the thesis's alpha_qt)",
+            low_open=True, expected="0 < x <= 1"),
+    Setting("discount", 0.1, 0.0, 1.0, "", "discount factor gamma (the thesis keeps it low)",
+            high_open=True, expected="0 <= x < 1"),
+    Setting("epsilon", 0.1, 0.0, 1.0, "", "probability of a uniformly random action",
+            expected="0 <= x <= 1"),
+    Setting("p_active_to_passive", 0.9, 0.0, 1.0, "",
+            "Markov switch Pr(f=0 given f=1) at a decision with a=0 (the thesis's alpha)",
+            expected="0 <= x <= 1"),
+    Setting("p_passive_to_active", 0.02, 0.0, 1.0, "",
+            "Markov switch Pr(f=1 given f=0) at a decision with a=0 (the thesis's beta)",
+            expected="0 <= x <= 1"),
+    Setting("passive_penalty", -2.0, None, 0.0, "", "reward of a passive step that did not "
+            "improve (the thesis's -2)", expected="x <= 0"),
+    Setting("initial_phase", 1, 0, 1, "", "phase before the first decision (0 passive, "
+            "1 active)", kind=PHASE),
+    # Variants (RQ2), all off by default: at the defaults the learner is the thesis rule.
     # The exact rules are in minitaxis/variants.py.
-    ("reward_rule", "thesis", None, None, False, False, "'thesis' or 'active-penalty'"),
-    ("filter_window", 1, 1, 64, False, False, "an integer, 1 <= x <= 64"),
-    ("epsilon_schedule", "static", None, None, False, False,
-     "'static', 'decay' or 'stay-explore'"),
-    ("epsilon_decay", 0.998, 0.0, 1.0, True, False, "0 < x <= 1"),
-    ("epsilon_min", 0.005, 0.0, 1.0, False, False, "0 <= x <= 1"),
-    ("epsilon_explore", 0.2, 0.0, 1.0, False, False, "0 <= x <= 1"),
-    ("stay_fraction", 0.8, 0.0, 1.0, False, False, "0 <= x <= 1"),
+    Setting("reward_rule", "thesis", unit="", description="the reward rule: 'thesis' or "
+            "'active-penalty' (active steps that do not improve are penalised)", kind=CHOICE,
+            choices=("thesis", "active-penalty")),
+    Setting("filter_window", 1, 1, 64, "readings", "readings averaged before comparing (1: "
+            "no filter)", kind=INTEGER),
+    Setting("epsilon_schedule", "static", unit="", description="epsilon per decision: "
+            "'static', 'decay' or 'stay-explore'", kind=CHOICE,
+            choices=("static", "decay", "stay-explore")),
+    Setting("epsilon_decay", 0.998, 0.0, 1.0, "", "factor per decision (epsilon_schedule "
+            "'decay')", low_open=True, expected="0 < x <= 1"),
+    Setting("epsilon_min", 0.005, 0.0, 1.0, "", "floor of the decay (epsilon_schedule "
+            "'decay')", expected="0 <= x <= 1"),
+    Setting("epsilon_explore", 0.2, 0.0, 1.0, "", "epsilon well below the best reading so far "
+            "(epsilon_schedule 'stay-explore')", expected="0 <= x <= 1"),
+    Setting("stay_fraction", 0.8, 0.0, 1.0, "", "share of the best reading from which the "
+            "robot stays (epsilon_schedule 'stay-explore')", expected="0 <= x <= 1"),
 )
 
-# Search space of ``minitaxis tune`` (``sim/tune.py``) for the thesis rule: rows
-# ``(name, low, high, scale)``, scale ``"linear"``, ``"log"`` or ``"int"``, each inside
-# the range above (learner.md's semantics are untouched: only values change).
-# p_active_to_passive stays below 1: at 1 both actions end every active phase.
-# The variants add theirs (``SPACES`` in minitaxis/variants.py).
+# Search space of ``minitaxis tune`` for the thesis rule: rows ``(name, low, high, scale)``,
+# scale ``"linear"``, ``"log"`` or ``"int"``, each inside the range above (the rule's
+# semantics are untouched: only values change). p_active_to_passive stays below 1: at 1
+# both actions end every active phase. The variants add theirs (their entries in
+# :mod:`minitaxis.controllers`).
 SPACE = (
     ("p_active_to_passive", 0.01, 0.99, "log"),
     ("p_passive_to_active", 0.005, 0.99, "log"),
@@ -66,129 +85,12 @@ SPACE = (
     ("discount", 0.0, 0.95, "linear"),
 )
 
-# Parameters that take one of a few names, and the names.
-CHOICES = {
-    "reward_rule": ("thesis", "active-penalty"),
-    "epsilon_schedule": ("static", "decay", "stay-explore"),
-}
-
-NAMES = tuple(row[0] for row in _SPEC)
-DEFAULTS = dict((row[0], row[1]) for row in _SPEC)
+NAMES = tuple(s.name for s in SETTINGS)
+DEFAULTS = dict((s.name, s.default) for s in SETTINGS)
 
 
-def is_bool(value):
-    """True for ``True``/``False`` and numpy's booleans: never a number here."""
-    return isinstance(value, bool) or type(value).__name__ in ("bool_", "bool")
-
-
-def as_number(value):
-    """``value`` as a float if it is a real number (int, float, or a numpy scalar), else
-    ``None``. Bools, ``None`` and strings are not numbers. May return inf or NaN; an int
-    beyond the float range gives ``inf`` (the caller reports it as not finite)."""
-    t = type(value)
-    if t is float:
-        return value
-    if t is int:
-        try:
-            return float(value)
-        except OverflowError:
-            return float("inf")
-    if value is None or is_bool(value) or isinstance(value, str) \
-            or not hasattr(value, "__float__"):
-        return None
-    try:
-        return float(value)  # numpy float32/int64, Fraction, Decimal...
-    except OverflowError:
-        return float("inf")
-    except (TypeError, ValueError):
-        return None
-
-
-def as_integer(value):
-    """``value`` as an int if it is an integer (int or a numpy integer), else ``None``."""
-    if type(value) is int:
-        return value
-    if value is None or is_bool(value) or isinstance(value, (str, float)) \
-            or not hasattr(value, "__index__"):
-        return None
-    try:
-        return int(value.__index__())
-    except (TypeError, ValueError):
-        return None
-
-
-def check_number(name, value, low=None, high=None, low_open=False, high_open=False,
-                 expected=None):
-    """``value`` as a finite float within the range, or ``BadParameter`` (one line).
-
-    The one numeric range check of the core, used by :class:`Params`,
-    :class:`minitaxis.Motion` and the baselines' settings. ``low``/``high`` are
-    the bounds (``None``: unbounded), closed unless ``low_open``/``high_open``;
-    ``expected`` describes the range in the message (default: built from the
-    bounds). Accepts ints, floats and numpy scalars, as :meth:`Learner.step`
-    does; rejects bools, ``None``, strings, NaN, infinities and ints beyond the
-    float range, naming ``name`` and the value.
-    """
-    if expected is None:
-        expected = _range_text(low, high, low_open, high_open)
-    x = as_number(value)
-    if x is None:
-        raise BadParameter("%s=%r is invalid: expected a number, %s" % (name, value, expected))
-    if x - x != 0.0:
-        raise BadParameter("%s=%s is invalid: expected a finite number, %s"
-                           % (name, _short(value), expected))
-    bad = False
-    if low is not None:
-        bad = x <= low if low_open else x < low
-    if high is not None and not bad:
-        bad = x >= high if high_open else x > high
-    if bad:
-        raise BadParameter("%s=%s is out of range: expected %s" % (name, _short(value), expected))
-    return x
-
-
-def _range_text(low, high, low_open, high_open):
-    left = "" if low is None else "%r %s " % (low, "<" if low_open else "<=")
-    right = "" if high is None else " %s %r" % ("<" if high_open else "<=", high)
-    return left + "x" + right
-
-
-def _short(value):
-    """``repr(value)``, cut to one readable line for huge ints (``10**400``)."""
-    text = repr(value)
-    if len(text) > 40:
-        text = text[:20] + "...(%d digits)" % len(text)
-    return text
-
-
-def check_phase(value, name="initial_phase"):
-    """``value`` as a phase, 0 or 1, or ``BadParameter`` naming ``name`` and the value."""
-    x = as_integer(value)
-    if x is None and not is_bool(value):
-        f = as_number(value)
-        x = int(f) if f is not None and f in (0.0, 1.0) else None
-    if x not in (0, 1):
-        raise BadParameter("%s=%s is invalid: expected 0 or 1" % (name, _short(value)))
-    return x
-
-
-def _check(name, value, low, high, low_open, high_open, rng):
-    if name == "initial_phase":
-        return check_phase(value, name)
-    if name in CHOICES:
-        if not isinstance(value, str) or value not in CHOICES[name]:
-            raise BadParameter("%s=%r is invalid: expected %s" % (name, value, rng))
-        return value
-    if name == "filter_window":
-        n = as_integer(value)
-        if n is None or not low <= n <= high:
-            raise BadParameter("%s=%s is invalid: expected %s" % (name, _short(value), rng))
-        return n
-    return check_number(name, value, low, high, low_open, high_open, rng)
-
-
-# Q stays within [passive_penalty / (1 - discount), 0] (learner.md); keep that
-# bound, and so every intermediate of the update, far inside the float range.
+# Q stays within [passive_penalty / (1 - discount), 0] (the update is a contraction);
+# keep that bound, and so every intermediate of the update, far inside the float range.
 Q_BOUND = 1e300
 
 
@@ -218,9 +120,8 @@ class Params:
                     "unknown parameter %r: expected one of %s" % (key, ", ".join(NAMES))
                 )
         values = {}
-        for row in _SPEC:
-            name = row[0]
-            values[name] = _check(name, kwargs.get(name, row[1]), *row[2:])
+        for s in SETTINGS:
+            values[s.name] = s.check(kwargs[s.name] if s.name in kwargs else s.default)
         pen, gamma = values["passive_penalty"], values["discount"]
         if -pen / (1.0 - gamma) > Q_BOUND:
             raise BadParameter(

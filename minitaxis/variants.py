@@ -1,13 +1,13 @@
-"""Reward-design variants of the learner (RQ2): the exact rules and their names.
+"""Reward-design variants of the learner (RQ2): the exact rules.
 
-The thesis's rule (``learner.md``) is the default. Each variant changes one
-step of ``learner.md``'s decision and is selected by :class:`minitaxis.Params`
-fields that are off by default; they combine freely. ``x`` is the reading
-after validation (step 1), ``f`` the phase that produced it, ``m`` the
-reward memory.
+The thesis's rule (the README, "The learner's rule, exactly", steps 1-8 of a
+decision) is the default. Each variant changes one step of that decision and
+is selected by :class:`minitaxis.Params` fields that are off by default; they
+combine freely. ``x`` is the reading after validation (step 1), ``f`` the
+phase that produced it, ``m`` the reward memory.
 
-1. Reward rule, ``reward_rule`` (learner.md step 3)
----------------------------------------------------
+Reward rule, ``reward_rule`` (changes step 3, reward)
+-----------------------------------------------------
 
 ``"thesis"`` (default): passive ``R = 0.0 if r == 1 else passive_penalty``;
 active ``R = m / 2``; then ``m = R``.
@@ -18,13 +18,13 @@ active ``R = m / 2``; then ``m = R``.
     active  (f = 1): R = m / 2 if r == 1 else passive_penalty; m = R
 
 The first step is unchanged (``R = 0.0``, ``m`` untouched). Every reward
-stays in ``[passive_penalty, 0]``, so the Q bounds of ``learner.md``
+stays in ``[passive_penalty, 0]``, so the thesis rule's Q bounds
 (``[passive_penalty / (1 - discount), 0]``) still hold. A run that keeps
 improving still halves the memory towards 0; a run that stops improving is
 penalised at once instead of inheriting a fading memory.
 
-2. Sliding-window mean, ``filter_window = w`` (learner.md step 2)
------------------------------------------------------------------
+Sliding-window mean, ``filter_window = w`` (changes step 2, compare)
+--------------------------------------------------------------------
 
 The learner keeps the last ``w`` valid readings in a preallocated ring.
 At each decision the new reading enters the ring (dropping the oldest once
@@ -43,11 +43,11 @@ the stay-explore schedule sees. ``w = 1`` (default) skips the filter: ``y``
 is ``x`` itself. A rejected reading never enters the ring. The filter trades
 noise for latency: a turn shows in ``r`` only after about ``w/2`` decisions.
 
-3. Epsilon schedule, ``epsilon_schedule`` (learner.md step 6)
--------------------------------------------------------------
+Epsilon schedule, ``epsilon_schedule`` (changes step 6, act)
+------------------------------------------------------------
 
-The draws are unchanged (three per decision); only the threshold ``e`` in
-``u_explore < e`` changes.
+The draws are unchanged (three per decision, step 5); only the threshold
+``e`` in ``u_explore < e`` changes.
 
 ``"static"`` (default): ``e = epsilon``.
 
@@ -74,9 +74,9 @@ Where the code is
 :class:`~minitaxis.Params` by :func:`build`, holding the variants' settings
 and state. :func:`build` returns ``None`` at the defaults, so the thesis
 rule in :class:`minitaxis.Learner` runs alone, with no variant test beyond
-``variants is None``. The learner calls three hooks, one per step above:
-:meth:`Variants.compared` (2), :attr:`Variants.active_penalty` (1) and
-:meth:`Variants.epsilon` (3).
+``variants is None``. The learner calls three hooks, one per changed step:
+:meth:`Variants.compared` (step 2), :attr:`Variants.active_penalty` (step 3)
+and :meth:`Variants.epsilon` (step 6).
 
 State and reproducibility
 -------------------------
@@ -90,13 +90,9 @@ allocates per decision or draws extra random numbers.
 Named variants
 --------------
 
-:data:`VARIANTS` names the settings ``minitaxis compare`` runs as
-``learner:<name>``; ``learner`` alone is the thesis rule. Their values were
-chosen by measurement on seeds (1000 on) other than those the README's table
-uses: ``filter_window`` 2 (of 2, 3, 4: every window slowed the learner, 2
-least), ``epsilon_decay`` 0.995 (of 0.99, 0.995, 0.998 with ``epsilon_min``
-0 or 0.02: no difference beyond noise; 0.995 reaches the floor within a run),
-``epsilon_explore`` 0.2 with ``stay_fraction`` 0.8 (of 0.2, 0.3 x 0.5, 0.8, 0.9).
+The settings ``minitaxis compare`` runs as ``learner:<name>`` are entries of
+the registry, :mod:`minitaxis.controllers` (their overrides, search spaces and
+descriptions); ``learner`` alone is the thesis rule.
 """
 
 _MAX_FLOAT = 1.7976931348623157e308  # largest finite double: the window mean never overflows
@@ -184,7 +180,8 @@ class Variants(Ring):
         self.epsilon_used = self._epsilon
 
     def compared(self, x):
-        """Step 2: ``x`` enters the ring; the mean of the last ``w`` readings (``x`` if w = 1)."""
+        """Step 2 (compare): ``x`` enters the ring; the mean of the last ``w`` readings (``x``
+        if w = 1)."""
         w = self.window
         if w == 1:
             return x
@@ -235,7 +232,7 @@ class Variants(Ring):
         return total
 
     def epsilon(self, y):
-        """Step 3: the epsilon of this decision, given the compared value ``y``."""
+        """Step 6 (act): the epsilon of this decision, given the compared value ``y``."""
         schedule = self.schedule
         if schedule == STATIC:
             eps = self._epsilon
@@ -259,42 +256,3 @@ class Variants(Ring):
         self.epsilon_next = epsilon_next
         self.epsilon_used = epsilon_used
         self.best = best
-
-
-VARIANTS = {
-    "active-penalty": {"reward_rule": "active-penalty"},
-    "filter": {"filter_window": 2},
-    "decay": {"epsilon_schedule": "decay", "epsilon_decay": 0.995},
-    "stay-explore": {"epsilon_schedule": "stay-explore"},
-}
-
-# Search spaces of ``minitaxis tune`` (``sim/tune.py``): what each named variant adds
-# to the thesis rule's (``minitaxis.params.SPACE``), rows ``(name, low, high, scale)``;
-# its own switch stays on (filter_window >= 2, etc.).
-SPACES = {
-    "active-penalty": (),
-    "filter": (("filter_window", 2, 8, "int"),),
-    "decay": (("epsilon_decay", 0.98, 0.9999, "linear"), ("epsilon_min", 0.0, 0.05, "linear")),
-    "stay-explore": (("epsilon_explore", 0.0, 0.6, "linear"),
-                     ("stay_fraction", 0.5, 0.99, "linear")),
-}
-
-# One-line descriptions, for tables and --help (numbers from VARIANTS).
-DESCRIPTIONS = {
-    "active-penalty": "active steps that do not improve get passive_penalty",
-    "filter": "r compares means of the last %d readings" % VARIANTS["filter"]["filter_window"],
-    "decay": "epsilon decays by %g per decision to epsilon_min"
-             % VARIANTS["decay"]["epsilon_decay"],
-    "stay-explore": "epsilon_explore below stay_fraction of the best reading so far",
-}
-
-NAMES = ("active-penalty", "filter", "decay", "stay-explore")
-
-
-def settings(name):
-    """The :class:`~minitaxis.Params` overrides of variant ``name`` (a new dict)."""
-    if name not in VARIANTS:
-        from minitaxis.errors import BadParameter
-
-        raise BadParameter("unknown variant %r: expected one of %s" % (name, ", ".join(NAMES)))
-    return dict(VARIANTS[name])

@@ -55,7 +55,7 @@ API in five lines::
   it builds the metrics observer, the :class:`~sim.world.World`, the ports
   (:func:`sim.engine.sim_ports`, a :class:`~sim.world.SimPorts`) and the
   recorders, and calls :func:`minitaxis.loop.run_loop` - the very loop a robot
-  runs. :func:`sim.controllers.build` ``(name, seed, learner_settings,
+  runs. :func:`sim.controllers.build` ``(name, seed, controller_settings,
   motion_settings, baseline_settings)`` makes any controller on the run's
   seeded streams (``minitaxis.seeding.stream(seed, "learner"|"motion")``; the
   world's noise is ``stream(seed, "world")``), and
@@ -63,7 +63,7 @@ API in five lines::
   for Braitenberg 2b). :func:`sim.engine.run` does the same from a ``Job``.
 * **Many runs**: :func:`sim.engine.run_jobs` (the ``"scalar"`` engine) takes a
   list of :class:`~sim.engine.Job` (scenario, start_index, seed, duration_s,
-  interval_s, learner_settings/motion_settings/scenario_settings dicts, optional
+  interval_s, controller_settings/motion_settings/scenario_settings dicts, optional
   start/heading override, trace_path, action_bins, watchdog_s);
   :func:`sim.engine.get_engine` resolves an engine by name. Every engine is
   ``engine(jobs, progress=None) -> [result]``, results in job order.

@@ -38,6 +38,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from minitaxis import controllers as registry
 from minitaxis.errors import BadParameter, BadReading
 from minitaxis.motion import Motion
 from minitaxis.params import Params
@@ -202,10 +203,10 @@ def _learner_params(jobs, cache=None):
     cache = {} if cache is None else cache
     out = []
     for j in jobs:
-        key = _settings_key(j.learner_settings)
+        key = _settings_key(j.controller_settings)
         p = cache.get(key)
         if p is None:
-            p = cache[key] = Params(**dict(j.learner_settings))
+            p = cache[key] = Params(**dict(j.controller_settings))
         out.append(p)
     return out
 
@@ -406,6 +407,10 @@ def run_jobs(jobs, progress: Optional[Callable] = None, max_robots: int = MAX_RO
     jobs = list(jobs)
     if isinstance(max_robots, bool) or not isinstance(max_robots, int) or max_robots < 1:
         raise BadParameter("max_robots=%r is invalid: expected an integer >= 1" % (max_robots,))
+    for job in jobs:
+        if registry.get(job.controller).batch_form() is not BatchLearner:
+            raise BadParameter("controller %s has no batch form yet: run it on the scalar "
+                               "engine" % (job.controller,))
     groups = {}
     params = _learner_params(jobs)
     for i, job in enumerate(jobs):

@@ -1,18 +1,15 @@
 """Controllers side by side: the same scenarios, starts and seeds for each, medians with CIs.
 
-Controllers (:data:`CONTROLLERS`, in table order): ``learner``, its variants
-``learner:<variant>`` and the baselines, built by :mod:`sim.controllers` (which
-lists them).
+Controllers: the registry's (:mod:`minitaxis.controllers`, in its order), each
+run through :func:`sim.engine.simulate`, i.e. the core's ``run_loop``.
 
 Runs: every controller runs every scenario from each of its starts ``seeds``
 times, run ``k`` from start ``i`` with seed ``seed + i*seeds + k`` (the layout
-of ``minitaxis sim``, so the ``learner`` row is the ``sim`` study). A seed
-fixes the world's noise stream (``minitaxis.seeding.stream(seed, "world")``)
-for every controller; the learner draws from ``"learner"`` and the motion from
-``"motion"``, and the baselines that share the motion primitives draw their
-motion from the same ``"motion"`` stream (the random walk its switch from
-``"learner"``). Each run goes through :func:`sim.engine.simulate`, i.e. the
-core's ``run_loop``.
+of ``minitaxis sim``, so the ``learner`` row is the ``sim`` study). A run is a
+:class:`sim.engine.Job` naming its controller. A seed fixes the world's noise
+stream (``minitaxis.seeding.stream(seed, "world")``) for every controller; the
+controller's own random source is ``"learner"`` and the motion primitives draw
+from ``"motion"`` (:mod:`sim.controllers`).
 
 Summary per scenario and controller (:func:`summarize`):
 
@@ -35,42 +32,18 @@ import math
 import random
 import statistics
 
-from minitaxis.baselines import NAMES as BASELINE_NAMES, make as make_baseline, setting_names
+from minitaxis import controllers as registry
 from minitaxis.errors import BadParameter
-from minitaxis.loop import DEFAULT_INTERVAL_S
 from minitaxis.motion import Motion
-from sim import controllers as _controllers
-from sim.controllers import CONTROLLERS, check_controller
 
-__all__ = ["CONTROLLERS", "controller_names", "check_controller", "ComparisonRun", "plan",
-           "run_one", "run_comparison", "bootstrap_median", "summarize", "summaries",
-           "format_tables", "DEFAULT_BOOTSTRAP"]
+__all__ = ["plan", "run_one", "run_comparison", "bootstrap_median", "summarize", "summaries",
+           "format_tables", "trace_dir_name", "trace_name", "DEFAULT_BOOTSTRAP"]
 
 DEFAULT_BOOTSTRAP = 2000  # resamples per interval
 LEVEL = 0.95
 
 
-def controller_names():
-    """Every controller name, in table order."""
-    return CONTROLLERS
-
-
 # -- building the runs --------------------------------------------------------------------
-
-class ComparisonRun:
-    """One planned run of the comparison: a controller name, the engine's
-    :class:`~sim.engine.Job` (whose ``trace_path``, when set, receives the run's trace
-    CSV) and the baseline's own settings. (Not :class:`sim.report.loading.Run`, a run loaded
-    for the figures.)"""
-
-    __slots__ = ("controller", "job", "baseline_settings")
-
-    def __init__(self, controller, job, baseline_settings=None):
-        self.controller = controller
-        self.job = job
-        self.baseline_settings = baseline_settings or {}
-
-
 
 def trace_dir_name(controller):
     """The directory name of ``controller``'s traces under ``compare --out`` (no ``:``)."""
@@ -82,99 +55,90 @@ def trace_name(job):
     return "%s-start%d-seed%d.csv" % (job.scenario, job.start_index + 1, job.seed)
 
 
-def learner_settings(controller, learner):
-    """The Params settings of a learner ``controller``: defaults <- variant <- ``learner``
-    (:func:`sim.controllers.learner_settings`)."""
-    return _controllers.learner_settings(controller, learner)
+def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=None, shared=None,
+         motion=None, scenario_settings=None, own=None, out=None):
+    """The :class:`~sim.engine.Job` list for ``controllers`` x ``scenarios`` (dict name ->
+    Scenario), in that order.
 
-
-def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=DEFAULT_INTERVAL_S,
-         learner=None, motion=None, scenario_settings=None, baseline_settings=None, out=None):
-    """The list of :class:`ComparisonRun` for ``controllers`` x ``scenarios`` (dict name -> Scenario).
-
-    ``learner``/``motion``: settings applied to every learner (under the variant's
-    own) and to every controller that uses the motion primitives;
-    ``scenario_settings``: ``{scenario: {name: value}}``; ``baseline_settings``:
-    ``{baseline: {name: value}}``; ``out``: a directory under which each run's
-    trace goes to ``<controller>/<scenario>-start<i>-seed<s>.csv``.
+    ``shared``: settings for every controller whose settings are plain (the learner's,
+    under each variant's own); ``motion``: the motion primitives' (for every controller
+    that drives them); ``interval``: the loop's decision interval (None: the default)
+    for every controller without one of its own; ``scenario_settings``:
+    ``{scenario: {name: value}}``; ``own``: ``{controller: {name: value}}``, a
+    controller's own settings (over ``shared``); ``out``: a directory under which each
+    run's trace goes to ``<controller>/<scenario>-start<i>-seed<s>.csv``.
     """
     import os
 
     from sim.engine import Job
 
-    learner = dict(learner or {})
+    shared = dict(shared or {})
     motion = dict(motion or {})
     Motion(**motion)  # validate
     scenario_settings = scenario_settings or {}
-    baseline_settings = baseline_settings or {}
-    for name, own in baseline_settings.items():
-        if name not in BASELINE_NAMES:
-            raise BadParameter("unknown baseline %r in settings: expected one of %s"
-                               % (name, ", ".join(BASELINE_NAMES)))
-        make_baseline(name, own)  # validate
+    own = own or {}
+    for name, settings in own.items():
+        registry.get(name).check(settings)  # validate
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise BadParameter("seeds=%r is invalid: expected an integer >= 1" % (seeds,))
     runs = []
     for controller in controllers:
-        check_controller(controller)
-        is_learner = _controllers.is_learner(controller)
-        own_learner = _controllers.learner_settings(controller, learner) if is_learner else {}
-        own_base = dict(baseline_settings.get(controller, {}))
-        # a baseline with a decision interval of its own runs at it
-        step = _controllers.decision_interval(controller, interval, own_base)
+        entry = registry.get(controller)
+        settings = dict(shared) if entry.plain else {}
+        settings.update(own.get(controller, {}))
+        entry.check(settings)
+        step = float(entry.interval(settings, interval))
+        settings = entry.merged(settings)
         for name, scen in scenarios.items():
             for i in range(len(scen.starts)):
                 for k in range(seeds):
                     job = Job(name, start_index=i, seed=seed + i * seeds + k,
-                              duration_s=float(duration), interval_s=float(step),
-                              learner_settings=own_learner, motion_settings=motion,
-                              scenario_settings=dict(scenario_settings.get(name, {})))
+                              duration_s=float(duration), interval_s=step,
+                              controller_settings=settings, motion_settings=motion,
+                              scenario_settings=dict(scenario_settings.get(name, {})),
+                              controller=controller)
                     if out is not None:
                         job = dataclasses.replace(job, trace_path=os.path.join(
                             out, trace_dir_name(controller), trace_name(job)))
-                    runs.append(ComparisonRun(controller, job, own_base))
+                    runs.append(job)
     return runs
 
 
-def run_one(run, scen):
-    """Run one :class:`ComparisonRun` through :func:`sim.engine.simulate` (its trace to
-    ``job.trace_path`` when set); the result has ``controller``."""
+def run_one(job, scen):
+    """Run one job through :func:`sim.engine.simulate` (its trace to ``job.trace_path``
+    when set); the result has ``controller``."""
     from sim.engine import run_job
 
-    job = run.job
-    controller = _controllers.build(run.controller, job.seed, job.learner_settings,
-                                    job.motion_settings, run.baseline_settings)
-    result = run_job(job, scen, controller=controller,
-                     sensor_model=_controllers.sensor_model(run.controller))
-    result["controller"] = run.controller
+    result = run_job(job, scen)
+    result["controller"] = job.controller
     return result
 
 
-def run_comparison(runs, scenarios, progress=None, engine=None):
-    """Results of every run, in order. ``engine``: an engine function for the learner's
-    runs (e.g. the batch engine); the baselines always run on the scalar engine.
-    ``progress(done, total, run)`` is called after each run (or batch)."""
-    results = [None] * len(runs)
-    total = len(runs)
+def run_comparison(jobs, scenarios, progress=None, engine=None):
+    """Results of every job, in order. ``engine``: an engine function for the jobs whose
+    controller has a batch form (e.g. the batch engine); the others run on the scalar
+    engine. ``progress(done, total, job)`` is called after each run (or batch)."""
+    results = [None] * len(jobs)
+    total = len(jobs)
     done = 0
     if engine is not None:
-        idx = [i for i, r in enumerate(runs) if _controllers.is_learner(r.controller)]
+        idx = [i for i, j in enumerate(jobs) if registry.get(j.controller).batch is not None]
         if idx:
-            out = engine([runs[i].job for i in idx])
+            out = engine([jobs[i] for i in idx])
             for i, res in zip(idx, out):
                 res = dict(res)
-                res["controller"] = runs[i].controller
+                res["controller"] = jobs[i].controller
                 results[i] = res
             done += len(idx)
             if progress is not None:
-                progress(done, total, runs[idx[-1]])
-    for i, r in enumerate(runs):
+                progress(done, total, jobs[idx[-1]])
+    for i, job in enumerate(jobs):
         if results[i] is not None:
             continue
-        results[i] = run_one(r, scenarios[r.job.scenario])
+        results[i] = run_one(job, scenarios[job.scenario])
         done += 1
         if progress is not None:
-            progress(done, total, r)
+            progress(done, total, job)
     return results
 
 
@@ -294,8 +258,3 @@ def format_tables(summary, scenarios, seeds=None):
     lines.append("n.r. = not reached: more than half the runs (or the runs at that bound) never "
                  "entered the 1 m zone.")
     return "\n".join(lines) + "\n"
-
-
-def baseline_setting_groups():
-    """``{baseline: names}`` of the settings ``--param BASELINE.NAME=VALUE`` takes."""
-    return dict((b, setting_names(b)) for b in BASELINE_NAMES)

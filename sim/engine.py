@@ -30,6 +30,7 @@ import importlib
 import math
 from typing import Any, Callable, Iterable, Mapping, Optional
 
+from minitaxis import controllers as registry
 from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
@@ -53,12 +54,16 @@ RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arriv
 class Job:
     """Everything that determines one run (two equal jobs give the same result, bit for bit).
 
-    ``start_index`` picks one of the scenario's starts; ``start`` and
-    ``heading_deg`` override it when given. ``learner_settings``,
-    ``motion_settings`` and ``scenario_settings`` hold only the settings that
-    differ from the defaults. ``trace_path``: write the trace CSV there.
-    ``action_bins``: also count action 0 by heading-error bin. ``watchdog_s``:
-    enable the drive watchdog (None: off, as in the study).
+    ``controller`` is a name of the registry (:mod:`minitaxis.controllers`);
+    ``controller_settings`` are its own settings as it runs them (its variant's
+    included: the learner's are :class:`~minitaxis.Params` settings),
+    ``motion_settings`` and ``scenario_settings`` the motion primitives' and the
+    scenario's; each holds only the settings that differ from the defaults.
+    ``interval_s`` is the interval the controller runs at (its own, or the
+    loop's). ``start_index`` picks one of the scenario's starts; ``start`` and
+    ``heading_deg`` override it when given. ``trace_path``: write the trace CSV
+    there. ``action_bins``: also count action 0 by heading-error bin.
+    ``watchdog_s``: enable the drive watchdog (None: off, as in the study).
     """
 
     scenario: str
@@ -66,7 +71,7 @@ class Job:
     seed: int = 0
     duration_s: float = DEFAULT_DURATION_S
     interval_s: float = DEFAULT_INTERVAL_S
-    learner_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    controller_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     motion_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     scenario_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     start: Optional[tuple] = None
@@ -74,6 +79,7 @@ class Job:
     trace_path: Optional[str] = None
     action_bins: bool = False
     watchdog_s: Optional[float] = None
+    controller: str = registry.DEFAULT
 
     def build_scenario(self) -> Scenario:
         """The job's :class:`~sim.scenarios.Scenario`."""
@@ -207,16 +213,19 @@ def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
     """Run ``job`` once through :func:`simulate`; return its result dict.
 
     ``scen``: the job's scenario, already built (saves re-reading a profile);
-    ``controller``: any controller (default: the thesis's learner on the job's
-    settings and seed); ``trace``: an open text file for the trace CSV; ``rows``:
-    a list that receives the trace rows as tuples (:class:`RowRecorder`);
-    ``sensor_model``: as for :func:`simulate`.
+    ``controller``: any controller (default: ``job.controller`` on the job's settings
+    and seed, :func:`sim.controllers.build`); ``trace``: an open text file for the trace
+    CSV; ``rows``: a list that receives the trace rows as tuples
+    (:class:`RowRecorder`); ``sensor_model``: as for :func:`simulate` (default: the one
+    ``job.controller`` needs when the controller is the job's).
     """
     if scen is None:
         scen = job.build_scenario()
     if controller is None:
-        controller = controllers.build(controllers.LEARNER, job.seed, job.learner_settings,
+        controller = controllers.build(job.controller, job.seed, job.controller_settings,
                                        job.motion_settings)
+        if sensor_model is None:
+            sensor_model = controllers.sensor_model(job.controller)
     recorders = []
     if trace is not None:
         recorders.append(trace_recorder(trace))

@@ -1,4 +1,4 @@
-"""The scenarios of the thesis's study (``scenarios.md``) and their settings.
+"""The scenarios of the thesis's study (its chapters 3 and 5) and their settings.
 
 ======================== ===========================================================
 name                     what the robot senses
@@ -57,6 +57,7 @@ import os
 
 from minitaxis.errors import BadParameter
 from minitaxis.robot import SENSOR_OFFSET_M
+from minitaxis.setting import OPTIONAL, TEXT, Setting
 from sim.fields import GaussianField, LampField, ProfileField, check_sensor
 from sim.profile import EXAMPLE_PROFILE, load_profile
 from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
@@ -75,31 +76,49 @@ ARENA_M = (0.0, 0.0, 6.0, 6.0)  # the thesis's lab arena, xmin, ymin, xmax, ymax
 NAMES = ("gaussian-orientation", "gaussian-position", "light-profile", "angled-lamp")
 
 _COMMON = (
-    ("capture_radius", CAPTURE_RADIUS_M, "m, arrival zone"),
-    ("crossing_radius", CROSSING_RADIUS_M, "m, exact crossing"),
+    Setting("capture_radius", CAPTURE_RADIUS_M, unit="m", description="arrival zone"),
+    Setting("crossing_radius", CROSSING_RADIUS_M, unit="m", description="exact crossing"),
 )
+
+
+def _sensor(offset, noise, quantum, unit="reading"):
+    return (Setting("sensor_offset", offset, unit="m", description="sensor ahead of the centre"),
+            Setting("sensor_noise", noise, unit=unit, description="additive sd per reading"),
+            Setting("quantum", quantum, unit=unit, description="readings rounded to multiples "
+                    "(0 off; 1 = integer counts)"))
+
+
 _GAUSS = (
-    ("peak_x", 3.5, "m"), ("peak_y", 3.5, "m"), ("amplitude", 40.0, "L0"),
-    ("decay", 0.5, "1/m^2, lambda"), ("noise", 0.1, "sigma"),
-    ("sensor_offset", 0.0, "m"), ("sensor_noise", 0.0, "sd"), ("quantum", 0.0, "step, 0 off"),
-)
+    Setting("peak_x", 3.5, unit="m", description="source"),
+    Setting("peak_y", 3.5, unit="m", description="source"),
+    Setting("amplitude", 40.0, unit="reading", description="L0 of thesis eq. 6"),
+    Setting("decay", 0.5, unit="1/m^2", description="lambda of thesis eq. 7"),
+    Setting("noise", 0.1, unit="reading", description="sigma of thesis eq. 6-7 (sd at the "
+            "peak)"),
+) + _sensor(0.0, 0.0, 0.0) + _COMMON
+# Each scenario's settings (``--param NAME=VALUE``), as Setting records (defaults, units).
 SETTINGS = {
-    "gaussian-orientation": _GAUSS + _COMMON,
-    "gaussian-position": _GAUSS + _COMMON,
+    "gaussian-orientation": _GAUSS,
+    "gaussian-position": _GAUSS,
     "light-profile": (
-        ("profile", None, "CSV path, default the shipped example"),
-        ("tail_decay", None, "1/m^2, default matches the spline's slope"),
-        ("peak_x", 3.5, "m"), ("peak_y", 3.5, "m"), ("noise", 0.1, "sigma at the peak"),
-        ("sensor_offset", SENSOR_OFFSET_M, "m"), ("sensor_noise", 0.0, "sd"),
-        ("quantum", 0.0, "step, 0 off"),
-    ) + _COMMON,
+        Setting("profile", None, unit="path", description="CSV distance_m,reading; default "
+                "the shipped example", kind=TEXT),
+        Setting("tail_decay", None, unit="1/m^2", description="decay of the tail; default "
+                "matches the spline's slope", kind=OPTIONAL),
+        Setting("peak_x", 3.5, unit="m", description="source"),
+        Setting("peak_y", 3.5, unit="m", description="source"),
+        Setting("noise", 0.1, unit="reading", description="sigma at the peak"),
+    ) + _sensor(SENSOR_OFFSET_M, 0.0, 0.0) + _COMMON,
     "angled-lamp": (
-        ("peak_x", 4.5, "m"), ("peak_y", 5.0, "m"), ("beam_deg", 180.0, "deg"),
-        ("amplitude", 1000.0, "counts above ambient"), ("ambient", 20.0, "counts"),
-        ("spread_far", 2.5, "m"), ("spread_near", 0.8, "m"), ("spread_across", 1.2, "m"),
-        ("sensor_offset", SENSOR_OFFSET_M, "m"), ("sensor_noise", 2.0, "counts"),
-        ("quantum", 1.0, "counts"),
-    ) + _COMMON,
+        Setting("peak_x", 4.5, unit="m", description="bright spot"),
+        Setting("peak_y", 5.0, unit="m", description="bright spot"),
+        Setting("beam_deg", 180.0, unit="deg", description="beam direction"),
+        Setting("amplitude", 1000.0, unit="counts", description="lamp above ambient"),
+        Setting("ambient", 20.0, unit="counts", description="room light"),
+        Setting("spread_far", 2.5, unit="m", description="sd along the beam, far side"),
+        Setting("spread_near", 0.8, unit="m", description="sd along the beam, lamp side"),
+        Setting("spread_across", 1.2, unit="m", description="sd across the beam"),
+    ) + _sensor(SENSOR_OFFSET_M, 2.0, 1.0, "counts") + _COMMON,
 }
 
 
@@ -123,7 +142,7 @@ def _lamp_description(peak, beam_deg):
 
 
 def _default(name, setting):
-    return dict((n, d) for n, d, _ in SETTINGS[name])[setting]
+    return dict((s.name, s.default) for s in SETTINGS[name])[setting]
 
 
 # One line per scenario (with its default settings), for tables and --help.
@@ -140,9 +159,9 @@ DESCRIPTIONS = {
 def setting_names(name=None):
     """The setting names of scenario ``name``, or of all scenarios (sorted, unique)."""
     if name is None:
-        return tuple(sorted(set(n for spec in SETTINGS.values() for n, _, _ in spec)))
+        return tuple(sorted(set(s.name for spec in SETTINGS.values() for s in spec)))
     _check_name(name)
-    return tuple(n for n, _, _ in SETTINGS[name])
+    return tuple(s.name for s in SETTINGS[name])
 
 
 def _check_name(name):
@@ -231,11 +250,11 @@ def scenario(name, **settings):
     """
     _check_name(name)
     spec = SETTINGS[name]
-    known = dict((n, d) for n, d, _ in spec)
+    known = dict((s.name, s.default) for s in spec)
     for key in settings:
         if key not in known:
             raise BadParameter("unknown setting %r for scenario %s: expected one of %s"
-                               % (key, name, ", ".join(n for n, _, _ in spec)))
+                               % (key, name, ", ".join(s.name for s in spec)))
     values = dict(known)
     values.update(settings)
     for key, value in values.items():

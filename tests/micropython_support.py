@@ -21,8 +21,8 @@ from ros2_helpers import require_tool
 
 ROOT = Path(__file__).resolve().parent.parent
 REPLAY = ROOT / "tools" / "mp_replay.py"
-BOARD_FILES = ("__init__", "errors", "params", "variants", "learner", "intlearner", "motion",
-               "loop", "robot", "ports", "prng")
+BOARD_FILES = ("__init__", "errors", "setting", "statecheck", "params", "variants", "learner",
+               "intlearner", "motion", "loop", "robot", "ports", "prng")
 CPYTHON_ONLY = ("minitaxis.trace", "minitaxis.seeding", "minitaxis.cli")
 TIMEOUT_S = 120
 

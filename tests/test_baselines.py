@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from minitaxis import BadParameter, BadReading, Motion, run_loop
-from minitaxis import baselines
+from minitaxis import controllers
 from minitaxis.baselines.braitenberg import Braitenberg2b, PairReading, PairSensor
 from minitaxis.baselines.extremum import ExtremumSeeking
 from minitaxis.baselines.random_walk import RandomWalk
@@ -313,15 +313,71 @@ def test_braitenberg_reaches_the_gaussian_peak(orientation):
 
 # -- registry ---------------------------------------------------------------------------
 
-def test_make_builds_every_baseline_by_name():
-    for name in baselines.NAMES:
-        c = baselines.make(name, rng=random.Random(1).random, motion=Motion())
-        assert c.name == name
+BASELINES = [c for c in controllers.CONTROLLERS if not c.plain]  # the registry's non-learners
+
+
+def test_the_registry_builds_every_baseline_by_name():
+    for entry in BASELINES:
+        c = entry.build(rng=random.Random(1).random, motion=Motion())
+        assert c.name == entry.name
         for attr in ("linear", "angular", "phase", "state", "action", "reward"):
             assert hasattr(c, attr)
         c.reset()
-        assert set(baselines.setting_names(name)) <= set(c.settings())
-    with pytest.raises(BadParameter, match="unknown baseline 'x'"):
-        baselines.make("x")
+        assert set(entry.setting_names) <= set(c.settings())
+        assert [s.default for s in entry.settings] == [c.settings()[n]
+                                                       for n in entry.setting_names]
+    with pytest.raises(BadParameter, match="unknown controller 'x'"):
+        controllers.get("x")
     with pytest.raises(BadParameter, match="no settings"):
-        baselines.make("run-tumble", {"speed": 1})
+        controllers.get("run-tumble").build(settings={"speed": 1})
+
+
+def _fed(c, n=40, seed=3):
+    rnd = random.Random(seed)
+    for _ in range(n):
+        x = 10.0 + rnd.random()
+        c.act(PairReading(x, x + rnd.random() - 0.5) if c.name == "braitenberg" else x)
+
+
+def _copy(rng):
+    twin = random.Random()
+    twin.setstate(rng.getstate())
+    return twin
+
+
+@pytest.mark.parametrize("entry", BASELINES, ids=lambda e: e.name)
+def test_a_restored_baseline_continues_exactly(entry):
+    """The checkpoint state round-trips through JSON, and given its random sources where
+    they stood, the restored controller goes on as the original does."""
+    import json
+
+    src, mot = random.Random(5), random.Random(6)
+    a = entry.build(rng=src.random, motion=Motion(mot.random))
+    _fed(a)
+    d = json.loads(json.dumps(entry.state(a)))
+    b = entry.restore(d, rng=_copy(src).random, motion=Motion(_copy(mot).random))
+    assert entry.state(b) == d
+    for k in range(30):
+        x = 11.0 + 0.1 * (k % 7)
+        reading = PairReading(x, x + 0.2) if entry.sensors == 2 else x
+        a.act(reading)
+        b.act(reading)
+        assert (b.phase, b.state, b.action, b.linear, b.angular) == \
+            (a.phase, a.state, a.action, a.linear, a.angular), (entry.name, k)
+
+
+@pytest.mark.parametrize("entry", BASELINES, ids=lambda e: e.name)
+def test_a_damaged_baseline_state_is_one_line(entry):
+    c = entry.build(rng=random.Random(1).random, motion=Motion())
+    _fed(c, 5)
+    good = entry.state(c)
+    for damage in ({"format": 2}, {"controller": "learner"}, {"settings": 5},
+                   {"settings": {"moon": 1}}, {"state": {}}, {"extra": 1},
+                   {"state": dict(good["state"], previous_reading=float("nan"))},
+                   {"state": dict(good["state"], state=7)}):
+        d = dict(good, **damage)
+        with pytest.raises(BadParameter) as e:
+            entry.restore(d)
+        assert "\n" not in str(e.value) and entry.name in str(e.value), str(e.value)
+    with pytest.raises(BadParameter, match="expected a dict"):
+        entry.restore([1, 2])

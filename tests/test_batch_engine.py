@@ -235,7 +235,7 @@ def test_action_bins_are_reported_when_asked():
 
 def test_bad_jobs_are_refused_with_a_clear_message():
     with pytest.raises(BadParameter, match="epsilon"):
-        batch_engine([Job("gaussian-orientation", learner_settings={"epsilon": 2.0})])
+        batch_engine([Job("gaussian-orientation", controller_settings={"epsilon": 2.0})])
     with pytest.raises(BadParameter, match="angled-lamp from start 0 with seed 4 is outside"):
         batch_engine([Job("angled-lamp", seed=3), Job("angled-lamp", seed=4, start=(7.0, 7.0))])
     with pytest.raises(BadParameter, match="unknown scenario"):

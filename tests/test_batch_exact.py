@@ -53,7 +53,7 @@ def batches(draw):
                   "heading_noise": float(rng.uniform(0.0, 0.5)),
                   "turn_rate_min": float(lo), "turn_rate_max": float(hi)}
         jobs.append(Job(name, start_index=int(rng.integers(0, 5)), seed=seed0 + i,
-                        duration_s=duration, interval_s=interval, learner_settings=learner,
+                        duration_s=duration, interval_s=interval, controller_settings=learner,
                         motion_settings=motion, scenario_settings=settings_))
     return jobs
 
@@ -75,7 +75,7 @@ def test_every_robot_replays_bit_for_bit_through_the_scalar_core(jobs):
 
 def test_bumped_robots_replay_too():
     jobs = [Job("angled-lamp", start_index=i % 5, seed=i, duration_s=45.5, interval_s=0.5,
-                learner_settings={"epsilon": 0.3}) for i in range(150)]
+                controller_settings={"epsilon": 0.3}) for i in range(150)]
     assert check_replay(jobs) > 0
 
 
@@ -90,7 +90,7 @@ def check_replay(jobs):
     assert slots == k
     for i, job in enumerate(jobs):
         src, msrc = Replay(), Replay()
-        learner = Learner(Params(**job.learner_settings), src)
+        learner = Learner(Params(**job.controller_settings), src)
         motion = Motion(msrc, **job.motion_settings)
         decided = 0
         for k in range(slots):
@@ -141,7 +141,7 @@ def check_replay(jobs):
 
 def test_a_run_does_not_depend_on_its_batch_mates():
     jobs = [Job("gaussian-orientation", start_index=i % 5, seed=i, duration_s=120.0,
-                learner_settings={"epsilon": 0.05 * (i % 3)}) for i in range(40)]
+                controller_settings={"epsilon": 0.05 * (i % 3)}) for i in range(40)]
     together = run_jobs(jobs)
     alone = [run_jobs([j])[0] for j in jobs[::7]]
     assert alone == together[::7]
@@ -150,7 +150,7 @@ def test_a_run_does_not_depend_on_its_batch_mates():
 
 def test_mixed_jobs_are_grouped_and_returned_in_order():
     jobs = [Job(name, start_index=i % 5, seed=i, duration_s=60.0,
-                learner_settings={"filter_window": 1 + i % 2}, interval_s=(1.5, 0.5)[i % 3 == 0])
+                controller_settings={"filter_window": 1 + i % 2}, interval_s=(1.5, 0.5)[i % 3 == 0])
             for i, name in enumerate(list(NAMES) * 4)]
     seen = []
     results = run_jobs(jobs, progress=lambda done, total, job: seen.append((done, total, job)))

@@ -52,7 +52,8 @@ def test_a_config_that_is_not_utf8_or_not_plain_settings_is_one_line(tmp_path, c
     bad.write_text("epsilon = [0.1]\n")
     one_line_2(["sim", "--config", bad], cli, "is a list")
     bad.write_bytes(b"\xef\xbb\xbfepsilon = 0.2\n")  # a BOM is fine
-    status, _, err = cli("sim", "--duration", "3", "--scenario", "gaussian-orientation", "--config", bad, "--format", "json")
+    status, _, err = cli("sim", "--duration", "3", "--scenario", "gaussian-orientation",
+                         "--config", bad, "--format", "json")
     assert status == 0, err
 
 
@@ -206,7 +207,8 @@ def test_report_bounds_what_summary_json_says(tmp_path, cli, key, value):
     """A radius (or peak) from summary.json beyond what the figures draw is one line, not a
     hang in matplotlib."""
     out = tmp_path / "s"
-    status, _, err = cli("sim", "--duration", "3", "--scenario", "gaussian-orientation", "--seeds", 1, "--out", out)
+    status, _, err = cli("sim", "--duration", "3", "--scenario", "gaussian-orientation", "--seeds",
+                         1, "--out", out)
     assert status == 0, err
     doc = json.loads((out / "summary.json").read_text())
     doc["scenarios"]["gaussian-orientation"][key] = value
@@ -258,7 +260,8 @@ def test_profile_never_replaces_a_device_or_a_pipe(tmp_path, cli):
 
 def test_profile_prints_a_name_that_is_not_utf8(tmp_path, cli, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    status, out, err = cli("profile", "--sensor", "tsl2591:emulated=200", "--distances", "0,1,2", "--readings", 1, "--every", "0.001", "--out", "p\udcff.csv")
+    status, out, err = cli("profile", "--sensor", "tsl2591:emulated=200", "--distances", "0,1,2",
+                           "--readings", 1, "--every", "0.001", "--out", "p\udcff.csv")
     assert status == 0, err
     assert "wrote p\\xff.csv" in out and (tmp_path / "p\udcff.csv").exists()
 
@@ -272,7 +275,8 @@ def test_twin_on_a_full_disk_stops_its_record_and_says_so(cli, monkeypatch):
     monkeypatch.setattr(transport, "open_transport",
                         lambda kind, domain, needs, required=None:
                         real(contract.MEMORY, domain, needs, required))
-    status, out, err = cli("twin", "--scenario", "gaussian-orientation", "--duration", "0.1", "--record", "/dev/full")
+    status, out, err = cli("twin", "--scenario", "gaussian-orientation", "--duration", "0.1",
+                           "--record", "/dev/full")
     assert status == 1, err
     assert "Traceback" not in err
     assert err.splitlines()[-1].startswith("minitaxis twin: error: cannot write --record "

@@ -8,6 +8,7 @@ import statistics
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from minitaxis import controllers
 from minitaxis.cli import main
 from sim import compare
 from sim.scenarios import scenario
@@ -79,7 +80,7 @@ def test_same_seeds_twice_give_the_same_table(cli):
     code1, out1, _ = cli("compare", *args)
     code2, out2, _ = cli("compare", *args)
     assert code1 == code2 == 0 and out1 == out2
-    for name in compare.CONTROLLERS:
+    for name in controllers.NAMES:
         assert out1.count("\n" + name + " ") == 2  # one row per scenario
     assert "reached" in out1 and "[95% CI]" in out1
     _, other, _ = cli("compare", *(args + ["--seed", "1"]))
@@ -108,7 +109,7 @@ def test_json_output_is_deterministic_and_every_controller_sees_the_same_seeds(c
     pairs = {}
     for run in doc["runs"]:
         pairs.setdefault(run["controller"], set()).add((run["start_index"], run["seed"]))
-    assert set(pairs) == set(compare.CONTROLLERS)
+    assert set(pairs) == set(controllers.NAMES)
     assert len(set(frozenset(p) for p in pairs.values())) == 1  # identical for all
     for c, s in doc["summary"]["gaussian-position"].items():
         assert s["runs"] == 5 and 0 <= s["crossed"] <= s["reached"] <= 5
@@ -131,18 +132,21 @@ def test_the_learner_row_is_the_sim_study(capsys, cli):
 
 
 def test_variants_and_baselines_run_with_their_own_settings(cli):
-    code, out, _ = cli("compare", "--seeds", "1", "--duration", "30", "--format", "json", "--scenario", "gaussian-orientation", "--controller", "learner:filter", "--controller", "extremum-seeking", "--param", "extremum-seeking.gain=5", "--param", "filter_window=6")
+    code, out, _ = cli("compare", "--seeds", "1", "--duration", "30", "--format", "json",
+                       "--scenario", "gaussian-orientation", "--controller", "learner:filter",
+                       "--controller", "extremum-seeking", "--param", "extremum-seeking.gain=5",
+                       "--param", "filter_window=6")
     assert code == 0
     doc = json.loads(out)
     assert doc["settings"]["baseline"] == {"extremum-seeking": {"gain": 5}}
     scen = {"gaussian-orientation": scenario("gaussian-orientation")}
     runs = compare.plan(["learner:filter", "extremum-seeking"], scen, 1, duration=30.0,
-                        learner={"filter_window": 6}, baseline_settings={
-                            "extremum-seeking": {"gain": 5}})
-    # the user's value over the variant's 4
-    assert runs[0].job.learner_settings == {"filter_window": 6}
+                        shared={"filter_window": 6}, own={"extremum-seeking": {"gain": 5}})
+    # the user's value over the variant's 2
+    assert runs[0].controller_settings == {"filter_window": 6}
     es = [r for r in runs if r.controller == "extremum-seeking"]
-    assert all(r.job.interval_s == 0.1 for r in es)  # its own decision interval
+    assert all(r.interval_s == 0.1 for r in es)  # its own decision interval
+    assert all(r.controller_settings == {"gain": 5} for r in es)
     result = compare.run_one(es[0], scen["gaussian-orientation"])
     assert result["decisions"] == 300
 
@@ -163,7 +167,7 @@ def test_braitenberg_runs_on_two_sensors():
     (["--bootstrap", "x"], "--bootstrap 'x'"),
     (["--param", "epsilon=2"], "epsilon=2"),
     (["--param", "random-walk.speed=1"], "random-walk has p_stop, p_go"),
-    (["--param", "moon.gain=1"], "'moon' is not a baseline"),
+    (["--param", "moon.gain=1"], "'moon' is not a controller"),
     (["--param", "gain=1"], "unknown setting 'gain'"),
 ])
 def test_usage_errors_are_one_line_and_exit_2(cli, argv, word):
@@ -174,7 +178,9 @@ def test_usage_errors_are_one_line_and_exit_2(cli, argv, word):
 
 def test_out_writes_traces_the_report_can_draw_for_every_controller(tmp_path, capsys, cli):
     out = tmp_path / "cmp"
-    code, table, _ = cli("compare", "--seeds", "1", "--duration", "30", "--scenario", "angled-lamp", "--controller", "braitenberg", "--controller", "learner:decay", "--out", str(out), "--presets", "none")
+    code, table, _ = cli("compare", "--seeds", "1", "--duration", "30", "--scenario",
+                         "angled-lamp", "--controller", "braitenberg", "--controller",
+                         "learner:decay", "--out", str(out), "--presets", "none")
     assert code == 0
     assert (out / "compare.txt").read_text() == table
     assert json.loads((out / "compare.json").read_text())["settings"]["seeds"] == 1
@@ -194,19 +200,19 @@ def test_out_writes_traces_the_report_can_draw_for_every_controller(tmp_path, ca
 
 
 def test_help_lists_every_controller_with_its_own_description_and_interval(capsys):
-    from minitaxis import variants
-    from minitaxis.baselines import make
     from sim.scenarios import NAMES
 
     with pytest.raises(SystemExit):
         main(["compare", "--help"])
     out = " ".join(capsys.readouterr().out.split())
-    for v in variants.NAMES:
-        assert "learner:%s %s" % (v, variants.DESCRIPTIONS[v]) in out
-    assert "last %d readings" % variants.VARIANTS["filter"]["filter_window"] in out
-    assert "decays by %g per" % variants.VARIANTS["decay"]["epsilon_decay"] in out
+    for entry in controllers.CONTROLLERS:
+        assert "%s %s" % (entry.name, entry.summary) in out
+    assert "last %d readings" % controllers.get("learner:filter").variant["filter_window"] in out
+    assert "decays by %g per" % controllers.get("learner:decay").variant["epsilon_decay"] in out
     for name in ("extremum-seeking", "braitenberg"):
-        assert "%g s interval" % make(name).interval in out
+        assert "%g s interval" % controllers.get(name).interval() in out
+        for s in controllers.get(name).settings:  # each own setting with its default and range
+            assert "%s=%g (%s)" % (s.name, s.default, s.shown) in out
     assert ", ".join(NAMES) in out
 
 

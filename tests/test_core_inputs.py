@@ -14,7 +14,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from minitaxis import BadParameter, BadReading, Learner, Motion, Params
-from minitaxis.params import NAMES, check_number
+from minitaxis.params import NAMES
+from minitaxis.setting import check_number
 
 
 # -- Params: huge ints, numpy scalars --------------------------------------------------------

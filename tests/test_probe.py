@@ -15,7 +15,8 @@ def test_probe_a_serial_sensor(cli):
     with PtyDevice() as device:
         device.stream(["%d,%.2f" % (i, 100 + (i % 5)) for i in range(100000)], period_s=0.005,
                       fmt="%s")
-        status, out, err = cli("probe", "--sensor", "serial:%s@9600" % device.port, "--field", 1, "--count", 4)
+        status, out, err = cli("probe", "--sensor", "serial:%s@9600" % device.port, "--field", 1,
+                               "--count", 4)
     assert status == 0, err
     lines = out.splitlines()
     assert lines[0] == ("sensor 'serial:%s@9600': serial sensor on %s at 9600 baud, reading field "
@@ -37,7 +38,8 @@ def test_probe_a_serial_sensor(cli):
 
 
 def test_probe_the_emulated_tsl2591(cli):
-    status, out, err = cli("probe", "--sensor", "tsl2591:emulated=25", "--gain", 428, "--integration-ms", 200, "--count", 2)
+    status, out, err = cli("probe", "--sensor", "tsl2591:emulated=25", "--gain", 428,
+                           "--integration-ms", 200, "--count", 2)
     assert status == 0, err
     lines = out.splitlines()
     assert lines[0] == ("sensor 'tsl2591:emulated=25': TSL2591 (ID 0x50) at 0x29 on emulated, "
@@ -63,7 +65,8 @@ def test_probe_reports_a_missing_bus_chip_or_port(cli):
 
 def test_probe_reports_a_sensor_that_answers_nothing(cli):
     with PtyDevice() as device:
-        status, out, _ = cli("probe", "--sensor", "serial:" + device.port, "--serial-timeout", "0.2")
+        status, out, _ = cli("probe", "--sensor", "serial:" + device.port, "--serial-timeout",
+                             "0.2")
     assert status == 1
     assert "reading 1: failed: serial sensor on %s: no complete reading within 0.2 s" \
         % device.port in out
@@ -181,7 +184,8 @@ def test_probe_help_lists_the_exit_statuses(capsys, cli):
 
 
 def test_probe_with_a_measured_gain_scale(cli):
-    status, out, err = cli("probe", "--sensor", "tsl2591:emulated=250", "--gain-scale", "25=1.25", "--count", 1)  # an emulated chip at nominal gain
+    status, out, err = cli("probe", "--sensor", "tsl2591:emulated=250", "--gain-scale", "25=1.25",
+                           "--count", 1)  # an emulated chip at nominal gain
     assert status == 0, err
     assert out.splitlines()[0].endswith("auto-range off, gain scale 25x*1.25")
     assert float(out.splitlines()[1].split()[2]) == pytest.approx(250 / 1.25, rel=2e-3)

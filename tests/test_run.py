@@ -116,7 +116,8 @@ def test_checkpoint_usage_errors(device, tmp_path, cli, case):
 
 
 def test_the_emulated_tsl2591_end_to_end(tmp_path, cli):
-    status, out, err = cli("run", "--sensor", "tsl2591:emulated=250", "--drive", "none", "--steps", 3, "--interval", "0.1", "--log", tmp_path / "log.csv")
+    status, out, err = cli("run", "--sensor", "tsl2591:emulated=250", "--drive", "none", "--steps",
+                           3, "--interval", "0.1", "--log", tmp_path / "log.csv")
     assert status == 0, err
     assert "TSL2591 (ID 0x50) at 0x29 on emulated, gain 25x, integration 100 ms" in err
     readings = [float(r["reading"]) for r in rows(tmp_path / "log.csv")]
@@ -160,7 +161,8 @@ def test_the_interval_is_never_shorter_than_the_integration_time(argv, expected,
 
 
 def test_an_interval_as_long_as_the_integration_time_is_accepted(cli):
-    status, _, err = cli("run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1, "--integration-ms", "200", "--interval", "0.2")
+    status, _, err = cli("run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1,
+                         "--integration-ms", "200", "--interval", "0.2")
     assert status == 0, err
 
 
@@ -182,7 +184,9 @@ def test_a_sensor_that_fails_mid_run_stops_the_drive_and_saves(tmp_path, cli):
     with PtyDevice() as device:
         device.play([("line", "%d" % i) if i % 2 == 0 else ("sleep", 0.03) for i in range(20)]
                     + [("disconnect",)])
-        status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json")
+        status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none",
+                               "--interval", "0.02", "--log", tmp_path / "log.csv", "--checkpoint",
+                               tmp_path / "ck.json")
     assert status == 1
     assert "sensor 'serial:%s' failed" % device.port in err and "unplugged" in err
     assert out.splitlines()[-1] == "drive: stop"
@@ -193,7 +197,8 @@ def test_a_sensor_that_fails_mid_run_stops_the_drive_and_saves(tmp_path, cli):
 
 
 def test_a_sensor_that_is_not_there_fails_before_the_drive_opens(tmp_path, cli):
-    status, out, err = cli("run", "--sensor", "serial:/dev/ttyNOPE-minitaxis", "--drive", "none", "--checkpoint", tmp_path / "ck.json")
+    status, out, err = cli("run", "--sensor", "serial:/dev/ttyNOPE-minitaxis", "--drive", "none",
+                           "--checkpoint", tmp_path / "ck.json")
     assert status == 1 and "/dev/ttyNOPE-minitaxis" in err and "does not exist" in err
     assert out == "" and not (tmp_path / "ck.json").exists()
 
@@ -201,7 +206,9 @@ def test_a_sensor_that_is_not_there_fails_before_the_drive_opens(tmp_path, cli):
 def test_an_unwritable_log_is_refused_before_the_drive_opens(device, tmp_path, cli):
     if not os.path.exists("/dev/full"):
         pytest.skip("needs /dev/full")
-    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--steps", 50, "--log", "/dev/full", "--checkpoint", tmp_path / "ck.json")
+    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none",
+                           "--interval", "0.02", "--steps", 50, "--log", "/dev/full",
+                           "--checkpoint", tmp_path / "ck.json")
     assert status == 2 and "cannot write log '/dev/full'" in err and "No space left" in err
     assert out == "" and len(err.splitlines()) == 1  # nothing opened the drive
     assert not (tmp_path / "ck.json").exists()
@@ -222,7 +229,9 @@ def test_a_log_write_failure_stops_the_drive_and_saves(device, tmp_path, cli, mo
         return real(self, *a)
 
     monkeypatch.setattr(trace.CsvTrace, "__call__", full_after_two)
-    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--steps", 50, "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json")
+    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none",
+                           "--interval", "0.02", "--steps", 50, "--log", tmp_path / "log.csv",
+                           "--checkpoint", tmp_path / "ck.json")
     assert status == 1 and "cannot write the log %r" % str(tmp_path / "log.csv") in err
     assert "No space left" in err
     assert out.splitlines()[-1] == "drive: stop"
@@ -252,7 +261,9 @@ def test_an_unexpected_exception_still_stops_the_drive_and_saves(device, tmp_pat
 def test_a_drive_with_pose_and_hazards_fills_the_log(device, tmp_path, cli, monkeypatch):
     plugin = sim_plugin()
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "create3:/r1", "--interval", "0.02", "--steps", 40, "--sim-plugin-flag", "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json")
+    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "create3:/r1",
+                           "--interval", "0.02", "--steps", 40, "--sim-plugin-flag", "--log",
+                           tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json")
     assert status == 0, err
     assert plugin.calls == [("open_drive", "create3:/r1")]
     drive = plugin.drives[0]
@@ -328,7 +339,8 @@ def test_the_config_file_sets_parameters(device, tmp_path, cli):
 def test_a_ros_sensor_through_the_plugin(tmp_path, cli, monkeypatch):
     plugin = sim_plugin()
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, _, err = cli("run", "--sensor", "ros:/light", "--drive", "none", "--steps", 3, "--interval", "0.01", "--log", tmp_path / "log.csv")
+    status, _, err = cli("run", "--sensor", "ros:/light", "--drive", "none", "--steps", 3,
+                         "--interval", "0.01", "--log", tmp_path / "log.csv")
     assert status == 0, err
     assert plugin.calls == [("open_sensor", "ros:/light")]
     assert len(rows(tmp_path / "log.csv")) == 3
@@ -372,7 +384,8 @@ def test_a_sensor_giving_nan_is_a_sensor_failure(tmp_path, cli, monkeypatch):
     nan_light = type("NanLight", (), {"read": lambda self: float("nan")})  # a broken sensor
     plugin.open_sensor = lambda spec, args: nan_light()
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, err = cli("run", "--sensor", "ros:/light", "--drive", "none", "--steps", 3, "--checkpoint", tmp_path / "ck.json")
+    status, out, err = cli("run", "--sensor", "ros:/light", "--drive", "none", "--steps", 3,
+                           "--checkpoint", tmp_path / "ck.json")
     assert status == 1 and "sensor 'ros:/light' failed" in err and "nan" in err
     assert out.splitlines()[-1] == "drive: stop"
     assert checkpoint.load(str(tmp_path / "ck.json"))["learner"]["steps"] == 0  # unchanged
@@ -388,7 +401,8 @@ def test_a_drive_plugin_refusing_its_options_is_a_usage_error(tmp_path, cli, mon
 
     plugin.open_drive = refuse
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, err = cli("run", "--sensor", "tsl2591:emulated", "--drive", "create3:bad ns", "--steps", 1, "--checkpoint", tmp_path / "ck.json")
+    status, out, err = cli("run", "--sensor", "tsl2591:emulated", "--drive", "create3:bad ns",
+                           "--steps", 1, "--checkpoint", tmp_path / "ck.json")
     assert status == 2 and "namespace 'bad ns' is invalid" in err
     assert out == ""  # no drive was opened, so there was nothing to stop
 

@@ -200,7 +200,9 @@ def test_a_stale_lock_is_taken_over_and_said(device, tmp_path, cli):
 
 
 def test_an_unwritable_checkpoint_is_found_before_the_drive_opens(device, tmp_path, cli):
-    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--steps", 3, "--checkpoint", tmp_path / "nodir" / "x.json")
+    status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none",
+                           "--interval", "0.02", "--steps", 3, "--checkpoint",
+                           tmp_path / "nodir" / "x.json")
     assert status == 2 and "nodir" in err and "No such file or directory" in err
     assert out == "" and len(err.splitlines()) == 1
 

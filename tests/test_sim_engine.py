@@ -135,7 +135,7 @@ def test_bad_jobs_and_engines():
     with pytest.raises(BadParameter, match="unknown setting 'ambient'"):
         run(Job("gaussian-position", scenario_settings={"ambient": 1.0}))
     with pytest.raises(ValueError, match="epsilon"):
-        run(Job("gaussian-position", learner_settings={"epsilon": 2.0}))
+        run(Job("gaussian-position", controller_settings={"epsilon": 2.0}))
     assert get_engine("scalar") is run_jobs
     with pytest.raises(LookupError, match="unknown engine"):
         get_engine("quantum")

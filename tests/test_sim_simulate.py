@@ -7,6 +7,7 @@ import pathlib
 
 import pytest
 
+from minitaxis import controllers as registry
 from minitaxis.baselines.braitenberg import Braitenberg2b
 from minitaxis.errors import BadParameter, BadReading
 from minitaxis.loop import LearnerController
@@ -83,7 +84,7 @@ def test_braitenberg_through_simulate_uses_both_sensors():
     assert isinstance(ctl, Braitenberg2b)
     model = controllers.sensor_model(name)
     assert isinstance(model, StereoModel)
-    step = controllers.decision_interval(name, 1.5)
+    step = registry.get(name).interval()
     assert step == 0.5
     climbed = simulate(scen, (0.0, 0.0, 0.0), ctl, 0, 120.0, step, sensor_model=model)
     assert climbed["closest_m"] < 0.3
@@ -92,27 +93,25 @@ def test_braitenberg_through_simulate_uses_both_sensors():
 
 
 def test_controllers_by_name():
-    assert controllers.CONTROLLERS[0] == "learner"
-    for name in controllers.CONTROLLERS:
+    assert registry.NAMES[0] == "learner"
+    for name in registry.NAMES:
         ctl = controllers.build(name, 1)
         assert callable(ctl.act)
         assert (controllers.sensor_model(name) is not None) == (name == "braitenberg")
     assert isinstance(controllers.build("learner:filter", 1, {"filter_window": 3}),
                       LearnerController)
-    assert controllers.learner_settings("learner:filter", {"filter_window": 6}) \
-        == {"filter_window": 6}
-    assert controllers.decision_interval("learner", 2.0) == 2.0
-    assert controllers.decision_interval("extremum-seeking", 2.0) == pytest.approx(0.1)
+    assert registry.get("learner:filter").merged({"filter_window": 6}) == {"filter_window": 6}
+    assert registry.get("learner").interval(default=2.0) == 2.0
+    assert registry.get("extremum-seeking").interval(default=2.0) == pytest.approx(0.1)
     with pytest.raises(BadParameter, match="'nope'"):
         controllers.build("nope", 1)
     with pytest.raises(BadParameter, match="epsilon"):
-        controllers.learner_settings("learner", {"epsilon": 2.0})
+        registry.get("learner").check({"epsilon": 2.0})
     # a variant by name is the variant, with or without its settings passed again
-    from minitaxis import variants
-
-    plain = controllers.build("learner", 2, variants.settings("filter"))
+    filtered = registry.get("learner:filter")
+    plain = controllers.build("learner", 2, filtered.variant)
     named = controllers.build("learner:filter", 2)
-    again = controllers.build("learner:filter", 2, controllers.learner_settings("learner:filter"))
+    again = controllers.build("learner:filter", 2, filtered.merged())
     unfiltered = controllers.build("learner", 2)
     logs = {id(c): [] for c in (plain, named, again, unfiltered)}
     for k in range(60):
@@ -131,11 +130,11 @@ def test_controllers_by_name():
 
 
 def test_job_settings_have_one_name_each():
-    job = Job("gaussian-position", learner_settings={"epsilon": 0.2},
+    job = Job("gaussian-position", controller_settings={"epsilon": 0.2},
               motion_settings={"active_speed": 0.2})
-    assert job.learner_settings == {"epsilon": 0.2}
+    assert job.controller_settings == {"epsilon": 0.2}
     assert job.motion_settings == {"active_speed": 0.2}
-    assert Job("gaussian-position").learner_settings == {}
+    assert Job("gaussian-position").controller_settings == {}
     with pytest.raises(TypeError):
         Job("gaussian-position", learner={})  # the names before 0.1.0 are gone (CHANGELOG.md)
     assert not hasattr(job, "learner") and not hasattr(job, "motion")

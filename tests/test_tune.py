@@ -14,6 +14,7 @@ import pytest
 
 optuna = pytest.importorskip("optuna")
 
+from minitaxis import controllers  # noqa: E402
 from minitaxis.cli import build_parser  # noqa: E402
 from minitaxis.motion import Motion  # noqa: E402
 from minitaxis.params import Params  # noqa: E402
@@ -63,7 +64,10 @@ def test_the_optimizer_finds_a_known_optimum_in_few_trials(tmp_path):
 
 def test_a_one_dimensional_real_space_prefers_the_setting_that_reaches(tmp_path, cli):
     # run-tumble with active speed near 0 never gets anywhere; the tuner must move it up.
-    code, out, err = cli("tune", "--controller", "run-tumble", "--trials", "8", "--space", "active_speed=0.0:0.3", "--param", "interval=1.5", "--param", "turn_rate_min=1.5", "--param", "turn_rate_max=1.9", *SMALL, "--duration", "200", "--storage", url(tmp_path / "rt.db"), "--format", "json")
+    code, out, err = cli("tune", "--controller", "run-tumble", "--trials", "8", "--space",
+                         "active_speed=0.0:0.3", "--param", "interval=1.5", "--param",
+                         "turn_rate_min=1.5", "--param", "turn_rate_max=1.9", *SMALL, "--duration",
+                         "200", "--storage", url(tmp_path / "rt.db"), "--format", "json")
     assert code == 0, err
     doc = json.loads(out)
     assert list(doc["best"]["tuned"]) == ["active_speed"]
@@ -154,7 +158,8 @@ def test_a_signal_mid_trial_keeps_finished_trials_and_a_readable_study(tmp_path,
 def test_two_workers_on_a_local_cluster_give_a_valid_study(tmp_path, cli):
     pytest.importorskip("distributed")
     db = tmp_path / "w.db"
-    code, out, err = cli("tune", "--controller", "braitenberg", *SMALL, "--trials", "4", "--workers", "2", "--storage", url(db), "--format", "json")
+    code, out, err = cli("tune", "--controller", "braitenberg", *SMALL, "--trials", "4",
+                         "--workers", "2", "--storage", url(db), "--format", "json")
     assert code == 0, err
     doc = json.loads(out)
     assert doc["trials_complete"] == 4 and doc["best"] is not None
@@ -213,7 +218,8 @@ def dask_cluster(tmp_path):
 def test_an_existing_cluster_runs_the_trials(tmp_path, cli, dask_cluster):
     assert dask_cluster.startswith("tcp://127.0.0.1:")
     db = tmp_path / "c.db"
-    code, out, err = cli("tune", "--controller", "random-walk", *SMALL, "--trials", "3", "--scheduler", dask_cluster, "--storage", url(db), "--format", "json")
+    code, out, err = cli("tune", "--controller", "random-walk", *SMALL, "--trials", "3",
+                         "--scheduler", dask_cluster, "--storage", url(db), "--format", "json")
     assert code == 0, err
     assert json.loads(out)["trials_complete"] == 3
     assert states(load(db, "random-walk")) == ["COMPLETE"] * 3
@@ -223,13 +229,14 @@ def test_an_existing_cluster_runs_the_trials(tmp_path, cli, dask_cluster):
 
 def test_out_round_trips_through_sim_compare_and_run(tmp_path, cli):
     toml = tmp_path / "best.toml"
-    code, out, err = cli("tune", "--controller", "learner:active-penalty", *SMALL, "--trials", "2", "--storage", url(tmp_path / "o.db"), "--format", "json", "--out", toml)
+    code, out, err = cli("tune", "--controller", "learner:active-penalty", *SMALL, "--trials", "2",
+                         "--storage", url(tmp_path / "o.db"), "--format", "json", "--out", toml)
     assert code == 0, err
     best = json.loads(out)["best"]["settings"]
     learner = dict((k, v) for k, v in best.items() if k in Params().to_dict())
     motion = dict((k, v) for k, v in best.items() if k in Motion().to_dict())
     assert learner["reward_rule"] == "active-penalty"
-    assert best == presets.full_settings("learner:active-penalty", best)
+    assert best == controllers.get("learner:active-penalty").full_settings(best)
 
     from minitaxis.cli import compare_cmd, sim_cmd
 
@@ -240,15 +247,16 @@ def test_out_round_trips_through_sim_compare_and_run(tmp_path, cli):
     args = parser.parse_args(["compare", "--config", str(toml), "--controller",
                               "learner:active-penalty"] + SMALL)
     runs = compare_cmd.build(args)[0]
-    job = runs[0].job
-    assert Params(**job.learner_settings).to_dict() == learner
+    job = runs[0]
+    assert Params(**job.controller_settings).to_dict() == learner
     assert Motion(**job.motion_settings).to_dict() == motion and job.interval_s == best["interval"]
 
     from hal.emulated_serial import PtyDevice
 
     with PtyDevice() as dev:
         dev.stream([10.0 + i for i in range(200)], period_s=0.005, fmt="%.3f", repeat=True)
-        code, _, err = cli("run", "--sensor", "serial:" + dev.port, "--drive", "none", "--steps", "1", "--config", toml, "--checkpoint", tmp_path / "ck.json")
+        code, _, err = cli("run", "--sensor", "serial:" + dev.port, "--drive", "none", "--steps",
+                           "1", "--config", toml, "--checkpoint", tmp_path / "ck.json")
     assert code == 0, err
     saved = json.loads((tmp_path / "ck.json").read_text())["run"]
     assert saved["learner"] == learner and saved["motion"] == motion
@@ -257,7 +265,8 @@ def test_out_round_trips_through_sim_compare_and_run(tmp_path, cli):
 
 def test_out_of_a_baseline_loads_in_compare(tmp_path, cli):
     toml = tmp_path / "es.toml"
-    assert cli("tune", "--controller", "braitenberg", *SMALL, "--trials", "2", "--storage", url(tmp_path / "b.db"), "--out", toml)[0] == 0
+    assert cli("tune", "--controller", "braitenberg", *SMALL, "--trials", "2", "--storage",
+               url(tmp_path / "b.db"), "--out", toml)[0] == 0
     text = toml.read_text()
     assert '"braitenberg.gain" = ' in text
     from minitaxis.cli import compare_cmd
@@ -269,7 +278,7 @@ def test_out_of_a_baseline_loads_in_compare(tmp_path, cli):
 
     want = presets.from_params("braitenberg", load_config(str(toml)))
     assert sorted(want) == ["gain", "interval", "speed"]
-    assert run.baseline_settings == want and run.job.interval_s == want["interval"]
+    assert run.controller_settings == want and run.interval_s == want["interval"]
 
 
 # -- bad input -------------------------------------------------------------------------------
@@ -317,28 +326,28 @@ def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, c
 @pytest.mark.parametrize("storage", ["nonsense", "sqlite:////no/such/dir/x.db",
                                      "nosuchdb://x/y"])
 def test_a_bad_storage_url_is_one_line_exit_2(cli, storage):
-    code, out, err = cli("tune", "--controller", "run-tumble", *SMALL, "--trials", "1", "--storage", storage)
+    code, out, err = cli("tune", "--controller", "run-tumble", *SMALL, "--trials", "1",
+                         "--storage", storage)
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and repr(storage) in err, err
 
 
 def test_every_controller_declares_a_space_within_the_robot_limits():
     from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
-    from sim.compare import CONTROLLERS
 
-    for c in CONTROLLERS:
+    for c in controllers.NAMES:
         space = tune.default_space(c)
         assert space, c
         for dim in space.values():
-            assert dim.name in presets.own_names(c)
+            assert dim.name in controllers.get(c).own_names()
             if dim.name.endswith("speed"):
                 assert 0 <= dim.low < dim.high <= MAX_LINEAR_M_S
             if dim.name.startswith("turn_rate"):
                 assert 0 <= dim.low < dim.high <= MAX_ANGULAR_RAD_S
         low = dict((d.name, d.low) for d in space.values())
         high = dict((d.name, d.high) for d in space.values())
-        presets.full_settings(c, low)  # both corners are valid settings
-        presets.full_settings(c, high)
+        controllers.get(c).full_settings(low)  # both corners are valid settings
+        controllers.get(c).full_settings(high)
 
 
 def test_presets_layer_under_the_users_settings(tmp_path, cli):
@@ -354,11 +363,11 @@ def test_presets_layer_under_the_users_settings(tmp_path, cli):
     runs, _, _, used = compare_cmd.build(args)
     learner = [r for r in runs if r.controller == "learner"][0]
     es = [r for r in runs if r.controller == "extremum-seeking"][0]
-    assert learner.job.learner_settings == {"epsilon": 0.05} and learner.job.interval_s == 2.0
-    assert es.baseline_settings == {"gain": 7.0} and es.job.interval_s == 0.1
+    assert learner.controller_settings == {"epsilon": 0.05} and learner.interval_s == 2.0
+    assert es.controller_settings == {"gain": 7.0} and es.interval_s == 0.1
     assert used["preset_settings"]["learner"] == {"epsilon": 0.25, "interval": 2.0}
     args = parser.parse_args(["compare", "--presets", "none", "--controller", "learner"] + SMALL)
-    assert compare_cmd.build(args)[0][0].job.interval_s == 1.5
+    assert compare_cmd.build(args)[0][0].interval_s == 1.5
     p.write_text("[learner]\nnope = 1\n")
     code, _, err = cli("compare", "--presets", p, *SMALL)
     assert code == 2 and "nope" in err and len(err.strip().splitlines()) == 1
@@ -378,13 +387,11 @@ def test_a_large_learner_trial_runs_on_the_batch_engine_and_baselines_on_scalar(
 
 
 def test_the_shipped_presets_cover_every_controller_within_its_space():
-    from sim.compare import CONTROLLERS
-
     shipped = presets.load()
-    assert sorted(shipped) == sorted(CONTROLLERS)
+    assert sorted(shipped) == sorted(controllers.NAMES)
     for c, table in shipped.items():
         space = tune.default_space(c)
         assert sorted(table) == sorted(space), c  # the protocol tuned exactly the space
         for name, value in table.items():
             assert space[name].low <= value <= space[name].high, (c, name)
-        presets.full_settings(c, table)  # and they are valid settings
+        controllers.get(c).full_settings(table)  # and they are valid settings

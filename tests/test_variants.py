@@ -16,12 +16,14 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from minitaxis import BadParameter, BadReading, Learner, Params
-from minitaxis import variants
+from minitaxis import controllers, variants
 from minitaxis.params import DEFAULTS
 
 from alloc_support import assert_allocation_free, container_builds, learner_run
 from support import bits
 
+# the learner's named variants: the registry's learner entries with overrides
+NAMED = [c for c in controllers.CONTROLLERS if c.plain and c.variant]
 
 
 class Reference:
@@ -145,13 +147,14 @@ def test_every_variant_matches_the_reference_bit_for_bit(p, readings, seed):
 
 
 def test_named_variants_are_valid_and_distinct_from_the_default():
-    assert set(variants.NAMES) == set(variants.VARIANTS) == set(variants.DESCRIPTIONS)
-    for name in variants.NAMES:
-        p = Params(**variants.settings(name))
-        assert p != Params()
+    assert [c.name for c in NAMED] == ["learner:" + n for n in
+                                       ("active-penalty", "filter", "decay", "stay-explore")]
+    for entry in NAMED:
+        p = Params(**entry.variant)
+        assert p != Params() and entry.summary
         assert Learner(p).to_dict()["params"] == p.to_dict()
-    with pytest.raises(ValueError, match="unknown variant 'nope'.*active-penalty"):
-        variants.settings("nope")
+    with pytest.raises(ValueError, match="unknown controller 'learner:nope'.*active-penalty"):
+        controllers.get("learner:nope")
 
 
 def test_defaults_are_the_thesis_rule():
@@ -188,11 +191,11 @@ def test_bad_variant_values_are_named(name, value, expected):
     assert name in msg and repr(value) in msg and expected in msg
 
 
-ALL = [{}] + [variants.settings(n) for n in variants.NAMES] + [
+ALL = [{}] + [entry.variant for entry in NAMED] + [
     dict(reward_rule="active-penalty", filter_window=3, epsilon_schedule="decay"),
     dict(filter_window=5, epsilon_schedule="stay-explore", epsilon=0.3),
 ]
-IDS = ["thesis"] + list(variants.NAMES) + ["combo-decay", "combo-stay"]
+IDS = ["thesis"] + [entry.name.split(":")[1] for entry in NAMED] + ["combo-decay", "combo-stay"]
 
 
 @pytest.mark.parametrize("extra", ALL, ids=IDS)
@@ -398,8 +401,8 @@ def test_the_default_learner_holds_no_variant_object():
     variant builds one Variants object, once, that holds the variants' state."""
     assert Learner().variants is None
     assert variants.build(Params()) is None
-    for name in variants.NAMES:
-        lrn = Learner(Params(**variants.settings(name)))
-        assert isinstance(lrn.variants, variants.Variants), name
+    for entry in NAMED:
+        lrn = Learner(Params(**entry.variant))
+        assert isinstance(lrn.variants, variants.Variants), entry.name
     v = Learner(Params(reward_rule="active-penalty")).variants
     assert v.active_penalty and v.window == 1 and v.schedule == variants.STATIC

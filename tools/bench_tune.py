@@ -29,10 +29,17 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from sim import compare, tune  # noqa: E402
+from minitaxis import controllers  # noqa: E402
+from sim import tune  # noqa: E402
 from sim.scenarios import NAMES  # noqa: E402
 
 SPECS = [(n, {}) for n in NAMES]
+LEARNER = controllers.DEFAULT
+# The growth runs: the first controller without a batch form that drives the motion primitives
+# (run-and-tumble, the cheapest), and the first with an interval of its own (extremum seeking,
+# the heaviest trials: 8,000 decisions a run).
+LIGHT = next(c.name for c in controllers.CONTROLLERS if c.batch is None and c.uses_motion)
+HEAVY = next(c.name for c in controllers.CONTROLLERS if c.own_interval)
 
 
 def _time(fn, repeat=1):
@@ -50,11 +57,11 @@ def crossover(sizes):
     print("## Engine crossover (learner, 4 scenarios, 800 s runs)\n")
     print("| runs per trial | scalar s | batch s | scalar / batch |")
     print("|---|---|---|---|")
-    tune.simulate("learner", {}, SPECS, 1, 100000, 800.0, "scalar")  # warm up both engines
-    tune.simulate("learner", {}, SPECS, 1, 100000, 800.0, "batch")
+    tune.simulate(LEARNER, {}, SPECS, 1, 100000, 800.0, "scalar")  # warm up both engines
+    tune.simulate(LEARNER, {}, SPECS, 1, 100000, 800.0, "batch")
     for seeds in sizes:
-        a = _time(lambda: tune.simulate("learner", {}, SPECS, seeds, 100000, 800.0, "scalar"), 3)
-        b = _time(lambda: tune.simulate("learner", {}, SPECS, seeds, 100000, 800.0, "batch"), 3)
+        a = _time(lambda: tune.simulate(LEARNER, {}, SPECS, seeds, 100000, 800.0, "scalar"), 3)
+        b = _time(lambda: tune.simulate(LEARNER, {}, SPECS, seeds, 100000, 800.0, "batch"), 3)
         print("| %d | %.2f | %.2f | %.2f |" % (20 * seeds, a, b, a / b))
         sys.stdout.flush()
     print("\n(sim.tune.BATCH_MIN_RUNS = %d)\n" % tune.BATCH_MIN_RUNS)
@@ -64,7 +71,7 @@ def per_controller(seeds=4):
     print("## One trial per controller (%d runs, scalar engine, code defaults)\n" % (20 * seeds))
     print("| controller | s per trial |")
     print("|---|---|")
-    for c in compare.CONTROLLERS:
+    for c in controllers.NAMES:
         t = _time(lambda: tune.simulate(c, {}, SPECS, seeds, 100000, 800.0, "scalar"), 2)
         print("| %s | %.2f |" % (c, t))
         sys.stdout.flush()
@@ -74,7 +81,7 @@ def per_controller(seeds=4):
 def _tune(tmp, name, *extra):
     from minitaxis.cli import main
 
-    argv = ["tune", "--controller", "run-tumble", "--storage",
+    argv = ["tune", "--controller", LIGHT, "--storage",
             "sqlite:///" + os.path.join(tmp, name + ".db"), "--format", "json"] + list(extra)
     if "--controller" in extra:  # the last --controller wins
         argv = argv[:1] + argv[3:]
@@ -90,7 +97,7 @@ def _tune(tmp, name, *extra):
 
 
 def growth(quick):
-    print("## Growth of `minitaxis tune` wall time (run-tumble, 4 scenarios, 800 s runs)\n")
+    print("## Growth of `minitaxis tune` wall time (%s, 4 scenarios, 800 s runs)\n" % LIGHT)
     print("| what | wall s | ratio to the first |")
     print("|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
@@ -100,9 +107,9 @@ def growth(quick):
                              for s in ((1, 2) if quick else (1, 2, 4))])]
         try:
             import distributed  # noqa: F401
-            es = ["--controller", "extremum-seeking", "--trials", "12", "--seeds", "2"]
-            groups.append(("workers", [("extremum-seeking, 12 trials, in process", es)] + [
-                ("extremum-seeking, 12 trials, --workers %d" % w, es + ["--workers", str(w)])
+            es = ["--controller", HEAVY, "--trials", "12", "--seeds", "2"]
+            groups.append(("workers", [("%s, 12 trials, in process" % HEAVY, es)] + [
+                ("%s, 12 trials, --workers %d" % (HEAVY, w), es + ["--workers", str(w)])
                 for w in (1, 2)]))
         except ImportError:
             pass

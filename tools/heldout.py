@@ -25,7 +25,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from minitaxis.cli import main as cli_main  # noqa: E402
-from sim.controllers import CONTROLLERS  # noqa: E402
+from minitaxis.controllers import NAMES  # noqa: E402
 
 OPEN = ["--scenario", "gaussian-orientation", "--scenario", "gaussian-position",
         "--scenario", "light-profile"]
@@ -64,7 +64,7 @@ def run(condition, options, seeds):
     scenarios = list(summary)
     print("| controller | %s |" % " | ".join(scenarios))
     print("|---|%s" % ("---|" * len(scenarios)))
-    for c in [c for c in CONTROLLERS if c in summary[scenarios[0]]]:
+    for c in [c for c in NAMES if c in summary[scenarios[0]]]:
         print("| %s | %s |" % (c, " | ".join(_cell(summary[s][c]) for s in scenarios)))
     print()
     sys.stdout.flush()

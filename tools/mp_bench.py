@@ -38,8 +38,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-BOARD_FILES = ("__init__", "errors", "params", "variants", "learner", "intlearner", "motion",
-               "loop", "robot", "ports", "prng")
+BOARD_FILES = ("__init__", "errors", "setting", "statecheck", "params", "variants", "learner",
+               "intlearner", "motion", "loop", "robot", "ports", "prng")
 
 LEARNERS = (
     ("Learner, XorShift32.random (board default)",

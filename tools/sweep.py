@@ -87,7 +87,7 @@ def evaluate(config, name="gaussian-orientation", per_start=4, seed0=SCREEN_SEED
     for i in range(len(scen.starts)):
         for k in range(per_start):
             job = Job(name, start_index=i, seed=seed0 + i * per_start + k,
-                      interval_s=config["interval"], learner_settings=learner,
+                      interval_s=config["interval"], controller_settings=learner,
                       motion_settings=motion)
             results.append(run(job, scen))
     arrivals = [r["arrival_s"] for r in results if r["arrival_s"] is not None]

@@ -33,7 +33,8 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from sim import compare, presets  # noqa: E402
+from minitaxis import controllers  # noqa: E402
+from sim import presets  # noqa: E402
 
 PROTOCOL_TRIALS = 100  # the budget the shipped presets were tuned with (their header)
 CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
@@ -83,10 +84,10 @@ def build_parser():
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
-    controllers = args.controller or list(compare.CONTROLLERS)
+    names = args.controller or list(controllers.NAMES)
     t0 = time.perf_counter()
     docs = {}
-    for c in controllers:
+    for c in names:
         docs[c] = tune_one(c, args, sys.stderr)
     total = time.perf_counter() - t0
     budget = {"trials": args.trials, "seeds_per_start": args.seeds, "tuning_seed": args.seed,

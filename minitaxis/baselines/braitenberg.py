@@ -51,16 +51,18 @@ Logged attributes: ``phase`` always 1; ``state = 2 + r`` (``r`` = the mean
 reading rose); ``action`` always 0; ``reward`` always 0.0.
 """
 
-from minitaxis.baselines import _settings
-from minitaxis.errors import BadReading
+from minitaxis.errors import BadParameter, BadReading
 from minitaxis.learner import as_reading
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S, WHEEL_BASE_M, clip
+from minitaxis.setting import Setting, apply, values
+from minitaxis.statecheck import CHOICE, READING, controller_state
 
-SPEC = (
-    ("speed", 0.25, 0.0, MAX_LINEAR_M_S, "m/s"),
-    ("gain", 2.0, 0.0, 1e6, "(dimensionless)"),
-    ("interval", 0.5, 1e-3, 10.0, "s"),
+SETTINGS = (
+    Setting("speed", 0.25, 0.0, MAX_LINEAR_M_S, "m/s", "V, forward speed"),
+    Setting("gain", 2.0, 0.0, 1e6, "(dimensionless)", "steering gain on the share difference"),
+    Setting("interval", 0.5, 1e-3, 10.0, "s", "this controller's own decision interval"),
 )
+_STATE = (("previous_reading", READING, None), ("state", CHOICE, (2, 3)))
 
 # Search space of ``minitaxis tune``: ``(name, low, high, scale)``; the angular command is
 # clipped to the Create 3 limit as always.
@@ -90,8 +92,6 @@ class PairSensor:
 
     def __init__(self, pair):
         if not callable(getattr(pair, "read_pair", None)):
-            from minitaxis.errors import BadParameter
-
             raise BadParameter("pair=%r is invalid: expected an object with read_pair()" % (pair,))
         self.pair = pair
 
@@ -114,13 +114,18 @@ class Braitenberg2b:
     name = "braitenberg"
 
     def __init__(self, **settings):
-        _settings.apply(self, SPEC, settings, "braitenberg")
+        apply(self, SETTINGS, settings, "braitenberg")
         self.linear = 0.0
         self.angular = 0.0
         self.phase = 1
         self.action = 0
         self.reward = 0.0
         self.reset()
+
+    @classmethod
+    def build(cls, rng=None, motion=None, settings=None):
+        """The registry's factory (no random source, no motion primitives)."""
+        return cls(**dict(settings or {}))
 
     def reset(self):
         """Forget the previous reading."""
@@ -155,4 +160,19 @@ class Braitenberg2b:
 
     def settings(self):
         """The controller's settings as a JSON-compatible dict."""
-        return _settings.as_dict(self, SPEC)
+        return values(self, SETTINGS)
+
+    def to_dict(self):
+        """The checkpoint state: its settings and the last mean reading (JSON-compatible)."""
+        return {"format": 1, "controller": self.name, "settings": values(self, SETTINGS),
+                "state": {"previous_reading": self._prev, "state": self.state}}
+
+    @classmethod
+    def from_dict(cls, d, rng=None, motion=None):
+        """A controller restored from :meth:`to_dict`, every field checked (one line)."""
+        names = tuple(s.name for s in SETTINGS)
+        settings, state = controller_state(d, cls.name, "Braitenberg2b.to_dict()", _STATE,
+                                           names)
+        c = cls(**settings)
+        c._prev, c.state = state
+        return c

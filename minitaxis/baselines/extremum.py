@@ -74,20 +74,25 @@ with ``r = 1`` if the reading rose; ``action`` always 0; ``reward`` always
 
 import math
 
-from minitaxis.baselines import _settings
+from minitaxis.errors import BadParameter
 from minitaxis.learner import as_reading
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S, clip
+from minitaxis.setting import Setting, apply, values
+from minitaxis.statecheck import CHOICE, COUNT, NUMBER, READING, controller_state
 
-SPEC = (
-    ("speed", 0.25, 0.0, MAX_LINEAR_M_S, "m/s"),
-    ("amplitude", 0.9, 0.0, math.pi, "rad"),
-    ("frequency", 1.5, 0.0, 100.0, "rad/s"),
-    ("gain", 30.0, -1e6, 1e6, "rad/s"),
-    ("washout", 3.0, 0.0, 100.0, "rad/s"),
-    ("interval", 0.1, 1e-3, 10.0, "s"),
-    ("relative", 1, 0, 1, "(0 or 1)"),
-    ("level_floor", 1e-9, 1e-300, 1e300, "(reading units)"),
+SETTINGS = (
+    Setting("speed", 0.25, 0.0, MAX_LINEAR_M_S, "m/s", "V, constant forward speed"),
+    Setting("amplitude", 0.9, 0.0, math.pi, "rad", "a, heading dither amplitude"),
+    Setting("frequency", 1.5, 0.0, 100.0, "rad/s", "omega, dither frequency"),
+    Setting("gain", 30.0, -1e6, 1e6, "rad/s", "c, demodulation gain (per unit of relative "
+            "ripple with relative = 1)"),
+    Setting("washout", 3.0, 0.0, 100.0, "rad/s", "h, washout corner frequency"),
+    Setting("interval", 0.1, 1e-3, 10.0, "s", "dt, this controller's own decision interval"),
+    Setting("relative", 1, 0, 1, "(0 or 1)", "1: demodulate xi/|eta|; 0: xi (the paper's law)"),
+    Setting("level_floor", 1e-9, 1e-300, 1e300, "(reading units)", "smallest |eta| divided by"),
 )
+_STATE = (("k", COUNT, None), ("eta", READING, None), ("previous_reading", READING, None),
+          ("xi", NUMBER, None), ("state", CHOICE, (2, 3)))
 
 # Search space of ``minitaxis tune``: ``(name, low, high, scale)``. The interval stays at
 # 0.1 s (the dither needs it; see above); the speed within the Create 3 limit, the
@@ -110,10 +115,8 @@ class ExtremumSeeking:
     name = "extremum-seeking"
 
     def __init__(self, **settings):
-        _settings.apply(self, SPEC, settings, "extremum-seeking")
+        apply(self, SETTINGS, settings, "extremum-seeking")
         if self.relative not in (0.0, 1.0):
-            from minitaxis.errors import BadParameter
-
             raise BadParameter("relative=%r is invalid: expected 0 or 1" % (self.relative,))
         self._alpha = 1.0 - math.exp(-self.washout * self.interval)
         self.linear = 0.0
@@ -122,6 +125,11 @@ class ExtremumSeeking:
         self.action = 0
         self.reward = 0.0
         self.reset()
+
+    @classmethod
+    def build(cls, rng=None, motion=None, settings=None):
+        """The registry's factory (no random source, no motion primitives)."""
+        return cls(**dict(settings or {}))
 
     def reset(self):
         """Back to ``t = 0``: dither phase zero, the washout re-primed."""
@@ -156,4 +164,25 @@ class ExtremumSeeking:
 
     def settings(self):
         """The controller's settings as a JSON-compatible dict."""
-        return _settings.as_dict(self, SPEC)
+        return values(self, SETTINGS)
+
+    def to_dict(self):
+        """The checkpoint state: its settings, the dither's decision count ``k``, the
+        washout's level ``eta`` and the last reading (JSON-compatible)."""
+        return {"format": 1, "controller": self.name, "settings": values(self, SETTINGS),
+                "state": {"k": self._k, "eta": self._eta, "previous_reading": self._prev,
+                          "xi": self.xi, "state": self.state}}
+
+    @classmethod
+    def from_dict(cls, d, rng=None, motion=None):
+        """A controller restored from :meth:`to_dict`, every field checked (one line)."""
+        names = tuple(s.name for s in SETTINGS)
+        settings, state = controller_state(d, cls.name, "ExtremumSeeking.to_dict()", _STATE,
+                                           names)
+        c = cls(**settings)
+        k, eta, prev, xi, s = state
+        if (eta is None) != (k == 0) or (prev is None) != (k == 0):
+            raise BadParameter("extremum-seeking state: eta=%r, previous_reading=%r with k=%d: "
+                               "expected both null exactly when k == 0" % (eta, prev, k))
+        c._k, c._eta, c._prev, c.xi, c.state = k, eta, prev, xi, s
+        return c

@@ -33,16 +33,18 @@ Logged attributes: ``phase``; ``state = 2*f + r`` (observed, unused);
 ``action`` 1 when the phase switched, else 0; ``reward`` always 0.0.
 """
 
-from minitaxis.baselines import _settings
 from minitaxis.errors import BadParameter
 from minitaxis.learner import as_reading
 from minitaxis.motion import Motion
-from minitaxis.params import check_phase
+from minitaxis.setting import Setting, apply, check_phase, values
+from minitaxis.statecheck import CHOICE, READING, controller_state
 
-SPEC = (
-    ("p_stop", 0.2, 0.0, 1.0, "(probability)"),
-    ("p_go", 0.5, 0.0, 1.0, "(probability)"),
+SETTINGS = (
+    Setting("p_stop", 0.2, 0.0, 1.0, "(probability)", "Pr(run -> tumble) per decision"),
+    Setting("p_go", 0.5, 0.0, 1.0, "(probability)", "Pr(tumble -> run) per decision"),
 )
+_STATE = (("phase", CHOICE, (0, 1)), ("state", CHOICE, (0, 1, 2, 3)),
+          ("action", CHOICE, (0, 1)), ("previous_reading", READING, None))
 
 # Search space of ``minitaxis tune``: ``(name, low, high, scale)`` (plus the motion's).
 SPACE = (
@@ -69,7 +71,7 @@ class RandomWalk:
     name = "random-walk"
 
     def __init__(self, rng=None, motion=None, initial_phase=1, **settings):
-        _settings.apply(self, SPEC, settings, "random-walk")
+        apply(self, SETTINGS, settings, "random-walk")
         if rng is None:
             rng = _default_rng()
         elif not callable(rng):
@@ -80,6 +82,11 @@ class RandomWalk:
         self.linear = 0.0
         self.angular = 0.0
         self.reset()
+
+    @classmethod
+    def build(cls, rng=None, motion=None, settings=None):
+        """The registry's factory: the switch draws from ``rng``, over ``motion``."""
+        return cls(rng=rng, motion=motion, **dict(settings or {}))
 
     def reset(self):
         """Back to the initial phase (the random source is not rewound)."""
@@ -110,7 +117,24 @@ class RandomWalk:
 
     def settings(self):
         """The controller's settings (motion included) as a JSON-compatible dict."""
-        d = _settings.as_dict(self, SPEC)
+        d = values(self, SETTINGS)
         d["initial_phase"] = self.initial_phase
         d.update(self.motion.to_dict())
         return d
+
+    def to_dict(self):
+        """The checkpoint state (JSON-compatible; the random source's state is the run's)."""
+        settings = values(self, SETTINGS)
+        settings["initial_phase"] = self.initial_phase
+        return {"format": 1, "controller": self.name, "settings": settings,
+                "state": {"phase": self.phase, "state": self.state, "action": self.action,
+                          "previous_reading": self._prev}}
+
+    @classmethod
+    def from_dict(cls, d, rng=None, motion=None):
+        """A controller restored from :meth:`to_dict`, every field checked (one line)."""
+        names = tuple(s.name for s in SETTINGS) + ("initial_phase",)
+        settings, state = controller_state(d, cls.name, "RandomWalk.to_dict()", _STATE, names)
+        c = cls(rng=rng, motion=motion, **settings)
+        c.phase, c.state, c.action, c._prev = state
+        return c

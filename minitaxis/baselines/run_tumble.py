@@ -24,9 +24,15 @@ always 0.0 (nothing is learned). The motion draws its two uniforms per
 decision from its own stream, exactly as under the learner.
 """
 
+from minitaxis.errors import BadParameter
 from minitaxis.learner import as_reading
 from minitaxis.motion import Motion
-from minitaxis.params import check_phase
+from minitaxis.setting import check_phase
+from minitaxis.statecheck import CHOICE, READING, controller_state
+
+SETTINGS = ()  # none of its own: the motion's and the loop's settings are its settings
+_STATE = (("phase", CHOICE, (0, 1)), ("state", CHOICE, (0, 1, 2, 3)),
+          ("action", CHOICE, (0, 1)), ("previous_reading", READING, None))
 
 
 class RunAndTumble:
@@ -44,6 +50,14 @@ class RunAndTumble:
         self.linear = 0.0
         self.angular = 0.0
         self.reset()
+
+    @classmethod
+    def build(cls, rng=None, motion=None, settings=None):
+        """The registry's factory: over ``motion`` (``rng`` unused; no settings of its own)."""
+        if settings:
+            raise BadParameter("run-tumble has no settings of its own (got %s): set the motion "
+                               "settings instead" % ", ".join(sorted(settings)))
+        return cls(motion=motion)
 
     def reset(self):
         """Back to the start: no previous reading, the initial phase."""
@@ -78,3 +92,18 @@ class RunAndTumble:
         d = {"initial_phase": self.initial_phase}
         d.update(self.motion.to_dict())
         return d
+
+    def to_dict(self):
+        """The checkpoint state (JSON-compatible; the motion's is the run's to keep)."""
+        return {"format": 1, "controller": self.name,
+                "settings": {"initial_phase": self.initial_phase},
+                "state": {"phase": self.phase, "state": self.state, "action": self.action,
+                          "previous_reading": self._prev}}
+
+    @classmethod
+    def from_dict(cls, d, rng=None, motion=None):
+        """A controller restored from :meth:`to_dict`, every field checked (one line)."""
+        settings, state = controller_state(d, cls.name, "RunAndTumble.to_dict()", _STATE)
+        c = cls(motion=motion, **settings)
+        c.phase, c.state, c.action, c._prev = state
+        return c

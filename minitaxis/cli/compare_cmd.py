@@ -32,10 +32,13 @@ controllers (default: all, in this order):
 
 settings for --param / --config: the learner, motion, interval and scenario
   settings of `minitaxis sim` (learner settings apply to every learner row, on
-  top of its variant's own), and baseline settings as BASELINE.NAME, e.g.
-  extremum-seeking.gain=10, random-walk.p_go=0.3, braitenberg.gain=1. Each
-  controller starts from its tuned preset (--presets; 'none' for the code
-  defaults): code defaults <- variant <- preset <- --config <- --param.
+  top of its variant's own), and a controller's own settings as
+  CONTROLLER.NAME (default, range):
+%(own)s
+
+presets: each controller starts from its tuned preset (--presets; 'none'
+  for the code defaults): code defaults <- variant <- preset <- --config <-
+  --param.
 
 statistics: arrival median over all runs, a run that never arrived ranking
   after every arrival ("n.r." when more than half never arrived); retention
@@ -49,28 +52,31 @@ statistics: arrival median over all runs, a run that never arrived ranking
 exit status: 0 done, 1 a run failed, 2 a usage error."""
 
 
-# The baselines in one line each; a baseline's own decision interval is added from its settings.
-_BASELINES = {
-    "run-tumble": "run while the reading rises, tumble otherwise (no learning)",
-    "extremum-seeking": "Cochran & Krstic 2009: dither + washout",
-    "braitenberg": "vehicle 2b, two sensors, crossed excitatory",
-    "random-walk": "blind run-and-tumble: the floor",
-}
-
-
 def _controller_lines():
-    """One line per controller, from the variants' and baselines' own descriptions."""
-    from minitaxis import baselines, variants
+    """One line per controller of the registry: its summary, and its interval when it has
+    one of its own."""
+    from minitaxis import controllers
 
-    rows = [("learner", "the thesis's four-state Q-learner (learner.md)")]
-    rows += [("learner:" + v, variants.DESCRIPTIONS[v]) for v in variants.NAMES]
-    for name in baselines.NAMES:
-        interval = getattr(baselines.make(name), "interval", None)
-        rows.append((name, _BASELINES[name] + ("" if interval is None
-                                               else ", %g s interval" % interval)))
+    rows = [(c.name, c.summary + (", %g s interval" % c.interval() if c.own_interval else ""))
+            for c in controllers.CONTROLLERS]
     return "\n".join(textwrap.fill(text, width=_WIDTH, initial_indent="  %-22s  " % name,
                                     subsequent_indent=" " * 26, break_on_hyphens=False)
                      for name, text in rows)
+
+
+def _own_lines():
+    """The own settings of every controller whose settings take its name as a prefix, each
+    with its default and range (from its :class:`~minitaxis.setting.Setting` records)."""
+    from minitaxis import controllers
+
+    lines = []
+    for c in controllers.CONTROLLERS:
+        if c.plain or not c.settings:
+            continue
+        text = "; ".join("%s=%g (%s)" % (s.name, s.default, s.shown) for s in c.settings)
+        lines.append(textwrap.fill(text, width=_WIDTH, initial_indent="    %s." % c.name,
+                                   subsequent_indent=" " * 6, break_on_hyphens=False))
+    return "\n".join(lines)
 
 
 def _scenarios_line():
@@ -82,7 +88,8 @@ def _scenarios_line():
 
 def register(subparsers):
     """Add the ``compare`` subcommand."""
-    epilog = _EPILOG % {"controllers": _controller_lines(), "scenarios": _scenarios_line()}
+    epilog = _EPILOG % {"controllers": _controller_lines(), "scenarios": _scenarios_line(),
+                        "own": _own_lines()}
     parser = subparsers.add_parser(
         "compare", help="compare the learner, its variants and baselines on the same seeds",
         description=textwrap.fill(
@@ -115,56 +122,34 @@ def register(subparsers):
                              "tuned presets shipped with minitaxis, from tools/tune_all.py); "
                              "'none': every controller at its code defaults")
     parser.add_argument("--engine", metavar="NAME", default="scalar",
-                        help="engine for the learner's runs: scalar (default) or batch "
-                             "(numpy, when installed; its runs draw from its own streams, so "
-                             "the learner rows no longer share the baselines' random "
-                             "streams); baselines always run on scalar")
+                        help="engine for the runs of every controller with a batch form: "
+                             "scalar (default) or batch (numpy, when installed; its runs draw "
+                             "from its own streams, so those rows no longer share the other "
+                             "controllers' random streams); the others always run on scalar")
 
     parser.set_defaults(func=handle)
     return parser
 
 
 
-def split_baseline_settings(settings):
-    """``(plain, {baseline: {name: value}})``: the ``BASELINE.NAME`` settings apart."""
-    from sim import compare
-
-    baseline = {}
-    plain = {}
-    groups_b = compare.baseline_setting_groups()
-    for key, value in settings.items():
-        owner, dot, name = key.partition(".")
-        if not dot:
-            plain[key] = value
-            continue
-        if owner not in groups_b:
-            raise UsageError("unknown setting %r: %r is not a baseline (expected one of %s)"
-                             % (key, owner, ", ".join(groups_b)))
-        if name not in groups_b[owner]:
-            raise UsageError("unknown setting %r: %s has %s" % (
-                key, owner, ", ".join(groups_b[owner]) or "no settings of its own"))
-        baseline.setdefault(owner, {})[name] = value
-    return plain, baseline
-
-
 def build(args):
     """Validate the options; return ``(runs, scenarios, controllers, used)``."""
+    from minitaxis import controllers as registry
     from minitaxis.errors import BadParameter
-    from sim import compare
 
-    controllers = list(dict.fromkeys(args.controller)) or list(compare.CONTROLLERS)
-    for name in controllers:
-        try:
-            compare.check_controller(name)
-        except BadParameter as e:
-            raise UsageError(str(e))
+    controllers = list(dict.fromkeys(args.controller)) or list(registry.NAMES)
+    try:
+        for name in controllers:
+            registry.get(name)
+        plain, own = registry.route(gather_settings(args))
+    except BadParameter as e:
+        raise UsageError(str(e))
     resamples = int_option("--bootstrap", args.bootstrap, 1)
     if resamples > MAX_BOOTSTRAP:
         raise UsageError("--bootstrap %r is too many: expected at most %d resamples"
                          % (args.bootstrap, MAX_BOOTSTRAP))
     choice_option("--format", args.format, FORMATS)
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    plain, baseline = split_baseline_settings(gather_settings(args))
     names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
     if args.out and args.engine != "scalar":
         raise UsageError("--out writes traces with the scalar engine only: drop --engine")
@@ -176,12 +161,12 @@ def build(args):
         given = groups["loop"].get("interval")
         runs = presets_mod.plan(controllers, built, seeds, seed, duration,
                                 None if given is None else float(given), groups["learner"],
-                                groups["motion"], own_settings, baseline, tuned, out=args.out)
+                                groups["motion"], own_settings, own, tuned, out=args.out)
     except BadParameter as e:
         raise UsageError(str(e))
     used = {"seed": seed, "seeds": seeds, "duration_s": duration, "interval_s": float(interval),
             "bootstrap": resamples, "learner": groups["learner"], "motion": groups["motion"],
-            "scenario": own_settings, "baseline": baseline, "engine": args.engine,
+            "scenario": own_settings, "baseline": own, "engine": args.engine,
             "controllers": controllers,
             "presets": (args.presets or "shipped") if tuned else "none",
             "preset_settings": dict((c, tuned[c]) for c in controllers if c in tuned)}
@@ -189,9 +174,9 @@ def build(args):
 
 
 def _progress():
-    def show(done, total, run):
+    def show(done, total, job):
         sys.stderr.write("\rcompare: %d/%d runs (%s, %s, seed %d)\x1b[K"
-                         % (done, total, run.controller, run.job.scenario, run.job.seed))
+                         % (done, total, job.controller, job.scenario, job.seed))
         if done == total:
             sys.stderr.write("\n")
         sys.stderr.flush()
@@ -270,12 +255,12 @@ def write_out(out, runs, results, scenarios, controllers, used, doc, text):
 
     described = dict((name, scen.describe()) for name, scen in scenarios.items())
     for c in controllers:
-        mine = [(run, res) for run, res in zip(runs, results) if run.controller == c]
+        mine = [(job, res) for job, res in zip(runs, results) if job.controller == c]
         part = sim_report([res for _, res in mine], scenarios)
-        part["runs"] = [dict(row, trace=os.path.basename(run.job.trace_path))
-                        for row, (run, _) in zip(part["runs"], mine)]
+        part["runs"] = [dict(row, trace=os.path.basename(job.trace_path))
+                        for row, (job, _) in zip(part["runs"], mine)]
         part["scenarios"] = described
-        part["settings"] = dict(used, controller=c, interval_s=mine[0][0].job.interval_s)
+        part["settings"] = dict(used, controller=c, interval_s=mine[0][0].interval_s)
         with open(os.path.join(out, compare.trace_dir_name(c), "summary.json"), "w",
                   encoding="utf-8") as f:
             f.write(dumps(part) + "\n")

@@ -8,15 +8,12 @@ them (learner, motion, loop, scenario, ...) with :func:`split_settings`.
 import json
 import math
 
-from minitaxis import files, motion, params
+from minitaxis import files, loop, motion, params
+from minitaxis.loop import MIN_INTERVAL_S
 from minitaxis.errors import BadParameter, UsageError
 
-LOOP_NAMES = ("interval",)
+LOOP_NAMES = tuple(s.name for s in loop.SETTINGS)
 
-MIN_INTERVAL_S = 0.001
-"""The shortest decision interval any command accepts, s: a decision a millisecond is
-beyond what a sensor integrates or a drive follows, and it bounds a simulated run's
-decisions (``duration / interval``)."""
 
 # Groups every command that runs the learner understands.
 LEARNER_GROUPS = (("learner", params.NAMES), ("motion", motion.NAMES), ("loop", LOOP_NAMES))
@@ -174,7 +171,8 @@ def seconds_option(option, value):
 
 
 def interval_option(option, value):
-    """``value`` as a decision interval in seconds, at least :data:`MIN_INTERVAL_S`."""
+    """``value`` as a decision interval in seconds, at least
+    :data:`minitaxis.loop.MIN_INTERVAL_S`."""
     seconds = seconds_option(option, value)
     if seconds is not None and seconds < MIN_INTERVAL_S:
         raise UsageError("%s %r is too short: expected seconds >= %g" % (option, value,

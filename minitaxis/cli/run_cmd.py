@@ -51,13 +51,13 @@ import signal
 import sys
 
 from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
-from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, add_setting_options,
-                                   gather_settings, interval_option, path_option, seconds_option,
-                                   split_settings)
 from minitaxis import session
+from minitaxis.cli.options import (LEARNER_GROUPS, add_setting_options, gather_settings,
+                                   interval_option, path_option, seconds_option, split_settings)
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
                               SensorError, UsageError)
+from minitaxis.loop import MIN_INTERVAL_S
 
 DEFAULT_CHECKPOINT_EVERY = 10
 EXIT_SIGINT = EXIT_STATUS[signal.SIGINT]

@@ -12,9 +12,10 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, MIN_INTERVAL_S, add_setting_options,
-                                   choice_option, dumps, gather_settings, plan_study)
+from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, add_setting_options, choice_option,
+                                   dumps, gather_settings, plan_study)
 from minitaxis.errors import UsageError
+from minitaxis.loop import MIN_INTERVAL_S
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -70,7 +71,7 @@ def _scenario_lines(sc):
     """One entry per scenario: its description, where the sensor reads, the CLI's note."""
     lines = []
     for name in sc.NAMES:
-        offset = dict((n, d) for n, d, _ in sc.SETTINGS[name])["sensor_offset"]
+        offset = dict((s.name, s.default) for s in sc.SETTINGS[name])["sensor_offset"]
         where = "read at the centre" if offset == 0 else "read %g m ahead of the centre" % offset
         notes = [_NOTES[name]] if name in _NOTES else []
         text = "; ".join([sc.DESCRIPTIONS[name], where] + notes).replace(" = ", _KEEP)
@@ -171,7 +172,7 @@ def plan(args):
                 if args.out:
                     trace = os.path.join(args.out, "%s-start%d-seed%d.csv" % (name, i + 1, s))
                 jobs.append(Job(name, start_index=i, seed=s, duration_s=duration,
-                                interval_s=float(interval), learner_settings=dict(learner),
+                                interval_s=float(interval), controller_settings=dict(learner),
                                 motion_settings=dict(motion), scenario_settings=own,
                                 trace_path=trace, action_bins=bool(args.out)))
     used = {"seed": seed, "seeds": seeds, "duration_s": duration, "interval_s": float(interval),

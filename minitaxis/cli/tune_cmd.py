@@ -47,10 +47,11 @@ exit status: 0 done, 1 a runtime failure (trials failing, a cluster that
 
 
 def _space_lines():
-    from sim import compare, tune
+    from minitaxis import controllers
+    from sim import tune
 
     lines = []
-    for c in compare.CONTROLLERS:
+    for c in controllers.NAMES:
         dims = ", ".join("%s %g:%g%s" % (d.name, d.low, d.high,
                                           "" if d.scale == "linear" else ":" + d.scale)
                          for d in tune.default_space(c).values())
@@ -61,6 +62,7 @@ def _space_lines():
 
 def register(subparsers):
     """Add the ``tune`` subcommand."""
+    from minitaxis import controllers
     from sim import tune
 
     parser = subparsers.add_parser(
@@ -71,9 +73,9 @@ def register(subparsers):
             "stored and resumable; trials can run on Dask workers.", _WIDTH),
         epilog=_EPILOG % {"spaces": _space_lines()},
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--controller", metavar="NAME", default="learner",
+    parser.add_argument("--controller", metavar="NAME", default=controllers.DEFAULT,
                         help="the controller to tune, any name 'minitaxis compare' knows "
-                             "(default learner)")
+                             "(default %s)" % controllers.DEFAULT)
     parser.add_argument("--scenario", action="append", metavar="NAME", default=[],
                         help="a scenario (repeatable; default the four thesis scenarios)")
     parser.add_argument("--trials", metavar="N", default="50",
@@ -108,22 +110,25 @@ def register(subparsers):
 
 def _fixed_settings(args, controller):
     """``(fixed own settings, scenario specs, seeds, seed, duration)`` from the options."""
-    from minitaxis.cli.compare_cmd import split_baseline_settings
+    from minitaxis import controllers
     from minitaxis.errors import BadParameter
-    from sim import presets
 
-    plain, baseline = split_baseline_settings(gather_settings(args))
-    for owner in baseline:
+    try:
+        plain, prefixed = controllers.route(gather_settings(args))
+    except BadParameter as e:
+        raise UsageError(str(e))
+    for owner in prefixed:
         if owner != controller:
             raise UsageError("setting %s.* does not apply to controller %s"
                              % (owner, controller))
     names, seeds, seed, duration, groups, _, built, own = plan_study(args, plain)
-    fixed = dict(baseline.get(controller, {}))
+    fixed = dict(prefixed.get(controller, {}))
     fixed.update(groups["learner"])
     fixed.update(groups["motion"])
     fixed.update(groups["loop"])
     try:
-        presets.full_settings(controller, fixed)  # every name applies, every value is valid
+        # every name applies, every value is valid
+        controllers.get(controller).full_settings(fixed)
     except BadParameter as e:
         raise UsageError(str(e))
     specs = [(name, dict(own[name])) for name in names]
@@ -132,11 +137,12 @@ def _fixed_settings(args, controller):
 
 def build(args):
     """Validate every option (nothing touches the storage); a dict of what to run."""
+    from minitaxis import controllers
     from minitaxis.errors import BadParameter
-    from sim import compare, tune
+    from sim import tune
 
     try:
-        controller = compare.check_controller(args.controller)
+        controller = controllers.get(args.controller).name
     except BadParameter as e:
         raise UsageError(str(e))
     choice_option("--format", args.format, FORMATS)
@@ -268,6 +274,7 @@ def handle(args):
 
 def document(plan, study, ran, seconds):
     """The result as a JSON-compatible dict."""
+    from minitaxis import controllers
     from sim import presets, tune
 
     best, settings = tune.best_settings(study)
@@ -278,7 +285,7 @@ def document(plan, study, ran, seconds):
            "seconds_this_call": round(seconds, 3), "study_settings": plan["meta"],
            "best": None}
     if best is not None:
-        full = presets.full_settings(plan["controller"], settings)
+        full = controllers.get(plan["controller"]).full_settings(settings)
         doc["best"] = {"trial": best.number, "score": best.value,
                        "tuned": dict((k, settings[k]) for k in plan["space"]),
                        "settings": presets.param_names(plan["controller"], full),

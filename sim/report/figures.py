@@ -14,6 +14,7 @@ no axis label.
 
 import math
 
+from minitaxis.errors import BadParameter
 from sim.report.loading import ReportError
 
 __all__ = ["FIGURES", "MAKERS", "figures_of", "trajectories_figure", "xy_figure",
@@ -30,7 +31,6 @@ MIN_BAR_SLOTS = 6  # the bars' axis spans at least this many runs' width
 MAX_BAR_LABELS = 40  # up to this many runs the bars are labelled one by one
 ZOOM_CROSSINGS = 5.0  # the zoom panel spans the crossing radius times this, each side
 DISC_ON_MAP = "#39ff14"  # the 0.1 m disc on the heat map: a green no run colour is near
-NO_ACTIONS = ("extremum-seeking", "braitenberg")  # controllers whose action is always 0
 _COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
            "#7f7f7f", "#bcbd22", "#17becf")
 
@@ -52,8 +52,15 @@ def matplotlib_classes():
 
 def figures_of(study):
     """The figure kinds drawn for ``study``: every one of :data:`FIGURES`, except the
-    action panel for a controller without actions (:data:`NO_ACTIONS`)."""
-    if study.controller in NO_ACTIONS:
+    action panel for a controller without actions (its registry entry says so; a name
+    the registry does not know gets every figure)."""
+    from minitaxis import controllers
+
+    try:
+        has_actions = controllers.get(study.controller).has_actions
+    except BadParameter:
+        has_actions = True
+    if not has_actions:
         return tuple(kind for kind in FIGURES if kind != "actions")
     return FIGURES
 

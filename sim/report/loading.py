@@ -18,6 +18,7 @@ import json
 import math
 import os
 
+from minitaxis import controllers as registry
 from minitaxis.errors import MinitaxisError
 from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace
 
@@ -51,7 +52,7 @@ class Study:
 
     def __init__(self, name, description, peak, capture_radius, crossing_radius, runs,
                  field=None, arena=None, starts=None, summary=None, duration=None,
-                 controller="learner"):
+                 controller=None):
         self.name = name
         self.description = description
         self.peak = peak
@@ -63,7 +64,7 @@ class Study:
         self.starts = starts or []
         self.summary = summary
         self.duration = duration
-        self.controller = controller
+        self.controller = registry.DEFAULT if controller is None else controller
 
 
 def read_trace(path):
@@ -169,7 +170,7 @@ def load_sim_dir(directory):
             studies.append(Study(name, desc.get("description", name), peak, rc, rx, loaded,
                                  field, desc.get("arena"), desc.get("starts"),
                                  doc.get("summary", {}).get(name), duration,
-                                 doc.get("settings", {}).get("controller") or "learner"))
+                                 doc.get("settings", {}).get("controller") or None))
     except (KeyError, TypeError, IndexError) as e:
         raise ReportError("%r is malformed (%r missing or wrong): expected the summary.json "
                           "of 'minitaxis sim --out DIR'" % (path, e))

@@ -12,17 +12,17 @@ Every trial runs the same runs: each scenario from each start ``seeds`` times,
 run ``k`` from start ``i`` with seed ``seed + i*seeds + k`` (the layout of
 ``minitaxis sim``/``compare``; tuning seeds default to :data:`DEFAULT_SEED`,
 far from the evaluation seeds). The runs go through :func:`simulate`; a learner
-trial with at least :data:`BATCH_MIN_RUNS` runs uses the batch engine (numpy),
-which is faster from that size on (``tools/bench_tune.py``); the baselines
-always run on the scalar engine. A trial is a plain dict (:func:`make_task`),
+trial with at least :data:`BATCH_MIN_RUNS` runs of a controller with a batch
+form uses the batch engine (numpy), which is faster from that size on
+(``tools/bench_tune.py``); the others run on the scalar engine. A trial is a plain dict (:func:`make_task`),
 so it can be sent to another process; :func:`evaluate` runs it wherever it is.
 """
 
 import statistics
 import time
 
+from minitaxis import controllers as registry
 from sim import presets
-from sim.controllers import is_learner
 
 __all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "Stopped", "score", "engine_for",
            "simulate", "evaluate", "make_task"]
@@ -69,9 +69,9 @@ def _scenarios(specs):
 
 
 def engine_for(controller, runs):
-    """``"batch"`` for a learner trial of at least :data:`BATCH_MIN_RUNS` runs when numpy is
-    installed, else ``"scalar"``."""
-    if is_learner(controller) and runs >= BATCH_MIN_RUNS:
+    """``"batch"`` for a trial of at least :data:`BATCH_MIN_RUNS` runs of a controller with a
+    batch form, when numpy is installed; else ``"scalar"``."""
+    if registry.get(controller).batch is not None and runs >= BATCH_MIN_RUNS:
         try:
             import numpy  # noqa: F401
         except ImportError:
@@ -86,9 +86,9 @@ def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine
 
     The one place tuning builds and runs simulations: the runs are
     ``minitaxis compare``'s (:func:`sim.presets.plan` over :func:`sim.compare.plan`,
-    the same seed layout and controllers from :mod:`sim.controllers`), each run
+    the same seed layout and the registry's controllers), each run
     through :func:`sim.engine.simulate`, the one assembly point of a simulated run
-    (the batch engine for a large learner trial). ``scenario_specs``:
+    (the batch engine for a large trial of a controller with a batch form). ``scenario_specs``:
     ``[(name, scenario settings)]``; ``stop``: a callable, true when the trial
     should stop (checked between runs; raises :class:`Stopped`).
     """
@@ -96,9 +96,9 @@ def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine
     from sim.engine import get_engine
 
     scens = _scenarios(scenario_specs)
-    learner, motion, interval, baseline = presets.split(controller, settings)
-    runs = presets.plan([controller], scens, seeds, seed, duration, interval, learner, motion,
-                        dict(scenario_specs), {controller: baseline} if baseline else {})
+    own, motion, interval = registry.get(controller).split(settings)
+    runs = presets.plan([controller], scens, seeds, seed, duration, interval, None, motion,
+                        dict(scenario_specs), {controller: own} if own else {})
 
     def check(done, total, run):
         if stop is not None and stop():

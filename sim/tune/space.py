@@ -2,27 +2,21 @@
 
 A dimension (:class:`Dim`) is ``(name, low, high, scale)`` with scale
 ``"linear"``, ``"log"`` or ``"int"``, in the controller's own setting names
-(:mod:`sim.presets`). Each controller's code declares its own rows (``SPACE``
-in :mod:`minitaxis.motion`, :mod:`minitaxis.baselines.random_walk`,
-:mod:`~minitaxis.baselines.extremum`, :mod:`~minitaxis.baselines.braitenberg`;
-the thesis rule's is ``SPACE`` in :mod:`minitaxis.params`, each variant's
-``SPACES[name]`` in :mod:`minitaxis.variants`, the decision interval's ``SPACE``
-in :mod:`minitaxis.loop`); :func:`default_space` assembles a controller's space,
-:func:`build_space` applies ``--space`` and the fixed settings, and
-:func:`trial_settings` draws one trial's settings from it.
+(:mod:`sim.presets`). A controller's default space is its registry entry's
+(:meth:`minitaxis.controllers.Controller.space`: ranges over its settings,
+declared beside its code); :func:`default_space` turns it into dimensions,
+:func:`build_space` applies ``--space`` (whose bounds must be values the setting
+takes) and the fixed settings, and :func:`trial_settings` draws one trial's
+settings from it.
 """
 
 import math
 
-from minitaxis import loop, motion, params, variants
-from minitaxis.baselines import braitenberg, extremum, random_walk
+from minitaxis import controllers as registry
 from minitaxis.errors import BadParameter
-from sim import presets
-from sim.controllers import check_controller, is_learner
+from minitaxis.setting import SCALES
 
 __all__ = ["SCALES", "Dim", "default_space", "parse_space", "build_space", "trial_settings"]
-
-SCALES = ("linear", "log", "int")
 
 
 class Dim:
@@ -65,18 +59,8 @@ class Dim:
 
 def default_space(controller):
     """``{name: Dim}``: ``controller``'s own search space (see the module docstring)."""
-    check_controller(controller)
-    rows = []
-    if is_learner(controller):
-        rows += params.SPACE
-        if ":" in controller:
-            rows += variants.SPACES[controller.split(":", 1)[1]]
-    own = {"random-walk": random_walk.SPACE, "extremum-seeking": extremum.SPACE,
-           "braitenberg": braitenberg.SPACE}
-    rows += own.get(controller, ())
-    if presets.uses_motion(controller):
-        rows += motion.SPACE + loop.SPACE
-    return dict((r[0], Dim(*r)) for r in rows)
+    return dict((r.name, Dim(r.name, r.low, r.high, r.scale))
+                for r in registry.get(controller).space())
 
 
 def parse_space(text):
@@ -97,11 +81,17 @@ def build_space(controller, overrides=(), fixed=None):
     """The default space of ``controller`` with ``overrides`` (Dims) replacing or adding
     dimensions (any own setting name), minus the names ``fixed`` sets."""
     space = default_space(controller)
-    names = presets.own_names(controller)
+    known = registry.get(controller).all_settings()
     for dim in overrides:
-        if dim.name not in names:
+        if dim.name not in known:
             raise BadParameter("unknown space name %r for %s: expected one of %s"
-                               % (dim.name, controller, ", ".join(names)))
+                               % (dim.name, controller, ", ".join(known)))
+        for bound in (dim.low, dim.high):  # a search proposes only values the setting takes
+            try:
+                known[dim.name].check(bound)
+            except BadParameter as e:
+                raise BadParameter("--space %s=%r:%r goes beyond the setting: %s"
+                                   % (dim.name, dim.low, dim.high, e))
         space[dim.name] = dim
     for name in fixed or {}:
         space.pop(name, None)
