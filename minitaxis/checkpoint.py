@@ -239,15 +239,16 @@ def _check(data: dict) -> None:
             raise ValueError("log %r: expected {\"path\": FILE, \"rows\": n >= 0}" % (log,))
 
 
-def make(run: dict, learner, streams: Dict[str, random.Random], decisions: int,
+def make(run: dict, controller, streams: Dict[str, random.Random], decisions: int,
          t: Optional[float], reason: str, log: Optional[dict] = None) -> dict:
-    """A checkpoint dict: run parameters, ``learner.to_dict()``, the named random streams
-    (and ``log``, ``{"path": ..., "rows": ...}``, when given)."""
+    """A checkpoint dict: run parameters, the controller's state (``controller.to_dict()``,
+    under ``"learner"``), the named random streams (and ``log``, ``{"path": ...,
+    "rows": ...}``, when given)."""
     data = {
         "kind": KIND,
         "format": FORMAT,
         "run": run,
-        "learner": learner.to_dict(),
+        "learner": controller.to_dict(),
         "streams": dict((name, random_state(rng)) for name, rng in streams.items()),
         "decisions": decisions,
         "t": t,

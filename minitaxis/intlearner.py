@@ -45,28 +45,29 @@ a double near 1 has ``2.2e-16``). The scale is three bits finer than a bound
 of ``2**50`` would give (``tools/agreement.py`` measures what that gains).
 
 One decision, with ``x`` the reading and ``(s, a)`` the previous state and
-action:
+action, in the steps of :class:`minitaxis.Learner` (the README's numbering):
 
-1. Validate ``x`` as :class:`Learner` does (NaN, infinities, ``None``,
+1. **validate** ``x`` as :class:`Learner` does (NaN, infinities, ``None``,
    bools, strings raise ``BadReading`` and change nothing). An int stays an
    int and a float stays the same float object: the thesis rule only
    compares readings (two variants below compute with them).
-2. Three draws ``n_explore, n_action, n_switch``: ints in ``[0, 2**24)``
-   from the integer random source.
-3. ``r = 1 if x > previous else 0`` (first step ``r = 0``).
-4. Reward: passive ``R = 0 if r else P``; active ``R = m >> 1``
+2. **compare**: ``r = 1 if x > previous else 0`` (first step ``r = 0``).
+3. **reward**: passive ``R = 0 if r else P``; active ``R = m >> 1``
    (``floor(m / 2)``: a memory that was negative stays at least one unit
    negative); then ``m = R``. First step: ``R = 0``, ``m`` untouched.
-5. ``T = R + floor(G * max(Q[s'][0], Q[s'][1]) / 2**52)``, then
+4. **update**: ``T = R + floor(G * max(Q[s'][0], Q[s'][1]) / 2**52)``, then
    ``Q[s][a] += round(L * (T - Q[s][a]) / 2**52)``, rounded as above.
-6. Explore if ``n_explore < ceil(epsilon * 2**24)``: then
+5. **draw** three ints ``n_explore, n_action, n_switch`` in ``[0, 2**24)``
+   from the integer random source (taken first, right after step 1).
+6. **act**: explore if ``n_explore < ceil(epsilon * 2**24)``: then
    ``a' = 1 if n_action < 2**23 else 0``; else the argmax, a tie to 0.
-7. ``a' == 1`` flips the phase; else it flips if
+7. **switch**: ``a' == 1`` flips the phase; else it flips if
    ``n_switch < ceil(p * 2**24)``, ``p`` the switch probability of the phase.
+8. **remember** ``x``, ``s = s'``, ``a = a'``; return the new phase.
 
 With a float learner fed the uniforms ``u = n / 2**24`` of the same ints,
-steps 2, 3, 6 and 7 take exactly the same branches (``u < p`` holds exactly
-when ``n < ceil(p * 2**24)``); only the rounding of steps 4 and 5 differs,
+steps 2, 5, 6 and 7 take exactly the same branches (``u < p`` holds exactly
+when ``n < ceil(p * 2**24)``); only the rounding of steps 3 and 4 differs,
 by a few units of ``2**-scale``, which changes a decision only where the
 float Q values of a state are that close (``tools/agreement.py``).
 
@@ -471,7 +472,7 @@ class IntLearner(Readouts):
         variants = self._variants
         if variants is not None and variants.ints_only:
             variants.check(x)
-        rng = self._random  # 2. exactly three draws, in order
+        rng = self._random  # 5. exactly three draws, in order (taken first)
         n_explore = rng()
         n_action = rng()
         n_switch = rng()
@@ -483,11 +484,11 @@ class IntLearner(Readouts):
             if variants is not None and variants.window > 1:
                 variants.improved(x)
         else:
-            if variants is not None and variants.window > 1:  # 3.
+            if variants is not None and variants.window > 1:  # 2.
                 r = variants.improved(x)
             else:
                 r = 1 if x > prev else 0
-            if f == 0 and r == 0:  # 4. passive, no gain
+            if f == 0 and r == 0:  # 3. passive, no gain
                 rh = self._penalty_hi
                 rl = self._penalty_lo
             elif f == 1:
@@ -501,7 +502,7 @@ class IntLearner(Readouts):
                     rl = (ml >> 1) | ((mh & 1) << 25)
             self._memory_hi = rh
             self._memory_lo = rl
-            self._update(self._state * 2 + self._action, f + f + r, rh, rl)  # 5.
+            self._update(self._state * 2 + self._action, f + f + r, rh, rl)  # 4.
         s2 = f + f + r
         if variants is None:  # 6.
             explore = n_explore < self._epsilon
@@ -517,7 +518,7 @@ class IntLearner(Readouts):
             f = 1 - f
         elif n_switch < (self._p_active_to_passive if f == 1 else self._p_passive_to_active):
             f = 1 - f
-        self._previous = x
+        self._previous = x  # 8.
         self._state = s2
         self._action = a
         self._reward_hi = rh
@@ -527,7 +528,7 @@ class IntLearner(Readouts):
         return f
 
     def _update(self, i, s2, rh, rl):
-        """Step 5: ``Q[i] += mul(R + mul(max(Q[s2]), G) - Q[i], L)``, ``i = 2s + a``."""
+        """Step 4: ``Q[i] += mul(R + mul(max(Q[s2]), G) - Q[i], L)``, ``i = 2s + a``."""
         q = self._q
         k = s2 * 4
         bh = q[k]

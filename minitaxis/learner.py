@@ -1,4 +1,4 @@
-"""The four-state Q-learner of the reference thesis (``learner.md``).
+"""The four-state Q-learner of the reference thesis (the README, "The learner's rule, exactly").
 
 State ``s = 2*f + r``:
 
@@ -15,18 +15,29 @@ Actions: 0 lets the two-state Markov switch decide the phase
 (``p_active_to_passive`` when active, ``p_passive_to_active`` when passive);
 1 forces a phase switch.
 
-Reward of the phase ``f`` that produced the reading, with memory ``m``:
+One decision, ``step(reading)``, in the steps the README numbers (the code's
+comments carry the same numbers; :class:`minitaxis.IntLearner` and the batch
+learner use them too):
 
-* first step: ``R = 0`` and ``m`` untouched;
-* passive: ``R = 0`` if improved else ``passive_penalty``; ``m = R``;
-* active: ``R = m / 2``; ``m = R``.
+1. **validate**: a reading that is not a finite real number raises
+   ``BadReading`` and changes nothing;
+2. **compare**: ``r = 1`` if the reading is above the previous one, else 0
+   (first step: ``r = 0``);
+3. **reward** of the phase ``f`` that produced the reading, memory ``m``:
+   first step ``R = 0`` (``m`` untouched); passive ``R = 0`` if ``r`` else
+   ``passive_penalty``; active ``R = m / 2``; then ``m = R``;
+4. **update** (not on the first step; ``(s, a)`` the previous state and
+   action, ``s' = 2*f + r``)::
 
-Update (``(s, a)`` the previous state and action)::
+       Q[s][a] += learning_rate * (R + discount * max(Q[s'][0], Q[s'][1]) - Q[s][a])
 
-    Q[s][a] += learning_rate * (R + discount * max(Q[s'][0], Q[s'][1]) - Q[s][a])
-
-Each decision draws exactly three uniforms, ``u_explore, u_action,
-u_switch``, in that order, whatever branch follows.
+5. **draw** exactly three uniforms, ``u_explore, u_action, u_switch``, in
+   that order, whatever branch follows;
+6. **act**: ``a' = (1 if u_action < 0.5 else 0)`` if ``u_explore < epsilon``,
+   else ``argmax Q[s']``, a tie to 0;
+7. **switch**: ``a' = 1`` flips the phase; else it flips if ``u_switch < p``,
+   ``p`` the switch probability of the phase;
+8. **remember** the reading, ``s = s'``, ``a = a'``; return the new phase.
 
 The draws are taken right after the reading is validated, before any state
 changes; nothing else in a decision depends on them earlier, so the order

@@ -1,4 +1,4 @@
-"""Physical constants of the iRobot Create 3 (``scenarios.md``, "Robot").
+"""Physical constants of the iRobot Create 3 (its documented limits; the thesis, chapter 3).
 
 The one place these numbers live; the motion primitives, the simulator and
 the ROS 2 adapter all read them from here.

@@ -8,11 +8,12 @@ nothing: what a user should be told comes back as ``notes``.
 The record a resumed run trusts is its *journal*: the run's log when that is a
 regular file, else a journal beside the checkpoint (:func:`journal_path`).
 After SIGKILL or a power cut the checkpoint may be behind it; :func:`resume`
-restores the checkpoint and then :func:`replay` takes again every decision the
-journal holds after the checkpoint's ``log.rows`` (each must be the decision
+restores the checkpoint (the controller's state through its registry entry,
+:mod:`minitaxis.controllers`) and then :func:`replay` takes again every decision
+the journal holds after the checkpoint's ``log.rows`` (each must be the decision
 the controller takes again), so the run continues from the last decision that
-reached the log, exactly (the learner, its Q-table, the learner's and motion's
-random streams). A torn last line is cut off (and said in the notes).
+reached the log, exactly (the controller's state, the controller's and the
+motion's random streams). A torn last line is cut off (and said in the notes).
 
 :class:`Recorder` is the loop's recorder: each decision's log rows (fsynced),
 then its checkpoint snapshot, with signals held, so a signal never splits a
@@ -35,16 +36,17 @@ class ResumeError(CheckpointError):
 
 
 class Resumed:
-    """What :func:`resume` restored: ``learner``, ``motion``, ``streams`` (name ->
-    ``random.Random``), ``last_t`` (seconds of the last decision, or None), ``log_rows``
-    (rows the journal held) and ``notes`` (lines to tell the user)."""
+    """What :func:`resume` restored: ``controller`` (for :func:`minitaxis.run_loop`),
+    ``streams`` (name -> ``random.Random``), ``decisions`` (taken in all), ``last_t``
+    (seconds of the last decision, or None), ``log_rows`` (rows the journal held) and
+    ``notes`` (lines to tell the user)."""
 
-    __slots__ = ("learner", "motion", "streams", "last_t", "log_rows", "notes")
+    __slots__ = ("controller", "streams", "decisions", "last_t", "log_rows", "notes")
 
-    def __init__(self, learner, motion, streams, last_t, log_rows, notes):
-        self.learner = learner
-        self.motion = motion
+    def __init__(self, controller, streams, decisions, last_t, log_rows, notes):
+        self.controller = controller
         self.streams = streams
+        self.decisions = decisions
         self.last_t = last_t
         self.log_rows = log_rows
         self.notes = notes
@@ -63,15 +65,16 @@ def journal_path(log, checkpoint_path):
     return checkpoint_path + JOURNAL_SUFFIX if checkpoint_path else None
 
 
-def resume(checkpoint_path, journal, plan, params=None):
+def resume(checkpoint_path, journal, plan, entry, params=None):
     """The run saved in ``checkpoint_path``, continued through ``journal`` (:class:`Resumed`).
 
-    ``plan`` is the requested run (the checkpoint's ``"run"`` layout); ``params``, when
-    given, are :class:`~minitaxis.Params` that replace the saved ones after the replay
-    (``--override-params``); without them a checkpoint saved with other settings is
-    refused. Every refusal is a :class:`ResumeError` naming the file and the cause.
+    ``plan`` is the requested run (the checkpoint's ``"run"`` layout); ``entry`` the
+    :class:`~minitaxis.controllers.Controller` that runs it (it restores the saved
+    state); ``params``, when given, are :class:`~minitaxis.Params` that replace the saved
+    ones after the replay (``--override-params``); without them a checkpoint saved with
+    other settings is refused. Every refusal is a :class:`ResumeError` naming the file
+    and the cause.
     """
-    from minitaxis.learner import Learner
     from minitaxis.motion import Motion
 
     try:
@@ -85,23 +88,23 @@ def resume(checkpoint_path, journal, plan, params=None):
                           % (checkpoint_path, "; ".join(diffs)))
     try:
         streams = checkpoint.restore_streams(data)
-        learner = Learner.from_dict(data["learner"], rng=streams["learner"].random)
         motion = Motion(rng=streams["motion"].random, **data["run"]["motion"])
+        controller = entry.restore(data["learner"], streams["learner"].random, motion)
     except (CheckpointError, BadParameter, TypeError, ValueError, KeyError, AttributeError,
             OverflowError, RecursionError) as e:
         raise ResumeError("cannot resume from %r: %s" % (checkpoint_path, e))
     notes = []
-    last_t, log_rows = _replay_journal(checkpoint_path, journal, data, learner, motion, notes)
+    last_t, log_rows, replayed = _replay_journal(checkpoint_path, journal, data, controller,
+                                                 notes)
     if params is not None:
-        learner = Learner.from_dict(dict(learner.to_dict(), params=params.to_dict()),
-                                    rng=streams["learner"].random)
-    return Resumed(learner, motion, streams, last_t, log_rows, notes)
+        controller = entry.restore(dict(entry.state(controller), params=params.to_dict()),
+                                   streams["learner"].random, motion)
+    return Resumed(controller, streams, data["decisions"] + replayed, last_t, log_rows, notes)
 
 
-def _replay_journal(checkpoint_path, path, data, learner, motion, notes):
+def _replay_journal(checkpoint_path, path, data, controller, notes):
     """Take again the decisions ``path`` holds after the checkpoint: ``(t of the last
-    decision, rows the journal holds)``."""
-    from minitaxis.loop import LearnerController
+    decision, rows the journal holds, decisions replayed)``."""
     from minitaxis.trace import TraceError, read_rows
 
     last_t = data.get("t")
@@ -113,7 +116,7 @@ def _replay_journal(checkpoint_path, path, data, learner, motion, notes):
         if recorded is not None and recorded["rows"]:
             raise ResumeError("the log %r of checkpoint %r is missing: it holds the decisions "
                               "to continue from" % (recorded["path"], checkpoint_path))
-        return last_t, 0
+        return last_t, 0, 0
     try:
         rows, valid, torn = read_rows(path)
     except TraceError as e:
@@ -127,11 +130,11 @@ def _replay_journal(checkpoint_path, path, data, learner, motion, notes):
         raise ResumeError("log %r has %d rows, but checkpoint %r was saved after row %d: the "
                           "log is not the one of this checkpoint"
                           % (path, len(rows), checkpoint_path, start))
-    replayed = replay(LearnerController(learner, motion), rows, start, path, checkpoint_path)
+    replayed = replay(controller, rows, start, path, checkpoint_path)
     if replayed:
         notes.append("replayed the %d decision%s logged after the checkpoint"
                      % (replayed, "" if replayed == 1 else "s"))
-    return (rows[-1].t if rows else last_t), len(rows)
+    return (rows[-1].t if rows else last_t), len(rows), replayed
 
 
 def replay(controller, rows, start, path="log", source="the checkpoint"):
@@ -164,8 +167,9 @@ class Recorder:
 
     ``Recorder(guard, traces, snapshot, save, every, offset, start_decisions, last_t=None)``:
     ``guard.held()`` a context in which signals wait; ``traces`` the
-    :class:`~minitaxis.trace.CsvTrace` s each decision is written to; ``snapshot(t)`` a
-    checkpoint dict of the state after the decision at ``t``; ``save(data, reason)``
+    :class:`~minitaxis.trace.CsvTrace` s each decision is written to;
+    ``snapshot(t, decisions)`` a checkpoint dict of the state after the decision at
+    ``t``, the ``decisions``-th in all; ``save(data, reason)``
     writes one (None: no checkpoint, and no snapshots are made); a save every ``every``
     decisions; ``offset`` added to the loop's time (a resumed run's log goes on);
     ``start_decisions`` taken before this session. ``show(t, reading, phase)``, when
@@ -183,7 +187,7 @@ class Recorder:
         self.offset = offset
         self.start_decisions = start_decisions
         self.decisions = 0
-        self.last = snapshot(last_t) if save is not None else None
+        self.last = snapshot(last_t, start_decisions) if save is not None else None
 
     def __call__(self, t, reading, controller, hazard):
         with self.guard.held():
@@ -199,6 +203,6 @@ class Recorder:
                     self.show(t, reading, controller.phase)
                 self.decisions += 1
                 if self.save is not None:
-                    self.last = self.snapshot(t)
+                    self.last = self.snapshot(t, self.start_decisions + self.decisions)
                     if self.decisions % self.every == 0:
                         self.save(self.last, "periodic")

@@ -18,8 +18,8 @@ module           what it holds
 ``stereo``       two sensors on the robot and their sensor model (``StereoModel``)
 ``metrics``      arrival, crossing, retention, closest approach (exact along arcs),
                  action-0 share by heading-error bin, summaries
-``controllers``  every controller by name (learner, variants, baselines), built
-                 on a run's seeded streams; its sensor model and interval
+``controllers``  a controller of the registry (:mod:`minitaxis.controllers`)
+                 built on a run's seeded streams; its sensor model
 ``engine``       ``simulate``: the one place a run is assembled; a run =
                  ``Job`` -> result row; engines take a list of jobs
 ``compare``      controllers side by side, bootstrap medians, tables
@@ -55,8 +55,8 @@ API in five lines::
   it builds the metrics observer, the :class:`~sim.world.World`, the ports
   (:func:`sim.engine.sim_ports`, a :class:`~sim.world.SimPorts`) and the
   recorders, and calls :func:`minitaxis.loop.run_loop` - the very loop a robot
-  runs. :func:`sim.controllers.build` ``(name, seed, controller_settings,
-  motion_settings, baseline_settings)`` makes any controller on the run's
+  runs. :func:`sim.controllers.build` ``(name, seed, settings,
+  motion_settings)`` makes any controller of the registry on the run's
   seeded streams (``minitaxis.seeding.stream(seed, "learner"|"motion")``; the
   world's noise is ``stream(seed, "world")``), and
   :func:`sim.controllers.sensor_model` the sensor model it needs (two sensors
@@ -64,7 +64,7 @@ API in five lines::
 * **Many runs**: :func:`sim.engine.run_jobs` (the ``"scalar"`` engine) takes a
   list of :class:`~sim.engine.Job` (scenario, start_index, seed, duration_s,
   interval_s, controller_settings/motion_settings/scenario_settings dicts, optional
-  start/heading override, trace_path, action_bins, watchdog_s);
+  start/heading override, trace_path, action_bins, watchdog_s, controller);
   :func:`sim.engine.get_engine` resolves an engine by name. Every engine is
   ``engine(jobs, progress=None) -> [result]``, results in job order.
 * **Randomness**: per run, ``stream(seed, "learner")`` (three uniforms per

@@ -1,4 +1,4 @@
-"""The learner of ``learner.md``, vectorised over robots (numpy), bit for bit.
+"""The thesis's learner, vectorised over robots (numpy), bit for bit.
 
 :class:`BatchLearner` holds N learners in arrays and takes one decision for
 all of them (or for a subset) per call: the same arithmetic, in the same
@@ -6,15 +6,20 @@ order, on IEEE doubles as :class:`minitaxis.Learner`, so each robot's phases,
 actions, rewards and Q values equal those of a scalar learner fed the same
 readings and the same uniforms, bit for bit (``tests/test_batch_learner.py``).
 
-Per decision, for every robot (``learner.md``, steps 1-8)::
+Per decision, for every robot, in the steps of the README's rule ("The learner's
+rule, exactly")::
 
-    r   = y > previous                      (0 at the first decision)
-    R   = 0 (first) | passive: 0 if r else passive_penalty | active: m / 2
-    m   = R                                 (not at the first decision)
-    s'  = 2 f + r
-    Q[s][a] += learning_rate * (R + discount * max(Q[s'][0], Q[s'][1]) - Q[s][a])
-    a'  = (u_action < 0.5) if u_explore < epsilon else argmax Q[s'] (tie -> 0)
-    f   = 1 - f if a' == 1 or u_switch < (p_active_to_passive if f else p_passive_to_active)
+    1. validate: every reading finite, else BadReading naming the robot, nothing changed
+    2. compare:  r = y > previous                   (0 at the first decision)
+    3. reward:   R = 0 (first) | passive: 0 if r else passive_penalty | active: m / 2;
+                 m = R                              (not at the first decision)
+    4. update:   s' = 2 f + r;
+                 Q[s][a] += learning_rate * (R + discount * max(Q[s'][0], Q[s'][1]) - Q[s][a])
+    5. draw:     u_explore, u_action, u_switch      (given, drawn by the engine)
+    6. act:      a' = (u_action < 0.5) if u_explore < epsilon else argmax Q[s'] (tie -> 0)
+    7. switch:   f = 1 - f if a' == 1 or u_switch < (p_active_to_passive if f else
+                 p_passive_to_active)
+    8. remember: previous = y, s = s', a = a'
 
 ``max`` is Python's (``a1 if a1 > a0 else a0``) and ``m / 2`` is computed
 as ``m * 0.5`` (the same double). The reward-design variants of
@@ -95,7 +100,7 @@ class _State:
 
 
 class BatchLearner:
-    """N learners of ``learner.md`` in numpy arrays; see the module docstring.
+    """N learners of the thesis's rule in numpy arrays; see the module docstring.
 
     ``BatchLearner(params)``: ``params`` a list of :class:`minitaxis.Params`,
     one per robot, agreeing on :data:`VARIANT_KEYS`. :meth:`step` takes one
@@ -194,7 +199,7 @@ class BatchLearner:
 
         ``x``, ``u_explore``, ``action_coin`` (``u_action < 0.5``, bool) and
         ``u_switch`` have one entry per deciding robot. ``first``: this is the
-        first decision of every deciding robot (``learner.md``: r = 0,
+        first decision of every deciding robot (steps 2-4: r = 0,
         R = 0, no update). Raises :class:`~minitaxis.errors.BadReading`
         naming the robot when a reading is not finite, before any change.
 

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
+from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
 __all__ = ["Pieces", "BatchMetrics", "BatchActionBins"]
 

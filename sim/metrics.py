@@ -1,4 +1,4 @@
-"""The metrics of ``scenarios.md`` (thesis section 5.1), computed exactly along the path.
+"""The metrics of the thesis's study (its section 5.1), computed exactly along the path.
 
 ============== =====================================================================
 metric         definition
@@ -38,8 +38,7 @@ import statistics
 from sim.kinematics import arc
 from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
-__all__ = ["Metrics", "ActionBins", "from_trace", "summarize", "CAPTURE_RADIUS_M",
-           "CROSSING_RADIUS_M"]
+__all__ = ["Metrics", "ActionBins", "from_trace", "summarize"]
 
 _TWO_PI = 2.0 * math.pi
 _LINE_RADIUS_M = 1e4  # arcs flatter than this are treated as straight segments

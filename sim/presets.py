@@ -99,7 +99,7 @@ def dumps_toml(settings, tables=None, comments=()):
 def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=None, shared=None,
          motion=None, scenario_settings=None, own=None, presets=None, out=None):
     """:func:`sim.compare.plan` with each controller's preset under the given settings:
-    ``code defaults <- variant <- presets[controller] <- shared/motion/interval/own``.
+    ``code defaults <- variant <- presets[controller] <- shared, motion, interval, own``.
     ``interval=None``: the preset's, else the default."""
     from sim import compare
 

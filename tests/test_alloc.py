@@ -1,4 +1,4 @@
-"""Allocation-free decisions (issue 5, section 1; design.md "Embedded-friendly core").
+"""Allocation-free decisions (the README, "Allocation-free decisions").
 
 A decision (``Learner.step``, and the control loop's read -> act -> command
 path) must create no container or instance that outlives it. Measured with

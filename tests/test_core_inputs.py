@@ -117,10 +117,19 @@ def test_after_the_first_draw_the_source_is_called_directly():
 
 
 def test_numpy_generator_floats_are_a_fine_source():
-    g = np.random.default_rng(1)
-    lrn = Learner(rng=g.random)  # np.float64 is a float
-    for k in range(20):
-        lrn.step(float(k))
+    """np.float64 draws are floats: the learner takes them, and decides exactly as it does
+    on the same numbers as Python floats (the first-draw check passes them, no per-step
+    cost follows)."""
+    source = np.random.default_rng(1).random
+    lrn = Learner(Params(epsilon=0.5), rng=source)  # explore often: every draw matters
+    same = np.random.default_rng(1)
+    ref = Learner(Params(epsilon=0.5), rng=lambda: float(same.random()))
+    readings = [float(k % 7) + 0.25 * (k % 3) for k in range(200)]
+    phases = [lrn.step(x) for x in readings]
+    assert phases == [ref.step(x) for x in readings]
+    assert lrn.to_dict() == ref.to_dict()
+    assert lrn._random is source  # after the checked first draw, called directly
+    assert set(phases) == {0, 1}  # both phases occur: the draws were used
 
 
 # -- from_dict: every field ----------------------------------------------------------------

@@ -336,28 +336,52 @@ def _good_checkpoint():
 
 
 GOOD = json.dumps(_good_checkpoint()).encode()
+GOOD_CONFIG = b"epsilon = 0.2\nactive_speed = 0.15\nnoise = 0.3\n"
+GOOD_TRACE = (b"t,x,y,heading,reading,phase,state,action,reward,hazard\n"
+              b"0.0,0.0,0.0,0.0,12.5,1,0,0,0.0,\n1.5,0.3,0.0,0.0,13.0,1,3,0,0.0,\n")
+
+
+def _loaders():
+    """Every loader of a user's file, the error it must raise on anything else, and a valid
+    sample it must accept (so a loader that refused everything would fail here)."""
+    from sim.profile import EXAMPLE_PROFILE, load_profile
+    from sim.report import ReportError, read_trace
+
+    with open(EXAMPLE_PROFILE, "rb") as f:
+        profile = f.read()
+    return ((checkpoint.load, CheckpointError, GOOD), (load_config, UsageError, GOOD_CONFIG),
+            (load_profile, BadParameter, profile), (read_rows, TraceError, GOOD_TRACE),
+            (read_trace, ReportError, GOOD_TRACE))
+
+
+LOADERS = _loaders()
+SAMPLES = [sample for _, _, sample in LOADERS]
 JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=4),
                     lambda kids: st.lists(kids, max_size=3)
                     | st.dictionaries(st.text(max_size=4), kids, max_size=3), max_leaves=8)
-BYTES = st.one_of(st.binary(max_size=300), st.sampled_from([GOOD, b"\xef\xbb\xbf" + GOOD]),
-                  st.binary(max_size=40).map(lambda b: GOOD[:len(GOOD) // 2] + b))
+BYTES = st.one_of(st.binary(max_size=300), st.sampled_from(SAMPLES + [b"\xef\xbb\xbf" + GOOD]),
+                  st.sampled_from(SAMPLES).flatmap(
+                      lambda s: st.binary(max_size=40).map(lambda b: s[:len(s) // 2] + b)))
+
+
+@pytest.mark.parametrize("load, errors, sample", LOADERS, ids=lambda v: getattr(v, "__name__", ""))
+def test_every_loader_accepts_its_valid_sample(tmp_path, load, errors, sample):
+    path = tmp_path / "f"
+    path.write_bytes(sample)
+    assert load(str(path)) is not None
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
 @given(data=BYTES)
 def test_random_bytes_in_every_loader_are_its_own_error(tmp_path_factory, data):
-    from sim.profile import load_profile
-    from sim.report import ReportError, read_trace
-
     path = tmp_path_factory.mktemp("bytes") / "f"
     path.write_bytes(data)
-    for load, errors in ((checkpoint.load, CheckpointError), (load_config, UsageError),
-                         (load_profile, BadParameter), (read_rows, TraceError),
-                         (read_trace, ReportError)):
+    for load, errors, sample in LOADERS:
         try:
             load(str(path))
         except errors:
-            pass
+            # refusing is right for anything but the loader's own valid sample
+            assert data != sample, "%s refused its valid sample" % load.__name__
 
 
 def _mutate(doc, keys, value):

@@ -1,4 +1,4 @@
-"""The core on MicroPython (issue 5, section 2; design.md "Embedded-friendly core").
+"""The core on MicroPython (the README, "The core on a microcontroller").
 
 The files a board needs (``BOARD_FILES``) are copied alone into a scratch
 directory, as ``mpremote cp`` would put them on a board, and

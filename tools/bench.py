@@ -72,10 +72,10 @@ class Row:
         self.note = note
 
 
-# -- core decision: three implementations of learner.md, plus two references ------------
+# -- core decision: three implementations of the thesis rule, plus two references -------
 
 class NumpyLearner:
-    """learner.md over a numpy 4x2 Q-table, the way most RL code keeps one; everything
+    """The thesis rule over a numpy 4x2 Q-table, the way most RL code keeps one; everything
     else (parameters, checks, draws) is plain Python, so the table is what is measured."""
 
     def __init__(self, params, rng):
@@ -125,7 +125,7 @@ class NumpyLearner:
 
 
 class PlainLearner:
-    """learner.md as first written: nested lists, a params dict, a method per step."""
+    """The thesis rule as first written: nested lists, a params dict, a method per step."""
 
     def __init__(self, params, rng):
         self.params = dict(params)
@@ -353,7 +353,7 @@ def core_decision(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
                       ("epsilon_schedule", "static")):
         if defaults.get(name, off) != off:
             raise SystemExit("the default Params use a variant (%s=%r); the baselines "
-                             "implement learner.md only" % (name, defaults[name]))
+                             "implement the thesis rule only" % (name, defaults[name]))
     checked, visited = verify_same_decisions(defaults)
     readings = varied_readings(1000, seed=3)
     impls = (
@@ -423,8 +423,8 @@ def _verdict(met: bool, short_by: float | None = None) -> str:
 # -- simulator: the scalar engine, one 800 s run ----------------------------------------
 
 SIM_SCENARIOS = ("gaussian-orientation", "gaussian-position", "light-profile", "angled-lamp")
-SCALAR_TARGET_X = 50_000  # simulated s per wall s, issue 5
-BATCH_TARGET = 10e6  # simulated robot-s per wall s at N = 10,000, issue 5
+SCALAR_TARGET_X = 50_000  # simulated s per wall s: the scalar engine's target
+BATCH_TARGET = 10e6  # simulated robot-s per wall s at N = 10,000: the batch engine's target
 
 
 def _median_wall(fn, repeats: int) -> float:

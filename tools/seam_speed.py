@@ -3,12 +3,14 @@
     python tools/seam_speed.py                # against 9275a64 (before the variant seam)
     python tools/seam_speed.py --base HEAD~3 --repeats 61
 
-The earlier ``minitaxis/learner.py`` is read with ``git show BASE:...`` and
-loaded beside the current one (both use the current ``Params``); both step
-through the same 1,000 varied readings with the same random stream,
-interleaved, for the defaults and two variant settings. Prints the median
-ns per decision of each and the ratio old/new (above 1: the current code is
-faster). Exit status 0, 2 if git cannot read the base.
+The core package at BASE (``minitaxis/``, read with ``git archive``) is loaded
+beside the current one under the name ``minitaxis_base`` (its own imports
+renamed to match), so the earlier learner runs with its own ``Params`` and
+helpers whatever moved since; both step through the same 1,000 varied readings
+with the same random stream, interleaved, for the defaults and two variant
+settings. Prints the median ns per decision of each and the ratio old/new
+(above 1: the current code is faster). Exit status 0, 2 if git cannot read the
+base.
 """
 
 import argparse
@@ -32,14 +34,26 @@ SETTINGS = (("defaults", {}), ("filter_window=3, decay", {"filter_window": 3,
 
 
 def load_old(base):
-    text = subprocess.run(["git", "-C", str(ROOT), "show", "%s:minitaxis/learner.py" % base],
-                          capture_output=True, text=True, check=True).stdout
-    path = Path(tempfile.mkdtemp()) / "old_learner.py"
-    path.write_text(text)
-    spec = importlib.util.spec_from_file_location("old_learner", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.Learner
+    """``(Learner, Params)`` of the core package at git revision ``base``."""
+    import io
+    import re
+    import tarfile
+
+    data = subprocess.run(["git", "-C", str(ROOT), "archive", base, "minitaxis"],
+                          capture_output=True, check=True).stdout
+    tmp = Path(tempfile.mkdtemp())
+    with tarfile.open(fileobj=io.BytesIO(data)) as tar:
+        for member in tar.getmembers():
+            if member.isfile() and member.name.endswith(".py"):
+                rel = member.name.replace("minitaxis/", "minitaxis_base/", 1)
+                text = tar.extractfile(member).read().decode("utf-8")
+                text = re.sub(r"\bminitaxis\b(?=[. ])", "minitaxis_base", text)
+                (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+                (tmp / rel).write_text(text)
+    sys.path.insert(0, str(tmp))
+    learner = importlib.import_module("minitaxis_base.learner")
+    params = importlib.import_module("minitaxis_base.params")
+    return learner.Learner, params.Params
 
 
 def runner(cls, params, readings):
@@ -58,7 +72,7 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=41, help="timed repeats (median)")
     args = parser.parse_args(argv)
     try:
-        old = load_old(args.base)
+        old, old_params = load_old(args.base)
     except (subprocess.CalledProcessError, OSError) as e:
         sys.stderr.write("seam_speed: cannot read %s: %s\n" % (args.base, e))
         return 2
@@ -67,8 +81,8 @@ def main(argv=None):
                 for k in range(1000)]
     print("%-24s %12s %12s %9s" % ("setting", "old ns", "new ns", "old/new"))
     for name, kwargs in SETTINGS:
-        params = Params(**kwargs)
-        run_old, run_new = runner(old, params, readings), runner(Learner, params, readings)
+        run_old = runner(old, old_params(**kwargs), readings)
+        run_new = runner(Learner, Params(**kwargs), readings)
         t_old, t_new = [], []
         for _ in range(args.repeats):
             t_old.append(timeit.timeit(run_old, number=5))

@@ -55,7 +55,7 @@ from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S  # noqa: E402
 from sim.engine import Job, run  # noqa: E402
 from sim.scenarios import NAMES, scenario  # noqa: E402
 
-BAR_REACHED = 0.95  # issue 2: at least 95 % of runs reach the 1 m zone ...
+BAR_REACHED = 0.95  # the bar: at least 95 % of runs reach the 1 m zone ...
 BAR_RETENTION = 0.90  # ... with a median retention after arrival of at least 90 %
 SCREEN_SEED = 10000
 CONFIRM_SEED = 20000

@@ -45,7 +45,7 @@ from hal.optional_packages import DrivePackageMissing
 from hal.ros2 import contract, names
 from hal.ros2 import messages
 
-KEEPALIVE_HZ = 20.0  # >= 10 Hz (issue 4): 10 messages inside the robot's 0.5 s watchdog
+KEEPALIVE_HZ = 20.0  # >= 10 Hz: 10 messages inside the robot's 0.5 s watchdog
 STOP_REPEATS = 3  # zero commands sent by stop()
 STOP_SPACING_S = 0.02  # between them, so one lost datagram does not lose all three
 ODOM_TIMEOUT_S = 5.0  # the robot publishes odom at 20 Hz (create3_docs, Odometry)

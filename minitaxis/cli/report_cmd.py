@@ -31,7 +31,7 @@ exit status: 0 written, 1 an I/O error while writing, 2 a usage error
 
 def register(subparsers):
     """Add the ``report`` subcommand."""
-    from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
+    from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
     parser = subparsers.add_parser(
         "report", help="figures (PNG) and an HTML page from sim --out or run --log traces",

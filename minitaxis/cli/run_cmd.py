@@ -221,21 +221,19 @@ def _lock(run, stack):
               "short", file=run.err)
 
 
-def _resume(run, plan, params):
-    """(learner, streams, t of its last decision) from the checkpoint and the log after it
-    (:func:`minitaxis.session.resume`; its refusals are usage errors)."""
-    from minitaxis import session
-
+def _resume(run, plan, params, entry):
+    """:class:`minitaxis.session.Resumed` from the checkpoint and the log after it (its
+    refusals are usage errors)."""
     args = run.args
     try:
-        resumed = session.resume(args.checkpoint, run.journal, plan,
+        resumed = session.resume(args.checkpoint, run.journal, plan, entry,
                                  params if args.override_params else None)
     except session.ResumeError as e:
         raise UsageError(str(e))
     for note in resumed.notes:
         print("minitaxis run: %s" % note, file=run.err)
     run.log_rows = resumed.log_rows
-    return resumed.learner, resumed.streams, resumed.last_t
+    return resumed
 
 
 class _Run:
@@ -248,6 +246,8 @@ class _Run:
         self.journal = session.journal_path(args.log, args.checkpoint)
         self.log_rows = 0  # rows the journal held before this session
         self.traces = []  # (path, CsvTrace): the log, and the journal when it is another file
+        self.controller = None  # what the loop drives (a registry controller)
+        self.decisions = 0  # decisions taken before this session
         self.sensor = None
         self.drive = None
         self.recorder = None
@@ -274,25 +274,27 @@ def _open(run, stack):
     Returns None when ready, or an exit status when the sensor cannot be opened.
     """
     from hal import specs
-    from minitaxis import checkpoint, seeding
-    from minitaxis.learner import Learner
-    from minitaxis.loop import LearnerController
+    from minitaxis import checkpoint, controllers, seeding
     from minitaxis.motion import Motion
 
     args, err = run.args, run.err
     plan, params, motion_settings, run.interval, run.duration = _plan(args)
     _lock(run, stack)
+    entry = controllers.get(controllers.DEFAULT)  # what run drives: the registry's learner
     if args.resume:
-        learner, streams, last_t = _resume(run, plan, params)
+        resumed = _resume(run, plan, params, entry)
+        controller, streams = resumed.controller, resumed.streams
+        decisions, last_t = resumed.decisions, resumed.last_t
     else:
         streams = {"learner": seeding.stream(args.seed, "learner"),
                    "motion": seeding.stream(args.seed, "motion")}
-        learner = Learner(params, rng=streams["learner"].random)
-        last_t = None
+        controller = entry.build(streams["learner"].random,
+                                 Motion(rng=streams["motion"].random, **motion_settings),
+                                 params.to_dict())
+        decisions, last_t = 0, None
     offset = 0.0 if last_t is None else last_t + run.interval  # the log's time goes on
-    run.learner = learner
-    run.controller = LearnerController(learner, Motion(rng=streams["motion"].random,
-                                                       **motion_settings))
+    run.controller = controller
+    run.decisions = decisions
 
     specs.check_drive(args.drive)  # an unknown or unavailable drive fails before anything opens
     try:
@@ -312,15 +314,15 @@ def _open(run, stack):
     log_info = (lambda: None) if journal is None else (lambda: {
         "path": os.path.abspath(run.journal), "rows": run.log_rows + journal.rows})
 
-    def snapshot(t):
-        return checkpoint.make(plan, learner, streams, learner.steps, t, "periodic", log_info())
+    def snapshot(t, decisions):
+        return checkpoint.make(plan, controller, streams, decisions, t, "periodic", log_info())
 
     def save(data, reason):
         checkpoint.save(args.checkpoint, dict(data, reason=reason))
 
     run.save = save if args.checkpoint else None
-    run.recorder = session.Recorder(run.guard, [tr for _, tr in run.traces], snapshot, run.save,
-                             args.checkpoint_every, offset, learner.steps, last_t)
+    run.recorder = session.Recorder(run.guard, [tr for _, tr in run.traces], snapshot,
+                                    run.save, args.checkpoint_every, offset, decisions, last_t)
     if run.save is not None:  # proves the checkpoint writable, and covers what was replayed
         try:
             save(run.recorder.last, "resumed" if args.resume else "started")
@@ -376,7 +378,7 @@ def _drive(run):
                 recorder.show = drive.decision
             print("minitaxis run: %s; %s; interval %g s%s" % (
                 _describe(run.sensor, args.sensor), _describe(drive, args.drive), run.interval,
-                "; resuming after decision %d" % run.learner.steps if args.resume else ""),
+                "; resuming after decision %d" % run.decisions if args.resume else ""),
                 file=run.err)
             forever = run.duration is None and args.steps is None
             run_loop(run.controller, run.sensor, drive, MonotonicClock(), run.interval,

@@ -31,10 +31,11 @@ _EPILOG = """\
 scenarios:
 %(scenarios)s
 
-settings for --param / --config:
+settings for --param / --config (NAME=default; ranges, units and meanings in
+  docs/settings.md, written from the same records):
 %(learner)s
 %(motion)s
-  loop      interval (decision interval, s)
+%(loop)s
 %(scenario)s
 
 output: a table per scenario (one row per run, then reached n/N, median and
@@ -99,14 +100,21 @@ def _scenario_settings_line(sc):
                                     "every selected scenario that has it."])
 
 
+def _settings_line(label, records):
+    """``name=default`` for each :class:`~minitaxis.setting.Setting` of ``records``."""
+    return _names_line(label, ["%s=%s" % (s.name, s.default if isinstance(s.default, str)
+                                          else "%g" % s.default) for s in records])
+
+
 def register(subparsers):
     """Add the ``sim`` subcommand."""
-    from minitaxis import motion, params
+    from minitaxis import loop, motion, params
     from sim import scenarios as sc
 
     epilog = _EPILOG % {"scenarios": _scenario_lines(sc),
-                        "learner": _names_line("learner", params.NAMES),
-                        "motion": _names_line("motion", motion.NAMES),
+                        "learner": _settings_line("learner", params.SETTINGS),
+                        "motion": _settings_line("motion", motion.SETTINGS),
+                        "loop": _settings_line("loop", loop.SETTINGS),
                         "scenario": _scenario_settings_line(sc)}
     parser = subparsers.add_parser(
         "sim", help="simulate the thesis's study (deterministic for a --seed)",

@@ -87,7 +87,7 @@ def register(subparsers):
                              "0 on)" % tune.DEFAULT_SEED)
     parser.add_argument("--duration", metavar="S", default="800",
                         help="length of each run in simulated seconds (default 800)")
-    add_setting_options(parser, "fixed learner, motion, interval, scenario or BASELINE.NAME")
+    add_setting_options(parser, "fixed learner, motion, interval, scenario or CONTROLLER.NAME")
     parser.add_argument("--space", action="append", metavar="NAME=LO:HI[:log|int]", default=[],
                         help="search NAME in [LO, HI] (repeatable; :log for a log scale, "
                              ":int for integers); default: the controller's own space")

@@ -20,7 +20,8 @@ import os
 
 from minitaxis import controllers as registry
 from minitaxis.errors import MinitaxisError
-from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace
+from sim.metrics import from_trace
+from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
 __all__ = ["ReportError", "Run", "Study", "read_trace", "field_from_description",
            "load_sim_dir", "load_log", "MAX_RADIUS_M"]

@@ -18,7 +18,8 @@ The names below are the package's API (each defined in the module that has its j
 from sim.tune.executors import DaskExecutor, LocalExecutor
 from sim.tune.objective import (BATCH_MIN_RUNS, DEFAULT_SEED, TIE_WEIGHT, Stopped, engine_for,
                                 evaluate, make_task, score, simulate)
-from sim.tune.space import SCALES, Dim, build_space, default_space, parse_space, trial_settings
+from minitaxis.setting import SCALES
+from sim.tune.space import Dim, build_space, default_space, parse_space, trial_settings
 from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_settings,
                             check_storage, complete_trials, open_study, optimize, study_meta)
 

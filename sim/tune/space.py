@@ -16,7 +16,7 @@ from minitaxis import controllers as registry
 from minitaxis.errors import BadParameter
 from minitaxis.setting import SCALES
 
-__all__ = ["SCALES", "Dim", "default_space", "parse_space", "build_space", "trial_settings"]
+__all__ = ["Dim", "default_space", "parse_space", "build_space", "trial_settings"]
 
 
 class Dim:
