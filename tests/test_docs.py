@@ -35,3 +35,35 @@ def test_the_settings_page_names_every_controller_and_setting():
 
 def test_the_readme_points_at_the_settings_page():
     assert "docs/settings.md" in (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def _readme_table(header):
+    """The rows (lists of cells) of the README table whose header row is ``header``."""
+    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    start = lines.index(header)
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split("|")])
+    return rows
+
+
+def test_the_readme_controller_table_is_the_registry():
+    """Every registry controller has its row, and the row says what it senses as the entry
+    does (1 sensor, 2 sensors, or nothing: the floor)."""
+    from minitaxis import controllers
+
+    named = {}
+    for row in _readme_table("| controller | law | senses | source |"):
+        first = None
+        for cell in row[0].split(","):
+            name = cell.strip().strip("`")
+            if name.startswith(":"):  # `learner:a`, `:b` shorthand
+                name = first.split(":")[0] + name
+            first = first or name
+            named[name] = row[2]
+    assert sorted(named) == sorted(controllers.NAMES)
+    words = {0: "nothing", 1: "1 sensor", 2: "2 sensors"}
+    for c in controllers.CONTROLLERS:
+        assert named[c.name].startswith(words[c.sensors]), (c.name, named[c.name])
