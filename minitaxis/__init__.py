@@ -3,7 +3,10 @@
 The core (this package) is standard library only and runs under MicroPython:
 :class:`Params`, :class:`Learner` (floats), :class:`IntLearner` (the same rule
 in small-int fixed point, for microcontrollers), :class:`Motion`,
-:func:`run_loop` and the ports it drives. Hardware adapters live in ``hal``, the simulator in ``sim``.
+:func:`run_loop` and the ports it drives. Every controller a command can run
+is one entry of :mod:`minitaxis.controllers`; every setting one
+:class:`minitaxis.setting.Setting`. Hardware adapters live in ``hal``, the
+simulator in ``sim``.
 """
 
 from minitaxis.errors import (BadParameter, BadReading, MinitaxisError, SensorError)

@@ -32,8 +32,12 @@ field             meaning
 ``scalar``        ``"module:Class"`` of the controller for :func:`minitaxis.run_loop`: its
                   ``build(rng, motion, settings)`` is the factory, ``to_dict()`` /
                   ``from_dict(d, rng, motion)`` its checkpoint state
-``batch``         ``"module:attr"`` of its form for the numpy batch engine, or None
-``integer``       ``"module:Class"`` of its small-int form for a microcontroller, or None
+``batch``         ``"module:attr"`` of its form for the numpy batch engine, or None (it
+                  then runs on the scalar engine; :mod:`sim.batch` sets the interface:
+                  the learner's, :class:`sim.batch_learner.BatchLearner`, takes one
+                  :class:`~minitaxis.Params` per robot)
+``integer``       ``"module:Class"`` of its small-int form for a microcontroller
+                  (:class:`minitaxis.IntLearner` for the learner), or None
 ``settings``      its own settings, :class:`~minitaxis.setting.Setting` records (a
                   ``"module:SETTINGS"`` string, resolved when first used)
 ``search``        its own search space: rows ``(name, low, high, scale)`` (or
