@@ -31,8 +31,9 @@ _EPILOG = """\
 scenarios:
 %(scenarios)s
 
-settings for --param / --config (NAME=default; ranges, units and meanings in
-  docs/settings.md, written from the same records):
+settings for --param / --config:
+  (NAME=default; ranges, units and meanings in docs/settings.md, written from
+  the same records)
 %(learner)s
 %(motion)s
 %(loop)s
