@@ -2,12 +2,17 @@
 
 - :func:`bits`: a float's IEEE-754 bits, for bit-for-bit comparisons;
 - :func:`wait_until`: poll a condition with a timeout (no fixed sleeps in tests);
-- :func:`random_readings`: a seeded list of readings for an emulated sensor.
+- :func:`random_readings`: a seeded list of readings for an emulated sensor;
+- :func:`load_tool`: a script of ``tools/`` imported as a module.
 """
 
+import importlib.util
 import random
 import struct
 import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def bits(x):
@@ -29,3 +34,12 @@ def random_readings(seed, low, high, count, digits):
     """``count`` readings uniform in ``[low, high]``, rounded to ``digits``, from ``seed``."""
     rng = random.Random(seed)
     return [round(rng.uniform(low, high), digits) for _ in range(count)]
+
+
+def load_tool(name):
+    """``tools/NAME.py`` imported as the module ``tool_NAME`` (the tools are scripts, not a
+    package)."""
+    spec = importlib.util.spec_from_file_location("tool_" + name, ROOT / "tools" / (name + ".py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

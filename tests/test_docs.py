@@ -1,20 +1,14 @@
 """The pages made from the code's own records say what the code says."""
 
-import importlib.util
 from pathlib import Path
+
+from support import load_tool
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _tool(name):
-    spec = importlib.util.spec_from_file_location("tool_" + name, ROOT / "tools" / (name + ".py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_the_settings_page_is_the_one_the_records_write():
-    doc = _tool("settings_doc")
+    doc = load_tool("settings_doc")
     assert doc.PAGE.read_text(encoding="utf-8") == doc.render(), \
         "docs/settings.md is out of date: run python tools/settings_doc.py"
 

@@ -5,22 +5,13 @@
 ``python tools/golden.py --update`` and says why.
 """
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from support import load_tool
+
+golden = load_tool("golden")
 
 
-def _golden():
-    spec = importlib.util.spec_from_file_location("tool_golden", ROOT / "tools" / "golden.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-golden = _golden()
 
 
 @pytest.mark.parametrize("case", sorted(golden.CASES))

@@ -10,7 +10,6 @@ side is in tests/test_micropython_int.py.
 """
 
 import ast
-import importlib.util
 import inspect
 import json
 import random
@@ -27,16 +26,10 @@ from minitaxis.learner import FirstDrawCheck
 from minitaxis.prng import XorShift32
 
 from alloc_support import assert_allocation_free, container_builds, learner_run
+from support import load_tool
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = 1 << 30  # a MicroPython small int on a 32-bit port is below this in magnitude
-
-
-def _load_tool(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / (name + ".py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 # -- the integer helpers, exactly ----------------------------------------------------------
@@ -406,7 +399,7 @@ def test_int_learner_allocates_nothing_under_cpython():
 # -- agreement with the float learner (tools/agreement.py for the full figure) ----------------
 
 def test_agreement_with_the_float_learner_on_a_sample():
-    tool = _load_tool("agreement")
+    tool = load_tool("agreement")
     runs = 40
     differing = [seed for seed in range(1, runs + 1)
                  if tool.compare_run(seed, 2000)[0] is not None]
@@ -414,7 +407,7 @@ def test_agreement_with_the_float_learner_on_a_sample():
 
 
 def test_the_agreement_check_sees_a_difference():
-    tool = _load_tool("agreement")
+    tool = load_tool("agreement")
     params = Params(epsilon=0.3)
     flt = Learner(params, rng=XorShift32(5).random)
     fix = IntLearner(params.replace(epsilon=0.31), rng=XorShift32(5).next24)

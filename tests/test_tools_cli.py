@@ -1,20 +1,13 @@
 """The command lines (the tools and the CLI's help) say what the README says they do."""
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 from sim import presets
+from support import load_tool
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def load_tool(name):
-    spec = importlib.util.spec_from_file_location("tool_" + name, ROOT / "tools" / (name + ".py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_tune_all_defaults_are_the_budget_of_the_shipped_presets():
