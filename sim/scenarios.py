@@ -1,4 +1,8 @@
-"""The scenarios of the thesis's study (its chapters 3 and 5) and their settings.
+"""The scenarios of the thesis's study and their settings: four rooms shipped as files.
+
+Each scenario is a room file under ``sim/data/rooms/`` (:mod:`sim.rooms`, the
+one description of a world), built by :func:`scenario` with its ``--param``
+settings over it; the defaults below are the files' values.
 
 ======================== ===========================================================
 name                     what the robot senses
@@ -56,70 +60,69 @@ import math
 import os
 
 from minitaxis.errors import BadParameter
-from minitaxis.robot import SENSOR_OFFSET_M
-from minitaxis.setting import OPTIONAL, TEXT, Setting
-from sim.fields import GaussianField, LampField, ProfileField, check_sensor
-from sim.profile import EXAMPLE_PROFILE, load_profile
-from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
+from minitaxis.setting import NUMBER, OPTIONAL, TEXT, Setting
+from sim import rooms
+from sim.profile import EXAMPLE_PROFILE
 
-__all__ = ["Scenario", "scenario", "NAMES", "SETTINGS", "THESIS_STARTS", "LAMP_STARTS",
-           "ARENA_M", "setting_names", "DESCRIPTIONS"]
-
-# (x m, y m, heading deg): thesis section 5.2
-THESIS_STARTS = ((0.0, 0.0, 0.0), (0.0, 0.0, 180.0), (7.0, 0.0, 0.0), (0.0, 7.0, 0.0),
-                 (7.0, 7.0, 0.0))
-# inside the 6 m x 6 m arena, near the beam's path (see the module docstring)
-LAMP_STARTS = ((1.5, 5.0, 0.0), (1.5, 5.0, 180.0), (1.5, 3.0, 0.0), (3.0, 2.0, 90.0),
-               (5.5, 2.5, 90.0))
-ARENA_M = (0.0, 0.0, 6.0, 6.0)  # the thesis's lab arena, xmin, ymin, xmax, ymax
+__all__ = ["scenario", "NAMES", "SETTINGS", "THESIS_STARTS", "LAMP_STARTS",
+           "ARENA_M", "setting_names", "DESCRIPTIONS", "ROOM"]
 
 NAMES = ("gaussian-orientation", "gaussian-position", "light-profile", "angled-lamp")
 
-_COMMON = (
-    Setting("capture_radius", CAPTURE_RADIUS_M, unit="m", description="arrival zone"),
-    Setting("crossing_radius", CROSSING_RADIUS_M, unit="m", description="exact crossing"),
-)
+ROOM = "room"
+"""The scenario setting that names a room file (``--room FILE.toml`` sets it): the scenario
+is then that file's room, the other settings over it."""
 
+# The shipped files, parsed once; their rooms give the defaults.
+_DOCS = dict((name, rooms._read(rooms.shipped(name))) for name in NAMES)
+_ROOMS = dict((name, rooms.build(_DOCS[name], name=name, base_dir=rooms.ROOMS_DIR,
+                                 source=rooms.shipped(name)))
+              for name in NAMES)
 
-def _sensor(offset, noise, quantum, unit="reading"):
-    return (Setting("sensor_offset", offset, unit="m", description="sensor ahead of the centre"),
-            Setting("sensor_noise", noise, unit=unit, description="additive sd per reading"),
-            Setting("quantum", quantum, unit=unit, description="readings rounded to multiples "
-                    "(0 off; 1 = integer counts)"))
+# (x m, y m, heading deg): thesis section 5.2
+THESIS_STARTS = _ROOMS["gaussian-orientation"].starts
+# inside the 6 m x 6 m arena, near the beam's path (see the module docstring)
+LAMP_STARTS = _ROOMS["angled-lamp"].starts
+ARENA_M = _ROOMS["angled-lamp"].arena  # the thesis's lab arena, xmin, ymin, xmax, ymax
 
-
-_GAUSS = (
-    Setting("peak_x", 3.5, unit="m", description="source"),
-    Setting("peak_y", 3.5, unit="m", description="source"),
-    Setting("amplitude", 40.0, unit="reading", description="L0 of thesis eq. 6"),
-    Setting("decay", 0.5, unit="1/m^2", description="lambda of thesis eq. 7"),
-    Setting("noise", 0.1, unit="reading", description="sigma of thesis eq. 6-7 (sd at the "
-            "peak)"),
-) + _sensor(0.0, 0.0, 0.0) + _COMMON
-# Each scenario's settings (``--param NAME=VALUE``), as Setting records (defaults, units).
-SETTINGS = {
+# setting -> (unit, what it is), per scenario (the defaults are the room files'); the
+# profile's None is the room's own (the shipped example), the tail's None the matched decay
+_COMMON = (("capture_radius", "m", "arrival zone"), ("crossing_radius", "m", "exact crossing"))
+_SENSOR = (("sensor_offset", "m", "sensor ahead of the centre"),
+           ("sensor_noise", "reading", "additive sd per reading"),
+           ("quantum", "reading", "readings rounded to multiples (0 off; 1 = integer counts)"))
+_GAUSS = (("peak_x", "m", "source"), ("peak_y", "m", "source"),
+          ("amplitude", "reading", "L0 of thesis eq. 6"),
+          ("decay", "1/m^2", "lambda of thesis eq. 7"),
+          ("noise", "reading", "sigma of thesis eq. 6-7 (sd at the peak)")) + _SENSOR + _COMMON
+_UNITS = {
     "gaussian-orientation": _GAUSS,
     "gaussian-position": _GAUSS,
     "light-profile": (
-        Setting("profile", None, unit="path", description="CSV distance_m,reading; default "
-                "the shipped example", kind=TEXT),
-        Setting("tail_decay", None, unit="1/m^2", description="decay of the tail; default "
-                "matches the spline's slope", kind=OPTIONAL),
-        Setting("peak_x", 3.5, unit="m", description="source"),
-        Setting("peak_y", 3.5, unit="m", description="source"),
-        Setting("noise", 0.1, unit="reading", description="sigma at the peak"),
-    ) + _sensor(SENSOR_OFFSET_M, 0.0, 0.0) + _COMMON,
+        ("profile", "path", "CSV distance_m,reading; default the shipped example"),
+        ("tail_decay", "1/m^2", "decay of the tail; default matches the spline's slope"),
+        ("peak_x", "m", "source"), ("peak_y", "m", "source"),
+        ("noise", "reading", "sigma at the peak"),
+    ) + _SENSOR + _COMMON,
     "angled-lamp": (
-        Setting("peak_x", 4.5, unit="m", description="bright spot"),
-        Setting("peak_y", 5.0, unit="m", description="bright spot"),
-        Setting("beam_deg", 180.0, unit="deg", description="beam direction"),
-        Setting("amplitude", 1000.0, unit="counts", description="lamp above ambient"),
-        Setting("ambient", 20.0, unit="counts", description="room light"),
-        Setting("spread_far", 2.5, unit="m", description="sd along the beam, far side"),
-        Setting("spread_near", 0.8, unit="m", description="sd along the beam, lamp side"),
-        Setting("spread_across", 1.2, unit="m", description="sd across the beam"),
-    ) + _sensor(SENSOR_OFFSET_M, 2.0, 1.0, "counts") + _COMMON,
+        ("peak_x", "m", "bright spot"), ("peak_y", "m", "bright spot"),
+        ("beam_deg", "deg", "beam direction"), ("amplitude", "counts", "lamp above ambient"),
+        ("ambient", "counts", "room light"), ("spread_far", "m", "sd along the beam, far side"),
+        ("spread_near", "m", "sd along the beam, lamp side"),
+        ("spread_across", "m", "sd across the beam"),
+        ("sensor_offset", "m", "sensor ahead of the centre"),
+        ("sensor_noise", "counts", "additive sd per reading"),
+        ("quantum", "counts", "readings rounded to multiples (1 = integer counts)"),
+    ) + _COMMON,
 }
+_OWN_DEFAULT = {"profile": None, "tail_decay": None}
+_KINDS = {"profile": TEXT, "tail_decay": OPTIONAL}
+# Each scenario's settings (``--param NAME=VALUE``), as Setting records.
+SETTINGS = dict(
+    (name, tuple(Setting(n, _OWN_DEFAULT[n] if n in _OWN_DEFAULT else _ROOMS[name].settings[n],
+                         unit=unit, description=what, kind=_KINDS.get(n, NUMBER))
+                 for n, unit, what in spec))
+    for name, spec in _UNITS.items())
 
 
 def _lamp_description(peak, beam_deg):
@@ -147,9 +150,9 @@ def _default(name, setting):
 
 # One line per scenario (with its default settings), for tables and --help.
 DESCRIPTIONS = {
-    "gaussian-orientation": "Gaussian field (thesis eq. 5-7) with the orientation factor",
-    "gaussian-position": "Gaussian field (thesis eq. 5-7) without the orientation factor",
-    "light-profile": "measured light profile (example), spline + Gaussian tail, front sensor",
+    "gaussian-orientation": _ROOMS["gaussian-orientation"].description,
+    "gaussian-position": _ROOMS["gaussian-position"].description,
+    "light-profile": _ROOMS["light-profile"].description,
     "angled-lamp": _lamp_description((_default("angled-lamp", "peak_x"),
                                       _default("angled-lamp", "peak_y")),
                                      _default("angled-lamp", "beam_deg")),
@@ -182,72 +185,21 @@ def _num(name, value):
     return float(value)
 
 
-class Scenario:
-    """One scenario, built: field, sensor model, arena, starts, metric radii.
-
-    Attributes: ``name``, ``description``, ``field`` (see :mod:`sim.fields`),
-    ``peak``, ``starts`` (tuple of ``(x, y, heading_deg)``), ``sensor_offset``,
-    ``sensor_noise``, ``quantum``, ``arena`` (None or ``(xmin, ymin, xmax,
-    ymax)``), ``capture_radius``, ``crossing_radius``, ``settings`` (every
-    setting with its value). Immutable by convention: shared between runs.
-    """
-
-    def __init__(self, name, field, starts, settings, arena=None, description=None):
-        self.name = name
-        self.description = DESCRIPTIONS[name] if description is None else description
-        self.field = field
-        self.peak = field.peak
-        self.starts = tuple(starts)
-        self.settings = dict(settings)
-        self.sensor_offset = _num("sensor_offset", settings["sensor_offset"])
-        self.sensor_noise = _num("sensor_noise", settings["sensor_noise"])
-        self.quantum = _num("quantum", settings["quantum"])
-        if self.sensor_noise < 0 or self.quantum < 0:
-            raise BadParameter("sensor_noise=%r, quantum=%r: expected both >= 0"
-                               % (self.sensor_noise, self.quantum))
-        # readings that overflow are refused here, where every command builds its scenarios
-        check_sensor(field, self.sensor_noise, self.quantum)
-        self.capture_radius = _num("capture_radius", settings["capture_radius"])
-        self.crossing_radius = _num("crossing_radius", settings["crossing_radius"])
-        if not 0.0 < self.crossing_radius <= self.capture_radius:
-            raise BadParameter("crossing_radius=%r, capture_radius=%r: expected 0 < crossing "
-                               "<= capture" % (self.crossing_radius, self.capture_radius))
-        self.arena = arena
-
-    def start(self, index):
-        """Start ``index`` (0-based) as ``(x, y, heading_deg)``."""
-        if isinstance(index, bool) or not isinstance(index, int) \
-                or not 0 <= index < len(self.starts):
-            raise BadParameter("start %r of %s is invalid: expected 0..%d"
-                               % (index, self.name, len(self.starts) - 1))
-        return self.starts[index]
-
-    def describe(self):
-        """JSON-compatible description: enough for a report to redraw the field and zones."""
-        return {
-            "name": self.name,
-            "description": self.description,
-            "peak": list(self.peak),
-            "capture_radius_m": self.capture_radius,
-            "crossing_radius_m": self.crossing_radius,
-            "arena": None if self.arena is None else list(self.arena),
-            "starts": [list(s) for s in self.starts],
-            "sensor": {"offset_m": self.sensor_offset, "noise": self.sensor_noise,
-                       "quantum": self.quantum},
-            "field": self.field.describe(),
-            "settings": dict(self.settings),
-        }
-
-    def __repr__(self):
-        return "Scenario(%r)" % self.name
-
-
 def scenario(name, **settings):
-    """Build scenario ``name`` with some settings changed (see the module docstring).
+    """Build scenario ``name`` with some settings changed (see the module docstring): its
+    shipped room file with the settings over it, a :class:`~sim.rooms.Room`.
 
+    With the setting ``room`` (a path), the scenario is that room file's room,
+    named ``name``, the other settings over it (:func:`sim.rooms.load`).
     Unknown names or settings and bad values raise
     :class:`~minitaxis.errors.BadParameter` naming them.
     """
+    if ROOM in settings:
+        path = settings.pop(ROOM)
+        if not isinstance(path, str) or not path.strip():
+            raise BadParameter("room=%r is invalid: expected a path to a room file (TOML)"
+                               % (path,))
+        return rooms.load(path, name=name, **settings)
     _check_name(name)
     spec = SETTINGS[name]
     known = dict((s.name, s.default) for s in spec)
@@ -260,23 +212,19 @@ def scenario(name, **settings):
     for key, value in values.items():
         if key not in ("profile", "tail_decay"):
             values[key] = _num(key, value)
-    peak = (values["peak_x"], values["peak_y"])
-    if name.startswith("gaussian-"):
-        field = GaussianField(peak, values["amplitude"], values["decay"], values["noise"],
-                              orientation=(name == "gaussian-orientation"))
-        return Scenario(name, field, THESIS_STARTS, values)
+    if values.get("tail_decay") is not None:
+        values["tail_decay"] = _num("tail_decay", values["tail_decay"])
+    changed = dict((k, v) for k, v in values.items() if k in settings)
     if name == "light-profile":
-        profile = values["profile"]
-        if profile is not None and not isinstance(profile, str):
-            raise BadParameter("profile=%r is invalid: expected a path to a CSV file" % (profile,))
-        tail = values["tail_decay"]
-        if tail is not None:
-            tail = _num("tail_decay", tail)
-        curve = load_profile(profile, tail)
-        field = ProfileField(curve, peak, values["noise"])
-        return Scenario(name, field, THESIS_STARTS, values,
-                        description=_profile_description(profile))
-    field = LampField(peak, values["beam_deg"], values["amplitude"], values["ambient"],
-                      values["spread_far"], values["spread_near"], values["spread_across"])
-    return Scenario(name, field, LAMP_STARTS, values, arena=ARENA_M,
-                    description=_lamp_description(peak, values["beam_deg"]))
+        description = _profile_description(values["profile"])
+        if values["profile"] is None:
+            changed.pop("profile", None)  # the room's own: the shipped example
+    elif name == "angled-lamp":
+        description = _lamp_description((values["peak_x"], values["peak_y"]),
+                                        values["beam_deg"])
+    else:
+        description = DESCRIPTIONS[name]
+    room = rooms.build(_DOCS[name], name=name, base_dir=rooms.ROOMS_DIR, settings=changed,
+                       description=description, settings_names=True)
+    room.settings = values
+    return room

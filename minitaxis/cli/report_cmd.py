@@ -66,7 +66,7 @@ def _metres(option, text):
         value = float(text)
     except (TypeError, ValueError):
         raise UsageError("%s %r is not a number of metres" % (option, text))
-    from sim.report import MAX_RADIUS_M
+    from sim.zones import MAX_RADIUS_M
 
     if not (math.isfinite(value) and 0 < value <= MAX_RADIUS_M):
         raise UsageError("%s %r is out of range: expected metres in (0, %g]"

@@ -31,10 +31,9 @@ are the package's API.
 """
 
 from sim.report.figures import FIGURES, figures_of
-from sim.report.loading import (MAX_RADIUS_M, ReportError, Run, Study, field_from_description,
-                                load_log, load_sim_dir, read_trace)
+from sim.report.loading import (ReportError, Run, Study, field_from_description, load_log,
+                                load_sim_dir, read_trace)
 from sim.report.page import page, write_report
 
 __all__ = ["ReportError", "Run", "Study", "load_sim_dir", "load_log", "read_trace",
-           "field_from_description", "write_report", "page", "FIGURES", "figures_of",
-           "MAX_RADIUS_M"]
+           "field_from_description", "write_report", "page", "FIGURES", "figures_of"]

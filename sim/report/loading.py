@@ -21,13 +21,12 @@ import os
 from minitaxis import controllers as registry
 from minitaxis.errors import MinitaxisError
 from sim.metrics import from_trace
-from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
+from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, MAX_RADIUS_M
 
 __all__ = ["ReportError", "Run", "Study", "read_trace", "field_from_description",
-           "load_sim_dir", "load_log", "MAX_RADIUS_M"]
+           "load_sim_dir", "load_log"]
 
 _EXACT = ("arrival_s", "crossing_s", "closest_m", "retention")  # taken from summary.json
-MAX_RADIUS_M = 1000.0  # a zone beyond any arena a robot runs in (and the figures can draw)
 
 
 class ReportError(MinitaxisError, ValueError):
@@ -89,21 +88,11 @@ def read_trace(path):
 
 
 def field_from_description(desc):
-    """The :mod:`sim.fields` field a scenario's ``describe()["field"]`` describes, or None."""
-    from sim.fields import GaussianField, LampField, ProfileField
-    from sim.profile import ProfileCurve
+    """The :mod:`sim.fields` field a scenario's ``describe()["field"]`` describes, or None
+    (:func:`sim.fields.from_description`: a room's several lamps too)."""
+    from sim.fields import from_description
 
-    kind = desc.get("kind")
-    if kind == "gaussian":
-        return GaussianField(desc["peak"], desc["amplitude"], desc["decay"], desc["noise"],
-                             orientation=desc["orientation"])
-    if kind == "profile":
-        curve = ProfileCurve(desc["distances_m"], desc["readings"], desc.get("tail_decay"))
-        return ProfileField(curve, desc["peak"], desc["noise"])
-    if kind == "lamp":
-        return LampField(desc["peak"], desc["beam_deg"], desc["amplitude"], desc["ambient"],
-                         desc["spread_far"], desc["spread_near"], desc["spread_across"])
-    return None
+    return from_description(desc)
 
 
 def _summary_radius(desc, key, default, name, path):
