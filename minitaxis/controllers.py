@@ -37,7 +37,8 @@ field             meaning
                   the learner's, :class:`sim.batch_learner.BatchLearner`, takes one
                   :class:`~minitaxis.Params` per robot)
 ``integer``       ``"module:Class"`` of its small-int form for a microcontroller
-                  (:class:`minitaxis.IntLearner` for the learner), or None
+                  (:class:`minitaxis.IntLearner` for the learner,
+                  :class:`minitaxis.IntRunTumble` for run-and-tumble), or None
 ``settings``      its own settings, :class:`~minitaxis.setting.Setting` records (a
                   ``"module:SETTINGS"`` string, resolved when first used)
 ``search``        its own search space: rows ``(name, low, high, scale)`` (or
@@ -339,7 +340,8 @@ CONTROLLERS = (
              (("epsilon_explore", 0.0, 0.6, "linear"), ("stay_fraction", 0.5, 0.99, "linear"))),
     Controller("run-tumble", "run while the reading rises, tumble otherwise (no learning)",
                "minitaxis.baselines.run_tumble:RunAndTumble",
-               "minitaxis.baselines.run_tumble:SETTINGS", uses_motion=True),
+               "minitaxis.baselines.run_tumble:SETTINGS",
+               integer="minitaxis.intruntumble:IntRunTumble", uses_motion=True),
     Controller("extremum-seeking", "Cochran & Krstic 2009: dither + washout",
                "minitaxis.baselines.extremum:ExtremumSeeking",
                "minitaxis.baselines.extremum:SETTINGS", ("minitaxis.baselines.extremum:SPACE",),

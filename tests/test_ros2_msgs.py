@@ -85,6 +85,9 @@ def test_type_names_are_the_ros2_dds_names():
         dds_types.HazardDetectionVector: "irobot_create_msgs::msg::dds_::HazardDetectionVector_",
         dds_types.HazardDetection: "irobot_create_msgs::msg::dds_::HazardDetection_",
         dds_types.BatteryState: "sensor_msgs::msg::dds_::BatteryState_",
+        dds_types.DiagnosticArray: "diagnostic_msgs::msg::dds_::DiagnosticArray_",
+        dds_types.DiagnosticStatus: "diagnostic_msgs::msg::dds_::DiagnosticStatus_",
+        dds_types.KeyValue: "diagnostic_msgs::msg::dds_::KeyValue_",
         dds_types.Header: "std_msgs::msg::dds_::Header_",
         dds_types.Time: "builtin_interfaces::msg::dds_::Time_",
     }
@@ -195,6 +198,30 @@ def test_battery_state(sec, nanosec, frame, floats, codes, present, cells, temps
         header=rheader, cell_voltage=np.array(cells, dtype=np.float32),
         cell_temperature=np.array(temps, dtype=np.float32), **fields)
     same_bytes(ours, theirs, "sensor_msgs/msg/BatteryState")
+
+
+statuses = st.lists(st.tuples(st.integers(0, 3), text, text, text,
+                              st.lists(st.tuples(text, text), max_size=5)), max_size=5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(int32, uint32, text, statuses)
+def test_diagnostic_array(sec, nanosec, frame, items):
+    header, rheader = ours_and_theirs_header(sec, nanosec, frame)
+    ours = dds_types.DiagnosticArray(header, [
+        dds_types.DiagnosticStatus(level, name, message, hw, [dds_types.KeyValue(k, v) for k, v in kvs])
+        for level, name, message, hw, kvs in items])
+    status, kv = T["diagnostic_msgs/msg/DiagnosticStatus"], T["diagnostic_msgs/msg/KeyValue"]
+    theirs = T["diagnostic_msgs/msg/DiagnosticArray"](rheader, [
+        status(level=level, name=name, message=message, hardware_id=hw,
+               values=[kv(key=k, value=v) for k, v in kvs])
+        for level, name, message, hw, kvs in items])
+    back = same_bytes(ours, theirs, "diagnostic_msgs/msg/DiagnosticArray")
+    assert [s.level for s in back.status] == [item[0] for item in items]
+    encode, decode = dds.CODECS[messages.DIAGNOSTICS][1:]
+    value = messages.Diagnostics(1.5, tuple(messages.Status(level, name, message, hw, tuple(kvs))
+                                          for level, name, message, hw, kvs in items))
+    assert decode(dds_types.DiagnosticArray.deserialize(encode(value).serialize())) == value
 
 
 @settings(max_examples=60, deadline=None)

@@ -265,7 +265,8 @@ def _old_module_names():
 def alias_findings(files, modules, old_names):
     """``path:line: what`` for every alias in ``files`` (path -> source): a ``sys.modules``
     swap, a module or class attribute that is only another name (``Run = ComparisonRun``,
-    ``X = module.X``), a module ``__getattr__``, a re-export in ``__all__`` of a module
+    ``X = module.X``), a module ``__getattr__`` outside a package's ``__init__`` (which may
+    load its names lazily), a re-export in ``__all__`` of a module
     that is not a package's ``__init__``, a project module imported under the name of
     another module or of one renamed (``old_names``), or words saying one is kept."""
     found = []
@@ -281,7 +282,8 @@ def alias_findings(files, modules, old_names):
         for node in tree.body:
             if isinstance(node, (ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef)):
                 defined.add(node.name)
-                if node.name == "__getattr__":
+                # a package's __init__ may load its names lazily; elsewhere it is an alias
+                if node.name == "__getattr__" and not path.endswith("__init__.py"):
                     found.append("%s:%d: a module __getattr__" % (path, node.lineno))
             elif isinstance(node, (ast.Import, ast.ImportFrom)):
                 imported.update((a.asname or a.name).split(".")[0] for a in node.names)
