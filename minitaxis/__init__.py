@@ -6,7 +6,10 @@ in small-int fixed point, for microcontrollers), :class:`Motion`,
 :class:`IntRunTumble` and :class:`IntMotion` (run-and-tumble in integers, for
 microcontrollers; loaded on first use, so a board that runs only the learner
 neither holds ``intruntumble.py`` nor spends heap on it),
-:func:`run_loop` and the ports it drives. Hardware adapters live in ``hal``, the simulator in ``sim``.
+:func:`run_loop` and the ports it drives. Every controller a command can run
+is one entry of :mod:`minitaxis.controllers`; every setting one
+:class:`minitaxis.setting.Setting`. Hardware adapters live in ``hal``, the
+simulator in ``sim``.
 """
 
 from minitaxis.errors import (BadParameter, BadReading, MinitaxisError, SensorError)

@@ -41,8 +41,8 @@ actions of ``RunAndTumble`` for the same readings, bit for bit.
 from minitaxis.errors import BadParameter
 from minitaxis.intlearner import _int_reading as int_reading
 from minitaxis.learner import as_reading
-from minitaxis.motion import NAMES, SPEC
-from minitaxis.params import check_number, check_phase
+from minitaxis.motion import NAMES, SETTINGS
+from minitaxis.setting import check_phase
 
 DRAW_BITS = 24
 DRAWS = 1 << DRAW_BITS  # the random source returns ints in [0, DRAWS)
@@ -88,9 +88,8 @@ class IntMotion:
             if key not in NAMES:
                 raise BadParameter("unknown motion setting %r: expected one of %s"
                                    % (key, ", ".join(NAMES)))
-        for name, default, low, high, unit in SPEC:
-            values[name] = check_number(name, settings.get(name, default), low, high,
-                                        expected="%r <= x <= %r %s" % (low, high, unit))
+        for s in SETTINGS:
+            values[s.name] = s.check(settings[s.name] if s.name in settings else s.default)
         if values["turn_rate_min"] > values["turn_rate_max"]:
             raise BadParameter("turn_rate_min=%r is above turn_rate_max=%r: expected min <= max"
                                % (values["turn_rate_min"], values["turn_rate_max"]))

@@ -536,15 +536,6 @@ class Room:
         """Where a run whose robot ends at ``(x, y)`` ended: ``"target"``, ``"decoy"``, None."""
         return zones.ended_at(x, y, self.peak, self.decoys, self.capture_radius)
 
-    def world(self, x, y, heading_deg, observer=None, watchdog=None):
-        """Deprecated, kept for a release: a :class:`~sim.world.World` at ``(x, y,
-        heading_deg)`` with this room's walls. A room is data; a run's world is
-        built where the run is assembled, :func:`sim.engine.simulate`."""
-        from sim.world import World
-
-        return World(x, y, math.radians(heading_deg), arena=self.arena, observer=observer,
-                     watchdog=watchdog)
-
     def to_dict(self) -> dict:
         """The room as a room file's document (profiles by absolute path): ``build`` of it
         gives this room again."""

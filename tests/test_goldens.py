@@ -1,11 +1,11 @@
-"""The thesis's scenarios behave exactly as before the rooms (issue 17): golden outputs.
+"""The thesis's scenarios behave exactly as before the rooms: golden outputs.
 
 The files under ``tests/goldens/`` were captured from main f8afc0b, before the
 scenarios became room files, with ``python tests/test_goldens.py --capture``
 (never re-capture to make a change pass: a difference here is a change in what
 the thesis scenarios compute). Each case runs a command (or an engine) and
 compares its output with the golden one, byte for byte, after removing only
-what issue 17 adds:
+what the rooms add:
 
 * JSON: the keys of :data:`ADDED_KEYS` wherever they occur (the run rows'
   ``decoy_arrival_s``, ``ended_at``, ``start_x``, ``start_y``,
@@ -111,7 +111,7 @@ def _engine_rows(engine, seeds):
     return json.dumps(rows, sort_keys=True) + "\n"
 
 
-# -- normalising away what issue 17 adds --------------------------------------------------
+# -- normalising away what the rooms add -------------------------------------------------
 
 def strip_added(obj):
     """``obj`` (parsed JSON) without the keys of :data:`ADDED_KEYS`, at any depth."""

@@ -1,4 +1,4 @@
-"""What a new user met first (issue 21's list): profile's help, flat and rising profiles, tune's labels.
+"""What a new user met first: profile's help, flat and rising profiles, tune's labels.
 
 The twin's last line and its stop within a second are in ``test_twin_stop.py``.
 """

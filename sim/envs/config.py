@@ -22,7 +22,8 @@ import os
 from minitaxis.errors import BadParameter
 from minitaxis.loop import DEFAULT_INTERVAL_S
 from minitaxis.motion import Motion
-from minitaxis.params import Params, as_integer, as_number
+from minitaxis.params import Params
+from minitaxis.setting import as_integer, as_number
 from sim import rooms, scenarios
 from sim.batch import decision_times
 from sim.engine import DEFAULT_DURATION_S

@@ -16,7 +16,7 @@ import numpy as np
 from minitaxis.errors import BadParameter
 from minitaxis.learner import next_phase, shaped_reward
 from minitaxis.motion import Motion
-from minitaxis.params import as_integer
+from minitaxis.setting import as_integer
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
 from sim.envs.config import OBS_BOUND
 

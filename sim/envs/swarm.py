@@ -51,7 +51,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from minitaxis.errors import BadParameter
-from minitaxis.params import as_integer
+from minitaxis.setting import as_integer
 from minitaxis.trace import heading_deg
 from minitaxis.variants import near_best
 from sim.engine import result_row
