@@ -12,11 +12,13 @@ name                       sensors motion interval actions what runs
 ``extremum-seeking``       1       no     own      no      dither + washout (Cochran, Krstic)
 ``braitenberg``            2       no     own      no      vehicle 2b, crossed excitatory
 ``random-walk``            0       yes    loop's   yes     blind Markov switch: the floor
+``beeclust``               1       no     own      no      wait at meetings (team only)
 ========================== ======= ====== ======== ======= =====================================
 
 Each row is one :class:`Controller`; :data:`CONTROLLERS` holds them in table
-order (the order of ``minitaxis compare``'s tables) and :func:`get` finds one
-by name, the one place that says "unknown controller". Adding a controller
+order (the order of ``minitaxis compare``'s tables), :data:`ALONE` the names of
+those that run alone (every one but the team-only ones), and :func:`get` finds
+one by name, the one place that says "unknown controller". Adding a controller
 means adding its module (a class with ``build``, ``act``, ``to_dict`` and
 ``from_dict``, its ``SETTINGS`` and ``SPACE``) and one entry here; ``run``,
 ``sim``, ``compare``, ``tune``, the presets, ``report``, the engines and the
@@ -53,8 +55,12 @@ field             meaning
 ``plain``         its settings are given without a prefix (``epsilon=0.2``: the learner's,
                   shared by every learner row); a controller's own otherwise take its name
                   as one (``extremum-seeking.gain=10``)
-``sharing``       the sharing modes it takes when several robots share one room (``none``
-                  costs nothing and is every controller's)
+``sharing``       the sharing modes it takes when several robots share one room
+                  (:mod:`minitaxis.sharing`; ``none`` costs nothing and is every
+                  controller's); the learners take every mode
+``team_only``     its law needs other robots (BEECLUST waits at meetings): it runs only
+                  with several robots, and the single-robot studies (``compare``
+                  without ``--robots``, the presets, the held-out suite) leave it out
 ================= ==========================================================================
 
 Its interval is its own when ``interval`` is one of its settings, else the
@@ -101,16 +107,16 @@ class Controller:
 
     ``Controller(name, summary, scalar, settings=(), search=(), variant=None, batch=None,
     integer=None, uses_motion=False, sensors=1, has_actions=True, plain=False,
-    sharing=("none",))``.
+    sharing=("none",), team_only=False)``.
     """
 
     __slots__ = ("name", "summary", "scalar", "batch", "integer", "_settings", "_search",
-                 "variant", "uses_motion", "sensors", "has_actions", "plain", "sharing",
-                 "_resolved")
+                 "variant", "uses_motion", "sensors", "has_actions", "plain", "_sharing",
+                 "team_only", "_resolved")
 
     def __init__(self, name, summary, scalar, settings=(), search=(), variant=None, batch=None,
                  integer=None, uses_motion=False, sensors=1, has_actions=True, plain=False,
-                 sharing=(NONE,)):
+                 sharing=(NONE,), team_only=False):
         if sensors not in (0, 1, 2):
             raise BadParameter("sensors=%r of %s is invalid: expected 0, 1 or 2"
                                % (sensors, name))
@@ -126,13 +132,20 @@ class Controller:
         self.sensors = sensors
         self.has_actions = has_actions
         self.plain = plain
-        self.sharing = tuple(sharing)
+        self._sharing = sharing
+        self.team_only = bool(team_only)
         self._resolved = {}
 
     def _get(self, key, make):
         if key not in self._resolved:
             self._resolved[key] = make()
         return self._resolved[key]
+
+    @property
+    def sharing(self):
+        """The sharing modes it takes (a tuple; ``"module:attr"`` resolved when first used)."""
+        s = self._sharing
+        return self._get("sharing", lambda: tuple(resolve(s) if isinstance(s, str) else s))
 
     # -- what it takes -------------------------------------------------------------------
 
@@ -317,11 +330,14 @@ _BATCH_LEARNER = "sim.batch_learner:BatchLearner"
 _INT_LEARNER = "minitaxis.intlearner:IntLearner"
 
 
+_SHARING_MODES = "minitaxis.sharing:MODES"  # every mode
+
+
 def _learner(name, summary, variant=None, search=()):
     """A learner entry; ``summary`` may name its variant's numbers (``%(filter_window)d``)."""
     return Controller(name, summary % dict(variant or {}), _LEARNER, _PARAMS, ("minitaxis.params:SPACE",) + search,
                       variant, batch=_BATCH_LEARNER, integer=_INT_LEARNER, uses_motion=True,
-                      plain=True)
+                      plain=True, sharing=_SHARING_MODES)
 
 
 CONTROLLERS = (
@@ -354,8 +370,13 @@ CONTROLLERS = (
                "minitaxis.baselines.random_walk:RandomWalk",
                "minitaxis.baselines.random_walk:SETTINGS",
                ("minitaxis.baselines.random_walk:SPACE",), uses_motion=True, sensors=0),
+    Controller("beeclust", "BEECLUST: rest at each meeting, longer in brighter light (no "
+               "messages)", "minitaxis.baselines.beeclust:Beeclust",
+               "minitaxis.baselines.beeclust:SETTINGS", ("minitaxis.baselines.beeclust:SPACE",),
+               has_actions=False, team_only=True),
 )
 NAMES = tuple(c.name for c in CONTROLLERS)
+ALONE = tuple(c.name for c in CONTROLLERS if not c.team_only)
 _BY_NAME = dict((c.name, c) for c in CONTROLLERS)
 
 

@@ -353,6 +353,43 @@ class Learner(Readouts):
         q = self._q
         return [[q[0], q[1]], [q[2], q[3]], [q[4], q[5]], [q[6], q[7]]]
 
+    # -- sharing in a team (minitaxis.sharing); off and free for a robot alone --------------
+    @property
+    def team_best(self):
+        """The team's best reading the epsilon rule compares with (``best-reading``
+        sharing, :mod:`minitaxis.variants`), or None (alone: the default)."""
+        v = self._variants
+        return None if v is None else v.team_best
+
+    @team_best.setter
+    def team_best(self, value):
+        if value is None:
+            if self._variants is not None:
+                self._variants.team_best = None
+            return
+        x = as_reading(value)
+        if self._variants is None:  # the variants' epsilon hook carries the team's rule
+            self._variants = variants_module.Variants(self._params)
+        self._variants.team_best = x
+
+    def q_values(self):
+        """The Q-table as 8 floats, ``Q[s][a]`` at index ``2 s + a`` (a copy)."""
+        return list(self._q)
+
+    def load_q(self, values):
+        """Replace the Q-table by ``values`` (8 finite numbers within +-``Q_BOUND``, index
+        ``2 s + a``): a merge of the team's tables. Checked before anything changes; a bad
+        one is a ``BadParameter`` naming it."""
+        if not isinstance(values, (list, tuple)) or len(values) != 8:
+            raise BadParameter("Q-table %r is invalid: expected 8 numbers (Q[s][a] at index "
+                               "2 s + a)" % (values,))
+        rows = [[values[0], values[1]], [values[2], values[3]], [values[4], values[5]],
+                [values[6], values[7]]]
+        flat = _CHECK.q_table(rows, -Q_BOUND, Q_BOUND, "numbers")
+        q = self._q
+        for i in range(8):
+            q[i] = flat[i]
+
     def to_dict(self):
         """The learner's full state as a JSON-compatible dict (not the rng)."""
         v = self._variants

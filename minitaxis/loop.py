@@ -90,6 +90,24 @@ class LearnerController:
     def reward(self):
         return self.learner.reward
 
+    # -- in a team (minitaxis.sharing): the learner's own sharing hooks ----------------------
+    @property
+    def team_best(self):
+        """The team's best reading the learner's epsilon rule uses (None: alone)."""
+        return self.learner.team_best
+
+    @team_best.setter
+    def team_best(self, value):
+        self.learner.team_best = value
+
+    def q_values(self):
+        """The learner's Q-table, 8 floats."""
+        return self.learner.q_values()
+
+    def load_q(self, values):
+        """Replace the learner's Q-table (a team's merge), checked."""
+        self.learner.load_q(values)
+
 
 def run_loop(controller, sensor, drive, clock, interval=DEFAULT_INTERVAL_S, duration=None,
              max_steps=None, hazards=None, recorder=None):
@@ -100,8 +118,9 @@ def run_loop(controller, sensor, drive, clock, interval=DEFAULT_INTERVAL_S, dura
     sensor, ``controller.act(reading)``, ``drive.command(linear, angular)``,
     then ``recorder(t, reading, controller, hazard)`` if given (``t`` seconds
     since start). While ``hazards.hazard()`` names a hazard, the drive is
-    stopped and the controller is not consulted (learning pauses); the
-    recorder sees ``reading=None`` and the hazard's name. Returns the number
+    stopped and the controller is not consulted (learning pauses), only told the
+    hazard's name when it has ``notice_hazard(name)``; the recorder sees
+    ``reading=None`` and the hazard's name. Returns the number
     of decisions taken. The drive is stopped on every way out.
     """
     if isinstance(interval, bool) or not isinstance(interval, (int, float)) \
@@ -124,6 +143,9 @@ def run_loop(controller, sensor, drive, clock, interval=DEFAULT_INTERVAL_S, dura
             hazard = None if hazards is None else hazards.hazard()
             if hazard is not None:
                 drive.stop()
+                notice = getattr(controller, "notice_hazard", None)
+                if notice is not None:
+                    notice(hazard)
                 if recorder is not None:
                     recorder(t, None, controller, hazard)
             else:

@@ -14,6 +14,16 @@ reward          reward given at this decision
 hazard          empty, or the hazard that paused the run ("bump", ...)
 ======== ====== ==========================================================
 
+A robot of a team that shares (``minitaxis run --share``, ``minitaxis sim
+--robots N --share MODE``) adds one column, :data:`EXTRA_COLUMNS`:
+
+============ ====== ======================================================
+column       unit   meaning
+============ ====== ======================================================
+team_best    any    the team's best reading at this decision (its own or a
+                    peer's, :mod:`minitaxis.sharing`); empty on a hazard row
+============ ====== ======================================================
+
 ``t`` is written with six decimals (``"%.6f"``, microseconds: ``0.000003``,
 never ``2.645000222400995e-06``); the pose, reading and reward with ``repr``,
 so they read back as exactly the floats the run used.
@@ -29,6 +39,8 @@ import stat
 
 COLUMNS = ("t", "x", "y", "heading", "reading", "phase", "state", "action", "reward", "hazard")
 HEADER = ",".join(COLUMNS) + "\n"
+EXTRA_COLUMNS = ("team_best",)  # optional, after COLUMNS: read from the controller
+TEAM_HEADER = ",".join(COLUMNS + EXTRA_COLUMNS) + "\n"
 
 
 def _num(v):
@@ -49,17 +61,20 @@ class CsvTrace:
     with ``flush`` every row is flushed so a crash of the program loses at
     most that row; with ``sync`` as well every row (and the header) is
     fsynced to the disk, so a power cut loses at most that row too (a file
-    that is not a regular file, like ``/dev/stdout``, is only flushed).
+    that is not a regular file, like ``/dev/stdout``, is only flushed). With
+    ``team=True`` the row ends with the :data:`EXTRA_COLUMNS`, read from the
+    controller's attributes of those names.
     """
 
-    def __init__(self, file, pose=None, flush=True, header=True, sync=False):
+    def __init__(self, file, pose=None, flush=True, header=True, sync=False, team=False):
         self.file = file
         self.pose = pose
         self.flush = flush or sync
         self.sync = sync and _is_regular(file)
+        self.team = bool(team)
         self.rows = 0
         if header:
-            file.write(HEADER)
+            file.write(TEAM_HEADER if self.team else HEADER)
             self._flush()
 
     def __call__(self, t, reading, controller, hazard):
@@ -69,12 +84,15 @@ class CsvTrace:
         else:
             pose = ",,"
         if reading is None:
-            row = "%.6f,%s,,,,,,%s\n" % (t, pose, hazard or "")
+            row = "%.6f,%s,,,,,,%s" % (t, pose, hazard or "")
         else:
-            row = "%.6f,%s,%s,%s,%s,%s,%s,%s\n" % (
+            row = "%.6f,%s,%s,%s,%s,%s,%s,%s" % (
                 t, pose, _num(reading), _num(controller.phase), _num(controller.state),
                 _num(controller.action), _num(controller.reward), hazard or "")
-        self.file.write(row)
+        if self.team:
+            row += "," + ("" if reading is None else _num(getattr(controller, "team_best",
+                                                                   None)))
+        self.file.write(row + "\n")
         self.rows += 1
         self._flush()
 
@@ -97,12 +115,14 @@ class TraceError(ValueError):
 
 
 class Row:
-    """One trace row read back: floats, ints, None for empty cells, ``hazard`` a str or None."""
+    """One trace row read back: floats, ints, None for empty cells, ``hazard`` a str or None;
+    ``team_best`` a float, or None (empty, or a trace without the column)."""
 
-    __slots__ = COLUMNS
+    __slots__ = COLUMNS + EXTRA_COLUMNS
 
     def __init__(self, values):
-        for name, value in zip(COLUMNS, values):
+        self.team_best = None
+        for name, value in zip(COLUMNS + EXTRA_COLUMNS, values):
             setattr(self, name, value)
 
     def __repr__(self):
@@ -126,11 +146,23 @@ def _int_cell(text, name, choices):
     return int(text)
 
 
-def parse_row(line):
-    """A :class:`Row` from one line without its newline; ValueError naming the bad cell."""
+def parse_row(line, team=False):
+    """A :class:`Row` from one line without its newline; ValueError naming the bad cell.
+    ``team``: the line has the :data:`EXTRA_COLUMNS` too."""
     cells = line.split(",")
-    if len(cells) != len(COLUMNS):
-        raise ValueError("%d cells: expected %d (%s)" % (len(cells), len(COLUMNS), HEADER.strip()))
+    want = len(COLUMNS) + (len(EXTRA_COLUMNS) if team else 0)
+    if len(cells) != want:
+        raise ValueError("%d cells: expected %d (%s)" % (
+            len(cells), want, (TEAM_HEADER if team else HEADER).strip()))
+    row = _parse_cells(cells)
+    if team:
+        row.team_best = _float_cell(cells[10], "team_best", True)
+        if row.hazard is not None and row.team_best is not None:
+            raise ValueError("a hazard row has a team_best")
+    return row
+
+
+def _parse_cells(cells):
     t = _float_cell(cells[0], "t", False)
     pose = [_float_cell(c, n, True) for c, n in zip(cells[1:4], ("x", "y", "heading"))]
     if (pose[0] is None) != (pose[1] is None):
@@ -165,9 +197,11 @@ def read_rows(path, data=None):
         except OSError as e:
             raise TraceError("cannot read trace %r: %s" % (path, e.strerror or e))
     head, sep, rest = data.partition(b"\n")
-    if head.rstrip(b"\r") != HEADER.strip().encode():
-        if not sep and HEADER.encode().startswith(data):  # a header cut short: nothing logged
-            return [], 0, data
+    head = head.rstrip(b"\r")
+    team = head == TEAM_HEADER.strip().encode()
+    if head != HEADER.strip().encode() and not team:
+        if not sep and (HEADER.encode().startswith(data) or TEAM_HEADER.encode().startswith(data)):
+            return [], 0, data  # a header cut short: nothing logged
         raise TraceError("%r is not a minitaxis trace: expected the header %s"
                          % (path, HEADER.strip()))
     lines = rest.split(b"\n")
@@ -177,7 +211,7 @@ def read_rows(path, data=None):
     for i, raw in enumerate(lines):
         try:
             line = raw.decode("ascii").rstrip("\r")
-            row = parse_row(line)
+            row = parse_row(line, team)
         except ValueError as e:  # UnicodeDecodeError included
             raise TraceError("trace %r line %d is malformed: %s" % (path, i + 2, e))
         if last_t is not None and not row.t > last_t:

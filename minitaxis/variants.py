@@ -67,6 +67,19 @@ far (for non-negative readings: at least ``stay_fraction`` of it) the robot
 explores little; well below it, it explores more. The threshold is relative
 to the robot's own readings, so it needs no knowledge of the field's units.
 
+The team's best (sharing ``best-reading``)
+------------------------------------------
+
+When the robot is one of a team that shares its best readings
+(:mod:`minitaxis.sharing`), ``team_best`` holds the team's best reading before
+each decision, and after the schedule's ``e``::
+
+    e = epsilon_explore  if y < team_best - (1 - stay_fraction) * |team_best|
+
+(else the schedule's ``e``): the stay-explore rule with the team's best in
+place of the robot's own. ``team_best = None`` (the default, and every robot
+alone) changes nothing.
+
 Where the code is
 -----------------
 
@@ -159,7 +172,7 @@ class Variants(Ring):
     __slots__ = (
         "active_penalty", "window", "_ring", "_held", "_next_slot",
         "schedule", "_epsilon", "_epsilon_floor", "_decay", "epsilon_next",
-        "_epsilon_explore", "_stay_margin", "best", "epsilon_used",
+        "_epsilon_explore", "_stay_margin", "best", "epsilon_used", "team_best",
     )
 
     def __init__(self, params):
@@ -185,6 +198,7 @@ class Variants(Ring):
         self.epsilon_next = self._epsilon  # decay: e_k of the coming decision
         self.best = None  # stay-explore: the best compared value so far
         self.epsilon_used = self._epsilon
+        self.team_best = None  # sharing best-reading: the team's best reading, or None
 
     def compared(self, x):
         """Step 2 (compare): ``x`` enters the ring; the mean of the last ``w`` readings (``x``
@@ -254,6 +268,9 @@ class Variants(Ring):
                 self.best = y
             eps = self._epsilon if near_best(y, best, self._stay_margin) \
                 else self._epsilon_explore
+        team = self.team_best
+        if team is not None and not near_best(y, team, self._stay_margin):
+            eps = self._epsilon_explore  # best-reading sharing: below the team's best
         self.epsilon_used = eps
         return eps
 

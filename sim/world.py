@@ -208,6 +208,13 @@ class World:
                     observe(self.t, x1, y1, h1, 0.0, 0.0, rest, x1, y1)
                 self.t = t0 + dt
 
+    def wall_time(self, dt):
+        """The first time in ``[0, dt]`` the held command takes the body to a wall, or None
+        (no walls, standing still, or no wall within ``dt``)."""
+        if self._box is None or self.v == 0.0:
+            return None
+        return self._contact(self.x, self.y, self.heading, self.v, self.w, dt)
+
     def _contact(self, x, y, h, v, w, dt):
         """First time in ``[0, dt]`` the body meets a wall, or None."""
         bx0, by0, bx1, by1 = self._box

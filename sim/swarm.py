@@ -1,0 +1,355 @@
+"""The swarm engine: N robots in one room on one clock, each its own controller, sharing or not.
+
+:func:`simulate_swarm` is the one place a several-robot run is assembled
+(room, start poses, one controller per robot, seed, duration, interval, the
+sharing mode and the network -> the run's row), as :func:`sim.engine.simulate`
+is for one robot; :func:`run_swarm` does it for a :class:`SwarmJob`.
+
+The loop, at each decision time ``t_k = k * interval`` (``t_k < duration``),
+the world frozen at ``t_k``:
+
+1. the network hands every copy that has arrived by ``t_k`` to its receiver's
+   :class:`~minitaxis.sharing.TeamView`; each view forgets the peers silent
+   for longer than ``team_timeout_s``;
+2. each robot in turn (robot 1 first) does what :func:`minitaxis.run_loop`
+   does for one: after a contact (``"robot"``, another robot; ``"bump"``, a
+   wall) it stops and skips the decision (its controller is told the hazard
+   when it listens); else it reads its sensor, its controller decides (with
+   the sharing mode's rule around it, :class:`~minitaxis.sharing.TeamController`)
+   and the command is held;
+3. each robot whose message is due sends it (in robot order) through
+   :class:`sim.comm.Network`;
+
+then the world moves every robot to ``t_{k+1}`` (:class:`sim.swarm_world.SwarmWorld`:
+bodies never overlap). At the end the world runs to ``duration`` and every
+drive is stopped.
+
+Random streams: robot ``i`` (0-based) draws from
+``minitaxis.seeding.robot_stream(seed, name, i)`` for ``"learner"``,
+``"motion"`` and ``"world"`` (robot 0's are the run's own streams, so a
+one-robot swarm without sharing is the single-robot run, bit for bit); the
+network's losses from ``stream(seed, "comm")``; the starts from
+``stream(seed, "start")`` (:func:`swarm_poses`).
+
+The run's row (:data:`ROW_KEYS`): ``scenario``, ``start_index``, ``seed``,
+``controller``, ``share``, ``n_robots``; ``robots``, per robot the
+single-robot result row (:func:`sim.engine.result_row`: ``arrival_s``,
+``ended_at``, ``decoy_arrival_s``, ...) with ``robot`` (1-based), ``contacts``
+(with other robots) and ``trace`` (its trace file's name, or None);
+``first_arrival_s`` (the first robot's arrival), ``k`` = ceil(N/2) and
+``k_arrival_s`` (when the k-th robot arrived; None when fewer did);
+``at_target_end`` and ``at_decoy_end`` (robots whose run ended in the
+target's zone, in a decoy's); ``messages`` and ``bytes`` (broadcasts and their
+size on the wire); ``comm`` (the network's counts) and ``team`` (messages kept
+and dropped by reason, Q-table merges).
+"""
+
+import dataclasses
+import math
+import os
+from typing import Any, Callable, Mapping, Optional
+
+from minitaxis import controllers as registry
+from minitaxis import seeding, sharing
+from minitaxis.errors import BadParameter
+from minitaxis.motion import Motion
+from minitaxis.trace import CsvTrace, heading_deg
+from sim import comm
+from sim.engine import Job, result_row
+from sim.swarm_world import SwarmWorld, check_apart
+from sim.world import SimPose
+
+__all__ = ["SwarmJob", "swarm_poses", "build_robot", "simulate_swarm", "run_swarm",
+           "run_swarm_jobs", "ROW_KEYS", "MAX_ROBOTS", "robot_id", "k_of"]
+
+MAX_ROBOTS = 64
+ROW_KEYS = ("scenario", "start_index", "seed", "controller", "share", "n_robots", "robots",
+            "first_arrival_s", "k", "k_arrival_s", "at_target_end", "at_decoy_end",
+            "messages", "bytes", "comm", "team")
+_START_TRIES = 1000  # random draws per robot before "they do not fit"
+
+
+def robot_id(i):
+    """Robot ``i``'s (0-based) id in its team: ``robot_1`` for robot 0 (the twin's
+    namespaces too)."""
+    return "robot_%d" % (i + 1)
+
+
+def k_of(n):
+    """``k = ceil(n / 2)``: the robots of :func:`simulate_swarm`'s ``k_arrival_s``."""
+    return (n + 1) // 2
+
+
+def check_robots(n):
+    """``n`` as a number of robots 1..:data:`MAX_ROBOTS`, else ``BadParameter``."""
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ROBOTS:
+        raise BadParameter("robots=%r is invalid: expected an integer 1..%d" % (n, MAX_ROBOTS))
+    return n
+
+
+def _free(p, taken, r2):
+    return all(math.hypot(p[0] - q[0], p[1] - q[1]) >= r2 for q in taken)
+
+
+def swarm_poses(room, start_index, seed, n, body_radius=None):
+    """The ``n`` start poses ``(x, y, heading_deg)`` of a run, bodies apart.
+
+    Random starts: drawn one after the other from ``stream(seed, "start")``, a pose
+    whose body would overlap one already placed drawn again (robot 1's is the
+    single-robot run's start). Listed starts: from ``start_index`` on, in the room's
+    order and round, each skipped when a robot already covers it. Too many robots for
+    the room is a ``BadParameter`` saying how many fit.
+    """
+    from minitaxis.robot import BODY_RADIUS_M
+
+    check_robots(n)
+    r2 = 2.0 * (BODY_RADIUS_M if body_radius is None else body_radius)
+    taken = []
+    if room.random_starts:
+        uniform = seeding.stream(seed, "start").random
+        for _ in range(n):
+            for _ in range(_START_TRIES):
+                p = room.starts.draw(uniform)
+                if _free(p, taken, r2):
+                    break
+            else:
+                raise BadParameter("%d robots do not fit apart in the random starts of %s: "
+                                   "%d placed in %d draws; expected fewer robots or a wider "
+                                   "[starts] ring" % (n, room.name, len(taken), _START_TRIES))
+            taken.append(p)
+        return taken
+    count = len(room.starts)
+    for k in range(count):
+        p = tuple(float(v) for v in room.starts[(start_index + k) % count])
+        if _free(p, taken, r2):
+            taken.append(p)
+            if len(taken) == n:
+                return taken
+    raise BadParameter("robots=%d is more than the %d listed starts of %s that fit apart: "
+                       "expected at most %d robots, or a room with random starts"
+                       % (n, len(taken), room.name, len(taken)))
+
+
+def build_robot(name, seed, i, settings=None, motion_settings=None):
+    """Controller ``name`` for robot ``i`` (0-based) of the run with ``seed``, on that
+    robot's streams (:func:`sim.controllers.build`'s, for robot 0)."""
+    entry = registry.get(name)
+    motion = Motion(seeding.robot_stream(seed, "motion", i).random,
+                    **dict(motion_settings or {}))
+    return entry.build(seeding.robot_stream(seed, "learner", i).random, motion, settings)
+
+
+def _team(controllers, share, team):
+    """The robots' :class:`~minitaxis.sharing.TeamController` s, or the controllers alone
+    (``none``)."""
+    mode = sharing.mode(share)
+    if mode.name == sharing.NONE:
+        return list(controllers), None
+    ids = [robot_id(i) for i in range(len(controllers))]
+    views = [sharing.TeamView(ids[i], team["team_timeout_s"], ids)
+             for i in range(len(controllers))]
+    wrapped = [sharing.TeamController(c, share, v, team["merge_every"], team["period_s"])
+               for c, v in zip(controllers, views)]
+    return wrapped, views
+
+
+def _ports(world, room, seed, sensor_model):
+    """Each robot's sensor on its own ``"world"`` stream (:func:`sim.engine.sim_ports`'s
+    for robot 0), or what ``sensor_model`` makes of it."""
+    for i, w in enumerate(world.worlds):
+        sensor = room.sensor(w, seeding.robot_stream(seed, "world", i))
+        if sensor_model is not None:
+            sensor = sensor_model.sensor(w, room, sensor, seeding.robot_stream(seed, "world", i))
+        world.sensors[i] = sensor
+
+
+class _Run:
+    """The state of one swarm run between the loop's steps."""
+
+    def __init__(self, world, controllers, views, network, recorders):
+        self.world = world
+        self.controllers = controllers
+        self.views = views
+        self.network = network
+        self.recorders = recorders
+        self.decisions = [0] * world.n
+
+    def receive(self, t):
+        if self.views is None:
+            return
+        for j, msg, _ in self.network.deliver(t):
+            self.views[j].receive(msg, t, checked=True)
+        for v in self.views:
+            v.expire(t)
+
+    def decide(self, t):
+        world = self.world
+        for i, c in enumerate(self.controllers):
+            hazard = world.hazard(i)
+            rec = self.recorders[i]
+            if hazard is not None:
+                world.stop(i)
+                notice = getattr(c, "notice_hazard", None)
+                if notice is not None:
+                    notice(hazard)
+                if rec is not None:
+                    rec(t, None, c, hazard)
+                continue
+            reading = world.read(i)
+            c.act(reading)
+            world.command(i, c.linear, c.angular)
+            self.decisions[i] += 1
+            if rec is not None:
+                rec(t, reading, c, None)
+
+    def send(self, t):
+        if self.views is None:
+            return
+        positions = [(w.x, w.y) for w in self.world.worlds]
+        for i, c in enumerate(self.controllers):
+            if c.due(t):
+                self.network.send(i, c.message(t), t, positions)
+
+
+def simulate_swarm(room, poses, controllers, seed, duration_s, interval_s, share=sharing.NONE,
+                   team=None, network=None, recorders=None, sensor_model=None, *,
+                   start_index=None, controller_name=None) -> dict:
+    """One several-robot run; its row (the module docstring).
+
+    ``room`` a :class:`~sim.rooms.Room`; ``poses`` one ``(x, y, heading_deg)`` per robot;
+    ``controllers`` one controller per robot (:func:`build_robot`); ``share`` a mode of
+    :mod:`minitaxis.sharing`; ``team`` its settings (:func:`minitaxis.sharing.settings`),
+    ``network`` the network's (:func:`sim.comm.settings`); ``recorders`` a factory
+    ``make(i, pose) -> recorder`` of robot ``i``'s loop recorder (``pose`` its pose port),
+    or None; ``sensor_model`` as for :func:`sim.engine.simulate`.
+    """
+    n = check_robots(len(poses))
+    if len(controllers) != n:
+        raise BadParameter("%d controllers for %d robots" % (len(controllers), n))
+    team = sharing.settings(team)
+    net = comm.settings(network)
+    world = SwarmWorld(room, poses)
+    _ports(world, room, seed, sensor_model)
+    wrapped, views = _team(controllers, share, team)
+    made = [None] * n if recorders is None else [recorders(i, SimPose(w))
+                                                 for i, w in enumerate(world.worlds)]
+    run = _Run(world, wrapped, views, comm.Network(n, seeding.stream(seed, "comm").random, **net),
+               made)
+    k = 0
+    try:
+        while k * interval_s < duration_s - 1e-9:
+            t = k * interval_s
+            world.advance(t)
+            run.receive(t)
+            run.decide(t)
+            run.send(t)
+            k += 1
+        world.advance(duration_s)
+    finally:
+        for i in range(n):
+            world.stop(i)
+    return _row(room, poses, run, seed, share, start_index, controller_name)
+
+
+def _row(room, poses, run, seed, share, start_index, controller_name):
+    world = run.world
+    robots = []
+    for i in range(world.n):
+        w = world.worlds[i]
+        row = result_row(room.name, start_index, seed, poses[i], world.measured(i),
+                         run.decisions[i], world.bumps(i), (w.x, w.y, heading_deg(w.heading)))
+        row["robot"] = i + 1
+        row["contacts"] = world.contacts[i]
+        row["trace"] = None
+        robots.append(row)
+    arrivals = sorted(r["arrival_s"] for r in robots if r["arrival_s"] is not None)
+    k = k_of(world.n)
+    counts = dict(run.network.counts)
+    team = {"accepted": 0, "rejected": dict((r, 0) for r in sharing.REASONS), "merges": 0}
+    if run.views is not None:
+        for v, c in zip(run.views, run.controllers):
+            team["accepted"] += v.accepted
+            team["merges"] += c.merges
+            for r, m in v.rejected.items():
+                team["rejected"][r] += m
+    return {"scenario": room.name, "start_index": start_index, "seed": seed,
+            "controller": controller_name, "share": share, "n_robots": world.n,
+            "robots": robots, "first_arrival_s": arrivals[0] if arrivals else None,
+            "k": k, "k_arrival_s": arrivals[k - 1] if len(arrivals) >= k else None,
+            "at_target_end": sum(1 for r in robots if r["ended_at"] == "target"),
+            "at_decoy_end": sum(1 for r in robots if r["ended_at"] == "decoy"),
+            "messages": counts["sent"], "bytes": counts["bytes"], "comm": counts,
+            "team": team}
+
+
+@dataclasses.dataclass(frozen=True)
+class SwarmJob:
+    """Everything that determines one several-robot run (equal jobs, equal rows).
+
+    ``job``: the run as for one robot (:class:`sim.engine.Job`: scenario, start, seed,
+    duration, interval, controller and its settings); ``robots``: how many;
+    ``share``, ``team``, ``network``: the sharing mode and its settings
+    (:mod:`minitaxis.sharing`, :mod:`sim.comm`; only those that differ from the
+    defaults); ``trace_dir``: write each robot's trace CSV there (:func:`trace_name`).
+    """
+
+    job: Job
+    robots: int = 2
+    share: str = sharing.NONE
+    team: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    network: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    trace_dir: Optional[str] = None
+
+    def trace_name(self, i):
+        """Robot ``i``'s (0-based) trace file name: ``SCENARIO-startS-seedN-robotK.csv``."""
+        j = self.job
+        return "%s-start%d-seed%d-robot%d.csv" % (j.scenario, j.start_index + 1, j.seed, i + 1)
+
+
+def run_swarm(sjob: SwarmJob, room=None) -> dict:
+    """Run ``sjob`` once through :func:`simulate_swarm`; its row (traces written when
+    ``sjob.trace_dir`` is set)."""
+    from sim import controllers as sim_controllers
+
+    job = sjob.job
+    room = job.build_scenario() if room is None else room
+    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots)
+    ctrls = [build_robot(job.controller, job.seed, i, job.controller_settings,
+                         job.motion_settings) for i in range(sjob.robots)]
+    model = sim_controllers.sensor_model(job.controller)
+    files, recorders = [], None
+    try:
+        if sjob.trace_dir is not None:
+            for i in range(sjob.robots):
+                files.append(open(os.path.join(sjob.trace_dir, sjob.trace_name(i)), "w",
+                                  encoding="utf-8", newline=""))
+            team = sjob.share != sharing.NONE
+
+            def recorders(i, pose):
+                return CsvTrace(files[i], pose=pose, flush=False, team=team)
+        row = simulate_swarm(room, poses, ctrls, job.seed, job.duration_s, job.interval_s,
+                             sjob.share, sjob.team, sjob.network, recorders, model,
+                             start_index=job.start_index, controller_name=job.controller)
+    finally:
+        for f in files:
+            f.close()
+    if sjob.trace_dir is not None:
+        for i, r in enumerate(row["robots"]):
+            r["trace"] = sjob.trace_name(i)
+    return row
+
+
+def run_swarm_jobs(jobs, progress: Optional[Callable] = None) -> list:
+    """The scalar swarm engine: every :class:`SwarmJob` in order; ``progress(done, total,
+    sjob)`` after each. Rooms are built once per distinct setting."""
+    cache = {}
+    out = []
+    jobs = list(jobs)
+    for i, sjob in enumerate(jobs):
+        key = (sjob.job.scenario, tuple(sorted(dict(sjob.job.scenario_settings).items())))
+        if key not in cache:
+            cache[key] = sjob.job.build_scenario()
+        out.append(run_swarm(sjob, cache[key]))
+        if progress is not None:
+            progress(i + 1, len(jobs), sjob)
+    return out
