@@ -130,6 +130,9 @@ def register(subparsers):
                              "scalar (default) or batch (numpy, when installed; its runs draw "
                              "from its own streams, so those rows no longer share the other "
                              "controllers' random streams); the others always run on scalar")
+    from minitaxis.cli import swarm_options
+
+    swarm_options.add_options(parser, "every run")
 
     parser.set_defaults(func=handle)
     return parser
@@ -139,15 +142,20 @@ def register(subparsers):
 def build(args):
     """Validate the options; return ``(runs, scenarios, controllers, used)``."""
     from minitaxis import controllers as registry
+    from minitaxis.cli import swarm_options
     from minitaxis.errors import BadParameter
 
-    controllers = list(dict.fromkeys(args.controller)) or list(registry.NAMES)
+    team, settings = swarm_options.plan(args, gather_settings(args))
+    controllers = list(dict.fromkeys(args.controller)) or \
+        swarm_options.default_controllers(team)
     try:
         for name in controllers:
             registry.get(name)
-        plain, own = registry.route(gather_settings(args))
+        plain, own = registry.route(settings)
     except BadParameter as e:
         raise UsageError(str(e))
+    for name in controllers:
+        swarm_options.check_controller(name, team)
     resamples = int_option("--bootstrap", args.bootstrap, 1)
     if resamples > MAX_BOOTSTRAP:
         raise UsageError("--bootstrap %r is too many: expected at most %d resamples"
@@ -157,6 +165,8 @@ def build(args):
     names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
     if args.out and args.engine != "scalar":
         raise UsageError("--out writes traces with the scalar engine only: drop --engine")
+    if team.several and args.engine != "scalar":
+        raise UsageError("--robots runs on the scalar engine: drop --engine %s" % args.engine)
     from sim import presets as presets_mod
 
     try:
@@ -174,11 +184,14 @@ def build(args):
             "controllers": controllers,
             "presets": (args.presets or "shipped") if tuned else "none",
             "preset_settings": dict((c, tuned[c]) for c in controllers if c in tuned)}
+    if team.several:
+        used.update(team.describe())
     return runs, built, controllers, used
 
 
 def _progress():
     def show(done, total, job):
+        job = getattr(job, "job", job)  # a swarm job: its robot 1's
         sys.stderr.write("\rcompare: %d/%d runs (%s, %s, seed %d)\x1b[K"
                          % (done, total, job.controller, job.scenario, job.seed))
         if done == total:
@@ -237,6 +250,10 @@ def handle(args):
         except OSError as e:
             raise UsageError("cannot write to --out %r: %s" % (args.out, e.strerror or e))
     progress = _progress() if sys.stderr.isatty() else None
+    if "robots" in used:
+        from minitaxis.cli import swarm_tables
+
+        return swarm_tables.compare_output(args, runs, scenarios, controllers, used, progress)
     try:
         results = compare.run_comparison(runs, scenarios, progress=progress, engine=engine)
     except OSError as e:

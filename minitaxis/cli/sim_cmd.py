@@ -161,6 +161,13 @@ def register(subparsers):
     parser.add_argument("--engine", metavar="NAME", default="scalar",
                         help="scalar (default: the pure-Python engine running the core's "
                              "loop) or batch (numpy, many runs at once, when installed)")
+    parser.add_argument("--controller", metavar="NAME",
+                        help="the controller to run, any name 'minitaxis compare' knows "
+                             "(default: the learner), at its code defaults under --config and "
+                             "--param (its own settings as NAME.SETTING)")
+    from minitaxis.cli import swarm_options
+
+    swarm_options.add_options(parser)
 
     parser.set_defaults(func=handle)
     return parser
@@ -168,37 +175,63 @@ def register(subparsers):
 
 
 def plan(args):
-    """Validate the options and build ``(jobs, scenarios, settings)``; UsageError on bad input."""
+    """Validate the options and build ``(jobs, scenarios, settings)``; UsageError on bad input.
+    With ``--robots`` the jobs are :class:`sim.swarm.SwarmJob` s."""
+    import dataclasses
+
+    from minitaxis import controllers as registry
+    from minitaxis.cli import swarm_options
     from minitaxis.errors import BadParameter
     from minitaxis.motion import Motion
     from minitaxis.params import Params
-    from sim.engine import Job
+    from sim import compare
 
     choice_option("--format", args.format, FORMATS)
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    names, seeds, seed, duration, groups, interval, built, owns = plan_study(
-        args, gather_settings(args))
-    learner, motion = groups["learner"], groups["motion"]
+    team, settings = swarm_options.plan(args, gather_settings(args))
+    name = args.controller or registry.DEFAULT
     try:
-        params = Params(**learner)
-        motion_used = Motion(**motion).to_dict()
+        entry = registry.get(name)
+        plain, own = registry.route(settings)
     except BadParameter as e:
         raise UsageError(str(e))
-    jobs = []
-    for name in names:
-        scen, own = built[name], owns[name]
-        for i in range(len(scen.starts)):
-            for k in range(seeds):
-                s = seed + i * seeds + k
-                trace = None
-                if args.out:
-                    trace = os.path.join(args.out, "%s-start%d-seed%d.csv" % (name, i + 1, s))
-                jobs.append(Job(name, start_index=i, seed=s, duration_s=duration,
-                                interval_s=float(interval), controller_settings=dict(learner),
-                                motion_settings=dict(motion), scenario_settings=own,
-                                trace_path=trace, action_bins=bool(args.out)))
+    swarm_options.check_controller(name, team)
+    for owner in own:
+        if owner != name:
+            raise UsageError("setting %s.* does not apply to controller %s" % (owner, name))
+    names, seeds, seed, duration, groups, interval, built, owns = plan_study(args, plain)
+    learner, motion = groups["learner"], groups["motion"]
+    try:
+        flat = dict(own.get(name, {}), **learner)
+        flat.update(motion)
+        flat.update(groups["loop"])
+        full = entry.full_settings(flat)  # every name applies, every value is valid
+        params = Params(**learner) if entry.plain else None
+        motion_used = Motion(**motion).to_dict()
+        given = groups["loop"].get("interval")
+        jobs = compare.plan([name], built, seeds, seed, duration,
+                            None if given is None else float(given), learner, motion, owns, own)
+    except BadParameter as e:
+        raise UsageError(str(e))
+    if args.out:
+        jobs = [dataclasses.replace(job, trace_path=os.path.join(args.out, compare.trace_name(job)),
+                                    action_bins=True) for job in jobs]
     used = {"seed": seed, "seeds": seeds, "duration_s": duration, "interval_s": float(interval),
-            "learner": params.to_dict(), "motion": motion_used, "engine": args.engine}
+            "learner": None if params is None else params.to_dict(), "motion": motion_used,
+            "engine": args.engine}
+    if params is None:
+        del used["learner"]
+    if args.controller:
+        used["interval_s"] = jobs[0].interval_s
+        used["controller"] = name
+        used["controller_settings"] = full
+    if team.several:
+        if args.engine != "scalar":
+            raise UsageError("--robots runs on the scalar engine: drop --engine %s" % args.engine)
+        jobs = swarm_options.swarm_jobs(jobs, team, (lambda job: args.out) if args.out else None)
+        swarm_options.check_fit(jobs, built)
+        used.update(team.describe())
+        used["controller"] = name
     return jobs, built, used
 
 
@@ -294,6 +327,7 @@ def table(doc, scenarios):
 
 def _progress():
     def show(done, total, job):
+        job = getattr(job, "job", job)  # a swarm job: its robot 1's
         sys.stderr.write("\rsim: %d/%d runs (%s, start %d, seed %d)\x1b[K"
                          % (done, total, job.scenario, job.start_index + 1, job.seed))
         if done == total:
@@ -322,12 +356,15 @@ def handle(args):
     """Run the study; print the table or JSON; exit status."""
     jobs, scenarios, used = plan(args)
     _warn_profiles(scenarios)
+    from sim import compare
     from sim.engine import get_engine
 
-    try:
-        engine = get_engine(args.engine)
-    except LookupError as e:
-        raise UsageError(str(e))
+    engine = None
+    if args.engine != "scalar":
+        try:
+            engine = get_engine(args.engine)
+        except LookupError as e:
+            raise UsageError(str(e))
     if args.out:
         try:
             os.makedirs(args.out, exist_ok=True)
@@ -338,8 +375,12 @@ def handle(args):
         except OSError as e:
             raise UsageError("cannot write to --out %r: %s" % (args.out, e.strerror or e))
     progress = _progress() if sys.stderr.isatty() else None
+    if "robots" in used:
+        from minitaxis.cli import swarm_tables
+
+        return swarm_tables.sim_output(args, jobs, scenarios, used, progress)
     try:
-        results = engine(jobs, progress=progress)
+        results = compare.run_comparison(jobs, scenarios, progress=progress, engine=engine)
     except OSError as e:
         print("minitaxis sim: error: %s" % e, file=sys.stderr)
         return 1

@@ -106,6 +106,9 @@ def register(subparsers):
                              "for 'minitaxis sim/compare/run --config FILE.toml'")
     parser.add_argument("--format", metavar="FORMAT", default="table",
                         help="table (default) or json")
+    from minitaxis.cli import swarm_options
+
+    swarm_options.add_options(parser, "each trial's run")
     parser.set_defaults(func=handle)
     return parser
 
@@ -113,10 +116,13 @@ def register(subparsers):
 def _fixed_settings(args, controller):
     """``(fixed own settings, scenario specs, seeds, seed, duration)`` from the options."""
     from minitaxis import controllers
+    from minitaxis.cli import swarm_options
     from minitaxis.errors import BadParameter
 
+    team, settings = swarm_options.plan(args, gather_settings(args))
+    swarm_options.check_controller(controller, team)
     try:
-        plain, prefixed = controllers.route(gather_settings(args))
+        plain, prefixed = controllers.route(settings)
     except BadParameter as e:
         raise UsageError(str(e))
     for owner in prefixed:
@@ -134,7 +140,17 @@ def _fixed_settings(args, controller):
     except BadParameter as e:
         raise UsageError(str(e))
     specs = [(name, dict(own[name])) for name in names]
-    return fixed, specs, seeds, seed, duration
+    swarm = team.describe() if team.several else None
+    if swarm is not None:
+        from sim.swarm import swarm_poses
+
+        for name in names:
+            for i in range(len(built[name].starts)):
+                try:
+                    swarm_poses(built[name], i, seed + i * seeds, team.robots)
+                except BadParameter as e:
+                    raise UsageError("--robots %d: %s" % (team.robots, e))
+    return fixed, specs, seeds, seed, duration, swarm
 
 
 def build(args):
@@ -149,7 +165,7 @@ def build(args):
         raise UsageError(str(e))
     choice_option("--format", args.format, FORMATS)
     trials = int_option("--trials", args.trials, 1)
-    fixed, specs, seeds, seed, duration = _fixed_settings(args, controller)
+    fixed, specs, seeds, seed, duration, swarm = _fixed_settings(args, controller)
     try:
         overrides = [tune.parse_space(text) for text in args.space]
         space = tune.build_space(controller, overrides, fixed)
@@ -173,7 +189,9 @@ def build(args):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
     meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed)
-    return {"controller": controller, "trials": trials, "fixed": fixed, "specs": specs,
+    if swarm is not None:
+        meta["swarm"] = swarm  # a study of several robots is another study
+    return {"controller": controller, "swarm": swarm, "trials": trials, "fixed": fixed, "specs": specs,
             "seeds": seeds, "seed": seed, "duration": duration, "space": space,
             "workers": workers, "storage": storage, "storage_url": args.storage, "meta": meta,
             "study": args.study or controller}
@@ -232,7 +250,7 @@ def _run(plan, args, stop):
 
     def task_of(settings):
         return tune.make_task(plan["controller"], settings, plan["specs"], plan["seeds"],
-                              plan["seed"], plan["duration"])
+                              plan["seed"], plan["duration"], plan["swarm"])
 
     progress = _progress(t0) if sys.stderr.isatty() else None
     try:
@@ -301,9 +319,12 @@ def format_table(doc):
     from sim.intervals import format_count
 
     meta = doc["study_settings"]
-    lines = ["tune: %s on %s; %d seed%s per start from seed %d, %g s runs" % (
+    team = meta.get("swarm")
+    lines = ["tune: %s on %s; %d seed%s per start from seed %d, %g s runs%s" % (
         doc["controller"], ", ".join(n for n, _ in meta["scenarios"]), meta["seeds"],
-        "" if meta["seeds"] == 1 else "s", meta["seed"], meta["duration_s"]),
+        "" if meta["seeds"] == 1 else "s", meta["seed"], meta["duration_s"],
+        "" if not team else "; %d robots per run, share %s, every robot scored"
+        % (team["robots"], team["share"])),
         "study %r: %d complete trials (%d in this call, %.1f s)" % (
             doc["study"], doc["trials_complete"], doc["trials_this_call"],
             doc["seconds_this_call"])]

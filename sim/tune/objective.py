@@ -56,6 +56,11 @@ def score(results, scenario_names, duration):
 _SCENARIOS = {}  # per process (a Dask worker builds each scenario once)
 
 
+def scenarios_of(specs):
+    """``{name: Room}`` of ``[(name, settings)]``, each built once per process."""
+    return _scenarios(specs)
+
+
 def _scenarios(specs):
     from sim.scenarios import scenario
 
@@ -113,16 +118,24 @@ def evaluate(task, stop=None):
     "seconds", "engine"}``. Runs wherever it is sent (this process or a Dask worker)."""
     t0 = time.perf_counter()
     specs = [(name, dict(s)) for name, s in task["scenarios"]]
-    results = simulate(task["controller"], task["settings"], specs, task["seeds"],
-                       task["seed"], task["duration"], task["engine"], stop)
+    if task.get("swarm"):  # several robots in one room: every robot scored
+        from sim.tune.team import simulate_team
+
+        results = simulate_team(task, stop)
+    else:
+        results = simulate(task["controller"], task["settings"], specs, task["seeds"],
+                           task["seed"], task["duration"], task["engine"], stop)
     value, per = score(results, [n for n, _ in specs], task["duration"])
     return {"score": value, "scenarios": per, "seconds": time.perf_counter() - t0,
             "engine": task["engine"]}
 
 
-def make_task(controller, settings, scenario_specs, seeds, seed, duration):
-    """The plain dict :func:`evaluate` takes (picklable, sent to workers)."""
+def make_task(controller, settings, scenario_specs, seeds, seed, duration, swarm=None):
+    """The plain dict :func:`evaluate` takes (picklable, sent to workers); ``swarm``: several
+    robots in one room (``{"robots", "share", "team", "network"}``, :mod:`sim.tune.team`)."""
     runs = seeds * sum(len(s.starts) for s in _scenarios(scenario_specs).values())
+    engine = "scalar" if swarm else engine_for(controller, runs)
     return {"controller": controller, "settings": dict(settings),
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
-            "seed": seed, "duration": float(duration), "engine": engine_for(controller, runs)}
+            "seed": seed, "duration": float(duration), "engine": engine,
+            "swarm": dict(swarm) if swarm else None}

@@ -1,0 +1,36 @@
+"""A tuning trial of several robots in one room: every run a swarm run, every robot scored.
+
+The same objective as for one robot (:func:`sim.tune.objective.score`), over
+every robot of every run: per room the share of robots that reached the
+target's zone times the median retention of those that did, minus the tie
+term. The runs are the single-robot trial's (the same rooms, start slots and
+seeds), each with ``robots`` robots sharing as ``share`` says
+(:func:`sim.swarm.run_swarm`); robot 1 starts where the single robot would.
+"""
+
+from minitaxis import controllers as registry
+from sim import presets
+from sim.swarm import SwarmJob, run_swarm
+from sim.swarm_stats import flat_robots
+from sim.tune.objective import Stopped, scenarios_of
+
+__all__ = ["simulate_team"]
+
+
+def simulate_team(task, stop=None):
+    """Every robot's result row of ``task``'s swarm runs (``task["swarm"]``: ``robots``,
+    ``share``, ``team``, ``network``); ``stop`` checked between runs (:class:`Stopped`)."""
+    specs = [(name, dict(s)) for name, s in task["scenarios"]]
+    scens = scenarios_of(specs)
+    controller = task["controller"]
+    own, motion, interval = registry.get(controller).split(task["settings"])
+    runs = presets.plan([controller], scens, task["seeds"], task["seed"], task["duration"],
+                        interval, None, motion, dict(specs), {controller: own} if own else {})
+    team = task["swarm"]
+    rows = []
+    for job in runs:
+        if stop is not None and stop():
+            raise Stopped()
+        rows.append(run_swarm(SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
+                                       dict(team["network"])), scens[job.scenario]))
+    return flat_robots(rows)
