@@ -46,8 +46,9 @@ and not opening (``g' <= 0``) with a body moving, the two robots are in
 contact: both stop, as at a wall (the wheels stopped until the next command),
 and both report the hazard ``"robot"`` at their next decision; a command that
 still drives into the other body is stopped again at once. Gaps therefore
-never fall below ``CONTACT_M / 2`` (bodies never overlap), and a contact is
-found to within 1 um of where it happens. One robot alone takes one step per
+never fall below ``CONTACT_M / 2`` (less at most what two robots travel in
+the shortest step, :data:`_FLOOR_S` = 1 ns: 0.6 nm): bodies never overlap, and
+a contact is found to within 1 um of where it happens. One robot alone takes one step per
 ``advance``: exactly the single-robot engine's motion.
 """
 
@@ -210,19 +211,50 @@ class SwarmWorld:
                 out = min(out, hit)
         return out
 
+    def _velocities(self):
+        ws = self.worlds
+        return ([w.v * math.cos(w.heading) for w in ws], [w.v * math.sin(w.heading) for w in ws])
+
+    def _contacts(self):
+        """Stop every pair in contact whose gap does not open, until none is left (stopping a
+        robot can close the gap it had been opening with a third)."""
+        ws = self.worlds
+        r2 = 2.0 * self.body_radius
+        found = True
+        while found:
+            found = False
+            vx, vy = self._velocities()
+            for i in range(self.n):
+                a = ws[i]
+                for j in range(i + 1, self.n):
+                    b = ws[j]
+                    if (a.v == 0.0 and b.v == 0.0) or \
+                            abs(b.x - a.x) > r2 + CONTACT_M or abs(b.y - a.y) > r2 + CONTACT_M:
+                        continue
+                    dx, dy = b.x - a.x, b.y - a.y
+                    d = math.hypot(dx, dy)
+                    if d - r2 > CONTACT_M:
+                        continue
+                    if ((vx[j] - vx[i]) * dx + (vy[j] - vy[i]) * dy) / d <= _OPENING:
+                        self._touch(i, j)
+                        vx[i] = vy[i] = vx[j] = vy[j] = 0.0
+                        found = True
+
     def _step(self, horizon):
-        """Stop the pairs in contact that do not open; the longest safe step up to
-        ``horizon`` (at least :data:`_FLOOR_S`, at most ``horizon``)."""
+        """Stop the pairs in contact that do not open (:meth:`_contacts`); the longest safe
+        step up to ``horizon`` (at least :data:`_FLOOR_S`, at most ``horizon``)."""
+        self._contacts()
         ws = self.worlds
         n = self.n
+        if horizon <= 0.0:
+            return 0.0
+        moving = [w.v != 0.0 for w in ws]
+        if not any(moving):
+            return horizon
+        vx, vy = self._velocities()
         r2 = 2.0 * self.body_radius
         half = 0.5 * CONTACT_M
         step = horizon
-        moving = [w.v != 0.0 for w in ws]
-        if sum(moving) == 0:
-            return horizon
-        vx = [w.v * math.cos(w.heading) for w in ws]
-        vy = [w.v * math.sin(w.heading) for w in ws]
         events = {}
         for i in range(n):
             a = ws[i]
@@ -232,19 +264,13 @@ class SwarmWorld:
                 b = ws[j]
                 dx, dy = b.x - a.x, b.y - a.y
                 d = math.hypot(dx, dy)
-                g = d - r2
-                rate = ((vx[j] - vx[i]) * dx + (vy[j] - vy[i]) * dy) / d  # the gap's rate
-                if g <= CONTACT_M and rate <= _OPENING:
-                    self._touch(i, j)
-                    moving[i] = moving[j] = False
-                    vx[i] = vy[i] = vx[j] = vy[j] = 0.0
-                    continue
-                if step <= _FLOOR_S:
-                    continue
-                room = g - half if g > half else 0.0
+                room = d - r2 - half
+                if room < 0.0:
+                    room = 0.0
                 first = room / (abs(a.v) + abs(b.v))
                 if first >= step:
                     continue
+                rate = ((vx[j] - vx[i]) * dx + (vy[j] - vy[i]) * dy) / d  # the gap's rate
                 accel = abs(a.v * a.w) + abs(b.v * b.w)
                 if accel > 0.0:
                     second = (rate + math.sqrt(rate * rate + 2.0 * accel * room)) / accel
@@ -256,8 +282,6 @@ class SwarmWorld:
                             events[k] = self._event(k, horizon)
                     second = min(second, events[i], events[j])
                 step = min(step, max(first, second))
-        if horizon <= 0.0:
-            return 0.0
         return min(horizon, max(step, _FLOOR_S))
 
     def _touch(self, i, j):
