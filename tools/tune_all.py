@@ -84,7 +84,7 @@ def build_parser():
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
-    names = args.controller or list(controllers.NAMES)
+    names = args.controller or list(controllers.ALONE)
     t0 = time.perf_counter()
     docs = {}
     for c in names:

@@ -1,0 +1,178 @@
+#!/usr/bin/env python3
+"""RQ3, the swarm study: does sharing beat the decoy, by how much, and at what cost?
+
+Usage::
+
+    python tools/swarm_study.py --out rq3/                 # the study of docs/swarm.md
+    python tools/swarm_study.py --out /tmp/q --trials 3 --eval-seeds 1 --robots 2   # a look
+
+Cells: the learner (the thesis rule) at every team size of ``--robots``
+(default 1, 2, 4, 8) with every sharing mode (a team of one shares nothing,
+so N = 1 runs ``none`` only), and every team-only controller of the registry
+(BEECLUST, the no-communication swarm baseline) at each size above one.
+
+1. **Tuning**, the same budget for every cell: ``minitaxis tune --robots N
+   --share MODE`` with ``--trials`` trials (default 50), each of ``--tune-seeds``
+   runs (default 2) from each of the tuning room's 5 random start slots, 800 s,
+   on the tuning seeds from 100000, every robot scored by the protocol's
+   objective; ``best-reading`` also searches its rule's two settings
+   (``epsilon_explore`` 0-0.6, ``stay_fraction`` 0.5-0.99, the stay-explore
+   variant's ranges). Tuned in the tuning room only
+   (``sim/data/rooms/decoy-window.toml``).
+2. **Evaluation**: ``minitaxis compare --robots N --share MODE --config CELL.toml
+   --presets none --seeds E`` (default E = 20: 100 runs per room) on the
+   evaluation seeds from 0, in the tuning room and in the two held-out decoy rooms
+   no cell was tuned on (``heldout/decoy-dim``, ``heldout/decoy-bright``).
+3. **Tables** (Markdown, ``OUT/rq3.md`` and stdout): per room, per cell, the
+   robots that ended at the target and at a decoy with Wilson 95 % intervals,
+   the runs in which the first and the k-th robot arrived, the arrival medians,
+   and the cost in messages and kB per robot-hour.
+
+Every step writes its result under ``--out`` and is skipped when the result is
+there already, so a run that stops continues where it stopped.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from minitaxis import controllers, sharing  # noqa: E402
+
+CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
+ROOMS = os.path.join(ROOT, "sim", "data", "rooms")
+TUNING_ROOM = os.path.join(ROOMS, "decoy-window.toml")
+HELDOUT_ROOMS = (os.path.join(ROOMS, "heldout", "decoy-dim.toml"),
+                 os.path.join(ROOMS, "heldout", "decoy-bright.toml"))
+BEST_READING_SPACE = ("epsilon_explore=0:0.6", "stay_fraction=0.5:0.99")
+
+
+def cells(robots):
+    """``[(name, controller, N, mode)]``: the learner with every mode, the team-only ones."""
+    out = []
+    team_only = [c.name for c in controllers.CONTROLLERS if c.team_only]
+    for n in robots:
+        for mode in (sharing.MODES if n > 1 else (sharing.NONE,)):
+            out.append(("%s-n%d-%s" % (controllers.DEFAULT, n, mode), controllers.DEFAULT, n,
+                        mode))
+        if n > 1:
+            out += [("%s-n%d-%s" % (c, n, sharing.NONE), c, n, sharing.NONE) for c in team_only]
+    return out
+
+
+def _cli(argv, log):
+    t0 = time.perf_counter()
+    proc = subprocess.run(CLI + [str(a) for a in argv], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stderr)
+        raise SystemExit("swarm_study: %s failed with exit status %d"
+                         % (" ".join(map(str, argv[:3])), proc.returncode))
+    return proc.stdout, time.perf_counter() - t0
+
+
+def tune(cell, args, log):
+    """Tune one cell (skipped when its settings file exists); the file's path."""
+    name, controller, n, mode = cell
+    path = os.path.join(args.out, "cells", name + ".toml")
+    if os.path.exists(path):
+        return path
+    argv = ["tune", "--controller", controller, "--room", TUNING_ROOM, "--robots", n,
+            "--share", mode, "--trials", args.trials, "--seeds", args.tune_seeds,
+            "--duration", args.duration, "--storage",
+            "sqlite:///" + os.path.join(os.path.abspath(args.out), "tune.db"),
+            "--study", name, "--out", path, "--format", "json"]
+    if mode == sharing.BEST_READING:
+        for dim in BEST_READING_SPACE:
+            argv += ["--space", dim]
+    out, took = _cli(argv, log)
+    doc = json.loads(out)
+    log.write("tune %s: %d trials, best %.4f, %.0f s\n" % (name, doc["trials_complete"],
+                                                          doc["best"]["score"], took))
+    log.flush()
+    return path
+
+
+def evaluate(cell, config, args, log):
+    """The evaluation of one cell (skipped when done): its ``compare --format json``."""
+    name, controller, n, mode = cell
+    path = os.path.join(args.out, "eval", name + ".json")
+    if not os.path.exists(path):
+        argv = ["compare", "--controller", controller, "--robots", n, "--share", mode,
+                "--config", config, "--presets", "none", "--seeds", args.eval_seeds,
+                "--duration", args.duration, "--room", TUNING_ROOM, "--format", "json"]
+        for room in HELDOUT_ROOMS:
+            argv += ["--room", room]
+        out, took = _cli(argv, log)
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(out)
+        log.write("evaluate %s: %.0f s\n" % (name, took))
+        log.flush()
+    with open(path, encoding="utf-8") as f:
+        return json.load(f)
+
+
+def _pct(k, n, ci):
+    return "%d/%d [%.0f-%.0f %%]" % (k, n, 100 * ci[0], 100 * ci[1])
+
+
+def _t(v):
+    return "n.r." if v is None else "%.0f s" % v
+
+
+def tables(results, args):
+    """The Markdown tables, one per room."""
+    rooms = list(next(iter(results.values()))["summary"])
+    lines = []
+    for room in rooms:
+        lines += ["", "**%s** (%s runs per cell, 800 s; evaluation seeds 0 on)"
+                  % (room, int(args.eval_seeds) * 5), "",
+                  "| cell | robots at the target at the end | at a decoy | first robot "
+                  "reached | k = ceil(N/2) reached | first arrival | k-th arrival | messages "
+                  "/ robot-h | kB / robot-h |", "|---|---|---|---|---|---|---|---|---|"]
+        for (name, controller, n, mode), doc in results.items():
+            s = doc["summary"][room][controller]
+            lines.append("| %s, N = %d, %s | %s | %s | %s | %s | %s | %s | %.0f | %.1f |" % (
+                controller, n, mode, _pct(s["at_target_end"], s["robot_runs"], s["at_target_ci"]),
+                _pct(s["at_decoy_end"], s["robot_runs"], s["at_decoy_ci"]),
+                _pct(s["first_reached"], s["runs"], s["first_reached_ci"]),
+                _pct(s["k_reached"], s["runs"], s["k_reached_ci"]),
+                _t(s["first_arrival_median_s"]), _t(s["k_arrival_median_s"]),
+                s["messages_per_robot_hour"], s["bytes_per_robot_hour"] / 1000.0))
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", required=True, help="the study's directory (resumable)")
+    parser.add_argument("--robots", default="1,2,4,8", help="team sizes (1,2,4,8)")
+    parser.add_argument("--trials", default="50", help="tuning trials per cell (50)")
+    parser.add_argument("--tune-seeds", default="2", help="runs per start slot per trial (2)")
+    parser.add_argument("--eval-seeds", default="20", help="evaluation runs per start slot (20)")
+    parser.add_argument("--duration", default="800", help="run length, s (800)")
+    args = parser.parse_args(argv)
+    for sub in ("cells", "eval"):
+        os.makedirs(os.path.join(args.out, sub), exist_ok=True)
+    robots = [int(n) for n in args.robots.split(",")]
+    log = sys.stderr
+    t0 = time.perf_counter()
+    results = {}
+    for cell in cells(robots):
+        results[cell] = evaluate(cell, tune(cell, args, log), args, log)
+    text = tables(results, args)
+    with open(os.path.join(args.out, "rq3.md"), "w", encoding="utf-8") as f:
+        f.write(text)
+    sys.stdout.write(text)
+    log.write("swarm_study: %d cells in %.0f s\n" % (len(results), time.perf_counter() - t0))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
