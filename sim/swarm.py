@@ -59,7 +59,7 @@ from sim.engine import Job, result_row
 from sim.swarm_world import SwarmWorld, check_apart
 from sim.world import SimPose
 
-__all__ = ["SwarmJob", "swarm_poses", "build_robot", "simulate_swarm", "run_swarm",
+__all__ = ["SwarmJob", "swarm_poses", "place", "build_robot", "simulate_swarm", "run_swarm",
            "run_swarm_jobs", "ROW_KEYS", "MAX_ROBOTS", "robot_id", "k_of"]
 
 MAX_ROBOTS = 64
@@ -91,22 +91,27 @@ def _free(p, taken, r2):
     return all(math.hypot(p[0] - q[0], p[1] - q[1]) >= r2 for q in taken)
 
 
-def swarm_poses(room, start_index, seed, n, body_radius=None):
-    """The ``n`` start poses ``(x, y, heading_deg)`` of a run, bodies apart.
+def swarm_poses(room, start_index, seed, n):
+    """The ``n`` start poses ``(x, y, heading_deg)`` of a run, bodies apart (:func:`place`):
+    random starts from ``stream(seed, "start")`` (robot 1's is the single-robot run's
+    start); listed starts from ``start_index`` on, in the room's order and round."""
+    count = len(room.starts)
+    return place(room, n, seeding.stream(seed, "start").random,
+                 [(start_index + k) % count for k in range(count)])
 
-    Random starts: drawn one after the other from ``stream(seed, "start")``, a pose
-    whose body would overlap one already placed drawn again (robot 1's is the
-    single-robot run's start). Listed starts: from ``start_index`` on, in the room's
-    order and round, each skipped when a robot already covers it. Too many robots for
-    the room is a ``BadParameter`` saying how many fit.
-    """
+
+def place(room, n, uniform, order=None):
+    """``n`` start poses in ``room``, bodies apart: its random starts drawn from ``uniform``
+    one after the other, a pose whose body would overlap one already placed drawn again;
+    or its listed starts in ``order`` (indices; default the room's), each skipped when a
+    robot already covers it. Too many robots for the room is a ``BadParameter`` saying how
+    many fit."""
     from minitaxis.robot import BODY_RADIUS_M
 
     check_robots(n)
-    r2 = 2.0 * (BODY_RADIUS_M if body_radius is None else body_radius)
+    r2 = 2.0 * BODY_RADIUS_M
     taken = []
     if room.random_starts:
-        uniform = seeding.stream(seed, "start").random
         for _ in range(n):
             for _ in range(_START_TRIES):
                 p = room.starts.draw(uniform)
@@ -118,9 +123,8 @@ def swarm_poses(room, start_index, seed, n, body_radius=None):
                                    "[starts] ring" % (n, room.name, len(taken), _START_TRIES))
             taken.append(p)
         return taken
-    count = len(room.starts)
-    for k in range(count):
-        p = tuple(float(v) for v in room.starts[(start_index + k) % count])
+    for k in (range(len(room.starts)) if order is None else order):
+        p = tuple(float(v) for v in room.starts[k])
         if _free(p, taken, r2):
             taken.append(p)
             if len(taken) == n:

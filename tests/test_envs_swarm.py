@@ -1,7 +1,7 @@
-"""The several-robot PettingZoo environment (``sim.envs.swarm``) and its minimal shared-clock
-world (``sim.envs.multiworld``): PettingZoo's API and seed tests, a determinism test over
-150 steps of our own (theirs compares the first step), bodies that never overlap and bump
-each other, the sharing modes, the state for centralised critics."""
+"""The several-robot PettingZoo environment (``sim.envs.swarm``) on the swarm simulator's world
+(``sim.swarm_world``): PettingZoo's API and seed tests, a determinism test over 150 steps of
+our own (theirs compares the first step), bodies that never overlap and bump each other,
+every sharing mode over the simulated network, the state for centralised critics."""
 
 import math
 import warnings
@@ -19,7 +19,7 @@ from minitaxis.errors import BadParameter  # noqa: E402
 from minitaxis.robot import BODY_RADIUS_M  # noqa: E402
 from sim.envs import swarm  # noqa: E402
 from sim.envs.config import Uniforms  # noqa: E402
-from sim.envs.multiworld import MultiRobotWorld, SharedWorld  # noqa: E402
+from sim.swarm_world import MultiRobotWorld, SwarmWorld  # noqa: E402
 
 CONFIGS = [
     dict(n_robots=2, room="random-starts"),
@@ -27,6 +27,8 @@ CONFIGS = [
          action="phase"),
     dict(n_robots=5, room="heldout/decoy-dim", share="best-reading", obs="thesis",
          action="velocity", reward="sparse", end_at_arrival=True),
+    dict(n_robots=3, room="decoy-window", share="q-best", obs="reading", action="phase",
+         network={"drop_rate": 0.2, "latency_s": 1.0}),
 ]
 
 
@@ -109,7 +111,7 @@ def test_bodies_never_overlap():
     """Eight robots driving at random in a 4 m x 4 m room for 200 decisions."""
     class Small:
         def __init__(self, room, poses, uniform):
-            self.inner = SharedWorld(room, poses, uniform)
+            self.inner = SwarmWorld(room, poses, uniform)
 
         def __getattr__(self, name):
             return getattr(self.inner, name)
@@ -131,28 +133,61 @@ def test_bodies_never_overlap():
     assert worst >= 2 * BODY_RADIUS_M - 1e-5 and contacts > 0
 
 
-def test_best_reading_share_is_the_team_maximum():
+def test_best_reading_share_is_each_robots_view_of_its_team():
+    """Each robot sees its own best at once and its peers' as their messages arrive: sent
+    after a step, received at the next one (no latency set)."""
     env = swarm.parallel_env(n_robots=3, share="best-reading", obs="reading", action="phase",
                              duration_s=60.0)
     obs, infos = env.reset(seed=5)
-    best = max(i["reading"] for i in infos.values())
     scale = env.config.reading_scale
+    best = dict((a, i["reading"]) for a, i in infos.items())  # own bests; nothing received
     for a in env.possible_agents:
-        assert obs[a].shape == (2,) and obs[a][1] == np.float32(best / scale)
-    seen = best
+        assert obs[a].shape == (2,) and obs[a][1] == np.float32(best[a] / scale)
     for _ in range(10):
+        sent = dict(best)  # what each robot sent after the last step
         obs, _, _, _, infos = env.step({a: 1 for a in env.agents})
-        seen = max([seen] + [i["reading"] for i in infos.values()])
-        assert all(i["team_best"] == seen for i in infos.values())
+        for a, i in infos.items():
+            best[a] = max(best[a], i["reading"])
+            team = max([best[a]] + [sent[b] for b in sent if b != a])
+            assert i["team_best"] == team and obs[a][1] == np.float32(team / scale)
+    assert infos["robot_0"]["contact"] in (None, "bump", "robot")
     thesis = swarm.parallel_env(n_robots=2, share="best-reading", duration_s=15.0)
     assert thesis.observation_space("robot_0").n == 8
 
 
+@pytest.mark.parametrize("share,rule", [("q-average", "q_average"), ("q-best", "q_best")])
+def test_q_modes_merge_the_tables_the_agents_hand_over(share, rule):
+    from minitaxis import sharing
+
+    env = swarm.parallel_env(n_robots=3, share=share, obs="thesis", action="thesis",
+                             duration_s=60.0, team={"merge_every": 2})
+    env.reset(seed=1)
+    tables = [np.full((4, 2), -float(i + 1)) for i in range(3)]
+    for i, a in enumerate(env.possible_agents):
+        env.share_q(a, tables[i])
+    _, _, _, _, infos = env.step({a: 0 for a in env.agents})  # tables sent after this step
+    assert all("team_q" not in i for i in infos.values())
+    _, _, _, _, infos = env.step({a: 0 for a in env.agents})  # step 2: merge due
+    for i, a in enumerate(env.possible_agents):
+        peers = [tuple(t.reshape(-1)) for j, t in enumerate(tables) if j != i]
+        want = getattr(sharing, rule)(list(tables[i].reshape(-1)), peers)
+        assert infos[a]["team_q"].reshape(-1).tolist() == want
+    with pytest.raises(BadParameter, match="expected 4 x 2 numbers"):
+        env.share_q("robot_0", [1.0, 2.0])
+    with pytest.raises(BadParameter, match="not a finite number"):
+        env.share_q("robot_0", np.full((4, 2), np.nan))
+    while env.agents:
+        _, _, _, _, infos = env.step({a: 0 for a in env.agents})
+    out = infos["robot_0"]["outcome"]
+    assert out["messages"] > 0 and out["bytes"] > out["messages"] * 150
+
+
 @pytest.mark.parametrize("kwargs,match", [
     ({"n_robots": 0}, "n_robots=0 is invalid"),
-    ({"share": "q-average"}, "merges the learners' Q-tables"),
     ({"share": "gossip"}, "share='gossip' is invalid"),
-    ({"n_robots": 6, "scenario": "gaussian-orientation"}, "more than the 4 of"),
+    ({"n_robots": 6, "scenario": "gaussian-orientation"}, "more than the 4 listed starts"),
+    ({"share": "q-best", "network": {"drop_rate": 2}}, "drop_rate=2 is out of range"),
+    ({"share": "q-best", "team": {"merge_every": 0}}, "merge_every=0 is invalid"),
     ({"world": 3}, "world=3 is invalid"),
 ])
 def test_bad_arguments(kwargs, match):
@@ -167,6 +202,6 @@ def test_a_world_that_lacks_the_interface_is_named():
 
     with pytest.raises(BadParameter, match="lacks t, body_radius, command"):
         swarm.parallel_env(world=Half).reset(seed=0)
-    world = SharedWorld(swarm.parallel_env().config.room, _facing_pair(1.0),
-                        Uniforms(np.random.default_rng(0)))
+    world = SwarmWorld(swarm.parallel_env().config.room, _facing_pair(1.0),
+                       Uniforms(np.random.default_rng(0)))
     assert MultiRobotWorld.missing(world) == []

@@ -2,33 +2,41 @@
 
 Agents ``robot_0`` .. ``robot_{N-1}``, each the robot of
 :class:`sim.envs.phototaxis.PhototaxisEnv` with the same observation, action and
-reward modes (:mod:`sim.envs.modes`), all in one room on one clock
-(:mod:`sim.envs.multiworld`): bodies never overlap, a contact between two robots
-is a bump for both, as a wall is, and pauses their next decision. One step is
+reward modes (:mod:`sim.envs.modes`), all in one room on one clock, the swarm
+simulator's (:class:`sim.swarm_world.SwarmWorld`): bodies never overlap, a contact
+between two robots is a bump for both, as a wall is, and pauses their next decision. One step is
 one decision interval for every robot; the episode is truncated for all at the
 duration. With ``end_at_arrival=True`` an agent that enters the capture zone
 terminates and leaves :attr:`agents`; its robot stays in the room, stopped, an
 obstacle to the others.
 
-Sharing (``share=``), what each robot is told of the others, every decision:
+Sharing (``share=``): the sharing modes of the swarm study, exactly
+(:mod:`minitaxis.sharing`), over the same simulated network (:mod:`sim.comm`:
+``network={"comm_range_m", "drop_rate", "latency_s"}``; ``team={"period_s",
+"merge_every", "team_timeout_s"}``). After each step every robot that is due
+sends its team message (its best reading this episode; in the merge modes the
+Q-table its agent last handed over); each robot's view of its team holds the
+newest message of each peer that reached it (sent at a step, it arrives at a
+later one). What the agents see:
 
 =============== ============================================================================
-mode            what is sent and how it is observed
+mode            observation and info
 =============== ============================================================================
 ``none``        nothing (the default): each agent observes what it alone would
-``best-reading`` each robot sends the best reading it has had this episode; every robot
-                receives every message at once (no range, loss or latency here). A Box
-                observation gains the team's best reading / ``reading_scale`` as its last
-                entry; the ``thesis`` observation becomes Discrete(8): ``s + 4 b`` with
-                ``b = 1`` while the robot's reading is below the team's best by the
-                stay-explore rule (:func:`minitaxis.variants.near_best`, ``1 -
-                stay_fraction`` of it)
+``best-reading`` ``team_best = max(own best, peers' best in its view)``. A Box observation
+                gains ``team_best / reading_scale`` as its last entry; the ``thesis``
+                observation becomes Discrete(8): ``s + 4 b`` with ``b = 1`` while the
+                robot's reading is below the team's best by the stay-explore rule
+                (:func:`minitaxis.variants.near_best`, ``1 - stay_fraction`` of it);
+                info ``team_best``
+``q-average``,  the same observation and ``team_best``; an agent that learns a Q-table
+``q-best``      hands it over with :meth:`SwarmEnv.share_q` (4 x 2, the learner's layout);
+                every ``merge_every`` steps its info holds ``team_q``, its last table
+                merged with its peers' by the mode's rule (AVE-Q or BEST-Q), for the
+                agent to load
 =============== ============================================================================
 
-The learners' own merges (``q-average``, ``q-best``) belong to controllers that
-hold a Q-table (the swarm study), not to an environment whose agents learn by
-themselves: asking for them is refused with that reason.
-
+The last step's ``outcome`` adds the run's ``messages`` and ``bytes`` (its team's).
 :meth:`SwarmEnv.state` (for centralised critics) holds, per robot in agent order,
 ``x``, ``y`` (m), ``cos``, ``sin`` of the heading, the reading / ``reading_scale``
 and the phase. Per-agent info is the single environment's (``pose`` included:
@@ -38,8 +46,8 @@ Starts: ``options={"poses": [(x, y, heading_deg), ...]}``, else drawn: a room's
 random starts for every robot (bodies apart), or its listed starts in a random
 order, skipping one that another robot's body already covers (too few is an
 error naming how many fit). ``world=`` takes a factory ``world(room, poses,
-uniform)`` of another :class:`sim.envs.multiworld.MultiRobotWorld` (the default
-:class:`sim.envs.multiworld.SharedWorld`).
+uniform)`` of another :class:`sim.swarm_world.MultiRobotWorld` (the default
+:class:`sim.swarm_world.SwarmWorld`).
 """
 
 import functools
@@ -50,28 +58,32 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from minitaxis import sharing
 from minitaxis.errors import BadParameter
 from minitaxis.setting import as_integer
 from minitaxis.trace import heading_deg
 from minitaxis.variants import near_best
+from sim import comm
 from sim.engine import result_row
 from sim.envs.config import OBS_BOUND, EnvConfig, Uniforms
 from sim.envs.modes import RobotModes, in_zone
-from sim.envs.multiworld import MultiRobotWorld, SharedWorld
 from sim.envs.phototaxis import RENDER_MODES
 from sim.rooms import MAX_COORD_M
+from sim.swarm import MAX_ROBOTS, place
+from sim.swarm_world import MultiRobotWorld, SwarmWorld
 
 __all__ = ["parallel_env", "SwarmEnv", "SHARES", "MAX_ROBOTS"]
 
-SHARES = ("none", "best-reading")
-MAX_ROBOTS = 64
-_LEARNER_SHARES = ("q-average", "q-best")
-_START_TRIES = 1000
+SHARES = sharing.MODES
 
 
 def parallel_env(n_robots=2, room=None, scenario=None, settings=None, share="none", **kwargs):
     """The several-robot environment (:class:`SwarmEnv`); see the module docstring."""
     return SwarmEnv(n_robots, room, scenario, settings, share, **kwargs)
+
+
+def _robot_index(agent):
+    return int(agent.split("_")[1])
 
 
 class SwarmEnv(ParallelEnv):
@@ -82,19 +94,14 @@ class SwarmEnv(ParallelEnv):
 
     def __init__(self, n_robots=2, room=None, scenario=None, settings=None, share="none",
                  obs="thesis", action="thesis", reward="thesis", render_mode=None,
-                 world=None, **options):
+                 world=None, team=None, network=None, **options):
         n = as_integer(n_robots)
         if n is None or not 1 <= n <= MAX_ROBOTS:
             raise BadParameter("n_robots=%r is invalid: expected an integer 1 <= n <= %d"
                                % (n_robots, MAX_ROBOTS))
-        if share in _LEARNER_SHARES:
-            raise BadParameter("share=%r merges the learners' Q-tables: that is the swarm "
-                               "study's (controllers that hold one), not an environment's, "
-                               "whose agents learn themselves; expected one of %s"
-                               % (share, ", ".join(SHARES)))
-        if not isinstance(share, str) or share not in SHARES:
-            raise BadParameter("share=%r is invalid: expected one of %s" % (share,
-                                                                           ", ".join(SHARES)))
+        self.mode = sharing.mode(share)
+        self.team = sharing.settings(team)
+        self.network_settings = comm.settings(network)
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise BadParameter("render_mode=%r is invalid: expected None or one of %s"
                                % (render_mode, ", ".join(RENDER_MODES)))
@@ -103,9 +110,9 @@ class SwarmEnv(ParallelEnv):
                                "uniform)" % (world,))
         self.config = EnvConfig(room, scenario, settings, obs, action, reward, **options)
         self.n_robots = n
-        self.share = share
+        self.share = self.mode.name
         self.render_mode = render_mode
-        self._make_world = SharedWorld if world is None else world
+        self._make_world = SwarmWorld if world is None else world
         self.possible_agents = ["robot_%d" % i for i in range(n)]
         self.agents = []
         self._obs_space = self._observation_space()
@@ -175,6 +182,7 @@ class SwarmEnv(ParallelEnv):
         self._best = [None] * self.n_robots
         self._k = 0
         self._trails = [[p[:2]] for p in poses]
+        self._start_team(u)
         obs, infos = {}, {}
         for i, agent in enumerate(self.possible_agents):
             reading = self.world.read(i)
@@ -183,7 +191,66 @@ class SwarmEnv(ParallelEnv):
         for i, agent in enumerate(self.possible_agents):
             obs[agent] = self._observation(i, 0)
             infos[agent] = self._info(i, False, False)
+        self._send(range(self.n_robots))
         return obs, infos
+
+    # -- the team: the swarm study's sharing seam and network --------------------------
+    def _start_team(self, uniform):
+        n = self.n_robots
+        self._views = [sharing.TeamView(a, self.team["team_timeout_s"], self.possible_agents)
+                       for a in self.possible_agents]
+        self._network = comm.Network(n, uniform, **self.network_settings)
+        self._seq = [0] * n
+        self._sent_at = [None] * n
+        self._tables = [None] * n  # the Q-table each agent last handed over (share_q)
+
+    def share_q(self, agent, q):
+        """Hand over ``agent``'s Q-table (4 x 2 finite numbers, ``Q[s][a]``; the learner's
+        layout), sent with its next messages in the merge modes (``q-average``,
+        ``q-best``); a bad table is a ``BadParameter``."""
+        self._check_agent(agent)
+        rows = np.asarray(q, dtype=np.float64) if not isinstance(q, str) else None
+        if rows is None or rows.shape != (4, 2):
+            raise BadParameter("Q-table %r of %s is invalid: expected 4 x 2 numbers"
+                               % (q, agent))
+        flat = tuple(float(v) for v in rows.reshape(-1))
+        problem = sharing.message_problem(sharing.TeamMessage(agent, 0, 0.0, flat, 0.0))
+        if problem is not None:
+            raise BadParameter("Q-table of %s: %s" % (agent, problem[1]))
+        self._tables[_robot_index(agent)] = flat
+
+    def _receive(self):
+        t = self.world.t
+        for j, msg, _ in self._network.deliver(t):
+            self._views[j].receive(msg, t, checked=True)
+        for view in self._views:
+            view.expire(t)
+
+    def _send(self, robots):
+        if self.mode.name == sharing.NONE:
+            return
+        world, t = self.world, self.world.t
+        period = self.team["period_s"]
+        where = [world.pose(i)[:2] for i in range(self.n_robots)]
+        for i in robots:
+            if self._sent_at[i] is not None and t - self._sent_at[i] < period - 1e-9:
+                continue
+            q = self._tables[i] if self.mode.sends_q else None
+            msg = sharing.TeamMessage(self.possible_agents[i], self._seq[i], self._best[i], q, t)
+            self._network.send(i, msg, t, where)
+            self._seq[i] += 1
+            self._sent_at[i] = t
+
+    def _merged(self, i):
+        """The merge of robot ``i``'s last table with its peers', or None (no merge due)."""
+        m = self.mode
+        if m.merge is None or self._tables[i] is None or self._k % self.team["merge_every"]:
+            return None
+        tables = self._views[i].q_tables()
+        if not tables:
+            return None
+        flat = m.merge(list(self._tables[i]), tables)
+        return np.array(flat, dtype=np.float64).reshape(4, 2)
 
     def step(self, actions):
         if self.world is None or not self.agents:
@@ -209,8 +276,10 @@ class SwarmEnv(ParallelEnv):
         self._k += 1
         k = self._k
         world.advance(cfg.times[k] if k < cfg.steps else cfg.duration_s)
-        bump = [world.hazard(i) == "bump" for i in range(self.n_robots)]
+        contact = [world.hazard(i) for i in range(self.n_robots)]
+        bump = [h is not None for h in contact]  # a wall ("bump") or a robot ("robot")
         self._pending = bump
+        self._receive()
         improved, rewards = {}, {}
         for i in live:
             reading = world.read(i)
@@ -228,20 +297,25 @@ class SwarmEnv(ParallelEnv):
             terms[agent] = cfg.end_at_arrival and world.arrival(i) is not None
             truncs[agent] = over and not terms[agent]
             infos[agent] = self._info(i, bump[i], paused[i])
+            infos[agent]["contact"] = contact[i]
+            merged = self._merged(i)
+            if merged is not None:
+                infos[agent]["team_q"] = merged
             if terms[agent] or truncs[agent]:
                 infos[agent]["outcome"] = self.outcome(i)
+        self._send(live)
         self.agents = [a for a in self.agents if not (terms[a] or truncs[a])]
         return obs, rewards, terms, truncs, infos
 
-    def _team_best(self):
-        return max(self._best)
+    def _team_best(self, i):
+        return self._views[i].team_best(self._best[i])
 
     def _observation(self, i, improved):
         robot = self._robots[i]
         base = robot.observation(improved)
         if self.share == "none":
             return base
-        best = self._team_best()
+        best = self._team_best(i)
         if self.config.obs == "thesis":
             margin = 1.0 - self.config.params.stay_fraction
             below = 0 if near_best(robot.reading, best, margin) else 1
@@ -260,17 +334,21 @@ class SwarmEnv(ParallelEnv):
                 "phase": self._robots[i].phase, "bump": bump, "paused": paused,
                 "reached": arrival is not None, "arrival_s": arrival, "retention": retention,
                 "ended_at": self.config.room.ended_at(x, y)}
-        if self.share == "best-reading":
-            info["team_best"] = self._team_best()
+        if self.share != "none":
+            info["team_best"] = self._team_best(i)
         return info
 
     def outcome(self, i) -> dict:
-        """Robot ``i``'s result row so far (:func:`sim.engine.result_row`)."""
+        """Robot ``i``'s result row so far (:func:`sim.engine.result_row`), with the team's
+        ``messages`` and ``bytes`` so far."""
         world = self.world
         x, y, h = world.pose(i)
-        return result_row(self.config.room.name, None, None, self._start[i], world.measured(i),
-                          self._k - world.bumps(i) + (1 if self._pending[i] else 0),
-                          world.bumps(i), (x, y, heading_deg(h)))
+        row = result_row(self.config.room.name, None, None, self._start[i], world.measured(i),
+                         self._k - world.bumps(i) + (1 if self._pending[i] else 0),
+                         world.bumps(i), (x, y, heading_deg(h)))
+        row["messages"] = self._network.counts["sent"]
+        row["bytes"] = self._network.counts["bytes"]
+        return row
 
     def state(self):
         """Every robot's ``x, y, cos h, sin h, reading / scale, phase`` (agent order)."""
@@ -300,38 +378,9 @@ class SwarmEnv(ParallelEnv):
                                    % (poses, self.n_robots))
             return [self.config._pose(p) for p in poses]
         room = self.config.room
-        r2 = 2.0 * self._body_radius()
-        taken = []
-
-        def free(p):
-            return all(math.hypot(p[0] - q[0], p[1] - q[1]) >= r2 for q in taken)
-
-        if room.random_starts:
-            for _ in range(self.n_robots):
-                for _ in range(_START_TRIES):
-                    p = room.starts.draw(u)
-                    if free(p):
-                        break
-                else:
-                    raise BadParameter("%d robots do not fit apart in %s's random starts"
-                                       % (self.n_robots, room.name))
-                taken.append(p)
-            return taken
-        order = sorted(range(len(room.starts)), key=lambda _: u())
-        for i in order:
-            p = tuple(float(v) for v in room.starts[i])
-            if free(p):
-                taken.append(p)
-            if len(taken) == self.n_robots:
-                return taken
-        raise BadParameter("n_robots=%d is more than the %d of %s's listed starts that fit "
-                           "apart: give options={'poses': [...]} or a room with random starts"
-                           % (self.n_robots, len(taken), room.name))
-
-    def _body_radius(self):
-        from minitaxis.robot import BODY_RADIUS_M
-
-        return BODY_RADIUS_M
+        order = None if room.random_starts else sorted(range(len(room.starts)),
+                                                       key=lambda _: u())
+        return place(room, self.n_robots, u, order)
 
     # -- rendering -----------------------------------------------------------------------
     def render(self):
