@@ -60,9 +60,10 @@ def figures_of(study):
         has_actions = controllers.get(study.controller).has_actions
     except BadParameter:
         has_actions = True
-    if not has_actions:
-        return tuple(kind for kind in FIGURES if kind != "actions")
-    return FIGURES
+    kinds = FIGURES if has_actions else tuple(k for k in FIGURES if k != "actions")
+    if study.teams:  # several robots a run: every robot's path on one map
+        kinds += ("team",)
+    return kinds
 
 
 

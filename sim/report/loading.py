@@ -52,7 +52,7 @@ class Study:
 
     def __init__(self, name, description, peak, capture_radius, crossing_radius, runs,
                  field=None, arena=None, starts=None, summary=None, duration=None,
-                 controller=None):
+                 controller=None, teams=None, decoys=None):
         self.name = name
         self.description = description
         self.peak = peak
@@ -65,6 +65,36 @@ class Study:
         self.summary = summary
         self.duration = duration
         self.controller = registry.DEFAULT if controller is None else controller
+        self.teams = teams or []  # several robots a run: each run's indices into runs
+        self.decoys = decoys or []  # the other lamps' peaks, (x, y)
+
+
+def _decoys(desc):
+    """The peaks of a scenario description's lamps other than the target."""
+    lamps = (desc.get("room") or {}).get("lamp")
+    if isinstance(lamps, list):
+        return [(float(l["x"]), float(l["y"])) for l in lamps
+                if isinstance(l, dict) and not l.get("target")]
+    return []
+
+
+def _robot_runs(directory, r, peak, rc, rx, duration):
+    """The :class:`Run` of each robot of a several-robot run ``r`` of a summary.json."""
+    out = []
+    for robot in r["robots"]:
+        if not robot.get("trace"):
+            raise ReportError("run %r names no trace file for robot %r: run 'minitaxis sim "
+                              "--robots N --out DIR' to write them" % (r["seed"], robot["robot"]))
+        rows = read_trace(os.path.join(directory, robot["trace"]))
+        metrics = from_trace(rows, peak, rc, rx, duration=duration)
+        for key in _EXACT:
+            if key in robot:
+                metrics[key] = robot[key]
+        meta = dict(robot, start=[robot["start_x"], robot["start_y"]],
+                    heading_deg=robot["start_heading_deg"], seed=r["seed"])
+        label = "s%d robot %d" % (r["seed"], robot["robot"])
+        out.append(Run(label, rows, metrics, meta))
+    return out
 
 
 def read_trace(path, data=None):
@@ -142,8 +172,13 @@ def load_sim_dir(directory):
             peak = _summary_peak(desc["peak"], name, path)
             rc = _summary_radius(desc, "capture_radius_m", CAPTURE_RADIUS_M, name, path)
             rx = _summary_radius(desc, "crossing_radius_m", CROSSING_RADIUS_M, name, path)
-            loaded = []
+            loaded, teams = [], []
             for r in mine:
+                if "robots" in r:  # several robots in one run
+                    team = _robot_runs(directory, r, peak, rc, rx, duration)
+                    teams.append(list(range(len(loaded), len(loaded) + len(team))))
+                    loaded += team
+                    continue
                 if not r.get("trace"):
                     raise ReportError("run %r in %r names no trace file: run 'minitaxis sim "
                                       "--out DIR' to write them" % (r, path))
@@ -162,7 +197,8 @@ def load_sim_dir(directory):
             studies.append(Study(name, desc.get("description", name), peak, rc, rx, loaded,
                                  field, desc.get("arena"), desc.get("starts"),
                                  doc.get("summary", {}).get(name), duration,
-                                 doc.get("settings", {}).get("controller") or None))
+                                 doc.get("settings", {}).get("controller") or None,
+                                 teams, _decoys(desc)))
     except (KeyError, TypeError, IndexError) as e:
         raise ReportError("%r is malformed (%r missing or wrong): expected the summary.json "
                           "of 'minitaxis sim --out DIR'" % (path, e))

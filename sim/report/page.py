@@ -11,6 +11,9 @@ import os
 from sim.metrics import summarize
 from sim.report.figures import MAKERS, figures_of, matplotlib_classes
 from sim.report.loading import ReportError
+from sim.report.team import team_figure
+
+_MAKERS = dict(MAKERS, team=team_figure)
 
 __all__ = ["page", "write_report"]
 
@@ -65,6 +68,9 @@ _CAPTIONS = {
             "(n.r.: never), retention after arrival.",
     "actions": "Share of decisions choosing action 0 per 10 degree heading-error bin; line: "
                "decisions per bin.",
+    "team": "Several robots a run: every robot's path of one run on one map (a panel per run, "
+            "the first ones), its start (triangle) and end (disc, the body's size), the "
+            "target's zone (dashed) and each decoy's (dotted).",
 }
 
 
@@ -91,7 +97,7 @@ def write_report(studies, out_dir, title="minitaxis report"):
     for study in studies:
         images[study.name] = {}
         for kind in figures_of(study):
-            fig = MAKERS[kind](study)
+            fig = _MAKERS[kind](study)
             name = "%s-%s.png" % (study.name, kind)
             path = os.path.join(out_dir, name)
             try:
