@@ -19,6 +19,10 @@ profile         policies                                   used for
 ``RELIABLE``    reliable, keep last 10, volatile           ``cmd_vel``
 ``SENSOR``      best effort, keep last 5, volatile         odom, hazards, battery,
                 (rclpy's ``qos_profile_sensor_data``)      light
+``TEAM``        reliable, keep last 1, transient local     team messages
+                                                           (``run --share``): a
+                                                           robot that joins late
+                                                           gets each peer's last
 =============== ========================================== ======================
 
 The implementations are :mod:`hal.ros2.dds` (Cyclone DDS, no ROS needed),
@@ -32,9 +36,11 @@ import os
 
 RELIABLE = "reliable"
 SENSOR = "sensor"
-QOS_PROFILES = (RELIABLE, SENSOR)
+TEAM = "team"
+QOS_PROFILES = (RELIABLE, SENSOR, TEAM)
 RELIABLE_DEPTH = 10  # cmd_vel: keep last 10 (create3_docs; rclcpp's default depth)
 SENSOR_DEPTH = 5  # rmw_qos_profile_sensor_data
+TEAM_DEPTH = 1  # a team message replaces the one before
 
 AUTO = "auto"
 DDS = "dds"

@@ -30,6 +30,9 @@ _QOS = {
     contract.SENSOR: Qos(Policy.Reliability.BestEffort,
                           Policy.History.KeepLast(contract.SENSOR_DEPTH),
                           Policy.Durability.Volatile, _XCDR1),
+    contract.TEAM: Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
+                       Policy.History.KeepLast(contract.TEAM_DEPTH),
+                       Policy.Durability.TransientLocal, _XCDR1),
 }
 _TAKE_BATCH = 16
 
@@ -109,6 +112,17 @@ def _decode_diagnostics(m):
         for st in m.status))
 
 
+def _encode_joints(j):
+    return dds_types.JointState(_header(j.stamp, j.frame_id), list(j.name),
+                                [float(v) for v in j.position], [float(v) for v in j.velocity],
+                                [float(v) for v in j.effort])
+
+
+def _decode_joints(m):
+    return messages.Joints(_stamp(m.header), m.header.frame_id, tuple(m.name),
+                           tuple(m.position), tuple(m.velocity), tuple(m.effort))
+
+
 CODECS = {
     messages.TWIST: (dds_types.Twist, _encode_twist, _decode_twist),
     messages.ODOMETRY: (dds_types.Odometry, _encode_odom, _decode_odom),
@@ -116,6 +130,7 @@ CODECS = {
     messages.HAZARDS: (dds_types.HazardDetectionVector, _encode_hazards, _decode_hazards),
     messages.BATTERY: (dds_types.BatteryState, _encode_battery, _decode_battery),
     messages.DIAGNOSTICS: (dds_types.DiagnosticArray, _encode_diagnostics, _decode_diagnostics),
+    messages.TEAM: (dds_types.JointState, _encode_joints, _decode_joints),
 }
 """kind -> (message class, encode(value) -> message, decode(message) -> value)."""
 

@@ -115,6 +115,18 @@ class Illuminance(IdlStruct, typename="sensor_msgs::msg::dds_::Illuminance_"):
 
 
 @dataclass
+class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    """sensor_msgs/msg/JointState: what a team message travels as (:mod:`minitaxis.sharing`,
+    "on the wire": robot id in ``header.frame_id``, ``[seq, best]`` in ``position``, the
+    Q-table in ``velocity``)."""
+    header: Header = field(default_factory=Header)
+    name: sequence[str] = field(default_factory=list)
+    position: sequence[float64] = field(default_factory=list)
+    velocity: sequence[float64] = field(default_factory=list)
+    effort: sequence[float64] = field(default_factory=list)
+
+
+@dataclass
 class BatteryState(IdlStruct, typename="sensor_msgs::msg::dds_::BatteryState_"):
     """sensor_msgs/msg/BatteryState (Humble field order); ``percentage`` is 0..1."""
     header: Header = field(default_factory=Header)

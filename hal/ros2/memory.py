@@ -9,7 +9,10 @@ beside the real-DDS tests. What it keeps of ROS 2:
   and kind, in publication order, on the transport's own thread (one
   dispatcher thread per transport, as a DDS listener or an rclpy executor);
 - QoS matching as DDS does it: a best-effort publisher does not reach a
-  reliable subscription; a topic carries one kind (a second kind is refused);
+  reliable subscription, a volatile one no transient-local subscription; a
+  transient-local (``TEAM``) publisher keeps its last value and hands it to a
+  subscription that comes later; a topic carries one kind (a second kind is
+  refused);
 - a value must be the kind's named tuple (as rclpy refuses a wrong message type);
 - ``without`` names kinds it cannot carry, as the rclpy transport cannot carry
   hazards without ``irobot_create_msgs``: ``unavailable(kind)`` says so and
@@ -29,21 +32,26 @@ from hal.ros2 import messages
 
 VALUE_TYPES = {messages.TWIST: messages.Velocity, messages.ODOMETRY: messages.Odom,
                messages.ILLUMINANCE: messages.Light, messages.HAZARDS: messages.Hazards,
-               messages.BATTERY: messages.Battery, messages.DIAGNOSTICS: messages.Diagnostics}
+               messages.BATTERY: messages.Battery, messages.DIAGNOSTICS: messages.Diagnostics,
+               messages.TEAM: messages.Joints}
 
 _bus_lock = threading.Lock()
 _endpoints = []  # (transport, domain, topic, kind) of every open transport
 _subscriptions = []  # (transport, domain, topic, qos, callback)
+_keepers = []  # transient-local publishers: (transport, publisher)
 
 
 def _reaches(publisher_qos, subscription_qos):
-    return not (subscription_qos == contract.RELIABLE and publisher_qos == contract.SENSOR)
+    if subscription_qos in (contract.RELIABLE, contract.TEAM) and publisher_qos == contract.SENSOR:
+        return False  # best effort does not reach a reliable reader
+    return not (subscription_qos == contract.TEAM and publisher_qos != contract.TEAM)
 
 
 class _Publisher:
     def __init__(self, owner, topic, kind, qos):
         self._owner, self.topic, self.kind, self.qos = owner, topic, kind, qos
         self.published = 0
+        self.last = None  # the value a late transient-local subscription gets
 
     def publish(self, value):
         if not isinstance(value, VALUE_TYPES[self.kind]):
@@ -55,6 +63,8 @@ class _Publisher:
         with _bus_lock:
             targets = [(t, cb) for t, d, topic, qos, cb in _subscriptions
                        if d == domain and topic == self.topic and _reaches(self.qos, qos)]
+            if self.qos == contract.TEAM:
+                self.last = value
         for target, callback in targets:
             target._inbox.put((callback, value))
         self.published += 1
@@ -97,12 +107,20 @@ class MemoryTransport(contract.Transport):
         return topic
 
     def publisher(self, topic, kind, qos):
-        return _Publisher(self, self._check(topic, kind, qos), kind, qos)
+        pub = _Publisher(self, self._check(topic, kind, qos), kind, qos)
+        if qos == contract.TEAM:
+            with _bus_lock:
+                _keepers.append((self, pub))
+        return pub
 
     def subscribe(self, topic, kind, qos, callback):
         entry = (self, self.domain_id, self._check(topic, kind, qos), qos, callback)
         with _bus_lock:
             _subscriptions.append(entry)
+            late = [p.last for t, p in _keepers if qos == contract.TEAM and p.last is not None
+                    and t.domain_id == self.domain_id and p.topic == entry[2]]
+        for value in late:  # transient local: what was published before this subscription
+            self._inbox.put((callback, value))
         return entry
 
     def _dispatch(self):
@@ -131,5 +149,6 @@ class MemoryTransport(contract.Transport):
         with _bus_lock:
             _subscriptions[:] = [s for s in _subscriptions if s[0] is not self]
             _endpoints[:] = [e for e in _endpoints if e[0] is not self]
+            _keepers[:] = [k for k in _keepers if k[0] is not self]
         self._inbox.put(None)
         self._thread.join(timeout=2.0)

@@ -18,10 +18,14 @@ kind                   value                                   ROS 2 type
 ``DIAGNOSTICS``        ``Diagnostics(stamp, statuses)``, each  diagnostic_msgs/
                        a ``Status(level, name, message,        DiagnosticArray
                        hardware_id, values)``
+``TEAM``               ``Joints(stamp, frame_id, name,         sensor_msgs/
+                       position, velocity, effort)``: a team    JointState
+                       message (:mod:`minitaxis.sharing`)
 ====================== ======================================= ===================
 
 ``KINDS`` are the robot's messages (what ``--transport auto`` chooses by);
-``DIAGNOSTICS`` is what ``minitaxis run`` publishes about itself, beside them
+``DIAGNOSTICS`` is what ``minitaxis run`` publishes about itself, and ``TEAM``
+what the robots of a team tell each other (``run --share``), beside them
 (``ALL_KINDS``).
 """
 
@@ -35,8 +39,9 @@ ILLUMINANCE = "illuminance"
 HAZARDS = "hazards"
 BATTERY = "battery"
 DIAGNOSTICS = "diagnostics"
+TEAM = "team"
 KINDS = (TWIST, ODOMETRY, ILLUMINANCE, HAZARDS, BATTERY)
-ALL_KINDS = KINDS + (DIAGNOSTICS,)
+ALL_KINDS = KINDS + (DIAGNOSTICS, TEAM)
 
 ROS_TYPES = {
     TWIST: ("geometry_msgs", "Twist"),
@@ -45,6 +50,7 @@ ROS_TYPES = {
     HAZARDS: ("irobot_create_msgs", "HazardDetectionVector"),
     BATTERY: ("sensor_msgs", "BatteryState"),
     DIAGNOSTICS: ("diagnostic_msgs", "DiagnosticArray"),
+    TEAM: ("sensor_msgs", "JointState"),
 }
 """kind -> (ROS 2 package, message name): the type is ``<package>/msg/<name>``."""
 PACKAGE_HINTS = {"irobot_create_msgs": "sudo apt install ros-humble-irobot-create-msgs"}
@@ -65,6 +71,9 @@ Status.__doc__ = ("One diagnostic_msgs/DiagnosticStatus: a level (OK, WARN, ERRO
                   "names, and values as a tuple of (key, value) strings.")
 Diagnostics = namedtuple("Diagnostics", "stamp statuses")
 Diagnostics.__doc__ = "A diagnostic_msgs/DiagnosticArray: a tuple of Status."
+Joints = namedtuple("Joints", "stamp frame_id name position velocity effort")
+Joints.__doc__ = ("A sensor_msgs/JointState: header (stamp, frame_id) and four sequences; what a "
+                  "team message travels as (minitaxis.sharing.to_wire).")
 
 # diagnostic_msgs/msg/DiagnosticStatus levels (a ``byte`` on the wire).
 OK = 0

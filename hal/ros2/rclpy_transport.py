@@ -46,6 +46,10 @@ def _message_class(kind, module=None, name=None):
 
 
 def _qos(profile):
+    if profile == contract.TEAM:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=contract.TEAM_DEPTH,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     if profile == contract.RELIABLE:
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=contract.RELIABLE_DEPTH,
                           reliability=ReliabilityPolicy.RELIABLE,
@@ -103,6 +107,12 @@ def _encode(kind, cls, value):
     elif kind == messages.DIAGNOSTICS:
         _fill_header(msg.header, value.stamp)
         msg.status = [_status(st) for st in value.statuses]
+    elif kind == messages.TEAM:
+        _fill_header(msg.header, value.stamp, value.frame_id)
+        msg.name = list(value.name)
+        msg.position = [float(v) for v in value.position]
+        msg.velocity = [float(v) for v in value.velocity]
+        msg.effort = [float(v) for v in value.effort]
     return msg
 
 
@@ -128,6 +138,9 @@ def _decode(kind, msg):
         return messages.Light(_stamp(msg.header), msg.illuminance, msg.variance)
     if kind == messages.HAZARDS:
         return messages.Hazards(_stamp(msg.header), tuple(d.type for d in msg.detections))
+    if kind == messages.TEAM:
+        return messages.Joints(_stamp(msg.header), msg.header.frame_id, tuple(msg.name),
+                               tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
     if kind == messages.DIAGNOSTICS:
         return messages.Diagnostics(_stamp(msg.header), tuple(
             messages.Status(ord(st.level), st.name, st.message, st.hardware_id,

@@ -54,7 +54,7 @@ import sys
 
 from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
 from minitaxis import session
-from minitaxis.cli import run_outputs
+from minitaxis.cli import run_outputs, run_team
 from minitaxis.cli.options import (LEARNER_GROUPS, add_setting_options, gather_settings,
                                    interval_option, path_option, seconds_option, split_settings)
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
@@ -138,6 +138,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="with --resume: continue even if the requested parameters differ from "
                         "the checkpoint's (the requested ones are used from now on)")
     run_outputs.add_options(p)
+    run_team.add_options(p)
     specs.add_sensor_options(p)
     specs.add_plugin_arguments(p)
     p.set_defaults(func=handle)
@@ -179,6 +180,7 @@ def _plan(args):
         raise UsageError("checkpoint %r exists: pass --resume to continue that run, or remove it "
                          "(or choose another file) to start afresh" % (args.checkpoint,))
     run_outputs.Outputs(args, None).plan()
+    args.team_plan = run_team.plan(args)
     run = {"seed": args.seed, "interval": interval, "learner": params.to_dict(), "motion": motion}
     return run, params, motion, interval, duration
 
@@ -299,6 +301,7 @@ def _open(run, stack):
                                  params.to_dict())
         decisions, last_t = 0, None
     offset = 0.0 if last_t is None else last_t + run.interval  # the log's time goes on
+    controller, _ = run_team.attach(args, args.team_plan, controller, stack, err)
     run.controller = controller
     run.decisions = decisions
 
@@ -354,7 +357,7 @@ def _open_traces(run, stack):
             raise UsageError("cannot open %s %r: %s" % (what, path, e.strerror or e))
         stack.callback(_close_log, f, run.err)
         try:
-            trace = CsvTrace(f, header=not append, sync=True)
+            trace = CsvTrace(f, header=not append, sync=True, team=bool(args.team_plan))
             if trace.sync and not append:
                 checkpoint.sync_directory(path)  # the new file's name survives a power cut too
         except OSError as e:

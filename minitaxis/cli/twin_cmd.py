@@ -3,7 +3,7 @@
 ::
 
     minitaxis twin [--scenario NAME | --room FILE.toml] [--start N | --pose X,Y,DEG]
-                   [--namespace NS]
+                   [--namespace NS] [--robots N]
                    [--domain-id N] [--transport auto|dds|rclpy] [--duration S]
                    [--light-topic TOPIC] [--arena none|XMIN,YMIN,XMAX,YMAX]
                    [--param NAME=VALUE] [--seed N] [--record FILE.csv]
@@ -12,7 +12,10 @@ It subscribes ``cmd_vel`` and publishes ``odom``, ``hazard_detection`` and
 ``battery_state`` under the namespace, and the scenario's reading on
 ``--light-topic`` (default ``/light``), so that
 ``minitaxis run --drive create3[:NS] --sensor ros:/light`` runs the real
-adapter against it. See :mod:`hal.ros2.twin`. When it stops it says so in a
+adapter against it. See :mod:`hal.ros2.twin`. With ``--robots N`` it serves N
+robots in one world, under ``NS_1`` .. ``NS_N`` (``--namespace /robot``: ``/robot_1``
+...), each reading on ``NS_k/light``, the robots obstacles to each other
+(:mod:`hal.ros2.swarm_twin`). When it stops it says so in a
 last line on stderr (how it ended, seconds served, commands, watchdog stops,
 bumps) and prints a JSON summary on stdout. Ctrl-C or SIGTERM stops it within
 a second, also while it is still starting (it checks between the steps of its
@@ -51,7 +54,12 @@ def register(subparsers):
     p.add_argument("--arena", metavar="none|XMIN,YMIN,XMAX,YMAX",
                    help="walls (default: the scenario's; angled-lamp has a 6 m x 6 m arena)")
     p.add_argument("--namespace", default="", metavar="NS",
-                   help="robot namespace, e.g. /robot_1 (default: none)")
+                   help="robot namespace, e.g. /robot_1 (default: none); with --robots the "
+                        "prefix of every robot's (default /robot: /robot_1, /robot_2, ...)")
+    p.add_argument("--robots", metavar="N",
+                   help="serve N robots in one world (1..64), each under NS_k with its reading "
+                        "on NS_k/light, bodies that meet bumping as at a wall; starts: the "
+                        "room's random ones, or its listed ones from --start on")
     p.add_argument("--light-topic", default="/light", metavar="TOPIC",
                    help="where the reading is published (default %(default)s)")
     p.add_argument("--duration", type=float, metavar="S", help="seconds to serve (default: "
@@ -114,7 +122,31 @@ def build(args):
     if args.arena:
         arena = None if args.arena.strip().lower() == "none" else \
             tuple(_numbers(args.arena, 4, "--arena"))
+    if getattr(args, "robots", None) is not None:
+        pose = _team_poses(args, scen, arena)
     return scen, pose, arena
+
+
+def _team_poses(args, scen, arena):
+    """The start of every robot of ``--robots N`` (the swarm study's placement)."""
+    from minitaxis.cli.options import int_option
+    from minitaxis.errors import BadParameter
+    from sim.swarm import MAX_ROBOTS, swarm_poses
+
+    n = int_option("--robots", args.robots, 1)
+    if n > MAX_ROBOTS:
+        raise UsageError("--robots %d is too many: expected 1..%d" % (n, MAX_ROBOTS))
+    for option, given in (("--pose", args.pose), ("--arena", args.arena)):
+        if given:
+            raise UsageError("%s applies to one robot: with --robots the room sets the starts "
+                             "and the walls" % option)
+    if args.light_topic != "/light":
+        raise UsageError("--light-topic applies to one robot: with --robots each robot's "
+                         "reading is on NS_k/light")
+    try:
+        return swarm_poses(scen, args.start - 1, args.seed, n)
+    except BadParameter as e:
+        raise UsageError("--robots %d: %s" % (n, e))
 
 
 def _serve(args, domain, hazards, scen, pose, arena, record):
@@ -123,6 +155,7 @@ def _serve(args, domain, hazards, scen, pose, arena, record):
     what was opened."""
     from minitaxis.errors import BadParameter
     from hal.ros2 import contract, messages, transport
+    from hal.ros2.swarm_twin import SwarmTwin
     from hal.ros2.twin import Twin
 
     required = tuple(k for k in messages.KINDS
@@ -132,8 +165,12 @@ def _serve(args, domain, hazards, scen, pose, arena, record):
         chosen = transport.choice_line(tr)
         if chosen:
             print("minitaxis twin: %s" % chosen, file=sys.stderr, flush=True)
-        twin = Twin(tr, scen, pose, namespace=args.namespace, light_topic=args.light_topic,
-                    seed=args.seed, arena=arena, record=record, hazards=hazards)
+        if args.robots is not None:
+            twin = SwarmTwin(tr, scen, pose, prefix=args.namespace or "/robot", seed=args.seed,
+                             record=record, hazards=hazards)
+        else:
+            twin = Twin(tr, scen, pose, namespace=args.namespace, light_topic=args.light_topic,
+                        seed=args.seed, arena=arena, record=record, hazards=hazards)
     except BadParameter as e:
         tr.close()
         raise UsageError(str(e))
@@ -158,6 +195,41 @@ def _final_line(signals, state, duration):
                                                  ("watchdog_stops", "watchdog stop", "s"),
                                                  ("bumps", "bump", "s")))
     return "minitaxis twin: %s after %.1f s serving: %s" % (how, state["t"], counts)
+
+
+def _serving_line(args, scen, pose, twin, tr):
+    """What the twin serves, in one line."""
+    how = "for %g s" % args.duration if args.duration else "Ctrl-C to stop"
+    if args.robots is None:
+        return ("%s from (%g, %g, %g deg), arena %s; cmd_vel on %s, odom on %s, light on %s; "
+                "%s; %s" % (scen.name, pose[0], pose[1], pose[2],
+                            "none" if twin.world.arena is None else list(twin.world.arena),
+                            twin.topics["cmd_vel"], twin.topics["odom"], twin.topics["light"],
+                            tr.describe(), how))
+    robots = "; ".join("%s from (%.2f, %.2f, %.0f deg)" % (r.namespace, p[0], p[1], p[2])
+                       for r, p in zip(twin.robots, pose))
+    return ("%s, %d robots in one world: %s; cmd_vel, odom and light under each; %s; %s"
+            % (scen.name, len(twin.robots), robots, tr.describe(), how))
+
+
+def _summary(scen, pose, state):
+    """``state`` with its JSON summary and the counters the last line sums."""
+    keys = ("commands", "ignored", "watchdog_stops", "bumps")
+    if "robots" not in state:
+        state["summary"] = {"scenario": scen.name, "start": list(pose), "final": {
+            "x": state["x"], "y": state["y"], "heading_rad": state["heading"]},
+            "seconds": state["t"], "commands": state["commands"], "ignored": state["ignored"],
+            "watchdog_stops": state["watchdog_stops"], "bumps": state["bumps"]}
+        return state
+    robots = [{"namespace": r["namespace"], "start": list(p), "final": {
+        "x": r["x"], "y": r["y"], "heading_rad": r["heading"]}, "commands": r["commands"],
+        "ignored": r["ignored"], "watchdog_stops": r["watchdog_stops"], "bumps": r["bumps"],
+        "contacts": r["contacts"]} for r, p in zip(state["robots"], pose)]
+    for k in keys:
+        state[k] = sum(r[k] for r in state["robots"])
+    state["summary"] = dict({"scenario": scen.name, "seconds": state["t"], "robots": robots},
+                            **dict((k, state[k]) for k in keys))
+    return state
 
 
 def handle(args):
@@ -203,13 +275,7 @@ def _handle(args, signals):
             print("minitaxis twin: %s" % e, file=sys.stderr)
             return EXIT_MISSING if isinstance(e, PackageMissing) else 1
         try:
-            print("minitaxis twin: %s from (%g, %g, %g deg), arena %s; cmd_vel on %s, odom on "
-                  "%s, light on %s; %s; %s" % (
-                      scen.name, pose[0], pose[1], pose[2],
-                      "none" if twin.world.arena is None else list(twin.world.arena),
-                      twin.topics["cmd_vel"], twin.topics["odom"], twin.topics["light"],
-                      tr.describe(),
-                      "for %g s" % args.duration if args.duration else "Ctrl-C to stop"),
+            print("minitaxis twin: %s" % _serving_line(args, scen, pose, twin, tr),
                   file=sys.stderr, flush=True)
             twin.run(duration=args.duration, stop=stop)
             state = twin.state()
@@ -221,10 +287,8 @@ def _handle(args, signals):
                 record.close()
             except OSError:
                 pass  # the failed write is kept in twin.record_error (a failed open returned)
-    print(dumps({"scenario": scen.name, "start": list(pose), "final": {
-        "x": state["x"], "y": state["y"], "heading_rad": state["heading"]},
-        "seconds": state["t"], "commands": state["commands"], "ignored": state["ignored"],
-        "watchdog_stops": state["watchdog_stops"], "bumps": state["bumps"]}), flush=True)
+    state = _summary(scen, pose, state)
+    print(dumps(state["summary"]), flush=True)
     print(_final_line(signals, state, args.duration), file=sys.stderr, flush=True)
     if twin.record_error is not None:
         print("minitaxis twin: error: cannot write --record %r: %s; the record stops there"
