@@ -72,9 +72,11 @@ class WorldDrive:
     STEP_S = 0.5
 
     def __init__(self):
+        from minitaxis.robot import BODY_RADIUS_M
         from sim.world import SimDrive, SimHazards, SimPose, World
 
-        self.world = World(x=0.14, heading=0.0, arena=(-0.3, -0.3, 0.3, 0.3))  # at a wall
+        self.world = World(x=0.3 - BODY_RADIUS_M - 0.01, heading=0.0,  # 1 cm from a wall
+                           arena=(-0.3, -0.3, 0.3, 0.3))
         self._drive = SimDrive(self.world)
         self._pose = SimPose(self.world)
         self._hazards = SimHazards(self.world)

@@ -116,8 +116,10 @@ def test_contact_pieces_cover_the_interval():
     rec = Recorder()
     world.advance(0.0, 1.5, rec)
     (t0, _, _, dt, x1, _, idx), (t1, _, _, rest, _, _, idx2) = rec.pieces
-    assert dt[0] == pytest.approx(0.25) and dt[1] == 1.5 and x1[0] == pytest.approx(5.85)
-    assert list(idx2) == [0] and t1[0] == pytest.approx(0.25) and rest[0] == pytest.approx(1.25)
+    edge = 6.0 - BODY_RADIUS_M
+    hit = (edge - 5.8) / 0.2  # when the body meets the wall
+    assert dt[0] == pytest.approx(hit) and dt[1] == 1.5 and x1[0] == pytest.approx(edge)
+    assert list(idx2) == [0] and t1[0] == pytest.approx(hit) and rest[0] == pytest.approx(1.5 - hit)
     assert list(world.bumped) == [True, False] and list(world.bumps) == [1, 0]
 
 

@@ -80,7 +80,7 @@ def test_same_seeds_twice_give_the_same_table(cli):
     code1, out1, _ = cli("compare", *args)
     code2, out2, _ = cli("compare", *args)
     assert code1 == code2 == 0 and out1 == out2
-    for name in controllers.NAMES:
+    for name in controllers.ALONE:  # compare's default: every controller that runs alone
         assert out1.count("\n" + name + " ") == 2  # one row per scenario
     assert "reached" in out1 and "[95% CI]" in out1
     _, other, _ = cli("compare", *(args + ["--seed", "1"]))
@@ -109,7 +109,7 @@ def test_json_output_is_deterministic_and_every_controller_sees_the_same_seeds(c
     pairs = {}
     for run in doc["runs"]:
         pairs.setdefault(run["controller"], set()).add((run["start_index"], run["seed"]))
-    assert set(pairs) == set(controllers.NAMES)
+    assert set(pairs) == set(controllers.ALONE)
     assert len(set(frozenset(p) for p in pairs.values())) == 1  # identical for all
     for c, s in doc["summary"]["gaussian-position"].items():
         assert s["runs"] == 5 and 0 <= s["crossed"] <= s["reached"] <= 5

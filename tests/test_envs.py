@@ -159,11 +159,14 @@ def test_outcome_metrics_are_independent_of_the_reward():
 
 def test_a_bump_pauses_the_next_decision_as_the_run_loop_does():
     env = PhototaxisEnv(room="random-starts", action="phase", duration_s=60.0)
-    env.reset(seed=0, options={"pose": (9.6, 5.0, 0.0)})  # 0.25 m from the wall, facing it
+    from minitaxis.robot import BODY_RADIUS_M
+
+    env.reset(seed=0, options={"pose": (9.6, 5.0, 0.0)})  # 0.4 m from the wall, facing it
+    wall = 10.0 - BODY_RADIUS_M  # where the body meets it
     _, _, _, _, info = env.step(1)
-    assert info["bump"] and not info["paused"] and info["pose"][0] == pytest.approx(9.85)
+    assert info["bump"] and not info["paused"] and info["pose"][0] == pytest.approx(wall)
     _, _, _, _, info = env.step(1)  # ignored: the robot stands still for one interval
-    assert info["paused"] and not info["bump"] and info["pose"][0] == pytest.approx(9.85)
+    assert info["paused"] and not info["bump"] and info["pose"][0] == pytest.approx(wall)
     assert env.outcome()["bumps"] == 1 and env.outcome()["decisions"] == 1
 
 

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from minitaxis.robot import BODY_RADIUS_M
+
 from minitaxis.cli import main
 from minitaxis.errors import BadParameter
 from sim import rooms, scenarios
@@ -429,7 +431,8 @@ def test_random_starts_are_the_same_per_seed_and_differ_across_seeds(tmp_path):
     poses = [room.start(0, seed) for seed in range(200)]
     assert poses == [room.start(3, seed) for seed in range(200)]  # the seed decides
     assert len(set(poses)) == 200
-    box = (0.15, 0.15, 7.85, 7.85)
+    r = BODY_RADIUS_M
+    box = (r, r, 8.0 - r, 8.0 - r)
     for x, y, h in poses:
         assert box[0] <= x <= box[2] and box[1] <= y <= box[3] and -180.0 <= h < 180.0
         assert 2.0 <= math.hypot(x - 5.0, y - 5.0) <= 5.0

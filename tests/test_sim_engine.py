@@ -6,6 +6,7 @@ import io
 import pytest
 
 from minitaxis.errors import BadParameter
+from minitaxis.robot import BODY_RADIUS_M
 from minitaxis.trace import COLUMNS, HEADER
 from sim.engine import Job, get_engine, run, run_jobs
 from sim.metrics import from_trace
@@ -66,7 +67,8 @@ def test_angled_lamp_starts_inside_and_bumps_are_in_the_trace(scenarios):
         r = run(Job("angled-lamp", start_index=i, seed=i, duration_s=400.0), scen, rows=rows)
         assert r["bumps"] >= sum(1 for row in rows if row[9] == "bump")
         bumps += r["bumps"]
-        assert all(0.15 - 1e-9 <= row[1] <= 5.85 + 1e-9 and 0.15 - 1e-9 <= row[2] <= 5.85 + 1e-9
+        r = BODY_RADIUS_M
+        assert all(r - 1e-9 <= row[1] <= 6 - r + 1e-9 and r - 1e-9 <= row[2] <= 6 - r + 1e-9
                    for row in rows)
     assert bumps > 0  # in 2000 s of driving near walls the robot meets one
 

@@ -74,7 +74,7 @@ def test_curving_into_a_corner():
 @given(st.integers(0, 10 ** 6))
 def test_the_robot_never_leaves_the_arena(seed):
     rng = random.Random(seed)
-    world = World(rng.uniform(0.15, 5.85), rng.uniform(0.15, 5.85), rng.uniform(-3, 3),
+    world = World(rng.uniform(BODY_RADIUS_M, EDGE), rng.uniform(BODY_RADIUS_M, EDGE), rng.uniform(-3, 3),
                   arena=ARENA)
     drive = SimDrive(world)
     for _ in range(200):

@@ -388,7 +388,7 @@ def test_a_large_learner_trial_runs_on_the_batch_engine_and_baselines_on_scalar(
 
 def test_the_shipped_presets_cover_every_controller_within_its_space():
     shipped = presets.load()
-    assert sorted(shipped) == sorted(controllers.NAMES)
+    assert sorted(shipped) == sorted(controllers.ALONE)  # the presets: the single robot's
     for c, table in shipped.items():
         space = tune.default_space(c)
         assert sorted(table) == sorted(space), c  # the protocol tuned exactly the space

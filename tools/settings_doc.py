@@ -49,13 +49,14 @@ def settings_table(records):
 
 def controllers_table():
     """The registry as a table: name, sensors, motion, interval, actions, summary."""
-    lines = ["| controller | sensors | motion primitives | interval | actions | what it is |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| controller | sensors | motion primitives | interval | actions | sharing "
+             "(`--share`) | what it is |", "|---|---|---|---|---|---|---|"]
     for c in controllers.CONTROLLERS:
         interval = "own, %g s" % c.interval() if c.own_interval else "the loop's"
-        lines.append("| `%s` | %d | %s | %s | %s | %s |" % (
+        sharing = ", ".join(c.sharing) + ("; team only" if c.team_only else "")
+        lines.append("| `%s` | %d | %s | %s | %s | %s | %s |" % (
             c.name, c.sensors, "yes" if c.uses_motion else "no", interval,
-            "yes" if c.has_actions else "no", _cell(c.summary)))
+            "yes" if c.has_actions else "no", sharing, _cell(c.summary)))
     return lines
 
 
@@ -83,6 +84,13 @@ def render():
             "Given as `CONTROLLER.NAME=VALUE` (`--param extremum-seeking.gain=10`)."]
     for c in own:
         out += ["", "### `%s`" % c.name, ""] + settings_table(c.settings)
+    from minitaxis import sharing
+    from sim import comm
+
+    out += ["", "## Several robots: the team's and the network's settings", "",
+            "With `--robots N` (`sim`, `compare`, `tune`); the team's also on robots, as "
+            "`run --share`'s options. The rules they set: `docs/swarm.md`.", ""]
+    out += settings_table(sharing.SETTINGS + comm.SETTINGS)
     out += ["", "## Each scenario's settings", "",
             "Plain names; a scenario setting applies to every selected scenario that has it."]
     for name in scenarios.NAMES:

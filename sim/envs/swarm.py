@@ -72,7 +72,7 @@ from sim.rooms import MAX_COORD_M
 from sim.swarm import MAX_ROBOTS, place
 from sim.swarm_world import MultiRobotWorld, SwarmWorld
 
-__all__ = ["parallel_env", "SwarmEnv", "SHARES", "MAX_ROBOTS"]
+__all__ = ["parallel_env", "SwarmEnv", "SHARES"]
 
 SHARES = sharing.MODES
 

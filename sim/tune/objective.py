@@ -56,11 +56,6 @@ def score(results, scenario_names, duration):
 _SCENARIOS = {}  # per process (a Dask worker builds each scenario once)
 
 
-def scenarios_of(specs):
-    """``{name: Room}`` of ``[(name, settings)]``, each built once per process."""
-    return _scenarios(specs)
-
-
 def _scenarios(specs):
     from sim.scenarios import scenario
 
@@ -121,7 +116,11 @@ def evaluate(task, stop=None):
     if task.get("swarm"):  # several robots in one room: every robot scored
         from sim.tune.team import simulate_team
 
-        results = simulate_team(task, stop)
+        def check():
+            if stop is not None and stop():
+                raise Stopped()
+
+        results = simulate_team(task, _scenarios(specs), check)
     else:
         results = simulate(task["controller"], task["settings"], specs, task["seeds"],
                            task["seed"], task["duration"], task["engine"], stop)

@@ -12,16 +12,15 @@ from minitaxis import controllers as registry
 from sim import presets
 from sim.swarm import SwarmJob, run_swarm
 from sim.swarm_stats import flat_robots
-from sim.tune.objective import Stopped, scenarios_of
 
 __all__ = ["simulate_team"]
 
 
-def simulate_team(task, stop=None):
+def simulate_team(task, scens, check=None):
     """Every robot's result row of ``task``'s swarm runs (``task["swarm"]``: ``robots``,
-    ``share``, ``team``, ``network``); ``stop`` checked between runs (:class:`Stopped`)."""
+    ``share``, ``team``, ``network``) in the rooms ``scens`` (name -> Room); ``check()``
+    is called before each run (it raises to stop the trial)."""
     specs = [(name, dict(s)) for name, s in task["scenarios"]]
-    scens = scenarios_of(specs)
     controller = task["controller"]
     own, motion, interval = registry.get(controller).split(task["settings"])
     runs = presets.plan([controller], scens, task["seeds"], task["seed"], task["duration"],
@@ -29,8 +28,8 @@ def simulate_team(task, stop=None):
     team = task["swarm"]
     rows = []
     for job in runs:
-        if stop is not None and stop():
-            raise Stopped()
+        if check is not None:
+            check()
         rows.append(run_swarm(SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
                                        dict(team["network"])), scens[job.scenario]))
     return flat_robots(rows)
