@@ -119,6 +119,7 @@ class DdsTransport(contract.Transport):
     name = contract.DDS
 
     def __init__(self, domain_id):
+        domain_id = names.domain_id(domain_id)  # checked before Cyclone DDS sees it
         super().__init__(domain_id)
         self._participant = DomainParticipant(domain_id)
         self._topics = {}
@@ -128,7 +129,7 @@ class DdsTransport(contract.Transport):
 
     def _topic(self, ros_topic, kind):
         cls = CODECS[kind][0]
-        key = names.dds_topic(ros_topic)
+        key = names.dds_topic(ros_topic)  # the ROS 2 name rules, before Cyclone sees the name
         found = self._topics.get(key)
         if found is None:
             found = self._topics[key] = Topic(self._participant, key, cls)

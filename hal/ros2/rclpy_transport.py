@@ -22,7 +22,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 
 from minitaxis.errors import DriveError
 from hal.optional_packages import DrivePackageMissing
-from hal.ros2 import contract
+from hal.ros2 import contract, names
 from hal.ros2 import messages as values
 
 _SPIN_TIMEOUT_S = 0.05  # how often the spin thread checks whether to stop
@@ -134,6 +134,7 @@ class RclpyTransport(contract.Transport):
     name = contract.RCLPY
 
     def __init__(self, domain_id):
+        domain_id = names.domain_id(domain_id)  # checked before rcl sees it
         super().__init__(domain_id)
         self._context = Context()
         try:
@@ -170,10 +171,12 @@ class RclpyTransport(contract.Transport):
         return None
 
     def publisher(self, topic, kind, qos):
+        topic = names.topic(topic)  # the ROS 2 name rules, before rcl sees the name
         cls = _message_class(kind)
         return _Publisher(self._node.create_publisher(cls, topic, _qos(qos)), kind, cls)
 
     def subscribe(self, topic, kind, qos, callback):
+        topic = names.topic(topic)  # the ROS 2 name rules, before rcl sees the name
         cls = _message_class(kind)
 
         def on_message(msg):
