@@ -27,6 +27,8 @@ import math
 import os
 import stat
 
+from minitaxis.errors import DriveError
+
 COLUMNS = ("t", "x", "y", "heading", "reading", "phase", "state", "action", "reward", "hazard")
 HEADER = ",".join(COLUMNS) + "\n"
 
@@ -64,7 +66,7 @@ class CsvTrace:
 
     def __call__(self, t, reading, controller, hazard):
         if self.pose is not None:
-            x, y, h = self.pose.pose()
+            x, y, h = _checked_pose(self.pose.pose())
             pose = "%r,%r,%r" % (x, y, heading_deg(h))
         else:
             pose = ",,"
@@ -83,6 +85,21 @@ class CsvTrace:
             self.file.flush()
             if self.sync:
                 os.fsync(self.file.fileno())
+
+
+def _checked_pose(pose):
+    """``(x, y, heading)`` as floats, or DriveError: a pose the log cannot hold is a fault of
+    the pose source (the robot's port), never a row."""
+    try:
+        x, y, h = pose
+        values = (float(x), float(y), float(h))
+    except (TypeError, ValueError, OverflowError):
+        raise DriveError("the pose source returned %s: expected (x_m, y_m, heading_rad)"
+                         % (repr(pose)[:80],))
+    if any(isinstance(v, bool) for v in (x, y, h)) or any(v - v != 0.0 for v in values):
+        raise DriveError("the pose source returned %s: expected three finite numbers"
+                         % (repr(pose)[:80],))
+    return values
 
 
 def _is_regular(file):

@@ -27,6 +27,14 @@ kept, and the next ``command()`` or ``hazard()`` raises ``DriveError`` naming
 it, so a run does not go on learning from a robot that no longer moves. A
 publish that fails in ``command()`` itself raises ``DriveError`` at once.
 
+Every message is checked where it arrives (:func:`hal.ros2.messages.odom_problem`
+and its siblings): odometry with a NaN, an infinity or an absurd coordinate,
+a battery state outside its range or a hazard code that is not one is never
+stored; the first such message makes every later call (``pose()``,
+``hazard()``, ``command()``, ``battery()``) raise ``DriveError`` naming the
+field, the value and the topic, so a run ends with one line (exit status 1)
+and no row of the log ever holds it.
+
 If the process dies, nothing republishes: the robot's own watchdog stops the
 wheels 0.5 s after the last command. Construction waits up to
 ``odom_timeout_s`` for odometry and raises ``DriveError`` saying what to check
@@ -122,6 +130,7 @@ class Create3Drive(Drive):
         self._hazards = None
         self._hazards_at = None
         self._battery = None
+        self._bad = None  # the first malformed message: every later call is a drive fault
         self.topics = dict((name, names.topic(name, self.namespace))
                            for name in ("cmd_vel", "odom", "hazard_detection", "battery_state"))
         self.hazards_missing = None  # why the hazard topic is not read, or None
@@ -159,7 +168,24 @@ class Create3Drive(Drive):
 
     # -- incoming ---------------------------------------------------------------
 
+    def _refuse(self, topic, problem):
+        """A malformed message: kept (the first), raised by every later call as a drive fault."""
+        with self._data:
+            if self._bad is None:
+                self._bad = "%s on %s" % (problem, self.topics[topic])
+            self._data.notify_all()
+
+    def _check_data(self):
+        bad = self._bad
+        if bad is not None:
+            raise DriveError("the robot reported a malformed value (%s): another publisher on "
+                             "the domain, or a fault of the robot; the run does not log it"
+                             % bad)
+
     def _on_odom(self, odom):
+        problem = values.odom_problem(odom)
+        if problem is not None:
+            return self._refuse("odom", problem)
         now = time.monotonic()
         with self._data:
             self._odom = odom
@@ -168,11 +194,17 @@ class Create3Drive(Drive):
             self._data.notify_all()
 
     def _on_hazards(self, hazards):
+        problem = values.hazards_problem(hazards)
+        if problem is not None:
+            return self._refuse("hazard_detection", problem)
         with self._data:
             self._hazards = hazards
             self._hazards_at = time.monotonic()
 
     def _on_battery(self, battery):
+        problem = values.battery_problem(battery)
+        if problem is not None:
+            return self._refuse("battery_state", problem)
         with self._data:
             self._battery = battery
 
@@ -181,6 +213,7 @@ class Create3Drive(Drive):
         deadline = time.monotonic() + timeout_s
         with self._data:
             while self._odom is None:
+                self._check_data()
                 left = deadline - time.monotonic()
                 if left <= 0:
                     raise DriveError("no odometry on %s within %.1f s over %s; %s"
@@ -205,7 +238,8 @@ class Create3Drive(Drive):
         return (len(times) - 1) / (times[-1] - times[0])
 
     def pose(self) -> tuple[float, float, float]:
-        """``(x_m, y_m, heading_rad)`` from the newest odometry."""
+        """``(x_m, y_m, heading_rad)`` from the newest odometry (checked where it arrived)."""
+        self._check_data()
         odom, _ = self.odometry()
         if odom is None:
             raise DriveError("no odometry received yet on %s" % self.topics["odom"])
@@ -218,6 +252,7 @@ class Create3Drive(Drive):
         the robot is gone, and driving on blind would be wrong.
         """
         self._check_keepalive()
+        self._check_data()
         now = time.monotonic()
         with self._data:
             odom_at, hazards, hazards_at = self._odom_at, self._hazards, self._hazards_at
@@ -232,6 +267,7 @@ class Create3Drive(Drive):
 
     def battery(self) -> values.Battery | None:
         """The newest :class:`values.Battery`, or None if the robot published none."""
+        self._check_data()
         with self._data:
             return self._battery
 
@@ -257,6 +293,7 @@ class Create3Drive(Drive):
             if self._closed:
                 raise DriveError("the Create 3 drive is closed")
             self._check_keepalive()
+            self._check_data()
             self._linear, self._angular, self._active = linear, angular, True
             try:
                 self._publish(linear, angular)

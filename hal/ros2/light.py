@@ -82,10 +82,10 @@ class RosLight(Sensor):
                 self._cond.wait(deadline - now)
             light = self._latest
             self._used = self._received
-        lux = light.lux
-        if not isinstance(lux, float) or not math.isfinite(lux):
-            raise BadReading("illuminance %r on %s is not a finite number" % (lux, self.topic))
-        return lux
+        problem = values.light_problem(light)
+        if problem is not None:
+            raise BadReading("%s on %s" % (problem, self.topic))
+        return light.lux
 
     def _stale_message(self, now, waited):
         if self._latest is None:

@@ -103,3 +103,71 @@ def pausing_hazard(types) -> str | None:
         if code in PAUSING_HAZARDS:
             return HAZARD_NAMES[code]
     return None
+
+
+# -- what a message may carry: checked where it arrives (the ports), so a bad value from any
+# publisher on the domain is a fault of the drive or sensor, never a number in the log --------
+
+MAX_POSITION_M = 1.0e6
+"""The largest odometry coordinate accepted, m (1000 km: far beyond any room, far below
+where distances lose their metres)."""
+MAX_SPEED = 1.0e3
+"""The largest body velocity accepted, m/s or rad/s (the Create 3 does 0.306 m/s)."""
+
+
+def _real(value):
+    return not isinstance(value, bool) and isinstance(value, (int, float)) \
+        and value - value == 0.0
+
+
+def _bad(kind, field, value, expected):
+    shown = repr(value)
+    if len(shown) > 40:
+        shown = shown[:40] + "..."
+    return "%s %s=%s: expected %s" % (kind, field, shown, expected)
+
+
+def odom_problem(odom) -> str | None:
+    """None if ``odom`` is a pose a run can log, else what is wrong with it (one line)."""
+    for field in ("stamp", "x", "y", "heading", "linear", "angular"):
+        value = getattr(odom, field)
+        if not _real(value):
+            return _bad("odometry", field, value, "a finite number")
+    for field in ("x", "y"):
+        if abs(getattr(odom, field)) > MAX_POSITION_M:
+            return _bad("odometry", field, getattr(odom, field),
+                        "|%s| <= %g m" % (field, MAX_POSITION_M))
+    for field in ("linear", "angular"):
+        if abs(getattr(odom, field)) > MAX_SPEED:
+            return _bad("odometry", field, getattr(odom, field), "|v| <= %g" % MAX_SPEED)
+    return None
+
+
+def battery_problem(battery) -> str | None:
+    """None if ``battery`` is a battery state (percentage 0..1, or NaN: unmeasured, as
+    sensor_msgs/BatteryState allows; voltage finite, >= 0), else what is wrong with it."""
+    p, v = battery.percentage, battery.voltage
+    if not (isinstance(p, float) and p != p) and not (_real(p) and 0.0 <= p <= 1.0):
+        return _bad("battery", "percentage", p, "0..1 (or NaN: not measured)")
+    if not (_real(v) and v >= 0.0):
+        return _bad("battery", "voltage", v, "a finite number of volts >= 0")
+    if not _real(battery.stamp):
+        return _bad("battery", "stamp", battery.stamp, "a finite number")
+    return None
+
+
+def hazards_problem(hazards) -> str | None:
+    """None if ``hazards`` lists HazardDetection type codes (ints 0..255), else what is wrong."""
+    if not _real(hazards.stamp):
+        return _bad("hazards", "stamp", hazards.stamp, "a finite number")
+    for code in hazards.types:
+        if isinstance(code, bool) or not isinstance(code, int) or not 0 <= code <= 255:
+            return _bad("hazards", "type", code, "a HazardDetection type code 0..255")
+    return None
+
+
+def light_problem(light) -> str | None:
+    """None if ``light`` carries a finite illuminance, else what is wrong with it."""
+    if not isinstance(light.lux, float) or not _real(light.lux):
+        return _bad("illuminance", "illuminance", light.lux, "a finite number")
+    return None
