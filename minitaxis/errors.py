@@ -32,6 +32,9 @@ BadReading = type("BadReading", _VALUE, {
     "__doc__": "A sensor reading is not a finite real number; the learner is unchanged."})
 CheckpointError = type("CheckpointError", _VALUE, {
     "__doc__": "A checkpoint file is unreadable or does not match the requested run."})
+OutputError = type("OutputError", (BadParameter,), {
+    "__doc__": "An output file cannot be this command's own (another run's, the same file as "
+               "another output, not a regular file); nothing was written."})
 SensorError = type("SensorError", _OS, {
     "__doc__": "A sensor could not deliver a fresh reading."})
 DriveError = type("DriveError", _OS, {
