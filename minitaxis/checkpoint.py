@@ -39,7 +39,8 @@ import random
 import tempfile
 from typing import Dict, List, Optional, Tuple
 
-from minitaxis.errors import CheckpointError
+from minitaxis import limits
+from minitaxis.errors import BadParameter, CheckpointError
 
 KIND = "minitaxis-run-checkpoint"
 FORMAT = 1
@@ -201,8 +202,10 @@ def _check(data: dict) -> None:
         raise ValueError("run %r: expected an object" % (run,))
     if not _is_int(run.get("seed")):
         raise ValueError("run.seed %r: expected an integer" % (run.get("seed"),))
-    if not (_is_number(run.get("interval")) and run["interval"] > 0):
-        raise ValueError("run.interval %r: expected seconds > 0" % (run.get("interval"),))
+    try:  # the interval's own bounds, as on the command line (minitaxis.limits)
+        limits.interval(run.get("interval"), "run.interval")
+    except BadParameter as e:
+        raise ValueError(str(e))
     for key in ("learner", "motion"):
         if not isinstance(run.get(key), dict):
             raise ValueError("run.%s %r: expected an object" % (key, run.get(key)))
@@ -228,8 +231,11 @@ def _check(data: dict) -> None:
         raise ValueError("decisions %r but learner.steps %r: expected them equal"
                          % (decisions, learner.get("steps")))
     t = data.get("t")
-    if t is not None and not (_is_number(t) and t >= 0):
-        raise ValueError("t %r: expected null or seconds >= 0" % (t,))
+    if t is not None:
+        try:
+            limits.elapsed(t, "t")
+        except BadParameter as e:
+            raise ValueError(str(e))
     if "reason" in data and not isinstance(data["reason"], str):
         raise ValueError("reason %r: expected a string" % (data["reason"],))
     log = data.get("log")

@@ -16,8 +16,11 @@ same two methods.
 from minitaxis.errors import BadParameter
 from minitaxis.learner import Learner
 from minitaxis.motion import Motion
+from minitaxis.params import as_integer, as_number, check_number
 
 DEFAULT_INTERVAL_S = 1.5  # decision interval, s; chosen with tools/sweep.py (README)
+MIN_INTERVAL_S = 0.001  # the shortest decision interval any way in takes, s (minitaxis.limits)
+MAX_INTERVAL_S = 86400.0  # the longest, s: a day
 # Search space of ``minitaxis tune`` (``sim/tune.py``) for the decision interval, s:
 # rows ``(name, low, high, scale)`` as motion.SPACE.
 SPACE = (("interval", 0.5, 3.0, "log"),)
@@ -71,11 +74,21 @@ def run_loop(controller, sensor, drive, clock, interval=DEFAULT_INTERVAL_S, dura
     recorder sees ``reading=None`` and the hazard's name. Returns the number
     of decisions taken. The drive is stopped on every way out.
     """
-    if isinstance(interval, bool) or not isinstance(interval, (int, float)) \
-            or not interval > 0 or interval - interval != 0.0:
-        raise BadParameter("interval=%r is invalid: expected seconds > 0" % (interval,))
+    interval = check_number("interval", interval, MIN_INTERVAL_S, MAX_INTERVAL_S,
+                            expected="seconds, %g <= x <= %g (a day)"
+                            % (MIN_INTERVAL_S, MAX_INTERVAL_S))
     if duration is None and max_steps is None:
         raise BadParameter("run_loop needs duration= or max_steps=, got neither")
+    if duration is not None:
+        d = as_number(duration)
+        if d is None or d != d or d < 0:  # infinity: until stopped
+            raise BadParameter("duration=%r is invalid: expected seconds >= 0 (or inf)"
+                               % (duration,))
+    if max_steps is not None:
+        n = as_integer(max_steps)
+        if n is None or n < 0:
+            raise BadParameter("max_steps=%r is invalid: expected an integer >= 0"
+                               % (max_steps,))
     steps = 0
     try:
         start = clock.now()

@@ -30,6 +30,7 @@ import importlib
 import math
 from typing import Any, Callable, Iterable, Mapping, Optional
 
+from minitaxis import limits
 from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
@@ -83,6 +84,9 @@ class Job:
                  action_bins=False, watchdog_s=None, *, learner=None, motion=None):
         learner_settings = _renamed("learner", learner, learner_settings)
         motion_settings = _renamed("motion", motion, motion_settings)
+        # the bounds every way in shares (minitaxis.limits): a run of at most 10**7 decisions
+        limits.duration(duration_s, limits.interval(interval_s, "interval_s"), "duration_s",
+                        zero_ok=True)
         values = (scenario, start_index, seed, duration_s, interval_s, learner_settings,
                   motion_settings, {} if scenario_settings is None else scenario_settings, start,
                   heading_deg, trace_path, action_bins, watchdog_s)

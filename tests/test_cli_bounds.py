@@ -30,7 +30,8 @@ def one_line_2(argv, capsys, expected):
     (["--scenario", "angled-lamp", "--param", "sensor_noise=1e308"], "sensor_noise=1e+308"),
     (["--scenario", "angled-lamp", "--param", "quantum=1e-308"], "quantum=1e-308"),
     (["--param", "epsilon=" + "9" * 400], "(400 characters)' is out of range"),
-    (["--param", "interval=1e-300"], "interval 1e-300 is too short: expected seconds >= 0.001"),
+    (["--param", "interval=1e-300"],
+     "interval=1e-300 is out of range: expected seconds, 0.001 <= x <= 86400 (a day)"),
     (["--seeds", "9" * 26], "is too many: expected at most 100000 runs"),
     (["--seeds", "30000"], "runs: expected at most 100000"),
     (["--duration", "1e300"], "decisions a run: expected at most 10000000"),
@@ -131,7 +132,7 @@ def test_run_refuses_empty_paths_and_too_short_intervals(capsys):
     base = ["run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1]
     one_line_2(base + ["--log", ""], capsys, "--log '' is empty")
     one_line_2(base + ["--checkpoint", ""], capsys, "--checkpoint '' is empty")
-    one_line_2(base + ["--interval", "0.0001"], capsys, "--interval 0.0001 is too short")
+    one_line_2(base + ["--interval", "0.0001"], capsys, "--interval 0.0001 is out of range: expected seconds, 0.001 <= x")
 
 
 def test_a_checkpoint_whose_learner_disagrees_with_its_run_is_refused(tmp_path, capsys):

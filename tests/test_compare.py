@@ -166,7 +166,7 @@ def test_braitenberg_runs_on_two_sensors():
     (["--controller", "nope"], "unknown controller 'nope'"),
     (["--scenario", "moon"], "unknown scenario 'moon'"),
     (["--seeds", "0"], "--seeds '0'"),
-    (["--duration", "-1"], "--duration '-1'"),
+    (["--duration", "-1"], "--duration -1.0 is out of range"),
     (["--format", "xml"], "--format 'xml'"),
     (["--bootstrap", "x"], "--bootstrap 'x'"),
     (["--param", "epsilon=2"], "epsilon=2"),

@@ -133,7 +133,8 @@ def test_stdin_closing_early_writes_nothing(tmp_path, capsys, monkeypatch):
     (["--distances", "0,1,inf"], "non-finite"),
     (["--distances", "0,1,2", "--readings", "0"], "--readings '0' is out of range"),
     (["--distances", "0,1,2", "--readings", "many"], "--readings 'many' is not an integer"),
-    (["--distances", "0,1,2", "--every", "-1"], "--every '-1' is invalid"),
+    (["--distances", "0,1,2", "--every", "-1"], "--every -1.0 is out of range"),
+    (["--distances", "0,1,2", "--every", "1e300"], "--every 1e+300 is out of range"),
     (["--distances", "0,1,2", "--sensor", "lamp"], "sensor 'lamp' is unknown"),
     (["--distances", "0,1,2", "--out", "/nonexistent-dir/p.csv"], "does not exist"),
     (["--out", "x.csv"], "--distances"),  # missing

@@ -308,15 +308,20 @@ def test_ros2_specs_without_the_plugin_say_why_and_exit_2(spec, kind, device, ca
     (["--sensor", "serial:/dev/ttyACM0@fast"], "baud rate 'fast' is invalid"),
     (["--sensor", "lamp"], "sensor 'lamp' is unknown"),
     (["--drive", "tank"], "drive 'tank' is unknown"),
-    (["--duration", "-1"], "--duration -1.0 is invalid"),
+    (["--duration", "-1"], "--duration -1.0 is out of range: expected seconds > 0"),
     (["--duration", "nan"], "--duration nan is invalid"),
-    (["--interval", "0"], "--interval 0.0 is invalid"),
+    (["--interval", "0"], "--interval 0.0 is out of range: expected seconds, 0.001 <= x"),
+    (["--interval", "1e300"], "--interval 1e+300 is out of range"),
+    (["--odom-timeout", "1e300"], "--odom-timeout 1e+300 is out of range: expected seconds, "
+                                  "0 < x <= 86400 (a day)"),
+    (["--max-reading-age", "1e300"], "--max-reading-age 1e+300 is out of range"),
+    (["--steps", str(10 ** 8)], "--steps 100000000 is invalid"),
     (["--steps", "0"], "--steps 0 is invalid"),
     (["--checkpoint-every", "0"], "--checkpoint-every 0 is invalid"),
     (["--param", "epsilon=2"], "epsilon=2 is out of range"),
     (["--param", "bogus=1"], "unknown setting 'bogus'"),
     (["--param", "interval=fast"], "--param interval 'fast' is invalid"),
-    (["--serial-timeout", "0"], "timeout=0.0 is invalid"),
+    (["--serial-timeout", "0"], "--serial-timeout 0.0 is out of range"),
 ])
 def test_usage_errors_exit_2_with_the_bad_value(argv, expected, capsys):
     base = {"--sensor": "tsl2591:emulated", "--drive": "none"}

@@ -46,7 +46,7 @@ import math
 import threading
 import time
 
-from minitaxis import robot
+from minitaxis import limits, robot
 from minitaxis.errors import BadParameter, DriveError
 from minitaxis.ports import Drive
 from hal.optional_packages import DrivePackageMissing
@@ -105,10 +105,7 @@ class Create3Drive(Drive):
                  keepalive_hz: float = KEEPALIVE_HZ, owns_transport: bool = False,
                  wait: bool = True, hazards: str = _transport.HAZARDS_AUTO):
         self.namespace = names.namespace(namespace)
-        self.odom_timeout_s = _finite(odom_timeout_s, "odom_timeout_s")
-        if not self.odom_timeout_s > 0:
-            raise BadParameter("odom_timeout_s=%r is invalid: expected seconds > 0"
-                               % (odom_timeout_s,))
+        self.odom_timeout_s = limits.timeout(odom_timeout_s, "odom_timeout_s")
         hz = _finite(keepalive_hz, "keepalive_hz")
         if not hz >= 10.0:
             raise BadParameter("keepalive_hz=%r is invalid: expected >= 10 Hz (the robot "

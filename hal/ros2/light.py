@@ -16,7 +16,8 @@ import math
 import threading
 import time
 
-from minitaxis.errors import BadParameter, BadReading, StaleReading
+from minitaxis import limits
+from minitaxis.errors import BadReading, StaleReading
 from minitaxis.ports import Sensor
 from hal.ros2 import contract as _transport, names
 from hal.ros2 import messages as values
@@ -26,10 +27,7 @@ FIRST_TIMEOUT_S = 5.0  # the first reading may wait for discovery
 
 
 def _positive(value, name):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or value <= 0:
-        raise BadParameter("%s=%r is invalid: expected seconds > 0" % (name, value))
-    return float(value)
+    return limits.timeout(value, name)  # 0 < x <= a day
 
 
 class RosLight(Sensor):

@@ -18,6 +18,7 @@ so neither reaches into the other.
 import sys
 import threading
 
+from minitaxis import limits
 from minitaxis.errors import BadParameter, UsageError
 from hal.ros2 import contract, names, transport as factory
 from hal.ros2 import messages as values
@@ -62,8 +63,8 @@ def usage(fn, *a):
 
 def _check_seconds(args, name, flag):
     value = getattr(args, name, None)
-    if value is not None and not (value > 0 and value != float("inf")):
-        raise BadParameter("%s %r is invalid: expected seconds > 0" % (flag, value))
+    if value is not None:
+        limits.timeout(value, flag)  # 0 < x <= a day: beyond that a wait is a hang
 
 
 def hazards(args) -> str:

@@ -8,16 +8,14 @@ them (learner, motion, loop, scenario, ...) with :func:`split_settings`.
 import json
 import math
 
-from minitaxis import files, motion, params
+from minitaxis import files, limits, motion, params
 from minitaxis.errors import BadParameter
 from minitaxis.errors import UsageError  # noqa: F401 (defined there so hal can raise it too)
 
 LOOP_NAMES = ("interval",)
 
-MIN_INTERVAL_S = 0.001
-"""The shortest decision interval any command accepts, s: a decision a millisecond is
-beyond what a sensor integrates or a drive follows, and it bounds a simulated run's
-decisions (``duration / interval``)."""
+MIN_INTERVAL_S = limits.MIN_INTERVAL_S  # the bounds live in minitaxis.limits (one place)
+MAX_INTERVAL_S = limits.MAX_INTERVAL_S
 
 # Groups every command that runs the learner understands.
 LEARNER_GROUPS = (("learner", params.NAMES), ("motion", motion.NAMES), ("loop", LOOP_NAMES))
@@ -31,8 +29,7 @@ MAX_RUNS = 100000
 """The most simulated runs (scenarios x starts x seeds) one ``sim`` or ``compare`` takes:
 the runs and their result rows are held in memory."""
 
-MAX_DECISIONS = 10 ** 7
-"""The most decisions (``duration / interval``) one simulated run takes."""
+MAX_DECISIONS = limits.MAX_DECISIONS
 
 
 def _shorten(text, keep=40):
@@ -163,28 +160,72 @@ def int_option(option, text, low=None):
     return value
 
 
+def _number_text(option, value, expected):
+    """``value`` (text or number) as a float for ``option``, or a UsageError."""
+    if isinstance(value, bool):
+        raise UsageError("%s %r is invalid: expected %s" % (option, value, expected))
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise UsageError("%s %s is invalid: expected %s"
+                         % (option, _shorten(repr(value)), expected))
+
+
+def option_error(e, option):
+    """A BadParameter about ``option`` as the UsageError a command prints: ``--every -1 is
+    ...`` as an option is written, rather than ``--every=-1``."""
+    text = str(e)
+    if option.startswith("--") and text.startswith(option + "="):
+        text = option + " " + text[len(option) + 1:]
+    return UsageError(text)
+
+
+def _limit(check, option, value):
+    """``check(value, option)`` of :mod:`minitaxis.limits`, its refusal a UsageError."""
+    try:
+        return check(value, option)
+    except BadParameter as e:
+        raise option_error(e, option)
+
+
 def seconds_option(option, value):
-    """``value`` (text or number) as seconds > 0 for ``option``; ``None`` stays ``None``."""
+    """``value`` (text or number) as seconds > 0 for ``option`` (a duration, at most
+    :data:`minitaxis.limits.MAX_ELAPSED_S`); ``None`` stays ``None``."""
     if value is None:
         return None
-    if isinstance(value, bool):
-        raise UsageError("%s %r is invalid: expected a number of seconds > 0" % (option, value))
+    seconds = _number_text(option, value, "a number of seconds > 0")
     try:
-        seconds = float(value)
-    except (TypeError, ValueError, OverflowError):
-        raise UsageError("%s %r is invalid: expected a number of seconds > 0" % (option, value))
-    if not (math.isfinite(seconds) and seconds > 0.0):
-        raise UsageError("%s %r is invalid: expected seconds > 0" % (option, value))
-    return seconds
+        return params.check_number(option, seconds, 0.0, limits.MAX_ELAPSED_S, low_open=True,
+                                   expected="seconds > 0")
+    except BadParameter as e:
+        raise option_error(e, option)
+
+
+def timeout_option(option, value):
+    """``value`` as a timeout, wait or age for ``option``: 0 < x <= a day
+    (:func:`minitaxis.limits.timeout`); ``None`` stays ``None``."""
+    if value is None:
+        return None
+    return _limit(limits.timeout, option, _number_text(option, value, limits.TIMEOUT_RANGE))
 
 
 def interval_option(option, value):
-    """``value`` as a decision interval in seconds, at least :data:`MIN_INTERVAL_S`."""
-    seconds = seconds_option(option, value)
-    if seconds is not None and seconds < MIN_INTERVAL_S:
-        raise UsageError("%s %r is too short: expected seconds >= %g" % (option, value,
-                                                                         MIN_INTERVAL_S))
-    return seconds
+    """``value`` as a decision interval in seconds (:func:`minitaxis.limits.interval`)."""
+    if value is None:
+        return None
+    return _limit(limits.interval, option, _number_text(option, value, limits.INTERVAL_RANGE))
+
+
+def duration_option(option, value, interval):
+    """``value`` as a run's duration at ``interval``: at most
+    :data:`~minitaxis.limits.MAX_DECISIONS` decisions (:func:`minitaxis.limits.duration`)."""
+    if value is None:
+        return None
+    seconds = _number_text(option, value, "a number of seconds > 0")
+    try:
+        return limits.duration(seconds, interval, option)
+    except BadParameter as e:
+        raise option_error(e, option)
 
 
 def path_option(option, value):
@@ -238,18 +279,14 @@ def plan_study(args, settings):
     if abs(seed) > MAX_INT_VALUE:
         raise UsageError("--seed %r is out of range: expected an integer of magnitude at most "
                          "2**63" % (_shorten(str(args.seed)),))
-    duration = seconds_option("--duration", args.duration)
     scenario_names = sorted(set(n for name in names for n in sc.setting_names(name)))
     groups = split_settings(settings, LEARNER_GROUPS + (("scenario", scenario_names),))
     interval = groups["loop"].get("interval", DEFAULT_INTERVAL_S)
-    if isinstance(interval, bool) or not isinstance(interval, (int, float)) \
-            or not (math.isfinite(interval) and interval > 0):
-        raise UsageError("interval=%r is invalid: expected seconds > 0" % (interval,))
-    interval_option("interval", interval)
-    if duration is not None and duration / interval > MAX_DECISIONS:
-        raise UsageError("--duration %g s at interval=%g s is %.3g decisions a run: expected at "
-                         "most %d (a shorter duration or a longer interval)" % (
-                             duration, interval, duration / interval, MAX_DECISIONS))
+    if isinstance(interval, str):  # a setting of TOML or --param text that is not a number
+        raise UsageError("interval=%s is invalid: expected %s"
+                         % (_shorten(repr(interval)), limits.INTERVAL_RANGE))
+    interval = _limit(limits.interval, "interval", interval)
+    duration = duration_option("--duration", args.duration, interval)
     scenarios, own = {}, {}
     for name in names:
         own[name] = dict((k, v) for k, v in groups["scenario"].items()

@@ -39,7 +39,7 @@ import textwrap
 import time
 from typing import Callable, List, Optional, Sequence, TextIO
 
-from minitaxis.cli.options import (UsageError, int_option, path_option, seconds_option,
+from minitaxis.cli.options import (UsageError, int_option, path_option, timeout_option,
                                    shown_path)
 from minitaxis.cli.signals import EXIT_STATUS, StopOnSignal, Terminated
 
@@ -277,7 +277,7 @@ def handle(args: argparse.Namespace, stdin: Optional[TextIO] = None) -> int:
     err = sys.stderr
     distances = parse_distances(args.distances)
     n = int_option("--readings", args.readings, low=1)
-    every = seconds_option("--every", args.every)
+    every = timeout_option("--every", args.every)  # a wait: at most a day
     check_out(args.out)
     try:
         sensor = specs.open_sensor(args.sensor, args)

@@ -20,7 +20,7 @@ printed on exit.
 import sys
 import time
 
-from minitaxis.cli.options import UsageError, dumps
+from minitaxis.cli.options import UsageError, dumps, seconds_option
 from minitaxis.cli.signals import StopOnSignal
 
 DEFAULT_RATE_HZ = 10.0  # 5 readings per 0.5 s decision: the newest is at most 0.1 s old
@@ -70,8 +70,7 @@ def handle(args):
     if not (MIN_RATE_HZ <= args.rate <= MAX_RATE_HZ):
         raise UsageError("--rate %r is invalid: expected %g <= HZ <= %g"
                          % (args.rate, MIN_RATE_HZ, MAX_RATE_HZ))
-    if args.duration is not None and not args.duration > 0:
-        raise UsageError("--duration %r is invalid: expected seconds > 0" % (args.duration,))
+    args.duration = seconds_option("--duration", args.duration)  # finite, > 0
     try:
         topic = names.topic(args.topic)
         domain = names.domain_id(args.domain_id)

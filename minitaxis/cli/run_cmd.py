@@ -54,9 +54,11 @@ import signal
 import sys
 
 from hal.missing import EXIT_STATUS as EXIT_MISSING, PackageMissing
+from minitaxis import limits
 from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, UsageError, add_setting_options,
-                                   gather_settings, interval_option, path_option,
-                                   seconds_option, split_settings)
+                                   option_error,
+                                   duration_option, gather_settings, interval_option,
+                                   path_option, split_settings, timeout_option)
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
                               SensorError)
@@ -152,6 +154,8 @@ def _plan(args):
 
     for option in ("--log", "--checkpoint", "--config"):
         path_option(option, getattr(args, option[2:]))
+    for option in ("--odom-timeout", "--max-reading-age", "--serial-timeout"):
+        timeout_option(option, getattr(args, option[2:].replace("-", "_"), None))
     groups = split_settings(gather_settings(args), LEARNER_GROUPS)
     try:
         params = Params(**groups["learner"])
@@ -163,9 +167,12 @@ def _plan(args):
     else:
         interval = interval_option("--param interval",
                                    groups["loop"].get("interval", DEFAULT_INTERVAL_S))
-    duration = seconds_option("--duration", args.duration)
-    if args.steps is not None and args.steps < 1:
-        raise UsageError("--steps %r is invalid: expected decisions >= 1" % (args.steps,))
+    duration = duration_option("--duration", args.duration, interval)
+    if args.steps is not None:
+        try:
+            limits.steps(args.steps, "--steps")
+        except BadParameter as e:
+            raise option_error(e, "--steps")
     if args.checkpoint_every < 1:
         raise UsageError("--checkpoint-every %r is invalid: expected decisions >= 1"
                          % (args.checkpoint_every,))

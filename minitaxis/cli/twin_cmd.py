@@ -19,7 +19,8 @@ rclpy without a sourced ROS 2).
 
 import sys
 
-from minitaxis.cli.options import UsageError, add_setting_options, dumps, gather_settings
+from minitaxis.cli.options import (UsageError, add_setting_options, dumps, gather_settings,
+                                   seconds_option)
 from minitaxis.cli.signals import StopOnSignal
 
 DEFAULT_SCENARIO = "angled-lamp"  # the lab: a walled arena, so bumps happen as on the robot
@@ -143,8 +144,7 @@ def handle(args):
         hazards = session.hazards(args)
     except BadParameter as e:
         raise UsageError(str(e))
-    if args.duration is not None and not args.duration > 0:
-        raise UsageError("--duration %r is invalid: expected seconds > 0" % (args.duration,))
+    args.duration = seconds_option("--duration", args.duration)  # finite, > 0
     record = None
     if args.record:
         try:
