@@ -133,22 +133,23 @@ def sync_directory(path: str) -> None:
 
 
 def load(path: str) -> dict:
-    """Read a checkpoint; missing, unreadable or not a run checkpoint is a CheckpointError."""
-    try:
-        if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
-            raise CheckpointError("checkpoint %r is not a regular file" % (path,))
-        with open(path, "rb") as f:
-            raw = f.read(MAX_BYTES + 1)
-        if len(raw) > MAX_BYTES:
-            raise CheckpointError("checkpoint %r is larger than %d bytes: not a run checkpoint"
-                                  % (path, MAX_BYTES))
-        data = json.loads(raw.decode("utf-8"), parse_constant=_no_constant)
-    except FileNotFoundError:
+    """Read a checkpoint; missing, unreadable or not a run checkpoint is a CheckpointError.
+
+    Read by the strict reader (:func:`minitaxis.files.load_json`: a regular file of at
+    most :data:`MAX_BYTES`, numbers finite, integers within 2**63, nesting bounded), then
+    checked field by field.
+    """
+    from minitaxis import files
+
+    if not os.path.lexists(path):
         raise CheckpointError("no checkpoint at %r" % (path,))
-    except OSError as e:
-        raise CheckpointError("cannot read checkpoint %r: %s" % (path, e.strerror or e))
-    except (ValueError, RecursionError) as e:  # UnicodeDecodeError is a ValueError
-        raise CheckpointError("checkpoint %r is not valid JSON (%s)" % (path, e))
+    if os.path.isdir(path):
+        raise CheckpointError("checkpoint %r is a directory: expected a checkpoint file (e.g. "
+                              "run1.json)" % (path,))
+    try:
+        data = files.load_json(path, "checkpoint", MAX_BYTES)
+    except BadParameter as e:
+        raise CheckpointError(str(e))
     if not isinstance(data, dict) or data.get("kind") != KIND:
         raise CheckpointError("%r is not a minitaxis run checkpoint (no \"kind\": %r)"
                               % (path, KIND))
@@ -166,10 +167,6 @@ def load(path: str) -> dict:
 
 
 MAX_BYTES = 1 << 20  # a run checkpoint is about 30 kB (two 625-word random states)
-
-
-def _no_constant(name):
-    raise ValueError("%s is not a number JSON can hold" % name)
 
 
 def _check_learner(learner: dict) -> None:

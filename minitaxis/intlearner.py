@@ -225,6 +225,25 @@ def choose_scale(penalty, discount):
     raise BadParameter("passive_penalty=%r is out of range for IntLearner" % (penalty,))
 
 
+def _representable(params, learning_rate, penalty):
+    """BadParameter when a parameter would lose its meaning in fixed point: a learning rate
+    or an epsilon decay that rounds to 0 (no learning, epsilon gone at once), a penalty that
+    rounds to 0 (an unpunished passive step). The float learner takes them; this one
+    refuses them, naming the value and the smallest it holds."""
+    if learning_rate == 0:
+        raise BadParameter("learning_rate=%r rounds to 0 in IntLearner's fixed point (steps of "
+                           "2**-52): expected learning_rate >= %.3g"
+                           % (params.learning_rate, 0.5 / FRACTION_ONE))
+    if params.passive_penalty != 0.0 and penalty == 0:
+        raise BadParameter("passive_penalty=%r rounds to 0 in IntLearner's fixed point (units "
+                           "of 2**-%d): expected 0 or |passive_penalty| >= %.3g"
+                           % (params.passive_penalty, MAX_SCALE, 0.5 * 2.0 ** -MAX_SCALE))
+    if params.epsilon_schedule == "decay" and fraction(params.epsilon_decay) == 0:
+        raise BadParameter("epsilon_decay=%r rounds to 0 in IntLearner's fixed point (steps of "
+                           "2**-52): expected epsilon_decay >= %.3g"
+                           % (params.epsilon_decay, 0.5 / FRACTION_ONE))
+
+
 def split(v):
     """A wide value (an int, or a float holding one) as ``(hi, lo)``."""
     hi = v // 67108864  # 2**26, floor
@@ -428,6 +447,7 @@ class IntLearner(Readouts):
         self._learning_rate = fraction(params.learning_rate)
         self._discount = int(params.discount * FRACTION_ONE)  # rounded down: see the docstring
         self.scale, penalty = choose_scale(params.passive_penalty, self._discount)
+        _representable(params, self._learning_rate, penalty)
         self._penalty_hi, self._penalty_lo = split(penalty)
         self._epsilon = threshold(params.epsilon)
         self._p_active_to_passive = threshold(params.p_active_to_passive)

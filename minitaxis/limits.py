@@ -40,6 +40,13 @@ MAX_DECISIONS = 10 ** 7
 MAX_ELAPSED_S = MAX_DECISIONS * MAX_INTERVAL_S
 """The latest time a run's record can hold, s: the most decisions at the longest interval."""
 
+MAX_POSITION_M = 1.0e6
+"""The largest coordinate a pose may hold, m (1000 km: far beyond any room, far below where
+distances lose their metres): odometry from the robot and poses read back from a log."""
+MAX_TRACE_BYTES = 1 << 28
+"""The largest trace (a run's log or journal, a simulated run's trace) read back, bytes
+(256 MiB: about 3 million decisions, 50 days at the default 1.5 s)."""
+
 INTERVAL_RANGE = "seconds, %g <= x <= %g (a day)" % (MIN_INTERVAL_S, MAX_INTERVAL_S)
 TIMEOUT_RANGE = "seconds, 0 < x <= %g (a day)" % MAX_TIMEOUT_S
 

@@ -27,7 +27,9 @@ import math
 import os
 import stat
 
-from minitaxis.errors import DriveError
+from minitaxis import files
+from minitaxis.errors import BadParameter, DriveError
+from minitaxis.limits import MAX_ELAPSED_S, MAX_POSITION_M, MAX_TRACE_BYTES
 
 COLUMNS = ("t", "x", "y", "heading", "reading", "phase", "state", "action", "reward", "hazard")
 HEADER = ",".join(COLUMNS) + "\n"
@@ -149,7 +151,14 @@ def parse_row(line):
     if len(cells) != len(COLUMNS):
         raise ValueError("%d cells: expected %d (%s)" % (len(cells), len(COLUMNS), HEADER.strip()))
     t = _float_cell(cells[0], "t", False)
+    if not 0.0 <= t <= MAX_ELAPSED_S:
+        raise ValueError("t %r is out of range: expected seconds, 0 <= t <= %g"
+                         % (cells[0][:40], MAX_ELAPSED_S))
     pose = [_float_cell(c, n, True) for c, n in zip(cells[1:4], ("x", "y", "heading"))]
+    for value, name in zip(pose[:2], ("x", "y")):
+        if value is not None and abs(value) > MAX_POSITION_M:
+            raise ValueError("%s %r is out of range: expected |%s| <= %g m"
+                             % (name, value, name, MAX_POSITION_M))
     if (pose[0] is None) != (pose[1] is None):
         raise ValueError("x and y: expected both or neither")
     hazard = cells[9] or None
@@ -176,11 +185,10 @@ def read_rows(path, data=None):
     naming the file and the line.
     """
     if data is None:
-        try:
-            with open(path, "rb") as f:
-                data = f.read()
-        except OSError as e:
-            raise TraceError("cannot read trace %r: %s" % (path, e.strerror or e))
+        try:  # the strict reader: a regular file, at most MAX_TRACE_BYTES
+            data = files.read_bytes(path, "trace", MAX_TRACE_BYTES)
+        except BadParameter as e:
+            raise TraceError(str(e))
     head, sep, rest = data.partition(b"\n")
     if head.rstrip(b"\r") != HEADER.strip().encode():
         if not sep and HEADER.encode().startswith(data):  # a header cut short: nothing logged

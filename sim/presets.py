@@ -18,7 +18,7 @@ tuning protocol; ``minitaxis compare`` layers them as
 
 import os
 
-from minitaxis import files
+from minitaxis import files, limits
 from minitaxis import motion as motion_mod
 from minitaxis import params as params_mod
 from minitaxis.baselines import NAMES as BASELINE_NAMES, setting_names
@@ -99,7 +99,7 @@ def full_settings(controller, settings=None):
         out.update(params_mod.Params(**learner_settings(controller, learner)).to_dict())
     if uses_motion(controller):
         out.update(motion_mod.Motion(**motion).to_dict())
-        out["interval"] = float(DEFAULT_INTERVAL_S if interval is None else interval)
+        out["interval"] = limits.interval(DEFAULT_INTERVAL_S if interval is None else interval)
     if not is_learner(controller) and controller != "run-tumble":
         b = make(controller, baseline, rng=lambda: 0.5)
         out.update(dict((k, getattr(b, k)) for k in setting_names(controller)))
@@ -120,7 +120,11 @@ def load(path=None):
         if not isinstance(table, dict):
             continue  # top-level notes (budget, seeds) are not settings
         check_controller(controller)
-        split(controller, table)  # names check
+        try:
+            full_settings(controller, table)  # every name applies, every value is valid
+        except BadParameter as e:
+            raise BadParameter("presets %s [%s]: %s" % (files.shown(path, 200),
+                                                        files.shown(controller), e))
         out[controller] = dict(table)
     return out
 

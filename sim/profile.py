@@ -40,6 +40,11 @@ __all__ = ["ProfileCurve", "load_profile", "EXAMPLE_PROFILE", "natural_spline"]
 EXAMPLE_PROFILE = os.path.join(os.path.dirname(__file__), "data", "example_profile.csv")
 DEFAULT_TAIL_DECAY = 0.5  # 1/m^2, the thesis's Gaussian decay (lambda), used when no slope fits
 MAX_PROFILE_BYTES = files.MAX_FILE_BYTES  # a profile is a few hundred pairs at most
+MAX_PROFILE_POINTS = 2000
+"""The most (distance, reading) pairs a profile holds: the one bound of what ``minitaxis
+profile`` records (``--distances``) and what the loader reads, so a profile written is a
+profile read (2000 rows of ``profile``'s output are about 130 kB, far below
+:data:`MAX_PROFILE_BYTES`)."""
 
 
 def natural_spline(xs: list[float], ys: list[float]) -> list[float]:
@@ -87,6 +92,9 @@ class ProfileCurve:
         if len(xs) != len(ys):
             raise BadParameter("profile%s has %d distances but %d readings: expected pairs"
                                % (where, len(xs), len(ys)))
+        if len(xs) > MAX_PROFILE_POINTS:
+            raise BadParameter("profile%s has %d points: expected at most %d (distance, reading) "
+                               "pairs" % (where, len(xs), MAX_PROFILE_POINTS))
         if len(xs) < 3:
             raise BadParameter("profile%s has %d points: expected at least 3 (distance, reading) "
                                "pairs" % (where, len(xs)))

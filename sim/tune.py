@@ -165,12 +165,32 @@ def build_space(controller, overrides=(), fixed=None):
         if dim.name not in names:
             raise BadParameter("unknown space name %r for %s: expected one of %s"
                                % (dim.name, controller, ", ".join(names)))
+        check_ends(controller, dim)
         space[dim.name] = dim
     for name in fixed or {}:
         space.pop(name, None)
     if not space:
         raise BadParameter("nothing left to tune for %s: every dimension is fixed" % controller)
     return space
+
+
+_PAIRS = {"turn_rate_min": "turn_rate_max", "turn_rate_max": "turn_rate_min"}
+
+
+def check_ends(controller, dim):
+    """BadParameter unless both ends of ``dim`` are valid values of its setting (the
+    setting's own validator, as ``--param`` would check them): a range the setting cannot
+    take is refused before any study is touched."""
+    for end in (dim.low, dim.high):
+        settings = {dim.name: end}
+        if dim.name in _PAIRS:  # checked with its partner at the same value (min <= max)
+            settings[_PAIRS[dim.name]] = end
+        try:
+            presets.full_settings(controller, settings)
+        except BadParameter as e:
+            raise BadParameter("--space %s=%g:%g%s is outside what %s takes: %s" % (
+                dim.name, dim.low, dim.high, "" if dim.scale == "linear" else ":" + dim.scale,
+                dim.name, e))
 
 
 # -- one trial -------------------------------------------------------------------------------

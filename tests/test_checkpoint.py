@@ -155,8 +155,12 @@ def test_load_errors_are_checkpoint_errors_naming_the_file(tmp_path):
         with pytest.raises(CheckpointError) as e:
             checkpoint.load(str(p))
         assert name in str(e.value)
-    with pytest.raises(CheckpointError, match="cannot read"):
+    with pytest.raises(CheckpointError, match="is a directory: expected a checkpoint file"):
         checkpoint.load(str(tmp_path))  # a directory
+    (tmp_path / "big.json").write_text('{"kind": "%s", "decisions": %s}' % (checkpoint.KIND,
+                                                                          "9" * 400))
+    with pytest.raises(CheckpointError, match="out of range: expected a magnitude at most 2"):
+        checkpoint.load(str(tmp_path / "big.json"))  # an int of 400 digits: not OverflowError
 
 
 def test_differences_name_each_changed_parameter():

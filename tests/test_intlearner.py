@@ -146,20 +146,38 @@ def test_scale_of_the_defaults_and_its_bound():
     assert lrn.scale == 51 and lrn.penalty == -2 * 2**51
     g = lrn._discount
     assert abs(lrn.penalty) + 1 <= 2 * (il.FRACTION_ONE - g)
-    for pen, gamma in ((-1e294, 0.0), (-1e-300, 0.5), (0.0, 0.999999), (-10.0, 0.999999)):
+    for pen, gamma in ((-1e294, 0.0), (-1e-30, 0.5), (0.0, 0.999999), (-10.0, 0.999999)):
         s = IntLearner(Params(passive_penalty=pen, discount=gamma))
         assert abs(s.penalty) + 1 <= 2 * (il.FRACTION_ONE - s._discount), (pen, gamma)
+
+
+@settings(max_examples=60, deadline=None)
+@given(lr=st.floats(0.0, 1.0, exclude_min=True), pen=st.floats(-1e-20, 0.0),
+       decay=st.floats(0.0, 1.0, exclude_min=True))
+def test_parameters_the_fixed_point_cannot_hold_are_refused_in_one_line(lr, pen, decay):
+    """Representability: a value Params takes but the fixed point would round to 0 (no
+    learning, no penalty, epsilon gone at once) is refused naming it; every other value
+    keeps its meaning (a non-zero rate or penalty stays non-zero)."""
+    params = Params(learning_rate=lr, passive_penalty=pen, epsilon_decay=decay,
+                    epsilon_schedule="decay")
+    try:
+        lrn = IntLearner(params)
+    except BadParameter as e:
+        assert "rounds to 0 in IntLearner's fixed point" in str(e) and "\n" not in str(e)
+        assert lr < 2 ** -53 or (pen != 0 and abs(pen) < 2 ** -101) or decay < 2 ** -53
+        return
+    assert lrn._learning_rate > 0 and (pen == 0) == (lrn.penalty == 0)
 
 
 # -- the rule --------------------------------------------------------------------------
 
 finite_params = st.fixed_dictionaries({
-    "learning_rate": st.floats(0.0, 1.0, exclude_min=True),
+    "learning_rate": st.floats(2 ** -52, 1.0),  # what the fixed point holds (refused below)
     "discount": st.floats(0.0, 0.9999),
     "epsilon": st.floats(0.0, 1.0),
     "p_active_to_passive": st.floats(0.0, 1.0),
     "p_passive_to_active": st.floats(0.0, 1.0),
-    "passive_penalty": st.floats(-1e6, 0.0),
+    "passive_penalty": st.one_of(st.just(0.0), st.floats(-1e6, -2 ** -100)),
     "initial_phase": st.integers(0, 1),
     "reward_rule": st.sampled_from(["thesis", "active-penalty"]),
     "filter_window": st.sampled_from([1, 1, 2, 5, 64]),

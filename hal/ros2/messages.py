@@ -22,6 +22,8 @@ import math
 import time
 from collections import namedtuple
 
+from minitaxis import limits
+
 TWIST = "twist"
 ODOMETRY = "odometry"
 ILLUMINANCE = "illuminance"
@@ -108,9 +110,8 @@ def pausing_hazard(types) -> str | None:
 # -- what a message may carry: checked where it arrives (the ports), so a bad value from any
 # publisher on the domain is a fault of the drive or sensor, never a number in the log --------
 
-MAX_POSITION_M = 1.0e6
-"""The largest odometry coordinate accepted, m (1000 km: far beyond any room, far below
-where distances lose their metres)."""
+MAX_POSITION_M = limits.MAX_POSITION_M
+"""The largest odometry coordinate accepted, m (the one a log may hold)."""
 MAX_SPEED = 1.0e3
 """The largest body velocity accepted, m/s or rad/s (the Create 3 does 0.306 m/s)."""
 

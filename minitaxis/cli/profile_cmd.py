@@ -103,6 +103,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def parse_distances(text: str) -> List[float]:
     """``"0,0.5,1"`` -> ``[0.0, 0.5, 1.0]``, checked as the profile loader checks them."""
     from minitaxis.errors import BadParameter
+    from minitaxis.files import shown
     from sim.profile import ProfileCurve
 
     out = []
@@ -110,13 +111,13 @@ def parse_distances(text: str) -> List[float]:
         try:
             value = float(part)
         except ValueError:
-            raise UsageError("--distances %r: %r is not a number of metres: expected "
-                             "D1,D2,... e.g. 0,0.25,0.5,1,2" % (text, part.strip()))
+            raise UsageError("--distances %s: %s is not a number of metres: expected "
+                             "D1,D2,... e.g. 0,0.25,0.5,1,2" % (shown(text), shown(part.strip())))
         out.append(value)
     try:  # the loader's own checks (count, finite, >= 0, increasing) on a falling dummy
         ProfileCurve(out, [float(len(out) - i) for i in range(len(out))])
     except BadParameter as e:
-        raise UsageError("--distances %r: %s" % (text, str(e).replace("profile ", "", 1)))
+        raise UsageError("--distances %s: %s" % (shown(text), str(e).replace("profile ", "", 1)))
     return out
 
 

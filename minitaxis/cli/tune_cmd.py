@@ -13,7 +13,7 @@ import textwrap
 import time
 
 from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
-                                   gather_settings, int_option, plan_study)
+                                   duration_option, gather_settings, int_option, plan_study)
 
 _WIDTH = 78
 FORMATS = ("table", "json")
@@ -146,6 +146,8 @@ def build(args):
         space = tune.build_space(controller, overrides, fixed)
     except BadParameter as e:
         raise UsageError(str(e))
+    if "interval" in space:  # the shortest interval searched: at most 10**7 decisions a run
+        duration_option("--duration", duration, space["interval"].low)
     if args.workers is not None and args.scheduler is not None:
         raise UsageError("--workers and --scheduler exclude each other: give one")
     workers = None if args.workers is None else int_option("--workers", args.workers, 1)
