@@ -43,7 +43,9 @@ ask-and-tell: only the tuning process talks to the storage; a trial's
 simulation runs in this process (:class:`LocalExecutor`) or on Dask workers
 (:class:`DaskExecutor`). A study records what it tunes (controller, space,
 scenarios, seeds, duration, fixed settings) in its user attributes; resuming it
-with other ones is refused (:class:`StudyMismatch`).
+with other ones is refused (:class:`StudyMismatch`). Several tuners may share
+one study at once, each running trial kept alive by a heartbeat
+(:mod:`sim.study`); where trials run on Dask, :mod:`sim.cluster`.
 """
 
 import math
@@ -56,7 +58,7 @@ from minitaxis import params as params_mod
 from minitaxis import variants as variants_mod
 from minitaxis.baselines import braitenberg, extremum, random_walk
 from minitaxis.errors import BadParameter
-from sim import presets
+from sim import cluster, presets
 from sim.controllers import is_learner
 
 __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "LOOP_SPACE",
@@ -312,46 +314,27 @@ def _quiet_optuna():
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    # ask-and-tell with heartbeats is what sim.study does on purpose (its own heartbeat thread)
+    warnings.filterwarnings("ignore", message="Heartbeat of storage is supposed to be used")
     return optuna
 
 
 def check_storage(url):
-    """An Optuna storage for ``url``; a bad URL is a :class:`BadParameter` (one line)."""
-    optuna = _quiet_optuna()
-    if not isinstance(url, str) or "://" not in url:
-        raise BadParameter("storage %r is invalid: expected a database URL such as %s"
-                           % (url, DEFAULT_STORAGE))
-    try:
-        return optuna.storages.RDBStorage(url)
-    except Exception as e:  # SQLAlchemy and Optuna raise many kinds; all are a bad URL here
-        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
-        raise BadParameter("storage %r cannot be opened: %s" % (url, first))
+    """An Optuna storage for ``url`` (heartbeats on, the file and its writability checked:
+    :func:`sim.study.check_storage`); a bad one is a :class:`BadParameter` (one line)."""
+    from sim import study as study_mod
+
+    return study_mod.check_storage(url, DEFAULT_STORAGE)
 
 
 def open_study(storage, name, meta, seed):
     """The study ``name`` (created if new), checked against ``meta``, with a TPE sampler
-    seeded ``seed + len(trials)`` (modulo 2**32); trials a killed tuner left running are
-    marked failed."""
-    optuna = _quiet_optuna()
-    try:
-        study = optuna.load_study(study_name=name, storage=storage)
-    except KeyError:
-        study = None
-    if study is not None:
-        old = study.user_attrs.get(META_KEY)
-        if old != meta:
-            diff = sorted(k for k in meta if old is None or old.get(k) != meta.get(k))
-            raise StudyMismatch("study %r in this storage was made with other %s: choose "
-                                "another --study, or the same options" % (name, ", ".join(diff)))
-    else:
-        study = optuna.create_study(study_name=name, storage=storage, direction="maximize")
-        study.set_user_attr(META_KEY, meta)
-    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
-    for t in running:
-        study.tell(t.number, state=optuna.trial.TrialState.FAIL)
-    # Optuna takes seeds in [0, 2**32): any tuning seed (negative, or huge) is folded there
-    study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32)
-    return study
+    seeded ``seed + len(trials)`` (modulo 2**32); trials a dead tuner left running (no
+    heartbeat for :data:`sim.study.GRACE_S`) are marked failed, a live tuner's are left to
+    it (:mod:`sim.study`: concurrent tuners share a study)."""
+    from sim import study as study_mod
+
+    return study_mod.open_study(storage, name, meta, seed, META_KEY)
 
 
 def complete_trials(study):
@@ -410,30 +393,37 @@ class LocalExecutor:
 
 class DaskExecutor:
     """Trials on a Dask cluster: a new ``LocalCluster`` of ``workers`` processes, or the
-    existing one at ``scheduler`` (``tcp://HOST:PORT``); as many trials in flight as it has
-    workers. The workers only simulate (:func:`evaluate`); they never see the storage."""
+    existing one at ``scheduler`` (``tcp://HOST:PORT`` or ``tls://HOST:PORT``); as many
+    trials in flight as it has worker threads. The workers only simulate
+    (:func:`evaluate`); they never see the storage. Every wait on a remote scheduler is
+    bounded by ``timeout`` seconds and ended by ``stop()`` (:mod:`sim.cluster`)."""
 
-    def __init__(self, workers=None, scheduler=None, timeout=20):
-        from distributed import Client, LocalCluster
-
+    def __init__(self, workers=None, scheduler=None, timeout=cluster.DEFAULT_TIMEOUT_S,
+                 stop=None):
         self._cluster = None
+        self.scheduler = scheduler
         if scheduler is not None:
-            self.client = Client(scheduler, timeout=timeout)
+            self.client = cluster.connect(scheduler, timeout, stop)
+            try:
+                self.width = cluster.wait_for_workers(self.client, scheduler, timeout, stop)
+            except BaseException:
+                self.client.close()
+                raise
         else:
-            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                         processes=True, dashboard_address=None)
-            self.client = Client(self._cluster)
-        self.width = max(1, len(self.client.scheduler_info().get("workers", {})) or (workers or 1))
+            self._cluster, self.client = cluster.local_cluster(workers)
+            self.width = workers or 1
 
     def submit(self, task):
         return self.client.submit(evaluate, task, pure=False)
 
     def wait(self, pending, timeout):
+        import asyncio
+
         from distributed import wait
 
         try:
             done, _ = wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
-        except Exception:  # distributed raises a TimeoutError of its own kind
+        except (TimeoutError, asyncio.TimeoutError):
             return []
         return list(done)
 
@@ -442,12 +432,17 @@ class DaskExecutor:
 
     def cancel(self, pending):
         if pending:
-            self.client.cancel(pending)
+            try:
+                self.client.cancel(pending)
+            except Exception:  # the scheduler is gone: nothing left to cancel
+                pass
 
     def close(self):
-        self.client.close()
-        if self._cluster is not None:
-            self._cluster.close()
+        try:
+            self.client.close(timeout=5)
+        finally:
+            if self._cluster is not None:
+                self._cluster.close(timeout=10)
 
 
 def make_task(controller, settings, scenario_specs, seeds, seed, duration):
@@ -459,50 +454,75 @@ def make_task(controller, settings, scenario_specs, seeds, seed, duration):
 
 
 def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress=None,
-             max_failures=3):
+             max_failures=3, say=None):
     """Ask and tell until ``study`` holds ``trials`` complete trials (or ``stop()``).
 
     ``task_of(settings)`` -> the task of a trial; ``progress(done, trials, study)`` after
     each complete trial. A trial interrupted by ``stop`` or lost with its worker is told
     failed (it never counts towards ``trials``); ``max_failures`` failed trials in a row
-    raise the last error. Returns the number of complete trials.
+    raise the last error. Other tuners may work on the same study meanwhile
+    (:mod:`sim.study`): the complete trials are counted in the storage, each running trial
+    of this tuner has a heartbeat, and a trial another tuner ended is dropped with a line
+    to ``say``. Returns the number of complete trials.
     """
     import optuna
+
+    from sim.study import Heartbeats
 
     fail = optuna.trial.TrialState.FAIL
     done = len(complete_trials(study))
     inflight = {}
     failures = 0
+
+    def tell(trial, *args, attrs=(), **kwargs):
+        try:
+            for key, value in attrs:
+                trial.set_user_attr(key, value)
+            study.tell(trial, *args, **kwargs)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            if say is not None:
+                say("trial %d was ended by another tuner of the study (no heartbeat for %d s):"
+                    " its result is dropped" % (trial.number, _grace()))
+            return False
+        return True
+
+    beats = Heartbeats(study)
     try:
         while done < trials and not (stop is not None and stop()):
             while done + len(inflight) < trials and len(inflight) < executor.width:
                 trial = study.ask()
+                beats.add(trial)
                 settings = trial_settings(space, fixed, trial)
                 trial.set_user_attr("settings", settings)
                 inflight[executor.submit(task_of(settings))] = trial
             for fut in executor.wait(list(inflight), timeout=0.25):
                 trial = inflight.pop(fut)
+                beats.discard(trial)
                 try:
                     out = executor.result(fut)
                 except Stopped:
-                    study.tell(trial, state=fail)
+                    tell(trial, state=fail)
                     continue
                 except Exception:
-                    study.tell(trial, state=fail)
+                    tell(trial, state=fail)
                     failures += 1
                     if failures >= max_failures:
                         raise
                     continue
                 failures = 0
-                trial.set_user_attr("scenarios", out["scenarios"])
-                trial.set_user_attr("seconds", out["seconds"])
-                trial.set_user_attr("engine", out["engine"])
-                study.tell(trial, out["score"])
-                done += 1
-                if progress is not None:
-                    progress(done, trials, study)
+                attrs = [(key, out[key]) for key in ("scenarios", "seconds", "engine")]
+                if tell(trial, out["score"], attrs=attrs) and progress is not None:
+                    progress(len(complete_trials(study)), trials, study)
+            done = len(complete_trials(study))  # this tuner's and any other's
     finally:
+        beats.close()
         executor.cancel(list(inflight))
         for trial in inflight.values():
-            study.tell(trial, state=fail)
+            tell(trial, state=fail)
     return done
+
+
+def _grace():
+    from sim.study import GRACE_S
+
+    return GRACE_S

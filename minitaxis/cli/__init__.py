@@ -15,7 +15,7 @@ import importlib
 import signal
 import sys
 
-from minitaxis.cli.options import UsageError
+from minitaxis.cli.options import UsageError, one_line
 from minitaxis.cli.signals import EXIT_STATUS, Terminated
 
 # (module, what it adds); the order is the order in --help.
@@ -78,7 +78,7 @@ def main(argv=None):
         command = "minitaxis " + args.command
         return args.func(args)
     except UsageError as e:
-        print("%s: error: %s" % (command, e), file=sys.stderr)
+        print("%s: error: %s" % (command, one_line(e)), file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # a signal before (or after) a command's own handling
         print("%s: interrupted" % command, file=sys.stderr)

@@ -32,6 +32,23 @@ the runs and their result rows are held in memory."""
 MAX_DECISIONS = limits.MAX_DECISIONS
 
 
+MAX_MESSAGE = 500
+"""The longest error line a command prints, characters (a message quoting a file's bytes or
+a huge value is cut there, saying so)."""
+
+
+def one_line(text, limit=MAX_MESSAGE):
+    """``text`` as one line of at most ``limit`` characters: its first line, cut, saying how
+    long it was (a NUL-filled log once made an 80 KB message)."""
+    text = str(text)
+    lines = text.strip().splitlines() or [""]
+    first = lines[0]
+    if len(first) > limit or len(lines) > 1:
+        more = len(text) - len(first[:limit])
+        return "%s... (%d more characters)" % (first[:limit], more) if more > 0 else first
+    return first
+
+
 def _shorten(text, keep=40):
     return text if len(text) <= keep else "%s...(%d characters)" % (text[:keep], len(text))
 

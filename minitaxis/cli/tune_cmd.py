@@ -13,10 +13,12 @@ import textwrap
 import time
 
 from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
-                                   duration_option, gather_settings, int_option, plan_study)
+                                   duration_option, gather_settings, int_option, one_line,
+                                   plan_study, timeout_option)
 
 _WIDTH = 78
 FORMATS = ("table", "json")
+MAX_WORKERS = 256  # local worker processes: each is a Python process of ~100 MB
 
 _EPILOG = """\
 search spaces (--space NAME=LO:HI[:log|int] replaces or adds a dimension; a
@@ -60,7 +62,7 @@ def _space_lines():
 
 def register(subparsers):
     """Add the ``tune`` subcommand."""
-    from sim import tune
+    from sim import cluster, tune
 
     parser = subparsers.add_parser(
         "tune", help="tune one controller's settings by simulation (Optuna; Dask optional)",
@@ -95,7 +97,12 @@ def register(subparsers):
     parser.add_argument("--workers", metavar="N",
                         help="run trials on a Dask LocalCluster of N processes")
     parser.add_argument("--scheduler", metavar="URL",
-                        help="run trials on an existing Dask cluster, e.g. tcp://HOST:8786")
+                        help="run trials on an existing Dask cluster, tcp://HOST:PORT or "
+                             "tls://HOST:PORT (unauthenticated unless TLS: see below)")
+    parser.add_argument("--scheduler-timeout", metavar="S", default=str(cluster.DEFAULT_TIMEOUT_S),
+                        help="with --scheduler: the longest wait for its handshake and for "
+                             "its first worker, seconds (default %g; at most a day)"
+                             % cluster.DEFAULT_TIMEOUT_S)
     parser.add_argument("--out", metavar="FILE.toml",
                         help="write the best settings in the names --param/--config take, "
                              "for 'minitaxis sim/compare/run --config FILE.toml'")
@@ -151,9 +158,17 @@ def build(args):
     if args.workers is not None and args.scheduler is not None:
         raise UsageError("--workers and --scheduler exclude each other: give one")
     workers = None if args.workers is None else int_option("--workers", args.workers, 1)
-    if args.scheduler is not None and "://" not in args.scheduler:
-        raise UsageError("--scheduler %r is invalid: expected an address such as "
-                         "tcp://HOST:8786" % (args.scheduler,))
+    if workers is not None and workers > MAX_WORKERS:
+        raise UsageError("--workers %d is too many: expected at most %d processes"
+                         % (workers, MAX_WORKERS))
+    scheduler_timeout = timeout_option("--scheduler-timeout", args.scheduler_timeout)
+    if args.scheduler is not None:
+        from sim import cluster
+
+        try:
+            cluster.check_address(args.scheduler)
+        except BadParameter as e:
+            raise UsageError(str(e))
     try:
         import optuna  # noqa: F401
     except ImportError as e:
@@ -168,7 +183,7 @@ def build(args):
     meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed)
     return {"controller": controller, "trials": trials, "fixed": fixed, "specs": specs,
             "seeds": seeds, "seed": seed, "duration": duration, "space": space,
-            "workers": workers, "storage": storage, "storage_url": args.storage, "meta": meta,
+            "workers": workers, "scheduler_timeout": scheduler_timeout, "storage": storage, "storage_url": args.storage, "meta": meta,
             "study": args.study or controller}
 
 
@@ -198,12 +213,19 @@ def _executor(plan, args, stop):
     if plan["workers"] is None and args.scheduler is None:
         return tune.LocalExecutor(stop)
     try:
-        return tune.DaskExecutor(plan["workers"], args.scheduler)
+        return tune.DaskExecutor(plan["workers"], args.scheduler, plan["scheduler_timeout"],
+                                 stop)
     except ImportError as e:
         raise UsageError("--workers/--scheduler need Dask: pip install 'minitaxis[tune]' (%s)"
                          % e)
-    except (OSError, TimeoutError) as e:
-        raise _Runtime("cannot reach the Dask scheduler %s: %s" % (args.scheduler, e))
+    except (OSError, TimeoutError) as e:  # sim.cluster.ClusterError is an OSError
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise _Runtime(first if args.scheduler and args.scheduler in first else
+                       "cannot start or reach the Dask cluster: %s" % first)
+
+
+def _say(line):
+    print("minitaxis tune: %s" % line, file=sys.stderr)
 
 
 class _Runtime(Exception):
@@ -215,12 +237,21 @@ def _run(plan, args, stop):
     from minitaxis.errors import BadParameter
     from sim import tune
 
+    from sim.cluster import Stopped as ClusterStopped
+
+    try:  # the cluster first: one that cannot be reached leaves the study untouched
+        executor = _executor(plan, args, stop.event.is_set)
+    except ClusterStopped:
+        return None, 0, 0.0
     try:
         study = tune.open_study(plan["storage"], plan["study"], plan["meta"], plan["seed"])
     except BadParameter as e:
+        executor.close()
         raise UsageError(str(e))
+    except BaseException:
+        executor.close()
+        raise
     before = len(tune.complete_trials(study))
-    executor = _executor(plan, args, stop.event.is_set)
     t0 = time.perf_counter()
 
     def task_of(settings):
@@ -230,9 +261,11 @@ def _run(plan, args, stop):
     progress = _progress(t0) if sys.stderr.isatty() else None
     try:
         done = tune.optimize(study, plan["trials"], plan["space"], plan["fixed"], task_of,
-                             executor, stop=stop.event.is_set, progress=progress)
+                             executor, stop=stop.event.is_set, progress=progress, say=_say)
     except Exception as e:
-        raise _Runtime("trials failed: %s: %s" % (type(e).__name__, e))
+        from sim.study import describe_error
+
+        raise _Runtime("trials failed: %s" % describe_error(e))
     finally:
         executor.close()
     return study, done - before, time.perf_counter() - t0
@@ -247,11 +280,22 @@ def handle(args):
     try:
         study, ran, seconds = _run(plan, args, stop)
     except _Runtime as e:
-        print("minitaxis tune: error: %s" % e, file=sys.stderr)
+        print("minitaxis tune: error: %s" % one_line(e), file=sys.stderr)
         return 1
     finally:
         stop.restore()
-    doc = document(plan, study, ran, seconds)
+    if study is None:  # a signal while the cluster was being reached: nothing was touched
+        print("minitaxis tune: interrupted while reaching the Dask cluster; the study is "
+              "untouched", file=sys.stderr)
+        return stop.status or 130
+    try:
+        doc = document(plan, study, ran, seconds)
+    except Exception as e:  # the storage holds what another process wrote there
+        from sim.study import describe_error
+
+        print("minitaxis tune: error: the study's best trial cannot be read: %s"
+              % describe_error(e), file=sys.stderr)
+        return 1
     if stop.status:
         print("minitaxis tune: interrupted: %d complete trials kept in study %r; the same "
               "command continues it" % (doc["trials_complete"], plan["study"]), file=sys.stderr)

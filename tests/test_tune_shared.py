@@ -1,0 +1,287 @@
+"""Tuners that share a study, and tuning over a network: every wait bounded, nothing silent.
+
+- three ``minitaxis tune`` processes on one SQLite study all finish, and the study holds
+  the trials asked for, none failed;
+- a tuner killed with SIGKILL mid-trial, then two tuners on its study: they finish it, and
+  the dead one's trial alone is failed, once its heartbeat is older than the grace period
+  (shortened here to keep the test short);
+- ``--scheduler`` to a peer that accepts and never answers: one line, exit 1, within
+  ``--scheduler-timeout``; SIGTERM meanwhile: exit 143 at once; a scheduler without
+  workers: "no workers after N s"; a scheme Dask does not speak: exit 2;
+- ``--workers``: the LocalCluster listens on loopback only and its dashboard is off;
+- ``--scheduler tls://``: a real TLS scheduler and worker (certificates made with
+  ``openssl``), reached with Dask's TLS configuration; without it, one line;
+- storages that are read-only, not a database, or hold a damaged study: one line.
+"""
+
+import json
+import os
+import shutil
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+
+import pytest
+
+optuna = pytest.importorskip("optuna")
+pytest.importorskip("distributed")
+
+from ros2_helpers import require_tool  # noqa: E402
+
+# The CLI with the heartbeat shortened (0.5 s, dead after 2 s): the same code, shorter waits.
+FAST_HEARTBEAT = ("import sys, sim.study as s; s.HEARTBEAT_S = 0.5; s.GRACE_S = 2; "
+                  "from minitaxis.cli import main; sys.exit(main(sys.argv[1:]))")
+CLI = [sys.executable, "-c", FAST_HEARTBEAT]
+SMALL = ["--controller", "random-walk", "--scenario", "gaussian-orientation", "--seeds", "1",
+         "--duration", "20"]
+
+
+def url(path):
+    return "sqlite:///" + str(path)
+
+
+def trial_states(db, name="random-walk"):
+    study = optuna.load_study(study_name=name, storage=url(db))
+    return [t.state.name for t in study.get_trials(deepcopy=False)]
+
+
+def start(*argv, **kw):
+    return subprocess.Popen(CLI + [str(a) for a in argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def test_three_tuners_on_one_study_share_it(tmp_path):
+    db = tmp_path / "shared.db"
+    tuners = 3
+    trials = 3 * tuners
+    procs = [start("tune", *SMALL, "--trials", trials, "--storage", url(db),
+                   "--format", "json") for k in range(tuners)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    for p, (out, err) in zip(procs, outs):
+        assert p.returncode == 0, err
+        assert "dropped" not in err and "Traceback" not in err, err
+        assert json.loads(out)["trials_complete"] >= trials
+    got = trial_states(db)
+    assert got.count("COMPLETE") >= trials
+    assert "FAIL" not in got and "RUNNING" not in got, got  # no tuner failed another's trial
+
+
+def test_a_killed_tuners_trial_alone_is_failed_by_two_live_ones(tmp_path):
+    """Two tuners share the study a third one died in: they finish it, and they fail the
+    dead one's trial (its heartbeat stopped), none of their own."""
+    db = tmp_path / "k.db"
+    slow = ["--controller", "random-walk", "--scenario", "angled-lamp", "--seeds", "4",
+            "--duration", "3000", "--storage", url(db)]
+    victim = start("tune", *slow, "--trials", "50")
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # until the victim has a trial running
+        time.sleep(0.2)
+        if db.exists():
+            try:
+                if "RUNNING" in trial_states(db):
+                    break
+            except Exception:  # the study is being created
+                continue
+    victim.send_signal(signal.SIGKILL)
+    victim.wait(30)
+    assert trial_states(db).count("RUNNING") == 1
+    target = trial_states(db).count("COMPLETE") + 8
+    live = [start("tune", *slow, "--trials", target) for _ in range(2)]
+    for p in live:
+        out, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+        assert "dropped" not in err, err
+    got = trial_states(db)
+    assert got.count("FAIL") == 1 and "RUNNING" not in got, got
+    assert got.count("COMPLETE") >= target
+
+
+def _silent_peer():
+    """A TCP server that accepts and never answers (the hostile pass's hang)."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(16)
+    held = []
+
+    def accept():
+        while True:
+            try:
+                held.append(srv.accept()[0])
+            except OSError:
+                return
+
+    threading.Thread(target=accept, daemon=True).start()
+    return srv, "tcp://127.0.0.1:%d" % srv.getsockname()[1]
+
+
+def test_a_silent_scheduler_is_one_line_within_the_timeout(tmp_path):
+    srv, address = _silent_peer()
+    try:
+        t0 = time.monotonic()
+        p = start("tune", *SMALL, "--trials", "1", "--storage", url(tmp_path / "s.db"),
+                  "--scheduler", address, "--scheduler-timeout", "2")
+        out, err = p.communicate(timeout=60)
+        took = time.monotonic() - t0
+        assert p.returncode == 1, err
+        assert err.count("\n") == 1 and "did not complete the handshake within 2 s" in err, err
+        assert took < 20, took
+        assert optuna.get_all_study_names(url(tmp_path / "s.db")) == []  # no study made
+
+        p = start("tune", *SMALL, "--trials", "1", "--storage", url(tmp_path / "s.db"),
+                  "--scheduler", address, "--scheduler-timeout", "600")
+        time.sleep(3)  # well inside the handshake wait
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=60)
+        assert p.returncode == 143, err
+        assert time.monotonic() - t0 < 5 and "Traceback" not in err, err
+    finally:
+        srv.close()
+
+
+def test_a_scheduler_without_workers_says_so(tmp_path):
+    from distributed import Scheduler  # noqa: F401  (the real one, in another process)
+
+    info = tmp_path / "scheduler.json"
+    sched = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
+                              "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file",
+                              str(info)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        t0 = time.monotonic()
+        while not info.exists() or not info.read_text().strip():
+            assert time.monotonic() - t0 < 60
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        p = start("tune", *SMALL, "--trials", "1", "--storage", url(tmp_path / "w.db"),
+                  "--scheduler", address, "--scheduler-timeout", "2")
+        out, err = p.communicate(timeout=60)
+        assert p.returncode == 1, err
+        assert err.count("\n") == 1 and "has no workers after 2 s" in err, err
+    finally:
+        sched.terminate()
+        sched.wait(20)
+
+
+def run_main(capsys, *argv):
+    from minitaxis.cli import main
+
+    status = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+@pytest.mark.parametrize("address", ["foo://x:1", "tcp://host", "tcp://h:99999", "inproc://x",
+                                     "tcp://" + "a" * 5000 + ":1", "tcp://" + "a" * 70 + ":1"])
+def test_a_scheduler_address_dask_does_not_speak_is_exit_2(tmp_path, capsys, address):
+    status, out, err = run_main(capsys, "tune", *SMALL, "--trials", "1", "--storage",
+                                url(tmp_path / "a.db"), "--scheduler", address)
+    assert status == 2 and err.count("\n") == 1 and len(err) < 400, err
+    assert "expected tcp://HOST:PORT or tls://HOST:PORT" in err
+
+
+def test_the_local_cluster_listens_on_loopback_and_its_dashboard_is_off():
+    psutil = pytest.importorskip("psutil")
+    from sim import cluster
+
+    local, client = cluster.local_cluster(1)
+    try:
+        ports = []
+        me = psutil.Process()
+        for p in [me] + me.children(recursive=True):
+            ports += [c.laddr for c in p.net_connections(kind="inet")
+                      if c.status == psutil.CONN_LISTEN]
+        assert ports and all(a.ip == "127.0.0.1" for a in ports), ports
+        http = [s.getsockname()[1] for s in local.scheduler.http_server._sockets.values()]
+        for port in http:
+            assert urllib.request.urlopen("http://127.0.0.1:%d/health" % port,
+                                          timeout=5).status == 200
+            for path in ("/status", "/info/main/workers.html", "/json/index.html", "/metrics"):
+                with pytest.raises(urllib.error.HTTPError, match="404"):
+                    urllib.request.urlopen("http://127.0.0.1:%d%s" % (port, path), timeout=5)
+        assert 8787 not in [a.port for a in ports]
+    finally:
+        client.close()
+        local.close()
+
+
+def _certificates(directory, openssl):
+    """A CA, and a certificate and key it signed for 127.0.0.1 (scheduler, worker, client)."""
+    def run(*args):
+        subprocess.run([openssl] + list(args), cwd=directory, check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=test-ca",
+        "-keyout", "ca.key", "-out", "ca.pem")
+    (directory / "san.cnf").write_text("subjectAltName=IP:127.0.0.1\n")
+    run("req", "-newkey", "rsa:2048", "-nodes", "-subj", "/CN=127.0.0.1", "-keyout", "node.key",
+        "-out", "node.csr")
+    run("x509", "-req", "-in", "node.csr", "-CA", "ca.pem", "-CAkey", "ca.key",
+        "-CAcreateserial", "-days", "1", "-extfile", "san.cnf", "-out", "node.pem")
+    return [str(directory / n) for n in ("ca.pem", "node.pem", "node.key")]
+
+
+def test_a_tls_scheduler_is_reached_with_dasks_tls_configuration(tmp_path):
+    openssl = require_tool(shutil.which("openssl"), "openssl", "apt install openssl")
+    ca, cert, key = _certificates(tmp_path, openssl)
+    tls = ["--tls-ca-file", ca, "--tls-cert", cert, "--tls-key", key]
+    info = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
+                               "--protocol", "tls", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(info)] + tls,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        t0 = time.monotonic()
+        while not info.exists() or not info.read_text().strip():
+            assert time.monotonic() - t0 < 60
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        assert address.startswith("tls://127.0.0.1:")
+        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                                       address, "--nworkers", "1", "--nthreads", "1",
+                                       "--no-dashboard"] + tls, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
+        env = dict(os.environ, DASK_DISTRIBUTED__COMM__TLS__CA_FILE=ca,
+                   DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT=cert,
+                   DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY=key)
+        p = start("tune", *SMALL, "--trials", "2", "--storage", url(tmp_path / "t.db"),
+                  "--scheduler", address, "--format", "json", env=env)
+        out, err = p.communicate(timeout=180)
+        assert p.returncode == 0, err
+        assert json.loads(out)["trials_complete"] == 2
+        p = start("tune", *SMALL, "--trials", "2", "--storage", url(tmp_path / "u.db"),
+                  "--scheduler", address, "--scheduler-timeout", "2")  # no certificate
+        out, err = p.communicate(timeout=60)
+        assert p.returncode == 1 and err.count("\n") == 1, err
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_storages_that_cannot_hold_the_study_are_one_line(tmp_path, capsys):
+    base = ["tune", *SMALL, "--trials", "1"]
+    assert run_main(capsys, *base, "--storage", url(tmp_path / "ok.db"))[0] == 0
+    (tmp_path / "garbage.db").write_bytes(b"\x00" * 4096)
+    damaged = tmp_path / "damaged.db"
+    shutil.copy(tmp_path / "ok.db", damaged)
+    con = sqlite3.connect(damaged)
+    con.execute("update study_user_attributes set value_json = '{not json'")
+    con.commit()
+    con.close()
+    for storage, expected in (
+            ("sqlite:///file:%s?mode=ro&uri=true" % (tmp_path / "ok.db"), "is read-only"),
+            (url(tmp_path / "garbage.db"), "is not an SQLite database"),
+            (url(tmp_path), "is not a regular file"),
+            (url(damaged), "cannot be read from the storage: JSONDecodeError")):
+        status, out, err = run_main(capsys, *base, "--storage", storage)
+        assert status in (1, 2) and err.count("\n") == 1, err
+        assert expected in err, err
