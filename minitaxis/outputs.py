@@ -55,6 +55,7 @@ from minitaxis.errors import OutputError
 
 __all__ = ["OutputError", "Output", "Outputs", "LOG", "CHECKPOINT", "JOURNAL_SUFFIX",
            "LOCK_SUFFIX", "journal_path", "relative", "resolve_recorded", "write_document",
+           "replacing", "check_document",
            "Directory", "file_name", "unique_names", "holder_pid", "is_held"]
 
 LOCK_SUFFIX = ".lock"
@@ -186,8 +187,9 @@ def resolve_recorded(recorded, checkpoint_path):
 class Output:
     """One output of a command: its option, the path given and resolved, its kind."""
 
-    def __init__(self, option, path, kind=LOG, resume=False, protect=True):
+    def __init__(self, option, path, kind=LOG, resume=False, protect=True, resumable=None):
         self.option = option
+        self.resumable = option in ("--log", "the journal") if resumable is None else resumable
         self.given = path
         self.path = resolve(option, path)
         self.kind = kind
@@ -242,15 +244,16 @@ class Output:
                                   % (self.describe(), _pid_text(holder_pid(st.st_dev,
                                                                            st.st_ino))))
             if st.st_size and not self.resume:
-                raise OutputError("%s holds %d bytes of another run: pass --resume (with its "
-                                  "--checkpoint) to continue that run, or choose another "
-                                  "file (it is never overwritten)" % (self.describe(),
-                                                                      st.st_size))
+                raise OutputError("%s holds %d bytes already: %schoose another file (it is "
+                                  "never overwritten)" % (
+                                      self.describe(), st.st_size,
+                                      "pass --resume (with its --checkpoint) to continue that "
+                                      "run, or " if self.resumable else ""))
             os.set_blocking(fd, True)
         except BaseException:
             os.close(fd)
             raise
-        self.file = os.fdopen(fd, "a", encoding="ascii", newline="")
+        self.file = os.fdopen(fd, "a", encoding="utf-8", newline="")
         return self.file
 
     def size(self):
@@ -434,32 +437,62 @@ def check_document(option, path, protect=True):
     return real
 
 
-def write_document(option, path, text, protect=True, encoding="utf-8"):
-    """Write ``text`` as the whole file ``path`` (resolved): checked by
-    :func:`check_document`, written to a temporary file beside it, fsynced, renamed over
-    it. Returns the resolved path; OSError (naming the file) if the disk refuses."""
-    from minitaxis.checkpoint import sync_directory
+class replacing:
+    """``with replacing(option, path) as f``: a file that becomes the whole file ``path``
+    (resolved, checked by :func:`check_document`) when the block ends without error:
+    written to a temporary file beside it, fsynced, renamed over it. On an error the
+    temporary file is removed and ``path`` is as it was. ``binary`` for bytes."""
 
-    real = check_document(option, path, protect)
-    head, base = os.path.split(real)
-    fd, tmp = tempfile.mkstemp(prefix="." + base[:_NAME_MAX] + ".", suffix=".tmp", dir=head)
-    try:
-        with os.fdopen(fd, "w", encoding=encoding, newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, real)
-    except BaseException as e:
+    def __init__(self, option, path, protect=True, binary=False, encoding="utf-8"):
+        self.option, self.given = option, path
+        self.path = check_document(option, path, protect)
+        self.binary, self.encoding = binary, encoding
+        self.file = None
+        self._tmp = None
+
+    def __enter__(self):
+        head, base = os.path.split(self.path)
         try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(e, OSError):
-            raise OSError(e.errno, "cannot write %s %s: %s" % (option, _shown(path),
+            fd, self._tmp = tempfile.mkstemp(prefix="." + base[:_NAME_MAX] + ".", suffix=".tmp",
+                                             dir=head)
+        except OSError as e:
+            raise OSError(e.errno, "cannot write %s %s: %s" % (self.option, _shown(self.given),
                                                                 e.strerror or e))
-        raise
-    sync_directory(real)
-    return real
+        self.file = os.fdopen(fd, "wb") if self.binary else \
+            os.fdopen(fd, "w", encoding=self.encoding, newline="")
+        return self.file
+
+    def __exit__(self, kind, error, tb):
+        from minitaxis.checkpoint import sync_directory
+
+        try:
+            if kind is None:
+                self.file.flush()
+                os.fsync(self.file.fileno())
+            self.file.close()
+            if kind is None:
+                os.replace(self._tmp, self.path)
+                self._tmp = None
+                sync_directory(self.path)
+        except OSError as e:
+            raise OSError(e.errno, "cannot write %s %s: %s" % (self.option, _shown(self.given),
+                                                                e.strerror or e))
+        finally:
+            if self._tmp is not None:
+                try:
+                    os.unlink(self._tmp)
+                except OSError:
+                    pass
+        return False
+
+
+def write_document(option, path, content, protect=True, encoding="utf-8"):
+    """Write ``content`` (text, or bytes) as the whole file ``path`` (:class:`replacing`);
+    returns the resolved path. OSError (naming the file) if the disk refuses."""
+    binary = isinstance(content, bytes)
+    with replacing(option, path, protect, binary, encoding) as f:
+        f.write(content)
+    return os.path.realpath(path)
 
 
 class Directory:
@@ -510,13 +543,27 @@ class Directory:
                                                               e.strerror or e))
         return self
 
+    def check(self, paths):
+        """OutputError now, before any is written, if a file among ``paths`` (inside this
+        directory) cannot be replaced: a directory or device there, or a live run's file."""
+        for path in paths:
+            if os.path.dirname(os.path.realpath(path)) != self.path and \
+                    not os.path.realpath(path).startswith(self.path + os.sep):
+                raise OutputError("%s file %s is outside %s" % (self.option, _shown(path),
+                                                                _shown(self.given)))
+            check_document("%s file" % self.option, path, protect=False)
+
     def path_of(self, name):
         """The path of the file ``name`` (made safe: :func:`file_name`) in this directory."""
         return os.path.join(self.path, file_name(name))
 
-    def write(self, name, text, protect=False):
+    def write(self, name, content, protect=False):
         """Write the document ``name`` (made safe) in this directory; its path."""
-        return write_document("%s file" % self.option, self.path_of(name), text, protect)
+        return write_document("%s file" % self.option, self.path_of(name), content, protect)
+
+    def replacing(self, name, protect=False, binary=False):
+        """:class:`replacing` for the file ``name`` (made safe) in this directory."""
+        return replacing("%s file" % self.option, self.path_of(name), protect, binary)
 
     def close(self):
         if self._fd is not None:

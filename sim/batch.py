@@ -38,6 +38,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from minitaxis import outputs
 from minitaxis.errors import BadParameter, BadReading
 from minitaxis.motion import Motion
 from minitaxis.params import Params
@@ -387,7 +388,7 @@ def _trace_slot(rows, idx, t, world, reading, learner, hazard):
 def _write_trace(path, rows):
     pose = _Pose()
     decision = _Decision()
-    with open(path, "w", encoding="utf-8", newline="") as f:
+    with outputs.replacing("trace", path, protect=False) as f:  # as the scalar engine's
         trace = CsvTrace(f, pose=pose, flush=False)
         for t, p, d in rows:
             pose.p = p

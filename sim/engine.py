@@ -30,7 +30,7 @@ import importlib
 import math
 from typing import Any, Callable, Iterable, Mapping, Optional
 
-from minitaxis import limits
+from minitaxis import limits, outputs
 from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
@@ -275,7 +275,8 @@ def run_job(job: Job, scen: Optional[Scenario] = None, controller=None,
     """:func:`run`, writing the trace CSV to ``job.trace_path`` when it is set."""
     if not job.trace_path:
         return run(job, scen, controller=controller, sensor_model=sensor_model)
-    with open(job.trace_path, "w", encoding="utf-8", newline="") as f:
+    # written whole or not at all, never through a link into another run's file
+    with outputs.replacing("trace", job.trace_path, protect=False) as f:
         return run(job, scen, controller=controller, trace=f, sensor_model=sensor_model)
 
 

@@ -269,9 +269,9 @@ def test_profile_prints_a_name_that_is_not_utf8(tmp_path, capsys, monkeypatch):
     assert "wrote p\\xff.csv" in out and (tmp_path / "p\udcff.csv").exists()
 
 
-def test_twin_on_a_full_disk_stops_its_record_and_says_so(capsys, monkeypatch):
-    """--record on /dev/full: the twin serves its duration, then one line, exit 1. (The
-    in-memory transport stands in for DDS: the record, not the wire, is under test.)"""
+def test_twin_refuses_a_record_that_is_not_a_regular_file(capsys, monkeypatch):
+    """--record on /dev/full: refused before the twin serves (the record is an output like
+    a run's log: a regular file of its own). (The in-memory transport stands in for DDS.)"""
     from hal.ros2 import transport
 
     real = transport.open_transport
@@ -280,11 +280,9 @@ def test_twin_on_a_full_disk_stops_its_record_and_says_so(capsys, monkeypatch):
                         real(transport.MEMORY, domain, needs, required))
     status, out, err = cli(["twin", "--scenario", "gaussian-orientation", "--duration", "0.1",
                             "--record", "/dev/full"], capsys)
-    assert status == 1, err
-    assert "Traceback" not in err
-    assert err.splitlines()[-1].startswith("minitaxis twin: error: cannot write --record "
-                                           "'/dev/full': No space left on device")
-    assert json.loads(out)["scenario"] == "gaussian-orientation"
+    assert status == 2, err
+    assert err.splitlines() == ["minitaxis twin: error: --record '/dev/full' is a character "
+                                "device: expected a regular file"]
 
 
 def test_a_second_run_on_a_live_runs_checkpoint_names_the_holder(tmp_path, capsys):

@@ -12,6 +12,7 @@ import os
 import sys
 import textwrap
 
+from minitaxis.errors import BadParameter
 from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
                                    gather_settings, int_option, plan_study)
 
@@ -235,16 +236,42 @@ def handle(args):
             engine = get_engine(args.engine)
         except LookupError as e:
             raise UsageError(str(e))
-    if args.out:
+    if not args.out:
+        return _compare(args, engine, runs, scenarios, controllers, used)
+    from minitaxis import outputs
+
+    try:  # held for the command's life; every file it will write checked before any run
+        out = outputs.Directory("--out", args.out).open()
         try:
             for c in controllers:
-                os.makedirs(os.path.join(args.out, compare.trace_dir_name(c)), exist_ok=True)
+                os.makedirs(os.path.join(out.path, compare.trace_dir_name(c)), exist_ok=True)
         except OSError as e:
+            out.close()
             raise UsageError("cannot write to --out %r: %s" % (args.out, e.strerror or e))
+        try:
+            out.check([run.job.trace_path for run in runs] + [
+                os.path.join(out.path, compare.trace_dir_name(c), "summary.json")
+                for c in controllers] + [out.path_of("compare.txt"), out.path_of("compare.json")])
+        except BadParameter:
+            out.close()
+            raise
+    except BadParameter as e:
+        raise UsageError(str(e))
+    try:
+        return _compare(args, engine, runs, scenarios, controllers, used, out)
+    finally:
+        out.close()
+
+
+def _compare(args, engine, runs, scenarios, controllers, used, out=None):
+    """Run the comparison, print it, write the summaries into ``out`` (a held
+    :class:`minitaxis.outputs.Directory`, or None); the exit status."""
+    from sim import compare
+
     progress = _progress() if sys.stderr.isatty() else None
     try:
         results = compare.run_comparison(runs, scenarios, progress=progress, engine=engine)
-    except OSError as e:
+    except (OSError, BadParameter) as e:
         print("minitaxis compare: error: %s" % e, file=sys.stderr)
         return 1
     summary = compare.summaries(results, controllers, list(scenarios), used["seed"],
@@ -252,10 +279,10 @@ def handle(args):
     doc = document(results, summary, used)
     text = compare.format_tables(summary, scenarios, seeds=used["seeds"])
     sys.stdout.write(dumps(doc) + "\n" if args.format == "json" else text)
-    if args.out:
+    if out is not None:
         try:
-            write_out(args.out, runs, results, scenarios, controllers, used, doc, text)
-        except OSError as e:
+            write_out(out, runs, results, scenarios, controllers, used, doc, text)
+        except (OSError, BadParameter) as e:
             print("minitaxis compare: error: cannot write the summaries: %s" % e,
                   file=sys.stderr)
             return 1
@@ -263,7 +290,9 @@ def handle(args):
 
 
 def write_out(out, runs, results, scenarios, controllers, used, doc, text):
-    """Per controller a ``summary.json`` like ``minitaxis sim --out``'s; the tables."""
+    """Per controller a ``summary.json`` like ``minitaxis sim --out``'s; the tables (``out``:
+    a held :class:`minitaxis.outputs.Directory`)."""
+    from minitaxis import outputs
     from minitaxis.cli.sim_cmd import report as sim_report
     from sim import compare
 
@@ -275,10 +304,8 @@ def write_out(out, runs, results, scenarios, controllers, used, doc, text):
                         for row, (run, _) in zip(part["runs"], mine)]
         part["scenarios"] = described
         part["settings"] = dict(used, controller=c, interval_s=mine[0][0].job.interval_s)
-        with open(os.path.join(out, compare.trace_dir_name(c), "summary.json"), "w",
-                  encoding="utf-8") as f:
-            f.write(dumps(part) + "\n")
-    with open(os.path.join(out, "compare.txt"), "w", encoding="utf-8") as f:
-        f.write(text)
-    with open(os.path.join(out, "compare.json"), "w", encoding="utf-8") as f:
-        f.write(dumps(doc) + "\n")
+        outputs.write_document("--out file", os.path.join(out.path, compare.trace_dir_name(c),
+                                                          "summary.json"), dumps(part) + "\n",
+                               protect=False)
+    out.write("compare.txt", text)
+    out.write("compare.json", dumps(doc) + "\n")

@@ -122,13 +122,21 @@ def parse_distances(text: str) -> List[float]:
 
 
 def check_out(path: str) -> None:
-    """A UsageError now (before anything is recorded) if ``path`` cannot be written."""
+    """A UsageError now (before anything is recorded) if ``path`` cannot be written: a
+    directory, device or pipe, or a run's file (:func:`minitaxis.outputs.check_document`)."""
+    from minitaxis import outputs
+    from minitaxis.errors import BadParameter
+
     path_option("--out", path)
     if os.path.isdir(path):
         raise UsageError("--out %r is a directory: expected a file name such as my.csv" % path)
     if os.path.exists(path) and not os.path.isfile(path):  # the rename would replace it
         raise UsageError("--out %r is not a regular file (a device or a pipe): expected a file "
                          "name such as my.csv" % path)
+    try:
+        outputs.check_document("--out", path)
+    except BadParameter as e:
+        raise UsageError(str(e))
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise UsageError("--out %r: the folder %r does not exist" % (path, folder))
@@ -256,15 +264,9 @@ def write_profile(path: str, points: Sequence[Point], fitted: Sequence[float],
         lines.append("%.9g,%.9g  # mean %.9g, sd %.*f, n %d%s" % (
             p.distance, w, s["mean"], decimals_for(s["mean"]), s["stdev"], s["n"],
             ", pooled" if w != s["mean"] else ""))
-    tmp = "%s.tmp%d" % (path, os.getpid())
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write("\n".join(lines) + "\n")
-        os.replace(tmp, path)
-    except OSError:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    from minitaxis import outputs
+
+    outputs.write_document("--out", path, "\n".join(lines) + "\n")  # atomic, never a run's
 
 
 # ----- the command ----------------------------------------------------------------------------
@@ -330,9 +332,9 @@ def _finish(args: argparse.Namespace, points: Sequence[Point], unit: str, n: int
     note = "sensor %s, %d readings per distance, readings %s" % (args.sensor, n, unit)
     try:
         write_profile(args.out, points, fitted, note)
-    except OSError as e:
+    except (OSError, BadParameter) as e:  # the disk, or --out became a run's file meanwhile
         print("minitaxis profile: cannot write %r: %s; nothing written"
-              % (args.out, e.strerror or e), file=sys.stderr)
+              % (args.out, getattr(e, "strerror", None) or e), file=sys.stderr)
         return 1
     for line in table(points, fitted):
         print(line)

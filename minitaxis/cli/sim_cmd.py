@@ -12,9 +12,12 @@ import os
 import sys
 import textwrap
 
+from minitaxis import outputs
 from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, MIN_INTERVAL_S, UsageError,
                                    add_setting_options, choice_option, dumps, gather_settings,
                                    plan_study)
+
+from minitaxis.errors import BadParameter
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -273,25 +276,36 @@ def handle(args):
         engine = get_engine(args.engine)
     except LookupError as e:
         raise UsageError(str(e))
-    if args.out:
+    if not args.out:
+        return _study(args, engine, jobs, scenarios, used, None)
+    try:  # held for the command's life; every file it will write checked before any run
+        out = outputs.Directory("--out", args.out).open()
+    except BadParameter as e:
+        raise UsageError(str(e))
+    try:
         try:
-            os.makedirs(args.out, exist_ok=True)
-            probe = os.path.join(args.out, ".minitaxis-write-test")
-            with open(probe, "w"):
-                pass
-            os.remove(probe)
-        except OSError as e:
-            raise UsageError("cannot write to --out %r: %s" % (args.out, e.strerror or e))
+            out.check([job.trace_path for job in jobs] + [out.path_of("summary.json"),
+                                                          out.path_of("summary.txt")])
+        except BadParameter as e:
+            raise UsageError(str(e))
+        return _study(args, engine, jobs, scenarios, used, out)
+    finally:
+        out.close()
+
+
+def _study(args, engine, jobs, scenarios, used, out):
+    """Run the jobs, print the result, write the summaries into ``out`` (a held
+    :class:`minitaxis.outputs.Directory`, or None); the exit status."""
     progress = _progress() if sys.stderr.isatty() else None
     try:
         results = engine(jobs, progress=progress)
-    except OSError as e:
+    except (OSError, BadParameter) as e:  # a trace the disk refused, or that became a run's
         print("minitaxis sim: error: %s" % e, file=sys.stderr)
         return 1
     doc = report(results, scenarios)
     text = dumps(doc) + "\n" if args.format == "json" else table(doc, scenarios)
     sys.stdout.write(text)
-    if args.out:
+    if out is not None:
         full = dict(doc)
         full["runs"] = [dict(run, trace=os.path.basename(job.trace_path))
                         for run, job in zip(doc["runs"], jobs)]
@@ -300,11 +314,9 @@ def handle(args):
             described["action_bins"] = _pooled_bins([r for r in results if r["scenario"] == name])
         full["settings"] = used
         try:
-            with open(os.path.join(args.out, "summary.json"), "w", encoding="utf-8") as f:
-                f.write(dumps(full) + "\n")
-            with open(os.path.join(args.out, "summary.txt"), "w", encoding="utf-8") as f:
-                f.write(table(doc, scenarios))
-        except OSError as e:
+            out.write("summary.json", dumps(full) + "\n")
+            out.write("summary.txt", table(doc, scenarios))
+        except (OSError, BadParameter) as e:
             print("minitaxis sim: error: cannot write the summary: %s" % e, file=sys.stderr)
             return 1
     return 0

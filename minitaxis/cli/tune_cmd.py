@@ -177,6 +177,13 @@ def build(args):
         storage = tune.check_storage(args.storage)
     except BadParameter as e:
         raise UsageError(str(e))
+    if args.out is not None:  # checked now: the trials are not run for a file never written
+        from minitaxis import outputs
+
+        try:
+            outputs.check_document("--out", args.out)
+        except BadParameter as e:
+            raise UsageError(str(e))
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
@@ -304,7 +311,7 @@ def handle(args):
     if args.out and doc["best"] is not None:
         try:
             write_out(args.out, plan, doc)
-        except OSError as e:
+        except (OSError, ValueError) as e:  # the disk, or the file became a run's meanwhile
             print("minitaxis tune: error: cannot write --out %r: %s" % (args.out, e),
                   file=sys.stderr)
             return 1
@@ -377,5 +384,8 @@ def write_out(path, plan, doc):
                 % (doc["study"], doc["controller"], best["trial"], best["score"]),
                 "every setting of the controller (tuned and fixed); use with "
                 "'minitaxis compare --controller %s --config FILE'" % doc["controller"])
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(presets.dumps_toml(best["settings"], comments=comments))
+    from minitaxis import outputs
+
+    # whole or not at all, never over a run's file (minitaxis.outputs)
+    outputs.write_document("--out", path, presets.dumps_toml(best["settings"],
+                                                             comments=comments))

@@ -146,11 +146,17 @@ def handle(args):
         raise UsageError(str(e))
     args.duration = seconds_option("--duration", args.duration)  # finite, > 0
     record = None
-    if args.record:
+    held = None
+    if args.record:  # appended, locked on its inode, never over another file's content
+        from minitaxis import outputs
+
+        held = outputs.Outputs()
+        out = held.add("--record", args.record, outputs.LOG)
         try:
-            record = open(args.record, "w", newline="")
-        except OSError as e:
-            raise UsageError("cannot open --record %r: %s" % (args.record, e.strerror or e))
+            held.open()
+        except BadParameter as e:
+            raise UsageError(str(e))
+        record = out.file
     signals = StopOnSignal().install()
     stop = signals.event
     try:
@@ -174,9 +180,9 @@ def handle(args):
             tr.close()
     finally:
         signals.restore()
-        if record is not None:
+        if held is not None:
             try:
-                record.close()
+                held.close()
             except OSError:
                 pass  # the failed write is kept in twin.record_error (a failed open returned)
     print(dumps({"scenario": scen.name, "start": list(pose), "final": {
