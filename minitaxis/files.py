@@ -176,11 +176,12 @@ def check_tree(doc, where, max_depth=MAX_DEPTH):
             stack.extend((child, depth + 1, _key(key, k)) for k, child in items)
         elif isinstance(node, float):
             if node - node != 0.0:
-                raise BadParameter("%s: %s = %r is not finite: expected a finite number"
-                                   % (where, key or "the value", node))
+                raise BadParameter("%s: %s=%r is invalid: expected a finite number"
+                                   % (where, key or "value", node))
         elif isinstance(node, int) and not isinstance(node, bool) and abs(node) > MAX_INT:
-            raise BadParameter("%s: %s is an integer of %d digits: expected a magnitude at most "
-                               "2**63" % (where, key or "the value", len(str(abs(node)))))
+            raise BadParameter("%s: %s=%s is out of range: expected a magnitude at most 2**63"
+                               % (where, key or "value",
+                                  "(an integer of %d digits)" % len(str(abs(node)))))
 
 
 def _key(prefix, k):

@@ -47,7 +47,8 @@ from minitaxis.trace import CsvTrace
 from sim.batch_learner import VARIANT_KEYS, BatchLearner, _per_robot
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Words, keys, normal_pair, word
-from sim.batch_world import BatchSensor, BatchWorld
+from sim.batch_world import BatchWorld
+from sim.batch_zones import RoomZones
 from sim.engine import result_row
 
 __all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "MAX_ROBOTS"]
@@ -226,8 +227,9 @@ def _motions(jobs):
 def _poses(jobs, scen):
     cache = {}
     out = []
+    drawn = scen.random_starts  # then each seed has its own start
     for j in jobs:
-        key = (j.start_index, j.start, j.heading_deg)
+        key = (j.start_index, j.start, j.heading_deg, j.seed if drawn else None)
         p = cache.get(key)
         if p is None:
             p = cache[key] = j.pose(scen)
@@ -270,7 +272,8 @@ def run_batch(jobs, scen=None, record=False, _params=None):
         raise BadParameter(_name_robot(str(e), jobs))
     metrics = BatchMetrics(scen.peak, world.x, world.y, scen.capture_radius, scen.crossing_radius)
     metrics.may_turn_pi = MAX_ANGULAR_RAD_S * world.dt_max >= math.pi
-    sensor = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
+    zones = RoomZones(metrics, scen, world.x, world.y)  # decoys; zones.observer sees motion
+    sensor = scen.batch_sensor()
     learner = BatchLearner(params)
     motion = BatchMotion(motions)
     seeds = [j.seed for j in jobs]
@@ -285,11 +288,11 @@ def run_batch(jobs, scen=None, record=False, _params=None):
     walls = world.box is not None
     t_prev = 0.0
     try:
-        t_prev = _slots(times, world, metrics, sensor, learner, motion, words, normals, bins,
+        t_prev = _slots(times, world, zones.observer, sensor, learner, motion, words, normals, bins,
                         traced, trace_rows, traced_idx, rec, n, walls)
     except BadReading as e:
         raise BadReading(_name_robot(str(e), jobs))
-    world.advance(t_prev, duration - t_prev, metrics)
+    world.advance(t_prev, duration - t_prev, zones.observer)
     world.finish()
     metrics.t = max(duration, t_prev)
     for i in traced:
@@ -301,10 +304,12 @@ def run_batch(jobs, scen=None, record=False, _params=None):
     fh[fh == -180.0] = 180.0
     fx, fy, fh = world.x.tolist(), world.y.tolist(), fh.tolist()
     arrival, crossing, closest, retention = metrics.columns()
+    decoy_arrival, ended = zones.columns(world.x, world.y)
     name = scen.name
     for i, job in enumerate(jobs):
         metrics_i = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],
-                     "retention": retention[i]}
+                     "retention": retention[i], "decoy_arrival_s": decoy_arrival[i],
+                     "ended_at": ended[i]}
         results.append(result_row(name, job.start_index, job.seed, poses[i], metrics_i,
                                   decisions[i], bumps[i], (fx[i], fy[i], fh[i]),
                                   bins.result(i) if want_bins[i] else None))

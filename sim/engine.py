@@ -20,9 +20,11 @@ order, one normal each per reading when that noise is on).
 Result dict, the *result row* of both engines (JSON-compatible,
 :func:`result_row`, keys :data:`RESULT_KEYS`): ``scenario``, ``start_index``, ``start``
 ``[x, y]``, ``heading_deg``, ``seed``, ``arrival_s``, ``crossing_s``,
-``closest_m``, ``retention`` (see :mod:`sim.metrics`), ``decisions``,
-``bumps``, ``final`` ``[x, y, heading_deg]``, and ``action_bins`` when the job
-asks for them.
+``closest_m``, ``retention``, ``decoy_arrival_s``, ``ended_at`` (see
+:mod:`sim.metrics`), ``decisions``, ``bumps``, ``final`` ``[x, y,
+heading_deg]``, ``start_x``, ``start_y``, ``start_heading_deg`` (the start
+pose again, flat: drawn from the seed in a room with random starts), and
+``action_bins`` when the job asks for them.
 """
 
 import dataclasses
@@ -35,33 +37,34 @@ from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
 from sim import controllers
-from sim.metrics import ActionBins, Metrics
+from sim.metrics import ActionBins, Decoys, Metrics
 from sim.scenarios import Scenario, scenario as build_scenario
-from sim.world import SimPorts, World, ports
+from sim.world import SimPorts, World
 
 __all__ = ["Job", "simulate", "sim_ports", "result_row", "RESULT_KEYS", "trace_recorder",
-           "rows_recorder", "run", "run_job", "run_jobs", "make_controller", "get_engine",
+           "rows_recorder", "run", "run_job", "run_jobs", "get_engine",
            "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
 
 DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
 
 # The result row of one run, in this order (both engines): see the module docstring.
 RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arrival_s",
-               "crossing_s", "closest_m", "retention", "decisions", "bumps", "final")
+               "crossing_s", "closest_m", "retention", "decoy_arrival_s", "ended_at",
+               "decisions", "bumps", "final", "start_x", "start_y", "start_heading_deg")
 
 
-@dataclasses.dataclass(frozen=True, init=False)
+@dataclasses.dataclass(frozen=True)
 class Job:
     """Everything that determines one run (two equal jobs give the same result, bit for bit).
 
-    ``start_index`` picks one of the scenario's starts; ``start`` and
-    ``heading_deg`` override it when given. ``learner_settings``,
+    ``start_index`` picks one of the scenario's starts (a room with random
+    starts draws it from ``seed``); ``start`` and ``heading_deg`` override it
+    when given. A room file runs with the scenario setting ``room`` (its path):
+    ``Job(name, scenario_settings={"room": "my-room.toml"})``. ``learner_settings``,
     ``motion_settings`` and ``scenario_settings`` hold only the settings that
-    differ from the defaults (``learner=`` and ``motion=``, and the attributes
-    ``.learner`` and ``.motion``, are their old names, kept for a release).
-    ``trace_path``: write the trace CSV there. ``action_bins``: also count
-    action 0 by heading-error bin. ``watchdog_s``: enable the drive watchdog
-    (None: off, as in the study).
+    differ from the defaults. ``trace_path``: write the trace CSV there.
+    ``action_bins``: also count action 0 by heading-error bin. ``watchdog_s``:
+    enable the drive watchdog (None: off, as in the study).
     """
 
     scenario: str
@@ -78,52 +81,24 @@ class Job:
     action_bins: bool = False
     watchdog_s: Optional[float] = None
 
-    def __init__(self, scenario, start_index=0, seed=0, duration_s=DEFAULT_DURATION_S,
-                 interval_s=DEFAULT_INTERVAL_S, learner_settings=None, motion_settings=None,
-                 scenario_settings=None, start=None, heading_deg=None, trace_path=None,
-                 action_bins=False, watchdog_s=None, *, learner=None, motion=None):
-        learner_settings = _renamed("learner", learner, learner_settings)
-        motion_settings = _renamed("motion", motion, motion_settings)
+    def __post_init__(self):
         # the bounds every way in shares (minitaxis.limits): a run of at most 10**7 decisions
-        limits.duration(duration_s, limits.interval(interval_s, "interval_s"), "duration_s",
-                        zero_ok=True)
-        values = (scenario, start_index, seed, duration_s, interval_s, learner_settings,
-                  motion_settings, {} if scenario_settings is None else scenario_settings, start,
-                  heading_deg, trace_path, action_bins, watchdog_s)
-        for f, value in zip(dataclasses.fields(self), values):
-            object.__setattr__(self, f.name, value)
-
-    @property
-    def learner(self) -> Mapping[str, Any]:
-        """Old name of :attr:`learner_settings` (kept for a release)."""
-        return self.learner_settings
-
-    @property
-    def motion(self) -> Mapping[str, Any]:
-        """Old name of :attr:`motion_settings` (kept for a release)."""
-        return self.motion_settings
+        limits.duration(self.duration_s, limits.interval(self.interval_s, "interval_s"),
+                        "duration_s", zero_ok=True)
 
     def build_scenario(self) -> Scenario:
         """The job's :class:`~sim.scenarios.Scenario`."""
         return build_scenario(self.scenario, **dict(self.scenario_settings))
 
     def pose(self, scen: Scenario) -> tuple:
-        """``(x, y, heading_deg)`` the run starts from."""
-        x, y, h = scen.start(self.start_index)
+        """``(x, y, heading_deg)`` the run starts from (a random start: drawn from the
+        job's seed)."""
+        x, y, h = scen.start(self.start_index, self.seed)
         if self.start is not None:
             x, y = self.start
         if self.heading_deg is not None:
             h = self.heading_deg
         return float(x), float(y), float(h)
-
-
-def _renamed(old, old_value, new_value):
-    if old_value is None:
-        return {} if new_value is None else new_value
-    if new_value is not None:
-        raise TypeError("Job() got both %s= and its old name %s=: give %s_settings= only"
-                        % (old + "_settings", old, old))
-    return old_value
 
 
 class RowRecorder:
@@ -165,12 +140,12 @@ def rows_recorder(rows: list) -> Callable[[SimPorts], Callable]:
 
 
 def sim_ports(world: World, scen: Scenario, seed: int, sensor_model=None) -> SimPorts:
-    """The run's ports over ``world`` (:class:`~sim.world.SimPorts`): the scenario's
-    sensor (its field, offset, noise and quantum) on ``stream(seed, "world")``, or
-    what ``sensor_model.sensor(world, scen, front, rng)`` makes of it, ``rng`` a fresh
-    copy of that stream (:class:`sim.stereo.StereoModel`: two sensors)."""
-    sim = ports(world, scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum,
-                stream(seed, "world"))
+    """The run's ports over ``world`` (:class:`~sim.world.SimPorts`): the room's
+    sensor (:meth:`sim.rooms.Room.sensor`: its light, offset, noise, quantum, ...) on
+    ``stream(seed, "world")``, or what ``sensor_model.sensor(world, scen, front, rng)``
+    makes of it, ``rng`` a fresh copy of that stream (:class:`sim.stereo.StereoModel`:
+    two sensors)."""
+    sim = SimPorts(world, scen.sensor(world, stream(seed, "world")))
     if sensor_model is not None:
         sim.sensor = sensor_model.sensor(world, scen, sim.sensor, stream(seed, "world"))
     return sim
@@ -181,15 +156,18 @@ def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metri
     """One run's result row, :data:`RESULT_KEYS` in order (both engines build it here).
 
     ``pose``: the start ``(x, y, heading_deg)``; ``metrics``: the
-    :meth:`sim.metrics.Metrics.result` keys; ``final``: ``(x, y, heading_deg)``
-    at the end; ``action_bins`` (:meth:`sim.metrics.ActionBins.result`) is added
-    when given.
+    :meth:`sim.metrics.Metrics.result` keys, and ``decoy_arrival_s`` and
+    ``ended_at`` (None when left out); ``final``: ``(x, y, heading_deg)`` at the
+    end; ``action_bins`` (:meth:`sim.metrics.ActionBins.result`) is added when
+    given.
     """
     x, y, h = pose
     out = {"scenario": scenario, "start_index": start_index, "start": [x, y], "heading_deg": h,
            "seed": seed, "arrival_s": metrics["arrival_s"], "crossing_s": metrics["crossing_s"],
            "closest_m": metrics["closest_m"], "retention": metrics["retention"],
-           "decisions": decisions, "bumps": bumps, "final": list(final)}
+           "decoy_arrival_s": metrics.get("decoy_arrival_s"),
+           "ended_at": metrics.get("ended_at"), "decisions": decisions, "bumps": bumps,
+           "final": list(final), "start_x": x, "start_y": y, "start_heading_deg": h}
     if action_bins is not None:
         out["action_bins"] = action_bins
     return out
@@ -224,7 +202,9 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
     """
     x, y, h = pose
     metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
-    world = World(x, y, math.radians(h), arena=scen.arena, observer=metrics, watchdog=watchdog_s)
+    decoys = scen.decoys
+    watch = Decoys(metrics, decoys, (x, y), scen.capture_radius) if decoys else metrics
+    world = World(x, y, math.radians(h), arena=scen.arena, observer=watch, watchdog=watchdog_s)
     sim = sim_ports(world, scen, seed, sensor_model)
     chain = [make(sim) for make in recorders]
     bins = None
@@ -234,16 +214,12 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
     recorder = None if not chain else chain[0] if len(chain) == 1 else _Fanout(chain)
     decisions = run_loop(controller, sim.sensor, sim.drive, sim.clock, interval_s,
                          duration=duration_s, hazards=sim.hazards, recorder=recorder)
-    return result_row(scen.name, start_index, seed, (x, y, h), metrics.result(), decisions,
+    measured = metrics.result()
+    measured["decoy_arrival_s"] = watch.arrival if decoys else None
+    measured["ended_at"] = scen.ended_at(world.x, world.y)
+    return result_row(scen.name, start_index, seed, (x, y, h), measured, decisions,
                       world.bumps, (world.x, world.y, heading_deg(world.heading)),
                       None if bins is None else bins.result())
-
-
-def make_controller(job: Job):
-    """The thesis's controller for ``job`` (:func:`sim.controllers.build` of ``"learner"``;
-    kept for a release)."""
-    return controllers.build(controllers.LEARNER, job.seed, job.learner_settings,
-                             job.motion_settings)
 
 
 def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
@@ -259,7 +235,8 @@ def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
     if scen is None:
         scen = job.build_scenario()
     if controller is None:
-        controller = make_controller(job)
+        controller = controllers.build(controllers.LEARNER, job.seed, job.learner_settings,
+                                       job.motion_settings)
     recorders = []
     if trace is not None:
         recorders.append(trace_recorder(trace))

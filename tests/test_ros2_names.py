@@ -102,9 +102,7 @@ def test_domain_ids_are_0_to_232_or_one_line(value):
 
 
 @pytest.fixture(params=["dds", "rclpy"])
-def real_transport(request, monkeypatch):
-    helpers.use_loopback(monkeypatch)
-    monkeypatch.delenv("RMW_IMPLEMENTATION", raising=False)
+def real_transport(request, loopback):
     tr = transport.open_transport(request.param, helpers.domain_id())
     yield tr
     tr.close()
@@ -125,13 +123,13 @@ def test_random_names_on_both_real_transports(real_transport, text):
     real_transport.subscribe(full, messages.ILLUMINANCE, contract.SENSOR, lambda m: None)
 
 
-def test_the_longest_name_carries_a_message_on_both_transports(real_transport):
+def test_the_longest_name_carries_a_message_on_both_transports(real_transport, wait_until):
     longest = "/" + "a" * (names.MAX_TOPIC_LENGTH - 1)
     got = []
     real_transport.subscribe(longest, messages.ILLUMINANCE, contract.RELIABLE, got.append)
     pub = real_transport.publisher(longest, messages.ILLUMINANCE, contract.RELIABLE)
-    assert helpers.wait_until(lambda: (pub.publish(messages.Light(1.0, 5.0, 0.0)), got)[1],
-                              timeout=20, step=0.1)
+    assert wait_until(lambda: (pub.publish(messages.Light(1.0, 5.0, 0.0)), got)[1],
+                      timeout=20, step=0.1)
     assert got[0].lux == 5.0
     with pytest.raises(BadParameter, match="too long"):
         real_transport.publisher(longest + "a", messages.ILLUMINANCE, contract.RELIABLE)

@@ -34,7 +34,7 @@ pytest.importorskip("distributed")
 from ros2_helpers import require_tool  # noqa: E402
 
 # The CLI with the heartbeat shortened (0.5 s, dead after 2 s): the same code, shorter waits.
-FAST_HEARTBEAT = ("import sys, sim.study as s; s.HEARTBEAT_S = 0.5; s.GRACE_S = 2; "
+FAST_HEARTBEAT = ("import sys, sim.tune.study as s; s.HEARTBEAT_S = 0.5; s.GRACE_S = 2; "
                   "from minitaxis.cli import main; sys.exit(main(sys.argv[1:]))")
 CLI = [sys.executable, "-c", FAST_HEARTBEAT]
 SMALL = ["--controller", "random-walk", "--scenario", "gaussian-orientation", "--seeds", "1",
@@ -186,7 +186,7 @@ def test_a_scheduler_address_dask_does_not_speak_is_exit_2(tmp_path, capsys, add
 
 def test_the_local_cluster_listens_on_loopback_and_its_dashboard_is_off():
     psutil = pytest.importorskip("psutil")
-    from sim import cluster
+    from sim.tune import cluster
 
     local, client = cluster.local_cluster(1)
     try:

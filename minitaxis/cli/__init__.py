@@ -15,7 +15,8 @@ import importlib
 import signal
 import sys
 
-from minitaxis.cli.options import UsageError, one_line
+from minitaxis.cli.options import one_line
+from minitaxis.errors import UsageError
 from minitaxis.cli.signals import EXIT_STATUS, Terminated
 
 # (module, what it adds); the order is the order in --help.

@@ -12,9 +12,10 @@ import sys
 import textwrap
 import time
 
-from minitaxis.cli.options import (UsageError, add_setting_options, choice_option, dumps,
+from minitaxis.cli.options import (add_room_option, add_setting_options, choice_option, dumps,
                                    duration_option, gather_settings, int_option, one_line,
                                    plan_study, timeout_option)
+from minitaxis.errors import UsageError
 
 _WIDTH = 78
 FORMATS = ("table", "json")
@@ -62,7 +63,8 @@ def _space_lines():
 
 def register(subparsers):
     """Add the ``tune`` subcommand."""
-    from sim import cluster, tune
+    from sim import tune
+    from sim.tune import cluster
 
     parser = subparsers.add_parser(
         "tune", help="tune one controller's settings by simulation (Optuna; Dask optional)",
@@ -76,7 +78,9 @@ def register(subparsers):
                         help="the controller to tune, any name 'minitaxis compare' knows "
                              "(default learner)")
     parser.add_argument("--scenario", action="append", metavar="NAME", default=[],
-                        help="a scenario (repeatable; default the four thesis scenarios)")
+                        help="a scenario (repeatable; default the four thesis scenarios, "
+                             "unless --room is given)")
+    add_room_option(parser)
     parser.add_argument("--trials", metavar="N", default="50",
                         help="complete trials the study should hold (default 50)")
     parser.add_argument("--seeds", metavar="N", default="2",
@@ -163,7 +167,7 @@ def build(args):
                          % (workers, MAX_WORKERS))
     scheduler_timeout = timeout_option("--scheduler-timeout", args.scheduler_timeout)
     if args.scheduler is not None:
-        from sim import cluster
+        from sim.tune import cluster
 
         try:
             cluster.check_address(args.scheduler)
@@ -225,7 +229,7 @@ def _executor(plan, args, stop):
     except ImportError as e:
         raise UsageError("--workers/--scheduler need Dask: pip install 'minitaxis[tune]' (%s)"
                          % e)
-    except (OSError, TimeoutError) as e:  # sim.cluster.ClusterError is an OSError
+    except (OSError, TimeoutError) as e:  # sim.tune.cluster.ClusterError is an OSError
         first = (str(e).strip().splitlines() or [type(e).__name__])[0]
         raise _Runtime(first if args.scheduler and args.scheduler in first else
                        "cannot start or reach the Dask cluster: %s" % first)
@@ -244,7 +248,7 @@ def _run(plan, args, stop):
     from minitaxis.errors import BadParameter
     from sim import tune
 
-    from sim.cluster import Stopped as ClusterStopped
+    from sim.tune.cluster import Stopped as ClusterStopped
 
     try:  # the cluster first: one that cannot be reached leaves the study untouched
         executor = _executor(plan, args, stop.event.is_set)
@@ -270,7 +274,7 @@ def _run(plan, args, stop):
         done = tune.optimize(study, plan["trials"], plan["space"], plan["fixed"], task_of,
                              executor, stop=stop.event.is_set, progress=progress, say=_say)
     except Exception as e:
-        from sim.study import describe_error
+        from sim.tune.study import describe_error
 
         raise _Runtime("trials failed: %s" % describe_error(e))
     finally:
@@ -298,7 +302,7 @@ def handle(args):
     try:
         doc = document(plan, study, ran, seconds)
     except Exception as e:  # the storage holds what another process wrote there
-        from sim.study import describe_error
+        from sim.tune.study import describe_error
 
         print("minitaxis tune: error: the study's best trial cannot be read: %s"
               % describe_error(e), file=sys.stderr)
@@ -340,6 +344,8 @@ def document(plan, study, ran, seconds):
 
 def format_table(doc):
     """The text report: the study, the best trial per scenario, the tuned settings."""
+    from sim.intervals import format_count
+
     meta = doc["study_settings"]
     lines = ["tune: %s on %s; %d seed%s per start from seed %d, %g s runs" % (
         doc["controller"], ", ".join(n for n, _ in meta["scenarios"]), meta["seeds"],
@@ -352,9 +358,10 @@ def format_table(doc):
         return "\n".join(lines + ["no complete trial yet"]) + "\n"
     lines.append("best: trial %d, score %.4f" % (best["trial"], best["score"]))
     lines.append("")
-    rows = [("scenario", "reached", "retention median %", "arrival median s", "score")]
+    rows = [("scenario", "reached [95% CI]", "retention median %", "arrival median s",
+             "score")]
     for name, s in (best["scenarios"] or {}).items():
-        rows.append((name, "%d/%d" % (s["reached"], s["runs"]),
+        rows.append((name, format_count(s["reached"], s["runs"]),
                      "%.1f" % (100 * s["retention_median"]), "%.1f" % s["arrival_median_s"],
                      "%.4f" % s["score"]))
     lines += _aligned(rows)

@@ -1,4 +1,12 @@
-"""The tuning study's storage: checked before use, shared safely by concurrent tuners.
+"""The tuning study: Optuna's seeded TPE sampler, ask and tell, a storage that resumes and
+that concurrent tuners share.
+
+A trial's simulation runs where the executor sends it (:mod:`sim.tune.executors`);
+the tuning processes alone talk to the storage. A study records what it tunes
+(controller, space, scenarios, seeds, duration, fixed settings) in its user
+attributes; resuming it with other ones is refused (:class:`StudyMismatch`). On a
+resumed study the sampler is seeded with ``seed + trials already in it``, so a
+resumed study never re-proposes its first points.
 
 Concurrent tuners
 -----------------
@@ -29,13 +37,20 @@ the storage and the cause.
 """
 
 import os
+import stat
 import threading
 import time
 
 from minitaxis.errors import BadParameter
+from sim.tune.objective import Stopped
+from sim.tune.space import trial_settings
 
-__all__ = ["HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S", "StorageError", "check_storage",
-           "open_study", "Heartbeats", "root_cause"]
+__all__ = ["DEFAULT_STORAGE", "META_KEY", "HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S",
+           "StudyMismatch", "StorageError", "study_meta", "check_storage", "open_study",
+           "complete_trials", "best_settings", "optimize", "Heartbeats", "describe_error"]
+
+DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
+META_KEY = "minitaxis"
 
 HEARTBEAT_S = 5
 """Seconds between a tuner's heartbeats of its running trials."""
@@ -44,6 +59,29 @@ GRACE_S = 30
 SQLITE_BUSY_S = 60
 """Seconds an SQLite connection waits for another tuner's write before it gives up."""
 SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+class StudyMismatch(BadParameter):
+    """An existing study was made for another controller, space, scenarios or runs."""
+
+
+def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed):
+    """What a study tunes, as stored in its user attributes (JSON-compatible)."""
+    return {"controller": controller, "space": [d.as_list() for d in space.values()],
+            "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
+            "seed": seed, "duration_s": float(duration), "fixed": dict(fixed)}
+
+
+def _quiet_optuna():
+    import warnings
+
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    # ask-and-tell with heartbeats is what this module does on purpose (its own heartbeat thread)
+    warnings.filterwarnings("ignore", message="Heartbeat of storage is supposed to be used")
+    return optuna
 
 
 class StorageError(BadParameter):
@@ -107,9 +145,7 @@ def _check_sqlite_file(url, path):
         return
     except OSError as e:
         raise StorageError("storage %r cannot be read: %s" % (url, e.strerror or e))
-    import stat as stat_mod
-
-    if not stat_mod.S_ISREG(st.st_mode):
+    if not stat.S_ISREG(st.st_mode):
         raise StorageError("storage %r is not a regular file: expected an SQLite database "
                            "file" % (url,))
     held, pid = is_held(path)
@@ -147,11 +183,9 @@ def _probe_write(url, storage):
         conn.close()
 
 
-def check_storage(url, default="sqlite:///minitaxis-tune.db"):
+def check_storage(url, default=DEFAULT_STORAGE):
     """An Optuna RDB storage for ``url`` with heartbeats on, its file and its writability
     checked (module docstring); a bad one is a :class:`StorageError` (one line)."""
-    from sim.tune import _quiet_optuna
-
     optuna = _quiet_optuna()
     if not isinstance(url, str) or "://" not in url:
         raise StorageError("storage %r is invalid: expected a database URL such as %s"
@@ -185,12 +219,10 @@ def fail_stale(study):
     optuna.storages.fail_stale_trials(study)
 
 
-def open_study(storage, name, meta, seed, meta_key="minitaxis"):
+def open_study(storage, name, meta, seed, meta_key=META_KEY):
     """The study ``name`` (created if new), checked against ``meta``, with a TPE sampler
     seeded ``seed + len(trials)`` (modulo 2**32); running trials of dead tuners (no
     heartbeat for :data:`GRACE_S`) are failed, those of live tuners left alone."""
-    from sim.tune import StudyMismatch, _quiet_optuna
-
     optuna = _quiet_optuna()
     try:
         try:
@@ -219,6 +251,88 @@ def open_study(storage, name, meta, seed, meta_key="minitaxis"):
         raise StorageError("study %r cannot be read from the storage: %s"
                            % (name, describe_error(e)))
     return study
+
+
+def complete_trials(study):
+    import optuna
+
+    return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+
+
+def best_settings(study):
+    """``(trial, own settings)`` of the best complete trial, or ``(None, None)``."""
+    if not complete_trials(study):
+        return None, None
+    best = study.best_trial
+    return best, dict(best.user_attrs["settings"])
+
+
+def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress=None,
+             max_failures=3, say=None):
+    """Ask and tell until ``study`` holds ``trials`` complete trials (or ``stop()``).
+
+    ``task_of(settings)`` -> the task of a trial; ``progress(done, trials, study)`` after
+    each complete trial. A trial interrupted by ``stop`` or lost with its worker is told
+    failed (it never counts towards ``trials``); ``max_failures`` failed trials in a row
+    raise the last error. Other tuners may work on the same study meanwhile
+    (module docstring): the complete trials are counted in the storage, each running trial
+    of this tuner has a heartbeat, and a trial another tuner ended is dropped with a line
+    to ``say``. Returns the number of complete trials.
+    """
+    import optuna
+
+    fail = optuna.trial.TrialState.FAIL
+    done = len(complete_trials(study))
+    inflight = {}
+    failures = 0
+
+    def tell(trial, *args, attrs=(), **kwargs):
+        try:
+            for key, value in attrs:
+                trial.set_user_attr(key, value)
+            study.tell(trial, *args, **kwargs)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            if say is not None:
+                say("trial %d was ended by another tuner of the study (no heartbeat for %d s):"
+                    " its result is dropped" % (trial.number, GRACE_S))
+            return False
+        return True
+
+    beats = Heartbeats(study)
+    try:
+        while done < trials and not (stop is not None and stop()):
+            while done + len(inflight) < trials and len(inflight) < executor.width:
+                trial = study.ask()
+                beats.add(trial)
+                settings = trial_settings(space, fixed, trial)
+                trial.set_user_attr("settings", settings)
+                inflight[executor.submit(task_of(settings))] = trial
+            for fut in executor.wait(list(inflight), timeout=0.25):
+                trial = inflight.pop(fut)
+                beats.discard(trial)
+                try:
+                    out = executor.result(fut)
+                except Stopped:
+                    tell(trial, state=fail)
+                    continue
+                except Exception:
+                    tell(trial, state=fail)
+                    failures += 1
+                    if failures >= max_failures:
+                        raise
+                    continue
+                failures = 0
+                attrs = [(key, out[key]) for key in ("scenarios", "seconds", "engine")]
+                if tell(trial, out["score"], attrs=attrs) and progress is not None:
+                    progress(len(complete_trials(study)), trials, study)
+            done = len(complete_trials(study))  # this tuner's and any other's
+    finally:
+        beats.close()
+        executor.cancel(list(inflight))
+        for trial in inflight.values():
+            tell(trial, state=fail)
+    return done
+
 
 
 class Heartbeats:
