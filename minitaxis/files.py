@@ -148,6 +148,9 @@ def load_json(path, what, limit=MAX_FILE_BYTES, expected=""):
     every number finite, every integer within 2**63, nested at most :data:`MAX_DEPTH`
     levels; anything else is one :class:`BadParameter` line naming the file."""
     text = read_text(path, what, limit, expected)
+    if not text.strip():
+        raise BadParameter("%s %s is empty%s" % (what, shown(path, _PATH_SHOWN),
+                                                 _expected(expected or "a JSON document")))
     try:
         doc = json.loads(text, parse_int=_json_int, parse_float=_json_float,
                          parse_constant=_json_constant)

@@ -62,7 +62,7 @@ LOCK_SUFFIX = ".lock"
 JOURNAL_SUFFIX = ".journal.csv"  # a run's log kept beside its checkpoint when there is no --log
 LOG = "log"  # an appended output
 CHECKPOINT = "checkpoint"  # replaced whole at each save (atomically), locked by its lock file
-_SHOWN = 80
+_SHOWN = 200  # characters of a path a message shows
 _NAME_MAX = 100  # characters of a file name made from text (file_name)
 _RUN_MARKERS = (b"t,x,y,heading,reading,phase,state,action,reward,hazard",  # a run's log
                 b'"kind": "minitaxis-run-checkpoint"')  # a run's checkpoint
@@ -215,7 +215,7 @@ class Output:
     # -- appended outputs ----------------------------------------------------------------
 
     def _open_append(self):
-        flags = os.O_WRONLY | os.O_APPEND | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC
+        flags = os.O_RDWR | os.O_APPEND | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC
         existed = os.path.lexists(self.path)
         try:
             fd = os.open(self.path, flags | (0 if existed else os.O_CREAT | os.O_EXCL), 0o644)

@@ -21,13 +21,13 @@ row from its snapshot. CPython only (files, fsync); standard library only.
 
 import os
 
-from minitaxis import checkpoint
+from minitaxis import checkpoint, outputs
 from minitaxis.errors import BadParameter, BadReading, CheckpointError
 
-__all__ = ["JOURNAL_SUFFIX", "ResumeError", "Resumed", "journal_path", "is_file", "resume",
-           "replay", "Recorder"]
+__all__ = ["JOURNAL_SUFFIX", "ResumeError", "Resumed", "journal_path", "open_outputs",
+           "resume", "replay", "Recorder"]
 
-JOURNAL_SUFFIX = ".journal.csv"  # the log kept beside a checkpoint when --log is not a file
+JOURNAL_SUFFIX = outputs.JOURNAL_SUFFIX  # the log kept beside a checkpoint without --log
 
 
 class ResumeError(CheckpointError):
@@ -50,21 +50,37 @@ class Resumed:
         self.notes = notes
 
 
-def is_file(path):
-    """A path a run can lock, replay and fsync: a regular file, or one still to be made."""
-    return not os.path.exists(path) or os.path.isfile(path)
-
-
 def journal_path(log, checkpoint_path):
-    """The file a run's decisions are replayed from: ``log`` when it is a regular file,
-    else (with a checkpoint) a journal beside it; None without either."""
-    if log and is_file(log):
+    """The file a run's decisions are replayed from: ``log`` when given, else (with a
+    checkpoint) a journal beside it; None without either."""
+    if log:
         return log
-    return checkpoint_path + JOURNAL_SUFFIX if checkpoint_path else None
+    return outputs.journal_path(checkpoint_path) if checkpoint_path else None
+
+
+def open_outputs(log, checkpoint_path, resume=False):
+    """A run's outputs opened and held (:class:`minitaxis.outputs.Outputs`): ``(outputs,
+    journal, checkpoint)``, each an :class:`~minitaxis.outputs.Output` or None.
+
+    The journal is ``log`` (or the journal beside the checkpoint), appended and locked on
+    its inode; the checkpoint is locked by its lock file. Everything the opener refuses
+    (another run's files, two outputs on one file, an existing log or checkpoint without
+    ``resume``, a directory or FIFO) is an :class:`~minitaxis.errors.OutputError`.
+    """
+    outs = outputs.Outputs()  # the checkpoint first: a live run's is refused naming its PID
+    ck = outs.add("--checkpoint", checkpoint_path, outputs.CHECKPOINT, resume) \
+        if checkpoint_path else None
+    path = journal_path(log, checkpoint_path)
+    journal = outs.add("--log" if log else "the journal", path, outputs.LOG, resume) \
+        if path else None
+    outs.open()
+    return outs, journal, ck
 
 
 def resume(checkpoint_path, journal, plan, params=None):
-    """The run saved in ``checkpoint_path``, continued through ``journal`` (:class:`Resumed`).
+    """The run saved in ``checkpoint_path``, continued through ``journal`` (:class:`Resumed`;
+    ``journal`` is the run's open log, an :class:`~minitaxis.outputs.Output` of
+    :func:`open_outputs`, or None).
 
     ``plan`` is the requested run (the checkpoint's ``"run"`` layout); ``params``, when
     given, are :class:`~minitaxis.Params` that replace the saved ones after the replay
@@ -98,40 +114,53 @@ def resume(checkpoint_path, journal, plan, params=None):
     return Resumed(learner, motion, streams, last_t, log_rows, notes)
 
 
-def _replay_journal(checkpoint_path, path, data, learner, motion, notes):
-    """Take again the decisions ``path`` holds after the checkpoint: ``(t of the last
-    decision, rows the journal holds)``."""
+def _replay_journal(checkpoint_path, journal, data, learner, motion, notes):
+    """Take again the decisions ``journal`` holds after the checkpoint: ``(t of the last
+    decision, rows the journal holds)``. The journal is read through its locked file."""
+    from minitaxis.limits import MAX_TRACE_BYTES
     from minitaxis.loop import LearnerController
     from minitaxis.trace import TraceError, read_rows
 
     last_t = data.get("t")
     recorded = data.get("log")
-    if recorded is not None and (path is None or os.path.abspath(path) != recorded["path"]):
-        raise ResumeError("checkpoint %r continues the log %r: resume with the --log of the run "
-                          "it continues" % (checkpoint_path, recorded["path"]))
-    if path is None or not os.path.exists(path):
+    path = None if journal is None else journal.path
+    if recorded is not None:
+        # stored relative to the checkpoint (a moved run folder resumes); absolute in earlier
+        # checkpoints
+        expected = outputs.resolve_recorded(recorded["path"], checkpoint_path)
+        if path is None or path != expected:
+            raise ResumeError("checkpoint %r continues the log %r: resume with the --log of the "
+                              "run it continues" % (checkpoint_path, expected))
+    if journal is None or journal.created:
         if recorded is not None and recorded["rows"]:
             raise ResumeError("the log %r of checkpoint %r is missing: it holds the decisions "
-                              "to continue from" % (recorded["path"], checkpoint_path))
+                              "to continue from" % (path, checkpoint_path))
         return last_t, 0
     try:
-        rows, valid, torn = read_rows(path)
-    except TraceError as e:
+        rows, valid, torn = read_rows(path, journal.read(MAX_TRACE_BYTES))
+    except (TraceError, BadParameter) as e:
         raise ResumeError("cannot resume from %r: %s" % (checkpoint_path, e))
     if torn:
-        os.truncate(path, valid)
+        journal.cut(valid)  # the one shortening of a log: bytes no decision owns
         notes.append("dropped the torn last line of %r (%d bytes, cut short when the run was): "
-                     "%r" % (path, len(torn), torn[:40]))
+                     "%s" % (path, len(torn), _shown_bytes(torn)))
     start = len(rows) if recorded is None else recorded["rows"]
     if len(rows) < start:
-        raise ResumeError("log %r has %d rows, but checkpoint %r was saved after row %d: the "
-                          "log is not the one of this checkpoint"
-                          % (path, len(rows), checkpoint_path, start))
+        raise ResumeError("log %r %s, but checkpoint %r was saved after row %d: the log is not "
+                          "the one of this checkpoint"
+                          % (path, "is empty" if valid == 0 else "has %d rows" % len(rows),
+                             checkpoint_path, start))
     replayed = replay(LearnerController(learner, motion), rows, start, path, checkpoint_path)
     if replayed:
         notes.append("replayed the %d decision%s logged after the checkpoint"
                      % (replayed, "" if replayed == 1 else "s"))
     return (rows[-1].t if rows else last_t), len(rows)
+
+
+def _shown_bytes(data, keep=40):
+    """``data`` as a message shows it: its first bytes, and how many there were."""
+    text = repr(data[:keep])
+    return text if len(data) <= keep else "%s... (%d bytes)" % (text, len(data))
 
 
 def replay(controller, rows, start, path="log", source="the checkpoint"):
@@ -193,7 +222,8 @@ class Recorder:
                     trace(t, reading, controller, hazard)
                 except OSError as e:
                     raise OSError(e.errno, "cannot write the log %r: %s"
-                                  % (trace.file.name, e.strerror or e))
+                                  % (getattr(trace, "path", None) or trace.file.name,
+                                     e.strerror or e))
             if reading is not None:
                 if self.show is not None:
                     self.show(t, reading, controller.phase)

@@ -174,6 +174,9 @@ def test_saturation_stops_the_run_with_a_message_naming_the_sensor(tmp_path, cli
     assert out.splitlines()[-1] == "drive: stop"
     assert checkpoint.load(str(tmp_path / "ck.json"))["decisions"] == 0
     os.unlink(tmp_path / "ck.json")
+    status, out, err = cli(*argv + ["--auto-range"])  # its journal is kept, never overwritten
+    assert status == 2 and "ck.json.journal.csv' holds 55 bytes already" in err, err
+    os.unlink(tmp_path / "ck.json.journal.csv")
     status, out, err = cli(*argv + ["--auto-range"])  # steps down to 1x and measures
     assert status == 0, err
 
@@ -202,7 +205,8 @@ def test_an_unwritable_log_is_refused_before_the_drive_opens(device, tmp_path, c
     if not os.path.exists("/dev/full"):
         pytest.skip("needs /dev/full")
     status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02", "--steps", 50, "--log", "/dev/full", "--checkpoint", tmp_path / "ck.json")
-    assert status == 2 and "cannot write log '/dev/full'" in err and "No space left" in err
+    assert status == 2 and "--log '/dev/full' is a character device: expected a regular file" \
+        in err
     assert out == "" and len(err.splitlines()) == 1  # nothing opened the drive
     assert not (tmp_path / "ck.json").exists()
 

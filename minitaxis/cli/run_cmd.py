@@ -51,7 +51,7 @@ import signal
 import sys
 
 from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
-from minitaxis import limits, session
+from minitaxis import limits, outputs, session
 from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, add_setting_options,
                                    duration_option, gather_settings, interval_option,
                                    option_error, path_option, split_settings, timeout_option)
@@ -175,55 +175,39 @@ def _plan(args):
         raise UsageError("--resume needs --checkpoint FILE.json (the checkpoint to continue)")
     if args.override_params and not args.resume:
         raise UsageError("--override-params only makes sense with --resume")
-    if args.checkpoint and not args.resume and os.path.exists(args.checkpoint):
-        _refuse_if_held(args.checkpoint)  # "remove it" must not be said of a live run's
-        raise UsageError("checkpoint %r exists: pass --resume to continue that run, or remove it "
-                         "(or choose another file) to start afresh" % (args.checkpoint,))
     run = {"seed": args.seed, "interval": interval, "learner": params.to_dict(), "motion": motion}
     return run, params, motion, interval, duration
 
 
-def _refuse_if_held(path):
-    """A UsageError naming the holder's PID when a live run holds checkpoint ``path``."""
-    from minitaxis import checkpoint
-
-    if not os.path.isfile(path):
-        return
-    try:
-        checkpoint.Lock(path, "checkpoint").release()
-    except checkpoint.LockHeld as e:
-        raise UsageError(str(e))
-    except OSError:
-        pass  # no lock can be made there: the message that it exists is the right one
-
-
 def _lock(run, stack):
-    """Hold the checkpoint, log and journal for the life of the run (refused if held)."""
+    """Open and hold the log (or journal) and the checkpoint for the life of the run, by the
+    one output opener (:func:`minitaxis.session.open_outputs`): another run's files, two
+    outputs on one file, an existing log or checkpoint without --resume are refused."""
     from minitaxis import checkpoint
 
     args = run.args
-    paths = [("checkpoint", args.checkpoint), ("log", args.log), ("journal", run.journal)]
-    done, stale = set(), []
-    for what, path in paths:
-        if not path or not session.is_file(path) or os.path.abspath(path) in done:
-            continue
-        done.add(os.path.abspath(path))
-        try:
-            lock = checkpoint.Lock(path, what)
-        except checkpoint.LockHeld as e:
-            raise UsageError(str(e))
-        except OSError as e:
-            raise UsageError("cannot write %s %r: %s" % (what, path, e.strerror or e))
-        stack.callback(lock.release)
-        if lock.stale_pid is not None:
-            stale.append((what, path, lock.stale_pid))
-    if stale:
-        print("minitaxis run: took over the stale lock of %s (that run ended without "
-              "releasing it)" % " and ".join("%s %r from PID %d" % s for s in stale),
-              file=run.err)
-    if args.checkpoint and checkpoint.remove_stale_temporaries(args.checkpoint):
+    try:
+        outs, run.journal_out, run.checkpoint_out = session.open_outputs(
+            args.log, args.checkpoint, args.resume)
+    except BadParameter as e:
+        raise UsageError(str(e))
+    stack.callback(_close_outputs, outs, run.err)
+    if run.journal_out is not None:
+        run.journal = run.journal_out.path
+    ck = run.checkpoint_out
+    if ck is not None and ck.stale_pid is not None:
+        print("minitaxis run: took over the stale lock of checkpoint %r from PID %d (that run "
+              "ended without releasing it)" % (args.checkpoint, ck.stale_pid), file=run.err)
+    if ck is not None and checkpoint.remove_stale_temporaries(ck.path):
         print("minitaxis run: removed the temporary file of a checkpoint save that was cut "
               "short", file=run.err)
+
+
+def _close_outputs(outs, err):
+    try:
+        outs.close()
+    except OSError as e:  # a write that failed already ended the run; say it once more
+        print("minitaxis run: closing the log failed: %s" % (e.strerror or e), file=err)
 
 
 def _resume(run, plan, params):
@@ -233,7 +217,7 @@ def _resume(run, plan, params):
 
     args = run.args
     try:
-        resumed = session.resume(args.checkpoint, run.journal, plan,
+        resumed = session.resume(run.checkpoint_out.path, run.journal_out, plan,
                                  params if args.override_params else None)
     except session.ResumeError as e:
         raise UsageError(str(e))
@@ -250,7 +234,9 @@ class _Run:
         self.args = args
         self.err = err
         self.guard = StopOnSignal(interrupt=True)
-        self.journal = session.journal_path(args.log, args.checkpoint)
+        self.journal = None  # the resolved path of the log or journal (once opened)
+        self.journal_out = None  # its minitaxis.outputs.Output
+        self.checkpoint_out = None
         self.log_rows = 0  # rows the journal held before this session
         self.traces = []  # (path, CsvTrace): the log, and the journal when it is another file
         self.sensor = None
@@ -312,16 +298,18 @@ def _open(run, stack):
         raise UsageError("the decision interval %g s is shorter than the sensor's integration "
                          "time %g s: use --interval %g or more (or a shorter --integration-ms)"
                          % (run.interval, minimum, minimum))
-    _open_traces(run, stack)
-    journal = next((tr for path, tr in run.traces if path == run.journal), None)
-    log_info = (lambda: None) if journal is None else (lambda: {
-        "path": os.path.abspath(run.journal), "rows": run.log_rows + journal.rows})
+    _open_traces(run)
+    journal = run.traces[0][1] if run.traces else None
+    # the log's path relative to the checkpoint, so a moved run folder resumes
+    log_info = (lambda: None) if journal is None or run.checkpoint_out is None else (lambda: {
+        "path": outputs.relative(run.journal, run.checkpoint_out.path),
+        "rows": run.log_rows + journal.rows})
 
     def snapshot(t):
         return checkpoint.make(plan, learner, streams, learner.steps, t, "periodic", log_info())
 
-    def save(data, reason):
-        checkpoint.save(args.checkpoint, dict(data, reason=reason))
+    def save(data, reason):  # the resolved file: a link to it stays a link
+        checkpoint.save(run.checkpoint_out.path, dict(data, reason=reason))
 
     run.save = save if args.checkpoint else None
     run.recorder = session.Recorder(run.guard, [tr for _, tr in run.traces], snapshot, run.save,
@@ -334,32 +322,30 @@ def _open(run, stack):
     return None
 
 
-def _open_traces(run, stack):
-    """Open the log and the journal; the header is written (and fsynced) before any move."""
+def _open_traces(run):
+    """The log (or journal), opened and locked by :func:`_lock`: its header is written (and
+    fsynced) before any move, unless it goes on from a resumed run's rows."""
     from minitaxis import checkpoint
     from minitaxis.trace import CsvTrace
 
-    args = run.args
-    for what, path in (("log", args.log), ("journal", run.journal)):
-        if not path or any(p == path for p, _ in run.traces):
-            continue
-        append = args.resume and os.path.isfile(path) and os.path.getsize(path) > 0
+    out = run.journal_out
+    if out is None:
+        return
+    what = "log" if run.args.log else "journal"
+    try:
+        fresh = out.size() == 0
+        trace = CsvTrace(out.file, header=fresh, sync=True)
+        trace.path = out.path
+        if fresh:
+            checkpoint.sync_directory(out.path)  # the new file's name survives a power cut too
+    except OSError as e:
         try:
-            f = open(path, "a" if append else "w")
-        except OSError as e:
-            raise UsageError("cannot open %s %r: %s" % (what, path, e.strerror or e))
-        stack.callback(_close_log, f, run.err)
-        try:
-            trace = CsvTrace(f, header=not append, sync=True)
-            if trace.sync and not append:
-                checkpoint.sync_directory(path)  # the new file's name survives a power cut too
-        except OSError as e:
-            try:
-                f.close()  # said once, here: the unwritten header cannot be written on close
-            except OSError:
-                pass
-            raise UsageError("cannot write %s %r: %s" % (what, path, e.strerror or e))
-        run.traces.append((path, trace))
+            out.file.close()  # said once, here: the unwritten header cannot be written on close
+        except OSError:
+            pass
+        out.file = None
+        raise UsageError("cannot write %s %r: %s" % (what, out.given, e.strerror or e))
+    run.traces.append((out.path, trace))
 
 
 def _drive(run):
@@ -416,14 +402,6 @@ def _shut(run, status, reason, then, error):
     if then == "usage":
         raise UsageError(str(error))
     return status
-
-
-def _close_log(log, err):
-    try:
-        log.close()
-    except OSError as e:  # a write that failed already ended the run; say it once more
-        print("minitaxis run: closing the log %r failed: %s" % (log.name, e.strerror or e),
-              file=err)
 
 
 def _describe(thing, spec):
