@@ -201,10 +201,13 @@ def test_compare_bootstrap_has_a_documented_upper_bound(capsys, cli):
         .replace("  ", " ")
 
 
-@pytest.mark.parametrize("key,value", [("capture_radius_m", 1e300), ("crossing_radius_m", -1),
-                                       ("capture_radius_m", "x"), ("peak", [1e400, 0]),
-                                       ("peak", [0, 0, 0])])
-def test_report_bounds_what_summary_json_says(tmp_path, cli, key, value):
+@pytest.mark.parametrize("key,value,expected", [
+    ("capture_radius_m", 1e300, "scenario gaussian-orientation"),
+    ("crossing_radius_m", -1, "scenario gaussian-orientation"),
+    ("capture_radius_m", "x", "scenario gaussian-orientation"),
+    ("peak", [1e400, 0], "Infinity is not a number JSON can hold"),  # the strict reader's
+    ("peak", [0, 0, 0], "scenario gaussian-orientation")])
+def test_report_bounds_what_summary_json_says(tmp_path, cli, key, value, expected):
     """A radius (or peak) from summary.json beyond what the figures draw is one line, not a
     hang in matplotlib."""
     out = tmp_path / "s"
@@ -213,7 +216,7 @@ def test_report_bounds_what_summary_json_says(tmp_path, cli, key, value):
     doc = json.loads((out / "summary.json").read_text())
     doc["scenarios"]["gaussian-orientation"][key] = value
     (out / "summary.json").write_text(json.dumps(doc))
-    one_line_2(["report", out, "--out", tmp_path / "r"], cli, "scenario gaussian-orientation")
+    one_line_2(["report", out, "--out", tmp_path / "r"], cli, expected)
 
 
 def test_a_presets_file_of_garbage_is_one_line(tmp_path, cli):

@@ -14,11 +14,12 @@ bins (and everything for a robot's log) come from the trace rows through
 
 import csv
 import io
-import json
 import math
 import os
 
-from minitaxis.errors import MinitaxisError
+from minitaxis import files, limits
+from minitaxis.errors import BadParameter, MinitaxisError
+from minitaxis.params import check_number
 from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace
 from sim.zones import MAX_RADIUS_M  # a zone beyond any arena a robot runs in (or the figures)
 
@@ -26,6 +27,8 @@ __all__ = ["ReportError", "Run", "Study", "read_trace", "field_from_description"
            "load_sim_dir", "load_log", "MAX_RADIUS_M"]
 
 _EXACT = ("arrival_s", "crossing_s", "closest_m", "retention")  # taken from summary.json
+MAX_SUMMARY_BYTES = 1 << 26
+"""The largest ``summary.json`` read, bytes (64 MiB: 100,000 runs of about 600 bytes each)."""
 
 
 class ReportError(MinitaxisError, ValueError):
@@ -74,11 +77,13 @@ def read_trace(path):
     """
     from minitaxis.trace import TraceError, read_rows
 
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as e:
-        raise ReportError("cannot read trace %r: %s" % (path, e.strerror or e))
+    try:  # the strict reader: a regular file (never a FIFO or /dev/zero), bounded
+        data = files.read_bytes(path, "trace", limits.MAX_TRACE_BYTES)
+    except BadParameter as e:
+        raise ReportError(str(e))
+    if not data:
+        raise ReportError("trace %r is empty: expected a trace CSV written by 'minitaxis run "
+                          "--log' or 'minitaxis sim --out' (a run that never started?)" % path)
     try:
         _, valid, _ = read_rows(path, data)
     except TraceError as e:
@@ -114,25 +119,103 @@ def _summary_peak(value, name, path):
     return (float(value[0]), float(value[1]))
 
 
+def _number(value, what, low=None, high=None, none_ok=False):
+    """``value`` checked as a finite number in ``[low, high]`` (or None) for ``what``."""
+    if value is None and none_ok:
+        return None
+    try:
+        return check_number(what, value, low, high)
+    except BadParameter as e:
+        raise ReportError(str(e))
+
+
+def _run_meta(r, path):
+    """What the report reads of one run of ``summary.json``, every value checked: numbers
+    finite and in range, the trace a plain file name (never a path out of the directory)."""
+    if not isinstance(r, dict):
+        raise ReportError("%r: a run is %s: expected an object" % (path, type(r).__name__))
+    start = r.get("start")
+    if not isinstance(start, list) or len(start) != 2:
+        raise ReportError("%r: run start %s is invalid: expected [x, y] in metres"
+                          % (path, files.shown(start)))
+    for v in start:
+        _number(v, "start", -limits.MAX_POSITION_M, limits.MAX_POSITION_M)
+    _number(r.get("heading_deg"), "heading_deg", -1e6, 1e6)
+    if isinstance(r.get("seed"), bool) or not isinstance(r.get("seed"), int):
+        raise ReportError("%r: run seed %s is invalid: expected an integer"
+                          % (path, files.shown(r.get("seed"))))
+    for key in _EXACT:
+        if key in r:
+            _number(r[key], key, 0.0, 1.0 if key == "retention" else limits.MAX_ELAPSED_S,
+                    none_ok=True)
+    return r
+
+
+def _arena(value, name, path):
+    """A scenario's arena ``[x0, y0, x1, y1]`` (metres, x0 < x1, y0 < y1), or None."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) != 4:
+        raise ReportError("%r: scenario %s: arena %s is invalid: expected [x0, y0, x1, y1]"
+                          % (path, name, files.shown(value)))
+    x0, y0, x1, y1 = (_number(v, "arena", -limits.MAX_POSITION_M, limits.MAX_POSITION_M)
+                      for v in value)
+    if not (x0 < x1 and y0 < y1):
+        raise ReportError("%r: scenario %s: arena %s is empty: expected x0 < x1 and y0 < y1"
+                          % (path, name, files.shown(value)))
+    return [x0, y0, x1, y1]
+
+
+def _starts(value, name, path):
+    """A scenario's listed starts ``[[x, y, heading], ...]`` (checked), or None."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or not all(
+            isinstance(p, list) and 2 <= len(p) <= 3 for p in value):
+        raise ReportError("%r: scenario %s: starts %s are invalid: expected [[x, y, heading], "
+                          "...]" % (path, name, files.shown(value)))
+    return [[_number(v, "start", -limits.MAX_POSITION_M, limits.MAX_POSITION_M) for v in p]
+            for p in value]
+
+
 def load_sim_dir(directory):
-    """The studies (one per scenario) of a ``minitaxis sim --out`` directory."""
+    """The studies (one per scenario) of a ``minitaxis sim --out`` directory.
+
+    ``summary.json`` is read by the strict reader (:func:`minitaxis.files.load_json`: a
+    regular file, bounded, numbers finite, nesting bounded); every value the report uses
+    is checked; a run's trace is found only as a plain file name inside ``directory``
+    (:func:`minitaxis.files.member`).
+    """
     path = os.path.join(directory, "summary.json")
     try:
-        with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
-    except OSError as e:
-        raise ReportError("cannot read %r: %s (expected a directory written by "
-                          "'minitaxis sim --out DIR')" % (path, e.strerror or e))
-    except ValueError as e:
-        raise ReportError("%r is not valid JSON: %s" % (path, e))
+        doc = files.load_json(path, "summary", MAX_SUMMARY_BYTES,
+                              "the summary.json of 'minitaxis sim --out DIR'")
+    except BadParameter as e:
+        raise ReportError(str(e))
+    if not isinstance(doc, dict) or not isinstance(doc.get("scenarios"), dict) \
+            or not isinstance(doc.get("runs"), list):
+        raise ReportError("%r is malformed: expected the summary.json of 'minitaxis sim --out "
+                          "DIR' (an object with \"scenarios\" and \"runs\")" % path)
     try:
         scenarios = doc["scenarios"]
         runs = doc["runs"]
-        duration = doc.get("settings", {}).get("duration_s")
+        settings = doc.get("settings", {})
+        if not isinstance(settings, dict):
+            raise TypeError("settings")
+        duration = _number(settings.get("duration_s"), "duration_s", 0.0, limits.MAX_ELAPSED_S,
+                           none_ok=True)
+        for r in runs:
+            _run_meta(r, path)
+            if not isinstance(r.get("scenario"), str):
+                raise ReportError("%r: run scenario %s is invalid: expected a name"
+                                  % (path, files.shown(r.get("scenario"))))
         studies = []
         order = list(dict.fromkeys(r["scenario"] for r in runs))  # as the study ran them
         for name in order + [n for n in scenarios if n not in order]:
             desc = scenarios[name]
+            if not isinstance(desc, dict):
+                raise ReportError("%r: scenario %s is %s: expected an object"
+                                  % (path, files.shown(name), type(desc).__name__))
             mine = [r for r in runs if r["scenario"] == name]
             if not mine:
                 continue
@@ -144,7 +227,11 @@ def load_sim_dir(directory):
                 if not r.get("trace"):
                     raise ReportError("run %r in %r names no trace file: run 'minitaxis sim "
                                       "--out DIR' to write them" % (r, path))
-                rows = read_trace(os.path.join(directory, r["trace"]))
+                try:  # a plain file name inside the directory, never a path out of it
+                    trace = files.member(directory, r["trace"], "trace")
+                except BadParameter as e:
+                    raise ReportError("%r: %s" % (path, e))
+                rows = read_trace(trace)
                 metrics = from_trace(rows, peak, rc, rx, duration=duration)
                 for key in _EXACT:  # the simulator's exact values, not the trace's chords
                     if key in r:
@@ -156,13 +243,21 @@ def load_sim_dir(directory):
                 field = field_from_description(desc["field"])
             except Exception:  # an unknown or damaged description: draw without a heat map
                 field = None
-            studies.append(Study(name, desc.get("description", name), peak, rc, rx, loaded,
-                                 field, desc.get("arena"), desc.get("starts"),
-                                 doc.get("summary", {}).get(name), duration,
-                                 doc.get("settings", {}).get("controller") or "learner"))
-    except (KeyError, TypeError, IndexError) as e:
-        raise ReportError("%r is malformed (%r missing or wrong): expected the summary.json "
-                          "of 'minitaxis sim --out DIR'" % (path, e))
+            description = desc.get("description", name)
+            controller = settings.get("controller") or "learner"
+            if not isinstance(description, str) or not isinstance(controller, str):
+                raise TypeError("description")
+            summary = doc.get("summary", {})
+            studies.append(Study(name, description, peak, rc, rx, loaded, field,
+                                 _arena(desc.get("arena"), name, path),
+                                 _starts(desc.get("starts"), name, path),
+                                 summary.get(name) if isinstance(summary, dict) else None,
+                                 duration, controller))
+    except (KeyError, TypeError, IndexError, ValueError) as e:
+        if isinstance(e, ReportError):
+            raise
+        raise ReportError("%r is malformed (%s missing or wrong): expected the summary.json "
+                          "of 'minitaxis sim --out DIR'" % (path, files.shown(str(e))))
     if not studies:
         raise ReportError("%r lists no runs" % path)
     return studies

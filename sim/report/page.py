@@ -80,31 +80,46 @@ def page(studies, images, title="minitaxis report"):
 
 
 def write_report(studies, out_dir, title="minitaxis report"):
-    """Write every figure and ``index.html`` into ``out_dir``; returns the paths written."""
+    """Write every figure and ``index.html`` into ``out_dir``; returns the paths written.
+
+    ``out_dir`` is held while it is written (:class:`minitaxis.outputs.Directory`: a second
+    report into it is refused); each file is written whole (a temporary file renamed), never
+    through a link; file names made from scenario names (which come from a file) are made
+    safe and distinct (:func:`minitaxis.outputs.unique_names`), so no name leads out of
+    ``out_dir``.
+    """
+    import io
+
+    from minitaxis import outputs
+    from minitaxis.errors import BadParameter
+
     matplotlib_classes()  # fail before writing anything when matplotlib is missing
     try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        raise ReportError("cannot create %r: %s" % (out_dir, e.strerror or e))
+        out = outputs.Directory("--out", out_dir).open()
+    except BadParameter as e:
+        raise ReportError(str(e))
+    safe = outputs.unique_names([study.name for study in studies])
     written = []
     images = {}
-    for study in studies:
-        images[study.name] = {}
-        for kind in figures_of(study):
-            fig = MAKERS[kind](study)
-            name = "%s-%s.png" % (study.name, kind)
-            path = os.path.join(out_dir, name)
-            try:
-                fig.savefig(path, format="png")
-            except OSError as e:
-                raise ReportError("cannot write %r: %s" % (path, e.strerror or e))
-            images[study.name][kind] = name
-            written.append(path)
-    index = os.path.join(out_dir, "index.html")
     try:
-        with open(index, "w", encoding="utf-8") as f:
-            f.write(page(studies, images, title))
-    except OSError as e:
-        raise ReportError("cannot write %r: %s" % (index, e.strerror or e))
-    written.append(index)
+        for study in studies:
+            images[study.name] = {}
+            for kind in figures_of(study):
+                fig = MAKERS[kind](study)
+                name = "%s-%s.png" % (safe[study.name], kind)
+                png = io.BytesIO()
+                fig.savefig(png, format="png")
+                try:
+                    written.append(out.write(name, png.getvalue()))
+                except (OSError, BadParameter) as e:
+                    raise ReportError("cannot write %r: %s" % (out.path_of(name),
+                                                               getattr(e, "strerror", None) or e))
+                images[study.name][kind] = name
+        try:
+            written.append(out.write("index.html", page(studies, images, title)))
+        except (OSError, BadParameter) as e:
+            raise ReportError("cannot write %r: %s" % (out.path_of("index.html"),
+                                                       getattr(e, "strerror", None) or e))
+    finally:
+        out.close()
     return written
