@@ -53,7 +53,7 @@ import tempfile
 
 from minitaxis.errors import OutputError
 
-__all__ = ["OutputError", "Output", "Outputs", "LOG", "CHECKPOINT", "JOURNAL_SUFFIX",
+__all__ = ["OutputError", "Output", "Outputs", "LOG", "CHECKPOINT", "RESERVED", "JOURNAL_SUFFIX",
            "LOCK_SUFFIX", "journal_path", "relative", "resolve_recorded", "write_document",
            "replacing", "check_document",
            "Directory", "file_name", "unique_names", "holder_pid", "is_held"]
@@ -62,6 +62,7 @@ LOCK_SUFFIX = ".lock"
 JOURNAL_SUFFIX = ".journal.csv"  # a run's log kept beside its checkpoint when there is no --log
 LOG = "log"  # an appended output
 CHECKPOINT = "checkpoint"  # replaced whole at each save (atomically), locked by its lock file
+RESERVED = "reserved"  # made by its own writer (a bag directory): only checked for collisions
 _SHOWN = 200  # characters of a path a message shows
 _NAME_MAX = 100  # characters of a file name made from text (file_name)
 _RUN_MARKERS = (b"t,x,y,heading,reading,phase,state,action,reward,hazard",  # a run's log
@@ -346,6 +347,8 @@ class Outputs:
         self.items = []
 
     def add(self, option, path, kind=LOG, resume=False):
+        """Register an output (``LOG``, ``CHECKPOINT``, or ``RESERVED``: a path another writer
+        makes, such as a bag directory, checked against the others but not opened here)."""
         out = Output(option, path, kind, resume)
         self.items.append(out)
         return out
@@ -374,7 +377,7 @@ class Outputs:
             for out in self.items:
                 if out.kind == CHECKPOINT:
                     out._open_checkpoint()
-                else:
+                elif out.kind == LOG:
                     out._open_append()
                 opened.append(out)
         except BaseException:

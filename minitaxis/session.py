@@ -58,7 +58,7 @@ def journal_path(log, checkpoint_path):
     return outputs.journal_path(checkpoint_path) if checkpoint_path else None
 
 
-def open_outputs(log, checkpoint_path, resume=False):
+def open_outputs(log, checkpoint_path, resume=False, reserved=()):
     """A run's outputs opened and held (:class:`minitaxis.outputs.Outputs`): ``(outputs,
     journal, checkpoint)``, each an :class:`~minitaxis.outputs.Output` or None.
 
@@ -66,6 +66,8 @@ def open_outputs(log, checkpoint_path, resume=False):
     its inode; the checkpoint is locked by its lock file. Everything the opener refuses
     (another run's files, two outputs on one file, an existing log or checkpoint without
     ``resume``, a directory or FIFO) is an :class:`~minitaxis.errors.OutputError`.
+    ``reserved``: ``[(option, path)]`` of outputs other writers make (a bag), checked
+    against these so that no two are one file.
     """
     outs = outputs.Outputs()  # the checkpoint first: a live run's is refused naming its PID
     ck = outs.add("--checkpoint", checkpoint_path, outputs.CHECKPOINT, resume) \
@@ -73,6 +75,8 @@ def open_outputs(log, checkpoint_path, resume=False):
     path = journal_path(log, checkpoint_path)
     journal = outs.add("--log" if log else "the journal", path, outputs.LOG, resume) \
         if path else None
+    for option, other in reserved:
+        outs.add(option, other, outputs.RESERVED)
     outs.open()
     return outs, journal, ck
 

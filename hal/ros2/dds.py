@@ -95,12 +95,27 @@ def _decode_battery(m):
     return messages.Battery(_stamp(m.header), m.percentage, m.voltage)
 
 
+def _encode_diagnostics(d):
+    return dds_types.DiagnosticArray(_header(d.stamp), [
+        dds_types.DiagnosticStatus(int(st.level), st.name, st.message, st.hardware_id,
+                                   [dds_types.KeyValue(k, v) for k, v in st.values])
+        for st in d.statuses])
+
+
+def _decode_diagnostics(m):
+    return messages.Diagnostics(_stamp(m.header), tuple(
+        messages.Status(st.level, st.name, st.message, st.hardware_id,
+                        tuple((kv.key, kv.value) for kv in st.values))
+        for st in m.status))
+
+
 CODECS = {
     messages.TWIST: (dds_types.Twist, _encode_twist, _decode_twist),
     messages.ODOMETRY: (dds_types.Odometry, _encode_odom, _decode_odom),
     messages.ILLUMINANCE: (dds_types.Illuminance, _encode_light, _decode_light),
     messages.HAZARDS: (dds_types.HazardDetectionVector, _encode_hazards, _decode_hazards),
     messages.BATTERY: (dds_types.BatteryState, _encode_battery, _decode_battery),
+    messages.DIAGNOSTICS: (dds_types.DiagnosticArray, _encode_diagnostics, _decode_diagnostics),
 }
 """kind -> (message class, encode(value) -> message, decode(message) -> value)."""
 

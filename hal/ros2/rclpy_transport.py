@@ -99,7 +99,20 @@ def _encode(kind, cls, value):
         msg.percentage = float(value.percentage)
         msg.voltage = float(value.voltage)
         msg.present = True
+    elif kind == messages.DIAGNOSTICS:
+        _fill_header(msg.header, value.stamp)
+        msg.status = [_status(st) for st in value.statuses]
     return msg
+
+
+def _status(st):
+    """A diagnostic_msgs/DiagnosticStatus from a :class:`messages.Status`."""
+    module = importlib.import_module("diagnostic_msgs.msg")
+    out = module.DiagnosticStatus()
+    out.level = bytes((int(st.level),))  # a ROS 2 ``byte`` is a bytes of length 1 in rclpy
+    out.name, out.message, out.hardware_id = st.name, st.message, st.hardware_id
+    out.values = [module.KeyValue(key=k, value=v) for k, v in st.values]
+    return out
 
 
 def _decode(kind, msg):
@@ -114,6 +127,11 @@ def _decode(kind, msg):
         return messages.Light(_stamp(msg.header), msg.illuminance, msg.variance)
     if kind == messages.HAZARDS:
         return messages.Hazards(_stamp(msg.header), tuple(d.type for d in msg.detections))
+    if kind == messages.DIAGNOSTICS:
+        return messages.Diagnostics(_stamp(msg.header), tuple(
+            messages.Status(ord(st.level), st.name, st.message, st.hardware_id,
+                            tuple((kv.key, kv.value) for kv in st.values))
+            for st in msg.status))
     return messages.Battery(_stamp(msg.header), msg.percentage, msg.voltage)
 
 

@@ -5,8 +5,10 @@
     minitaxis run --sensor SPEC --drive SPEC [--duration S | --steps N] [--interval S]
                   [--config FILE] [--param NAME=VALUE] [--seed N] [--log FILE.csv]
                   [--checkpoint FILE.json [--checkpoint-every N] [--resume [--override-params]]]
+                  [--bag DIR] [--diagnostics auto|on|off]
 
-Specs are those of :mod:`hal.specs`. Three steps (:func:`handle`):
+Specs are those of :mod:`hal.specs`. The bag and ``/diagnostics`` are
+:mod:`minitaxis.cli.run_outputs`. Three steps (:func:`handle`):
 
 1. **open** (:func:`_open`): validate the options, lock the checkpoint and the
    log (:class:`minitaxis.checkpoint.Lock`; a second run is refused naming
@@ -55,6 +57,7 @@ from minitaxis import limits, outputs, session
 from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, add_setting_options,
                                    duration_option, gather_settings, interval_option,
                                    option_error, path_option, split_settings, timeout_option)
+from minitaxis.cli import run_outputs
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
                               SensorError, UsageError)
@@ -134,6 +137,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--override-params", action="store_true",
                    help="with --resume: continue even if the requested parameters differ from "
                         "the checkpoint's (the requested ones are used from now on)")
+    run_outputs.add_options(p)
     specs.add_sensor_options(p)
     specs.add_plugin_arguments(p)
     p.set_defaults(func=handle)
@@ -175,6 +179,7 @@ def _plan(args):
         raise UsageError("--resume needs --checkpoint FILE.json (the checkpoint to continue)")
     if args.override_params and not args.resume:
         raise UsageError("--override-params only makes sense with --resume")
+    run_outputs.Outputs(args, None).plan()
     run = {"seed": args.seed, "interval": interval, "learner": params.to_dict(), "motion": motion}
     return run, params, motion, interval, duration
 
@@ -187,8 +192,9 @@ def _lock(run, stack):
 
     args = run.args
     try:
+        bag = getattr(args, "bag", None)
         outs, run.journal_out, run.checkpoint_out = session.open_outputs(
-            args.log, args.checkpoint, args.resume)
+            args.log, args.checkpoint, args.resume, [("--bag", bag)] if bag else ())
     except BadParameter as e:
         raise UsageError(str(e))
     stack.callback(_close_outputs, outs, run.err)
@@ -243,6 +249,7 @@ class _Run:
         self.drive = None
         self.recorder = None
         self.save = None
+        self.outputs = run_outputs.Outputs(args, err)  # --bag and /diagnostics
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -299,6 +306,7 @@ def _open(run, stack):
                          "time %g s: use --interval %g or more (or a shorter --integration-ms)"
                          % (run.interval, minimum, minimum))
     _open_traces(run)
+    run.outputs.open(stack)  # the bag, proven writable like the log
     journal = run.traces[0][1] if run.traces else None
     # the log's path relative to the checkpoint, so a moved run folder resumes
     log_info = (lambda: None) if journal is None or run.checkpoint_out is None else (lambda: {
@@ -359,6 +367,7 @@ def _drive(run):
         try:
             run.drive = drive = specs.open_drive(args.drive, args)
             pose = drive if callable(getattr(drive, "pose", None)) else None
+            pose, loop_recorder = run.outputs.attach(run, drive, pose, recorder)
             for trace in recorder.traces:
                 trace.pose = pose
             hazards = drive if callable(getattr(drive, "hazard", None)) else None
@@ -372,7 +381,7 @@ def _drive(run):
             forever = run.duration is None and args.steps is None
             run_loop(run.controller, run.sensor, drive, MonotonicClock(), run.interval,
                      duration=math.inf if forever else run.duration, max_steps=args.steps,
-                     hazards=hazards, recorder=recorder)
+                     hazards=hazards, recorder=loop_recorder)
         finally:
             run.guard.hold_all()  # from here on, signals wait until the way out is done
     except BaseException as e:  # noqa: B902 -- every way out is in OUTCOMES
@@ -385,6 +394,7 @@ def _shut(run, status, reason, then, error):
     args, err, recorder = run.args, run.err, run.recorder
     if run.drive is not None:
         status = _shut_down(run.drive, err, status)
+    status = run.outputs.finish(status, reason, error)  # after the stop: bag, last diagnostics
     saved = False
     if run.save is not None and then != "unsaved":
         try:

@@ -69,18 +69,20 @@ class Study:
         self.controller = controller
 
 
-def read_trace(path):
+def read_trace(path, data=None):
     """The rows of a trace CSV as dicts; :class:`ReportError` when it is not one.
 
     Read strictly (:func:`minitaxis.trace.read_rows`): every cell a finite number
     of its kind, ``t`` strictly increasing; a torn last line is left out.
+    ``data``: the trace's bytes when they do not come from ``path`` (a bag's, say).
     """
     from minitaxis.trace import TraceError, read_rows
 
-    try:  # the strict reader: a regular file (never a FIFO or /dev/zero), bounded
-        data = files.read_bytes(path, "trace", limits.MAX_TRACE_BYTES)
-    except BadParameter as e:
-        raise ReportError(str(e))
+    if data is None:
+        try:  # the strict reader: a regular file (never a FIFO or /dev/zero), bounded
+            data = files.read_bytes(path, "trace", limits.MAX_TRACE_BYTES)
+        except BadParameter as e:
+            raise ReportError(str(e))
     if not data:
         raise ReportError("trace %r is empty: expected a trace CSV written by 'minitaxis run "
                           "--log' or 'minitaxis sim --out' (a run that never started?)" % path)
@@ -268,9 +270,11 @@ def _text(name):
     return name.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
 
 
-def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSING_RADIUS_M):
-    """A study of one ``minitaxis run --log`` trace; ``peak`` is the source's ``(x, y)``."""
-    rows = read_trace(path)
+def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSING_RADIUS_M,
+             data=None):
+    """A study of one ``minitaxis run --log`` trace; ``peak`` is the source's ``(x, y)``;
+    ``data`` the trace's bytes when not read from ``path`` (a ``run --bag``'s)."""
+    rows = read_trace(path, data)
     if not any(r["x"] not in ("", None) for r in rows):
         raise ReportError("trace %r has no poses (x, y empty): the figures need a pose "
                           "source (odometry) in the log" % path)
