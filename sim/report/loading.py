@@ -180,6 +180,24 @@ def _starts(value, name, path):
             for p in value]
 
 
+def _load_run(directory, path, r, peak, rc, rx, duration):
+    """One run of ``summary.json`` (checked by :func:`_run_meta`) with its trace's rows."""
+    if not r.get("trace"):
+        raise ReportError("run %s in %r names no trace file: run 'minitaxis sim --out DIR' to "
+                          "write them" % (files.shown(r), path))
+    try:  # a plain file name inside the directory, never a path out of it
+        trace = files.member(directory, r["trace"], "trace")
+    except BadParameter as e:
+        raise ReportError("%r: %s" % (path, e))
+    rows = read_trace(trace)
+    metrics = from_trace(rows, peak, rc, rx, duration=duration)
+    for key in _EXACT:  # the simulator's exact values, not the trace's chords
+        if key in r:
+            metrics[key] = r[key]
+    label = "(%g, %g) %g° s%d" % (r["start"][0], r["start"][1], r["heading_deg"], r["seed"])
+    return Run(label, rows, metrics, r)
+
+
 def load_sim_dir(directory):
     """The studies (one per scenario) of a ``minitaxis sim --out`` directory.
 
@@ -224,23 +242,7 @@ def load_sim_dir(directory):
             peak = _summary_peak(desc["peak"], name, path)
             rc = _summary_radius(desc, "capture_radius_m", CAPTURE_RADIUS_M, name, path)
             rx = _summary_radius(desc, "crossing_radius_m", CROSSING_RADIUS_M, name, path)
-            loaded = []
-            for r in mine:
-                if not r.get("trace"):
-                    raise ReportError("run %r in %r names no trace file: run 'minitaxis sim "
-                                      "--out DIR' to write them" % (r, path))
-                try:  # a plain file name inside the directory, never a path out of it
-                    trace = files.member(directory, r["trace"], "trace")
-                except BadParameter as e:
-                    raise ReportError("%r: %s" % (path, e))
-                rows = read_trace(trace)
-                metrics = from_trace(rows, peak, rc, rx, duration=duration)
-                for key in _EXACT:  # the simulator's exact values, not the trace's chords
-                    if key in r:
-                        metrics[key] = r[key]
-                label = "(%g, %g) %g° s%d" % (r["start"][0], r["start"][1], r["heading_deg"],
-                                              r["seed"])
-                loaded.append(Run(label, rows, metrics, r))
+            loaded = [_load_run(directory, path, r, peak, rc, rx, duration) for r in mine]
             try:
                 field = field_from_description(desc["field"])
             except Exception:  # an unknown or damaged description: draw without a heat map
