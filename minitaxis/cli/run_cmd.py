@@ -10,9 +10,11 @@
 Specs are those of :mod:`hal.specs`. The bag and ``/diagnostics`` are
 :mod:`minitaxis.cli.run_outputs`. Three steps (:func:`handle`):
 
-1. **open** (:func:`_open`): validate the options, lock the checkpoint and the
-   log (:class:`minitaxis.checkpoint.Lock`; a second run is refused naming
-   the holder's PID, a dead run's lock is taken over and said), restore the
+1. **open** (:func:`_open`): validate the options, open and lock the log and
+   the checkpoint by the one output opener (:mod:`minitaxis.outputs`: the log
+   by its inode, the checkpoint by its lock file; a second run is refused
+   naming the holder's PID, a dead run's lock is taken over and said; another
+   run's log or two outputs on one file are refused), restore the
    learner (checkpoint, then the log's rows after it replayed) or start one,
    open the sensor, write the log's header and save the checkpoint once:
    every output is proven writable before the drive opens;
@@ -123,8 +125,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0,
                    help="master seed of the learner's and motion's random streams (default 0)")
     p.add_argument("--log", metavar="FILE.csv",
-                   help="write the trace (one row per decision, each fsynced; locked for the "
-                        "run as FILE.csv.lock)")
+                   help="append the trace (one row per decision, each fsynced; a regular file, "
+                        "new or empty unless --resume, locked for the run by its inode, so a "
+                        "link to it is refused too)")
     p.add_argument("--checkpoint", metavar="FILE.json",
                    help="save the learner here at the start, every --checkpoint-every "
                         "decisions and on exit (locked for the run as FILE.json.lock; without "

@@ -37,11 +37,22 @@ storage: an Optuna database URL; the default SQLite file is created in the
   `optuna-dashboard sqlite:///minitaxis-tune.db`. Interrupting (Ctrl-C,
   SIGTERM) keeps every finished trial; the same command continues.
 
-workers: --workers N starts a Dask LocalCluster of N processes here;
+workers: --workers N starts a Dask LocalCluster of N processes here, on
+  loopback only, its dashboard off (its HTTP port answers /health only);
   --scheduler tcp://HOST:PORT uses a running cluster (`dask scheduler`,
   then `dask worker tcp://HOST:PORT` on each machine, each with minitaxis
-  installed: pip install 'minitaxis[tune]'). Only this process writes the
+  installed: pip install 'minitaxis[tune]'). Every wait on it (handshake,
+  first worker) is bounded by --scheduler-timeout. A tcp:// scheduler is
+  unauthenticated: anyone who reaches its port runs code on its workers.
+  Beyond a network you trust, use tls://HOST:PORT with Dask's TLS
+  configuration (distributed.comm.tls, or DASK_DISTRIBUTED__COMM__TLS__*
+  variables; docs/reliability.md). Only the tuning processes write the
   storage; the workers only simulate.
+
+concurrent tuners: several `tune` processes may share one --storage and
+  --study: each runs its own trials until the study holds --trials; a
+  running trial's heartbeat (every 5 s) keeps it alive, and a dead tuner's
+  trial is failed by the others 30 s after its last heartbeat.
 
 exit status: 0 done, 1 a runtime failure (trials failing, a cluster that
   cannot be reached), 2 a usage error (the study is left untouched),
