@@ -134,7 +134,7 @@ def test_a_silent_scheduler_is_one_line_within_the_timeout(tmp_path):
 
         p = start("tune", *SMALL, "--trials", "1", "--storage", url(tmp_path / "s.db"),
                   "--scheduler", address, "--scheduler-timeout", "600")
-        time.sleep(3)  # well inside the handshake wait
+        time.sleep(2)  # well inside the handshake wait
         t0 = time.monotonic()
         p.send_signal(signal.SIGTERM)
         out, err = p.communicate(timeout=60)

@@ -58,7 +58,8 @@ from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
 from minitaxis import limits, outputs, session
 from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, add_setting_options,
                                    duration_option, gather_settings, interval_option,
-                                   option_error, path_option, split_settings, timeout_option)
+                                   one_line, option_error, path_option, split_settings,
+                                   timeout_option)
 from minitaxis.cli import run_outputs
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
@@ -407,7 +408,7 @@ def _shut(run, status, reason, then, error):
             print("minitaxis run: %s" % (e,), file=err)
             status = status or 1
     print("minitaxis run: %s after %d decisions (%d in all)%s" % (
-        reason, recorder.decisions, recorder.start_decisions + recorder.decisions,
+        one_line(reason), recorder.decisions, recorder.start_decisions + recorder.decisions,
         "; checkpoint saved to %s" % args.checkpoint if saved else
         "; checkpoint NOT saved" if args.checkpoint else ""), file=err)
     if then == "raise":
