@@ -329,7 +329,7 @@ class Lock:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError as e:
-                pid = _read_pid(fd)
+                pid = read_pid(fd)
                 os.close(fd)
                 if e.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
                     raise
@@ -340,7 +340,7 @@ class Lock:
                 break
             os.close(fd)  # the holder removed the file between our open and flock: again
         self.fd = fd
-        old = _read_pid(fd)
+        old = read_pid(fd)
         if old is not None and old != os.getpid():
             self.stale_pid = old
         os.ftruncate(fd, 0)
@@ -365,7 +365,8 @@ def _same_file(fd, path):
     return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
 
 
-def _read_pid(fd):
+def read_pid(fd):
+    """The PID written in the lock file open as ``fd``, or None (empty or not a number)."""
     try:
         text = os.pread(fd, 32, 0).decode("ascii").strip()
         return int(text) if text.isdigit() else None

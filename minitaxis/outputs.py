@@ -145,21 +145,15 @@ def is_held(path, lock_file=True):
                     st = os.fstat(fd)
                     pid = holder_pid(st.st_dev, st.st_ino)
                     if candidate != path and pid is None:
-                        pid = _read_pid(fd)
+                        from minitaxis.checkpoint import read_pid
+
+                        pid = read_pid(fd)
                     return True, pid
                 raise
             fcntl.flock(fd, fcntl.LOCK_UN)
         finally:
             os.close(fd)
     return False, None
-
-
-def _read_pid(fd):
-    try:
-        text = os.pread(fd, 32, 0).decode("ascii").strip()
-        return int(text) if text.isdigit() else None
-    except (OSError, ValueError):
-        return None
 
 
 def _pid_text(pid):

@@ -2,11 +2,16 @@
 
 - :func:`bits`: a float's IEEE-754 bits, for bit-for-bit comparisons;
 - :func:`wait_until`: poll a condition with a timeout (no fixed sleeps in tests);
-- :func:`random_readings`: a seeded list of readings for an emulated sensor.
+- :func:`random_readings`: a seeded list of readings for an emulated sensor;
+- :func:`dask_cluster`: a real ``dask scheduler`` (and workers) in other processes.
 """
 
+import contextlib
+import json
 import random
 import struct
+import subprocess
+import sys
 import time
 
 
@@ -29,3 +34,37 @@ def random_readings(seed, low, high, count, digits):
     """``count`` readings uniform in ``[low, high]``, rounded to ``digits``, from ``seed``."""
     rng = random.Random(seed)
     return [round(rng.uniform(low, high), digits) for _ in range(count)]
+
+
+@contextlib.contextmanager
+def dask_cluster(directory, workers=1, extra=()):
+    """A real ``dask scheduler`` on loopback and ``workers`` ``dask worker`` processes (each
+    given ``extra`` options too, e.g. TLS files), yielding the scheduler's address; all are
+    stopped on exit. Their output goes to ``directory/dask.log``."""
+    info = directory / "scheduler.json"
+    log = open(directory / "dask.log", "w")
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
+                               "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(info)] + list(extra),
+                              stdout=log, stderr=log)]
+    try:
+        t0 = time.monotonic()
+        while not info.exists() or not info.read_text().strip():
+            assert time.monotonic() - t0 < 60, "the scheduler did not start"
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        for _ in range(workers):
+            procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                                           address, "--nworkers", "1", "--nthreads", "1",
+                                           "--no-dashboard"] + list(extra),
+                                          stdout=log, stderr=log))
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        log.close()

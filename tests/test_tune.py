@@ -19,6 +19,7 @@ from minitaxis.motion import Motion  # noqa: E402
 from minitaxis.params import Params  # noqa: E402
 from run_support import CLI  # noqa: E402
 from sim import presets, tune  # noqa: E402
+import support  # noqa: E402
 
 # A small, fast study: one scenario, 5 runs of 60 s per trial.
 SMALL = ["--scenario", "angled-lamp", "--seeds", "1", "--duration", "60"]
@@ -180,34 +181,12 @@ def test_one_worker_and_a_seed_reproduce_the_best_settings(tmp_path, cli):
 def dask_cluster(tmp_path):
     """A real ``dask scheduler`` and one ``dask worker``, separate processes on loopback."""
     pytest.importorskip("distributed")
-    info = tmp_path / "scheduler.json"
-    log = open(tmp_path / "dask.log", "w")
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
-                               "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                               "--scheduler-file", str(info)], stdout=log, stderr=log)]
-    try:
-        t0 = time.monotonic()
-        while not info.exists() or not info.read_text().strip():
-            assert time.monotonic() - t0 < 60, "the scheduler did not start"
-            time.sleep(0.1)
-        address = json.loads(info.read_text())["address"]
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
-                                       address, "--nworkers", "1", "--nthreads", "1",
-                                       "--no-dashboard"], stdout=log, stderr=log))
-        from distributed import Client
+    from distributed import Client
 
+    with support.dask_cluster(tmp_path) as address:
         with Client(address, timeout=30) as client:
             client.wait_for_workers(1, timeout=60)
         yield address
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        log.close()
 
 
 def test_an_existing_cluster_runs_the_trials(tmp_path, cli, dask_cluster):

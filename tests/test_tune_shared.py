@@ -31,6 +31,7 @@ import pytest
 optuna = pytest.importorskip("optuna")
 pytest.importorskip("distributed")
 
+import support  # noqa: E402
 from ros2_helpers import require_tool  # noqa: E402
 
 # The CLI with the heartbeat shortened (0.5 s, dead after 2 s): the same code, shorter waits.
@@ -145,43 +146,12 @@ def test_a_silent_scheduler_is_one_line_within_the_timeout(tmp_path):
 
 
 def test_a_scheduler_without_workers_says_so(tmp_path):
-    from distributed import Scheduler  # noqa: F401  (the real one, in another process)
-
-    info = tmp_path / "scheduler.json"
-    sched = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
-                              "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file",
-                              str(info)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        t0 = time.monotonic()
-        while not info.exists() or not info.read_text().strip():
-            assert time.monotonic() - t0 < 60
-            time.sleep(0.1)
-        address = json.loads(info.read_text())["address"]
+    with support.dask_cluster(tmp_path, workers=0) as address:
         p = start("tune", *SMALL, "--trials", "1", "--storage", url(tmp_path / "w.db"),
                   "--scheduler", address, "--scheduler-timeout", "2")
         out, err = p.communicate(timeout=60)
-        assert p.returncode == 1, err
-        assert err.count("\n") == 1 and "has no workers after 2 s" in err, err
-    finally:
-        sched.terminate()
-        sched.wait(20)
-
-
-def run_main(capsys, *argv):
-    from minitaxis.cli import main
-
-    status = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-@pytest.mark.parametrize("address", ["foo://x:1", "tcp://host", "tcp://h:99999", "inproc://x",
-                                     "tcp://" + "a" * 5000 + ":1", "tcp://" + "a" * 70 + ":1"])
-def test_a_scheduler_address_dask_does_not_speak_is_exit_2(tmp_path, capsys, address):
-    status, out, err = run_main(capsys, "tune", *SMALL, "--trials", "1", "--storage",
-                                url(tmp_path / "a.db"), "--scheduler", address)
-    assert status == 2 and err.count("\n") == 1 and len(err) < 400, err
-    assert "expected tcp://HOST:PORT or tls://HOST:PORT" in err
+    assert p.returncode == 1, err
+    assert err.count("\n") == 1 and "has no workers after 2 s" in err, err
 
 
 def test_the_local_cluster_listens_on_loopback_and_its_dashboard_is_off():
@@ -229,22 +199,8 @@ def test_a_tls_scheduler_is_reached_with_dasks_tls_configuration(tmp_path):
     openssl = require_tool(shutil.which("openssl"), "openssl", "apt install openssl")
     ca, cert, key = _certificates(tmp_path, openssl)
     tls = ["--tls-ca-file", ca, "--tls-cert", cert, "--tls-key", key]
-    info = tmp_path / "scheduler.json"
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
-                               "--protocol", "tls", "--host", "127.0.0.1", "--port", "0",
-                               "--no-dashboard", "--scheduler-file", str(info)] + tls,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    try:
-        t0 = time.monotonic()
-        while not info.exists() or not info.read_text().strip():
-            assert time.monotonic() - t0 < 60
-            time.sleep(0.1)
-        address = json.loads(info.read_text())["address"]
+    with support.dask_cluster(tmp_path, 1, ["--protocol", "tls"] + tls) as address:
         assert address.startswith("tls://127.0.0.1:")
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
-                                       address, "--nworkers", "1", "--nthreads", "1",
-                                       "--no-dashboard"] + tls, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL))
         env = dict(os.environ, DASK_DISTRIBUTED__COMM__TLS__CA_FILE=ca,
                    DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT=cert,
                    DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY=key)
@@ -257,14 +213,23 @@ def test_a_tls_scheduler_is_reached_with_dasks_tls_configuration(tmp_path):
                   "--scheduler", address, "--scheduler-timeout", "2")  # no certificate
         out, err = p.communicate(timeout=60)
         assert p.returncode == 1 and err.count("\n") == 1, err
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+
+
+def run_main(capsys, *argv):
+    from minitaxis.cli import main
+
+    status = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+@pytest.mark.parametrize("address", ["foo://x:1", "tcp://host", "tcp://h:99999", "inproc://x",
+                                     "tcp://" + "a" * 5000 + ":1", "tcp://" + "a" * 70 + ":1"])
+def test_a_scheduler_address_dask_does_not_speak_is_exit_2(tmp_path, capsys, address):
+    status, out, err = run_main(capsys, "tune", *SMALL, "--trials", "1", "--storage",
+                                url(tmp_path / "a.db"), "--scheduler", address)
+    assert status == 2 and err.count("\n") == 1 and len(err) < 400, err
+    assert "expected tcp://HOST:PORT or tls://HOST:PORT" in err
 
 
 def test_storages_that_cannot_hold_the_study_are_one_line(tmp_path, capsys):
