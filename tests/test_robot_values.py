@@ -84,8 +84,10 @@ def test_every_value_is_carried_or_a_one_line_drive_fault(drive, value):
         d.hazard()
         d.command(0.1, 0.0)
         return
-    for fn, args in ((d.pose, ()), (d.hazard, ()), (d.command, (0.1, 0.0)), (d.battery, ())):
+    for fn, args in ((d.pose, ()), (d.hazard, ()), (d.command, (0.1, 0.0))):
         _one_line_fault(fn, *args)
+    if kind == messages.BATTERY:  # never kept: the battery read is the last good one
+        assert d.battery() is not value
 
 
 def test_nan_odometry_mid_run_ends_it_with_one_line_and_a_readable_log(tmp_path, monkeypatch,

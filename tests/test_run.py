@@ -302,6 +302,7 @@ def test_ros2_specs_without_the_plugin_say_why_and_exit_2(spec, kind, device, cl
                                   "0 < x <= 86400 (a day)"),
     (["--max-reading-age", "1e300"], "--max-reading-age 1e+300 is out of range"),
     (["--steps", str(10 ** 8)], "--steps 100000000 is invalid"),
+    (["--drive", "create3:/" + "a" * 300], "namespace '/aaaa"),  # before anything opens
     (["--steps", "0"], "--steps 0 is invalid"),
     (["--checkpoint-every", "0"], "--checkpoint-every 0 is invalid"),
     (["--param", "epsilon=2"], "epsilon=2 is out of range"),

@@ -117,11 +117,11 @@ def _silent_peer():
                 return
 
     threading.Thread(target=accept, daemon=True).start()
-    return srv, "tcp://127.0.0.1:%d" % srv.getsockname()[1]
+    return srv, "tcp://127.0.0.1:%d" % srv.getsockname()[1], held
 
 
 def test_a_silent_scheduler_is_one_line_within_the_timeout(tmp_path):
-    srv, address = _silent_peer()
+    srv, address, held = _silent_peer()
     try:
         t0 = time.monotonic()
         p = start("tune", *SMALL, "--trials", "1", "--storage", url(tmp_path / "s.db"),
@@ -133,9 +133,12 @@ def test_a_silent_scheduler_is_one_line_within_the_timeout(tmp_path):
         assert took < 20, took
         assert optuna.get_all_study_names(url(tmp_path / "s.db")) == []  # no study made
 
+        before = len(held)
         p = start("tune", *SMALL, "--trials", "1", "--storage", url(tmp_path / "s.db"),
                   "--scheduler", address, "--scheduler-timeout", "600")
-        time.sleep(2)  # well inside the handshake wait
+        deadline = time.monotonic() + 60
+        while len(held) == before and time.monotonic() < deadline:  # in the handshake wait
+            time.sleep(0.05)
         t0 = time.monotonic()
         p.send_signal(signal.SIGTERM)
         out, err = p.communicate(timeout=60)

@@ -263,8 +263,8 @@ class Create3Drive(Drive):
         return messages.pausing_hazard(hazards.types)
 
     def battery(self) -> messages.Battery | None:
-        """The newest :class:`messages.Battery`, or None if the robot published none."""
-        self._check_data()
+        """The newest :class:`messages.Battery` (only well-formed ones are kept), or None if
+        the robot published none."""
         with self._data:
             return self._battery
 

@@ -151,9 +151,19 @@ def _bad(kind, field, value, expected):
     return "%s %s=%s: expected %s" % (kind, field, shown, expected)
 
 
+def _stamp_problem(kind, stamp):
+    """A stamp is a finite number, or None (a value made in this process, not yet sent)."""
+    if stamp is not None and not _real(stamp):
+        return _bad(kind, "stamp", stamp, "a finite number")
+    return None
+
+
 def odom_problem(odom) -> str | None:
     """None if ``odom`` is a pose a run can log, else what is wrong with it (one line)."""
-    for field in ("stamp", "x", "y", "heading", "linear", "angular"):
+    problem = _stamp_problem("odometry", odom.stamp)
+    if problem:
+        return problem
+    for field in ("x", "y", "heading", "linear", "angular"):
         value = getattr(odom, field)
         if not _real(value):
             return _bad("odometry", field, value, "a finite number")
@@ -175,15 +185,14 @@ def battery_problem(battery) -> str | None:
         return _bad("battery", "percentage", p, "0..1 (or NaN: not measured)")
     if not (_real(v) and v >= 0.0):
         return _bad("battery", "voltage", v, "a finite number of volts >= 0")
-    if not _real(battery.stamp):
-        return _bad("battery", "stamp", battery.stamp, "a finite number")
-    return None
+    return _stamp_problem("battery", battery.stamp)
 
 
 def hazards_problem(hazards) -> str | None:
     """None if ``hazards`` lists HazardDetection type codes (ints 0..255), else what is wrong."""
-    if not _real(hazards.stamp):
-        return _bad("hazards", "stamp", hazards.stamp, "a finite number")
+    problem = _stamp_problem("hazards", hazards.stamp)
+    if problem:
+        return problem
     for code in hazards.types:
         if isinstance(code, bool) or not isinstance(code, int) or not 0 <= code <= 255:
             return _bad("hazards", "type", code, "a HazardDetection type code 0..255")

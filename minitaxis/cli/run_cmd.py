@@ -159,6 +159,7 @@ def _plan(args):
         path_option(option, getattr(args, option[2:]))
     for option in ("--odom-timeout", "--max-reading-age", "--serial-timeout"):
         timeout_option(option, getattr(args, option[2:].replace("-", "_"), None))
+    _check_ros_names(args)
     groups = split_settings(gather_settings(args), LEARNER_GROUPS)
     try:
         params = Params(**groups["learner"])
@@ -186,6 +187,26 @@ def _plan(args):
     run_outputs.Outputs(args, None).plan()
     run = {"seed": args.seed, "interval": interval, "learner": params.to_dict(), "motion": motion}
     return run, params, motion, interval, duration
+
+
+def _check_ros_names(args):
+    """A Create 3's namespace and a ``ros:`` sensor's topic, checked by the ROS 2 name rules
+    now, before any file or port opens (no middleware is imported for it)."""
+    ros = args.drive.startswith("create3") or args.sensor.startswith("ros:")
+    if not ros:
+        return
+    try:
+        from hal.ros2 import names, session
+    except ImportError:  # the ROS 2 plugin is missing: the drive's own check says so
+        return
+    try:
+        if args.drive.startswith("create3"):
+            session.drive_namespace(args.drive)
+        if args.sensor.startswith("ros:"):
+            session.sensor_topic(args.sensor)
+        names.domain_id(getattr(args, "domain_id", None))
+    except BadParameter as e:
+        raise UsageError(str(e))
 
 
 def _lock(run, stack):

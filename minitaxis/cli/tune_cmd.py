@@ -231,6 +231,7 @@ def _progress(t0):
 
 def _executor(plan, args, stop):
     from sim import tune
+    from sim.tune import cluster
 
     if plan["workers"] is None and args.scheduler is None:
         return tune.LocalExecutor(stop)
@@ -240,10 +241,16 @@ def _executor(plan, args, stop):
     except ImportError as e:
         raise UsageError("--workers/--scheduler need Dask: pip install 'minitaxis[tune]' (%s)"
                          % e)
+    except cluster.Stopped:
+        raise  # a signal while the cluster was being reached: the caller says so
     except (OSError, TimeoutError) as e:  # sim.tune.cluster.ClusterError is an OSError
         first = (str(e).strip().splitlines() or [type(e).__name__])[0]
         raise _Runtime(first if args.scheduler and args.scheduler in first else
                        "cannot start or reach the Dask cluster: %s" % first)
+    except Exception as e:  # distributed's own kinds (a nanny that failed to start, ...)
+        from sim.tune.study import describe_error
+
+        raise _Runtime("cannot start or reach the Dask cluster: %s" % describe_error(e))
 
 
 def _say(line):
@@ -297,9 +304,13 @@ def handle(args):
     """Tune; print the best settings; exit status."""
     from minitaxis.cli.signals import StopOnSignal
 
-    plan = build(args)
-    stop = StopOnSignal().install()
+    stop = StopOnSignal().install()  # first: a signal while the options are checked counts
     try:
+        plan = build(args)
+        if stop.status:
+            print("minitaxis tune: interrupted before the study was opened; nothing touched",
+                  file=sys.stderr)
+            return stop.status
         study, ran, seconds = _run(plan, args, stop)
     except _Runtime as e:
         print("minitaxis tune: error: %s" % one_line(e), file=sys.stderr)
