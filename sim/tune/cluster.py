@@ -154,14 +154,15 @@ def connect(address, timeout_s=DEFAULT_TIMEOUT_S, stop=None):
 
     thread = threading.Thread(target=work, name="minitaxis-dask-connect", daemon=True)
     thread.start()
-    _deadline_wait(thread, timeout_s, stop,
-                   "the Dask scheduler %s did not complete the handshake within %g s "
-                   "(--scheduler-timeout): is it a Dask scheduler, and reachable?"
-                   % (address, timeout_s))
+    late = ("the Dask scheduler %s did not complete the handshake within %g s "
+            "(--scheduler-timeout): is it a Dask scheduler, and reachable?" % (address, timeout_s))
+    _deadline_wait(thread, timeout_s, stop, late)
     error = box.get("error")
     if error is not None:
         if isinstance(error, ClusterError):
             raise error
+        if isinstance(error, (TimeoutError, asyncio.TimeoutError)):  # the probe's own deadline
+            raise ClusterError(late)
         text = (str(error).strip().splitlines() or [type(error).__name__])[0][:200]
         raise ClusterError("cannot reach the Dask scheduler %s: %s: %s"
                            % (address, type(error).__name__, text))
