@@ -21,7 +21,8 @@ Every way a value comes in goes through these: the command line, TOML files
 (``--config``, presets), ``tune --space`` ranges (both ends), the Python API
 (:func:`minitaxis.run_loop`, :class:`sim.engine.Job`), checkpoints, journals
 and the files other commands wrote. Each check is
-:func:`minitaxis.params.check_number` with these bounds, so a refusal is one
+:func:`minitaxis.setting.check_number` with these bounds (the interval's is its
+:class:`~minitaxis.setting.Setting` record in :mod:`minitaxis.loop`), so a refusal is one
 :class:`~minitaxis.errors.BadParameter` line naming the setting, the value
 (cut to a readable length) and the range. The interval's bounds are
 :mod:`minitaxis.loop`'s (``MIN_INTERVAL_S``, ``MAX_INTERVAL_S``), which
@@ -30,10 +31,10 @@ and the files other commands wrote. Each check is
 
 from minitaxis.errors import BadParameter
 from minitaxis.loop import MAX_INTERVAL_S, MIN_INTERVAL_S  # the loop's own (a board file)
-from minitaxis.params import as_integer, check_number
+from minitaxis.loop import SETTINGS as _LOOP_SETTINGS
+from minitaxis.setting import as_integer, check_number
 
-DAY_S = MAX_INTERVAL_S
-MAX_TIMEOUT_S = DAY_S
+MAX_TIMEOUT_S = 86400.0
 """The longest timeout, wait or age any option takes, s (a day)."""
 MAX_DECISIONS = 10 ** 7
 """The most decisions (``duration / interval``, or ``--steps``) one run takes."""
@@ -47,13 +48,19 @@ MAX_TRACE_BYTES = 1 << 28
 """The largest trace (a run's log or journal, a simulated run's trace) read back, bytes
 (256 MiB: about 3 million decisions, 50 days at the default 1.5 s)."""
 
-INTERVAL_RANGE = "seconds, %g <= x <= %g (a day)" % (MIN_INTERVAL_S, MAX_INTERVAL_S)
+INTERVAL_RANGE = _LOOP_SETTINGS[0].expected
 TIMEOUT_RANGE = "seconds, 0 < x <= %g (a day)" % MAX_TIMEOUT_S
 
 
+INTERVAL = _LOOP_SETTINGS[0]  # the interval's Setting record (minitaxis.loop)
+
+
 def interval(value, name="interval"):
-    """``value`` as a decision interval in seconds, or BadParameter (one line)."""
-    return check_number(name, value, MIN_INTERVAL_S, MAX_INTERVAL_S, expected=INTERVAL_RANGE)
+    """``value`` as a decision interval in seconds, or BadParameter (one line): the interval
+    Setting's own check, under ``name``."""
+    if name == INTERVAL.name:
+        return INTERVAL.check(value)
+    return check_number(name, value, INTERVAL.low, INTERVAL.high, expected=INTERVAL.expected)
 
 
 def timeout(value, name="timeout"):

@@ -16,18 +16,37 @@ same two methods.
 from minitaxis.errors import BadParameter
 from minitaxis.learner import Learner
 from minitaxis.motion import Motion
-from minitaxis.params import as_integer, as_number, check_number
+from minitaxis.params import Params
+from minitaxis.setting import Setting, as_integer, as_number
 
 DEFAULT_INTERVAL_S = 1.5  # decision interval, s; chosen with tools/sweep.py (README)
-MIN_INTERVAL_S = 0.001  # the shortest decision interval any way in takes, s (minitaxis.limits)
-MAX_INTERVAL_S = 86400.0  # the longest, s: a day
-# Search space of ``minitaxis tune`` (``sim/tune.py``) for the decision interval, s:
-# rows ``(name, low, high, scale)`` as motion.SPACE.
+MIN_INTERVAL_S = 0.001
+"""The shortest decision interval any way in accepts, s: a decision a millisecond is
+beyond what a sensor integrates or a drive follows, and it bounds a simulated run's
+decisions (``duration / interval``)."""
+MAX_INTERVAL_S = 86400.0
+"""The longest decision interval, s: a day (longer is no run, and no sleep a port takes)."""
+
+# The loop's setting: the decision interval of every controller without one of its own; its
+# check is the interval's one validator (minitaxis.limits.interval, run_loop, every file).
+SETTINGS = (Setting("interval", DEFAULT_INTERVAL_S, MIN_INTERVAL_S, MAX_INTERVAL_S, "s",
+                    "decision interval: a reading, a decision and a command each interval",
+                    expected="seconds, %g <= x <= %g (a day)" % (MIN_INTERVAL_S,
+                                                                 MAX_INTERVAL_S)),)
+# Search space of ``minitaxis tune`` for the decision interval, s: rows
+# ``(name, low, high, scale)`` as motion.SPACE.
 SPACE = (("interval", 0.5, 3.0, "log"),)
 
 
 class LearnerController:
-    """The learner and a motion primitive, as a controller for :func:`run_loop`."""
+    """The learner and a motion primitive, as a controller for :func:`run_loop`.
+
+    ``LearnerController(learner=None, motion=None)``; :meth:`build` makes one from a
+    random source, a motion and the learner's settings (the registry's factory,
+    :mod:`minitaxis.controllers`). Its checkpoint state is the learner's
+    (:meth:`to_dict`, :meth:`from_dict`); the motion's settings and random stream are
+    kept by the run.
+    """
 
     __slots__ = ("learner", "motion", "linear", "angular")
 
@@ -36,6 +55,21 @@ class LearnerController:
         self.motion = Motion() if motion is None else motion
         self.linear = 0.0
         self.angular = 0.0
+
+    @classmethod
+    def build(cls, rng=None, motion=None, settings=None):
+        """The learner with :class:`~minitaxis.Params` ``settings`` on ``rng``, over
+        ``motion``."""
+        return cls(Learner(Params(**dict(settings or {})), rng), motion)
+
+    def to_dict(self):
+        """The checkpoint state: the learner's :meth:`~minitaxis.Learner.to_dict`."""
+        return self.learner.to_dict()
+
+    @classmethod
+    def from_dict(cls, d, rng=None, motion=None):
+        """A controller restored from :meth:`to_dict` (every field checked)."""
+        return cls(Learner.from_dict(d, rng), motion)
 
     def act(self, reading):
         """One decision: learner step, then the motion primitive for its phase."""
@@ -74,9 +108,7 @@ def run_loop(controller, sensor, drive, clock, interval=DEFAULT_INTERVAL_S, dura
     recorder sees ``reading=None`` and the hazard's name. Returns the number
     of decisions taken. The drive is stopped on every way out.
     """
-    interval = check_number("interval", interval, MIN_INTERVAL_S, MAX_INTERVAL_S,
-                            expected="seconds, %g <= x <= %g (a day)"
-                            % (MIN_INTERVAL_S, MAX_INTERVAL_S))
+    interval = SETTINGS[0].check(interval)  # the interval's one validator
     if duration is None and max_steps is None:
         raise BadParameter("run_loop needs duration= or max_steps=, got neither")
     if duration is not None:

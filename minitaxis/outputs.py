@@ -53,7 +53,7 @@ import tempfile
 
 from minitaxis.errors import OutputError
 
-__all__ = ["OutputError", "Output", "Outputs", "LOG", "CHECKPOINT", "RESERVED", "JOURNAL_SUFFIX",
+__all__ = ["Output", "Outputs", "LOG", "CHECKPOINT", "RESERVED", "JOURNAL_SUFFIX",
            "LOCK_SUFFIX", "journal_path", "relative", "resolve_recorded", "write_document",
            "replacing", "check_document",
            "Directory", "file_name", "unique_names", "holder_pid", "is_held"]

@@ -32,18 +32,20 @@ import importlib
 import math
 from typing import Any, Callable, Iterable, Mapping, Optional
 
+from minitaxis import controllers as registry
 from minitaxis import limits, outputs
 from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
 from sim import controllers
 from sim.metrics import ActionBins, Decoys, Metrics
-from sim.scenarios import Scenario, scenario as build_scenario
+from sim.rooms import Room
+from sim.scenarios import scenario as build_scenario
 from sim.world import SimPorts, World
 
-__all__ = ["Job", "simulate", "sim_ports", "result_row", "RESULT_KEYS", "trace_recorder",
-           "rows_recorder", "run", "run_job", "run_jobs", "get_engine",
-           "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
+__all__ = ["Job", "simulate", "sim_ports", "run_observer", "run_measured", "result_row",
+           "RESULT_KEYS", "trace_recorder", "rows_recorder", "run", "run_job", "run_jobs",
+           "get_engine", "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
 
 DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
 
@@ -57,14 +59,19 @@ RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arriv
 class Job:
     """Everything that determines one run (two equal jobs give the same result, bit for bit).
 
-    ``start_index`` picks one of the scenario's starts (a room with random
-    starts draws it from ``seed``); ``start`` and ``heading_deg`` override it
-    when given. A room file runs with the scenario setting ``room`` (its path):
-    ``Job(name, scenario_settings={"room": "my-room.toml"})``. ``learner_settings``,
-    ``motion_settings`` and ``scenario_settings`` hold only the settings that
-    differ from the defaults. ``trace_path``: write the trace CSV there.
-    ``action_bins``: also count action 0 by heading-error bin. ``watchdog_s``:
-    enable the drive watchdog (None: off, as in the study).
+    ``controller`` is a name of the registry (:mod:`minitaxis.controllers`);
+    ``controller_settings`` are its own settings as it runs them (its variant's
+    included: the learner's are :class:`~minitaxis.Params` settings),
+    ``motion_settings`` and ``scenario_settings`` the motion primitives' and the
+    scenario's; each holds only the settings that differ from the defaults.
+    ``interval_s`` is the interval the controller runs at (its own, or the
+    loop's). ``start_index`` picks one of the scenario's starts (a room with
+    random starts draws it from ``seed``); ``start`` and ``heading_deg`` override
+    it when given. A room file runs with the scenario setting ``room`` (its path):
+    ``Job(name, scenario_settings={"room": "my-room.toml"})``. ``trace_path``:
+    write the trace CSV there. ``action_bins``: also count action 0 by
+    heading-error bin. ``watchdog_s``: enable the drive watchdog (None: off, as in
+    the study).
     """
 
     scenario: str
@@ -72,7 +79,7 @@ class Job:
     seed: int = 0
     duration_s: float = DEFAULT_DURATION_S
     interval_s: float = DEFAULT_INTERVAL_S
-    learner_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    controller_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     motion_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     scenario_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     start: Optional[tuple] = None
@@ -80,17 +87,18 @@ class Job:
     trace_path: Optional[str] = None
     action_bins: bool = False
     watchdog_s: Optional[float] = None
+    controller: str = registry.DEFAULT
 
     def __post_init__(self):
         # the bounds every way in shares (minitaxis.limits): a run of at most 10**7 decisions
         limits.duration(self.duration_s, limits.interval(self.interval_s, "interval_s"),
                         "duration_s", zero_ok=True)
 
-    def build_scenario(self) -> Scenario:
-        """The job's :class:`~sim.scenarios.Scenario`."""
+    def build_scenario(self) -> Room:
+        """The job's :class:`~sim.rooms.Room`."""
         return build_scenario(self.scenario, **dict(self.scenario_settings))
 
-    def pose(self, scen: Scenario) -> tuple:
+    def pose(self, scen: Room) -> tuple:
         """``(x, y, heading_deg)`` the run starts from (a random start: drawn from the
         job's seed)."""
         x, y, h = scen.start(self.start_index, self.seed)
@@ -139,7 +147,7 @@ def rows_recorder(rows: list) -> Callable[[SimPorts], Callable]:
     return lambda sim: RowRecorder(sim.pose, rows)
 
 
-def sim_ports(world: World, scen: Scenario, seed: int, sensor_model=None) -> SimPorts:
+def sim_ports(world: World, scen: Room, seed: int, sensor_model=None) -> SimPorts:
     """The run's ports over ``world`` (:class:`~sim.world.SimPorts`): the room's
     sensor (:meth:`sim.rooms.Room.sensor`: its light, offset, noise, quantum, ...) on
     ``stream(seed, "world")``, or what ``sensor_model.sensor(world, scen, front, rng)``
@@ -173,14 +181,34 @@ def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metri
     return out
 
 
-def simulate(scen: Scenario, pose: tuple, controller, seed: int,
+def run_observer(scen: Room, x: float, y: float) -> tuple:
+    """``(metrics, observer)`` of a run from ``(x, y)`` in ``scen``: the target's
+    :class:`~sim.metrics.Metrics`, and the world's observer (the metrics themselves, or a
+    :class:`~sim.metrics.Decoys` over them in a room with decoys)."""
+    metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
+    if scen.decoys:
+        return metrics, Decoys(metrics, scen.decoys, (x, y), scen.capture_radius)
+    return metrics, metrics
+
+
+def run_measured(scen: Room, metrics: Metrics, observer, world: World) -> dict:
+    """The measured part of a result row (:meth:`sim.metrics.Metrics.result`,
+    ``decoy_arrival_s`` and ``ended_at``) of a run whose :func:`run_observer` gave
+    ``(metrics, observer)``, its robot now where ``world`` holds it."""
+    measured = metrics.result()
+    measured["decoy_arrival_s"] = observer.arrival if observer is not metrics else None
+    measured["ended_at"] = scen.ended_at(world.x, world.y)
+    return measured
+
+
+def simulate(scen: Room, pose: tuple, controller, seed: int,
              duration_s: float = DEFAULT_DURATION_S, interval_s: float = DEFAULT_INTERVAL_S,
              recorders: Iterable[Callable[[SimPorts], Callable]] = (), sensor_model=None, *,
              start_index: Optional[int] = None, watchdog_s: Optional[float] = None,
              action_bins: bool = False) -> dict:
     """Simulate one run and return its result row: the one place a simulated run is assembled.
 
-    ``scen``: a :class:`~sim.scenarios.Scenario` (field, arena, sensor model,
+    ``scen``: a :class:`~sim.rooms.Room` (field, arena, sensor model,
     zones); ``pose``: the start ``(x, y, heading_deg)``; ``controller``: any
     controller for :func:`minitaxis.loop.run_loop` (:func:`sim.controllers.build`
     makes one by name on the seeded streams); ``seed``: the run's seed, which
@@ -201,9 +229,7 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
     row, bit for bit.
     """
     x, y, h = pose
-    metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
-    decoys = scen.decoys
-    watch = Decoys(metrics, decoys, (x, y), scen.capture_radius) if decoys else metrics
+    metrics, watch = run_observer(scen, x, y)
     world = World(x, y, math.radians(h), arena=scen.arena, observer=watch, watchdog=watchdog_s)
     sim = sim_ports(world, scen, seed, sensor_model)
     chain = [make(sim) for make in recorders]
@@ -214,29 +240,30 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
     recorder = None if not chain else chain[0] if len(chain) == 1 else _Fanout(chain)
     decisions = run_loop(controller, sim.sensor, sim.drive, sim.clock, interval_s,
                          duration=duration_s, hazards=sim.hazards, recorder=recorder)
-    measured = metrics.result()
-    measured["decoy_arrival_s"] = watch.arrival if decoys else None
-    measured["ended_at"] = scen.ended_at(world.x, world.y)
+    measured = run_measured(scen, metrics, watch, world)
     return result_row(scen.name, start_index, seed, (x, y, h), measured, decisions,
                       world.bumps, (world.x, world.y, heading_deg(world.heading)),
                       None if bins is None else bins.result())
 
 
-def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
+def run(job: Job, scen: Optional[Room] = None, controller=None, trace=None,
         rows: Optional[list] = None, sensor_model=None) -> dict:
     """Run ``job`` once through :func:`simulate`; return its result dict.
 
     ``scen``: the job's scenario, already built (saves re-reading a profile);
-    ``controller``: any controller (default: the thesis's learner on the job's
-    settings and seed); ``trace``: an open text file for the trace CSV; ``rows``:
-    a list that receives the trace rows as tuples (:class:`RowRecorder`);
-    ``sensor_model``: as for :func:`simulate`.
+    ``controller``: any controller (default: ``job.controller`` on the job's settings
+    and seed, :func:`sim.controllers.build`); ``trace``: an open text file for the trace
+    CSV; ``rows``: a list that receives the trace rows as tuples
+    (:class:`RowRecorder`); ``sensor_model``: as for :func:`simulate` (default: the one
+    ``job.controller`` needs when the controller is the job's).
     """
     if scen is None:
         scen = job.build_scenario()
     if controller is None:
-        controller = controllers.build(controllers.LEARNER, job.seed, job.learner_settings,
+        controller = controllers.build(job.controller, job.seed, job.controller_settings,
                                        job.motion_settings)
+        if sensor_model is None:
+            sensor_model = controllers.sensor_model(job.controller)
     recorders = []
     if trace is not None:
         recorders.append(trace_recorder(trace))
@@ -247,7 +274,7 @@ def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
                     watchdog_s=job.watchdog_s, action_bins=job.action_bins)
 
 
-def run_job(job: Job, scen: Optional[Scenario] = None, controller=None,
+def run_job(job: Job, scen: Optional[Room] = None, controller=None,
             sensor_model=None) -> dict:
     """:func:`run`, writing the trace CSV to ``job.trace_path`` when it is set."""
     if not job.trace_path:

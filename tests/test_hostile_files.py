@@ -217,6 +217,7 @@ def presets_text(draw):
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(text=presets_text())
 def test_presets_load_valid_or_are_one_line(tmp_path_factory, text):
+    from minitaxis import controllers
     from sim import presets
 
     path = tmp_path_factory.mktemp("presets") / "p.toml"
@@ -227,7 +228,7 @@ def test_presets_load_valid_or_are_one_line(tmp_path_factory, text):
         _one_line(e)
         return
     for controller, table in tables.items():  # what loads is a valid setting set
-        full = presets.full_settings(controller, table)
+        full = controllers.get(controller).full_settings(table)
         if "interval" in full:
             assert 0.001 <= full["interval"] <= 86400
 

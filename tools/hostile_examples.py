@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Rerun every example of the second hostile pass (issue 19, "Why") and say how each ends.
+"""Rerun every example of the project's second hostile pass and say how each ends.
 
 Usage::
 
@@ -36,8 +36,7 @@ LOOPBACK_URI = ("<CycloneDDS><Domain Id='any'><General><Interfaces><NetworkInter
                 "<ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address='127.0.0.1'/>"
                 "</Peers></Discovery></Domain></CycloneDDS>")
 BENCH = ["run", "--sensor", "tsl2591:emulated=200", "--drive", "none", "--interval", "0.1"]
-TUNE = ["tune", "--controller", "random-walk", "--scenario", "gaussian-orientation",
-        "--seeds", "1", "--duration", "20"]
+TUNE = ["tune", "--scenario", "gaussian-orientation", "--seeds", "1", "--duration", "20"]
 EXAMPLES = []
 
 
@@ -190,7 +189,7 @@ def _(ctx):
     sys.path.insert(0, ROOT)
     import optuna
 
-    study = optuna.load_study(study_name="random-walk", storage="sqlite:///" +
+    study = optuna.load_study(study_name="learner", storage="sqlite:///" +
                               ctx.path("shared.db"))
     states = [t.state.name for t in study.trials]
     ok = all(p.returncode == 0 for p in procs) and "FAIL" not in states
@@ -217,9 +216,9 @@ def _(ctx):
 @example("bounds", "tune --space epsilon=0:5: refused before the study; the corrected command "
                    "runs")
 def _(ctx):
-    a = ctx.run(*TUNE, "--controller", "learner", "--trials", 1, "--space", "epsilon=0:5",
+    a = ctx.run(*TUNE, "--trials", 1, "--space", "epsilon=0:5",
                 "--storage", "sqlite:///e.db")
-    b = ctx.run(*TUNE, "--controller", "learner", "--trials", 1, "--space", "epsilon=0:0.5",
+    b = ctx.run(*TUNE, "--trials", 1, "--space", "epsilon=0:0.5",
                 "--storage", "sqlite:///e.db")
     ok, said = one_line(*a, 2, "epsilon=5.0 is out of range")
     return ok and b[0] == 0, said + "; corrected: exit %d" % b[0]

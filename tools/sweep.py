@@ -55,7 +55,7 @@ from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S  # noqa: E402
 from sim.engine import Job, run  # noqa: E402
 from sim.scenarios import NAMES, scenario  # noqa: E402
 
-BAR_REACHED = 0.95  # issue 2: at least 95 % of runs reach the 1 m zone ...
+BAR_REACHED = 0.95  # the bar: at least 95 % of runs reach the 1 m zone ...
 BAR_RETENTION = 0.90  # ... with a median retention after arrival of at least 90 %
 SCREEN_SEED = 10000
 CONFIRM_SEED = 20000
@@ -87,7 +87,7 @@ def evaluate(config, name="gaussian-orientation", per_start=4, seed0=SCREEN_SEED
     for i in range(len(scen.starts)):
         for k in range(per_start):
             job = Job(name, start_index=i, seed=seed0 + i * per_start + k,
-                      interval_s=config["interval"], learner_settings=learner,
+                      interval_s=config["interval"], controller_settings=learner,
                       motion_settings=motion)
             results.append(run(job, scen))
     arrivals = [r["arrival_s"] for r in results if r["arrival_s"] is not None]

@@ -133,8 +133,6 @@ def pausing_hazard(types) -> str | None:
 # -- what a message may carry: checked where it arrives (the ports), so a bad value from any
 # publisher on the domain is a fault of the drive or sensor, never a number in the log --------
 
-MAX_POSITION_M = limits.MAX_POSITION_M
-"""The largest odometry coordinate accepted, m (the one a log may hold)."""
 MAX_SPEED = 1.0e3
 """The largest body velocity accepted, m/s or rad/s (the Create 3 does 0.306 m/s)."""
 
@@ -168,9 +166,9 @@ def odom_problem(odom) -> str | None:
         if not _real(value):
             return _bad("odometry", field, value, "a finite number")
     for field in ("x", "y"):
-        if abs(getattr(odom, field)) > MAX_POSITION_M:
+        if abs(getattr(odom, field)) > limits.MAX_POSITION_M:  # the one a log may hold
             return _bad("odometry", field, getattr(odom, field),
-                        "|%s| <= %g m" % (field, MAX_POSITION_M))
+                        "|%s| <= %g m" % (field, limits.MAX_POSITION_M))
     for field in ("linear", "angular"):
         if abs(getattr(odom, field)) > MAX_SPEED:
             return _bad("odometry", field, getattr(odom, field), "|v| <= %g" % MAX_SPEED)

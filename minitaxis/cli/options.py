@@ -8,13 +8,12 @@ them (learner, motion, loop, scenario, ...) with :func:`split_settings`.
 import json
 import math
 
-from minitaxis import files, limits, motion, params
+from minitaxis import files, limits, loop, motion, params
 from minitaxis.errors import BadParameter, UsageError
+from minitaxis.setting import check_number
 
-LOOP_NAMES = ("interval",)
+LOOP_NAMES = tuple(s.name for s in loop.SETTINGS)
 
-MIN_INTERVAL_S = limits.MIN_INTERVAL_S  # the bounds live in minitaxis.limits (one place)
-MAX_INTERVAL_S = limits.MAX_INTERVAL_S
 
 # Groups every command that runs the learner understands.
 LEARNER_GROUPS = (("learner", params.NAMES), ("motion", motion.NAMES), ("loop", LOOP_NAMES))
@@ -28,7 +27,6 @@ MAX_RUNS = 100000
 """The most simulated runs (scenarios x starts x seeds) one ``sim`` or ``compare`` takes:
 the runs and their result rows are held in memory."""
 
-MAX_DECISIONS = limits.MAX_DECISIONS
 
 
 MAX_MESSAGE = 500
@@ -207,7 +205,7 @@ def seconds_option(option, value):
         return None
     seconds = _number_text(option, value, "a number of seconds > 0")
     try:
-        return params.check_number(option, seconds, 0.0, limits.MAX_ELAPSED_S, low_open=True,
+        return check_number(option, seconds, 0.0, limits.MAX_ELAPSED_S, low_open=True,
                                    expected="seconds > 0")
     except BadParameter as e:
         raise option_error(e, option)

@@ -32,7 +32,7 @@ exit status: 0 written, 1 an I/O error while writing, 2 a usage error
 
 def register(subparsers):
     """Add the ``report`` subcommand."""
-    from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
+    from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
     parser = subparsers.add_parser(
         "report", help="figures (PNG) and an HTML page from sim --out, run --log or run --bag",
@@ -69,7 +69,7 @@ def _metres(option, text):
         value = float(text)
     except (TypeError, ValueError):
         raise UsageError("%s %r is not a number of metres" % (option, text))
-    from sim.report import MAX_RADIUS_M
+    from sim.zones import MAX_RADIUS_M
 
     if not (math.isfinite(value) and 0 < value <= MAX_RADIUS_M):
         raise UsageError("%s %r is out of range: expected metres in (0, %g]"

@@ -56,14 +56,14 @@ import sys
 
 from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
 from minitaxis import limits, outputs, session
-from minitaxis.cli.options import (LEARNER_GROUPS, MIN_INTERVAL_S, add_setting_options,
-                                   duration_option, gather_settings, interval_option,
-                                   one_line, option_error, path_option, split_settings,
-                                   timeout_option)
 from minitaxis.cli import run_outputs
+from minitaxis.cli.options import (LEARNER_GROUPS, add_setting_options, duration_option,
+                                   gather_settings, interval_option, one_line, option_error,
+                                   path_option, split_settings, timeout_option)
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
                               SensorError, UsageError)
+from minitaxis.loop import MIN_INTERVAL_S
 
 DEFAULT_CHECKPOINT_EVERY = 10
 EXIT_SIGINT = EXIT_STATUS[signal.SIGINT]
@@ -132,7 +132,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", metavar="FILE.json",
                    help="save the learner here at the start, every --checkpoint-every "
                         "decisions and on exit (locked for the run as FILE.json.lock; without "
-                        "--log its decisions are journalled in FILE.json%s)" % session.JOURNAL_SUFFIX)
+                        "--log its decisions are journalled in FILE.json%s)" % outputs.JOURNAL_SUFFIX)
     p.add_argument("--checkpoint-every", type=int, default=DEFAULT_CHECKPOINT_EVERY, metavar="N",
                    help="decisions between checkpoints (default %(default)s)")
     p.add_argument("--resume", action="store_true",
@@ -241,21 +241,19 @@ def _close_outputs(outs, err):
         print("minitaxis run: closing the log failed: %s" % (e.strerror or e), file=err)
 
 
-def _resume(run, plan, params):
-    """(learner, streams, t of its last decision) from the checkpoint and the log after it
-    (:func:`minitaxis.session.resume`; its refusals are usage errors)."""
-    from minitaxis import session
-
+def _resume(run, plan, params, entry):
+    """:class:`minitaxis.session.Resumed` from the checkpoint and the log after it (its
+    refusals are usage errors)."""
     args = run.args
     try:
-        resumed = session.resume(run.checkpoint_out.path, run.journal_out, plan,
+        resumed = session.resume(run.checkpoint_out.path, run.journal_out, plan, entry,
                                  params if args.override_params else None)
     except session.ResumeError as e:
         raise UsageError(str(e))
     for note in resumed.notes:
         print("minitaxis run: %s" % note, file=run.err)
     run.log_rows = resumed.log_rows
-    return resumed.learner, resumed.streams, resumed.last_t
+    return resumed
 
 
 class _Run:
@@ -270,6 +268,8 @@ class _Run:
         self.checkpoint_out = None
         self.log_rows = 0  # rows the journal held before this session
         self.traces = []  # (path, CsvTrace): the log, and the journal when it is another file
+        self.controller = None  # what the loop drives (a registry controller)
+        self.decisions = 0  # decisions taken before this session
         self.sensor = None
         self.drive = None
         self.recorder = None
@@ -297,25 +297,27 @@ def _open(run, stack):
     Returns None when ready, or an exit status when the sensor cannot be opened.
     """
     from hal import specs
-    from minitaxis import checkpoint, seeding
-    from minitaxis.learner import Learner
-    from minitaxis.loop import LearnerController
+    from minitaxis import checkpoint, controllers, seeding
     from minitaxis.motion import Motion
 
     args, err = run.args, run.err
     plan, params, motion_settings, run.interval, run.duration = _plan(args)
     _lock(run, stack)
+    entry = controllers.get(controllers.DEFAULT)  # what run drives: the registry's learner
     if args.resume:
-        learner, streams, last_t = _resume(run, plan, params)
+        resumed = _resume(run, plan, params, entry)
+        controller, streams = resumed.controller, resumed.streams
+        decisions, last_t = resumed.decisions, resumed.last_t
     else:
         streams = {"learner": seeding.stream(args.seed, "learner"),
                    "motion": seeding.stream(args.seed, "motion")}
-        learner = Learner(params, rng=streams["learner"].random)
-        last_t = None
+        controller = entry.build(streams["learner"].random,
+                                 Motion(rng=streams["motion"].random, **motion_settings),
+                                 params.to_dict())
+        decisions, last_t = 0, None
     offset = 0.0 if last_t is None else last_t + run.interval  # the log's time goes on
-    run.learner = learner
-    run.controller = LearnerController(learner, Motion(rng=streams["motion"].random,
-                                                       **motion_settings))
+    run.controller = controller
+    run.decisions = decisions
 
     specs.check_drive(args.drive)  # an unknown or unavailable drive fails before anything opens
     try:
@@ -338,15 +340,15 @@ def _open(run, stack):
         "path": outputs.relative(run.journal, run.checkpoint_out.path),
         "rows": run.log_rows + journal.rows})
 
-    def snapshot(t):
-        return checkpoint.make(plan, learner, streams, learner.steps, t, "periodic", log_info())
+    def snapshot(t, decisions):
+        return checkpoint.make(plan, controller, streams, decisions, t, "periodic", log_info())
 
     def save(data, reason):  # the resolved file: a link to it stays a link
         checkpoint.save(run.checkpoint_out.path, dict(data, reason=reason))
 
     run.save = save if args.checkpoint else None
-    run.recorder = session.Recorder(run.guard, [tr for _, tr in run.traces], snapshot, run.save,
-                             args.checkpoint_every, offset, learner.steps, last_t)
+    run.recorder = session.Recorder(run.guard, [tr for _, tr in run.traces], snapshot,
+                                    run.save, args.checkpoint_every, offset, decisions, last_t)
     if run.save is not None:  # proves the checkpoint writable, and covers what was replayed
         try:
             save(run.recorder.last, "resumed" if args.resume else "started")
@@ -401,7 +403,7 @@ def _drive(run):
                 recorder.show = drive.decision
             print("minitaxis run: %s; %s; interval %g s%s" % (
                 _describe(run.sensor, args.sensor), _describe(drive, args.drive), run.interval,
-                "; resuming after decision %d" % run.learner.steps if args.resume else ""),
+                "; resuming after decision %d" % run.decisions if args.resume else ""),
                 file=run.err)
             forever = run.duration is None and args.steps is None
             run_loop(run.controller, run.sensor, drive, MonotonicClock(), run.interval,

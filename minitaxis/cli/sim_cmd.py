@@ -13,10 +13,11 @@ import sys
 import textwrap
 
 from minitaxis import outputs
-from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, MIN_INTERVAL_S, add_room_option,
-                                   add_setting_options, choice_option, dumps, gather_settings,
-                                   plan_study)
+from minitaxis.cli.options import (MAX_RUNS, add_room_option, add_setting_options,
+                                   choice_option, dumps, gather_settings, plan_study)
 from minitaxis.errors import BadParameter, UsageError
+from minitaxis.limits import MAX_DECISIONS
+from minitaxis.loop import MIN_INTERVAL_S
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
 
@@ -34,9 +35,11 @@ scenarios:
 %(scenarios)s
 
 settings for --param / --config:
+  (NAME=default; ranges, units and meanings in docs/settings.md, written from
+  the same records)
 %(learner)s
 %(motion)s
-  loop      interval (decision interval, s)
+%(loop)s
 %(scenario)s
 
 rooms: --room FILE.toml runs a room file of your own (lamps, arena, sensor
@@ -84,7 +87,7 @@ def _scenario_lines(sc):
     """One entry per scenario: its description, where the sensor reads, the CLI's note."""
     lines = []
     for name in sc.NAMES:
-        offset = dict((n, d) for n, d, _ in sc.SETTINGS[name])["sensor_offset"]
+        offset = dict((s.name, s.default) for s in sc.SETTINGS[name])["sensor_offset"]
         where = "read at the centre" if offset == 0 else "read %g m ahead of the centre" % offset
         notes = [_NOTES[name]] if name in _NOTES else []
         text = "; ".join([sc.DESCRIPTIONS[name], where] + notes).replace(" = ", _KEEP)
@@ -112,14 +115,21 @@ def _scenario_settings_line(sc):
                                     "every selected scenario that has it."])
 
 
+def _settings_line(label, records):
+    """``name=default`` for each :class:`~minitaxis.setting.Setting` of ``records``."""
+    return _names_line(label, ["%s=%s" % (s.name, s.default if isinstance(s.default, str)
+                                          else "%g" % s.default) for s in records])
+
+
 def register(subparsers):
     """Add the ``sim`` subcommand."""
-    from minitaxis import motion, params
+    from minitaxis import loop, motion, params
     from sim import scenarios as sc
 
     epilog = _EPILOG % {"scenarios": _scenario_lines(sc),
-                        "learner": _names_line("learner", params.NAMES),
-                        "motion": _names_line("motion", motion.NAMES),
+                        "learner": _settings_line("learner", params.SETTINGS),
+                        "motion": _settings_line("motion", motion.SETTINGS),
+                        "loop": _settings_line("loop", loop.SETTINGS),
                         "scenario": _scenario_settings_line(sc)}
     parser = subparsers.add_parser(
         "sim", help="simulate the thesis's study (deterministic for a --seed)",
@@ -186,7 +196,7 @@ def plan(args):
                 if args.out:
                     trace = os.path.join(args.out, "%s-start%d-seed%d.csv" % (name, i + 1, s))
                 jobs.append(Job(name, start_index=i, seed=s, duration_s=duration,
-                                interval_s=float(interval), learner_settings=dict(learner),
+                                interval_s=float(interval), controller_settings=dict(learner),
                                 motion_settings=dict(motion), scenario_settings=own,
                                 trace_path=trace, action_bins=bool(args.out)))
     used = {"seed": seed, "seeds": seeds, "duration_s": duration, "interval_s": float(interval),

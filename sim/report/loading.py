@@ -17,14 +17,15 @@ import io
 import math
 import os
 
+from minitaxis import controllers as registry
 from minitaxis import files, limits
 from minitaxis.errors import BadParameter, MinitaxisError
-from minitaxis.params import check_number
-from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, from_trace
-from sim.zones import MAX_RADIUS_M  # a zone beyond any arena a robot runs in (or the figures)
+from minitaxis.setting import check_number
+from sim.metrics import from_trace
+from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, MAX_RADIUS_M
 
 __all__ = ["ReportError", "Run", "Study", "read_trace", "field_from_description",
-           "load_sim_dir", "load_log", "MAX_RADIUS_M"]
+           "load_sim_dir", "load_log"]
 
 _EXACT = ("arrival_s", "crossing_s", "closest_m", "retention")  # taken from summary.json
 MAX_SUMMARY_BYTES = 1 << 26
@@ -54,7 +55,7 @@ class Study:
 
     def __init__(self, name, description, peak, capture_radius, crossing_radius, runs,
                  field=None, arena=None, starts=None, summary=None, duration=None,
-                 controller="learner"):
+                 controller=None):
         self.name = name
         self.description = description
         self.peak = peak
@@ -66,7 +67,7 @@ class Study:
         self.starts = starts or []
         self.summary = summary
         self.duration = duration
-        self.controller = controller
+        self.controller = registry.DEFAULT if controller is None else controller
 
 
 def read_trace(path, data=None):
@@ -248,8 +249,8 @@ def load_sim_dir(directory):
             except Exception:  # an unknown or damaged description: draw without a heat map
                 field = None
             description = desc.get("description", name)
-            controller = settings.get("controller") or "learner"
-            if not isinstance(description, str) or not isinstance(controller, str):
+            controller = settings.get("controller") or None
+            if not isinstance(description, str) or not isinstance(controller, (str, type(None))):
                 raise TypeError("description")
             summary = doc.get("summary", {})
             studies.append(Study(name, description, peak, rc, rx, loaded, field,
