@@ -411,9 +411,11 @@ def test_a_drive_plugin_refusing_its_options_is_a_usage_error(tmp_path, cli, mon
 
     plugin.open_drive = refuse
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, err = cli("run", "--sensor", "tsl2591:emulated", "--drive", "create3:bad ns",
-                           "--steps", 1, "--checkpoint", tmp_path / "ck.json")
-    assert status == 2 and "namespace 'bad ns' is invalid" in err
+    # a name the ROS 2 rules take (one that breaks them is refused before the plugin runs)
+    status, out, err = cli("run", "--sensor", "tsl2591:emulated", "--drive",
+                           "create3:/no_such_robot", "--steps", 1, "--checkpoint",
+                           tmp_path / "ck.json")
+    assert status == 2 and "namespace '/no_such_robot' is invalid" in err
     assert out == ""  # no drive was opened, so there was nothing to stop
 
 
