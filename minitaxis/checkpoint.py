@@ -39,7 +39,8 @@ import random
 import tempfile
 from typing import Dict, List, Optional, Tuple
 
-from minitaxis.errors import CheckpointError
+from minitaxis import limits
+from minitaxis.errors import BadParameter, CheckpointError
 
 KIND = "minitaxis-run-checkpoint"
 FORMAT = 1
@@ -132,22 +133,23 @@ def sync_directory(path: str) -> None:
 
 
 def load(path: str) -> dict:
-    """Read a checkpoint; missing, unreadable or not a run checkpoint is a CheckpointError."""
-    try:
-        if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
-            raise CheckpointError("checkpoint %r is not a regular file" % (path,))
-        with open(path, "rb") as f:
-            raw = f.read(MAX_BYTES + 1)
-        if len(raw) > MAX_BYTES:
-            raise CheckpointError("checkpoint %r is larger than %d bytes: not a run checkpoint"
-                                  % (path, MAX_BYTES))
-        data = json.loads(raw.decode("utf-8"), parse_constant=_no_constant)
-    except FileNotFoundError:
+    """Read a checkpoint; missing, unreadable or not a run checkpoint is a CheckpointError.
+
+    Read by the strict reader (:func:`minitaxis.files.load_json`: a regular file of at
+    most :data:`MAX_BYTES`, numbers finite, integers within 2**63, nesting bounded), then
+    checked field by field.
+    """
+    from minitaxis import files
+
+    if not os.path.lexists(path):
         raise CheckpointError("no checkpoint at %r" % (path,))
-    except OSError as e:
-        raise CheckpointError("cannot read checkpoint %r: %s" % (path, e.strerror or e))
-    except (ValueError, RecursionError) as e:  # UnicodeDecodeError is a ValueError
-        raise CheckpointError("checkpoint %r is not valid JSON (%s)" % (path, e))
+    if os.path.isdir(path):
+        raise CheckpointError("checkpoint %r is a directory: expected a checkpoint file (e.g. "
+                              "run1.json)" % (path,))
+    try:
+        data = files.load_json(path, "checkpoint", MAX_BYTES)
+    except BadParameter as e:
+        raise CheckpointError(str(e))
     if not isinstance(data, dict) or data.get("kind") != KIND:
         raise CheckpointError("%r is not a minitaxis run checkpoint (no \"kind\": %r)"
                               % (path, KIND))
@@ -165,10 +167,6 @@ def load(path: str) -> dict:
 
 
 MAX_BYTES = 1 << 20  # a run checkpoint is about 30 kB (two 625-word random states)
-
-
-def _no_constant(name):
-    raise ValueError("%s is not a number JSON can hold" % name)
 
 
 def _check_learner(learner: dict) -> None:
@@ -201,8 +199,10 @@ def _check(data: dict) -> None:
         raise ValueError("run %r: expected an object" % (run,))
     if not _is_int(run.get("seed")):
         raise ValueError("run.seed %r: expected an integer" % (run.get("seed"),))
-    if not (_is_number(run.get("interval")) and run["interval"] > 0):
-        raise ValueError("run.interval %r: expected seconds > 0" % (run.get("interval"),))
+    try:  # the interval's own bounds, as on the command line (minitaxis.limits)
+        limits.interval(run.get("interval"), "run.interval")
+    except BadParameter as e:
+        raise ValueError(str(e))
     for key in ("learner", "motion"):
         if not isinstance(run.get(key), dict):
             raise ValueError("run.%s %r: expected an object" % (key, run.get(key)))
@@ -228,8 +228,11 @@ def _check(data: dict) -> None:
         raise ValueError("decisions %r but learner.steps %r: expected them equal"
                          % (decisions, learner.get("steps")))
     t = data.get("t")
-    if t is not None and not (_is_number(t) and t >= 0):
-        raise ValueError("t %r: expected null or seconds >= 0" % (t,))
+    if t is not None:
+        try:
+            limits.elapsed(t, "t")
+        except BadParameter as e:
+            raise ValueError(str(e))
     if "reason" in data and not isinstance(data["reason"], str):
         raise ValueError("reason %r: expected a string" % (data["reason"],))
     log = data.get("log")
@@ -327,7 +330,7 @@ class Lock:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError as e:
-                pid = _read_pid(fd)
+                pid = read_pid(fd)
                 os.close(fd)
                 if e.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
                     raise
@@ -338,7 +341,7 @@ class Lock:
                 break
             os.close(fd)  # the holder removed the file between our open and flock: again
         self.fd = fd
-        old = _read_pid(fd)
+        old = read_pid(fd)
         if old is not None and old != os.getpid():
             self.stale_pid = old
         os.ftruncate(fd, 0)
@@ -363,7 +366,8 @@ def _same_file(fd, path):
     return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
 
 
-def _read_pid(fd):
+def read_pid(fd):
+    """The PID written in the lock file open as ``fd``, or None (empty or not a number)."""
     try:
         text = os.pread(fd, 32, 0).decode("ascii").strip()
         return int(text) if text.isdigit() else None

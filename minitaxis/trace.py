@@ -37,6 +37,10 @@ import math
 import os
 import stat
 
+from minitaxis import files
+from minitaxis.errors import BadParameter, DriveError
+from minitaxis.limits import MAX_ELAPSED_S, MAX_POSITION_M, MAX_TRACE_BYTES
+
 COLUMNS = ("t", "x", "y", "heading", "reading", "phase", "state", "action", "reward", "hazard")
 HEADER = ",".join(COLUMNS) + "\n"
 EXTRA_COLUMNS = ("team_best",)  # optional, after COLUMNS: read from the controller
@@ -79,7 +83,7 @@ class CsvTrace:
 
     def __call__(self, t, reading, controller, hazard):
         if self.pose is not None:
-            x, y, h = self.pose.pose()
+            x, y, h = _checked_pose(self.pose.pose())
             pose = "%r,%r,%r" % (x, y, heading_deg(h))
         else:
             pose = ",,"
@@ -101,6 +105,21 @@ class CsvTrace:
             self.file.flush()
             if self.sync:
                 os.fsync(self.file.fileno())
+
+
+def _checked_pose(pose):
+    """``(x, y, heading)`` as floats, or DriveError: a pose the log cannot hold is a fault of
+    the pose source (the robot's port), never a row."""
+    try:
+        x, y, h = pose
+        values = (float(x), float(y), float(h))
+    except (TypeError, ValueError, OverflowError):
+        raise DriveError("the pose source returned %s: expected (x_m, y_m, heading_rad)"
+                         % (repr(pose)[:80],))
+    if any(isinstance(v, bool) for v in (x, y, h)) or any(v - v != 0.0 for v in values):
+        raise DriveError("the pose source returned %s: expected three finite numbers"
+                         % (repr(pose)[:80],))
+    return values
 
 
 def _is_regular(file):
@@ -164,7 +183,14 @@ def parse_row(line, team=False):
 
 def _parse_cells(cells):
     t = _float_cell(cells[0], "t", False)
+    if not 0.0 <= t <= MAX_ELAPSED_S:
+        raise ValueError("t %r is out of range: expected seconds, 0 <= t <= %g"
+                         % (cells[0][:40], MAX_ELAPSED_S))
     pose = [_float_cell(c, n, True) for c, n in zip(cells[1:4], ("x", "y", "heading"))]
+    for value, name in zip(pose[:2], ("x", "y")):
+        if value is not None and abs(value) > MAX_POSITION_M:
+            raise ValueError("%s %r is out of range: expected |%s| <= %g m"
+                             % (name, value, name, MAX_POSITION_M))
     if (pose[0] is None) != (pose[1] is None):
         raise ValueError("x and y: expected both or neither")
     hazard = cells[9] or None
@@ -191,11 +217,10 @@ def read_rows(path, data=None):
     naming the file and the line.
     """
     if data is None:
-        try:
-            with open(path, "rb") as f:
-                data = f.read()
-        except OSError as e:
-            raise TraceError("cannot read trace %r: %s" % (path, e.strerror or e))
+        try:  # the strict reader: a regular file, at most MAX_TRACE_BYTES
+            data = files.read_bytes(path, "trace", MAX_TRACE_BYTES)
+        except BadParameter as e:
+            raise TraceError(str(e))
     head, sep, rest = data.partition(b"\n")
     head = head.rstrip(b"\r")
     team = head == TEAM_HEADER.strip().encode()

@@ -44,13 +44,14 @@ size on the wire); ``comm`` (the network's counts) and ``team`` (messages kept
 and dropped by reason, Q-table merges).
 """
 
+import contextlib
 import dataclasses
 import math
 import os
 from typing import Any, Callable, Mapping, Optional
 
 from minitaxis import controllers as registry
-from minitaxis import seeding, sharing
+from minitaxis import outputs, seeding, sharing
 from minitaxis.errors import BadParameter
 from minitaxis.motion import Motion
 from minitaxis.trace import CsvTrace, heading_deg
@@ -309,6 +310,12 @@ class SwarmJob:
         j = self.job
         return "%s-start%d-seed%d-robot%d.csv" % (j.scenario, j.start_index + 1, j.seed, i + 1)
 
+    def trace_paths(self):
+        """Every robot's trace path (none without :attr:`trace_dir`)."""
+        if self.trace_dir is None:
+            return []
+        return [os.path.join(self.trace_dir, self.trace_name(i)) for i in range(self.robots)]
+
 
 def run_swarm(sjob: SwarmJob, room=None) -> dict:
     """Run ``sjob`` once through :func:`simulate_swarm`; its row (traces written when
@@ -321,12 +328,11 @@ def run_swarm(sjob: SwarmJob, room=None) -> dict:
     ctrls = [build_robot(job.controller, job.seed, i, job.controller_settings,
                          job.motion_settings) for i in range(sjob.robots)]
     model = sim_controllers.sensor_model(job.controller)
-    files, recorders = [], None
-    try:
-        if sjob.trace_dir is not None:
-            for i in range(sjob.robots):
-                files.append(open(os.path.join(sjob.trace_dir, sjob.trace_name(i)), "w",
-                                  encoding="utf-8", newline=""))
+    recorders = None
+    with contextlib.ExitStack() as stack:  # each trace written whole, or not at all
+        files = [stack.enter_context(outputs.replacing("trace", path, protect=False))
+                 for path in sjob.trace_paths()]
+        if files:
             team = sjob.share != sharing.NONE
 
             def recorders(i, pose):
@@ -334,9 +340,6 @@ def run_swarm(sjob: SwarmJob, room=None) -> dict:
         row = simulate_swarm(room, poses, ctrls, job.seed, job.duration_s, job.interval_s,
                              sjob.share, sjob.team, sjob.network, recorders, model,
                              start_index=job.start_index, controller_name=job.controller)
-    finally:
-        for f in files:
-            f.close()
     if sjob.trace_dir is not None:
         for i, r in enumerate(row["robots"]):
             r["trace"] = sjob.trace_name(i)

@@ -16,7 +16,8 @@ import math
 import threading
 import time
 
-from minitaxis.errors import BadParameter, BadReading, StaleReading
+from minitaxis import limits
+from minitaxis.errors import BadReading, StaleReading
 from minitaxis.ports import Sensor
 from hal.ros2 import contract, names
 from hal.ros2 import messages
@@ -26,10 +27,7 @@ FIRST_TIMEOUT_S = 5.0  # the first reading may wait for discovery
 
 
 def _positive(value, name):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or value <= 0:
-        raise BadParameter("%s=%r is invalid: expected seconds > 0" % (name, value))
-    return float(value)
+    return limits.timeout(value, name)  # 0 < x <= a day
 
 
 class RosLight(Sensor):
@@ -82,10 +80,10 @@ class RosLight(Sensor):
                 self._cond.wait(deadline - now)
             light = self._latest
             self._used = self._received
-        lux = light.lux
-        if not isinstance(lux, float) or not math.isfinite(lux):
-            raise BadReading("illuminance %r on %s is not a finite number" % (lux, self.topic))
-        return lux
+        problem = messages.light_problem(light)
+        if problem is not None:
+            raise BadReading("%s on %s" % (problem, self.topic))
+        return light.lux
 
     def _stale_message(self, now, waited):
         if self._latest is None:

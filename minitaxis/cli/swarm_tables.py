@@ -129,21 +129,24 @@ def document(rows, scenarios, used):
     return {"runs": [rounded_run(r) for r in rows], "summary": summary}
 
 
-def sim_output(args, jobs, scenarios, used, progress):
-    """Run ``sim --robots``, print, write ``--out``; the exit status."""
-    rows = run_jobs(jobs, progress)
+def sim_output(args, jobs, scenarios, used, progress, out=None):
+    """Run ``sim --robots``, print, write into ``out`` (the held ``--out`` directory, or
+    None); the exit status."""
+    try:
+        rows = run_jobs(jobs, progress)
+    except OSError as e:
+        print("minitaxis sim: error: %s" % e, file=sys.stderr)
+        return 1
     doc = document(rows, scenarios, used)
     text = sim_table(doc, scenarios, used)
     sys.stdout.write(dumps(doc) + "\n" if args.format == "json" else text)
-    if args.out:
+    if out is not None:
         full = dict(doc, scenarios=dict((n, s.describe()) for n, s in scenarios.items()),
                     settings=used)
         try:
-            with open(os.path.join(args.out, "summary.json"), "w", encoding="utf-8") as f:
-                f.write(dumps(full) + "\n")
-            with open(os.path.join(args.out, "summary.txt"), "w", encoding="utf-8") as f:
-                f.write(text)
-        except OSError as e:
+            out.write("summary.json", dumps(full) + "\n")
+            out.write("summary.txt", text)
+        except (OSError, BadParameter) as e:
             print("minitaxis sim: error: cannot write the summary: %s" % e, file=sys.stderr)
             return 1
     return 0
@@ -187,24 +190,35 @@ def compare_table(summary, scenarios, used):
     return "\n".join(parts)
 
 
-def compare_output(args, runs, scenarios, controllers, used, progress):
-    """Run ``compare --robots``, print, write ``--out``; the exit status."""
+def compare_output(args, runs, scenarios, controllers, used, progress, out=None):
+    """Run ``compare --robots``, print, write into ``out`` (the held ``--out`` directory, or
+    None); the exit status."""
+    from minitaxis import outputs
     from minitaxis.cli.swarm_options import check_fit, swarm_jobs
     from sim import compare
 
     trace_dir = None
-    if args.out:
-        trace_dir = lambda job: os.path.join(args.out, compare.trace_dir_name(job.controller))  # noqa: E731
+    if out is not None:
+        trace_dir = lambda job: os.path.join(out.path, compare.trace_dir_name(job.controller))  # noqa: E731
     sjobs = swarm_jobs(runs, _team(used), trace_dir)
     check_fit(sjobs, scenarios)
-    rows = run_jobs(sjobs, progress)
+    if out is not None:
+        try:
+            out.check([p for sjob in sjobs for p in sjob.trace_paths()])
+        except BadParameter as e:
+            raise UsageError(str(e))
+    try:
+        rows = run_jobs(sjobs, progress)
+    except OSError as e:
+        print("minitaxis compare: error: %s" % e, file=sys.stderr)
+        return 1
     summary = compare_summaries(rows, controllers, scenarios, used)
     text = compare_table(summary, scenarios, used)
     doc = {"settings": used, "runs": [rounded_run(r) for r in rows],
            "summary": dict((n, dict((c, _rounded_summary(s)) for c, s in per.items()))
                            for n, per in summary.items())}
     sys.stdout.write(dumps(doc) + "\n" if args.format == "json" else text)
-    if not args.out:
+    if out is None:
         return 0
     try:
         described = dict((n, s.describe()) for n, s in scenarios.items())
@@ -213,14 +227,12 @@ def compare_output(args, runs, scenarios, controllers, used, progress):
             part = document(mine, scenarios, used)
             part["scenarios"] = described
             part["settings"] = dict(used, controller=c)
-            with open(os.path.join(args.out, compare.trace_dir_name(c), "summary.json"), "w",
-                      encoding="utf-8") as f:
-                f.write(dumps(part) + "\n")
-        with open(os.path.join(args.out, "compare.txt"), "w", encoding="utf-8") as f:
-            f.write(text)
-        with open(os.path.join(args.out, "compare.json"), "w", encoding="utf-8") as f:
-            f.write(dumps(doc) + "\n")
-    except OSError as e:
+            outputs.write_document("--out file", os.path.join(
+                out.path, compare.trace_dir_name(c), "summary.json"), dumps(part) + "\n",
+                protect=False)
+        out.write("compare.txt", text)
+        out.write("compare.json", dumps(doc) + "\n")
+    except (OSError, BadParameter) as e:
         print("minitaxis compare: error: cannot write the summaries: %s" % e, file=sys.stderr)
         return 1
     return 0

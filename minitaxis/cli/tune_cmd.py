@@ -13,11 +13,13 @@ import textwrap
 import time
 
 from minitaxis.cli.options import (add_room_option, add_setting_options, choice_option, dumps,
-                                   gather_settings, int_option, plan_study)
+                                   duration_option, gather_settings, int_option, one_line,
+                                   plan_study, timeout_option)
 from minitaxis.errors import UsageError
 
 _WIDTH = 78
 FORMATS = ("table", "json")
+MAX_WORKERS = 256  # local worker processes: each is a Python process of ~100 MB
 
 _EPILOG = """\
 search spaces (--space NAME=LO:HI[:log|int] replaces or adds a dimension; a
@@ -35,11 +37,22 @@ storage: an Optuna database URL; the default SQLite file is created in the
   `optuna-dashboard sqlite:///minitaxis-tune.db`. Interrupting (Ctrl-C,
   SIGTERM) keeps every finished trial; the same command continues.
 
-workers: --workers N starts a Dask LocalCluster of N processes here;
+workers: --workers N starts a Dask LocalCluster of N processes here, on
+  loopback only, its dashboard off (its HTTP port answers /health only);
   --scheduler tcp://HOST:PORT uses a running cluster (`dask scheduler`,
   then `dask worker tcp://HOST:PORT` on each machine, each with minitaxis
-  installed: pip install 'minitaxis[tune]'). Only this process writes the
+  installed: pip install 'minitaxis[tune]'). Every wait on it (handshake,
+  first worker) is bounded by --scheduler-timeout. A tcp:// scheduler is
+  unauthenticated: anyone who reaches its port runs code on its workers.
+  Beyond a network you trust, use tls://HOST:PORT with Dask's TLS
+  configuration (distributed.comm.tls, or DASK_DISTRIBUTED__COMM__TLS__*
+  variables; docs/reliability.md). Only the tuning processes write the
   storage; the workers only simulate.
+
+concurrent tuners: several `tune` processes may share one --storage and
+  --study: each runs its own trials until the study holds --trials; a
+  running trial's heartbeat (every 5 s) keeps it alive, and a dead tuner's
+  trial is failed by the others 30 s after its last heartbeat.
 
 exit status: 0 done, 1 a runtime failure (trials failing, a cluster that
   cannot be reached), 2 a usage error (the study is left untouched),
@@ -64,6 +77,7 @@ def register(subparsers):
     """Add the ``tune`` subcommand."""
     from minitaxis import controllers
     from sim import tune
+    from sim.tune import cluster
 
     parser = subparsers.add_parser(
         "tune", help="tune one controller's settings by simulation (Optuna; Dask optional)",
@@ -100,7 +114,12 @@ def register(subparsers):
     parser.add_argument("--workers", metavar="N",
                         help="run trials on a Dask LocalCluster of N processes")
     parser.add_argument("--scheduler", metavar="URL",
-                        help="run trials on an existing Dask cluster, e.g. tcp://HOST:8786")
+                        help="run trials on an existing Dask cluster, tcp://HOST:PORT or "
+                             "tls://HOST:PORT (unauthenticated unless TLS: see below)")
+    parser.add_argument("--scheduler-timeout", metavar="S", default=str(cluster.DEFAULT_TIMEOUT_S),
+                        help="with --scheduler: the longest wait for its handshake and for "
+                             "its first worker, seconds (default %g; at most a day)"
+                             % cluster.DEFAULT_TIMEOUT_S)
     parser.add_argument("--out", metavar="FILE.toml",
                         help="write the best settings in the names --param/--config take, "
                              "for 'minitaxis sim/compare/run --config FILE.toml'")
@@ -171,12 +190,22 @@ def build(args):
         space = tune.build_space(controller, overrides, fixed)
     except BadParameter as e:
         raise UsageError(str(e))
+    if "interval" in space:  # the shortest interval searched: at most 10**7 decisions a run
+        duration_option("--duration", duration, space["interval"].low)
     if args.workers is not None and args.scheduler is not None:
         raise UsageError("--workers and --scheduler exclude each other: give one")
     workers = None if args.workers is None else int_option("--workers", args.workers, 1)
-    if args.scheduler is not None and "://" not in args.scheduler:
-        raise UsageError("--scheduler %r is invalid: expected an address such as "
-                         "tcp://HOST:8786" % (args.scheduler,))
+    if workers is not None and workers > MAX_WORKERS:
+        raise UsageError("--workers %d is too many: expected at most %d processes"
+                         % (workers, MAX_WORKERS))
+    scheduler_timeout = timeout_option("--scheduler-timeout", args.scheduler_timeout)
+    if args.scheduler is not None:
+        from sim.tune import cluster
+
+        try:
+            cluster.check_address(args.scheduler)
+        except BadParameter as e:
+            raise UsageError(str(e))
     try:
         import optuna  # noqa: F401
     except ImportError as e:
@@ -185,6 +214,13 @@ def build(args):
         storage = tune.check_storage(args.storage)
     except BadParameter as e:
         raise UsageError(str(e))
+    if args.out is not None:  # checked now: the trials are not run for a file never written
+        from minitaxis import outputs
+
+        try:
+            outputs.check_document("--out", args.out)
+        except BadParameter as e:
+            raise UsageError(str(e))
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
@@ -193,7 +229,7 @@ def build(args):
         meta["swarm"] = swarm  # a study of several robots is another study
     return {"controller": controller, "swarm": swarm, "trials": trials, "fixed": fixed, "specs": specs,
             "seeds": seeds, "seed": seed, "duration": duration, "space": space,
-            "workers": workers, "storage": storage, "storage_url": args.storage, "meta": meta,
+            "workers": workers, "scheduler_timeout": scheduler_timeout, "storage": storage, "storage_url": args.storage, "meta": meta,
             "study": args.study or controller}
 
 
@@ -219,16 +255,30 @@ def _progress(t0):
 
 def _executor(plan, args, stop):
     from sim import tune
+    from sim.tune import cluster
 
     if plan["workers"] is None and args.scheduler is None:
         return tune.LocalExecutor(stop)
     try:
-        return tune.DaskExecutor(plan["workers"], args.scheduler)
+        return tune.DaskExecutor(plan["workers"], args.scheduler, plan["scheduler_timeout"],
+                                 stop)
     except ImportError as e:
         raise UsageError("--workers/--scheduler need Dask: pip install 'minitaxis[tune]' (%s)"
                          % e)
-    except (OSError, TimeoutError) as e:
-        raise _Runtime("cannot reach the Dask scheduler %s: %s" % (args.scheduler, e))
+    except cluster.Stopped:
+        raise  # a signal while the cluster was being reached: the caller says so
+    except (OSError, TimeoutError) as e:  # sim.tune.cluster.ClusterError is an OSError
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise _Runtime(first if args.scheduler and args.scheduler in first else
+                       "cannot start or reach the Dask cluster: %s" % first)
+    except Exception as e:  # distributed's own kinds (a nanny that failed to start, ...)
+        from sim.tune.study import describe_error
+
+        raise _Runtime("cannot start or reach the Dask cluster: %s" % describe_error(e))
+
+
+def _say(line):
+    print("minitaxis tune: %s" % line, file=sys.stderr)
 
 
 class _Runtime(Exception):
@@ -240,12 +290,21 @@ def _run(plan, args, stop):
     from minitaxis.errors import BadParameter
     from sim import tune
 
+    from sim.tune.cluster import Stopped as ClusterStopped
+
+    try:  # the cluster first: one that cannot be reached leaves the study untouched
+        executor = _executor(plan, args, stop.event.is_set)
+    except ClusterStopped:
+        return None, 0, 0.0
     try:
         study = tune.open_study(plan["storage"], plan["study"], plan["meta"], plan["seed"])
     except BadParameter as e:
+        executor.close()
         raise UsageError(str(e))
+    except BaseException:
+        executor.close()
+        raise
     before = len(tune.complete_trials(study))
-    executor = _executor(plan, args, stop.event.is_set)
     t0 = time.perf_counter()
 
     def task_of(settings):
@@ -255,9 +314,11 @@ def _run(plan, args, stop):
     progress = _progress(t0) if sys.stderr.isatty() else None
     try:
         done = tune.optimize(study, plan["trials"], plan["space"], plan["fixed"], task_of,
-                             executor, stop=stop.event.is_set, progress=progress)
+                             executor, stop=stop.event.is_set, progress=progress, say=_say)
     except Exception as e:
-        raise _Runtime("trials failed: %s: %s" % (type(e).__name__, e))
+        from sim.tune.study import describe_error
+
+        raise _Runtime("trials failed: %s" % describe_error(e))
     finally:
         executor.close()
     return study, done - before, time.perf_counter() - t0
@@ -267,16 +328,31 @@ def handle(args):
     """Tune; print the best settings; exit status."""
     from minitaxis.cli.signals import StopOnSignal
 
-    plan = build(args)
-    stop = StopOnSignal().install()
+    stop = StopOnSignal().install()  # first: a signal while the options are checked counts
     try:
+        plan = build(args)
+        if stop.status:
+            print("minitaxis tune: interrupted before the study was opened; nothing touched",
+                  file=sys.stderr)
+            return stop.status
         study, ran, seconds = _run(plan, args, stop)
     except _Runtime as e:
-        print("minitaxis tune: error: %s" % e, file=sys.stderr)
+        print("minitaxis tune: error: %s" % one_line(e), file=sys.stderr)
         return 1
     finally:
         stop.restore()
-    doc = document(plan, study, ran, seconds)
+    if study is None:  # a signal while the cluster was being reached: nothing was touched
+        print("minitaxis tune: interrupted while reaching the Dask cluster; the study is "
+              "untouched", file=sys.stderr)
+        return stop.status or 130
+    try:
+        doc = document(plan, study, ran, seconds)
+    except Exception as e:  # the storage holds what another process wrote there
+        from sim.tune.study import describe_error
+
+        print("minitaxis tune: error: the study's best trial cannot be read: %s"
+              % describe_error(e), file=sys.stderr)
+        return 1
     if stop.status:
         print("minitaxis tune: interrupted: %d complete trials kept in study %r; the same "
               "command continues it" % (doc["trials_complete"], plan["study"]), file=sys.stderr)
@@ -285,7 +361,7 @@ def handle(args):
     if args.out and doc["best"] is not None:
         try:
             write_out(args.out, plan, doc)
-        except OSError as e:
+        except (OSError, ValueError) as e:  # the disk, or the file became a run's meanwhile
             print("minitaxis tune: error: cannot write --out %r: %s" % (args.out, e),
                   file=sys.stderr)
             return 1
@@ -368,5 +444,8 @@ def write_out(path, plan, doc):
                 % (doc["study"], doc["controller"], best["trial"], best["score"]),
                 "every setting of the controller (tuned and fixed); use with "
                 "'minitaxis compare --controller %s --config FILE'" % doc["controller"])
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(presets.dumps_toml(best["settings"], comments=comments))
+    from minitaxis import outputs
+
+    # whole or not at all, never over a run's file (minitaxis.outputs)
+    outputs.write_document("--out", path, presets.dumps_toml(best["settings"],
+                                                             comments=comments))

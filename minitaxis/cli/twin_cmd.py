@@ -26,7 +26,8 @@ rclpy without a sourced ROS 2).
 
 import sys
 
-from minitaxis.cli.options import add_room_option, add_setting_options, dumps, gather_settings
+from minitaxis.cli.options import (add_room_option, add_setting_options, dumps, gather_settings,
+                                   seconds_option)
 from minitaxis.errors import UsageError
 from minitaxis.cli.signals import StopOnSignal
 
@@ -254,14 +255,19 @@ def _handle(args, signals):
         hazards = session.hazards(args)
     except BadParameter as e:
         raise UsageError(str(e))
-    if args.duration is not None and not args.duration > 0:
-        raise UsageError("--duration %r is invalid: expected seconds > 0" % (args.duration,))
+    args.duration = seconds_option("--duration", args.duration)  # finite, > 0
     record = None
-    if args.record:
+    held = None
+    if args.record:  # appended, locked on its inode, never over another file's content
+        from minitaxis import outputs
+
+        held = outputs.Outputs()
+        out = held.add("--record", args.record, outputs.LOG)
         try:
-            record = open(args.record, "w", newline="")
-        except OSError as e:
-            raise UsageError("cannot open --record %r: %s" % (args.record, e.strerror or e))
+            held.open()
+        except BadParameter as e:
+            raise UsageError(str(e))
+        record = out.file
     stop = signals.event
     try:
         if stop.is_set():  # stopped while starting: nothing is served
@@ -282,9 +288,9 @@ def _handle(args, signals):
         finally:
             tr.close()
     finally:
-        if record is not None:
+        if held is not None:
             try:
-                record.close()
+                held.close()
             except OSError:
                 pass  # the failed write is kept in twin.record_error (a failed open returned)
     state = _summary(scen, pose, state)

@@ -8,8 +8,11 @@ module          job
 =============== ====================================================================
 ``space``       search spaces: :class:`Dim`, a controller's default space, ``--space``
 ``objective``   the runs of one trial and their score, the same for every controller
-``study``       the Optuna study: seeded TPE, ask and tell, a storage that resumes
+``study``       the Optuna study: seeded TPE, ask and tell, a storage that resumes and
+                that concurrent tuners share (heartbeats)
 ``executors``   where trials run: this process or a Dask cluster
+``cluster``     Dask: a local cluster without a dashboard, a scheduler reached with
+                bounded waits, and what securing one means
 =============== ====================================================================
 
 The names below are the package's API (each defined in the module that has its job).

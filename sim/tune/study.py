@@ -1,23 +1,64 @@
-"""The tuning study: Optuna's seeded TPE sampler, ask and tell, a storage that resumes.
+"""The tuning study: Optuna's seeded TPE sampler, ask and tell, a storage that resumes and
+that concurrent tuners share.
 
-Only the tuning process talks to the storage; a trial's simulation runs where
-the executor sends it (:mod:`sim.tune.executors`). A study records what it
-tunes (controller, space, scenarios, seeds, duration, fixed settings) in its
-user attributes; resuming it with other ones is refused
-(:class:`StudyMismatch`). On a resumed study the sampler is seeded with
-``seed + trials already in it``, so a resumed study never re-proposes its
-first points.
+A trial's simulation runs where the executor sends it (:mod:`sim.tune.executors`);
+the tuning processes alone talk to the storage. A study records what it tunes
+(controller, space, scenarios, seeds, duration, fixed settings) in its user
+attributes; resuming it with other ones is refused (:class:`StudyMismatch`). On a
+resumed study the sampler is seeded with ``seed + trials already in it``, so a
+resumed study never re-proposes its first points.
+
+Concurrent tuners
+-----------------
+Several ``minitaxis tune`` processes may work on one study at once (the same
+``--storage`` and ``--study``), as Optuna's RDB storage allows: each asks for
+its own trials and tells their results, and the study ends when it holds the
+requested number of complete trials (a few more when tuners finish
+together). Each tuner records a **heartbeat** for each of its running trials
+every :data:`HEARTBEAT_S` seconds (Optuna's ``trial_heartbeats`` table). A
+trial whose heartbeat is older than :data:`GRACE_S` belongs to a tuner that
+died (SIGKILL, a power cut): any tuner of the study marks it failed, when it
+starts and then every heartbeat. No tuner ever fails a trial of a live one;
+if one is ended anyway (a tuner stalled past the grace period), its result
+is dropped with one line and the tuner goes on.
+
+SQLite (the default) serialises writes: each connection waits up to
+:data:`SQLITE_BUSY_S` for the others' writes. For many tuners on many
+machines, use a server database (``postgresql://...``).
+
+The storage file
+----------------
+A ``sqlite:///FILE`` storage is checked before Optuna opens it: ``FILE`` must
+be new or an SQLite database (its 16-byte header), a regular file, not a file
+a live run holds, and writable (a real write, rolled back: a read-only file
+or a read-only URL says so). A damaged database or study (``database disk
+image is malformed``, user attributes that are not JSON) is one line naming
+the storage and the cause.
 """
+
+import os
+import stat
+import threading
+import time
 
 from minitaxis.errors import BadParameter
 from sim.tune.objective import Stopped
 from sim.tune.space import trial_settings
 
-__all__ = ["DEFAULT_STORAGE", "META_KEY", "StudyMismatch", "study_meta", "check_storage",
-           "open_study", "complete_trials", "best_settings", "optimize"]
+__all__ = ["DEFAULT_STORAGE", "META_KEY", "HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S",
+           "StudyMismatch", "StorageError", "study_meta", "check_storage", "open_study",
+           "complete_trials", "best_settings", "optimize", "Heartbeats", "describe_error"]
 
 DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
 META_KEY = "minitaxis"
+
+HEARTBEAT_S = 5
+"""Seconds between a tuner's heartbeats of its running trials."""
+GRACE_S = 30
+"""Seconds without a heartbeat after which a running trial is its dead tuner's, and failed."""
+SQLITE_BUSY_S = 60
+"""Seconds an SQLite connection waits for another tuner's write before it gives up."""
+SQLITE_HEADER = b"SQLite format 3\x00"
 
 
 class StudyMismatch(BadParameter):
@@ -38,45 +79,177 @@ def _quiet_optuna():
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    # ask-and-tell with heartbeats is what this module does on purpose (its own heartbeat thread)
+    warnings.filterwarnings("ignore", message="Heartbeat of storage is supposed to be used")
     return optuna
 
 
-def check_storage(url):
-    """An Optuna storage for ``url``; a bad URL is a :class:`BadParameter` (one line)."""
+class StorageError(BadParameter):
+    """The storage cannot hold the study: missing, not a database, read-only, damaged."""
+
+
+def _first_line(e):
+    text = (str(e).strip().splitlines() or [type(e).__name__])[0]
+    return text if len(text) <= 200 else text[:200] + "..."
+
+
+def root_cause(e):
+    """The innermost exception of ``e``'s chain (SQLAlchemy and Optuna wrap the database's
+    own error, e.g. ``attempt to write a readonly database``, in generic ones)."""
+    seen = set()
+    while id(e) not in seen:
+        seen.add(id(e))
+        inner = e.__cause__ or e.__context__
+        if inner is None:
+            break
+        e = inner
+    return e
+
+
+def describe_error(e):
+    """One line for a storage error: the database's own words when it has them."""
+    inner = root_cause(e)
+    if inner is not e and type(inner).__module__.startswith(("sqlite3", "json")):
+        return "%s: %s" % (type(inner).__name__, _first_line(inner))
+    return "%s: %s" % (type(e).__name__, _first_line(e))
+
+
+def _sqlite_file(url):
+    """``(path, read_only_url)`` of a ``sqlite:///`` URL, or None for another database."""
+    if not url.startswith("sqlite:"):
+        return None
+    try:
+        from sqlalchemy.engine import make_url
+
+        parsed = make_url(url)
+    except Exception as e:
+        raise StorageError("storage %r is invalid: %s" % (url, _first_line(e)))
+    database = parsed.database or ""
+    if not database or database == ":memory:":
+        return None
+    query = dict(parsed.query)
+    if database.startswith("file:") and query.get("uri") in ("true", "1"):
+        return None  # an SQLite URI: its own options; the write probe tells
+    return database
+
+
+def _check_sqlite_file(url, path):
+    from minitaxis.outputs import is_held
+
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        head = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(head):
+            raise StorageError("storage %r: directory %r does not exist" % (url, head))
+        return
+    except OSError as e:
+        raise StorageError("storage %r cannot be read: %s" % (url, e.strerror or e))
+    if not stat.S_ISREG(st.st_mode):
+        raise StorageError("storage %r is not a regular file: expected an SQLite database "
+                           "file" % (url,))
+    held, pid = is_held(path)
+    if held:
+        raise StorageError("storage %r is a file a live run holds (PID %s): choose another "
+                           "database file" % (url, pid if pid is not None else "unknown"))
+    if st.st_size:
+        try:
+            with open(path, "rb") as f:
+                head = f.read(len(SQLITE_HEADER))
+        except OSError as e:
+            raise StorageError("storage %r cannot be read: %s" % (url, e.strerror or e))
+        if head != SQLITE_HEADER:
+            raise StorageError("storage %r is not an SQLite database (it starts with %r): "
+                               "choose another file, or restore the study's database"
+                               % (url, head[:16]))
+
+
+def _probe_write(url, storage):
+    """StorageError unless the database takes a write (made, then rolled back)."""
+    conn = storage.engine.raw_connection()
+    try:
+        cur = conn.cursor()
+        cur.execute("BEGIN IMMEDIATE")
+        version = cur.execute("PRAGMA user_version").fetchone()[0]
+        cur.execute("PRAGMA user_version = %d" % int(version))
+        conn.rollback()
+    except Exception as e:
+        text = _first_line(e)
+        if "readonly" in text or "read-only" in text:
+            raise StorageError("storage %r is read-only (%s): the study cannot be written; "
+                               "check the file's permissions, or copy it" % (url, text))
+        raise StorageError("storage %r cannot be written: %s" % (url, describe_error(e)))
+    finally:
+        conn.close()
+
+
+def check_storage(url, default=DEFAULT_STORAGE):
+    """An Optuna RDB storage for ``url`` with heartbeats on, its file and its writability
+    checked (module docstring); a bad one is a :class:`StorageError` (one line)."""
     optuna = _quiet_optuna()
     if not isinstance(url, str) or "://" not in url:
-        raise BadParameter("storage %r is invalid: expected a database URL such as %s"
-                           % (url, DEFAULT_STORAGE))
-    try:
-        return optuna.storages.RDBStorage(url)
-    except Exception as e:  # SQLAlchemy and Optuna raise many kinds; all are a bad URL here
-        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
-        raise BadParameter("storage %r cannot be opened: %s" % (url, first))
+        raise StorageError("storage %r is invalid: expected a database URL such as %s"
+                           % (url, default))
+    sqlite = url.startswith("sqlite:")
+    path = _sqlite_file(url)
+    if path is not None:
+        _check_sqlite_file(url, path)
+    kwargs = {"connect_args": {"timeout": SQLITE_BUSY_S}} if sqlite else {}
+    for attempt in range(5):
+        try:
+            storage = optuna.storages.RDBStorage(url, engine_kwargs=kwargs,
+                                                 heartbeat_interval=HEARTBEAT_S,
+                                                 grace_period=GRACE_S)
+            break
+        except Exception as e:  # SQLAlchemy and Optuna raise many kinds; all are a bad URL
+            cause = str(root_cause(e))
+            if attempt < 4 and ("already exists" in cause or "UNIQUE constraint" in cause):
+                time.sleep(0.2 * (attempt + 1))  # another tuner made the tables just now
+                continue
+            raise StorageError("storage %r cannot be opened: %s" % (url, describe_error(e)))
+    if sqlite:
+        _probe_write(url, storage)
+    return storage
 
 
-def open_study(storage, name, meta, seed):
+def fail_stale(study):
+    """Mark failed the running trials of dead tuners (no heartbeat for :data:`GRACE_S`)."""
+    import optuna
+
+    optuna.storages.fail_stale_trials(study)
+
+
+def open_study(storage, name, meta, seed, meta_key=META_KEY):
     """The study ``name`` (created if new), checked against ``meta``, with a TPE sampler
-    seeded ``seed + len(trials)`` (modulo 2**32); trials a killed tuner left running are
-    marked failed."""
+    seeded ``seed + len(trials)`` (modulo 2**32); running trials of dead tuners (no
+    heartbeat for :data:`GRACE_S`) are failed, those of live tuners left alone."""
     optuna = _quiet_optuna()
     try:
-        study = optuna.load_study(study_name=name, storage=storage)
-    except KeyError:
-        study = None
-    if study is not None:
-        old = study.user_attrs.get(META_KEY)
+        try:
+            study = optuna.load_study(study_name=name, storage=storage)
+        except KeyError:
+            try:
+                study = optuna.create_study(study_name=name, storage=storage,
+                                            direction="maximize")
+                study.set_user_attr(meta_key, meta)
+            except optuna.exceptions.DuplicatedStudyError:  # another tuner made it just now
+                study = optuna.load_study(study_name=name, storage=storage)
+        old = study.user_attrs.get(meta_key)
+        if old is None and not study.trials:  # made by a tuner that is setting it up now
+            study.set_user_attr(meta_key, meta)
+            old = meta
         if old != meta:
-            diff = sorted(k for k in meta if old is None or old.get(k) != meta.get(k))
+            diff = sorted(k for k in meta if not isinstance(old, dict) or old.get(k) != meta.get(k))
             raise StudyMismatch("study %r in this storage was made with other %s: choose "
                                 "another --study, or the same options" % (name, ", ".join(diff)))
-    else:
-        study = optuna.create_study(study_name=name, storage=storage, direction="maximize")
-        study.set_user_attr(META_KEY, meta)
-    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
-    for t in running:
-        study.tell(t.number, state=optuna.trial.TrialState.FAIL)
-    # Optuna takes seeds in [0, 2**32): any tuning seed (negative, or huge) is folded there
-    study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32)
+        fail_stale(study)
+        # Optuna takes seeds in [0, 2**32): any tuning seed (negative, or huge) is folded there
+        study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32)
+    except BadParameter:
+        raise
+    except Exception as e:
+        raise StorageError("study %r cannot be read from the storage: %s"
+                           % (name, describe_error(e)))
     return study
 
 
@@ -95,13 +268,16 @@ def best_settings(study):
 
 
 def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress=None,
-             max_failures=3):
+             max_failures=3, say=None):
     """Ask and tell until ``study`` holds ``trials`` complete trials (or ``stop()``).
 
     ``task_of(settings)`` -> the task of a trial; ``progress(done, trials, study)`` after
     each complete trial. A trial interrupted by ``stop`` or lost with its worker is told
     failed (it never counts towards ``trials``); ``max_failures`` failed trials in a row
-    raise the last error. Returns the number of complete trials.
+    raise the last error. Other tuners may work on the same study meanwhile
+    (module docstring): the complete trials are counted in the storage, each running trial
+    of this tuner has a heartbeat, and a trial another tuner ended is dropped with a line
+    to ``say``. Returns the number of complete trials.
     """
     import optuna
 
@@ -109,36 +285,99 @@ def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress
     done = len(complete_trials(study))
     inflight = {}
     failures = 0
+
+    def tell(trial, *args, attrs=(), **kwargs):
+        try:
+            for key, value in attrs:
+                trial.set_user_attr(key, value)
+            study.tell(trial, *args, **kwargs)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            if say is not None:
+                say("trial %d was ended by another tuner of the study (no heartbeat for %d s):"
+                    " its result is dropped" % (trial.number, GRACE_S))
+            return False
+        return True
+
+    beats = Heartbeats(study)
     try:
         while done < trials and not (stop is not None and stop()):
             while done + len(inflight) < trials and len(inflight) < executor.width:
                 trial = study.ask()
+                beats.add(trial)
                 settings = trial_settings(space, fixed, trial)
                 trial.set_user_attr("settings", settings)
                 inflight[executor.submit(task_of(settings))] = trial
             for fut in executor.wait(list(inflight), timeout=0.25):
                 trial = inflight.pop(fut)
+                beats.discard(trial)
                 try:
                     out = executor.result(fut)
                 except Stopped:
-                    study.tell(trial, state=fail)
+                    tell(trial, state=fail)
                     continue
                 except Exception:
-                    study.tell(trial, state=fail)
+                    tell(trial, state=fail)
                     failures += 1
                     if failures >= max_failures:
                         raise
                     continue
                 failures = 0
-                trial.set_user_attr("scenarios", out["scenarios"])
-                trial.set_user_attr("seconds", out["seconds"])
-                trial.set_user_attr("engine", out["engine"])
-                study.tell(trial, out["score"])
-                done += 1
-                if progress is not None:
-                    progress(done, trials, study)
+                attrs = [(key, out[key]) for key in ("scenarios", "seconds", "engine")]
+                if tell(trial, out["score"], attrs=attrs) and progress is not None:
+                    progress(len(complete_trials(study)), trials, study)
+            done = len(complete_trials(study))  # this tuner's and any other's
     finally:
+        beats.close()
         executor.cancel(list(inflight))
         for trial in inflight.values():
-            study.tell(trial, state=fail)
+            tell(trial, state=fail)
     return done
+
+
+
+class Heartbeats:
+    """A thread that records a heartbeat of each running trial of this tuner every
+    :data:`HEARTBEAT_S` seconds, and fails the trials of dead tuners; ``with`` or
+    :meth:`close` stops it."""
+
+    def __init__(self, study):
+        self.study = study
+        self._storage = study._storage
+        self._trials = set()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.error = None
+        self._thread = threading.Thread(target=self._run, name="minitaxis-heartbeat",
+                                        daemon=True)
+        self._thread.start()
+
+    def add(self, trial):
+        """A trial this tuner runs: its first heartbeat now, then every HEARTBEAT_S."""
+        self._storage.record_heartbeat(trial._trial_id)
+        with self._lock:
+            self._trials.add(trial._trial_id)
+
+    def discard(self, trial):
+        with self._lock:
+            self._trials.discard(trial._trial_id)
+
+    def _run(self):
+        while not self._stop.wait(HEARTBEAT_S):
+            with self._lock:
+                ids = list(self._trials)
+            try:
+                for trial_id in ids:
+                    self._storage.record_heartbeat(trial_id)
+                fail_stale(self.study)
+            except Exception as e:  # kept; the loop says it once the trial ends
+                self.error = e
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(5)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
