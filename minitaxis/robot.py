@@ -8,7 +8,9 @@ MAX_LINEAR_M_S = 0.306  # firmware cap with the default safety setting
 MAX_ANGULAR_RAD_S = 1.9  # about 1.9 rad/s
 WHEEL_BASE_M = 0.235  # L, distance between the wheel centres
 WHEEL_RADIUS_M = 0.036  # r
-BODY_RADIUS_M = 0.17  # near-circular body: 0.17 m of the Create 3 with its bumper, so two bodies touch at 0.34 m
+BODY_RADIUS_M = 0.15  # near-circular body of one robot alone (the thesis's model; walls only)
+FOOTPRINT_RADIUS_M = 0.17  # the Create 3's footprint with its bumper (339 mm across): each body
+# when several robots share a room, where two bodies touch at 0.34 m (walls at 0.17 m too)
 WATCHDOG_S = 0.5  # wheels stop this long after the last cmd_vel
 SENSOR_OFFSET_M = 0.14  # front-mounted light sensor, ahead of the centre (thesis 4.4)
 

@@ -38,7 +38,7 @@ from sim.world import SimSensor
 __all__ = ["SensorModel", "ModelSensor", "MAX_SENSOR_OFFSET_M"]
 
 MAX_SENSOR_OFFSET_M = 1.0
-"""How far from the centre a sensor may sit, m (the Create 3's body radius is 0.17 m)."""
+"""How far from the centre a sensor may sit, m (the Create 3's body radius is about 0.17 m)."""
 
 
 def _check(name, value, low=0.0, high=None, low_open=False):

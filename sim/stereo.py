@@ -19,7 +19,7 @@ normals (in blocks, :class:`sim.world.Normals`) from the one ``rng`` given.
 
 Defaults: ``offset = SENSOR_OFFSET_M`` (0.14 m, the learner's front sensor)
 and ``angle = 45 deg``: the sensors 0.2 m apart, within the Create 3's
-0.17 m body radius.
+0.15 m body radius.
 
 A *sensor model* tells :func:`sim.engine.simulate` what the run's sensor port
 is, beside the scenario's own single sensor: ``model.sensor(world, scenario,

@@ -54,6 +54,7 @@ from minitaxis import controllers as registry
 from minitaxis import outputs, seeding, sharing
 from minitaxis.errors import BadParameter
 from minitaxis.motion import Motion
+from minitaxis.robot import FOOTPRINT_RADIUS_M
 from minitaxis.trace import CsvTrace, heading_deg
 from sim import comm
 from sim.engine import Job, result_row
@@ -88,35 +89,45 @@ def check_robots(n):
     return n
 
 
-def _free(p, taken, r2):
+def _free(p, taken, r2, box):
+    """Whether a body at ``p`` clears those ``taken`` (centres ``r2`` apart) and the walls
+    (its centre inside ``box``, or no walls)."""
+    if box is not None and not (box[0] <= p[0] <= box[2] and box[1] <= p[1] <= box[3]):
+        return False
     return all(math.hypot(p[0] - q[0], p[1] - q[1]) >= r2 for q in taken)
 
 
-def swarm_poses(room, start_index, seed, n):
+def _box(room, radius):
+    """Where a body's centre may be in ``room``'s walls (None: no walls)."""
+    a = room.arena
+    return None if a is None else (a[0] + radius, a[1] + radius, a[2] - radius, a[3] - radius)
+
+
+def swarm_poses(room, start_index, seed, n, body_radius=FOOTPRINT_RADIUS_M):
     """The ``n`` start poses ``(x, y, heading_deg)`` of a run, bodies apart (:func:`place`):
     random starts from ``stream(seed, "start")`` (robot 1's is the single-robot run's
     start); listed starts from ``start_index`` on, in the room's order and round."""
     count = len(room.starts)
     return place(room, n, seeding.stream(seed, "start").random,
-                 [(start_index + k) % count for k in range(count)])
+                 [(start_index + k) % count for k in range(count)], body_radius)
 
 
-def place(room, n, uniform, order=None):
-    """``n`` start poses in ``room``, bodies apart: its random starts drawn from ``uniform``
-    one after the other, a pose whose body would overlap one already placed drawn again;
-    or its listed starts in ``order`` (indices; default the room's), each skipped when a
-    robot already covers it. Too many robots for the room is a ``BadParameter`` saying how
-    many fit."""
-    from minitaxis.robot import BODY_RADIUS_M
-
+def place(room, n, uniform, order=None, body_radius=FOOTPRINT_RADIUS_M):
+    """``n`` start poses in ``room``, bodies of ``body_radius`` apart and clear of the walls:
+    its random starts drawn from ``uniform`` one after the other, a pose whose body would
+    overlap one already placed (or a wall: the room draws for the single robot's smaller
+    body) drawn again; or its listed starts in ``order`` (indices; default the room's), each
+    skipped when a robot already covers it or it is nearer a wall than the body. Too many
+    robots for the room is a ``BadParameter`` saying how many fit."""
     check_robots(n)
-    r2 = 2.0 * BODY_RADIUS_M
+    r2 = 2.0 * body_radius
+    box = _box(room, body_radius)
     taken = []
     if room.random_starts:
         for _ in range(n):
             for _ in range(_START_TRIES):
                 p = room.starts.draw(uniform)
-                if _free(p, taken, r2):
+                if _free(p, taken, r2, box):
                     break
             else:
                 raise BadParameter("%d robots do not fit apart in the random starts of %s: "
@@ -126,7 +137,7 @@ def place(room, n, uniform, order=None):
         return taken
     for k in (range(len(room.starts)) if order is None else order):
         p = tuple(float(v) for v in room.starts[k])
-        if _free(p, taken, r2):
+        if _free(p, taken, r2, box):
             taken.append(p)
             if len(taken) == n:
                 return taken
@@ -218,7 +229,8 @@ class _Run:
 
 def simulate_swarm(room, poses, controllers, seed, duration_s, interval_s, share=sharing.NONE,
                    team=None, network=None, recorders=None, sensor_model=None, *,
-                   start_index=None, controller_name=None) -> dict:
+                   start_index=None, controller_name=None,
+                   body_radius=FOOTPRINT_RADIUS_M) -> dict:
     """One several-robot run; its row (the module docstring).
 
     ``room`` a :class:`~sim.rooms.Room`; ``poses`` one ``(x, y, heading_deg)`` per robot;
@@ -226,14 +238,16 @@ def simulate_swarm(room, poses, controllers, seed, duration_s, interval_s, share
     :mod:`minitaxis.sharing`; ``team`` its settings (:func:`minitaxis.sharing.settings`),
     ``network`` the network's (:func:`sim.comm.settings`); ``recorders`` a factory
     ``make(i, pose) -> recorder`` of robot ``i``'s loop recorder (``pose`` its pose port),
-    or None; ``sensor_model`` as for :func:`sim.engine.simulate`.
+    or None; ``sensor_model`` as for :func:`sim.engine.simulate`; ``body_radius`` each
+    body's, m (the Create 3's footprint; the single robot's
+    :data:`minitaxis.robot.BODY_RADIUS_M` makes a one-robot swarm the single run).
     """
     n = check_robots(len(poses))
     if len(controllers) != n:
         raise BadParameter("%d controllers for %d robots" % (len(controllers), n))
     team = sharing.settings(team)
     net = comm.settings(network)
-    world = SwarmWorld(room, poses)
+    world = SwarmWorld(room, poses, body_radius=body_radius)
     _ports(world, room, seed, sensor_model)
     wrapped, views = _team(controllers, share, team)
     made = [None] * n if recorders is None else [recorders(i, SimPose(w))
@@ -295,7 +309,8 @@ class SwarmJob:
     duration, interval, controller and its settings); ``robots``: how many;
     ``share``, ``team``, ``network``: the sharing mode and its settings
     (:mod:`minitaxis.sharing`, :mod:`sim.comm`; only those that differ from the
-    defaults); ``trace_dir``: write each robot's trace CSV there (:func:`trace_name`).
+    defaults); ``trace_dir``: write each robot's trace CSV there (:func:`trace_name`);
+    ``body_radius_m``: each body's radius (the Create 3's footprint, 0.17 m).
     """
 
     job: Job
@@ -304,6 +319,7 @@ class SwarmJob:
     team: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     network: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     trace_dir: Optional[str] = None
+    body_radius_m: float = FOOTPRINT_RADIUS_M
 
     def trace_name(self, i):
         """Robot ``i``'s (0-based) trace file name: ``SCENARIO-startS-seedN-robotK.csv``."""
@@ -324,7 +340,7 @@ def run_swarm(sjob: SwarmJob, room=None) -> dict:
 
     job = sjob.job
     room = job.build_scenario() if room is None else room
-    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots)
+    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m)
     ctrls = [build_robot(job.controller, job.seed, i, job.controller_settings,
                          job.motion_settings) for i in range(sjob.robots)]
     model = sim_controllers.sensor_model(job.controller)
@@ -339,7 +355,8 @@ def run_swarm(sjob: SwarmJob, room=None) -> dict:
                 return CsvTrace(files[i], pose=pose, flush=False, team=team)
         row = simulate_swarm(room, poses, ctrls, job.seed, job.duration_s, job.interval_s,
                              sjob.share, sjob.team, sjob.network, recorders, model,
-                             start_index=job.start_index, controller_name=job.controller)
+                             start_index=job.start_index, controller_name=job.controller,
+                             body_radius=sjob.body_radius_m)
     if sjob.trace_dir is not None:
         for i, r in enumerate(row["robots"]):
             r["trace"] = sjob.trace_name(i)

@@ -10,7 +10,7 @@ observer); this module adds the shared clock and the contacts between bodies.
 member                      what it does (:class:`MultiRobotWorld`, the interface)
 =========================== ===================================================================
 ``n``, ``t``                robots; the shared clock, s (0 at the start)
-``body_radius``             m (:data:`minitaxis.robot.BODY_RADIUS_M`)
+``body_radius``             m (:data:`minitaxis.robot.FOOTPRINT_RADIUS_M`, 0.17)
 ``command(i, v, w)``        hold ``(v, w)`` for robot ``i``, clipped to the Create 3 limits
 ``stop(i)``                 hold zero for robot ``i``
 ``advance(t)``              every robot to ``t`` (below)
@@ -55,7 +55,7 @@ a contact is found to within 1 um of where it happens. One robot alone takes one
 import math
 
 from minitaxis.errors import BadParameter
-from minitaxis.robot import BODY_RADIUS_M
+from minitaxis.robot import FOOTPRINT_RADIUS_M
 from sim.engine import run_measured, run_observer
 from sim.world import SimDrive, World
 
@@ -90,7 +90,7 @@ def _rngs(rng, n):
     return [rng] * n
 
 
-def check_apart(poses, body_radius=BODY_RADIUS_M):
+def check_apart(poses, body_radius=FOOTPRINT_RADIUS_M):
     """``BadParameter`` naming the first two ``poses`` whose bodies would overlap."""
     for i in range(len(poses)):
         for j in range(i):
@@ -104,7 +104,7 @@ def check_apart(poses, body_radius=BODY_RADIUS_M):
 class SwarmWorld:
     """N robots in one room on one clock (see the module docstring).
 
-    ``SwarmWorld(room, poses, rng=None, body_radius=BODY_RADIUS_M, watchdog=None)``:
+    ``SwarmWorld(room, poses, rng=None, body_radius=FOOTPRINT_RADIUS_M, watchdog=None)``:
     ``poses`` ``(x, y, heading_deg)`` per robot, bodies apart; ``rng`` the source of the
     sensors' noise (an object with ``random()``, or a list of one per robot; None: no
     sensors are built, set :attr:`sensors` yourself); ``watchdog`` each robot's drive
@@ -112,7 +112,7 @@ class SwarmWorld:
     :class:`sim.world.World`, :attr:`drives` its :class:`sim.world.SimDrive`.
     """
 
-    def __init__(self, room, poses, rng=None, body_radius=BODY_RADIUS_M, watchdog=None):
+    def __init__(self, room, poses, rng=None, body_radius=FOOTPRINT_RADIUS_M, watchdog=None):
         self.room = room
         self.body_radius = float(body_radius)
         poses = [tuple(float(v) for v in p) for p in poses]

@@ -16,7 +16,7 @@ require("pettingzoo")
 
 from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
 from minitaxis.errors import BadParameter  # noqa: E402
-from minitaxis.robot import BODY_RADIUS_M  # noqa: E402
+from minitaxis.robot import BODY_RADIUS_M, FOOTPRINT_RADIUS_M  # noqa: E402
 from sim.envs import swarm  # noqa: E402
 from sim.envs.config import Uniforms  # noqa: E402
 from sim.swarm_world import MultiRobotWorld, SwarmWorld  # noqa: E402
@@ -83,7 +83,7 @@ def test_spaces_are_the_same_object_and_state_is_in_its_space():
 
 def _facing_pair(gap):
     """Two robots on the x axis of an open plane, facing each other, ``gap`` m apart."""
-    d = 2 * BODY_RADIUS_M + gap
+    d = 2 * FOOTPRINT_RADIUS_M + gap
     return [(0.0, 3.5, 0.0), (d, 3.5, 180.0)]
 
 
@@ -93,7 +93,7 @@ def test_two_bodies_meet_stop_and_both_bump_and_pause():
     env.reset(seed=0, options={"poses": _facing_pair(0.2)})
     _, _, _, _, info = env.step({"robot_0": [0.5, 0.0], "robot_1": [0.5, 0.0]})
     gap = info["robot_1"]["pose"][0] - info["robot_0"]["pose"][0]
-    assert gap == pytest.approx(2 * BODY_RADIUS_M, abs=1e-5)
+    assert gap == pytest.approx(2 * FOOTPRINT_RADIUS_M, abs=1e-5)
     assert info["robot_0"]["bump"] and info["robot_1"]["bump"]
     assert info["robot_0"]["pose"][0] == pytest.approx(0.1, abs=1e-5)  # met half way
     _, _, _, _, info = env.step({"robot_0": [1.0, 0.0], "robot_1": [1.0, 0.0]})
@@ -130,7 +130,7 @@ def test_bodies_never_overlap():
         p = np.array([i["pose"][:2] for i in infos.values()])
         d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
         worst = min(worst, d[np.triu_indices(8, 1)].min())
-    assert worst >= 2 * BODY_RADIUS_M - 1e-5 and contacts > 0
+    assert worst >= 2 * FOOTPRINT_RADIUS_M - 1e-5 and contacts > 0
 
 
 def test_best_reading_share_is_each_robots_view_of_its_team():

@@ -15,7 +15,7 @@ ros2_helpers.require("sim.world")
 
 from minitaxis import sharing  # noqa: E402
 from minitaxis.errors import BadParameter  # noqa: E402
-from minitaxis.robot import BODY_RADIUS_M  # noqa: E402
+from minitaxis.robot import BODY_RADIUS_M, FOOTPRINT_RADIUS_M  # noqa: E402
 from hal.ros2 import contract, create3, messages  # noqa: E402
 from hal.ros2.memory import MemoryTransport  # noqa: E402
 from hal.ros2.swarm_twin import SwarmTwin, namespaces  # noqa: E402
@@ -135,7 +135,7 @@ def _drive(bus, ns):
 def test_the_several_robot_twin_serves_each_namespace_and_bodies_bump(bus):
     from sim.scenarios import scenario
 
-    d = 2 * BODY_RADIUS_M + 0.3
+    d = 2 * FOOTPRINT_RADIUS_M + 0.3
     poses = [(2.0, 3.0, 0.0), (2.0 + d, 3.0, 180.0), (5.0, 5.0, 90.0)]
     record = io.StringIO()
     twin = SwarmTwin(bus(), scenario("gaussian-position"), poses, "/robot", record=record)
@@ -153,7 +153,7 @@ def test_the_several_robot_twin_serves_each_namespace_and_bodies_bump(bus):
         assert wait_until(lambda: twin.state()["robots"][0]["bumps"] >= 1, timeout=5)
         state = twin.state()["robots"]
         assert state[1]["bumps"] >= 1 and state[2]["bumps"] == 0
-        assert state[1]["x"] - state[0]["x"] >= 2 * BODY_RADIUS_M - 1e-6
+        assert state[1]["x"] - state[0]["x"] >= 2 * FOOTPRINT_RADIUS_M - 1e-6
         assert wait_until(lambda: drives[0].hazard() == "bump", timeout=3)
         assert wait_until(lambda: ",clear," in record.getvalue(), timeout=3)  # reflex over
         for dr in drives[:2]:

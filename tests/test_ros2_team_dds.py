@@ -18,7 +18,7 @@ helpers.require("cyclonedds")
 helpers.require("rclpy", "pip install -e '.[test]' (ros-jazzy-rclpy: x86_64 Linux, "
                          "CPython 3.10-3.12)")
 
-from minitaxis.robot import BODY_RADIUS_M  # noqa: E402
+from minitaxis.robot import BODY_RADIUS_M, FOOTPRINT_RADIUS_M  # noqa: E402
 
 LONG_S, SHORT_S, TIMEOUT_S = 14, 5, 2
 
@@ -71,5 +71,5 @@ def test_three_runs_share_a_topic_across_processes_and_vendors(tmp_path):
     assert [r["namespace"] for r in summary["robots"]] == ["/robot_1", "/robot_2", "/robot_3"]
     assert all(r["commands"] > 0 for r in summary["robots"])
     ends = [(r["final"]["x"], r["final"]["y"]) for r in summary["robots"]]
-    assert all(math.dist(a, b) >= 2 * BODY_RADIUS_M - 1e-6 for i, a in enumerate(ends)
+    assert all(math.dist(a, b) >= 2 * FOOTPRINT_RADIUS_M - 1e-6 for i, a in enumerate(ends)
                for b in ends[:i])

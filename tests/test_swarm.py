@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from minitaxis import sharing
 from minitaxis.errors import BadParameter
-from minitaxis.robot import BODY_RADIUS_M
+from minitaxis.robot import BODY_RADIUS_M, FOOTPRINT_RADIUS_M
 from sim import rooms
 from sim.comm import Network
 from sim.engine import Job, run
@@ -29,7 +29,7 @@ def _apart(rng, n, size=3.0):
     poses = []
     while len(poses) < n:
         p = (rng.uniform(0.2, size - 0.2), rng.uniform(0.2, size - 0.2), rng.uniform(-180, 180))
-        if all(math.hypot(p[0] - q[0], p[1] - q[1]) >= 2 * BODY_RADIUS_M for q in poses):
+        if all(math.hypot(p[0] - q[0], p[1] - q[1]) >= 2 * FOOTPRINT_RADIUS_M for q in poses):
             poses.append(p)
     return poses
 
@@ -56,13 +56,13 @@ def test_bodies_never_overlap(seed, n, dt):
 
 def test_a_contact_stops_both_and_is_a_robot_hazard_for_both():
     room = scenario("gaussian-position")
-    d = 2 * BODY_RADIUS_M + 0.2
+    d = 2 * FOOTPRINT_RADIUS_M + 0.2
     world = SwarmWorld(room, [(0.0, 3.5, 0.0), (d, 3.5, 180.0)], random.Random(0))
     world.command(0, 0.5, 0.0)
     world.command(1, 0.5, 0.0)  # clipped to 0.306 m/s: they meet half way
     world.advance(1.5)
     (x0, _, _), (x1, _, _) = world.pose(0), world.pose(1)
-    assert x1 - x0 == pytest.approx(2 * BODY_RADIUS_M, abs=CONTACT_M)
+    assert x1 - x0 == pytest.approx(2 * FOOTPRINT_RADIUS_M, abs=CONTACT_M)
     assert x0 == pytest.approx(0.1, abs=CONTACT_M)
     assert [world.hazard(0), world.hazard(1)] == ["robot", "robot"]
     assert [world.hazard(0), world.hazard(1)] == [None, None]  # once
@@ -110,7 +110,7 @@ def _row_without(row):
                                            ("decoy-window", DECOY)])
 def test_a_one_robot_swarm_is_the_single_robot_run_bit_for_bit(name, settings):
     job = Job(name, start_index=1, seed=7, duration_s=300.0, scenario_settings=settings)
-    swarm = run_swarm(SwarmJob(job, robots=1))
+    swarm = run_swarm(SwarmJob(job, robots=1, body_radius_m=BODY_RADIUS_M))
     assert _row_without(swarm["robots"][0]) == run(job)
     assert swarm["messages"] == 0 and swarm["n_robots"] == 1 and swarm["k"] == 1
 
@@ -156,7 +156,7 @@ def test_starts_listed_in_turn_and_random_ones_apart():
     decoy = rooms.load(DECOY["room"])
     poses = swarm_poses(decoy, 0, 9, 8)
     assert poses[0] == decoy.start(0, 9)
-    assert all(math.dist(p[:2], q[:2]) >= 2 * BODY_RADIUS_M for i, p in enumerate(poses)
+    assert all(math.dist(p[:2], q[:2]) >= 2 * FOOTPRINT_RADIUS_M for i, p in enumerate(poses)
                for q in poses[:i])
     with pytest.raises(BadParameter, match="do not fit apart"):
         swarm_poses(BOX, 0, 0, 64)

@@ -132,8 +132,8 @@ def tables(results, args):
     rooms = list(next(iter(results.values()))["summary"])
     lines = []
     for room in rooms:
-        lines += ["", "**%s** (%s runs per cell, 800 s; evaluation seeds 0 on)"
-                  % (room, int(args.eval_seeds) * 5), "",
+        lines += ["", "**%s** (%s runs per cell, %s s; evaluation seeds 0 on)"
+                  % (room, int(args.eval_seeds) * 5, args.duration), "",
                   "| cell | robots at the target at the end | at a decoy | first robot "
                   "reached | k = ceil(N/2) reached | first arrival | k-th arrival | messages "
                   "/ robot-h | kB / robot-h |", "|---|---|---|---|---|---|---|---|---|"]

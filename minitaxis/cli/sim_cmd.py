@@ -358,7 +358,6 @@ def handle(args):
     """Run the study; print the table or JSON; exit status."""
     jobs, scenarios, used = plan(args)
     _warn_profiles(scenarios)
-    from sim import compare
     from sim.engine import get_engine
 
     try:
@@ -391,6 +390,8 @@ def _trace_paths(job):
 def _study(args, engine, jobs, scenarios, used, out):
     """Run the jobs, print the result, write the summaries into ``out`` (a held
     :class:`minitaxis.outputs.Directory`, or None); the exit status."""
+    from sim import compare
+
     progress = _progress() if sys.stderr.isatty() else None
     if "robots" in used:
         from minitaxis.cli import swarm_tables

@@ -9,7 +9,7 @@ traces ``minitaxis sim --robots N --out DIR`` writes.
 
 import math
 
-from minitaxis.robot import BODY_RADIUS_M
+from minitaxis.robot import FOOTPRINT_RADIUS_M
 from sim.report.figures import (DPI, HEAT_GAMMA, _color, _extent, _figure, _heat, colour_scale,
                                 matplotlib_classes)
 
@@ -35,7 +35,7 @@ def _panel(ax, study, team, extent, norm):
             h = math.radians(float(run.rows[0]["heading"] or 0.0))
             ax.plot(run.x[0], run.y[0], marker=(3, 0, math.degrees(h) - 90.0), markersize=8,
                     color=colour, markeredgecolor="white", linestyle="none")
-            ax.add_patch(Circle((run.x[-1], run.y[-1]), BODY_RADIUS_M, color=colour, zorder=5,
+            ax.add_patch(Circle((run.x[-1], run.y[-1]), FOOTPRINT_RADIUS_M, color=colour, zorder=5,
                                 ec="white", linewidth=0.6))
         where = run.meta.get("ended_at")
         if where in ended:
