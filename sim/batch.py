@@ -2,32 +2,49 @@
 
 ``run_jobs(jobs, progress=None) -> [result]`` takes the same
 :class:`sim.engine.Job` list as the scalar engine and returns the same result
-dicts, in order. Jobs that share a scenario (and its settings), the duration,
-the decision interval, the watchdog and the learner's variant switches run
-together as one batch of robots (up to :data:`MAX_ROBOTS` at a time); the
-learner's and the motion's numbers may differ from robot to robot, so a
-parameter sweep is one batch.
+dicts, in order, with ``"engine": "batch"``. Every controller has a batch form
+(:mod:`sim.batch_controllers`). Jobs are grouped only where the arithmetic
+differs: the controller kind (for the learner, its variant switches), the
+scenario (its field) and the watchdog; within a group every robot has its own
+settings, decision interval and duration. A group is split into
+:data:`MAX_ROBOTS` chunks for memory only.
 
-Per decision slot ``k`` (time ``k * interval``, as :func:`minitaxis.loop.run_loop`):
+Stepping: robot ``i`` takes its decisions at ``k * interval_i`` while
+``k * interval_i < duration_i - 1e-9`` (as :func:`minitaxis.loop.run_loop`);
+*slot* ``k`` is every robot's ``k``-th decision, each at its own time, so
+independent robots need no shared clock. The robots are sorted by their number
+of slots, longest first, so the robots still running are always a prefix:
+when runs end, their results are taken and every array is cut to the prefix
+(a view, no copy). Per slot ``k``:
 
-1. the world advances every robot along its held command (exact arcs, walls,
-   watchdog; :mod:`sim.batch_world`), handing each piece to the metrics
-   (:mod:`sim.batch_metrics`, exact along arcs);
+1. the world advances every running robot along its held command from its
+   slot ``k - 1`` to slot ``k`` (exact arcs, walls, watchdog;
+   :mod:`sim.batch_world`; robots whose run ends here advance to their end),
+   handing each piece to the metrics (:mod:`sim.batch_metrics`);
 2. a robot that met a wall is stopped and skips this decision ("bump");
-3. every other robot reads its sensor (:class:`sim.batch_world.BatchSensor`),
-   its learner decides (:class:`sim.batch_learner.BatchLearner`, bit for bit
-   the scalar learner's arithmetic) and its motion primitive sets the command
-   (:class:`BatchMotion`, likewise), clipped to the Create 3 limits;
+3. every other robot reads its sensor (one, or two for a two-sensor
+   controller), its controller decides and sets the command, clipped to the
+   Create 3 limits.
 
-and after the last slot the world advances to the end of the run. The
-result of each run is this engine's own: the random numbers come from
-counter-based per-robot streams (:mod:`sim.batch_rng`), not from the scalar
-engine's ``random.Random`` streams, so a seed gives a different (equally
-distributed) run than under the scalar engine, but the same run whichever
-jobs share its batch. Statistical agreement with the scalar engine is tested
-in ``tests/test_batch_engine.py``; the per-robot equality of the learner's
-decisions with :class:`minitaxis.Learner` fed the recorded readings and
-uniforms (``record=True``) in ``tests/test_batch_exact.py``.
+A shared clock (several robots in one room, bodies colliding) is a schedule in
+which the robots of a room take their slots at the same times: step 1 then
+moves a room's robots together, which is where contacts between them are
+solved; nothing in steps 2-3 changes (a robot that does not decide at a slot
+is skipped, as on a bump).
+
+The random numbers come from counter-based per-robot streams
+(:mod:`sim.batch_rng`), not from the scalar engine's ``random.Random``
+streams, so a seed gives a different (equally distributed) run than under the
+scalar engine, but the same run whichever jobs share its batch.
+Statistical agreement with the scalar engine is tested in
+``tests/test_batch_engine.py`` and ``tests/test_batch_controllers.py``; the
+per-robot equality of the decisions with the scalar controllers fed the
+recorded readings and uniforms (``record=True``) in ``tests/test_batch_exact.py``
+and ``tests/test_batch_controllers.py``.
+
+A reading or command that is not finite stops that robot only: the others run
+to their end, and :func:`run_jobs` then raises :class:`RunFailed` naming the run
+(controller, scenario, start, seed) and carrying every other run's result.
 
 Trace files (``Job.trace_path``) are written with the core's
 :class:`minitaxis.trace.CsvTrace`, row for row in the scalar engine's format.
@@ -39,114 +56,110 @@ from typing import Callable, Optional
 import numpy as np
 
 from minitaxis.errors import BadParameter, BadReading
-from minitaxis.motion import Motion
-from minitaxis.params import Params
 from minitaxis.robot import MAX_ANGULAR_RAD_S
 from minitaxis.trace import CsvTrace
-from sim.batch_learner import VARIANT_KEYS, BatchLearner, _per_robot
+from sim.batch_controllers import form as batch_form
+from sim.batch_controllers.learner import BatchLearnerController, learner_params
+from sim.batch_controllers.motion import BatchMotion
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Words, keys, normal_pair, word
 from sim.batch_world import BatchSensor, BatchWorld
 from sim.engine import result_row
 
-__all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "MAX_ROBOTS"]
+__all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "slot_count",
+           "MAX_ROBOTS", "RunFailed", "ENGINE"]
 
+ENGINE = "batch"
 MAX_ROBOTS = 20000  # robots per batch: bounds memory (about 3 kB per robot while running)
-_SIGNS = np.array([-1.0, 1.0])
 
 
-def decision_times(duration, interval):
-    """The decision times of :func:`minitaxis.loop.run_loop`: ``k * interval`` while
-    ``k * interval < duration - 1e-9``."""
-    if isinstance(interval, bool) or not isinstance(interval, (int, float)) \
-            or not interval > 0 or not math.isfinite(interval):
-        raise BadParameter("interval=%r is invalid: expected seconds > 0" % (interval,))
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)) \
-            or not math.isfinite(duration):
-        raise BadParameter("duration=%r is invalid: expected seconds" % (duration,))
+class RunFailed(BadReading):
+    """A run of a batch met a reading or command that is not finite; the message names
+    it, :attr:`results` holds every job's result (None for the failed runs)."""
+
+    def __init__(self, message, results=None, failed=()):
+        super().__init__(message)
+        self.results = results
+        self.failed = list(failed)
+
+
+def _check_seconds(name, value, positive):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or (positive and not value > 0):
+        raise BadParameter("%s=%r is invalid: expected seconds%s"
+                           % (name, value, " > 0" if positive else ""))
+
+
+def slot_count(duration, interval):
+    """The number of decisions of :func:`minitaxis.loop.run_loop`: ``k * interval``
+    while ``k * interval < duration - 1e-9``."""
+    _check_seconds("interval", interval, True)
+    _check_seconds("duration", duration, False)
     n = max(0, int(math.ceil((duration - 1e-9) / interval)))
     while n > 0 and (n - 1) * interval >= duration - 1e-9:
         n -= 1
     while n * interval < duration - 1e-9:
         n += 1
-    return [0.0 + k * interval for k in range(n)]
+    return n
 
 
-class BatchMotion:
-    """:class:`minitaxis.motion.Motion` for N robots (same arithmetic, bit for bit).
-
-    ``BatchMotion(settings)``: one validated :class:`~minitaxis.motion.Motion`
-    per robot (its settings are used; its random source is not).
-    :meth:`command` turns phases and the two uniforms into ``(v, w)``.
-    """
-
-    def __init__(self, motions):
-        motions = list(motions)
-        self.active_speed = _per_robot([m.active_speed for m in motions])
-        self.heading_noise = _per_robot([m.heading_noise for m in motions])
-        self.passive_speed = _per_robot([m.passive_speed for m in motions])
-        self.turn_rate_min = _per_robot([m.turn_rate_min for m in motions])
-        self.turn_span = _per_robot([m.turn_rate_max - m.turn_rate_min for m in motions])
-
-    def _get(self, name, idx):
-        p = getattr(self, name)
-        return p if idx is None or isinstance(p, float) else p[idx]
-
-    def command(self, phase, u_rate, sign_coin, idx=None):
-        """``(v, w)`` per robot: active ``(active_speed, heading_noise (2 u_rate - 1))``,
-        passive ``(passive_speed, +-(turn_rate_min + (max - min) u_rate))``, ``+`` when
-        ``u_sign < 0.5`` (``sign_coin``)."""
-        run_w = np.multiply(u_rate, 2.0)  # heading_noise * (2 u - 1), in place
-        run_w -= 1.0
-        run_w *= self._get("heading_noise", idx)
-        turn_w = np.multiply(u_rate, self._get("turn_span", idx))  # min + (max - min) u
-        turn_w += self._get("turn_rate_min", idx)
-        turn_w *= _SIGNS.take(sign_coin.view(np.int8))  # +-rate, exactly
-        run_v, turn_v = self._get("active_speed", idx), self._get("passive_speed", idx)
-        if isinstance(run_v, float) and isinstance(turn_v, float):
-            v = np.array([turn_v, run_v]).take(phase.view(np.int8))
-        else:
-            v = np.where(phase, run_v, turn_v)
-        return v, np.where(phase, run_w, turn_w)
+def decision_times(duration, interval):
+    """The decision times of :func:`minitaxis.loop.run_loop`: ``k * interval`` while
+    ``k * interval < duration - 1e-9``."""
+    return [0.0 + k * interval for k in range(slot_count(duration, interval))]
 
 
 class Recording:
     """What the engine drew and decided, per slot, for the exactness tests (``record=True``).
 
-    Arrays of shape ``(slots, robots)``: ``decided`` (bool: False on a bump),
-    ``reading``, ``u_explore``, ``u_action``, ``u_switch``, ``u_rate``,
-    ``u_sign``, ``phase``, ``state``, ``action``, ``reward``, ``v``, ``w``,
-    ``x``, ``y``, ``heading`` (the pose at the decision) and ``xi`` (the
-    normals of the reading, ``(slots, per_reading, robots)``); ``q`` the final
-    Q-tables ``(robots, 4, 2)``; ``times`` the slot times.
+    Arrays of shape ``(slots, robots)``, robots in the jobs' order: ``decided``
+    (bool: False on a bump, and after the robot's run has ended), ``reading``
+    (the logged reading: the front sensor's), ``left`` and ``right`` (two-sensor
+    controllers), the slot's uniforms ``u_explore``, ``u_action``, ``u_switch``,
+    ``u_rate``, ``u_sign`` (controllers that draw them), ``phase``, ``state``,
+    ``action``, ``reward``, ``v``, ``w`` (the clipped command), ``x``, ``y``,
+    ``heading`` (the pose at the decision), ``times`` (the robot's time of the
+    slot), what the controller adds (:meth:`BatchController.record`, e.g. ``xi``
+    of extremum seeking) and ``normals`` (the reading's normals,
+    ``(slots, per_slot, robots)``); ``q`` the final Q-tables ``(robots, 4, 2)`` of
+    a learner. A robot's entries after its run has ended are NaN (-1 for integers).
     """
 
-    FIELDS = ("decided", "reading", "u_explore", "u_action", "u_switch", "u_rate", "u_sign",
-              "phase", "state", "action", "reward", "v", "w", "x", "y", "heading", "xi")
-
-    def __init__(self):
-        self._rows = dict((name, []) for name in self.FIELDS)
+    def __init__(self, order):
+        self._order = np.asarray(order, dtype=np.int64)
+        self.n = len(order)
+        self._rows = {}
         self.q = None
-        self.times = None
 
-    def add(self, **values):
+    def add(self, m, **values):
+        """One slot's values of the ``m`` running robots (in sorted order)."""
+        where = self._order[:m]
         for name, value in values.items():
-            self._rows[name].append(np.array(value, copy=True))
+            a = np.asarray(value)
+            if a.dtype == bool:
+                full = np.zeros(a.shape[:-1] + (self.n,), dtype=bool)
+            elif a.dtype.kind in "iu":
+                full = np.full(a.shape[:-1] + (self.n,), -1, dtype=np.int64)
+            else:
+                full = np.full(a.shape[:-1] + (self.n,), np.nan)
+            full[..., where] = a
+            self._rows.setdefault(name, []).append(full)
 
-    def finish(self, q, times):
+    def finish(self, q):
         for name, rows in self._rows.items():
             setattr(self, name, np.array(rows))
-        self.q = np.array(q, copy=True)
-        self.times = np.array(times)
+        if q is not None:
+            self.q = np.zeros((self.n, 4, 2))
+            self.q[self._order] = q
 
 
 class _Normals:
-    """The world stream's standard normals, ``per_reading`` per decision slot, in order:
+    """The world stream's standard normals, ``per_slot`` per decision slot, in order:
     normal ``m`` is half ``m % 2`` of Box-Muller pair ``m // 2`` (word ``m // 2``)."""
 
-    def __init__(self, key, per_reading):
+    def __init__(self, key, per_slot):
         self.key = key
-        self.per = per_reading
+        self.per = per_slot
         self._pair = -1
         self._z = None
 
@@ -157,8 +170,42 @@ class _Normals:
             self._pair = j
         return self._z[m % 2]
 
-    def slot(self, k):
-        return [self._get(self.per * k + i) for i in range(self.per)]
+    def slot(self, k, first=0, count=None):
+        """Normals ``first .. first + count - 1`` of slot ``k`` (all by default)."""
+        count = self.per - first if count is None else count
+        return [self._get(self.per * k + first + i) for i in range(count)]
+
+    def shrink(self, m):
+        self.key = self.key[:m]
+        if self._z is not None:
+            self._z = tuple(z[:m] for z in self._z)
+
+
+class _Turned:
+    """The robots seen from sensors turned by a fixed angle: same centres, heading + angle."""
+
+    __slots__ = ("world", "ca", "sa")
+
+    def __init__(self, world, angle):
+        self.world = world
+        self.ca = math.cos(angle)
+        self.sa = math.sin(angle)
+
+    @property
+    def x(self):
+        return self.world.x
+
+    @property
+    def y(self):
+        return self.world.y
+
+    @property
+    def c(self):
+        return self.world.c * self.ca - self.world.s * self.sa
+
+    @property
+    def s(self):
+        return self.world.s * self.ca + self.world.c * self.sa
 
 
 class _Pose:  # pose port for CsvTrace over recorded rows
@@ -172,54 +219,24 @@ class _Decision:  # controller-like row for CsvTrace
     __slots__ = ("phase", "state", "action", "reward")
 
 
-def _batch_key(job, params):
-    return (job.scenario, _settings_key(job.scenario_settings), float(job.duration_s),
-            float(job.interval_s), None if job.watchdog_s is None else float(job.watchdog_s),
-            _variants(params))
-
-
-_VARIANT_CACHE = {}
-
-
-def _variants(params):
-    key = id(params)
-    hit = _VARIANT_CACHE.get(key)
-    if hit is None or hit[0] is not params:
-        hit = _VARIANT_CACHE[key] = (params, tuple(getattr(params, k) for k in VARIANT_KEYS))
-        if len(_VARIANT_CACHE) > 4096:
-            _VARIANT_CACHE.clear()
-    return hit[1]
-
-
 def _settings_key(settings):
     if not settings:
         return ()
     return tuple(sorted((k, repr(v)) for k, v in dict(settings).items()))
 
 
-def _learner_params(jobs, cache=None):
-    """``Params`` per job, built once per distinct setting (they are validated here)."""
-    cache = {} if cache is None else cache
-    out = []
-    for j in jobs:
-        key = _settings_key(j.learner_settings)
-        p = cache.get(key)
-        if p is None:
-            p = cache[key] = Params(**dict(j.learner_settings))
-        out.append(p)
-    return out
+def _scenario_key(job):
+    return (job.scenario, _settings_key(job.scenario_settings),
+            None if job.watchdog_s is None else float(job.watchdog_s))
 
 
-def _motions(jobs):
-    cache = {}
-    out = []
-    for j in jobs:
-        key = _settings_key(j.motion_settings)
-        m = cache.get(key)
-        if m is None:
-            m = cache[key] = Motion(None, **dict(j.motion_settings))
-        out.append(m)
-    return out
+def group_key(job, params=None):
+    """Jobs with equal keys run in one batch: the controller kind (with the learner's
+    variant switches), the scenario and its settings, and the watchdog."""
+    form = batch_form(job.controller)
+    if form is BatchLearnerController:
+        return form.group_key(job, params) + _scenario_key(job)
+    return form.group_key(job) + _scenario_key(job)
 
 
 def _poses(jobs, scen):
@@ -234,154 +251,310 @@ def _poses(jobs, scen):
     return out
 
 
+def _describe(job):
+    return "the run of %s in %s from start %d with seed %d" % (
+        job.controller, job.scenario, job.start_index, job.seed)
+
+
+def _name_robot(message, jobs):
+    """``message`` with "robot i" replaced by the job it runs (controller, scenario, start,
+    seed)."""
+    import re
+
+    return re.sub(r"robot (\d+)", lambda m: _describe(jobs[int(m.group(1))]), message, count=1)
+
+
 def run_batch(jobs, scen=None, record=False, _params=None):
-    """Run ``jobs`` (one batch: same scenario, duration, interval, watchdog and variant
-    switches) together; return their results, and a :class:`Recording` too with
-    ``record=True``."""
+    """Run ``jobs`` (one batch: the same :func:`group_key`) together; return their results
+    in order, and a :class:`Recording` too with ``record=True``. Runs that met a
+    non-finite reading or command have ``{"failed": message}`` instead of a result."""
     jobs = list(jobs)
     if not jobs:
         return ([], None) if record else []
-    if _params is None:  # (run_jobs has grouped them already)
-        params = _learner_params(jobs)
-        keyset = set(_batch_key(j, p) for j, p in zip(jobs, params))
-        if len(keyset) > 1:
-            raise BadParameter("run_batch needs jobs that share scenario, settings, duration, "
-                               "interval, watchdog and variants: got %d different"
-                               % len(keyset))
-    else:
-        params = _params
-    job0 = jobs[0]
+    form = batch_form(jobs[0].controller)
+    is_learner = form is BatchLearnerController
+    if _params is None and is_learner:
+        _params = learner_params(jobs)
+    keyset = set(group_key(j, None if _params is None else _params[i])
+                 for i, j in enumerate(jobs))
+    if len(keyset) > 1:
+        raise BadParameter("run_batch needs jobs of one controller kind, scenario (and its "
+                           "settings) and watchdog: got %d different" % len(keyset))
     if scen is None:
-        scen = job0.build_scenario()
-    motions = _motions(jobs)
-    poses = _poses(jobs, scen)
-    n = len(jobs)
-    times = decision_times(float(job0.duration_s), float(job0.interval_s))
-    duration = float(job0.duration_s)
-    interval = float(job0.interval_s)
-    x = np.array([p[0] for p in poses])
-    y = np.array([p[1] for p in poses])
-    h = np.radians(np.array([p[2] for p in poses]))
-    try:
-        world = BatchWorld(x, y, h, max(interval, duration - (times[-1] if times else 0.0)),
-                           arena=scen.arena, watchdog=job0.watchdog_s)
-    except BadParameter as e:
-        raise BadParameter(_name_robot(str(e), jobs))
-    metrics = BatchMetrics(scen.peak, world.x, world.y, scen.capture_radius, scen.crossing_radius)
-    metrics.may_turn_pi = MAX_ANGULAR_RAD_S * world.dt_max >= math.pi
-    sensor = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
-    learner = BatchLearner(params)
-    motion = BatchMotion(motions)
-    seeds = [j.seed for j in jobs]
-    words = Words(keys(seeds, "decide"))
-    normals = _Normals(keys(seeds, "world"), sensor.normals_per_reading)
-    want_bins = [j.action_bins for j in jobs]
-    bins = BatchActionBins(n, scen.peak) if any(want_bins) else None
-    traced = [i for i, j in enumerate(jobs) if j.trace_path]
-    trace_rows = dict((i, []) for i in traced)
-    traced_idx = np.array(traced, dtype=np.int64)
-    rec = Recording() if record else None
-    walls = world.box is not None
-    t_prev = 0.0
-    try:
-        t_prev = _slots(times, world, metrics, sensor, learner, motion, words, normals, bins,
-                        traced, trace_rows, traced_idx, rec, n, walls)
-    except BadReading as e:
-        raise BadReading(_name_robot(str(e), jobs))
-    world.advance(t_prev, duration - t_prev, metrics)
-    world.finish()
-    metrics.t = max(duration, t_prev)
-    for i in traced:
-        _write_trace(jobs[i].trace_path, trace_rows[i])
-    results = []
-    decisions = learner.steps.tolist()
-    bumps = world.bumps.tolist()
-    fh = np.degrees(np.arctan2(np.sin(world.h), np.cos(world.h)))  # trace.heading_deg
-    fh[fh == -180.0] = 180.0
-    fx, fy, fh = world.x.tolist(), world.y.tolist(), fh.tolist()
-    arrival, crossing, closest, retention = metrics.columns()
-    name = scen.name
-    for i, job in enumerate(jobs):
-        metrics_i = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],
-                     "retention": retention[i]}
-        results.append(result_row(name, job.start_index, job.seed, poses[i], metrics_i,
-                                  decisions[i], bumps[i], (fx[i], fy[i], fh[i]),
-                                  bins.result(i) if want_bins[i] else None))
-    if rec is not None:
-        rec.finish(learner.q, times)
-        return results, rec
+        scen = jobs[0].build_scenario()
+    counts = [slot_count(float(j.duration_s), float(j.interval_s)) for j in jobs]
+    order = sorted(range(len(jobs)), key=lambda i: -counts[i])  # longest first (stable)
+    sj = [jobs[i] for i in order]
+    run = _Batch(sj, [counts[i] for i in order], scen, form,
+                 None if _params is None else [_params[i] for i in order], record, order)
+    sorted_results = run.results()
+    results = [None] * len(jobs)
+    for pos, i in enumerate(order):
+        results[i] = sorted_results[pos]
+    if record:
+        return results, run.rec
     return results
 
 
-def _slots(times, world, metrics, sensor, learner, motion, words, normals, bins, traced,
-           trace_rows, traced_idx, rec, n, walls):
-    """Every decision slot of the run (see the module docstring); the last slot's time."""
-    t_prev = 0.0
-    for k, t in enumerate(times):
-        if k:
-            world.advance(t_prev, t - t_prev, metrics)
-        t_prev = t
-        idx = skip = None
+class _Batch:
+    """One batch run (robots sorted longest first): the slot loop and the results."""
+
+    def __init__(self, jobs, counts, scen, form, params, record, order):
+        self.jobs = jobs
+        self.scen = scen
+        n = self.n = len(jobs)
+        self.counts = np.array(counts, dtype=np.int64)
+        self.intervals = np.array([float(j.interval_s) for j in jobs])
+        self.durations = np.array([float(j.duration_s) for j in jobs])
+        self.uniform = bool((self.intervals == self.intervals[0]).all())
+        self.same_end = bool((self.durations == self.durations[0]).all())
+        self.poses = _poses(jobs, scen)
+        last = np.maximum(self.counts - 1, 0) * self.intervals
+        dt_max = float(np.max(np.maximum(self.intervals, self.durations - last)))
+        x = np.array([p[0] for p in self.poses])
+        y = np.array([p[1] for p in self.poses])
+        h = np.radians(np.array([p[2] for p in self.poses]))
+        try:
+            self.world = BatchWorld(x, y, h, dt_max, arena=scen.arena, watchdog=jobs[0].watchdog_s)
+        except BadParameter as e:
+            raise BadParameter(_name_robot(str(e), jobs))
+        self.metrics = BatchMetrics(scen.peak, self.world.x, self.world.y, scen.capture_radius,
+                                    scen.crossing_radius)
+        self.metrics.may_turn_pi = MAX_ANGULAR_RAD_S * dt_max >= math.pi
+        self.sensor = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
+        slots = int(self.counts[0]) if n else 0
+        if form is BatchLearnerController:
+            self.ctrl = form(jobs, params)
+        elif getattr(form, "name", "") == "extremum-seeking":
+            self.ctrl = form(jobs, slots=slots)
+        else:
+            self.ctrl = form(jobs)
+        per = self.sensor.normals_per_reading
+        self.pair = None
+        if self.ctrl.pair is not None:
+            geo = self.ctrl.pair
+            self.pair = (BatchSensor(scen.field, geo.offset, scen.sensor_noise, scen.quantum),
+                         _Turned(self.world, geo.angle), _Turned(self.world, -geo.angle))
+        self.per = per
+        seeds = [j.seed for j in jobs]
+        self.words = Words(keys(seeds, "decide")) if self.ctrl.uses_words else None
+        self.normals = _Normals(keys(seeds, "world"), per * (3 if self.pair else 1))
+        self.want_bins = [j.action_bins for j in jobs]
+        self.bins = BatchActionBins(n, scen.peak) if any(self.want_bins) else None
+        self.traced = [i for i, j in enumerate(jobs) if j.trace_path]
+        self.trace_rows = dict((i, []) for i in self.traced)
+        self.traced_idx = np.array(self.traced, dtype=np.int64)
+        self.rec = Recording(order) if record else None
+        self.dead = np.zeros(n, dtype=bool)
+        self.failed = {}  # sorted position -> message
+        self.out = [None] * n  # per sorted position: (metrics, decisions, bumps, final)
+        self.q_final = np.zeros((n, 4, 2)) if record and hasattr(self.ctrl, "q") else None
+        self._run(slots)
+
+    # -- the slot loop ---------------------------------------------------------------
+    def _run(self, slots):
+        # m_k: robots with more than k slots (a prefix: counts are descending)
+        neg = -self.counts
+        active = np.searchsorted(neg, -np.arange(slots + 1), side="left")
+        world, metrics = self.world, self.metrics
+        walls = world.box is not None
+        m_prev = self.n
+        t_prev = 0.0
+        for k in range(slots + 1):
+            m = int(active[k])
+            if k or m < m_prev:
+                t_prev = self._advance(k, m, m_prev, t_prev)
+            if m < m_prev:
+                self._finish(m, m_prev, t_prev)
+                self._shrink(m)
+                if not isinstance(t_prev, float):
+                    t_prev = t_prev[:m]
+                m_prev = m
+            if m == 0:
+                break
+            self._slot(k, m, walls, t_prev)
+
+    def _advance(self, k, m, m_prev, t_prev):
+        """Move the running robots to slot ``k`` (those whose run ends: to their end)."""
+        if self.uniform:
+            tk = 0.0 + k * float(self.intervals[0])
+            dt = tk - t_prev
+        else:
+            tk = self.intervals[:m_prev] * k
+            dt = tk - t_prev
+        if m < m_prev:  # runs that end now: their last piece lasts to the run's end
+            if m == 0 and self.same_end and isinstance(t_prev, float):
+                dt = max(0.0, float(self.durations[0]) - t_prev)
+            else:
+                if isinstance(dt, float):
+                    dt = np.full(m_prev, dt)
+                if k == 0:
+                    dt[:m] = 0.0
+                dt[m:] = np.maximum(0.0, self.durations[m:m_prev] - t_prev
+                                    if isinstance(t_prev, float) else
+                                    self.durations[m:m_prev] - t_prev[m:])
+        self.world.advance(t_prev, dt, self.metrics)
+        return tk
+
+    def _slot(self, k, m, walls, t):
+        world, ctrl = self.world, self.ctrl
+        skip = hazard = None
+        idx = None
         if walls and world.bumped.any():
             hazard = world.bumped.copy()
             world.stop(hazard)
             world.bumped[:] = False
-            skip = np.flatnonzero(hazard)
-            if bins is not None:
-                idx = np.flatnonzero(~hazard)
+        dead = self.dead
+        anydead = bool(dead.any()) if self.failed else False
+        if anydead:
+            hazard = dead.copy() if hazard is None else hazard | dead
+            world.stop(dead)
+        if self.words is not None:
+            self.words.draw(k)
+        front = left = right = None
+        if self.pair is None:
+            front = reading = self.sensor.read(world, self.normals.slot(k, 0, self.per))
+            total = reading
         else:
-            hazard = None
-        words.draw(k)
-        xi = normals.slot(k)
-        reading = sensor.read(world, xi)
-        ue, us, ur = words.u_explore(), words.u_switch(), words.u_rate()
-        coin_a, coin_s = words.action_coin(), words.sign_coin()
-        learner.step(reading, ue, coin_a, us, first=(k == 0), skip=skip)
-        v, w = motion.command(learner.phase, ur, coin_s)
-        if skip is not None:  # a bumped robot stays stopped: no decision, no command
+            sensor, lv, rv = self.pair
+            left = sensor.read(lv, self.normals.slot(k, self.per, self.per))
+            right = sensor.read(rv, self.normals.slot(k, 2 * self.per, self.per))
+            reading = (left, right)
+            total = left + right
+            if self.traced or self.rec is not None:
+                front = self.sensor.read(world, self.normals.slot(k, 0, self.per))
+        if not math.isfinite(float(np.add.reduce(total))):
+            bad = ~np.isfinite(total)
+            if hazard is not None:
+                bad &= ~hazard
+            if bad.any():
+                self._fail(bad, reading, "reading")
+                hazard = bad if hazard is None else hazard | bad
+                world.stop(bad)
+        if hazard is not None:
+            skip = np.flatnonzero(hazard)
+            if self.bins is not None:
+                idx = np.flatnonzero(~hazard)
+        v, w = ctrl.decide(reading, self.words, k == 0, skip)
+        if ctrl.may_overflow and not math.isfinite(float(np.add.reduce(w)) +
+                                                   float(np.add.reduce(v))):
+            bad = ~(np.isfinite(w) & np.isfinite(v))
+            self._fail(bad, w, "command")
+            v = np.where(bad, 0.0, v)
+            w = np.where(bad, 0.0, w)
+            hazard = bad if hazard is None else hazard | bad
+            skip = np.flatnonzero(hazard)
+        if skip is not None and len(skip):  # a skipped robot stays stopped: no command
+            v = np.array(v, dtype=np.float64)
+            w = np.array(w, dtype=np.float64)
             v[skip] = 0.0
             w[skip] = 0.0
         world.command(v, w)
-        if bins is not None:
+        if self.bins is not None:
             if idx is None:
-                bins.add(world.x, world.y, world.h, learner.action)
+                self.bins.add(world.x, world.y, world.h, ctrl.action)
             else:
-                bins.add(world.x[idx], world.y[idx], world.h[idx], learner.action[idx], idx=idx)
-        if traced:
-            _trace_slot(trace_rows, traced_idx, t, world, reading, learner, hazard)
-        if rec is not None:
-            decided = np.ones(n, dtype=bool) if hazard is None else ~hazard
-            rec.add(decided=decided, reading=reading, u_explore=ue, u_action=words.u_action(),
-                    u_switch=us, u_rate=ur, u_sign=words.u_sign(), phase=learner.phase,
-                    state=learner.state, action=learner.action, reward=learner.reward,
-                    v=world.v, w=world.w, x=world.x, y=world.y, heading=world.h,
-                    xi=np.array(xi).reshape(len(xi), n))
-    return t_prev
+                self.bins.add(world.x[idx], world.y[idx], world.h[idx], ctrl.action[idx], idx=idx)
+        if self.traced:
+            _trace_slot(self.trace_rows, self.traced_idx, t, world, front, ctrl, hazard)
+        if self.rec is not None:
+            self._record(k, m, t, front, left, right, hazard)
+
+    def _record(self, k, m, t, front, left, right, hazard):
+        world, ctrl, words = self.world, self.ctrl, self.words
+        decided = np.ones(m, dtype=bool) if hazard is None else ~hazard
+        times = np.broadcast_to(np.asarray(t, dtype=np.float64), (m,))
+        values = dict(decided=decided, reading=front, phase=ctrl.phase, state=ctrl.state,
+                      action=ctrl.action, reward=ctrl.reward, v=world.v, w=world.w, x=world.x,
+                      y=world.y, heading=world.h, times=times)
+        if left is not None:
+            values.update(left=left, right=right)
+        if words is not None:
+            values.update(u_explore=words.u_explore(), u_action=words.u_action(),
+                          u_switch=words.u_switch(), u_rate=words.u_rate(),
+                          u_sign=words.u_sign())
+        values.update(ctrl.record())
+        xi = self.normals.slot(k)
+        values["normals"] = np.array(xi).reshape(len(xi), m)
+        self.rec.add(m, **values)
+
+    def _fail(self, bad, values, what):
+        for i in np.flatnonzero(bad).tolist():
+            if i not in self.failed:
+                value = values[i] if not isinstance(values, tuple) else \
+                    (float(values[0][i]), float(values[1][i]))
+                self.failed[i] = ("%s %r of %s is not finite: expected a finite float; the "
+                                  "run was stopped" % (what, value if isinstance(value, tuple)
+                                                       else float(value), _describe(self.jobs[i])))
+        self.dead |= bad
+
+    # -- runs that end -------------------------------------------------------------------
+    def _finish(self, lo, hi, t_prev):
+        """Take the results of robots ``[lo, hi)``, whose runs have just ended."""
+        world, metrics = self.world, self.metrics
+        t_last = np.maximum(self.counts[:hi] - 1, 0) * self.intervals[:hi]  # the last slot's
+        metrics.t = np.maximum(self.durations[:hi], t_last)
+        arrival, crossing, closest, retention = metrics.columns()
+        h = np.array(world.h[lo:hi])
+        world._wrap(h)
+        fh = np.degrees(np.arctan2(np.sin(h), np.cos(h)))  # trace.heading_deg
+        fh[fh == -180.0] = 180.0
+        fx, fy, fh = world.x[lo:hi].tolist(), world.y[lo:hi].tolist(), fh.tolist()
+        decisions = self.ctrl.steps[lo:hi].tolist()
+        bumps = world.bumps[lo:hi].tolist()
+        for j, i in enumerate(range(lo, hi)):
+            mi = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],
+                  "retention": retention[i]}
+            self.out[i] = (mi, decisions[j], bumps[j], (fx[j], fy[j], fh[j]))
+        if self.q_final is not None:
+            self.q_final[lo:hi] = self.ctrl.q[lo:hi]
+
+    def _shrink(self, m):
+        self.world.shrink(m)
+        self.metrics.shrink(m)
+        self.ctrl.shrink(m)
+        if self.words is not None:
+            self.words.shrink(m)
+        self.normals.shrink(m)
+        if self.bins is not None:
+            self.bins.shrink(m)
+        self.dead = self.dead[:m]
+        if self.traced:
+            self.traced_idx = self.traced_idx[self.traced_idx < m]
+
+    def results(self):
+        """Every robot's result row (sorted order); failed runs as ``{"failed": message}``."""
+        for i in self.traced:
+            _write_trace(self.jobs[i].trace_path, self.trace_rows[i])
+        if self.rec is not None:
+            self.rec.finish(self.q_final)
+        name = self.scen.name
+        rows = []
+        for i, job in enumerate(self.jobs):
+            if i in self.failed:
+                rows.append({"failed": self.failed[i]})
+                continue
+            mi, decisions, bumps, final = self.out[i]
+            rows.append(result_row(name, job.start_index, job.seed, self.poses[i], mi, decisions,
+                                   bumps, final,
+                                   self.bins.result(i) if self.want_bins[i] else None,
+                                   engine=ENGINE))
+        return rows
 
 
-def _name_robot(message, jobs):
-    """``message`` with "robot i" replaced by the job it runs (scenario, start, seed)."""
-    import re
-
-    def job(match):
-        j = jobs[int(match.group(1))]
-        return "the run of %s from start %d with seed %d" % (j.scenario, j.start_index, j.seed)
-
-    return re.sub(r"robot (\d+)", job, message, count=1)
-
-
-def _trace_slot(rows, idx, t, world, reading, learner, hazard):
+def _trace_slot(rows, idx, t, world, reading, ctrl, hazard):
     xs, ys, hs = world.x[idx], world.y[idx], world.h[idx]
-    rd, ph = reading[idx], learner.phase[idx]
-    st, ac, rw = learner.state[idx], learner.action[idx], learner.reward[idx]
+    rd, ph = reading[idx], np.asarray(ctrl.phase)[idx]
+    st, ac, rw = ctrl.state[idx], ctrl.action[idx], ctrl.reward[idx]
+    ts = np.broadcast_to(np.asarray(t, dtype=np.float64), (len(world.x),))[idx]
     hz = None if hazard is None else hazard[idx]
     for j, i in enumerate(idx.tolist()):
         pose = (float(xs[j]), float(ys[j]), float(hs[j]))
         if hz is not None and hz[j]:
-            rows[i].append((t, pose, None))
+            rows[i].append((float(ts[j]), pose, None))
         else:
-            rows[i].append((t, pose, (float(rd[j]), int(ph[j]), int(st[j]), int(ac[j]),
-                                      float(rw[j]))))
+            rows[i].append((float(ts[j]), pose, (float(rd[j]), int(ph[j]), int(st[j]),
+                                                 int(ac[j]), float(rw[j]))))
 
 
 def _write_trace(path, rows):
@@ -398,32 +571,60 @@ def _write_trace(path, rows):
                 trace(t, reading, decision, None)
 
 
+def plan_batches(jobs, max_robots=MAX_ROBOTS):
+    """``[(indices, params)]``: the batches :func:`run_jobs` runs (by :func:`group_key`,
+    each split into chunks of at most ``max_robots``); ``params`` the learner's Params."""
+    from sim.batch_controllers import form as form_of
+
+    groups = {}
+    params = [None] * len(jobs)
+    learners = [i for i, j in enumerate(jobs) if form_of(j.controller) is BatchLearnerController]
+    if learners:
+        for i, p in zip(learners, learner_params([jobs[i] for i in learners])):
+            params[i] = p
+    for i, job in enumerate(jobs):
+        groups.setdefault(group_key(job, params[i]), []).append(i)
+    out = []
+    for members in groups.values():
+        for start in range(0, len(members), max_robots):
+            chunk = members[start:start + max_robots]
+            out.append((chunk, [params[i] for i in chunk]))
+    return out
+
+
 def run_jobs(jobs, progress: Optional[Callable] = None, max_robots: int = MAX_ROBOTS) -> list:
     """The ``"batch"`` engine: every job's result dict, in order (see the module docstring).
 
     ``progress(done, total, job)`` is called for each job once its batch is done.
+    Raises :class:`RunFailed` (every other result in its ``results``) when a run met a
+    non-finite reading or command.
     """
     jobs = list(jobs)
     if isinstance(max_robots, bool) or not isinstance(max_robots, int) or max_robots < 1:
         raise BadParameter("max_robots=%r is invalid: expected an integer >= 1" % (max_robots,))
-    groups = {}
-    params = _learner_params(jobs)
-    for i, job in enumerate(jobs):
-        groups.setdefault(_batch_key(job, params[i]), []).append(i)
+    for job in jobs:  # every interval and duration before any batch runs
+        slot_count(job.duration_s, job.interval_s)
     results = [None] * len(jobs)
     scens = {}
+    failed = []
     done = 0
-    for key, members in groups.items():
-        skey = key[:2]
-        scen = scens.get(skey)
+    for chunk, params in plan_batches(jobs, max_robots):
+        key = (jobs[chunk[0]].scenario, _settings_key(jobs[chunk[0]].scenario_settings))
+        scen = scens.get(key)
         if scen is None:
-            scen = scens[skey] = jobs[members[0]].build_scenario()
-        for start in range(0, len(members), max_robots):
-            chunk = members[start:start + max_robots]
-            batch = run_batch([jobs[i] for i in chunk], scen, _params=[params[i] for i in chunk])
-            for i, r in zip(chunk, batch):
-                results[i] = r
-                done += 1
-                if progress is not None:
-                    progress(done, len(jobs), jobs[i])
+            scen = scens[key] = jobs[chunk[0]].build_scenario()
+        batch = run_batch([jobs[i] for i in chunk], scen,
+                          _params=params if params[0] is not None else None)
+        for i, r in zip(chunk, batch):
+            if "failed" in r:
+                failed.append((i, r["failed"]))
+                r = None
+            results[i] = r
+            done += 1
+            if progress is not None:
+                progress(done, len(jobs), jobs[i])
+    if failed:
+        failed.sort()
+        more = "" if len(failed) == 1 else " (and %d more runs)" % (len(failed) - 1)
+        raise RunFailed(failed[0][1] + more, results, [i for i, _ in failed])
     return results

@@ -93,6 +93,14 @@ class _State:
         if self.buf is not None:
             self.buf[idx] = sub.buf
 
+    def shrink(self, m):
+        """Keep robots ``[:m]`` (views)."""
+        self.n = m
+        for name in self._ARRAYS + ("base8",):
+            setattr(self, name, getattr(self, name)[:m])
+        if self.buf is not None:
+            self.buf = self.buf[:m]
+
 
 class BatchLearner:
     """N learners of ``learner.md`` in numpy arrays; see the module docstring.
@@ -146,6 +154,20 @@ class BatchLearner:
         phase0 = np.array([p.initial_phase for p in uniq], dtype=bool)[index]
         eps0 = np.array([p.epsilon for p in uniq])[index]
         self._s = _State(self.n, self._w, phase0, eps0)
+
+    _PER_ROBOT = ("_lr", "_gamma", "_eps", "_p10", "_p01", "_pen", "_decay", "_floor",
+                  "_eps_x", "_margin")
+
+    def shrink(self, m):
+        """Keep robots ``[:m]`` (the batch engine drops robots whose run has ended)."""
+        self._s.shrink(m)
+        for name in self._PER_ROBOT:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                setattr(self, name, value[:m])
+        self.params = self.params[:m]
+        self.n = m
+        self.__dict__.pop("_bufs", None)
 
     # -- state ---------------------------------------------------------------------
     @property

@@ -296,6 +296,20 @@ class BatchMetrics:
 
     piece = add_motion  # the method's old name, kept for a release
 
+    def shrink(self, m):
+        """Keep robots ``[:m]`` (the batch engine drops robots whose run has ended; their
+        results were taken). Solves the queue first."""
+        if self._queued or self._queue:
+            self.solve()
+        for name in ("d", "near", "arrival", "crossing", "inside", "arrived", "crossed"):
+            setattr(self, name, getattr(self, name)[:m])
+        if isinstance(self.t, np.ndarray):
+            self.t = self.t[:m]
+        self.n = m
+        self._lists = None
+        self.all_arrived = bool(self.arrived.all())
+        self.all_crossed = bool(self.crossed.all())
+
     @staticmethod
     def _turns(w, dt):
         """Whether any piece may turn by pi or more (then the sign test is not enough)."""
@@ -497,6 +511,10 @@ class BatchActionBins:
         self.n = np.zeros((n, self.bins), dtype=np.int64)
         self.action0 = np.zeros((n, self.bins), dtype=np.int64)
         self._base = np.arange(n, dtype=np.int64) * self.bins
+
+    def shrink(self, m):
+        """Count for robots ``[:m]`` only from now on (their counts are kept)."""
+        self._base = self._base[:m]
 
     def add(self, x, y, heading, action, idx=None):
         """Count one decision per robot (or per robot of ``idx``) at pose ``(x, y, heading)``."""

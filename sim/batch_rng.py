@@ -122,6 +122,15 @@ class Words:
         self.b = self._z[1]
         self._u = np.empty(n, dtype=np.uint64)
 
+    def shrink(self, m: int) -> None:
+        """Keep robots ``[:m]``."""
+        self._key2 = self._key2[:, :m]
+        self._z = self._z[:, :m]
+        self._tmp = self._tmp[:, :m]
+        self.a = self._z[0]
+        self.b = self._z[1]
+        self._u = self._u[:m]
+
     def draw(self, k: int) -> None:
         self._off[0, 0] = _offset(2 * k)
         self._off[1, 0] = _offset(2 * k + 1)

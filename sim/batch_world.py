@@ -193,17 +193,33 @@ class BatchWorld:
 
     # -- physics ------------------------------------------------------------------
     def advance(self, t0, dt, metrics):
-        """Integrate every robot's held command from ``t0`` for ``dt`` seconds."""
-        if not dt > 0.0:
+        """Integrate every robot's held command from ``t0`` for ``dt`` seconds (each a
+        float, or one value per robot: robots on their own clocks)."""
+        per_robot = isinstance(dt, np.ndarray)
+        if per_robot:
+            if not (dt > 0.0).any():
+                return
+        elif not dt > 0.0:
             return
         move = dt
-        if self.watchdog is not None and self.watchdog < dt:
-            move = self.watchdog  # the command lapses: move, then stand still
+        lapse = False
+        if self.watchdog is not None:
+            if per_robot:
+                lapse = bool((dt > self.watchdog).any())
+                if lapse:
+                    move = np.minimum(dt, self.watchdog)
+            elif self.watchdog < dt:
+                lapse = True
+                move = self.watchdog  # the command lapses: move, then stand still
         x0, y0, h0, c0, s0 = self.x, self.y, self.h, self.c, self.s
         v, w = self.v, self.w
         nxt, (a, chord, cm, sm, t1, dx1, dy1) = self._scratch()
         x1, y1, h1, c1, s1, d1, dot1 = nxt
-        np.multiply(w, 0.5 * move, out=a)
+        if per_robot:
+            np.multiply(w, move, out=a)
+            a *= 0.5
+        else:
+            np.multiply(w, 0.5 * move, out=a)
         sinc, sa, ca = self.trig(a)
         np.multiply(v, move, out=chord)
         chord *= sinc
@@ -253,16 +269,30 @@ class BatchWorld:
             self.bumped[hit] = True
             self.bumps[hit] += 1
             rest_mask = hit
-        if move < dt:  # watchdog: everyone stands still for the rest
+        if lapse:  # watchdog: everyone stands still for the rest
             self.v = np.zeros(self.n)
             self.w = np.zeros(self.n)
             idx = np.arange(self.n)
-            rest = dt - tau if np.ndim(tau) else np.full(self.n, dt - move)
-            self._rest(metrics, t0, tau, idx, rest, d1, dot1)
+            tau_all = np.broadcast_to(np.asarray(tau, dtype=np.float64), (self.n,))
+            rest = np.broadcast_to(np.asarray(dt, dtype=np.float64), (self.n,)) - tau_all
+            self._rest(metrics, t0, tau_all, idx, rest, d1, dot1)
         elif rest_mask is not None:
-            rest = dt - tau[rest_mask]
+            dts = dt[rest_mask] if per_robot else dt
+            rest = dts - tau[rest_mask]
             self._rest(metrics, t0, tau[rest_mask], rest_mask, rest, d1[rest_mask],
                        dot1[rest_mask])
+
+    def shrink(self, m):
+        """Keep robots ``[:m]`` (views; the batch engine drops robots whose run has ended)."""
+        for name in ("x", "y", "h", "c", "s", "v", "w", "bumped", "bumps"):
+            setattr(self, name, getattr(self, name)[:m])
+        if self._spare is not None:
+            self._spare = tuple(b[:m] for b in self._spare)
+            self._tmp = tuple(b[:m] for b in self._tmp)
+            self._dd = [b[:m] for b in self._dd]
+        if self._dotp is not None:
+            self._dotp = (self._dotp[0], self._dotp[1][:m])
+        self.n = m
 
     def _scratch(self):
         """The next pose buffers (they become the state) and scratch arrays."""
@@ -299,6 +329,8 @@ class BatchWorld:
             return
         zero = np.zeros(len(idx))
         x, y, h = self.x[idx], self.y[idx], self.h[idx]
+        if isinstance(t0, np.ndarray):
+            t0 = t0[idx]
         _add_motion(metrics)(t0 + tau, x, y, h, zero, zero, rest, x, y, d1, dot1, dot1, idx=idx)
 
     @staticmethod
@@ -323,16 +355,18 @@ class BatchWorld:
         reach = np.abs(v) * move
         near = (reach > 0.0) & ((x0 - bx0 <= reach) | (bx1 - x0 <= reach)
                                 | (y0 - by0 <= reach) | (by1 - y0 <= reach))
-        tau = np.full(self.n, move)
+        per_robot = isinstance(move, np.ndarray)
+        tau = move.copy() if per_robot else np.full(self.n, move)
         k = np.flatnonzero(near)
         if not len(k):
             return tau, k
-        tk = contact_times(x0[k], y0[k], h0[k], v[k], w[k], move, self.box)
+        mk = move[k] if per_robot else move
+        tk = contact_times(x0[k], y0[k], h0[k], v[k], w[k], mk, self.box)
         # a robot whose end point is outside without a contact found (grazing): stop at once
         out = ((x1[k] < bx0 - _TOL_M) | (x1[k] > bx1 + _TOL_M) | (y1[k] < by0 - _TOL_M)
                | (y1[k] > by1 + _TOL_M))
-        tk = np.where(out & ~(tk <= move), 0.0, tk)
-        hit_local = tk <= move
+        tk = np.where(out & ~(tk <= mk), 0.0, tk)
+        hit_local = tk <= mk
         hit = k[hit_local]
         if not len(hit):
             return tau, hit
@@ -430,7 +464,7 @@ def contact_times(x0, y0, h0, v, w, dt, box):
         speed = v[hit] * np.stack([np.cos(hh), -np.cos(hh), np.sin(hh), -np.sin(hh)])
         sw = speed[wall, np.arange(len(hit))]
         with np.errstate(divide="ignore", invalid="ignore"):
-            t2 = np.clip(t - gw / sw, 0.0, dt)
+            t2 = np.clip(t - gw / sw, 0.0, dt[hit] if isinstance(dt, np.ndarray) else dt)
         xs2, ys2, _ = _arc(x0[hit], y0[hit], h0[hit], v[hit], w[hit], t2)
         g2 = np.max(_wall_excess(xs2, ys2, box), axis=0)
         better = np.isfinite(t2) & (np.abs(g2) < np.abs(gw))

@@ -21,8 +21,8 @@ Result dict, the *result row* of both engines (JSON-compatible,
 :func:`result_row`, keys :data:`RESULT_KEYS`): ``scenario``, ``start_index``, ``start``
 ``[x, y]``, ``heading_deg``, ``seed``, ``arrival_s``, ``crossing_s``,
 ``closest_m``, ``retention`` (see :mod:`sim.metrics`), ``decisions``,
-``bumps``, ``final`` ``[x, y, heading_deg]``, and ``action_bins`` when the job
-asks for them.
+``bumps``, ``final`` ``[x, y, heading_deg]``, ``engine`` (``"scalar"`` or
+``"batch"``: which engine ran it), and ``action_bins`` when the job asks for them.
 """
 
 import dataclasses
@@ -46,7 +46,7 @@ DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
 
 # The result row of one run, in this order (both engines): see the module docstring.
 RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arrival_s",
-               "crossing_s", "closest_m", "retention", "decisions", "bumps", "final")
+               "crossing_s", "closest_m", "retention", "decisions", "bumps", "final", "engine")
 
 
 @dataclasses.dataclass(frozen=True, init=False)
@@ -60,7 +60,11 @@ class Job:
     ``.learner`` and ``.motion``, are their old names, kept for a release).
     ``trace_path``: write the trace CSV there. ``action_bins``: also count
     action 0 by heading-error bin. ``watchdog_s``: enable the drive watchdog
-    (None: off, as in the study).
+    (None: off, as in the study). ``controller``: any name of
+    :data:`sim.controllers.CONTROLLERS` (default the thesis's learner), built by
+    :func:`sim.controllers.build`; ``baseline_settings``: a baseline's own settings.
+    ``interval_s`` is the interval the run decides at (a baseline with an interval
+    of its own is planned at it: :func:`sim.controllers.decision_interval`).
     """
 
     scenario: str
@@ -76,16 +80,20 @@ class Job:
     trace_path: Optional[str] = None
     action_bins: bool = False
     watchdog_s: Optional[float] = None
+    controller: str = controllers.LEARNER
+    baseline_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def __init__(self, scenario, start_index=0, seed=0, duration_s=DEFAULT_DURATION_S,
                  interval_s=DEFAULT_INTERVAL_S, learner_settings=None, motion_settings=None,
                  scenario_settings=None, start=None, heading_deg=None, trace_path=None,
-                 action_bins=False, watchdog_s=None, *, learner=None, motion=None):
+                 action_bins=False, watchdog_s=None, controller=controllers.LEARNER,
+                 baseline_settings=None, *, learner=None, motion=None):
         learner_settings = _renamed("learner", learner, learner_settings)
         motion_settings = _renamed("motion", motion, motion_settings)
         values = (scenario, start_index, seed, duration_s, interval_s, learner_settings,
                   motion_settings, {} if scenario_settings is None else scenario_settings, start,
-                  heading_deg, trace_path, action_bins, watchdog_s)
+                  heading_deg, trace_path, action_bins, watchdog_s, controller,
+                  {} if baseline_settings is None else baseline_settings)
         for f, value in zip(dataclasses.fields(self), values):
             object.__setattr__(self, f.name, value)
 
@@ -173,19 +181,20 @@ def sim_ports(world: World, scen: Scenario, seed: int, sensor_model=None) -> Sim
 
 
 def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metrics: Mapping,
-               decisions: int, bumps: int, final, action_bins: Optional[dict] = None) -> dict:
+               decisions: int, bumps: int, final, action_bins: Optional[dict] = None,
+               engine: str = "scalar") -> dict:
     """One run's result row, :data:`RESULT_KEYS` in order (both engines build it here).
 
     ``pose``: the start ``(x, y, heading_deg)``; ``metrics``: the
     :meth:`sim.metrics.Metrics.result` keys; ``final``: ``(x, y, heading_deg)``
-    at the end; ``action_bins`` (:meth:`sim.metrics.ActionBins.result`) is added
-    when given.
+    at the end; ``engine``: the engine's name; ``action_bins``
+    (:meth:`sim.metrics.ActionBins.result`) is added when given.
     """
     x, y, h = pose
     out = {"scenario": scenario, "start_index": start_index, "start": [x, y], "heading_deg": h,
            "seed": seed, "arrival_s": metrics["arrival_s"], "crossing_s": metrics["crossing_s"],
            "closest_m": metrics["closest_m"], "retention": metrics["retention"],
-           "decisions": decisions, "bumps": bumps, "final": list(final)}
+           "decisions": decisions, "bumps": bumps, "final": list(final), "engine": engine}
     if action_bins is not None:
         out["action_bins"] = action_bins
     return out
@@ -236,10 +245,10 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
 
 
 def make_controller(job: Job):
-    """The thesis's controller for ``job`` (:func:`sim.controllers.build` of ``"learner"``;
-    kept for a release)."""
-    return controllers.build(controllers.LEARNER, job.seed, job.learner_settings,
-                             job.motion_settings)
+    """The controller of ``job`` on its seeded streams (:func:`sim.controllers.build` of
+    ``job.controller``, the thesis's learner by default)."""
+    return controllers.build(job.controller, job.seed, job.learner_settings,
+                             job.motion_settings, job.baseline_settings)
 
 
 def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
@@ -256,6 +265,8 @@ def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
         scen = job.build_scenario()
     if controller is None:
         controller = make_controller(job)
+        if sensor_model is None:
+            sensor_model = controllers.sensor_model(job.controller)
     recorders = []
     if trace is not None:
         recorders.append(trace_recorder(trace))

@@ -86,7 +86,7 @@ def check_replay(jobs):
     """Replay every robot of ``jobs`` through the scalar core; the number of bumps."""
     results, rec = run_batch(jobs, record=True)
     scen = jobs[0].build_scenario()
-    slots = len(rec.times)
+    slots = rec.times.shape[0]
     k = 0
     while k * jobs[0].interval_s < jobs[0].duration_s - 1e-9:  # run_loop's decision times
         k += 1
@@ -118,7 +118,7 @@ def check_replay(jobs):
         # the poses follow the exact arcs of the recorded commands (no bump in between)
         for k in range(slots - 1):
             if rec.decided[k + 1, i] and rec.decided[k, i]:
-                dt = rec.times[k + 1] - rec.times[k]
+                dt = rec.times[k + 1, i] - rec.times[k, i]
                 ex, ey, eh = arc(rec.x[k, i], rec.y[k, i], rec.heading[k, i], rec.v[k, i],
                                  rec.w[k, i], dt)
                 assert abs(rec.x[k + 1, i] - ex) < 1e-9 and abs(rec.y[k + 1, i] - ey) < 1e-9
@@ -129,7 +129,7 @@ def check_replay(jobs):
             if not rec.decided[k, i]:
                 continue
             h = rec.heading[k, i]
-            xi = rec.xi[k, :, i]
+            xi = rec.normals[k, :, i]
             c = scen.field.sample(rec.x[k, i] + off * math.cos(h), rec.y[k, i] + off * math.sin(h),
                                   h, float(xi[0]) if scen.field.noisy else 0.0)
             c += scen.sensor_noise * (float(xi[-1]) if scen.sensor_noise else 0.0)

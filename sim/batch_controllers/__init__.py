@@ -1,0 +1,159 @@
+"""Batch forms of every controller: N robots of one controller kind in numpy arrays.
+
+The batch engine (:mod:`sim.batch`) drives one *batch controller* per group of
+robots whose arithmetic is the same (the controller kind, and for the learner
+its variant switches); every number a controller has (the learner's
+parameters, the motion's, a baseline's own settings) may differ from robot to
+robot. Each form makes, fed the same readings and the same uniforms, the same
+decisions as its scalar controller, bit for bit (``tests/test_batch_exact.py``
+and ``tests/test_batch_controllers.py`` replay them through the scalar ones).
+
+The interface (:class:`BatchController`)
+----------------------------------------
+
+=================================== ============================================
+``Form(jobs)``                      one robot per :class:`sim.engine.Job`; the
+                                    settings are validated by the scalar
+                                    controller's own constructor (one validator)
+``Form.group_key(job)``             jobs with equal keys may share one batch
+``uses_words``                      True when :meth:`decide` reads the decision
+                                    uniforms (:class:`sim.batch_rng.Words`)
+``pair``                            None, or the two-sensor geometry
+                                    (:class:`sim.stereo.StereoModel`): the reading
+                                    is then ``(left, right)``
+``may_overflow``                    the command may come out non-finite from
+                                    finite readings (the engine checks it)
+``decide(reading, words, first,``   one decision for every robot but ``skip``
+``skip=None) -> (v, w)``            (indices that do not decide: a bump; their
+                                    state is left as it was); ``first``: this is
+                                    every robot's first decision
+``phase, state, action, reward``    per-robot logging arrays after the decision
+``steps``                           decisions taken, per robot
+``shrink(m)``                       keep robots ``[:m]`` (the engine sorts the
+                                    robots by run length, longest first, and
+                                    drops those whose run has ended)
+``record()``                        the per-robot values the exactness tests
+                                    replay (a dict of arrays)
+=================================== ============================================
+
+:data:`FORMS` maps every controller name to its form as ``"module:attr"`` (the
+registry's lazy batch factory); :func:`form` resolves one.
+"""
+
+import importlib
+
+import numpy as np
+
+__all__ = ["BatchController", "FORMS", "form", "per_robot"]
+
+FORMS = {
+    "learner": "sim.batch_controllers.learner:BatchLearnerController",
+    "run-tumble": "sim.batch_controllers.run_tumble:BatchRunTumble",
+    "random-walk": "sim.batch_controllers.random_walk:BatchRandomWalk",
+    "extremum-seeking": "sim.batch_controllers.extremum:BatchExtremumSeeking",
+    "braitenberg": "sim.batch_controllers.braitenberg:BatchBraitenberg",
+}
+
+
+def form(name: str):
+    """The batch form (a :class:`BatchController` subclass) of controller ``name``
+    (``learner:<variant>`` is the learner's)."""
+    key = "learner" if name == "learner" or name.startswith("learner:") else name
+    target = FORMS.get(key)
+    if target is None:
+        from minitaxis.errors import BadParameter
+
+        raise BadParameter("controller %r has no batch form: expected one of %s"
+                           % (name, ", ".join(FORMS)))
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def per_robot(values):
+    """One float per robot: a Python float when all are bitwise equal (cheaper), else an
+    array."""
+    arr = np.array(values, dtype=np.float64)
+    bits = arr.view(np.uint64)
+    if len(bits) and (bits == bits[0]).all():
+        return float(arr[0])
+    return arr
+
+
+def distinct(items, key):
+    """``(uniq, index)``: the distinct ``key(item)`` values in first-seen order, and per
+    item the position of its value (robots usually share a few settings)."""
+    seen = {}
+    uniq = []
+    index = np.empty(len(items), dtype=np.int64)
+    for i, item in enumerate(items):
+        k = key(item)
+        pos = seen.get(k)
+        if pos is None:
+            pos = seen[k] = len(uniq)
+            uniq.append(item)
+        index[i] = pos
+    return uniq, index
+
+
+def settings_key(settings):
+    """A hashable key of a settings mapping (values by ``repr``)."""
+    if not settings:
+        return ()
+    return tuple(sorted((k, repr(v)) for k, v in dict(settings).items()))
+
+
+class BatchController:
+    """Base of the batch forms: per-robot arrays, skipping and shrinking (see the module
+    docstring). A subclass lists its per-robot state arrays in ``_STATE`` and its
+    per-robot settings (floats or arrays) in ``_SETTINGS`` and implements :meth:`_decide`."""
+
+    name = ""
+    uses_words = False
+    pair = None
+    may_overflow = False
+    _STATE = ()
+    _SETTINGS = ()
+
+    @classmethod
+    def group_key(cls, job):
+        return (cls.name,)
+
+    def __init__(self, jobs):
+        self.n = len(jobs)
+        self.steps = np.zeros(self.n, dtype=np.int64)
+
+    def decide(self, reading, words, first, skip=None):
+        """One decision (see the module docstring); returns ``(v, w)``."""
+        if skip is None:
+            v, w = self._decide(reading, words, first)
+        else:
+            saved = [(name, getattr(self, name)[skip].copy()) for name in self._STATE]
+            steps = self.steps[skip].copy()
+            reading = self._neutral(reading, skip)
+            v, w = self._decide(reading, words, first)
+            for name, values in saved:
+                getattr(self, name)[skip] = values
+            self.steps[skip] = steps
+        return v, w
+
+    @staticmethod
+    def _neutral(reading, skip):
+        """``reading`` with the skipped robots' entries set to a harmless finite value."""
+        if isinstance(reading, tuple):
+            return tuple(BatchController._neutral(r, skip) for r in reading)
+        reading = np.array(reading, dtype=np.float64)
+        reading[skip] = 1.0
+        return reading
+
+    def shrink(self, m):
+        """Keep robots ``[:m]``."""
+        for name in self._STATE + ("steps",):
+            setattr(self, name, getattr(self, name)[:m])
+        for name in self._SETTINGS:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                setattr(self, name, value[:m])
+        self.n = m
+
+    def record(self):
+        return {}

@@ -1,0 +1,66 @@
+"""Braitenberg vehicle 2b (:mod:`minitaxis.baselines.braitenberg`) as a batch form.
+
+Two readings per robot and decision, ``(left, right)`` from the two-sensor
+geometry :attr:`pair` (:class:`sim.stereo.StereoModel`, read by the engine);
+per robot, as :class:`~minitaxis.baselines.braitenberg.Braitenberg2b`::
+
+    diff  = (L - R) / (L + R) if L + R > 0 else 0
+    w     = 2 speed gain diff / WHEEL_BASE_M,  clipped to the Create 3 limit
+    v     = speed;  state = 3 if (L + R)/2 > previous mean else 2 (2 at first)
+"""
+
+import numpy as np
+
+from minitaxis.baselines import make as make_baseline
+from minitaxis.robot import MAX_ANGULAR_RAD_S, WHEEL_BASE_M
+from sim.batch_controllers import BatchController, distinct, per_robot, settings_key
+
+__all__ = ["BatchBraitenberg"]
+
+
+class BatchBraitenberg(BatchController):
+    """N Braitenberg 2b vehicles; see the module docstring."""
+
+    name = "braitenberg"
+    may_overflow = True
+    _STATE = ("prev", "state")
+    _SETTINGS = ("speed", "k2")
+
+    def __init__(self, jobs):
+        from sim.stereo import StereoModel
+
+        super().__init__(jobs)
+        uniq, index = distinct(jobs, lambda j: settings_key(j.baseline_settings))
+        built = [make_baseline(self.name, dict(j.baseline_settings)) for j in uniq]
+        own = [built[i] for i in index.tolist()]
+        self.pair = StereoModel()
+        self.speed = per_robot([c.speed for c in own])
+        self.k2 = per_robot([2.0 * c.speed * c.gain for c in own])  # the scalar's first products
+        self.prev = np.zeros(self.n)
+        self.state = np.full(self.n, 2, dtype=np.int8)
+        self.phase = np.ones(self.n, dtype=np.int8)
+        self.action = np.zeros(self.n, dtype=np.int8)
+        self.reward = np.zeros(self.n)
+
+    def _decide(self, reading, words, first):
+        left, right = reading
+        total = left + right
+        with np.errstate(divide="ignore", invalid="ignore"):
+            diff = np.where(total > 0.0, (left - right) / total, 0.0)
+        w = self.k2 * diff
+        w /= WHEEL_BASE_M
+        np.clip(w, -MAX_ANGULAR_RAD_S, MAX_ANGULAR_RAD_S, out=w)
+        mean = 0.5 * left
+        mean += 0.5 * right
+        self.state = np.full(self.n, 2, dtype=np.int8) if first else \
+            (mean > self.prev).view(np.int8) + np.int8(2)
+        self.prev = mean
+        self.steps += 1
+        v = np.full(self.n, self.speed) if isinstance(self.speed, float) else self.speed.copy()
+        return v, w
+
+    def shrink(self, m):
+        super().shrink(m)
+        self.phase = self.phase[:m]
+        self.action = self.action[:m]
+        self.reward = self.reward[:m]

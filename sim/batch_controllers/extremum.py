@@ -1,0 +1,118 @@
+"""Extremum seeking (:mod:`minitaxis.baselines.extremum`) as a batch form.
+
+Per robot and decision ``k`` (its own decision count, so a bump delays the
+dither as it does on the scalar controller), as
+:class:`~minitaxis.baselines.extremum.ExtremumSeeking`::
+
+    eta   = x at the first decision
+    xi    = x - eta;  relative: xi = xi / max(|eta|, level_floor)  (``>``, as the scalar)
+    eta   = eta + alpha (x - eta),  alpha = 1 - exp(-washout interval)
+    Omega = dither[k] + gain xi sin_now[k],  clipped to the Create 3 limit
+    v     = speed;  state = 3 if x > previous else 2 (2 at the first decision)
+
+The dither's transcendentals depend on the settings and ``k`` only:
+``sin_now[k] = sin(omega t_k)`` and ``dither[k] = a (sin(omega (t_k + dt)) -
+sin_now[k]) / dt`` with ``t_k = k dt`` are tabulated once per distinct
+``(amplitude, frequency, interval)`` with :func:`math.sin` (the scalar
+controller's own libm calls, so the tables are bit for bit its values), and a
+decision is one gather from them. ``alpha`` is the scalar controller's own.
+"""
+
+import math
+
+import numpy as np
+
+from minitaxis.baselines import make as make_baseline
+from minitaxis.robot import MAX_ANGULAR_RAD_S
+from sim.batch_controllers import BatchController, distinct, per_robot, settings_key
+
+__all__ = ["BatchExtremumSeeking", "dither_tables"]
+
+
+def dither_tables(amplitude, frequency, interval, count):
+    """``(sin_now, dither)`` for decisions ``0 .. count - 1``, as the scalar computes them."""
+    w, dt, a = frequency, interval, amplitude
+    ts = [k * dt for k in range(count)]
+    s_now = list(map(math.sin, [w * t for t in ts]))
+    s_next = list(map(math.sin, [w * (t + dt) for t in ts]))
+    dither = [a * (s1 - s0) / dt for s0, s1 in zip(s_now, s_next)]
+    return np.array(s_now, dtype=np.float64), np.array(dither, dtype=np.float64)
+
+
+class BatchExtremumSeeking(BatchController):
+    """N extremum-seeking controllers; see the module docstring. ``slots``: the most
+    decisions any robot takes (the tables' length)."""
+
+    name = "extremum-seeking"
+    may_overflow = True
+    _STATE = ("eta", "prev", "state", "xi", "row")
+    _SETTINGS = ("speed", "gain", "alpha", "floor", "relative", "col")
+
+    def __init__(self, jobs, slots=None):
+        super().__init__(jobs)
+        uniq, index = distinct(jobs, lambda j: settings_key(j.baseline_settings))
+        built = [make_baseline(self.name, dict(j.baseline_settings)) for j in uniq]
+        own = [built[i] for i in index.tolist()]
+        self.speed = per_robot([c.speed for c in own])
+        self.gain = per_robot([c.gain for c in own])
+        self.alpha = per_robot([c._alpha for c in own])
+        self.floor = per_robot([c.level_floor for c in own])
+        self.relative = np.array([c.relative == 1.0 for c in own])
+        if slots is None:
+            from sim.batch import decision_times
+
+            slots = max(len(decision_times(float(j.duration_s), c.interval))
+                        for j, c in zip(jobs, own))
+        self.slots = max(1, int(slots))
+        # one table column per distinct (amplitude, frequency, interval)
+        dkeys, dindex = distinct(built, lambda c: (c.amplitude, c.frequency, c.interval))
+        cols = [dither_tables(c.amplitude, c.frequency, c.interval, self.slots) for c in dkeys]
+        self._sin = np.stack([c[0] for c in cols], axis=1).reshape(-1)  # [k * S + s]
+        self._dither = np.stack([c[1] for c in cols], axis=1).reshape(-1)
+        self._ncol = len(dkeys)
+        self.col = dindex[index]
+        self.all_relative = bool(self.relative.all())
+        self.eta = np.zeros(self.n)
+        self.prev = np.zeros(self.n)
+        self.xi = np.zeros(self.n)
+        self.row = np.zeros(self.n, dtype=np.int64)  # k * S: the decision's table row
+        self.state = np.full(self.n, 2, dtype=np.int8)
+        self.phase = np.ones(self.n, dtype=np.int8)
+        self.action = np.zeros(self.n, dtype=np.int8)
+        self.reward = np.zeros(self.n)
+
+    def _decide(self, x, words, first):
+        x = np.asarray(x, dtype=np.float64)
+        eta = x.copy() if first else self.eta
+        xi = x - eta
+        if self.all_relative:
+            level = np.abs(eta)
+            xi /= np.where(level > self.floor, level, self.floor)
+        elif self.relative.any():
+            level = np.abs(eta)
+            xi = np.where(self.relative, xi / np.where(level > self.floor, level, self.floor), xi)
+        step = x - eta
+        step *= self.alpha
+        self.eta = eta + step
+        at = self.row + self.col
+        omega = self.gain * xi
+        omega *= self._sin.take(at)
+        omega = self._dither.take(at) + omega
+        np.clip(omega, -MAX_ANGULAR_RAD_S, MAX_ANGULAR_RAD_S, out=omega)
+        self.state = np.full(self.n, 2, dtype=np.int8) if first else \
+            (x > self.prev).view(np.int8) + np.int8(2)
+        self.prev = x
+        self.xi = xi
+        self.row = self.row + self._ncol
+        self.steps += 1
+        v = np.full(self.n, self.speed) if isinstance(self.speed, float) else self.speed.copy()
+        return v, omega
+
+    def shrink(self, m):
+        super().shrink(m)
+        self.phase = self.phase[:m]
+        self.action = self.action[:m]
+        self.reward = self.reward[:m]
+
+    def record(self):
+        return {"xi": self.xi}

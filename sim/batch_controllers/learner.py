@@ -1,0 +1,84 @@
+"""The learner (and every variant) with its motion primitives, as a batch form.
+
+:class:`BatchLearnerController` is :class:`minitaxis.loop.LearnerController` for N
+robots: :class:`sim.batch_learner.BatchLearner` decides the phase (the three
+uniforms ``u_explore``, ``u_action``, ``u_switch`` of the slot), then
+:class:`~sim.batch_controllers.motion.BatchMotion` turns it into a command
+(``u_rate``, ``u_sign``). Robots sharing a batch share the variant switches
+(:data:`sim.batch_learner.VARIANT_KEYS`: they change the code path); every
+number may differ per robot.
+"""
+
+import numpy as np
+
+from minitaxis.params import Params
+from sim.batch_controllers import BatchController, distinct, settings_key
+from sim.batch_controllers.motion import BatchMotion, motions
+from sim.batch_learner import VARIANT_KEYS, BatchLearner
+
+__all__ = ["BatchLearnerController", "learner_params"]
+
+
+def learner_params(jobs):
+    """One validated :class:`~minitaxis.Params` per job (built once per setting)."""
+    uniq, index = distinct(jobs, lambda j: settings_key(j.learner_settings))
+    built = [Params(**dict(j.learner_settings)) for j in uniq]
+    return [built[i] for i in index.tolist()]
+
+
+class BatchLearnerController(BatchController):
+    """N learners and their motion primitives; see the module docstring."""
+
+    name = "learner"
+    uses_words = True
+
+    @classmethod
+    def group_key(cls, job, params=None):
+        if params is None:
+            params = Params(**dict(job.learner_settings))
+        return ("learner",) + tuple(getattr(params, k) for k in VARIANT_KEYS)
+
+    def __init__(self, jobs, params=None):
+        self.n = len(jobs)
+        self.learner = BatchLearner(learner_params(jobs) if params is None else params)
+        self.motion = BatchMotion(motions(jobs))
+        self._coins = None
+
+    @property
+    def phase(self):
+        return self.learner.phase
+
+    @property
+    def state(self):
+        return self.learner.state
+
+    @property
+    def action(self):
+        return self.learner.action
+
+    @property
+    def reward(self):
+        return self.learner.reward
+
+    @property
+    def steps(self):
+        return self.learner.steps
+
+    @property
+    def q(self):
+        return self.learner.q
+
+    def decide(self, reading, words, first, skip=None):
+        ue, us, ur = words.u_explore(), words.u_switch(), words.u_rate()
+        coin_a, coin_s = words.action_coin(), words.sign_coin()
+        self.learner.step(reading, ue, coin_a, us, first=first, skip=skip)
+        self._coins = (ue, us, ur)
+        return self.motion.command(self.learner.phase, ur, coin_s)
+
+    def shrink(self, m):
+        self.learner.shrink(m)
+        self.motion.shrink(m)
+        self.n = m
+
+    def record(self):
+        return {"reward": self.learner.reward}

@@ -1,0 +1,61 @@
+""":class:`minitaxis.motion.Motion` for N robots (same arithmetic, bit for bit)."""
+
+import numpy as np
+
+from minitaxis.motion import Motion
+from sim.batch_controllers import distinct, per_robot, settings_key
+
+__all__ = ["BatchMotion", "motions"]
+
+_SIGNS = np.array([-1.0, 1.0])
+
+
+def motions(jobs):
+    """One validated :class:`~minitaxis.motion.Motion` per job (built once per setting)."""
+    uniq, index = distinct(jobs, lambda j: settings_key(j.motion_settings))
+    built = [Motion(None, **dict(j.motion_settings)) for j in uniq]
+    return [built[i] for i in index.tolist()]
+
+
+class BatchMotion:
+    """``BatchMotion(motions)``: one validated :class:`~minitaxis.motion.Motion` per robot
+    (its settings are used; its random source is not). :meth:`command` turns phases and
+    the two uniforms into ``(v, w)``."""
+
+    _SETTINGS = ("active_speed", "heading_noise", "passive_speed", "turn_rate_min", "turn_span")
+
+    def __init__(self, motions):
+        motions = list(motions)
+        self.active_speed = per_robot([m.active_speed for m in motions])
+        self.heading_noise = per_robot([m.heading_noise for m in motions])
+        self.passive_speed = per_robot([m.passive_speed for m in motions])
+        self.turn_rate_min = per_robot([m.turn_rate_min for m in motions])
+        self.turn_span = per_robot([m.turn_rate_max - m.turn_rate_min for m in motions])
+
+    def _get(self, name, idx):
+        p = getattr(self, name)
+        return p if idx is None or isinstance(p, float) else p[idx]
+
+    def shrink(self, m):
+        """Keep robots ``[:m]``."""
+        for name in self._SETTINGS:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                setattr(self, name, value[:m])
+
+    def command(self, phase, u_rate, sign_coin, idx=None):
+        """``(v, w)`` per robot: active ``(active_speed, heading_noise (2 u_rate - 1))``,
+        passive ``(passive_speed, +-(turn_rate_min + (max - min) u_rate))``, ``+`` when
+        ``u_sign < 0.5`` (``sign_coin``)."""
+        run_w = np.multiply(u_rate, 2.0)  # heading_noise * (2 u - 1), in place
+        run_w -= 1.0
+        run_w *= self._get("heading_noise", idx)
+        turn_w = np.multiply(u_rate, self._get("turn_span", idx))  # min + (max - min) u
+        turn_w += self._get("turn_rate_min", idx)
+        turn_w *= _SIGNS.take(sign_coin.view(np.int8))  # +-rate, exactly
+        run_v, turn_v = self._get("active_speed", idx), self._get("passive_speed", idx)
+        if isinstance(run_v, float) and isinstance(turn_v, float):
+            v = np.array([turn_v, run_v]).take(phase.view(np.int8))
+        else:
+            v = np.where(phase, run_v, turn_v)
+        return v, np.where(phase, run_w, turn_w)
