@@ -64,7 +64,7 @@ from sim.batch_controllers.motion import BatchMotion
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Words, keys, normal_pair, word
 from sim.batch_world import BatchSensor, BatchWorld
-from sim.engine import result_row
+from sim.engine import check_job, result_row
 
 __all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "slot_count",
            "MAX_ROBOTS", "RunFailed", "ENGINE"]
@@ -602,8 +602,8 @@ def run_jobs(jobs, progress: Optional[Callable] = None, max_robots: int = MAX_RO
     jobs = list(jobs)
     if isinstance(max_robots, bool) or not isinstance(max_robots, int) or max_robots < 1:
         raise BadParameter("max_robots=%r is invalid: expected an integer >= 1" % (max_robots,))
-    for job in jobs:  # every interval and duration before any batch runs
-        slot_count(job.duration_s, job.interval_s)
+    for job in jobs:  # the scalar engine's one validator, before any batch runs
+        check_job(job)
     results = [None] * len(jobs)
     scens = {}
     failed = []

@@ -130,7 +130,8 @@ def plan(controllers, scenarios, seeds, seed=0, duration=800.0, interval=DEFAULT
                     job = Job(name, start_index=i, seed=seed + i * seeds + k,
                               duration_s=float(duration), interval_s=float(step),
                               learner_settings=own_learner, motion_settings=motion,
-                              scenario_settings=dict(scenario_settings.get(name, {})))
+                              scenario_settings=dict(scenario_settings.get(name, {})),
+                              controller=controller, baseline_settings=own_base)
                     if out is not None:
                         job = dataclasses.replace(job, trace_path=os.path.join(
                             out, trace_dir_name(controller), trace_name(job)))
@@ -158,31 +159,39 @@ def run_one(run, scen):
 
 
 def run_comparison(runs, scenarios, progress=None, engine=None):
-    """Results of every run, in order. ``engine``: an engine function for the learner's
-    runs (e.g. the batch engine); the baselines always run on the scalar engine.
-    ``progress(done, total, run)`` is called after each run (or batch)."""
-    results = [None] * len(runs)
+    """Results of every run, in order, each with ``controller``. ``engine``: an engine
+    function (:func:`sim.engine.get_engine`; ``None``: the scalar engine, one run at a time
+    through :func:`run_one`). ``progress(done, total, run)`` is called after each run (or
+    batch)."""
     total = len(runs)
-    done = 0
     if engine is not None:
-        idx = [i for i, r in enumerate(runs) if _controllers.is_learner(r.controller)]
-        if idx:
-            out = engine([runs[i].job for i in idx])
-            for i, res in zip(idx, out):
-                res = dict(res)
-                res["controller"] = runs[i].controller
-                results[i] = res
-            done += len(idx)
-            if progress is not None:
-                progress(done, total, runs[idx[-1]])
+        by_job = dict((id(r.job), r) for r in runs)
+
+        def relay(done, total_, job):
+            progress(done, total, by_job.get(id(job), runs[min(done, total) - 1]))
+
+        out = engine([r.job for r in runs], progress=None if progress is None else relay)
+        results = []
+        for r, res in zip(runs, out):
+            res = dict(res)
+            res["controller"] = r.controller
+            results.append(res)
+        return results
+    results = []
     for i, r in enumerate(runs):
-        if results[i] is not None:
-            continue
-        results[i] = run_one(r, scenarios[r.job.scenario])
-        done += 1
+        results.append(run_one(r, scenarios[r.job.scenario]))
         if progress is not None:
-            progress(done, total, r)
+            progress(i + 1, total, r)
     return results
+
+
+def default_engine():
+    """``"batch"`` where numpy is installed (the fast path), else ``"scalar"``."""
+    try:
+        import numpy  # noqa: F401
+    except ImportError:
+        return "scalar"
+    return "batch"
 
 
 # -- statistics ----------------------------------------------------------------------------

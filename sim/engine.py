@@ -286,6 +286,27 @@ def run_job(job: Job, scen: Optional[Scenario] = None, controller=None,
         return run(job, scen, controller=controller, trace=f, sensor_model=sensor_model)
 
 
+def check_job(job: Job) -> Job:
+    """The one validator of a job's run description, for both engines: the controller,
+    the decision interval (the message of :func:`minitaxis.loop.run_loop`), the duration
+    and the watchdog. (The settings are validated by the controllers' own constructors,
+    which both engines call.) Raises :class:`~minitaxis.errors.BadParameter`."""
+    from minitaxis.errors import BadParameter
+
+    controllers.check_controller(job.controller)
+    for name, value, positive in (("interval", job.interval_s, True),
+                                  ("duration", job.duration_s, False)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or (positive and not value > 0):
+            raise BadParameter("%s=%r is invalid: expected seconds%s"
+                               % (name, value, " > 0" if positive else ""))
+    w = job.watchdog_s
+    if w is not None and (isinstance(w, bool) or not isinstance(w, (int, float))
+                          or not w > 0 or not math.isfinite(w)):
+        raise BadParameter("watchdog=%r is invalid: expected seconds > 0 or None" % (w,))
+    return job
+
+
 def _scenario_key(job):
     return job.scenario, tuple(sorted(dict(job.scenario_settings).items()))
 
@@ -296,6 +317,8 @@ def run_jobs(jobs, progress: Optional[Callable[[int, int, Job], None]] = None) -
     cache = {}
     results = []
     jobs = list(jobs)
+    for job in jobs:
+        check_job(job)
     for i, job in enumerate(jobs):
         key = _scenario_key(job)
         scen = cache.get(key)

@@ -8,7 +8,7 @@ from minitaxis.cli import main
 from minitaxis.trace import HEADER
 
 RUN_KEYS = {"scenario", "start", "heading_deg", "seed", "arrival_s", "crossing_s", "closest_m",
-            "retention"}
+            "retention", "engine"}
 
 
 def sim(capsys, *argv):

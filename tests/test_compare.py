@@ -124,9 +124,10 @@ def test_json_output_is_deterministic_and_every_controller_sees_the_same_seeds(c
             assert s["retention_ci"][0] <= s["retention_median"] <= s["retention_ci"][1]
 
 
-def test_the_learner_row_is_the_sim_study(capsys):
+@pytest.mark.parametrize("engine", ["scalar", "batch"])
+def test_the_learner_row_is_the_sim_study(capsys, engine):
     common = ["--seeds", "2", "--duration", "120", "--scenario", "light-profile", "--format",
-              "json", "--param", "epsilon=0.1"]
+              "json", "--param", "epsilon=0.1", "--engine", engine]
     assert main(["sim"] + common) == 0
     sim_doc = json.loads(capsys.readouterr()[0])
     code, out, _ = cli(capsys, *(common + ["--controller", "learner", "--presets", "none"]))
@@ -134,6 +135,7 @@ def test_the_learner_row_is_the_sim_study(capsys):
     runs = json.loads(out)["runs"]
     key = lambda r: (r["seed"], r["arrival_s"], r["crossing_s"], r["closest_m"])  # noqa: E731
     assert sorted(map(key, runs)) == sorted(map(key, sim_doc["runs"]))
+    assert set(r["engine"] for r in runs) == set(r["engine"] for r in sim_doc["runs"]) == {engine}
 
 
 def test_variants_and_baselines_run_with_their_own_settings(capsys):
@@ -199,8 +201,15 @@ def test_out_writes_traces_the_report_can_draw_for_every_controller(tmp_path, ca
     assert main(["report", str(out / "braitenberg")]) == 0
     assert (out / "braitenberg" / "report" / "index.html").exists()
     capsys.readouterr()
-    code, _, err = cli(capsys, "--out", str(out), "--engine", "batch")
-    assert code == 2 and "scalar engine only" in err
+    code, _, err = cli(capsys, "--out", str(tmp_path / "batch"), "--engine", "batch",
+                       "--controller", "braitenberg", "--controller", "extremum-seeking",
+                       "--scenario", "angled-lamp", "--seeds", "1", "--duration", "20")
+    assert code == 0, err
+    for name in ("braitenberg", "extremum-seeking"):
+        doc = json.loads((tmp_path / "batch" / name / "summary.json").read_text())
+        for run in doc["runs"]:
+            rows = (tmp_path / "batch" / name / run["trace"]).read_text().splitlines()
+            assert rows[0].startswith("t,x,y,heading,reading") and len(rows) > 2
 
 
 def test_help_lists_every_controller_with_its_own_description_and_interval(capsys):

@@ -113,11 +113,13 @@ def register(subparsers):
                         help="per-controller settings under --config/--param (default: the "
                              "tuned presets shipped with minitaxis, from tools/tune_all.py); "
                              "'none': every controller at its code defaults")
-    parser.add_argument("--engine", metavar="NAME", default="scalar",
-                        help="engine for the learner's runs: scalar (default) or batch "
-                             "(numpy, when installed; its runs draw from its own streams, so "
-                             "the learner rows no longer share the baselines' random "
-                             "streams); baselines always run on scalar")
+    parser.add_argument("--engine", metavar="NAME", default=None,
+                        help="batch (the default where numpy is installed: every controller "
+                             "on the vectorised engine, its own counter-based random "
+                             "streams) or scalar (the reference: the core's run_loop, one run "
+                             "at a time, Python's random streams; the default without numpy). "
+                             "A seed gives different runs on the two, equally distributed "
+                             "(docs/engines.md)")
 
     parser.set_defaults(func=handle)
     return parser
@@ -162,11 +164,13 @@ def build(args):
         raise UsageError("--bootstrap %r is too many: expected at most %d resamples"
                          % (args.bootstrap, MAX_BOOTSTRAP))
     choice_option("--format", args.format, FORMATS)
+    if args.engine is None:
+        from sim.compare import default_engine
+
+        args.engine = default_engine()
     choice_option("--engine", args.engine, ENGINE_NAMES)
     plain, baseline = split_baseline_settings(gather_settings(args))
     names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
-    if args.out and args.engine != "scalar":
-        raise UsageError("--out writes traces with the scalar engine only: drop --engine")
     from sim import presets as presets_mod
 
     try:
@@ -203,8 +207,8 @@ def _rounded(v, digits):
 
 def document(results, summary, used):
     """The JSON document: settings, per-scenario summaries and every run's metrics."""
-    runs = [{"controller": r["controller"], "scenario": r["scenario"],
-             "start_index": r["start_index"], "seed": r["seed"],
+    runs = [{"controller": r["controller"], "engine": r.get("engine", used.get("engine")),
+             "scenario": r["scenario"], "start_index": r["start_index"], "seed": r["seed"],
              "arrival_s": _rounded(r["arrival_s"], 3), "crossing_s": _rounded(r["crossing_s"], 3),
              "closest_m": _rounded(r["closest_m"], 4), "retention": _rounded(r["retention"], 4)}
             for r in results]
@@ -242,9 +246,11 @@ def handle(args):
         except OSError as e:
             raise UsageError("cannot write to --out %r: %s" % (args.out, e.strerror or e))
     progress = _progress() if sys.stderr.isatty() else None
+    from minitaxis.errors import BadReading
+
     try:
         results = compare.run_comparison(runs, scenarios, progress=progress, engine=engine)
-    except OSError as e:
+    except (OSError, BadReading) as e:
         print("minitaxis compare: error: %s" % e, file=sys.stderr)
         return 1
     summary = compare.summaries(results, controllers, list(scenarios), used["seed"],

@@ -21,7 +21,7 @@ _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpForm
 FORMATS = ("table", "json")
 ENGINE_NAMES = ("scalar", "batch")
 _RUN_KEYS = ("scenario", "start", "heading_deg", "seed", "arrival_s", "crossing_s", "closest_m",
-             "retention")
+             "retention", "engine")
 _ROUND = {"arrival_s": 3, "crossing_s": 3, "closest_m": 4, "retention": 4,
           "arrival_median_s": 3, "arrival_mean_s": 3, "arrival_sd_s": 3,
           "retention_median": 4, "closest_median_m": 4}
@@ -190,7 +190,7 @@ def report(results, scenarios):
     """The JSON document: ``{"runs": [...], "summary": {scenario: {...}}}``."""
     from sim.metrics import summarize
 
-    runs = [_rounded(dict((k, r[k]) for k in _RUN_KEYS)) for r in results]
+    runs = [_rounded(dict((k, r[k]) for k in _RUN_KEYS if k in r)) for r in results]
     summary = {}
     for name in scenarios:
         summary[name] = _rounded(summarize([r for r in results if r["scenario"] == name]))
