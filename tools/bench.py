@@ -609,6 +609,208 @@ def batch_memory(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     return rows, notes
 
 
+# -- every controller on the batch engine ----------------------------------------------
+
+CONTROLLER_CASES = (("learner", 800.0), ("learner:filter", 800.0), ("learner:stay-explore", 800.0),
+                    ("run-tumble", 800.0), ("random-walk", 800.0), ("extremum-seeking", 80.0),
+                    ("braitenberg", 400.0))
+
+
+def batch_controllers(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
+    """Per robot-decision cost of every controller's batch form at N = 10,000 (gaussian-
+    orientation, each at its own interval), as a ratio to the learner's."""
+    from sim import controllers
+    from sim.batch import run_jobs as batch_run
+    from sim.engine import Job
+
+    n = 10_000
+    rows = []
+    base = None
+    for name, duration in CONTROLLER_CASES:
+        interval = controllers.decision_interval(name, 1.5)
+        learner = controllers.learner_settings(name) if controllers.is_learner(name) else {}
+        jobs = [Job("gaussian-orientation", start_index=k % 5, seed=k, duration_s=duration,
+                    interval_s=interval, learner_settings=learner, controller=name)
+                for k in range(n)]
+        batch_run(jobs[:50])  # warm up
+        decisions = []
+
+        def once():
+            decisions[:] = [sum(r["decisions"] for r in batch_run(jobs))]
+
+        wall = _median_wall(once, 3)
+        ns = wall / decisions[0] * 1e9
+        if base is None:
+            base = ns
+        ratio = ns / base
+        note = "%.0f s runs at %g s: %s robot-decisions in %.2f s" % (
+            duration, interval, "{:,}".format(decisions[0]), wall)
+        if name != "learner":
+            note += "; target <= 2x the learner: %s" % _verdict(ratio <= 2.0, ratio / 2.0 - 1.0)
+        rows.append(Row("batch controllers", "%s, N = 10,000" % name, ns, "ns/decision",
+                        None if name == "learner" else ratio, note))
+    notes = ["batch controllers: median wall time of 3 calls of sim.batch.run_jobs on 10,000 "
+             "robots (gaussian-orientation, 5 starts, default settings, each controller at its "
+             "own interval; setup and result dicts included) per robot-decision taken. "
+             "Extremum seeking and Braitenberg read their field once (twice: left and right) "
+             "per decision at a 0.1 s / 0.5 s interval; the run lengths are cut so that each "
+             "row takes a second or two."]
+    return rows, notes
+
+
+def _cli_seconds(argv: list[str]) -> float:
+    """Wall time of ``minitaxis ARGV`` run in this process, its output discarded."""
+    import contextlib
+    import io
+
+    from minitaxis.cli import main as cli_main
+
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        status = cli_main(argv)
+    if status != 0:
+        raise SystemExit("bench: minitaxis %s failed (exit %d)" % (" ".join(argv), status))
+    return time.perf_counter() - t0
+
+
+COMPARE_ARGV = ["compare", "--seeds", "20", "--format", "json"]
+TUNE_ARGV = ["tune", "--controller", "run-tumble", "--trials", "16", "--seeds", "4",
+             "--format", "json"]
+
+
+def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
+    """The study on both engines: compare of all controllers at --seeds 20 and tuning a
+    baseline, batch beside scalar in this run; and the held-out suite on the batch engine."""
+    import tempfile
+
+    rows = []
+    scalar = _cli_seconds(COMPARE_ARGV + ["--engine", "scalar"])
+    batch = _cli_seconds(COMPARE_ARGV + ["--engine", "batch"])
+    ratio = scalar / batch
+    rows.append(Row("study", "compare, all controllers, --seeds 20, batch", batch, "s", None,
+                    "%.1fx faster than scalar; target >= 10x: %s"
+                    % (ratio, _verdict(ratio >= 10.0, 1.0 - ratio / 10.0))))
+    rows.append(Row("study", "compare, all controllers, --seeds 20, scalar", scalar, "s",
+                    scalar / batch, "the reference engine (the core's run_loop)"))
+    with tempfile.TemporaryDirectory() as tmp:
+        times = {}
+        for engine in ("batch", "scalar"):
+            url = "sqlite:///" + os.path.join(tmp, engine + ".db")
+            times[engine] = _cli_seconds(TUNE_ARGV + ["--engine", engine, "--storage", url])
+    ratio = times["scalar"] / times["batch"]
+    rows.append(Row("study", "tune run-tumble, 16 trials x 80 runs, batch", times["batch"], "s",
+                    None, "%.1fx faster than scalar; target >= 4x: %s"
+                    % (ratio, _verdict(ratio >= 4.0, 1.0 - ratio / 4.0))))
+    rows.append(Row("study", "tune run-tumble, 16 trials x 80 runs, scalar", times["scalar"], "s",
+                    ratio, "the reference engine, one trial at a time"))
+    sys.path.insert(0, str(ROOT / "tools"))
+    import contextlib
+    import io
+
+    import heldout
+
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):
+        heldout.main([])
+    held = time.perf_counter() - t0
+    rows.append(Row("study", "held-out suite (tools/heldout.py), batch", held, "s", None,
+                    "target <= 20 s on this machine: %s" % _verdict(held <= 20.0,
+                                                                     held / 20.0 - 1.0)))
+    notes = ["study: wall time of one run each, in this process: `minitaxis %s --engine E`, "
+             "`minitaxis %s --engine E --storage <fresh sqlite>` (the batch engine evaluates "
+             "several trials per batch; docs/engines.md) and `python tools/heldout.py` "
+             "(200 runs per cell, its default)." % (" ".join(COMPARE_ARGV), " ".join(TUNE_ARGV))]
+    return rows, notes
+
+
+# -- a compiled kernel (numba), measured against the numpy step ---------------------------
+
+def _numba_step():
+    """The batch world's arc step (exact arcs, heading vector rotated, distance and dot to
+    the peak) as a numba kernel: one loop over the robots, libm's sine and cosine."""
+    import numba
+
+    @numba.njit(cache=False)
+    def step(x, y, h, c, s, v, w, dt, px, py, d, dot):
+        for i in range(x.shape[0]):
+            a = 0.5 * w[i] * dt
+            if abs(a) < 1e-4:
+                sinc = 1.0 - a * a / 6.0
+            else:
+                sinc = math.sin(a) / a
+            sa, ca = math.sin(a), math.cos(a)
+            chord = v[i] * dt * sinc
+            cm = c[i] * ca - s[i] * sa
+            sm = s[i] * ca + c[i] * sa
+            x[i] += chord * cm
+            y[i] += chord * sm
+            c1 = cm * ca - sm * sa
+            s1 = sm * ca + cm * sa
+            c[i], s[i] = c1, s1
+            h[i] += w[i] * dt
+            dx, dy = x[i] - px, y[i] - py
+            d[i] = math.sqrt(dx * dx + dy * dy)
+            dot[i] = dx * c1 + dy * s1
+
+    return step
+
+
+class _NoMetrics:
+    px = 3.5
+    py = 3.5
+
+    def add_motion(self, *a, **k):
+        pass
+
+
+def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
+    """The world's step per decision slot: numpy (the engine's) beside a numba kernel of the
+    same arithmetic, at N = 100 and N = 10,000."""
+    try:
+        step = _numba_step()
+    except ImportError:
+        return [], ["compiled kernel: skipped, numba is not installed (pip install "
+                    "'minitaxis[accel]')."]
+    from sim.batch_world import BatchWorld
+
+    rows = []
+    notes = []
+    for n in (100, 10_000):
+        rng = np.random.default_rng(1)
+        x, y = rng.uniform(0, 7, n), rng.uniform(0, 7, n)
+        h = rng.uniform(-3, 3, n)
+        v, w = np.full(n, 0.2), rng.uniform(-1.9, 1.9, n)
+        world = BatchWorld(x, y, h, 1.5)
+        world.command(v, w)
+        metrics = _NoMetrics()
+        reps = 4000 if n == 100 else 200
+
+        def numpy_slots():
+            for _ in range(reps):
+                world.advance(0.0, 1.5, metrics)
+
+        arrays = [a.copy() for a in (x, y, h, np.cos(h), np.sin(h))]
+        d, dot = np.empty(n), np.empty(n)
+        step(*arrays, v, w, 1.5, 3.5, 3.5, d, dot)  # compile
+
+        def numba_slots():
+            for _ in range(reps):
+                step(*arrays, v, w, 1.5, 3.5, 3.5, d, dot)
+
+        t_np = _median_wall(numpy_slots, 5) / reps
+        t_nb = _median_wall(numba_slots, 5) / reps
+        rows.append(Row("compiled kernel", "world step, numpy, N = %s" % "{:,}".format(n),
+                        t_np * 1e6, "us/slot", None, "%.0f ns per robot" % (t_np / n * 1e9)))
+        rows.append(Row("compiled kernel", "world step, numba, N = %s" % "{:,}".format(n),
+                        t_nb * 1e6, "us/slot", t_nb / t_np, "%.0f ns per robot"
+                        % (t_nb / n * 1e9)))
+    notes.append("compiled kernel: median over 5 repeats of the time per slot of the batch "
+                 "world's arc step (BatchWorld.advance with a metrics that does nothing) and of "
+                 "a numba kernel of the same arithmetic (one loop over the robots, libm sin/cos), "
+                 "open arena. See docs/engines.md for what was kept and why.")
+    return rows, notes
+
+
 # -- the table -------------------------------------------------------------------------
 
 GROUPS = [
@@ -616,6 +818,9 @@ GROUPS = [
     ("scalar simulator", scalar_simulator),
     ("batch engine", batch_engine),
     ("batch memory", batch_memory),
+    ("batch controllers", batch_controllers),
+    ("compiled kernel", compiled_kernel),
+    ("study", study),
 ]
 
 
