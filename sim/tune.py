@@ -30,10 +30,17 @@ Trials
 Every trial runs the same runs: each scenario from each start ``seeds`` times,
 run ``k`` from start ``i`` with seed ``seed + i*seeds + k`` (the layout of
 ``minitaxis sim``/``compare``; tuning seeds default to :data:`DEFAULT_SEED`,
-far from the evaluation seeds). The runs go through :func:`simulate`; a learner
-trial with at least :data:`BATCH_MIN_RUNS` runs uses the batch engine (numpy),
-which is faster from that size on (``tools/bench_tune.py``); the baselines
-always run on the scalar engine.
+far from the evaluation seeds). The runs go through :func:`simulate` on the
+study's engine: ``"batch"`` (the default where numpy is installed) or
+``"scalar"`` (the reference).
+
+On the batch engine :class:`BatchExecutor` evaluates ``k`` trials at once: it
+asks Optuna for ``k`` trials, runs all their runs as one batch (``k`` x
+runs-per-trial robots, each with its trial's settings and interval) and tells
+Optuna the ``k`` results. ``k`` (:func:`batch_trials`: enough trials to fill
+:data:`BATCH_ROBOTS` robots, at most :data:`MAX_BATCH_TRIALS`) is recorded in
+the study, so the same command gives the same study; TPE then runs with
+Optuna's constant liar, so the ``k`` points of one batch spread out.
 
 Study
 -----
@@ -42,8 +49,8 @@ in it``, so a resumed study never re-proposes its first points), with
 ask-and-tell: only the tuning process talks to the storage; a trial's
 simulation runs in this process (:class:`LocalExecutor`) or on Dask workers
 (:class:`DaskExecutor`). A study records what it tunes (controller, space,
-scenarios, seeds, duration, fixed settings) in its user attributes; resuming it
-with other ones is refused (:class:`StudyMismatch`).
+scenarios, seeds, duration, fixed settings, engine and ``k``) in its user
+attributes; resuming it with other ones is refused (:class:`StudyMismatch`).
 """
 
 import math
@@ -59,7 +66,8 @@ from minitaxis.errors import BadParameter
 from sim import presets
 from sim.controllers import is_learner
 
-__all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "LOOP_SPACE",
+__all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "BATCH_ROBOTS",
+           "MAX_BATCH_TRIALS", "batch_trials", "BatchExecutor", "evaluate_many", "LOOP_SPACE",
            "LEARNER_SPACE", "VARIANT_SPACES", "Dim", "default_space", "parse_space",
            "build_space", "score", "simulate", "evaluate", "Stopped", "StudyMismatch",
            "open_study", "optimize", "LocalExecutor", "DaskExecutor", "complete_trials",
@@ -69,7 +77,10 @@ DEFAULT_SEED = 100000  # tuning seeds: far from the README's evaluation seeds (0
 DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
 TIE_WEIGHT = 0.001
 BATCH_MIN_RUNS = 200  # learner runs per trial from which the batch engine is faster (bench_tune)
+BATCH_ROBOTS = 1000  # robots per batch of trials: the engine's cost per robot is flat from here
+MAX_BATCH_TRIALS = 16  # at most this many trials per batch: TPE still learns between batches
 META_KEY = "minitaxis"
+ENGINES = ("scalar", "batch")
 
 # Old names of the spaces, now declared beside their code (module docstring).
 LOOP_SPACE = loop_mod.SPACE
@@ -209,14 +220,35 @@ def _scenarios(specs):
 
 def engine_for(controller, runs):
     """``"batch"`` for a learner trial of at least :data:`BATCH_MIN_RUNS` runs when numpy is
-    installed, else ``"scalar"``."""
+    installed, else ``"scalar"`` (the choice of one trial at a time; :func:`default_engine`
+    is tune's default)."""
     if is_learner(controller) and runs >= BATCH_MIN_RUNS:
-        try:
-            import numpy  # noqa: F401
-        except ImportError:
-            return "scalar"
-        return "batch"
+        return default_engine()
     return "scalar"
+
+
+def default_engine():
+    """``"batch"`` where numpy is installed, else ``"scalar"``."""
+    from sim.compare import default_engine as compare_default
+
+    return compare_default()
+
+
+def batch_trials(runs_per_trial, trials=None):
+    """``k``, the trials one batch evaluates: enough to fill :data:`BATCH_ROBOTS` robots,
+    at least 1, at most :data:`MAX_BATCH_TRIALS` (and ``trials``)."""
+    k = max(1, min(MAX_BATCH_TRIALS, -(-BATCH_ROBOTS // max(1, runs_per_trial))))
+    return k if trials is None else max(1, min(k, trials))
+
+
+def plan_trial(controller, settings, scenario_specs, seeds, seed, duration):
+    """``(runs, scenarios)`` of one trial: ``minitaxis compare``'s runs
+    (:func:`sim.presets.plan`) of ``controller`` with own ``settings``."""
+    scens = _scenarios(scenario_specs)
+    learner, motion, interval, baseline = presets.split(controller, settings)
+    runs = presets.plan([controller], scens, seeds, seed, duration, interval, learner, motion,
+                        dict(scenario_specs), {controller: baseline} if baseline else {})
+    return runs, scens
 
 
 def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine="scalar",
@@ -234,10 +266,7 @@ def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine
     from sim import compare
     from sim.engine import get_engine
 
-    scens = _scenarios(scenario_specs)
-    learner, motion, interval, baseline = presets.split(controller, settings)
-    runs = presets.plan([controller], scens, seeds, seed, duration, interval, learner, motion,
-                        dict(scenario_specs), {controller: baseline} if baseline else {})
+    runs, scens = plan_trial(controller, settings, scenario_specs, seeds, seed, duration)
 
     def check(done, total, run):
         if stop is not None and stop():
@@ -259,6 +288,43 @@ def evaluate(task, stop=None):
             "engine": task["engine"]}
 
 
+def evaluate_many(tasks, stop=None):
+    """Several trials at once on the batch engine: every run of every task in one call of
+    the engine (one batch per controller kind and scenario), then each task scored as
+    :func:`evaluate` scores it; the outcomes in order (a trial with a run that failed:
+    the :class:`sim.batch.RunFailed` instead, the other trials keep their outcomes)."""
+    from sim.engine import get_engine
+
+    t0 = time.perf_counter()
+    if stop is not None and stop():
+        raise Stopped()
+    jobs, spans, plans = [], [], []
+    for task in tasks:
+        specs = [(name, dict(s)) for name, s in task["scenarios"]]
+        runs, _ = plan_trial(task["controller"], task["settings"], specs, task["seeds"],
+                             task["seed"], task["duration"])
+        spans.append((len(jobs), len(jobs) + len(runs)))
+        plans.append((specs, runs))
+        jobs += [r.job for r in runs]
+    from sim.batch import RunFailed
+
+    failure = None
+    try:
+        results = get_engine("batch")(jobs)
+    except RunFailed as e:  # only the trials with a failed run fail
+        results, failure = e.results, e
+    seconds = (time.perf_counter() - t0) / max(1, len(tasks))
+    out = []
+    for task, (lo, hi), (specs, runs) in zip(tasks, spans, plans):
+        if any(r is None for r in results[lo:hi]):
+            out.append(failure)
+            continue
+        mine = [dict(r, controller=run.controller) for r, run in zip(results[lo:hi], runs)]
+        value, per = score(mine, [n for n, _ in specs], task["duration"])
+        out.append({"score": value, "scenarios": per, "seconds": seconds, "engine": "batch"})
+    return out
+
+
 def trial_settings(space, fixed, trial):
     """The own settings of a trial: ``fixed`` plus a value drawn per dimension (a drawn
     turn_rate_min above turn_rate_max is swapped, or set to the fixed one of the two)."""
@@ -278,11 +344,14 @@ def trial_settings(space, fixed, trial):
 
 # -- the study -------------------------------------------------------------------------------
 
-def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed):
-    """What a study tunes, as stored in its user attributes (JSON-compatible)."""
+def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed, engine="scalar",
+               batch=1):
+    """What a study tunes, as stored in its user attributes (JSON-compatible): the engine
+    and ``batch`` (``k``, trials per batch) too, since both change what a seed gives."""
     return {"controller": controller, "space": [d.as_list() for d in space.values()],
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
-            "seed": seed, "duration_s": float(duration), "fixed": dict(fixed)}
+            "seed": seed, "duration_s": float(duration), "fixed": dict(fixed),
+            "engine": engine, "batch_trials": int(batch)}
 
 
 def _quiet_optuna():
@@ -310,8 +379,9 @@ def check_storage(url):
 
 def open_study(storage, name, meta, seed):
     """The study ``name`` (created if new), checked against ``meta``, with a TPE sampler
-    seeded ``seed + len(trials)`` (modulo 2**32); trials a killed tuner left running are
-    marked failed."""
+    seeded ``seed + len(trials)`` (modulo 2**32), with the constant liar when ``meta``
+    evaluates several trials per batch; trials a killed tuner left running are marked
+    failed."""
     optuna = _quiet_optuna()
     try:
         study = optuna.load_study(study_name=name, storage=storage)
@@ -330,7 +400,9 @@ def open_study(storage, name, meta, seed):
     for t in running:
         study.tell(t.number, state=optuna.trial.TrialState.FAIL)
     # Optuna takes seeds in [0, 2**32): any tuning seed (negative, or huge) is folded there
-    study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32)
+    liar = int(meta.get("batch_trials", 1)) > 1
+    study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32,
+                                               constant_liar=liar)
     return study
 
 
@@ -388,6 +460,45 @@ class LocalExecutor:
         pass
 
 
+class BatchExecutor:
+    """``k`` trials at a time in this process, all their runs in one batch of the batch
+    engine (:func:`evaluate_many`); ``stop`` is checked before each batch."""
+
+    def __init__(self, k, stop=None):
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise BadParameter("k=%r is invalid: expected trials per batch >= 1" % (k,))
+        self.width = k
+        self.stop = stop
+
+    def submit(self, task):
+        return _Pending(task)
+
+    def wait(self, pending, timeout):
+        try:
+            outcomes = evaluate_many([p.task for p in pending], self.stop)
+        except Exception as e:  # handed back to the loop, which records the trials as failed
+            for p in pending:
+                p.error = e
+        else:
+            for p, outcome in zip(pending, outcomes):
+                if isinstance(outcome, Exception):
+                    p.error = outcome
+                else:
+                    p.outcome = outcome
+        return list(pending)
+
+    def result(self, p):
+        if p.error is not None:
+            raise p.error
+        return p.outcome
+
+    def cancel(self, pending):
+        pass
+
+    def close(self):
+        pass
+
+
 class DaskExecutor:
     """Trials on a Dask cluster: a new ``LocalCluster`` of ``workers`` processes, or the
     existing one at ``scheduler`` (``tcp://HOST:PORT``); as many trials in flight as it has
@@ -430,12 +541,19 @@ class DaskExecutor:
             self._cluster.close()
 
 
-def make_task(controller, settings, scenario_specs, seeds, seed, duration):
-    """The plain dict :func:`evaluate` takes (picklable, sent to workers)."""
-    runs = seeds * sum(len(s.starts) for s in _scenarios(scenario_specs).values())
+def runs_per_trial(scenario_specs, seeds):
+    """The number of runs of one trial."""
+    return seeds * sum(len(s.starts) for s in _scenarios(scenario_specs).values())
+
+
+def make_task(controller, settings, scenario_specs, seeds, seed, duration, engine=None):
+    """The plain dict :func:`evaluate` takes (picklable, sent to workers); ``engine`` None:
+    :func:`engine_for` the trial's size."""
+    if engine is None:
+        engine = engine_for(controller, runs_per_trial(scenario_specs, seeds))
     return {"controller": controller, "settings": dict(settings),
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
-            "seed": seed, "duration": float(duration), "engine": engine_for(controller, runs)}
+            "seed": seed, "duration": float(duration), "engine": engine}
 
 
 def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress=None,

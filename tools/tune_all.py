@@ -12,8 +12,11 @@ same budget: ``--trials`` trials, each on the four thesis scenarios from each
 start ``--seeds`` times, on the tuning seeds from ``--seed`` (default 100000;
 the README's evaluation seeds start at 0), 800 s runs, Optuna's TPE seeded from
 ``--seed`` (as ``minitaxis tune`` seeds it) and trials one at a time in one process, so the same command
-gives the same presets. Each controller's study lives in ``--storage`` (one
-study per controller): rerunning continues where it stopped.
+gives the same presets. ``--engine batch`` (the default where numpy is installed)
+evaluates several trials per batch of the vectorised engine, as ``minitaxis tune``
+does (the number per batch is recorded in each study); ``--engine scalar`` runs
+the reference engine, one trial at a time. Each controller's study lives in
+``--storage`` (one study per controller): rerunning continues where it stopped.
 
 The presets file holds the budget and the time each study took at its top,
 then one table per controller with the tuned settings (in the controller's own
@@ -44,7 +47,7 @@ def tune_one(controller, args, log):
     argv = ["tune", "--controller", controller, "--trials", str(args.trials),
             "--seeds", str(args.seeds), "--seed", str(args.seed), "--duration",
             str(args.duration), "--storage", args.storage, "--study", controller,
-            "--format", "json"]
+            "--format", "json", "--engine", args.engine]
     t0 = time.perf_counter()
     proc = subprocess.run(CLI + argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True, cwd=str(ROOT))
@@ -78,6 +81,9 @@ def build_parser():
     parser.add_argument("--json", metavar="FILE", help="also write every study's result")
     parser.add_argument("--controller", action="append", default=[],
                         help="only these controllers (default: all of compare)")
+    parser.add_argument("--engine", choices=("scalar", "batch"), default=compare.default_engine(),
+                        help="the engine of every study (default %s: batch where numpy is "
+                             "installed)" % compare.default_engine())
     return parser
 
 
@@ -91,11 +97,15 @@ def main(argv=None):
     total = time.perf_counter() - t0
     budget = {"trials": args.trials, "seeds_per_start": args.seeds, "tuning_seed": args.seed,
               "duration_s": args.duration, "scenarios": "the four thesis scenarios",
-              "sampler": "Optuna TPE, seeded, one trial at a time"}
+              "engine": args.engine,
+              "sampler": "Optuna TPE, seeded, %s" % (
+                  "one trial at a time" if args.engine == "scalar" else
+                  "k trials per batch (constant liar), k in each study")}
     comments = ["Tuned presets of minitaxis compare (code defaults <- variant <- preset <- "
                 "--config/--param).",
                 "Written by: python tools/tune_all.py --trials %d --seeds %d --seed %d "
-                "--duration %g" % (args.trials, args.seeds, args.seed, args.duration),
+                "--duration %g --engine %s" % (args.trials, args.seeds, args.seed, args.duration,
+                                               args.engine),
                 "Budget per controller: %d trials x %d runs (4 scenarios x 5 starts x %d "
                 "seeds), tuning seeds %d+." % (args.trials, 20 * args.seeds, args.seeds,
                                                args.seed),

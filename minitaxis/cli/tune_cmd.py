@@ -101,6 +101,14 @@ def register(subparsers):
                              "for 'minitaxis sim/compare/run --config FILE.toml'")
     parser.add_argument("--format", metavar="FORMAT", default="table",
                         help="table (default) or json")
+    parser.add_argument("--engine", metavar="NAME", default=None,
+                        help="batch (the default where numpy is installed: several trials "
+                             "per batch of the vectorised engine) or scalar (the reference, "
+                             "one trial at a time); recorded in the study")
+    parser.add_argument("--batch-trials", metavar="K", default=None,
+                        help="trials evaluated together per batch on the batch engine "
+                             "(default: enough to fill %d robots, at most %d); recorded in "
+                             "the study" % (tune.BATCH_ROBOTS, tune.MAX_BATCH_TRIALS))
     parser.set_defaults(func=handle)
     return parser
 
@@ -163,11 +171,28 @@ def build(args):
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
-    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed)
+    engine = tune.default_engine() if args.engine is None else args.engine
+    choice_option("--engine", engine, tune.ENGINES)
+    if engine == "batch":
+        try:
+            import numpy  # noqa: F401
+        except ImportError as e:
+            raise UsageError("--engine batch needs numpy: pip install 'minitaxis[sim]' (%s)" % e)
+    runs = tune.runs_per_trial(specs, seeds)
+    if args.batch_trials is not None:
+        if engine != "batch" or workers is not None or args.scheduler is not None:
+            raise UsageError("--batch-trials needs --engine batch in this process (no "
+                             "--workers/--scheduler)")
+        batch = int_option("--batch-trials", args.batch_trials, 1)
+    elif engine == "batch" and workers is None and args.scheduler is None:
+        batch = tune.batch_trials(runs)
+    else:
+        batch = 1
+    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed, engine, batch)
     return {"controller": controller, "trials": trials, "fixed": fixed, "specs": specs,
             "seeds": seeds, "seed": seed, "duration": duration, "space": space,
             "workers": workers, "storage": storage, "storage_url": args.storage, "meta": meta,
-            "study": args.study or controller}
+            "study": args.study or controller, "engine": engine, "batch": batch}
 
 
 def _storable_name(name):
@@ -194,6 +219,8 @@ def _executor(plan, args, stop):
     from sim import tune
 
     if plan["workers"] is None and args.scheduler is None:
+        if plan["engine"] == "batch":
+            return tune.BatchExecutor(plan["batch"], stop)
         return tune.LocalExecutor(stop)
     try:
         return tune.DaskExecutor(plan["workers"], args.scheduler)
@@ -223,7 +250,7 @@ def _run(plan, args, stop):
 
     def task_of(settings):
         return tune.make_task(plan["controller"], settings, plan["specs"], plan["seeds"],
-                              plan["seed"], plan["duration"])
+                              plan["seed"], plan["duration"], plan["engine"])
 
     progress = _progress(t0) if sys.stderr.isatty() else None
     try:
