@@ -62,7 +62,7 @@ from sim.batch_controllers import form as batch_form
 from sim.batch_controllers.learner import BatchLearnerController, learner_params
 from sim.batch_controllers.motion import BatchMotion
 from sim.batch_metrics import BatchActionBins, BatchMetrics
-from sim.batch_rng import Words, keys, normal_pair, word
+from sim.batch_rng import Normals, Words, keys
 from sim.batch_world import BatchSensor, BatchWorld
 from sim.engine import check_job, result_row
 
@@ -151,34 +151,6 @@ class Recording:
         if q is not None:
             self.q = np.zeros((self.n, 4, 2))
             self.q[self._order] = q
-
-
-class _Normals:
-    """The world stream's standard normals, ``per_slot`` per decision slot, in order:
-    normal ``m`` is half ``m % 2`` of Box-Muller pair ``m // 2`` (word ``m // 2``)."""
-
-    def __init__(self, key, per_slot):
-        self.key = key
-        self.per = per_slot
-        self._pair = -1
-        self._z = None
-
-    def _get(self, m):
-        j = m // 2
-        if j != self._pair:
-            self._z = normal_pair(word(self.key, j))
-            self._pair = j
-        return self._z[m % 2]
-
-    def slot(self, k, first=0, count=None):
-        """Normals ``first .. first + count - 1`` of slot ``k`` (all by default)."""
-        count = self.per - first if count is None else count
-        return [self._get(self.per * k + first + i) for i in range(count)]
-
-    def shrink(self, m):
-        self.key = self.key[:m]
-        if self._z is not None:
-            self._z = tuple(z[:m] for z in self._z)
 
 
 class _Turned:
@@ -338,7 +310,7 @@ class _Batch:
         self.per = per
         seeds = [j.seed for j in jobs]
         self.words = Words(keys(seeds, "decide")) if self.ctrl.uses_words else None
-        self.normals = _Normals(keys(seeds, "world"), per * (3 if self.pair else 1))
+        self.normals = Normals(keys(seeds, "world"), per * (3 if self.pair else 1))
         self.want_bins = [j.action_bins for j in jobs]
         self.bins = BatchActionBins(n, scen.peak) if any(self.want_bins) else None
         self.traced = [i for i, j in enumerate(jobs) if j.trace_path]

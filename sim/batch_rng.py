@@ -41,7 +41,8 @@ import hashlib
 
 import numpy as np
 
-__all__ = ["GAMMA", "stream_key", "keys", "mix", "word", "Words", "normal_pair"]
+__all__ = ["GAMMA", "stream_key", "keys", "mix", "word", "Words", "Normals", "normal_pair",
+           "block_slots"]
 
 GAMMA = 0x9E3779B97F4A7C15  # SplitMix64 increment (2**64 / golden ratio)
 _MASK64 = (1 << 64) - 1
@@ -104,47 +105,73 @@ def word(key: np.ndarray, n: int, out: np.ndarray = None, tmp: np.ndarray = None
     return mix(out, tmp)
 
 
+BLOCK_WORDS = 1 << 21  # words of one block of slots (16 MiB with its scratch): bounds memory
+
+
+def block_slots(n: int, limit: int = 64) -> int:
+    """Slots per block for ``n`` robots: up to ``limit``, within :data:`BLOCK_WORDS`."""
+    return max(1, min(limit, BLOCK_WORDS // max(1, 2 * n)))
+
+
 class Words:
     """The decision uniforms of slot ``k`` for every robot, from the ``decide`` keys.
 
-    ``draw(k)`` fills :attr:`a` and :attr:`b` (uint64 words ``2k``, ``2k+1``);
-    the accessors turn them into the uniforms of the module's table.
-    Buffers are reused from slot to slot.
+    ``draw(k)`` makes slot ``k``'s words :attr:`a` and :attr:`b` (uint64 words ``2k``,
+    ``2k+1``) current; the accessors give the uniforms of the module's table. Words
+    and uniforms are computed for a block of slots at once (:func:`block_slots`), so
+    a slot costs a few slices, not a dozen array operations: the same values,
+    element by element.
     """
 
     def __init__(self, key: np.ndarray):
-        n = key.shape[0]
-        self._key2 = np.concatenate([key, key]).reshape(2, n)
-        self._z = np.empty((2, n), dtype=np.uint64)
-        self._tmp = np.empty((2, n), dtype=np.uint64)
-        self._off = np.empty((2, 1), dtype=np.uint64)
-        self.a = self._z[0]
-        self.b = self._z[1]
-        self._u = np.empty(n, dtype=np.uint64)
+        self._key = key.reshape(1, -1)
+        self.n = key.shape[0]
+        self._block = block_slots(self.n)
+        self._k0 = None  # first slot of the block held
+        self._j = 0
 
     def shrink(self, m: int) -> None:
         """Keep robots ``[:m]``."""
-        self._key2 = self._key2[:, :m]
-        self._z = self._z[:, :m]
-        self._tmp = self._tmp[:, :m]
-        self.a = self._z[0]
-        self.b = self._z[1]
-        self._u = self._u[:m]
+        self._key = self._key[:, :m]
+        self.n = m
+        if self._k0 is not None:
+            for name in ("_a", "_b", "_ue", "_us", "_ur", "_ca", "_cs"):
+                setattr(self, name, getattr(self, name)[:, :m])
+            self._set(self._j)
+
+    def _fill(self, k0: int) -> None:
+        b = self._block
+        off = np.array([((n + 1) * GAMMA) & _MASK64 for n in range(2 * k0, 2 * (k0 + b))],
+                       dtype=np.uint64).reshape(-1, 1)
+        z = self._key + off
+        mix(z, np.empty_like(z))
+        a, bw = z[0::2], z[1::2]
+        self._a, self._b = a, bw
+        self._ue = np.right_shift(a, _S32) * _TO_UNIT32
+        self._us = np.bitwise_and(a, _LOW32) * _TO_UNIT32
+        self._ur = np.right_shift(bw, _S32) * _TO_UNIT32
+        self._ca = np.bitwise_and(bw, _BIT31) == 0
+        self._cs = np.bitwise_and(bw, _BIT15) == 0
+        self._k0 = k0
+
+    def _set(self, j):
+        self._j = j
+        self.a = self._a[j]
+        self.b = self._b[j]
 
     def draw(self, k: int) -> None:
-        self._off[0, 0] = _offset(2 * k)
-        self._off[1, 0] = _offset(2 * k + 1)
-        np.add(self._key2, self._off, out=self._z)
-        mix(self._z, self._tmp)
+        if self._k0 is None or not self._k0 <= k < self._k0 + self._block:
+            self._fill(k)
+        self._set(k - self._k0)
 
     def u_explore(self) -> np.ndarray:
-        return np.multiply(np.right_shift(self.a, _S32, out=self._u), _TO_UNIT32)
+        return self._ue[self._j]
 
     def u_switch(self) -> np.ndarray:
-        return np.multiply(np.bitwise_and(self.a, _LOW32, out=self._u), _TO_UNIT32)
+        return self._us[self._j]
 
     def u_rate(self) -> np.ndarray:
-        return np.multiply(np.right_shift(self.b, _S32, out=self._u), _TO_UNIT32)
+        return self._ur[self._j]
 
     def u_action(self) -> np.ndarray:
         """``u_action`` as a float (for recording; decisions use :meth:`action_coin`)."""
@@ -157,11 +184,53 @@ class Words:
 
     def action_coin(self) -> np.ndarray:
         """``u_action < 0.5``: bit 31 of word ``b`` is clear."""
-        return np.bitwise_and(self.b, _BIT31) == 0
+        return self._ca[self._j]
 
     def sign_coin(self) -> np.ndarray:
         """``u_sign < 0.5``: bit 15 of word ``b`` is clear."""
-        return np.bitwise_and(self.b, _BIT15) == 0
+        return self._cs[self._j]
+
+
+class Normals:
+    """The ``world`` stream's standard normals, ``per_slot`` per decision slot, in order:
+    normal ``m`` is half ``m % 2`` of Box-Muller pair ``m // 2`` (word ``m // 2``),
+    computed for a block of slots at once (:func:`block_slots`)."""
+
+    def __init__(self, key: np.ndarray, per_slot: int):
+        self.key = key
+        self.per = per_slot
+        self._block = block_slots(key.shape[0] * max(1, per_slot), 32)
+        self._k0 = None
+        self._z = None
+
+    def _fill(self, k0):
+        b, per = self._block, self.per
+        m0, m1 = per * k0, per * (k0 + b)
+        j0, j1 = m0 // 2, (m1 + 1) // 2
+        offs = np.array([((j + 1) * GAMMA) & _MASK64 for j in range(j0, j1)],
+                        dtype=np.uint64).reshape(-1, 1)
+        z = self.key.reshape(1, -1) + offs
+        mix(z, np.empty_like(z))
+        z0, z1 = normal_pair(z.reshape(-1))
+        pairs = np.stack([z0.reshape(z.shape), z1.reshape(z.shape)], axis=1)
+        flat = pairs.reshape(-1, z.shape[1])  # normal 2j + h at row 2 (j - j0) + h
+        self._z = flat[m0 - 2 * j0:m1 - 2 * j0]
+        self._k0 = k0
+
+    def slot(self, k: int, first: int = 0, count: int = None) -> list:
+        """Normals ``first .. first + count - 1`` of slot ``k`` (all by default)."""
+        count = self.per - first if count is None else count
+        if not count:
+            return []
+        if self._k0 is None or not self._k0 <= k < self._k0 + self._block:
+            self._fill(k)
+        row = self.per * (k - self._k0) + first
+        return [self._z[row + i] for i in range(count)]
+
+    def shrink(self, m: int) -> None:
+        self.key = self.key[:m]
+        if self._z is not None:
+            self._z = self._z[:, :m]
 
 
 _ANGLE = None  # SinCos over [-pi, pi], made on first use
@@ -172,12 +241,13 @@ def normal_pair(w: np.ndarray):
     ``u1`` = high 32 bits / 2**32, ``u2`` = low 32 bits / 2**32,
     ``r = sqrt(-2 ln(1 - u2))``, then ``(r cos(2 pi u1), r sin(2 pi u1))``, the
     cosine and sine taken as ``-cos``, ``-sin`` of ``2 pi u1 - pi`` by
-    :class:`sim.batch_world.SinCos` (within 2e-15 of libm, three times faster)."""
+    :class:`sim.batch_world.SinCos` (within 2e-15 of libm, three times faster), always
+    by its series, so a normal does not depend on how many are computed at once."""
     global _ANGLE
     if _ANGLE is None:
         from sim.batch_world import SinCos
 
-        _ANGLE = SinCos(np.pi)
+        _ANGLE = SinCos(np.pi, series=True)  # the series for any count: the same bits
     u1 = np.multiply(np.right_shift(w, _S32), _TO_UNIT32)
     u2 = np.multiply(np.bitwise_and(w, _LOW32), _TO_UNIT32)
     np.subtract(1.0, u2, out=u2)

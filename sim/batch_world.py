@@ -67,8 +67,9 @@ class SinCos:
     the series cost more than they save), numpy's own are used.
     """
 
-    def __init__(self, amax):
+    def __init__(self, amax, series=False):
         self.amax = float(amax)
+        self.series = bool(series)  # the series whatever the count (the same bits for any N)
         self.halvings = 0
         b = self.amax
         while b > _HALF_BELOW:
@@ -97,7 +98,7 @@ class SinCos:
 
         The results live in buffers of this object: use them before the next call.
         """
-        if self.libm or a.shape[0] < _SERIES_FROM:
+        if self.libm or (a.shape[0] < _SERIES_FROM and not self.series):
             s = np.sin(a)
             with np.errstate(divide="ignore", invalid="ignore"):
                 sinc = np.where(np.abs(a) < 1e-4, 1.0 - a * a / 6.0, s / a)
