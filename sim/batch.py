@@ -197,30 +197,91 @@ def _settings_key(settings):
     return tuple(sorted((k, repr(v)) for k, v in dict(settings).items()))
 
 
-def _scenario_key(job):
-    return (job.scenario, _settings_key(job.scenario_settings),
-            None if job.watchdog_s is None else float(job.watchdog_s))
+def scenario_key(job):
+    """The key of a job's scenario (its name and settings)."""
+    return (job.scenario, _settings_key(job.scenario_settings))
 
 
-def group_key(job, params=None):
+def geometry_key(scen):
+    """What robots of one batch must share of their scenarios: the arena, the peak and
+    the radii the metrics use, and the normals a reading takes. The field and the sensor
+    model may differ (each scenario's robots read their own)."""
+    sensor = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
+    return (None if scen.arena is None else tuple(float(a) for a in scen.arena),
+            tuple(float(p) for p in scen.peak), float(scen.capture_radius),
+            float(scen.crossing_radius), sensor.normals_per_reading)
+
+
+def group_key(job, params=None, scen=None):
     """Jobs with equal keys run in one batch: the controller kind (with the learner's
-    variant switches), the scenario and its settings, and the watchdog."""
+    variant switches), the scenario's geometry (:func:`geometry_key`) and the watchdog."""
     form = batch_form(job.controller)
+    if scen is None:
+        scen = job.build_scenario()
+    tail = geometry_key(scen) + (None if job.watchdog_s is None else float(job.watchdog_s),)
     if form is BatchLearnerController:
-        return form.group_key(job, params) + _scenario_key(job)
-    return form.group_key(job) + _scenario_key(job)
+        return form.group_key(job, params) + tail
+    return form.group_key(job) + tail
 
 
-def _poses(jobs, scen):
+def _poses(jobs, scens):
     cache = {}
     out = []
-    for j in jobs:
-        key = (j.start_index, j.start, j.heading_deg)
+    for j, scen in zip(jobs, scens):
+        key = (id(scen), j.start_index, j.start, j.heading_deg)
         p = cache.get(key)
         if p is None:
             p = cache[key] = j.pose(scen)
         out.append(p)
     return out
+
+
+class _Subset:
+    """Robots ``idx`` of a world (or of a view of one): their ``x, y, c, s``."""
+
+    __slots__ = ("x", "y", "c", "s")
+
+    def __init__(self, world, idx):
+        self.x = world.x[idx]
+        self.y = world.y[idx]
+        self.c = world.c[idx]
+        self.s = world.s[idx]
+
+
+class _Readers:
+    """The readings of a batch whose robots may be in different scenarios: each
+    scenario's sensor (:class:`BatchSensor`: its field and sensor model) reads its own
+    robots, and a two-sensor controller's pair at ``pair``'s geometry."""
+
+    def __init__(self, scens, which, pair):
+        self.groups = []
+        for g, scen in enumerate(scens):
+            front = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
+            two = None if pair is None else BatchSensor(scen.field, pair.offset,
+                                                        scen.sensor_noise, scen.quantum)
+            idx = None if len(scens) == 1 else np.flatnonzero(which == g)
+            self.groups.append([front, two, idx])
+        self.per = self.groups[0][0].normals_per_reading
+        self.angles = None if pair is None else (pair.angle, -pair.angle)
+
+    def shrink(self, m):
+        for g in self.groups:
+            if g[2] is not None:
+                g[2] = g[2][g[2] < m]
+
+    def read(self, world, normals, which):
+        """``which`` 0: the front sensor; 1, 2: the left and right of the pair."""
+        if which:
+            world = _Turned(world, self.angles[which - 1])
+        if len(self.groups) == 1:
+            front, two, _ = self.groups[0]
+            return (two if which else front).read(world, normals)
+        out = np.empty(len(world.x))
+        for front, two, idx in self.groups:
+            if len(idx):
+                out[idx] = (two if which else front).read(_Subset(world, idx),
+                                                          [z[idx] for z in normals])
+        return out
 
 
 def _describe(job):
@@ -236,9 +297,25 @@ def _name_robot(message, jobs):
     return re.sub(r"robot (\d+)", lambda m: _describe(jobs[int(m.group(1))]), message, count=1)
 
 
-def run_batch(jobs, scen=None, record=False, _params=None):
+def _scenarios_of(jobs, scen=None, cache=None):
+    """The scenario of each job (``scen`` for all when given), built once per setting."""
+    if scen is not None:
+        return [scen] * len(jobs)
+    cache = {} if cache is None else cache
+    out = []
+    for j in jobs:
+        key = scenario_key(j)
+        built = cache.get(key)
+        if built is None:
+            built = cache[key] = j.build_scenario()
+        out.append(built)
+    return out
+
+
+def run_batch(jobs, scen=None, record=False, _params=None, _scens=None):
     """Run ``jobs`` (one batch: the same :func:`group_key`) together; return their results
-    in order, and a :class:`Recording` too with ``record=True``. Runs that met a
+    in order, and a :class:`Recording` too with ``record=True``. ``scen``: the scenario of
+    every job, when they share one (else each job's is built). Runs that met a
     non-finite reading or command have ``{"failed": message}`` instead of a result."""
     jobs = list(jobs)
     if not jobs:
@@ -247,17 +324,16 @@ def run_batch(jobs, scen=None, record=False, _params=None):
     is_learner = form is BatchLearnerController
     if _params is None and is_learner:
         _params = learner_params(jobs)
-    keyset = set(group_key(j, None if _params is None else _params[i])
-                 for i, j in enumerate(jobs))
-    if len(keyset) > 1:
-        raise BadParameter("run_batch needs jobs of one controller kind, scenario (and its "
-                           "settings) and watchdog: got %d different" % len(keyset))
-    if scen is None:
-        scen = jobs[0].build_scenario()
+    scens = _scens if _scens is not None else _scenarios_of(jobs, scen)
+    if _scens is None:
+        groups = len(plan_batches(jobs, len(jobs), scens))
+        if groups > 1:
+            raise BadParameter("run_batch needs jobs of one controller kind, scenario "
+                               "geometry and watchdog: got %d different" % groups)
     counts = [slot_count(float(j.duration_s), float(j.interval_s)) for j in jobs]
     order = sorted(range(len(jobs)), key=lambda i: -counts[i])  # longest first (stable)
     sj = [jobs[i] for i in order]
-    run = _Batch(sj, [counts[i] for i in order], scen, form,
+    run = _Batch(sj, [counts[i] for i in order], [scens[i] for i in order], form,
                  None if _params is None else [_params[i] for i in order], record, order)
     sorted_results = run.results()
     results = [None] * len(jobs)
@@ -271,16 +347,21 @@ def run_batch(jobs, scen=None, record=False, _params=None):
 class _Batch:
     """One batch run (robots sorted longest first): the slot loop and the results."""
 
-    def __init__(self, jobs, counts, scen, form, params, record, order):
+    def __init__(self, jobs, counts, scens, form, params, record, order):
         self.jobs = jobs
-        self.scen = scen
+        self.scens = scens
+        distinct = {}
+        which = np.array([distinct.setdefault(id(sc), len(distinct)) for sc in scens],
+                         dtype=np.int64)
+        uniq = list(dict((id(sc), sc) for sc in scens).values())
+        scen = uniq[0]
         n = self.n = len(jobs)
         self.counts = np.array(counts, dtype=np.int64)
         self.intervals = np.array([float(j.interval_s) for j in jobs])
         self.durations = np.array([float(j.duration_s) for j in jobs])
         self.uniform = bool((self.intervals == self.intervals[0]).all())
         self.same_end = bool((self.durations == self.durations[0]).all())
-        self.poses = _poses(jobs, scen)
+        self.poses = _poses(jobs, scens)
         last = np.maximum(self.counts - 1, 0) * self.intervals
         dt_max = float(np.max(np.maximum(self.intervals, self.durations - last)))
         x = np.array([p[0] for p in self.poses])
@@ -293,7 +374,6 @@ class _Batch:
         self.metrics = BatchMetrics(scen.peak, self.world.x, self.world.y, scen.capture_radius,
                                     scen.crossing_radius)
         self.metrics.may_turn_pi = MAX_ANGULAR_RAD_S * dt_max >= math.pi
-        self.sensor = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
         slots = int(self.counts[0]) if n else 0
         if form is BatchLearnerController:
             self.ctrl = form(jobs, params)
@@ -301,13 +381,9 @@ class _Batch:
             self.ctrl = form(jobs, slots=slots)
         else:
             self.ctrl = form(jobs)
-        per = self.sensor.normals_per_reading
-        self.pair = None
-        if self.ctrl.pair is not None:
-            geo = self.ctrl.pair
-            self.pair = (BatchSensor(scen.field, geo.offset, scen.sensor_noise, scen.quantum),
-                         _Turned(self.world, geo.angle), _Turned(self.world, -geo.angle))
-        self.per = per
+        self.readers = _Readers(uniq, which, self.ctrl.pair)
+        per = self.per = self.readers.per
+        self.pair = self.ctrl.pair
         seeds = [j.seed for j in jobs]
         self.words = Words(keys(seeds, "decide")) if self.ctrl.uses_words else None
         self.normals = Normals(keys(seeds, "world"), per * (3 if self.pair else 1))
@@ -384,17 +460,17 @@ class _Batch:
         if self.words is not None:
             self.words.draw(k)
         front = left = right = None
+        readers, per = self.readers, self.per
         if self.pair is None:
-            front = reading = self.sensor.read(world, self.normals.slot(k, 0, self.per))
+            front = reading = readers.read(world, self.normals.slot(k, 0, per), 0)
             total = reading
         else:
-            sensor, lv, rv = self.pair
-            left = sensor.read(lv, self.normals.slot(k, self.per, self.per))
-            right = sensor.read(rv, self.normals.slot(k, 2 * self.per, self.per))
+            left = readers.read(world, self.normals.slot(k, per, per), 1)
+            right = readers.read(world, self.normals.slot(k, 2 * per, per), 2)
             reading = (left, right)
             total = left + right
             if self.traced or self.rec is not None:
-                front = self.sensor.read(world, self.normals.slot(k, 0, self.per))
+                front = readers.read(world, self.normals.slot(k, 0, per), 0)
         if not math.isfinite(float(np.add.reduce(total))):
             bad = ~np.isfinite(total)
             if hazard is not None:
@@ -488,6 +564,7 @@ class _Batch:
         if self.words is not None:
             self.words.shrink(m)
         self.normals.shrink(m)
+        self.readers.shrink(m)
         if self.bins is not None:
             self.bins.shrink(m)
         self.dead = self.dead[:m]
@@ -500,9 +577,9 @@ class _Batch:
             _write_trace(self.jobs[i].trace_path, self.trace_rows[i])
         if self.rec is not None:
             self.rec.finish(self.q_final)
-        name = self.scen.name
         rows = []
         for i, job in enumerate(self.jobs):
+            name = self.scens[i].name
             if i in self.failed:
                 rows.append({"failed": self.failed[i]})
                 continue
@@ -543,11 +620,13 @@ def _write_trace(path, rows):
                 trace(t, reading, decision, None)
 
 
-def plan_batches(jobs, max_robots=MAX_ROBOTS):
+def plan_batches(jobs, max_robots=MAX_ROBOTS, scens=None):
     """``[(indices, params)]``: the batches :func:`run_jobs` runs (by :func:`group_key`,
     each split into chunks of at most ``max_robots``); ``params`` the learner's Params."""
     from sim.batch_controllers import form as form_of
 
+    scens = _scenarios_of(jobs) if scens is None else scens
+    geometry = {}
     groups = {}
     params = [None] * len(jobs)
     learners = [i for i, j in enumerate(jobs) if form_of(j.controller) is BatchLearnerController]
@@ -555,7 +634,15 @@ def plan_batches(jobs, max_robots=MAX_ROBOTS):
         for i, p in zip(learners, learner_params([jobs[i] for i in learners])):
             params[i] = p
     for i, job in enumerate(jobs):
-        groups.setdefault(group_key(job, params[i]), []).append(i)
+        scen = scens[i]
+        geo = geometry.get(id(scen))
+        if geo is None:
+            geo = geometry[id(scen)] = geometry_key(scen)
+        form = form_of(job.controller)
+        head = form.group_key(job, params[i]) if form is BatchLearnerController \
+            else form.group_key(job)
+        key = head + geo + (None if job.watchdog_s is None else float(job.watchdog_s),)
+        groups.setdefault(key, []).append(i)
     out = []
     for members in groups.values():
         for start in range(0, len(members), max_robots):
@@ -577,15 +664,11 @@ def run_jobs(jobs, progress: Optional[Callable] = None, max_robots: int = MAX_RO
     for job in jobs:  # the scalar engine's one validator, before any batch runs
         check_job(job)
     results = [None] * len(jobs)
-    scens = {}
+    scens = _scenarios_of(jobs)
     failed = []
     done = 0
-    for chunk, params in plan_batches(jobs, max_robots):
-        key = (jobs[chunk[0]].scenario, _settings_key(jobs[chunk[0]].scenario_settings))
-        scen = scens.get(key)
-        if scen is None:
-            scen = scens[key] = jobs[chunk[0]].build_scenario()
-        batch = run_batch([jobs[i] for i in chunk], scen,
+    for chunk, params in plan_batches(jobs, max_robots, scens):
+        batch = run_batch([jobs[i] for i in chunk], _scens=[scens[i] for i in chunk],
                           _params=params if params[0] is not None else None)
         for i, r in zip(chunk, batch):
             if "failed" in r:

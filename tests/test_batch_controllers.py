@@ -207,3 +207,19 @@ def test_a_non_finite_reading_names_the_run_and_keeps_the_others(monkeypatch):
     monkeypatch.undo()
     alone = batch_engine([jobs[0]])[0]
     assert err.results[0] == alone
+
+
+def test_scenarios_that_share_a_geometry_share_a_batch():
+    from sim.batch import plan_batches
+
+    jobs = [Job(name, start_index=i % 5, seed=i, duration_s=25.0, interval_s=0.5,
+                controller="braitenberg", scenario_settings=settings_)
+            for i, (name, settings_) in enumerate(
+                [("gaussian-orientation", {}), ("light-profile", {}),
+                 ("gaussian-position", {"noise": 0.3}), ("angled-lamp", {})] * 6)]
+    batches = plan_batches(jobs)
+    assert len(batches) == 2  # the lamp's arena and peak are its own
+    together = batch_engine(jobs)
+    assert [r["scenario"] for r in together] == [j.scenario for j in jobs]
+    for job, r in zip(jobs[::3], together[::3]):
+        assert batch_engine([job])[0] == r
