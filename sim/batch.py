@@ -203,13 +203,13 @@ def scenario_key(job):
 
 
 def geometry_key(scen):
-    """What robots of one batch must share of their scenarios: the arena, the peak and
-    the radii the metrics use, and the normals a reading takes. The field and the sensor
-    model may differ (each scenario's robots read their own)."""
+    """What robots of one batch must share of their scenarios: the radii the metrics use
+    and the number of normals a reading takes. The field, the sensor model, the arena and
+    the peak may differ (each scenario's robots read their own sensor, and the world and
+    the metrics take one arena and peak per robot)."""
     sensor = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
-    return (None if scen.arena is None else tuple(float(a) for a in scen.arena),
-            tuple(float(p) for p in scen.peak), float(scen.capture_radius),
-            float(scen.crossing_radius), sensor.normals_per_reading)
+    return (float(scen.capture_radius), float(scen.crossing_radius),
+            sensor.normals_per_reading)
 
 
 def group_key(job, params=None, scen=None):
@@ -367,11 +367,18 @@ class _Batch:
         x = np.array([p[0] for p in self.poses])
         y = np.array([p[1] for p in self.poses])
         h = np.radians(np.array([p[2] for p in self.poses]))
+        arena = scen.arena
+        peak = scen.peak
+        if len(uniq) > 1:  # one arena and peak per robot, where the scenarios differ
+            if len(set(repr(sc.arena) for sc in uniq)) > 1:
+                arena = [sc.arena for sc in scens]
+            if len(set(tuple(sc.peak) for sc in uniq)) > 1:
+                peak = np.array([sc.peak for sc in scens], dtype=np.float64)
         try:
-            self.world = BatchWorld(x, y, h, dt_max, arena=scen.arena, watchdog=jobs[0].watchdog_s)
+            self.world = BatchWorld(x, y, h, dt_max, arena=arena, watchdog=jobs[0].watchdog_s)
         except BadParameter as e:
             raise BadParameter(_name_robot(str(e), jobs))
-        self.metrics = BatchMetrics(scen.peak, self.world.x, self.world.y, scen.capture_radius,
+        self.metrics = BatchMetrics(peak, self.world.x, self.world.y, scen.capture_radius,
                                     scen.crossing_radius)
         self.metrics.may_turn_pi = MAX_ANGULAR_RAD_S * dt_max >= math.pi
         slots = int(self.counts[0]) if n else 0
@@ -388,7 +395,7 @@ class _Batch:
         self.words = Words(keys(seeds, "decide")) if self.ctrl.uses_words else None
         self.normals = Normals(keys(seeds, "world"), per * (3 if self.pair else 1))
         self.want_bins = [j.action_bins for j in jobs]
-        self.bins = BatchActionBins(n, scen.peak) if any(self.want_bins) else None
+        self.bins = BatchActionBins(n, peak) if any(self.want_bins) else None
         self.traced = [i for i, j in enumerate(jobs) if j.trace_path]
         self.trace_rows = dict((i, []) for i in self.traced)
         self.traced_idx = np.array(self.traced, dtype=np.int64)
@@ -497,7 +504,7 @@ class _Batch:
             w = np.array(w, dtype=np.float64)
             v[skip] = 0.0
             w[skip] = 0.0
-        world.command(v, w)
+        world.command(v, w, clip=not ctrl.within_limits)
         if self.bins is not None:
             if idx is None:
                 self.bins.add(world.x, world.y, world.h, ctrl.action)

@@ -43,6 +43,15 @@ _EMPTY = np.zeros(0, dtype=np.int64)
 _NO_KINDS = np.zeros(0, dtype=np.int8)
 
 
+def _peak(peak):
+    """``(px, py)``: floats for one peak ``(x, y)``, or arrays for one peak per robot
+    (an ``(N, 2)`` array-like)."""
+    arr = np.asarray(peak, dtype=np.float64)
+    if arr.ndim == 1:
+        return float(arr[0]), float(arr[1])
+    return np.ascontiguousarray(arr[:, 0]), np.ascontiguousarray(arr[:, 1])
+
+
 class Pieces:
     """Constant-command pieces of motion (arrays of one length) and their distance to a point.
 
@@ -57,6 +66,7 @@ class Pieces:
         self.dt = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
         self.px, self.py = px, py
         self.x1, self.y1 = x1, y1
+        per_robot = isinstance(px, np.ndarray)
         with np.errstate(divide="ignore", invalid="ignore"):
             self.line = (w == 0.0) | (np.abs(v / w) > _LINE_RADIUS_M)
         self.li = np.flatnonzero(self.line)
@@ -65,7 +75,8 @@ class Pieces:
         if len(li):  # d^2(tau) = a2 tau^2 + b1 tau + c0
             h, vv = h0[li], v[li]
             ux, uy = vv * np.cos(h), vv * np.sin(h)
-            qx, qy = x0[li] - px, y0[li] - py
+            qx = x0[li] - (px[li] if per_robot else px)
+            qy = y0[li] - (py[li] if per_robot else py)
             self.a2 = ux * ux + uy * uy
             self.b1 = 2.0 * (qx * ux + qy * uy)
             self.c0 = qx * qx + qy * qy
@@ -73,7 +84,8 @@ class Pieces:
             h = h0[ai]
             rr = v[ai] / w[ai]
             cx, cy = x0[ai] - rr * np.sin(h), y0[ai] + rr * np.cos(h)
-            dx, dy = cx - px, cy - py
+            dx = cx - (px[ai] if per_robot else px)
+            dy = cy - (py[ai] if per_robot else py)
             self.dn = np.hypot(dx, dy)
             self.rr = rr
             self.amp = 2.0 * np.abs(rr) * self.dn
@@ -179,10 +191,10 @@ class Pieces:
 
 
 class BatchMetrics:
-    """:class:`sim.metrics.Metrics` for N robots sharing one peak and radii.
+    """:class:`sim.metrics.Metrics` for N robots sharing the radii.
 
     ``BatchMetrics(peak, x, y, capture_radius, crossing_radius)`` with the
-    start positions; the world calls :meth:`add_motion` for every piece of motion
+    start positions; ``peak`` one ``(x, y)``, or one per robot (``(N, 2)``); the world calls :meth:`add_motion` for every piece of motion
     (all robots at once) and :meth:`result` gives per-robot values.
 
     The exact solutions are deferred, as :class:`sim.metrics.Metrics` defers
@@ -203,7 +215,7 @@ class BatchMetrics:
 
     def __init__(self, peak, x, y, capture_radius=CAPTURE_RADIUS_M,
                  crossing_radius=CROSSING_RADIUS_M, t0=0.0):
-        self.px, self.py = float(peak[0]), float(peak[1])
+        self.px, self.py = _peak(peak)
         self.rc = float(capture_radius)
         self.cr = float(crossing_radius)
         d = np.hypot(x - self.px, y - self.py)
@@ -303,6 +315,8 @@ class BatchMetrics:
             self.solve()
         for name in ("d", "near", "arrival", "crossing", "inside", "arrived", "crossed"):
             setattr(self, name, getattr(self, name)[:m])
+        if isinstance(self.px, np.ndarray):
+            self.px, self.py = self.px[:m], self.py[:m]
         if isinstance(self.t, np.ndarray):
             self.t = self.t[:m]
         self.n = m
@@ -356,7 +370,10 @@ class BatchMetrics:
             sh, ch = np.sin(h), np.cos(h)
         else:
             sh, ch = s0[k], c0[k]
-        qx, qy = x0[k] - self.px, y0[k] - self.py
+        px, py = self.px, self.py
+        if isinstance(px, np.ndarray):
+            px, py = px[k], py[k]
+        qx, qy = x0[k] - px, y0[k] - py
         with np.errstate(divide="ignore", invalid="ignore"):
             rr = vk / wk
             line = (wk == 0.0) | (np.abs(rr) > _LINE_RADIUS_M)
@@ -412,7 +429,10 @@ class BatchMetrics:
         return dict((f, q[f][k]) for f in cls._FIELDS)
 
     def _pieces(self, q):
-        return Pieces(q["x0"], q["y0"], q["h0"], q["v"], q["w"], q["dt"], self.px, self.py,
+        px, py = self.px, self.py
+        if isinstance(px, np.ndarray):
+            px, py = px[q["id"]], py[q["id"]]
+        return Pieces(q["x0"], q["y0"], q["h0"], q["v"], q["w"], q["dt"], px, py,
                       q["x1"], q["y1"])
 
     def _first(self, q, radius):
@@ -505,7 +525,7 @@ class BatchActionBins:
     def __init__(self, n, peak, width_deg=10.0):
         if not (width_deg > 0.0 and (360.0 / width_deg) == int(360.0 / width_deg)):
             raise ValueError("width_deg=%r is invalid: expected a divisor of 360" % (width_deg,))
-        self.px, self.py = float(peak[0]), float(peak[1])
+        self.px, self.py = _peak(peak)
         self.width_deg = float(width_deg)
         self.bins = int(360.0 / width_deg)
         self.n = np.zeros((n, self.bins), dtype=np.int64)
@@ -515,10 +535,15 @@ class BatchActionBins:
     def shrink(self, m):
         """Count for robots ``[:m]`` only from now on (their counts are kept)."""
         self._base = self._base[:m]
+        if isinstance(self.px, np.ndarray):
+            self.px, self.py = self.px[:m], self.py[:m]
 
     def add(self, x, y, heading, action, idx=None):
         """Count one decision per robot (or per robot of ``idx``) at pose ``(x, y, heading)``."""
-        err = np.degrees(heading - np.arctan2(self.py - y, self.px - x))
+        px, py = self.px, self.py
+        if isinstance(px, np.ndarray) and idx is not None:
+            px, py = px[idx], py[idx]
+        err = np.degrees(heading - np.arctan2(py - y, px - x))
         err = np.mod(err + 180.0, 360.0) - 180.0
         i = np.minimum(np.floor_divide(err + 180.0, self.width_deg).astype(np.int64),
                        self.bins - 1)

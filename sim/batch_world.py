@@ -158,29 +158,53 @@ class BatchWorld:
         self.box = None
         r = float(body_radius)
         if arena is not None:
-            xmin, ymin, xmax, ymax = (float(a) for a in arena)
-            if not (xmax - xmin > 2 * r and ymax - ymin > 2 * r):
-                raise BadParameter("arena=%r is too small for a body of radius %r m" % (arena, r))
-            self.arena = (xmin, ymin, xmax, ymax)
-            self.box = (xmin + r, ymin + r, xmax - r, ymax - r)
-            bx0, by0, bx1, by1 = self.box
-            out = ~((bx0 <= self.x) & (self.x <= bx1) & (by0 <= self.y) & (self.y <= by1))
-            if out.any():
-                i = int(np.flatnonzero(out)[0])
-                raise BadParameter("start (%r, %r) of robot %d is outside the arena %r for a "
-                                   "body of radius %r m" % (float(self.x[i]), float(self.y[i]),
-                                                            i, self.arena, r))
+            self._set_arena(arena, r)
         self.dt_max = float(dt_max)
         self.trig = SinCos(0.5 * MAX_ANGULAR_RAD_S * self.dt_max)
         self._slots = 0
         self._dotp = None  # (metrics, heading . (position - peak)) after the last step
         self._spare = None  # buffers the next step writes into (made on first use)
 
+    def _set_arena(self, arena, r):
+        """One arena ``(xmin, ymin, xmax, ymax)`` for every robot, or a list of one per robot
+        (None: no walls for that robot; the box bounds are then infinite)."""
+        per_robot = isinstance(arena, list)
+        arenas = arena if per_robot else [arena]
+        boxes = []
+        for a in arenas:
+            if a is None:
+                boxes.append((-math.inf, -math.inf, math.inf, math.inf))
+                continue
+            xmin, ymin, xmax, ymax = (float(v) for v in a)
+            if not (xmax - xmin > 2 * r and ymax - ymin > 2 * r):
+                raise BadParameter("arena=%r is too small for a body of radius %r m" % (a, r))
+            boxes.append((xmin + r, ymin + r, xmax - r, ymax - r))
+        if per_robot:
+            if all(a is None for a in arenas):
+                return
+            if len(arenas) != self.n:
+                raise BadParameter("arena holds %d arenas for %d robots: expected one per robot"
+                                   % (len(arenas), self.n))
+            self.arena = list(arenas)
+            self.box = tuple(np.array(col) for col in zip(*boxes))
+        else:
+            self.arena = tuple(float(v) for v in arena)
+            self.box = boxes[0]
+        bx0, by0, bx1, by1 = self.box
+        out = ~((bx0 <= self.x) & (self.x <= bx1) & (by0 <= self.y) & (self.y <= by1))
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise BadParameter("start (%r, %r) of robot %d is outside the arena %r for a "
+                               "body of radius %r m" % (float(self.x[i]), float(self.y[i]), i,
+                                                        arenas[i if per_robot else 0], r))
+
     # -- the drive ----------------------------------------------------------------
-    def command(self, v, w, idx=None):
-        """Hold ``(v, w)``, clipped to the Create 3 limits (all robots or robots ``idx``)."""
-        v = _clipped(np.asarray(v, dtype=np.float64), MAX_LINEAR_M_S)
-        w = _clipped(np.asarray(w, dtype=np.float64), MAX_ANGULAR_RAD_S)
+    def command(self, v, w, idx=None, clip=True):
+        """Hold ``(v, w)``, clipped to the Create 3 limits (all robots or robots ``idx``);
+        ``clip=False``: the caller guarantees they are within them."""
+        if clip:
+            v = _clipped(np.asarray(v, dtype=np.float64), MAX_LINEAR_M_S)
+            w = _clipped(np.asarray(w, dtype=np.float64), MAX_ANGULAR_RAD_S)
         if idx is None:
             self.v, self.w = v, w
         else:
@@ -188,9 +212,10 @@ class BatchWorld:
             self.w[idx] = w
 
     def stop(self, mask):
-        """Hold zero for the robots where ``mask`` is True."""
-        self.v[mask] = 0.0
-        self.w[mask] = 0.0
+        """Hold zero for the robots where ``mask`` is True (new arrays: the commands given
+        may be the caller's)."""
+        self.v = np.where(mask, 0.0, self.v)
+        self.w = np.where(mask, 0.0, self.w)
 
     # -- physics ------------------------------------------------------------------
     def advance(self, t0, dt, metrics):
@@ -287,6 +312,9 @@ class BatchWorld:
         """Keep robots ``[:m]`` (views; the batch engine drops robots whose run has ended)."""
         for name in ("x", "y", "h", "c", "s", "v", "w", "bumped", "bumps"):
             setattr(self, name, getattr(self, name)[:m])
+        if self.box is not None and isinstance(self.box[0], np.ndarray):
+            self.box = tuple(b[:m] for b in self.box)
+            self.arena = self.arena[:m]
         if self._spare is not None:
             self._spare = tuple(b[:m] for b in self._spare)
             self._tmp = tuple(b[:m] for b in self._tmp)
@@ -362,7 +390,10 @@ class BatchWorld:
         if not len(k):
             return tau, k
         mk = move[k] if per_robot else move
-        tk = contact_times(x0[k], y0[k], h0[k], v[k], w[k], mk, self.box)
+        if isinstance(bx0, np.ndarray):  # one arena per robot: these robots' bounds
+            bx0, by0, bx1, by1 = bx0[k], by0[k], bx1[k], by1[k]
+        box = (bx0, by0, bx1, by1)
+        tk = contact_times(x0[k], y0[k], h0[k], v[k], w[k], mk, box)
         # a robot whose end point is outside without a contact found (grazing): stop at once
         out = ((x1[k] < bx0 - _TOL_M) | (x1[k] > bx1 + _TOL_M) | (y1[k] < by0 - _TOL_M)
                | (y1[k] > by1 + _TOL_M))
@@ -373,6 +404,8 @@ class BatchWorld:
             return tau, hit
         th = tk[hit_local]
         xs, ys, hs = _arc(x0[hit], y0[hit], h0[hit], v[hit], w[hit], th)
+        if isinstance(bx0, np.ndarray):
+            bx0, by0, bx1, by1 = bx0[hit_local], by0[hit_local], bx1[hit_local], by1[hit_local]
         x1[hit] = np.clip(xs, bx0, bx1)
         y1[hit] = np.clip(ys, by0, by1)
         h1[hit] = hs
@@ -423,7 +456,10 @@ def contact_times(x0, y0, h0, v, w, dt, box):
     bx0, by0, bx1, by1 = box
     sh, ch = np.sin(h0), np.cos(h0)
     # the four walls as rows: x = bx1, x = bx0, y = by1, y = by0, outward sign +1/-1
-    bound = np.array([[bx1], [bx0], [by1], [by0]])
+    if isinstance(bx0, np.ndarray):
+        bound = np.stack([bx1, bx0, by1, by0])
+    else:
+        bound = np.array([[bx1], [bx0], [by1], [by0]])
     out_sign = _OUT_SIGN
     p0 = np.stack([x0, x0, y0, y0])
     comp = np.stack([ch, ch, sh, sh])  # the heading's component along each wall's axis
@@ -458,6 +494,8 @@ def contact_times(x0, y0, h0, v, w, dt, box):
     if len(hit):  # one Newton step on the exact chord form, kept only if it helps
         t = best[hit]
         xs, ys, _ = _arc(x0[hit], y0[hit], h0[hit], v[hit], w[hit], t)
+        if isinstance(bx0, np.ndarray):
+            box = (bx0[hit], by0[hit], bx1[hit], by1[hit])
         g = _wall_excess(xs, ys, box)
         wall = np.argmax(g, axis=0)
         gw = g[wall, np.arange(len(hit))]

@@ -218,7 +218,7 @@ def test_scenarios_that_share_a_geometry_share_a_batch():
                 [("gaussian-orientation", {}), ("light-profile", {}),
                  ("gaussian-position", {"noise": 0.3}), ("angled-lamp", {})] * 6)]
     batches = plan_batches(jobs)
-    assert len(batches) == 2  # the lamp's arena and peak are its own
+    assert len(batches) == 1  # the lamp's arena and peak are per robot
     together = batch_engine(jobs)
     assert [r["scenario"] for r in together] == [j.scenario for j in jobs]
     for job, r in zip(jobs[::3], together[::3]):

@@ -23,6 +23,8 @@ The interface (:class:`BatchController`)
                                     is then ``(left, right)``
 ``may_overflow``                    the command may come out non-finite from
                                     finite readings (the engine checks it)
+``within_limits``                   every finite command is within the Create 3
+                                    limits (the engine need not clip it)
 ``decide(reading, words, first,``   one decision for every robot but ``skip``
 ``skip=None) -> (v, w)``            (indices that do not decide: a bump; their
                                     state is left as it was); ``first``: this is
@@ -111,6 +113,7 @@ class BatchController:
     uses_words = False
     pair = None
     may_overflow = False
+    within_limits = True
     _STATE = ()
     _SETTINGS = ()
 

@@ -41,6 +41,7 @@ class BatchBraitenberg(BatchController):
         self.phase = np.ones(self.n, dtype=np.int8)
         self.action = np.zeros(self.n, dtype=np.int8)
         self.reward = np.zeros(self.n)
+        self._v = None  # the speed command, one per robot (the world never writes it)
 
     def _decide(self, reading, words, first):
         left, right = reading
@@ -56,7 +57,10 @@ class BatchBraitenberg(BatchController):
             (mean > self.prev).view(np.int8) + np.int8(2)
         self.prev = mean
         self.steps += 1
-        v = np.full(self.n, self.speed) if isinstance(self.speed, float) else self.speed.copy()
+        v = self._v
+        if v is None or len(v) != self.n:
+            v = self._v = np.full(self.n, self.speed) if isinstance(self.speed, float) \
+                else np.array(self.speed)
         return v, w
 
     def shrink(self, m):

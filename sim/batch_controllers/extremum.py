@@ -80,6 +80,7 @@ class BatchExtremumSeeking(BatchController):
         self.phase = np.ones(self.n, dtype=np.int8)
         self.action = np.zeros(self.n, dtype=np.int8)
         self.reward = np.zeros(self.n)
+        self._v = None  # the speed command, one per robot (the world never writes it)
 
     def _decide(self, x, words, first):
         x = np.asarray(x, dtype=np.float64)
@@ -105,7 +106,10 @@ class BatchExtremumSeeking(BatchController):
         self.xi = xi
         self.row = self.row + self._ncol
         self.steps += 1
-        v = np.full(self.n, self.speed) if isinstance(self.speed, float) else self.speed.copy()
+        v = self._v
+        if v is None or len(v) != self.n:
+            v = self._v = np.full(self.n, self.speed) if isinstance(self.speed, float) \
+                else np.array(self.speed)
         return v, omega
 
     def shrink(self, m):

@@ -31,6 +31,9 @@ class BatchLearnerController(BatchController):
 
     name = "learner"
     uses_words = True
+    may_overflow = False
+    within_limits = True  # the motion's settings are validated within the limits
+    pair = None
 
     @classmethod
     def group_key(cls, job, params=None):
