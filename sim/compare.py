@@ -220,11 +220,44 @@ def bootstrap_median(values, resamples=DEFAULT_BOOTSTRAP, rng=None, level=LEVEL)
         raise BadParameter("level=%r is invalid: expected 0 < level < 1" % (level,))
     rng = random.Random(0) if rng is None else rng
     n = len(values)
-    meds = sorted(_median(rng.choices(values, k=n)) for _ in range(resamples))
+    meds = _resampled_medians(values, resamples, rng)
     lo = meds[int(math.floor((1.0 - level) / 2.0 * resamples))]
     hi = meds[int(math.ceil((1.0 + level) / 2.0 * resamples)) - 1]
     med = _median(values)
     return med, min(lo, med), max(hi, med)
+
+
+def _resampled_medians(values, resamples, rng):
+    """The sorted medians of ``resamples`` resamples ``rng.choices(values, k=len(values))``.
+
+    With numpy, the same draws in one go: numpy's legacy generator is the same Mersenne
+    Twister as ``random.Random`` and its doubles are ``random()``'s, so ``rng``'s state is
+    handed over and back and the indices ``floor(random() * n)`` are ``choices``' own; the
+    median of each row is :func:`statistics.median`'s (the middle value, or the two
+    middle ones added and halved). The same numbers as the loop, many times faster."""
+    n = len(values)
+    try:
+        import numpy as np
+    except ImportError:
+        np = None
+    state = rng.getstate() if np is not None and type(rng) is random.Random else None
+    if state is None or state[0] != 3:
+        return sorted(_median(rng.choices(values, k=n)) for _ in range(resamples))
+    gen = np.random.RandomState()
+    gen.set_state(("MT19937", np.array(state[1][:624], dtype=np.uint32), state[1][624]))
+    out = []
+    arr = np.array(values, dtype=np.float64)
+    rows = max(1, (1 << 22) // n)  # bounded memory
+    for start in range(0, resamples, rows):
+        count = min(rows, resamples - start)
+        idx = np.floor(gen.random_sample(count * n) * float(n)).astype(np.int64)
+        draws = np.sort(arr[idx.reshape(count, n)], axis=1)
+        mid = n // 2
+        meds = draws[:, mid] if n % 2 else (draws[:, mid - 1] + draws[:, mid]) / 2
+        out.extend(meds.tolist())
+    back = gen.get_state()
+    rng.setstate((3, tuple(int(k) for k in back[1]) + (int(back[2]),), state[2]))
+    return sorted(out)
 
 
 def _finite(v):
