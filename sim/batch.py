@@ -236,6 +236,14 @@ def _poses(jobs, scens):
     return out
 
 
+def _as_slice(idx):
+    """``idx`` (sorted indices) as a slice when they are one run, else as they are."""
+    if not len(idx):
+        return slice(0, 0)
+    lo, hi = int(idx[0]), int(idx[-1]) + 1
+    return slice(lo, hi) if hi - lo == len(idx) else idx
+
+
 class _Subset:
     """Robots ``idx`` of a world (or of a view of one): their ``x, y, c, s``."""
 
@@ -259,15 +267,18 @@ class _Readers:
             front = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
             two = None if pair is None else BatchSensor(scen.field, pair.offset,
                                                         scen.sensor_noise, scen.quantum)
-            idx = None if len(scens) == 1 else np.flatnonzero(which == g)
+            idx = None if len(scens) == 1 else _as_slice(np.flatnonzero(which == g))
             self.groups.append([front, two, idx])
         self.per = self.groups[0][0].normals_per_reading
         self.angles = None if pair is None else (pair.angle, -pair.angle)
 
     def shrink(self, m):
         for g in self.groups:
-            if g[2] is not None:
-                g[2] = g[2][g[2] < m]
+            idx = g[2]
+            if isinstance(idx, slice):
+                g[2] = slice(min(idx.start, m), min(idx.stop, m))
+            elif idx is not None:
+                g[2] = _as_slice(idx[idx < m])
 
     def read(self, world, normals, which):
         """``which`` 0: the front sensor; 1, 2: the left and right of the pair."""
@@ -278,7 +289,7 @@ class _Readers:
             return (two if which else front).read(world, normals)
         out = np.empty(len(world.x))
         for front, two, idx in self.groups:
-            if len(idx):
+            if isinstance(idx, slice) and idx.stop > idx.start or len(idx):
                 out[idx] = (two if which else front).read(_Subset(world, idx),
                                                           [z[idx] for z in normals])
         return out
@@ -331,7 +342,10 @@ def run_batch(jobs, scen=None, record=False, _params=None, _scens=None):
             raise BadParameter("run_batch needs jobs of one controller kind, scenario "
                                "geometry and watchdog: got %d different" % groups)
     counts = [slot_count(float(j.duration_s), float(j.interval_s)) for j in jobs]
-    order = sorted(range(len(jobs)), key=lambda i: -counts[i])  # longest first (stable)
+    first_seen = {}
+    group = [first_seen.setdefault(id(sc), len(first_seen)) for sc in scens]
+    # longest first (the running robots are a prefix), then by scenario (one slice each)
+    order = sorted(range(len(jobs)), key=lambda i: (-counts[i], group[i]))
     sj = [jobs[i] for i in order]
     run = _Batch(sj, [counts[i] for i in order], [scens[i] for i in order], form,
                  None if _params is None else [_params[i] for i in order], record, order)
