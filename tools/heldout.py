@@ -8,23 +8,21 @@ Usage::
 
 Each condition is one ``minitaxis compare`` command (printed above its table),
 with the shipped presets and the evaluation seeds (``--seed 0``); the tuning
-never saw these settings. The table shows per controller and scenario: reached
+never saw these settings. The conditions' runs go to the engine together (on the
+batch engine a run does not depend on which runs share its batch, so each table
+is the one its command prints, and the conditions share the decision slots). The table shows per controller and scenario: reached
 n/N, the arrival median over all runs (``n.r.`` when more than half never
 arrived) and the median retention of the runs that arrived.
 """
 
 import argparse
-import io
-import json
 import sys
-from contextlib import redirect_stdout
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from minitaxis.cli import main as cli_main  # noqa: E402
 from sim.controllers import CONTROLLERS  # noqa: E402
 
 OPEN = ["--scenario", "gaussian-orientation", "--scenario", "gaussian-position",
@@ -51,33 +49,73 @@ def _cell(s):
     return "%d/%d, %s, %s" % (s["reached"], s["runs"], arrival, ret)
 
 
-def run(condition, options, seeds):
-    argv = ["compare", "--seeds", str(seeds), "--format", "json", "--bootstrap", "1"] + options
-    buf = io.StringIO()
-    with redirect_stdout(buf):
-        status = cli_main(argv)
-    if status != 0:
-        raise SystemExit("heldout: %s failed (exit %d)" % (" ".join(argv), status))
-    summary = json.loads(buf.getvalue())["summary"]
+def _compare_argv(options, seeds, engine):
+    return ["compare", "--seeds", str(seeds), "--format", "json", "--bootstrap", "1",
+            "--engine", engine] + options
+
+
+def plan(options, seeds, engine):
+    """``(runs, scenarios, controllers, used)`` of one condition's ``minitaxis compare``."""
+    from minitaxis.cli import build_parser
+    from minitaxis.cli.compare_cmd import build
+
+    return build(build_parser().parse_args(_compare_argv(options, seeds, engine)))
+
+
+def table(condition, options, seeds, summary):
+    """The markdown table of one condition."""
     shown = ["minitaxis compare --seeds %d" % seeds] + options
-    print("**%s**: `%s`\n" % (condition, " ".join(shown)))
+    lines = ["**%s**: `%s`" % (condition, " ".join(shown)), ""]
     scenarios = list(summary)
-    print("| controller | %s |" % " | ".join(scenarios))
-    print("|---|%s" % ("---|" * len(scenarios)))
+    lines.append("| controller | %s |" % " | ".join(scenarios))
+    lines.append("|---|%s" % ("---|" * len(scenarios)))
     for c in [c for c in CONTROLLERS if c in summary[scenarios[0]]]:
-        print("| %s | %s |" % (c, " | ".join(_cell(summary[s][c]) for s in scenarios)))
-    print()
-    sys.stdout.flush()
+        lines.append("| %s | %s |" % (c, " | ".join(_cell(summary[s][c]) for s in scenarios)))
+    return "\n".join(lines) + "\n"
+
+
+def run_all(conditions, seeds, engine):
+    """Every condition's summary, the runs of all of them on the engine at once."""
+    from minitaxis.cli.options import UsageError
+    from sim import compare
+    from sim.engine import get_engine
+
+    plans = []
+    for condition, options in conditions:
+        try:
+            plans.append(plan(options, seeds, engine))
+        except UsageError as e:
+            raise SystemExit("heldout: %s: %s" % (condition, e))
+    runs = [r for p in plans for r in p[0]]
+    scenarios = {}
+    for p in plans:
+        scenarios.update(p[1])
+    results = compare.run_comparison(runs, scenarios, engine=None if engine == "scalar"
+                                     else get_engine(engine))
+    out = []
+    at = 0
+    for (runs_c, scens, controllers, used) in plans:
+        mine = results[at:at + len(runs_c)]
+        at += len(runs_c)
+        out.append(compare.summaries(mine, controllers, list(scens), used["seed"],
+                                     used["bootstrap"]))
+    return out
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=40, help="runs per start (40: 200 per cell)")
+    from sim.compare import default_engine
+
+    parser.add_argument("--engine", choices=("scalar", "batch"), default=default_engine(),
+                        help="the engine of every condition (default %s: batch where numpy is "
+                             "installed)" % default_engine())
     args = parser.parse_args(argv)
     print("(cells: reached, arrival median over all runs, median retention of the runs that "
           "arrived)\n")
-    for condition, options in CONDITIONS:
-        run(condition, options, args.seeds)
+    summaries = run_all(CONDITIONS, args.seeds, args.engine)
+    for (condition, options), summary in zip(CONDITIONS, summaries):
+        print(table(condition, options, args.seeds, summary))
     return 0
 
 
