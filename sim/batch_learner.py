@@ -33,10 +33,17 @@ import numpy as np
 from minitaxis.errors import BadParameter, BadReading
 from minitaxis.params import Params
 
-__all__ = ["BatchLearner", "VARIANT_KEYS"]
+__all__ = ["BatchLearner", "VARIANT_KEYS", "variant_key"]
 
-# Params fields that must agree within one batch (they change the code path).
+# Params fields that must agree within one batch (they change the code path); the
+# filter's window may differ per robot, only whether there is one (w > 1) must agree.
 VARIANT_KEYS = ("reward_rule", "filter_window", "epsilon_schedule")
+
+
+def variant_key(params):
+    """What robots of one :class:`BatchLearner` share: the reward rule, whether the
+    readings are filtered (``filter_window > 1``) and the epsilon schedule."""
+    return (params.reward_rule, params.filter_window > 1, params.epsilon_schedule)
 
 
 def _per_robot(values):
@@ -125,11 +132,14 @@ class BatchLearner:
             index[i] = slot[0]
         uniq = [p for _, p in sorted(distinct.values(), key=lambda t: t[0])]
         first = uniq[0]
-        for key in VARIANT_KEYS:
+        for key in ("reward_rule", "epsilon_schedule"):
             values = sorted(set(repr(getattr(p, key)) for p in uniq))
             if len(values) > 1:
                 raise BadParameter("a BatchLearner needs one %s for all robots, got %s: "
                                    "group the robots by it" % (key, ", ".join(values)))
+        if len(set(p.filter_window > 1 for p in uniq)) > 1:
+            raise BadParameter("a BatchLearner needs filter_window > 1 for all robots or for "
+                               "none: group the robots by it")
         self.n = len(params)
         self.params = params
 
@@ -138,7 +148,8 @@ class BatchLearner:
             return values if isinstance(values, float) else values[index]
 
         self._rule = 1 if first.reward_rule == "active-penalty" else 0
-        self._w = first.filter_window
+        self._w = max(p.filter_window for p in uniq)  # the ring's size (1: no filter)
+        self._wr = np.array([p.filter_window for p in uniq], dtype=np.int64)[index]
         self._sched = ("static", "decay", "stay-explore").index(first.epsilon_schedule)
         self._lr = per_robot(lambda p: p.learning_rate)
         self._gamma = per_robot(lambda p: p.discount)
@@ -156,7 +167,7 @@ class BatchLearner:
         self._s = _State(self.n, self._w, phase0, eps0)
 
     _PER_ROBOT = ("_lr", "_gamma", "_eps", "_p10", "_p01", "_pen", "_decay", "_floor",
-                  "_eps_x", "_margin")
+                  "_eps_x", "_margin", "_wr")
 
     def shrink(self, m):
         """Keep robots ``[:m]`` (the batch engine drops robots whose run has ended)."""
@@ -255,7 +266,7 @@ class BatchLearner:
         lr, gamma, pen = self._lr, self._gamma, self._pen
         if idx is not None:
             lr, gamma, pen = _take(lr, idx), _take(gamma, idx), _take(pen, idx)
-        y = x if self._w == 1 else self._window_mean(st, x)
+        y = x if self._w == 1 else self._window_mean(st, x, idx)
         f = st.f
         q = st.Q.reshape(-1)
         f4 = f.view(np.int8) * np.int8(4)
@@ -339,18 +350,19 @@ class BatchLearner:
             np.full(st.n, eps)
         return eps
 
-    def _window_mean(self, st, x):
-        """The mean of the last w readings, summed oldest first as in variants.py."""
-        w = self._w
+    def _window_mean(self, st, x, idx=None):
+        """The mean of the last w readings (each robot its own w), summed oldest first as
+        in variants.py."""
+        w = self._wr if idx is None else self._wr[idx]
         rows = np.arange(st.n)
         st.buf[rows, st.head] = x
         head = st.head + 1
         head[head == w] = 0
         n = np.minimum(st.nbuf + 1, w)
         i = head - n
-        i[i < 0] += w
+        i[i < 0] += w[i < 0]
         total = np.zeros(st.n)
-        for k in range(w):
+        for k in range(self._w):
             term = st.buf[rows, (i + k) % w]
             total = np.where(k < n, total + term, total)
         st.head = head

@@ -5,7 +5,8 @@ reading its learner consumed, the three uniforms of the learner and the two of
 the motion primitive. Fed to :class:`minitaxis.Learner` and
 :class:`minitaxis.motion.Motion` one robot at a time, they must give the same
 phases, states, actions, rewards, Q values and commands, bit for bit, for
-random scenarios, parameters (numeric ones per robot, variants per batch),
+random scenarios, parameters (numeric ones and the filter's window per robot, the
+other variant switches per batch),
 motion settings and batches of up to a few hundred robots. The recorded poses
 and readings must also be those of the scalar kinematics and fields.
 """
@@ -51,6 +52,8 @@ def batches(draw):
                        p_active_to_passive=float(rng.uniform(0.0, 1.0)),
                        p_passive_to_active=float(rng.uniform(0.0, 0.5)),
                        initial_phase=int(rng.integers(0, 2)))
+        if "filter_window" in variant:  # each robot its own window
+            learner["filter_window"] = int(rng.integers(2, 7))
         lo, hi = sorted(rng.uniform(0.5, 1.9, 2))
         motion = {"active_speed": float(rng.uniform(0.05, 0.306)),
                   "heading_noise": float(rng.uniform(0.0, 0.5)),
@@ -163,3 +166,12 @@ def test_mixed_jobs_are_grouped_and_returned_in_order():
     assert sorted(id(j) for _, _, j in seen) == sorted(id(j) for j in jobs)
     for job, r in zip(jobs, results):
         assert r == run_jobs([job])[0]
+
+
+def test_robots_with_different_filter_windows_share_a_batch_and_replay():
+    from sim.batch import plan_batches
+
+    jobs = [Job("light-profile", start_index=i % 5, seed=i, duration_s=40.0, interval_s=0.5,
+                learner={"filter_window": 2 + i % 5, "epsilon": 0.2}) for i in range(30)]
+    assert len(plan_batches(jobs)) == 1
+    check_replay(jobs)

@@ -5,8 +5,8 @@ robots: :class:`sim.batch_learner.BatchLearner` decides the phase (the three
 uniforms ``u_explore``, ``u_action``, ``u_switch`` of the slot), then
 :class:`~sim.batch_controllers.motion.BatchMotion` turns it into a command
 (``u_rate``, ``u_sign``). Robots sharing a batch share the variant switches
-(:data:`sim.batch_learner.VARIANT_KEYS`: they change the code path); every
-number may differ per robot.
+(:func:`sim.batch_learner.variant_key`: they change the code path); every
+number, the filter's window included, may differ per robot.
 """
 
 import numpy as np
@@ -14,7 +14,7 @@ import numpy as np
 from minitaxis.params import Params
 from sim.batch_controllers import BatchController, distinct, settings_key
 from sim.batch_controllers.motion import BatchMotion, motions
-from sim.batch_learner import VARIANT_KEYS, BatchLearner
+from sim.batch_learner import BatchLearner, variant_key
 
 __all__ = ["BatchLearnerController", "learner_params"]
 
@@ -39,7 +39,7 @@ class BatchLearnerController(BatchController):
     def group_key(cls, job, params=None):
         if params is None:
             params = Params(**dict(job.learner_settings))
-        return ("learner",) + tuple(getattr(params, k) for k in VARIANT_KEYS)
+        return ("learner",) + variant_key(params)
 
     def __init__(self, jobs, params=None):
         self.n = len(jobs)
