@@ -62,9 +62,12 @@ def plan(options, seeds, engine):
     return build(build_parser().parse_args(_compare_argv(options, seeds, engine)))
 
 
-def table(condition, options, seeds, summary):
+def table(condition, options, seeds, summary, engine="batch"):
     """The markdown table of one condition."""
-    shown = ["minitaxis compare --seeds %d" % seeds] + options
+    from sim.compare import default_engine
+
+    shown = ["minitaxis compare --seeds %d" % seeds] + (
+        [] if engine == default_engine() else ["--engine", engine]) + options
     lines = ["**%s**: `%s`" % (condition, " ".join(shown)), ""]
     scenarios = list(summary)
     lines.append("| controller | %s |" % " | ".join(scenarios))
@@ -115,7 +118,7 @@ def main(argv=None):
           "arrived)\n")
     summaries = run_all(CONDITIONS, args.seeds, args.engine)
     for (condition, options), summary in zip(CONDITIONS, summaries):
-        print(table(condition, options, args.seeds, summary))
+        print(table(condition, options, args.seeds, summary, args.engine))
     return 0
 
 
