@@ -289,7 +289,7 @@ class _Readers:
             return (two if which else front).read(world, normals)
         out = np.empty(len(world.x))
         for front, two, idx in self.groups:
-            if isinstance(idx, slice) and idx.stop > idx.start or len(idx):
+            if (idx.stop > idx.start) if isinstance(idx, slice) else len(idx):
                 out[idx] = (two if which else front).read(_Subset(world, idx),
                                                           [z[idx] for z in normals])
         return out

@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 
+from sim import batch_kernel as _kernel
 from sim.metrics import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
 __all__ = ["Pieces", "BatchMetrics", "BatchActionBins"]
@@ -257,6 +258,10 @@ class BatchMetrics:
         args = (idx, t0, x0, y0, h0, v, w, dt, x1, y1, d0, d1)
         self._unit = (c0, s0)
         forward = v.min(initial=0.0) >= 0.0  # the usual case: no reversing
+        turns = self.may_turn_pi and self._turns(w, dt)
+        if idx is None and c0 is not None and _kernel.enabled():
+            self._classified(args, forward, turns, dot0, dot1, c0, s0)
+            return
         length = v * dt if forward else np.abs(v) * dt
         lo = 0.5 * ((d0 + d1) - length)
         # falls at the start, rises at the end: the piece passes its nearest point inside
@@ -264,7 +269,6 @@ class BatchMetrics:
             passing = (dot0 <= 0.0) & (dot1 >= 0.0)
         else:
             passing = (v * dot0 <= 0.0) & (v * dot1 >= 0.0)
-        turns = self.may_turn_pi and self._turns(w, dt)
         cand = lo < near
         cand &= passing
         cand &= length > 0.0
@@ -307,6 +311,26 @@ class BatchMetrics:
             self.solve()
 
     piece = add_motion  # the method's old name, kept for a release
+
+    def _classified(self, args, forward, turns, dot0, dot1, c0, s0):
+        """:meth:`add_motion` for every robot by the compiled kernel (the same decisions
+        and the same queue, in the same order, as the numpy code)."""
+        idx, t0, x0, y0, h0, v, w, dt, x1, y1, d0, d1 = args
+        big, enter, kinds, part, full = _kernel.classify(
+            self, x0, y0, v, w, dt, x1, y1, d0, d1, dot0, dot1, c0, s0, forward, turns)
+        if len(big):
+            self._push(np.full(len(big), _CLOSEST, dtype=np.int8), big.copy(), args)
+        if len(enter) or len(part):
+            k = np.concatenate([enter, part])
+            kk = np.concatenate([kinds, np.full(len(part), _PART, dtype=np.int8)])
+            self._push(kk, k, args, full)
+        self.d = d1
+        if not self.all_arrived:
+            self.all_arrived = bool(self.arrived.all())
+        if not self.all_crossed:
+            self.all_crossed = bool(self.crossed.all())
+        if self._queued >= self.queue_limit:
+            self.solve()
 
     def shrink(self, m):
         """Keep robots ``[:m]`` (the batch engine drops robots whose run has ended; their

@@ -41,6 +41,7 @@ import numpy as np
 
 from minitaxis.errors import BadParameter
 from minitaxis.robot import BODY_RADIUS_M, MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
+from sim import batch_kernel as _kernel
 
 __all__ = ["BatchWorld", "BatchSensor", "SinCos", "RENORM_SLOTS"]
 
@@ -241,28 +242,11 @@ class BatchWorld:
         v, w = self.v, self.w
         nxt, (a, chord, cm, sm, t1, dx1, dy1) = self._scratch()
         x1, y1, h1, c1, s1, d1, dot1 = nxt
-        if per_robot:
-            np.multiply(w, move, out=a)
-            a *= 0.5
+        if _kernel.enabled():
+            _kernel.arc_step(self.trig, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1)
         else:
-            np.multiply(w, 0.5 * move, out=a)
-        sinc, sa, ca = self.trig(a)
-        np.multiply(v, move, out=chord)
-        chord *= sinc
-        np.multiply(c0, ca, out=cm)  # heading at mid-arc: (c, s) rotated by a
-        cm -= np.multiply(s0, sa, out=t1)
-        np.multiply(s0, ca, out=sm)
-        sm += np.multiply(c0, sa, out=t1)
-        np.multiply(chord, cm, out=x1)
-        x1 += x0
-        np.multiply(chord, sm, out=y1)
-        y1 += y0
-        np.multiply(cm, ca, out=c1)  # heading at the end: rotated by a once more
-        c1 -= np.multiply(sm, sa, out=t1)
-        np.multiply(sm, ca, out=s1)
-        s1 += np.multiply(cm, sa, out=t1)
-        np.multiply(w, move, out=h1)
-        h1 += h0
+            self._arcs(x0, y0, h0, c0, s0, v, w, move, per_robot, a, chord, cm, sm, t1,
+                       x1, y1, h1, c1, s1)
         tau = move
         hit = None
         if self.box is not None:
@@ -274,14 +258,17 @@ class BatchWorld:
                 np.cos(h1, out=c1)
                 np.sin(h1, out=s1)
         px, py = metrics.px, metrics.py
-        np.subtract(x1, px, out=dx1)
-        np.subtract(y1, py, out=dy1)
-        np.multiply(dx1, dx1, out=d1)
-        d1 += np.multiply(dy1, dy1, out=t1)
-        np.sqrt(d1, out=d1)
+        if _kernel.enabled():
+            _kernel.distances(x1, y1, c1, s1, px, py, d1, dot1)
+        else:
+            np.subtract(x1, px, out=dx1)
+            np.subtract(y1, py, out=dy1)
+            np.multiply(dx1, dx1, out=d1)
+            d1 += np.multiply(dy1, dy1, out=t1)
+            np.sqrt(d1, out=d1)
+            np.multiply(dx1, c1, out=dot1)
+            dot1 += np.multiply(dy1, s1, out=t1)
         dot0 = self._dot(metrics)
-        np.multiply(dx1, c1, out=dot1)
-        dot1 += np.multiply(dy1, s1, out=t1)
         _add_motion(metrics)(t0, x0, y0, h0, v, w, tau, x1, y1, d1, dot0, dot1, c0=c0, s0=s0)
         self._spare = (x0, y0, h0, c0, s0) + self._swap_d(d1, dot1)
         self.x, self.y, self.h, self.c, self.s = x1, y1, h1, c1, s1
@@ -307,6 +294,32 @@ class BatchWorld:
             rest = dts - tau[rest_mask]
             self._rest(metrics, t0, tau[rest_mask], rest_mask, rest, d1[rest_mask],
                        dot1[rest_mask])
+
+    def _arcs(self, x0, y0, h0, c0, s0, v, w, move, per_robot, a, chord, cm, sm, t1,
+              x1, y1, h1, c1, s1):
+        """The exact arcs of the held commands, into ``x1 .. s1`` (numpy)."""
+        if per_robot:
+            np.multiply(w, move, out=a)
+            a *= 0.5
+        else:
+            np.multiply(w, 0.5 * move, out=a)
+        sinc, sa, ca = self.trig(a)
+        np.multiply(v, move, out=chord)
+        chord *= sinc
+        np.multiply(c0, ca, out=cm)  # heading at mid-arc: (c, s) rotated by a
+        cm -= np.multiply(s0, sa, out=t1)
+        np.multiply(s0, ca, out=sm)
+        sm += np.multiply(c0, sa, out=t1)
+        np.multiply(chord, cm, out=x1)
+        x1 += x0
+        np.multiply(chord, sm, out=y1)
+        y1 += y0
+        np.multiply(cm, ca, out=c1)  # heading at the end: rotated by a once more
+        c1 -= np.multiply(sm, sa, out=t1)
+        np.multiply(sm, ca, out=s1)
+        s1 += np.multiply(cm, sa, out=t1)
+        np.multiply(w, move, out=h1)
+        h1 += h0
 
     def shrink(self, m):
         """Keep robots ``[:m]`` (views; the batch engine drops robots whose run has ended)."""
