@@ -723,91 +723,60 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     return rows, notes
 
 
-# -- a compiled kernel (numba), measured against the numpy step ---------------------------
+# -- the compiled kernel (numba), measured against numpy in the same run -----------------
 
-def _numba_step():
-    """The batch world's arc step (exact arcs, heading vector rotated, distance and dot to
-    the peak) as a numba kernel: one loop over the robots, libm's sine and cosine."""
-    import numba
-
-    @numba.njit(cache=False)
-    def step(x, y, h, c, s, v, w, dt, px, py, d, dot):
-        for i in range(x.shape[0]):
-            a = 0.5 * w[i] * dt
-            if abs(a) < 1e-4:
-                sinc = 1.0 - a * a / 6.0
-            else:
-                sinc = math.sin(a) / a
-            sa, ca = math.sin(a), math.cos(a)
-            chord = v[i] * dt * sinc
-            cm = c[i] * ca - s[i] * sa
-            sm = s[i] * ca + c[i] * sa
-            x[i] += chord * cm
-            y[i] += chord * sm
-            c1 = cm * ca - sm * sa
-            s1 = sm * ca + cm * sa
-            c[i], s[i] = c1, s1
-            h[i] += w[i] * dt
-            dx, dy = x[i] - px, y[i] - py
-            d[i] = math.sqrt(dx * dx + dy * dy)
-            dot[i] = dx * c1 + dy * s1
-
-    return step
-
-
-class _NoMetrics:
-    px = 3.5
-    py = 3.5
-
-    def add_motion(self, *a, **k):
-        pass
+KERNEL_CASES = (("extremum-seeking", "gaussian-orientation", 100, 300.0, 0.1),
+                ("extremum-seeking", "gaussian-orientation", 2000, 300.0, 0.1),
+                ("learner", "gaussian-orientation", 10_000, 300.0, 1.5),
+                ("extremum-seeking", "angled-lamp", 100, 300.0, 0.1))
 
 
 def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
-    """The world's step per decision slot: numpy (the engine's) beside a numba kernel of the
-    same arithmetic, at N = 100 and N = 10,000."""
-    try:
-        step = _numba_step()
-    except ImportError:
+    """The batch engine per decision slot with the optional numba kernel (sim.batch_kernel)
+    and with numpy alone, interleaved, on the same jobs; the results must be equal."""
+    from sim import batch_kernel
+    from sim.batch import run_jobs as batch_run
+    from sim.engine import Job
+
+    if not batch_kernel.AVAILABLE:
         return [], ["compiled kernel: skipped, numba is not installed (pip install "
                     "'minitaxis[accel]')."]
-    from sim.batch_world import BatchWorld
-
     rows = []
-    notes = []
-    for n in (100, 10_000):
-        rng = np.random.default_rng(1)
-        x, y = rng.uniform(0, 7, n), rng.uniform(0, 7, n)
-        h = rng.uniform(-3, 3, n)
-        v, w = np.full(n, 0.2), rng.uniform(-1.9, 1.9, n)
-        world = BatchWorld(x, y, h, 1.5)
-        world.command(v, w)
-        metrics = _NoMetrics()
-        reps = 4000 if n == 100 else 200
-
-        def numpy_slots():
-            for _ in range(reps):
-                world.advance(0.0, 1.5, metrics)
-
-        arrays = [a.copy() for a in (x, y, h, np.cos(h), np.sin(h))]
-        d, dot = np.empty(n), np.empty(n)
-        step(*arrays, v, w, 1.5, 3.5, 3.5, d, dot)  # compile
-
-        def numba_slots():
-            for _ in range(reps):
-                step(*arrays, v, w, 1.5, 3.5, 3.5, d, dot)
-
-        t_np = _median_wall(numpy_slots, 5) / reps
-        t_nb = _median_wall(numba_slots, 5) / reps
-        rows.append(Row("compiled kernel", "world step, numpy, N = %s" % "{:,}".format(n),
-                        t_np * 1e6, "us/slot", None, "%.0f ns per robot" % (t_np / n * 1e9)))
-        rows.append(Row("compiled kernel", "world step, numba, N = %s" % "{:,}".format(n),
-                        t_nb * 1e6, "us/slot", t_nb / t_np, "%.0f ns per robot"
-                        % (t_nb / n * 1e9)))
-    notes.append("compiled kernel: median over 5 repeats of the time per slot of the batch "
-                 "world's arc step (BatchWorld.advance with a metrics that does nothing) and of "
-                 "a numba kernel of the same arithmetic (one loop over the robots, libm sin/cos), "
-                 "open arena. See docs/engines.md for what was kept and why.")
+    saved = os.environ.get("MINITAXIS_KERNEL")
+    try:
+        for controller, scen, n, duration, interval in KERNEL_CASES:
+            jobs = [Job(scen, start_index=k % 5, seed=k, duration_s=duration,
+                        interval_s=interval, controller=controller) for k in range(n)]
+            times = {"numba": [], "numpy": []}
+            out = {}
+            for rep in range(3):
+                for mode in ("numba", "numpy"):
+                    os.environ["MINITAXIS_KERNEL"] = mode
+                    if rep == 0:
+                        batch_run(jobs[:4])  # warm up (the kernel compiles once per machine)
+                    t0 = time.perf_counter()
+                    out[mode] = batch_run(jobs)
+                    times[mode].append(time.perf_counter() - t0)
+            if out["numba"] != out["numpy"]:
+                raise SystemExit("bench: the kernel's results differ from numpy's (%s, N = %d)"
+                                 % (controller, n))
+            slots = max(r["decisions"] + r["bumps"] for r in out["numpy"])
+            t_np, t_nb = min(times["numpy"]), min(times["numba"])
+            label = "%s, %s, N = %s" % (controller, scen, "{:,}".format(n))
+            rows.append(Row("compiled kernel", label + ", numpy", t_np / slots * 1e6, "us/slot",
+                            None, "%.2f s for %d slots" % (t_np, slots)))
+            rows.append(Row("compiled kernel", label + ", numba", t_nb / slots * 1e6, "us/slot",
+                            t_nb / t_np, "%.2f s; the same results, bit for bit" % t_nb))
+    finally:
+        if saved is None:
+            os.environ.pop("MINITAXIS_KERNEL", None)
+        else:
+            os.environ["MINITAXIS_KERNEL"] = saved
+    notes = ["compiled kernel: best of 3 interleaved calls of sim.batch.run_jobs with the numba "
+             "kernel (the world's arcs, the distances to the peak and the metrics' pass over "
+             "the pieces) and with MINITAXIS_KERNEL=numpy; the ratio is numba / numpy. The "
+             "rest of a slot (the field, the sensor model, the controller, walls, the queue of "
+             "exact solutions) is numpy in both."]
     return rows, notes
 
 
