@@ -674,8 +674,14 @@ def _cli_seconds(argv: list[str]) -> float:
 
 
 COMPARE_ARGV = ["compare", "--seeds", "20", "--format", "json"]
-TUNE_ARGV = ["tune", "--controller", "run-tumble", "--trials", "16", "--seeds", "4",
-             "--format", "json"]
+# Tuning a baseline: the heaviest of the protocol (extremum seeking, 0.1 s interval) and the
+# lightest (run-and-tumble), one batch of k = 13 trials x 80 runs each on the batch engine.
+TUNE_CASES = (("extremum-seeking", 13), ("run-tumble", 13))
+
+
+def _tune_argv(controller, trials):
+    return ["tune", "--controller", controller, "--trials", str(trials), "--seeds", "4",
+            "--format", "json"]
 
 
 def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
@@ -692,17 +698,20 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
                     % (ratio, _verdict(ratio >= 10.0, 1.0 - ratio / 10.0))))
     rows.append(Row("study", "compare, all controllers, --seeds 20, scalar", scalar, "s",
                     scalar / batch, "the reference engine (the core's run_loop)"))
-    with tempfile.TemporaryDirectory() as tmp:
-        times = {}
-        for engine in ("batch", "scalar"):
-            url = "sqlite:///" + os.path.join(tmp, engine + ".db")
-            times[engine] = _cli_seconds(TUNE_ARGV + ["--engine", engine, "--storage", url])
-    ratio = times["scalar"] / times["batch"]
-    rows.append(Row("study", "tune run-tumble, 16 trials x 80 runs, batch", times["batch"], "s",
-                    None, "%.1fx faster than scalar; target >= 4x: %s"
-                    % (ratio, _verdict(ratio >= 4.0, 1.0 - ratio / 4.0))))
-    rows.append(Row("study", "tune run-tumble, 16 trials x 80 runs, scalar", times["scalar"], "s",
-                    ratio, "the reference engine, one trial at a time"))
+    for controller, trials in TUNE_CASES:
+        with tempfile.TemporaryDirectory() as tmp:
+            times = {}
+            for engine in ("batch", "scalar"):
+                url = "sqlite:///" + os.path.join(tmp, engine + ".db")
+                times[engine] = _cli_seconds(_tune_argv(controller, trials)
+                                             + ["--engine", engine, "--storage", url])
+        ratio = times["scalar"] / times["batch"]
+        label = "tune %s, %d trials x 80 runs" % (controller, trials)
+        rows.append(Row("study", label + ", batch", times["batch"], "s", None,
+                        "%.1fx faster than scalar; target >= 4x: %s"
+                        % (ratio, _verdict(ratio >= 4.0, 1.0 - ratio / 4.0))))
+        rows.append(Row("study", label + ", scalar", times["scalar"], "s", ratio,
+                        "the reference engine, one trial at a time"))
     sys.path.insert(0, str(ROOT / "tools"))
     import contextlib
     import io
@@ -716,10 +725,12 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     rows.append(Row("study", "held-out suite (tools/heldout.py), batch", held, "s", None,
                     "target <= 20 s on this machine: %s" % _verdict(held <= 20.0,
                                                                      held / 20.0 - 1.0)))
-    notes = ["study: wall time of one run each, in this process: `minitaxis %s --engine E`, "
-             "`minitaxis %s --engine E --storage <fresh sqlite>` (the batch engine evaluates "
-             "several trials per batch; docs/engines.md) and `python tools/heldout.py` "
-             "(200 runs per cell, its default)." % (" ".join(COMPARE_ARGV), " ".join(TUNE_ARGV))]
+    notes = ["study: wall time of one run each, in this process (imports and the sampler's "
+             "own time included): `minitaxis %s --engine E`, `minitaxis %s --engine E "
+             "--storage <fresh sqlite>` for each tuned controller (the batch engine evaluates "
+             "its k = 13 trials as one batch; docs/engines.md) and `python tools/heldout.py` "
+             "(200 runs per cell, its default; the batch engine)."
+             % (" ".join(COMPARE_ARGV), " ".join(_tune_argv("C", 13)))]
     return rows, notes
 
 
