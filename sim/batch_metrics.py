@@ -303,6 +303,11 @@ class BatchMetrics:
             self.inside[idx] = inside
             self.arrived[idx] = arrived
             self.crossed[idx] = crossed
+        self._after_pieces()
+
+    def _after_pieces(self):
+        """The bookkeeping after a call of :meth:`add_motion`: the all-arrived flags, and the
+        queue solved when it is full."""
         if not self.all_arrived:
             self.all_arrived = bool(self.arrived.all())
         if not self.all_crossed:
@@ -325,12 +330,7 @@ class BatchMetrics:
             kk = np.concatenate([kinds, np.full(len(part), _PART, dtype=np.int8)])
             self._push(kk, k, args, full)
         self.d = d1
-        if not self.all_arrived:
-            self.all_arrived = bool(self.arrived.all())
-        if not self.all_crossed:
-            self.all_crossed = bool(self.crossed.all())
-        if self._queued >= self.queue_limit:
-            self.solve()
+        self._after_pieces()
 
     def shrink(self, m):
         """Keep robots ``[:m]`` (the batch engine drops robots whose run has ended; their

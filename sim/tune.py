@@ -460,18 +460,15 @@ class LocalExecutor:
         pass
 
 
-class BatchExecutor:
+class BatchExecutor(LocalExecutor):
     """``k`` trials at a time in this process, all their runs in one batch of the batch
     engine (:func:`evaluate_many`); ``stop`` is checked before each batch."""
 
     def __init__(self, k, stop=None):
         if isinstance(k, bool) or not isinstance(k, int) or k < 1:
             raise BadParameter("k=%r is invalid: expected trials per batch >= 1" % (k,))
+        super().__init__(stop)
         self.width = k
-        self.stop = stop
-
-    def submit(self, task):
-        return _Pending(task)
 
     def wait(self, pending, timeout):
         try:
@@ -486,17 +483,6 @@ class BatchExecutor:
                 else:
                     p.outcome = outcome
         return list(pending)
-
-    def result(self, p):
-        if p.error is not None:
-            raise p.error
-        return p.outcome
-
-    def cancel(self, pending):
-        pass
-
-    def close(self):
-        pass
 
 
 class DaskExecutor:

@@ -15,7 +15,6 @@ bootstrap interval.
 
 import math
 import random
-import struct
 
 import numpy as np
 import pytest
@@ -29,20 +28,9 @@ from sim.batch import RunFailed, run_batch, run_jobs as batch_engine
 from sim.compare import bootstrap_median
 from sim.engine import Job, run_jobs as scalar_engine
 from sim.scenarios import NAMES
+from replay_helpers import Replay, bits
 
 BASELINES = ("run-tumble", "random-walk", "extremum-seeking", "braitenberg")
-
-
-def bits(x):
-    return struct.pack("<d", float(x))
-
-
-class Replay:
-    def __init__(self):
-        self.values = []
-
-    def __call__(self):
-        return self.values.pop(0)
 
 
 def own_settings(name, rng):

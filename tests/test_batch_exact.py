@@ -12,7 +12,6 @@ and readings must also be those of the scalar kinematics and fields.
 """
 
 import math
-import struct
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -23,13 +22,10 @@ from sim.batch import run_batch, run_jobs
 from sim.engine import Job
 from sim.kinematics import arc
 from sim.scenarios import NAMES
+from replay_helpers import Replay, bits
 
 VARIANTS = [{}, {}, {"reward_rule": "active-penalty"}, {"filter_window": 2},
             {"epsilon_schedule": "decay"}, {"epsilon_schedule": "stay-explore"}]
-
-
-def bits(x):
-    return struct.pack("<d", float(x))
 
 
 @st.composite
@@ -62,14 +58,6 @@ def batches(draw):
                         duration_s=duration, interval_s=interval, learner=learner,
                         motion=motion, scenario_settings=settings_))
     return jobs
-
-
-class Replay:
-    def __init__(self):
-        self.values = []
-
-    def __call__(self):
-        return self.values.pop(0)
 
 
 @settings(max_examples=14, deadline=None, suppress_health_check=[HealthCheck.too_slow,

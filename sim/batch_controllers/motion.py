@@ -5,7 +5,7 @@ import numpy as np
 from minitaxis.motion import Motion
 from sim.batch_controllers import distinct, per_robot, settings_key
 
-__all__ = ["BatchMotion", "motions"]
+__all__ = ["BatchMotion", "motions", "PhaseForm"]
 
 _SIGNS = np.array([-1.0, 1.0])
 
@@ -59,3 +59,33 @@ class BatchMotion:
         else:
             v = np.where(phase, run_v, turn_v)
         return v, np.where(phase, run_w, turn_w)
+
+
+class PhaseForm:
+    """Mixin of the batch forms that choose a phase and drive it with the learner's motion
+    primitives (run-tumble, random-walk): the logging arrays, the previous reading, and
+    :meth:`_drive`, which logs ``state = 2 f + r`` and ``action = (new != f)`` and returns
+    the motion's command for the new phase."""
+
+    _STATE = ("phase", "state", "action", "prev")
+
+    def _phase_state(self, jobs, phase0):
+        self.motion = BatchMotion(motions(jobs))
+        self.phase = np.array(phase0, dtype=bool).reshape(-1)
+        self.state = np.zeros(self.n, dtype=np.int8)
+        self.action = np.zeros(self.n, dtype=np.int8)
+        self.prev = np.zeros(self.n)
+        self.reward = np.zeros(self.n)
+
+    def _drive(self, f, r, new, x, words):
+        self.state = f.view(np.int8) * np.int8(2) + r.view(np.int8)
+        self.action = (new != f).view(np.int8)
+        self.phase = new
+        self.prev = np.asarray(x, dtype=np.float64)
+        self.steps += 1
+        return self.motion.command(new, words.u_rate(), words.sign_coin())
+
+    def shrink(self, m):
+        super().shrink(m)
+        self.motion.shrink(m)
+        self.reward = self.reward[:m]

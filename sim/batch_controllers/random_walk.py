@@ -14,47 +14,29 @@ import numpy as np
 
 from minitaxis.baselines import make as make_baseline
 from sim.batch_controllers import BatchController, distinct, per_robot, settings_key
-from sim.batch_controllers.motion import BatchMotion, motions
+from sim.batch_controllers.motion import PhaseForm
 
 __all__ = ["BatchRandomWalk"]
 
 
-class BatchRandomWalk(BatchController):
+class BatchRandomWalk(PhaseForm, BatchController):
     """N random walks; see the module docstring."""
 
     name = "random-walk"
     uses_words = True
-    _STATE = ("phase", "state", "action", "prev")
     _SETTINGS = ("p_stop", "p_go")
 
     def __init__(self, jobs):
-        super().__init__(jobs)
+        BatchController.__init__(self, jobs)
         uniq, index = distinct(jobs, lambda j: settings_key(j.baseline_settings))
         built = [make_baseline(self.name, dict(j.baseline_settings)) for j in uniq]
         own = [built[i] for i in index.tolist()]
         self.p_stop = per_robot([c.p_stop for c in own])
         self.p_go = per_robot([c.p_go for c in own])
-        self.motion = BatchMotion(motions(jobs))
-        self.phase = np.array([bool(c.initial_phase) for c in own])
-        self.state = np.zeros(self.n, dtype=np.int8)
-        self.action = np.zeros(self.n, dtype=np.int8)
-        self.prev = np.zeros(self.n)
-        self.reward = np.zeros(self.n)
+        self._phase_state(jobs, [bool(c.initial_phase) for c in own])
 
     def _decide(self, x, words, first):
         f = self.phase
         r = np.zeros(self.n, dtype=bool) if first else x > self.prev
-        u = words.u_switch()
-        p = np.where(f, self.p_stop, self.p_go)
-        new = f ^ (u < p)
-        self.state = f.view(np.int8) * np.int8(2) + r.view(np.int8)
-        self.action = (new != f).view(np.int8)
-        self.phase = new
-        self.prev = np.array(x, dtype=np.float64)
-        self.steps += 1
-        return self.motion.command(new, words.u_rate(), words.sign_coin())
-
-    def shrink(self, m):
-        super().shrink(m)
-        self.motion.shrink(m)
-        self.reward = self.reward[:m]
+        new = f ^ (words.u_switch() < np.where(f, self.p_stop, self.p_go))
+        return self._drive(f, r, new, x, words)

@@ -14,33 +14,26 @@ import numpy as np
 
 from minitaxis.baselines import make as make_baseline
 from sim.batch_controllers import BatchController
-from sim.batch_controllers.motion import BatchMotion, motions
+from sim.batch_controllers.motion import PhaseForm, motions
 
 __all__ = ["BatchRunTumble"]
 
 
-class BatchRunTumble(BatchController):
+class BatchRunTumble(PhaseForm, BatchController):
     """N run-and-tumble controllers; see the module docstring."""
 
     name = "run-tumble"
     uses_words = True
-    _STATE = ("phase", "state", "action", "prev")
 
     def __init__(self, jobs):
-        super().__init__(jobs)
-        ms = motions(jobs)
+        BatchController.__init__(self, jobs)
         seen = {}
-        for j, m in zip(jobs, ms):  # the scalar constructor validates (one validator)
+        for j, m in zip(jobs, motions(jobs)):  # the scalar constructor validates
             key = id(m), repr(sorted(dict(j.baseline_settings).items()))
             if key not in seen:
                 seen[key] = make_baseline(self.name, dict(j.baseline_settings), motion=m)
         phase0 = [c.initial_phase for c in seen.values()][0]
-        self.motion = BatchMotion(ms)
-        self.phase = np.full(self.n, bool(phase0))
-        self.state = np.zeros(self.n, dtype=np.int8)
-        self.action = np.zeros(self.n, dtype=np.int8)
-        self.prev = np.zeros(self.n)
-        self.reward = np.zeros(self.n)
+        self._phase_state(jobs, [bool(phase0)] * self.n)
 
     def _decide(self, x, words, first):
         f = self.phase
@@ -50,14 +43,4 @@ class BatchRunTumble(BatchController):
         else:
             r = x > self.prev
             new = r
-        self.state = f.view(np.int8) * np.int8(2) + r.view(np.int8)
-        self.action = (new != f).view(np.int8)
-        self.phase = new
-        self.prev = np.array(x, dtype=np.float64)
-        self.steps += 1
-        return self.motion.command(new, words.u_rate(), words.sign_coin())
-
-    def shrink(self, m):
-        super().shrink(m)
-        self.motion.shrink(m)
-        self.reward = self.reward[:m]
+        return self._drive(f, r, new, x, words)
