@@ -8,7 +8,6 @@ phases, states, actions and rewards and end with the same Q-table as a
 :class:`sim.batch.BatchMotion` the same commands as :class:`minitaxis.motion.Motion`.
 """
 
-import struct
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from minitaxis.errors import BadParameter
 from minitaxis.motion import Motion
 from sim.batch import BatchMotion
 from sim.batch_learner import BatchLearner
+from replay_helpers import Replay, bits
 
 unit = st.floats(0.0, 1.0)
 probability = st.one_of(st.sampled_from([0.0, 1.0, 0.5]), unit)
@@ -47,20 +47,6 @@ def learner_params(draw, variant):
 VARIANTS = [{}, {"reward_rule": "active-penalty"}, {"filter_window": 3},
             {"epsilon_schedule": "decay"}, {"epsilon_schedule": "stay-explore"},
             {"reward_rule": "active-penalty", "filter_window": 2, "epsilon_schedule": "decay"}]
-
-
-def bits(x):
-    return struct.pack("<d", float(x))
-
-
-class Replay:
-    """A zero-argument random source that returns given uniforms, in order."""
-
-    def __init__(self):
-        self.values = []
-
-    def __call__(self):
-        return self.values.pop(0)
 
 
 @st.composite

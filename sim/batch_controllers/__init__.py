@@ -160,3 +160,36 @@ class BatchController:
 
     def record(self):
         return {}
+
+
+class DrivingForm:
+    """Mixin of the batch forms that always drive at their ``speed`` (extremum seeking,
+    Braitenberg): phase 1, action 0 and reward 0 logged, ``state = 2 + r`` with ``r`` the
+    compared value rising (``_rose``), and the speed command kept in one array."""
+
+    def _driving_state(self):
+        self.prev = np.zeros(self.n)
+        self.state = np.full(self.n, 2, dtype=np.int8)
+        self.phase = np.ones(self.n, dtype=np.int8)
+        self.action = np.zeros(self.n, dtype=np.int8)
+        self.reward = np.zeros(self.n)
+        self._v = None  # the speed command, one per robot (the world never writes it)
+
+    def _rose(self, value, first):
+        """Log ``state = 2 + (value > previous)`` (2 at the first decision), keep ``value``,
+        count the decision; the speed command."""
+        self.state = np.full(self.n, 2, dtype=np.int8) if first else \
+            (value > self.prev).view(np.int8) + np.int8(2)
+        self.prev = value
+        self.steps += 1
+        v = self._v
+        if v is None or len(v) != self.n:
+            v = self._v = np.full(self.n, self.speed) if isinstance(self.speed, float) \
+                else np.array(self.speed)
+        return v
+
+    def shrink(self, m):
+        super().shrink(m)
+        self.phase = self.phase[:m]
+        self.action = self.action[:m]
+        self.reward = self.reward[:m]

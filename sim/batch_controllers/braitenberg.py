@@ -13,12 +13,13 @@ import numpy as np
 
 from minitaxis.baselines import make as make_baseline
 from minitaxis.robot import MAX_ANGULAR_RAD_S, WHEEL_BASE_M
-from sim.batch_controllers import BatchController, distinct, per_robot, settings_key
+from sim.batch_controllers import (BatchController, DrivingForm, distinct, per_robot,
+                                   settings_key)
 
 __all__ = ["BatchBraitenberg"]
 
 
-class BatchBraitenberg(BatchController):
+class BatchBraitenberg(DrivingForm, BatchController):
     """N Braitenberg 2b vehicles; see the module docstring."""
 
     name = "braitenberg"
@@ -36,12 +37,7 @@ class BatchBraitenberg(BatchController):
         self.pair = StereoModel()
         self.speed = per_robot([c.speed for c in own])
         self.k2 = per_robot([2.0 * c.speed * c.gain for c in own])  # the scalar's first products
-        self.prev = np.zeros(self.n)
-        self.state = np.full(self.n, 2, dtype=np.int8)
-        self.phase = np.ones(self.n, dtype=np.int8)
-        self.action = np.zeros(self.n, dtype=np.int8)
-        self.reward = np.zeros(self.n)
-        self._v = None  # the speed command, one per robot (the world never writes it)
+        self._driving_state()
 
     def _decide(self, reading, words, first):
         left, right = reading
@@ -53,18 +49,4 @@ class BatchBraitenberg(BatchController):
         np.clip(w, -MAX_ANGULAR_RAD_S, MAX_ANGULAR_RAD_S, out=w)
         mean = 0.5 * left
         mean += 0.5 * right
-        self.state = np.full(self.n, 2, dtype=np.int8) if first else \
-            (mean > self.prev).view(np.int8) + np.int8(2)
-        self.prev = mean
-        self.steps += 1
-        v = self._v
-        if v is None or len(v) != self.n:
-            v = self._v = np.full(self.n, self.speed) if isinstance(self.speed, float) \
-                else np.array(self.speed)
-        return v, w
-
-    def shrink(self, m):
-        super().shrink(m)
-        self.phase = self.phase[:m]
-        self.action = self.action[:m]
-        self.reward = self.reward[:m]
+        return self._rose(mean, first), w

@@ -24,7 +24,8 @@ import numpy as np
 
 from minitaxis.baselines import make as make_baseline
 from minitaxis.robot import MAX_ANGULAR_RAD_S
-from sim.batch_controllers import BatchController, distinct, per_robot, settings_key
+from sim.batch_controllers import (BatchController, DrivingForm, distinct, per_robot,
+                                   settings_key)
 
 __all__ = ["BatchExtremumSeeking", "dither_tables"]
 
@@ -39,7 +40,7 @@ def dither_tables(amplitude, frequency, interval, count):
     return np.array(s_now, dtype=np.float64), np.array(dither, dtype=np.float64)
 
 
-class BatchExtremumSeeking(BatchController):
+class BatchExtremumSeeking(DrivingForm, BatchController):
     """N extremum-seeking controllers; see the module docstring. ``slots``: the most
     decisions any robot takes (the tables' length)."""
 
@@ -72,15 +73,10 @@ class BatchExtremumSeeking(BatchController):
         self._ncol = len(dkeys)
         self.col = dindex[index]
         self.all_relative = bool(self.relative.all())
+        self._driving_state()
         self.eta = np.zeros(self.n)
-        self.prev = np.zeros(self.n)
         self.xi = np.zeros(self.n)
         self.row = np.zeros(self.n, dtype=np.int64)  # k * S: the decision's table row
-        self.state = np.full(self.n, 2, dtype=np.int8)
-        self.phase = np.ones(self.n, dtype=np.int8)
-        self.action = np.zeros(self.n, dtype=np.int8)
-        self.reward = np.zeros(self.n)
-        self._v = None  # the speed command, one per robot (the world never writes it)
 
     def _decide(self, x, words, first):
         x = np.asarray(x, dtype=np.float64)
@@ -100,23 +96,9 @@ class BatchExtremumSeeking(BatchController):
         omega *= self._sin.take(at)
         omega = self._dither.take(at) + omega
         np.clip(omega, -MAX_ANGULAR_RAD_S, MAX_ANGULAR_RAD_S, out=omega)
-        self.state = np.full(self.n, 2, dtype=np.int8) if first else \
-            (x > self.prev).view(np.int8) + np.int8(2)
-        self.prev = x
         self.xi = xi
         self.row = self.row + self._ncol
-        self.steps += 1
-        v = self._v
-        if v is None or len(v) != self.n:
-            v = self._v = np.full(self.n, self.speed) if isinstance(self.speed, float) \
-                else np.array(self.speed)
-        return v, omega
-
-    def shrink(self, m):
-        super().shrink(m)
-        self.phase = self.phase[:m]
-        self.action = self.action[:m]
-        self.reward = self.reward[:m]
+        return self._rose(x, first), omega
 
     def record(self):
         return {"xi": self.xi}
