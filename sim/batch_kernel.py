@@ -1,7 +1,7 @@
 """An optional compiled kernel (numba) for the batch engine's hottest step, bit for bit.
 
-With numba installed (``pip install 'minitaxis[accel]'``), the batch world's arc
-step (:meth:`sim.batch_world.BatchWorld.advance`) and the metrics' classification
+With numba installed (``pip install 'minitaxis[accel]'``) and
+``MINITAXIS_KERNEL=numba`` in the environment, the batch world's arc step (:meth:`sim.batch_world.BatchWorld.advance`) and the metrics' classification
 of each piece (:meth:`sim.batch_metrics.BatchMetrics.add_motion`) run as two
 compiled loops over the robots instead of about a hundred numpy calls per slot.
 They do the same IEEE operations in the same order as the numpy code (the
@@ -10,8 +10,11 @@ sines and cosines of the arc from libm, as numpy's, or by the same series for
 without numba (``tests/test_batch_kernel.py`` checks it). Walls, the watchdog,
 the heading wraps and the exact solutions of the queued pieces stay in numpy.
 
-``MINITAXIS_KERNEL=numpy`` in the environment turns the kernel off (the
-benchmarks time both).
+It is off by default: it saves about a quarter of a small batch's time per
+decision slot, but importing numba and loading the compiled code costs about two
+seconds per process, which only studies of some 100,000 slots and more win back
+(``tools/bench.py --only compiled``; docs/engines.md). Since it changes no
+result, turning it on for a long study changes only the time.
 """
 
 import math
@@ -19,27 +22,36 @@ import os
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "enabled", "arc_step", "classify"]
+__all__ = ["available", "enabled", "arc_step", "distances", "classify"]
 
-try:  # numba is optional: the numpy code is the fallback
-    import numba
-except ImportError:  # pragma: no cover - depends on the installation
-    numba = None
-
-AVAILABLE = numba is not None
 _PI = math.pi
+_READY = False  # the loops below compiled (on first use)
+
+
+def available():
+    """Whether numba is installed (without importing it)."""
+    import importlib.util
+
+    return importlib.util.find_spec("numba") is not None
 
 
 def enabled():
-    """Whether the compiled kernel is used (numba installed, not turned off)."""
-    return AVAILABLE and os.environ.get("MINITAXIS_KERNEL", "") != "numpy"
+    """Whether the compiled kernel is used: ``MINITAXIS_KERNEL=numba`` and numba installed."""
+    return os.environ.get("MINITAXIS_KERNEL", "") == "numba" and available()
 
 
-def _jit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+def _build():
+    """Compile the loops (numba's cache keeps them between processes)."""
+    global _READY, _arc, _distances, _nearest, _classify
+    if not _READY:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True)
+        _nearest = jit(_nearest)  # first: _classify calls it
+        _arc, _distances, _classify = jit(_arc), jit(_distances), jit(_classify)
+        _READY = True
 
 
-@_jit
 def _arc(x0, y0, h0, c0, s0, v, w, move, per_robot, series, coefs, halvings, scale,
          x1, y1, h1, c1, s1):
     n = x0.shape[0]
@@ -86,20 +98,17 @@ def _arc(x0, y0, h0, c0, s0, v, w, move, per_robot, series, coefs, halvings, sca
         h1[i] = w[i] * dt + h0[i]
 
 
-def arc_step(trig, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1):
+def arc_step(trig, series, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1):
     """The arcs of :meth:`BatchWorld.advance` into ``x1 .. s1`` (``trig`` its
-    :class:`~sim.batch_world.SinCos`)."""
-    from sim.batch_world import _SERIES_FROM
-
+    :class:`~sim.batch_world.SinCos`; ``series``: whether it takes its series for these)."""
     per_robot = isinstance(move, np.ndarray)
     mv = move if per_robot else np.array([move], dtype=np.float64)
-    series = not (trig.libm or (x0.shape[0] < _SERIES_FROM and not trig.series))
     coefs = np.array(trig.coefs, dtype=np.float64)
+    _build()
     _arc(x0, y0, h0, c0, s0, v, w, mv, per_robot, series, coefs, trig.halvings, trig.scale,
          x1, y1, h1, c1, s1)
 
 
-@_jit
 def _distances(x1, y1, c1, s1, px, py, per_peak, d1, dot1):
     for i in range(x1.shape[0]):
         dx = x1[i] - (px[i] if per_peak else px[0])
@@ -113,11 +122,11 @@ def _distances(x1, y1, c1, s1, px, py, per_peak, d1, dot1):
 def distances(x1, y1, c1, s1, px, py, d1, dot1):
     """``d1`` (distance to the peak) and ``dot1`` (heading . (position - peak))."""
     per = isinstance(px, np.ndarray)
+    _build()
     _distances(x1, y1, c1, s1, px if per else np.array([px]), py if per else np.array([py]),
                per, d1, dot1)
 
 
-@_jit
 def _nearest(x0, y0, v, w, c0, s0, px, py):
     qx, qy = x0 - px, y0 - py
     if w == 0.0:
@@ -129,7 +138,6 @@ def _nearest(x0, y0, v, w, c0, s0, px, py):
     return abs(math.sqrt(ax * ax + ay * ay) - abs(rr))
 
 
-@_jit
 def _classify(x0, y0, v, w, dt, per_dt, x1, y1, d0, d1, dot0, dot1, c0, s0, px, py,
               per_peak, near, inside, arrived, crossed, rc, cr, forward, turns, all_arrived,
               all_crossed, big_out, enter_out, enter_kind, part_out, full_out):
@@ -216,6 +224,7 @@ def classify(metrics, x0, y0, v, w, dt, x1, y1, d0, d1, dot0, dot1, c0, s0, forw
                                  np.empty(n, np.int8), np.empty(n, np.int64),
                                  np.empty(n, np.bool_))
     big, enter, kinds, part, full = bufs
+    _build()
     nb, ne, npart = _classify(
         x0, y0, v, w, dt if per_dt else np.array([dt]), per_dt, x1, y1, d0, d1, dot0, dot1,
         c0, s0, metrics.px if per_peak else np.array([metrics.px]),

@@ -88,6 +88,10 @@ class SinCos:
         self.coefs = tuple(reversed(terms))  # Horner, highest first
         self.scale = 2.0 ** -self.halvings
 
+    def uses_series(self, n):
+        """Whether ``n`` angles are evaluated by the series (else by libm)."""
+        return not (self.libm or (n < _SERIES_FROM and not self.series))
+
     def _buffers(self, n):
         bufs = self.__dict__.get("_bufs")
         if bufs is None or bufs[0].shape[0] != n:
@@ -99,7 +103,7 @@ class SinCos:
 
         The results live in buffers of this object: use them before the next call.
         """
-        if self.libm or (a.shape[0] < _SERIES_FROM and not self.series):
+        if not self.uses_series(a.shape[0]):
             s = np.sin(a)
             with np.errstate(divide="ignore", invalid="ignore"):
                 sinc = np.where(np.abs(a) < 1e-4, 1.0 - a * a / 6.0, s / a)
@@ -243,7 +247,8 @@ class BatchWorld:
         nxt, (a, chord, cm, sm, t1, dx1, dy1) = self._scratch()
         x1, y1, h1, c1, s1, d1, dot1 = nxt
         if _kernel.enabled():
-            _kernel.arc_step(self.trig, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1)
+            _kernel.arc_step(self.trig, self.trig.uses_series(self.n), x0, y0, h0, c0, s0, v, w,
+                             move, x1, y1, h1, c1, s1)
         else:
             self._arcs(x0, y0, h0, c0, s0, v, w, move, per_robot, a, chord, cm, sm, t1,
                        x1, y1, h1, c1, s1)

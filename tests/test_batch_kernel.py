@@ -1,6 +1,6 @@
 """The compiled kernel (numba, optional) gives the numpy code's results, bit for bit.
 
-Whole batches run twice, with the kernel and with ``MINITAXIS_KERNEL=numpy``: the
+Whole batches run twice, with ``MINITAXIS_KERNEL=numba`` and without: the
 result rows must be equal (every metric, pose and count), for every controller,
 scenarios that share a batch (one arena and peak per robot), per-robot intervals
 and durations, walls and bumps, and for a batch of 2,048 robots or more (the
@@ -14,7 +14,7 @@ from sim.batch import run_jobs
 from sim.engine import Job
 from sim.scenarios import NAMES
 
-pytestmark = pytest.mark.skipif(not batch_kernel.AVAILABLE, reason="numba is not installed")
+pytestmark = pytest.mark.skipif(not batch_kernel.available(), reason="numba is not installed")
 
 
 def _both(jobs, monkeypatch):

@@ -749,7 +749,7 @@ def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     from sim.batch import run_jobs as batch_run
     from sim.engine import Job
 
-    if not batch_kernel.AVAILABLE:
+    if not batch_kernel.available():
         return [], ["compiled kernel: skipped, numba is not installed (pip install "
                     "'minitaxis[accel]')."]
     rows = []
@@ -762,7 +762,7 @@ def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
             out = {}
             for rep in range(3):
                 for mode in ("numba", "numpy"):
-                    os.environ["MINITAXIS_KERNEL"] = mode
+                    os.environ["MINITAXIS_KERNEL"] = mode  # "numpy": anything but "numba"
                     if rep == 0:
                         batch_run(jobs[:4])  # warm up (the kernel compiles once per machine)
                     t0 = time.perf_counter()
@@ -783,11 +783,22 @@ def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
             os.environ.pop("MINITAXIS_KERNEL", None)
         else:
             os.environ["MINITAXIS_KERNEL"] = saved
-    notes = ["compiled kernel: best of 3 interleaved calls of sim.batch.run_jobs with the numba "
-             "kernel (the world's arcs, the distances to the peak and the metrics' pass over "
-             "the pieces) and with MINITAXIS_KERNEL=numpy; the ratio is numba / numpy. The "
-             "rest of a slot (the field, the sensor model, the controller, walls, the queue of "
-             "exact solutions) is numpy in both."]
+    import subprocess
+
+    probe = ("import time; t = time.perf_counter(); import numpy as np, sim.batch_kernel as k; "
+             "k._build(); a = np.zeros(3); k._distances(a, a, a, a, a[:1], a[:1], False, a, a); "
+             "print(time.perf_counter() - t)")
+    start = float(subprocess.run([sys.executable, "-c", probe], cwd=str(ROOT), check=True,
+                                 capture_output=True, text=True).stdout)
+    rows.append(Row("compiled kernel", "start-up: import numba, load the compiled loops",
+                    start, "s", None, "per process, from numba's cache (fresh interpreter)"))
+    notes = ["compiled kernel: best of 3 interleaved calls of sim.batch.run_jobs with "
+             "MINITAXIS_KERNEL=numba (the world's arcs, the distances to the peak and the "
+             "metrics' pass over the pieces compiled) and without; the ratio is numba / numpy. "
+             "The rest of a slot (the field, the sensor model, the controller, walls, the "
+             "queue of exact solutions) is numpy in both. The kernel is off by default: its "
+             "start-up (last row) is paid once per process and is won back only after "
+             "start-up / (numpy - numba) slots."]
     return rows, notes
 
 
