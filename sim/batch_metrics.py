@@ -315,7 +315,6 @@ class BatchMetrics:
         if self._queued >= self.queue_limit:
             self.solve()
 
-    piece = add_motion  # the method's old name, kept for a release
 
     def _classified(self, args, forward, turns, dot0, dot1, c0, s0):
         """:meth:`add_motion` for every robot by the compiled kernel (the same decisions

@@ -28,7 +28,7 @@ from sim.batch import RunFailed, run_batch, run_jobs as batch_engine
 from sim.compare import bootstrap_median
 from sim.engine import Job, run_jobs as scalar_engine
 from sim.scenarios import NAMES
-from replay_helpers import Replay, bits
+from support import Replay, bits
 
 BASELINES = ("run-tumble", "random-walk", "extremum-seeking", "braitenberg")
 

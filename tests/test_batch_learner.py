@@ -18,7 +18,7 @@ from minitaxis.errors import BadParameter
 from minitaxis.motion import Motion
 from sim.batch import BatchMotion
 from sim.batch_learner import BatchLearner
-from replay_helpers import Replay, bits
+from support import Replay, bits
 
 unit = st.floats(0.0, 1.0)
 probability = st.one_of(st.sampled_from([0.0, 1.0, 0.5]), unit)
