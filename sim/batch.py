@@ -64,6 +64,7 @@ from sim.batch_controllers.motion import BatchMotion
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Normals, Words, keys
 from sim.batch_world import BatchSensor, BatchWorld
+from sim.batch_zones import RoomZones
 from sim.engine import check_job, result_row
 
 __all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "slot_count",
@@ -203,13 +204,13 @@ def scenario_key(job):
 
 
 def geometry_key(scen):
-    """What robots of one batch must share of their scenarios: the radii the metrics use
-    and the number of normals a reading takes. The field, the sensor model, the arena and
-    the peak may differ (each scenario's robots read their own sensor, and the world and
-    the metrics take one arena and peak per robot)."""
-    sensor = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
+    """What robots of one batch must share of their scenarios (rooms): the radii the
+    metrics use, the decoys' peaks and the number of normals a reading takes. The field,
+    the sensor model, the arena and the peak may differ (each scenario's robots read their
+    own sensor, and the world and the metrics take one arena and peak per robot)."""
     return (float(scen.capture_radius), float(scen.crossing_radius),
-            sensor.normals_per_reading)
+            tuple(tuple(float(v) for v in d) for d in scen.decoys),
+            scen.batch_sensor().normals_per_reading)
 
 
 def group_key(job, params=None, scen=None):
@@ -228,7 +229,8 @@ def _poses(jobs, scens):
     cache = {}
     out = []
     for j, scen in zip(jobs, scens):
-        key = (id(scen), j.start_index, j.start, j.heading_deg)
+        drawn = scen.random_starts  # then each seed has its own start
+        key = (id(scen), j.start_index, j.start, j.heading_deg, j.seed if drawn else None)
         p = cache.get(key)
         if p is None:
             p = cache[key] = j.pose(scen)
@@ -264,9 +266,12 @@ class _Readers:
     def __init__(self, scens, which, pair):
         self.groups = []
         for g, scen in enumerate(scens):
-            front = BatchSensor(scen.field, scen.sensor_offset, scen.sensor_noise, scen.quantum)
-            two = None if pair is None else BatchSensor(scen.field, pair.offset,
-                                                        scen.sensor_noise, scen.quantum)
+            front = scen.batch_sensor()
+            two = None
+            if pair is not None:  # the room's sensor model at the pair's mounting offset
+                m = scen.sensor_model
+                two = BatchSensor(scen.field, pair.offset, m.noise_sd, m.quantum, m.shot_noise,
+                                  m.saturation, m.recorded)
             idx = None if len(scens) == 1 else _as_slice(np.flatnonzero(which == g))
             self.groups.append([front, two, idx])
         self.per = self.groups[0][0].normals_per_reading
@@ -395,6 +400,9 @@ class _Batch:
         self.metrics = BatchMetrics(peak, self.world.x, self.world.y, scen.capture_radius,
                                     scen.crossing_radius)
         self.metrics.may_turn_pi = MAX_ANGULAR_RAD_S * dt_max >= math.pi
+        # decoys (the same in every scenario of a batch: geometry_key); the world tells
+        # zones.observer of every motion
+        self.zones = RoomZones(self.metrics, scen, self.world.x, self.world.y)
         slots = int(self.counts[0]) if n else 0
         if form is BatchLearnerController:
             self.ctrl = form(jobs, params)
@@ -462,7 +470,7 @@ class _Batch:
                 dt[m:] = np.maximum(0.0, self.durations[m:m_prev] - t_prev
                                     if isinstance(t_prev, float) else
                                     self.durations[m:m_prev] - t_prev[m:])
-        self.world.advance(t_prev, dt, self.metrics)
+        self.world.advance(t_prev, dt, self.zones.observer)
         return tk
 
     def _slot(self, k, m, walls, t):
@@ -564,6 +572,8 @@ class _Batch:
         t_last = np.maximum(self.counts[:hi] - 1, 0) * self.intervals[:hi]  # the last slot's
         metrics.t = np.maximum(self.durations[:hi], t_last)
         arrival, crossing, closest, retention = metrics.columns()
+        decoys = self.zones.decoys
+        decoy_arrival = [None] * hi if decoys is None else decoys.arrivals()
         h = np.array(world.h[lo:hi])
         world._wrap(h)
         fh = np.degrees(np.arctan2(np.sin(h), np.cos(h)))  # trace.heading_deg
@@ -573,7 +583,8 @@ class _Batch:
         bumps = world.bumps[lo:hi].tolist()
         for j, i in enumerate(range(lo, hi)):
             mi = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],
-                  "retention": retention[i]}
+                  "retention": retention[i], "decoy_arrival_s": decoy_arrival[i],
+                  "ended_at": self.scens[i].ended_at(fx[j], fy[j])}
             self.out[i] = (mi, decisions[j], bumps[j], (fx[j], fy[j], fh[j]))
         if self.q_final is not None:
             self.q_final[lo:hi] = self.ctrl.q[lo:hi]
@@ -581,6 +592,9 @@ class _Batch:
     def _shrink(self, m):
         self.world.shrink(m)
         self.metrics.shrink(m)
+        if self.zones.decoys is not None:
+            for each in self.zones.decoys._each:
+                each.shrink(m)
         self.ctrl.shrink(m)
         if self.words is not None:
             self.words.shrink(m)

@@ -200,6 +200,9 @@ class Normals:
         self.key = key
         self.per = per_slot
         self._block = block_slots(key.shape[0] * max(1, per_slot), 32)
+        # the series or libm by the batch's size at the start (as the normals of one slot
+        # were computed before blocks): a robot's normals do not change as runs end
+        self._series = key.shape[0] >= 2048
         self._k0 = None
         self._z = None
 
@@ -211,7 +214,7 @@ class Normals:
                         dtype=np.uint64).reshape(-1, 1)
         z = self.key.reshape(1, -1) + offs
         mix(z, np.empty_like(z))
-        z0, z1 = normal_pair(z.reshape(-1))
+        z0, z1 = normal_pair(z.reshape(-1), self._series)
         pairs = np.stack([z0.reshape(z.shape), z1.reshape(z.shape)], axis=1)
         flat = pairs.reshape(-1, z.shape[1])  # normal 2j + h at row 2 (j - j0) + h
         self._z = flat[m0 - 2 * j0:m1 - 2 * j0]
@@ -233,21 +236,22 @@ class Normals:
             self._z = self._z[:, :m]
 
 
-_ANGLE = None  # SinCos over [-pi, pi], made on first use
+_ANGLE = {}  # series (None: by count, True, False) -> SinCos over [-pi, pi], made on first use
 
 
-def normal_pair(w: np.ndarray):
+def normal_pair(w: np.ndarray, series=None):
     """Two standard normals per word, by Box-Muller as :class:`sim.world.Normals`:
     ``u1`` = high 32 bits / 2**32, ``u2`` = low 32 bits / 2**32,
     ``r = sqrt(-2 ln(1 - u2))``, then ``(r cos(2 pi u1), r sin(2 pi u1))``, the
     cosine and sine taken as ``-cos``, ``-sin`` of ``2 pi u1 - pi`` by
-    :class:`sim.batch_world.SinCos` (within 2e-15 of libm, three times faster), always
-    by its series, so a normal does not depend on how many are computed at once."""
-    global _ANGLE
-    if _ANGLE is None:
+    :class:`sim.batch_world.SinCos` (within 2e-15 of libm, three times faster from
+    2,048 words on); ``series`` True / False: by its series / libm whatever the count
+    (the batch engine fixes it from the batch's size)."""
+    angle = _ANGLE.get(series)
+    if angle is None:
         from sim.batch_world import SinCos
 
-        _ANGLE = SinCos(np.pi, series=True)  # the series for any count: the same bits
+        angle = _ANGLE[series] = SinCos(np.pi, series=series)
     u1 = np.multiply(np.right_shift(w, _S32), _TO_UNIT32)
     u2 = np.multiply(np.bitwise_and(w, _LOW32), _TO_UNIT32)
     np.subtract(1.0, u2, out=u2)
@@ -256,6 +260,6 @@ def normal_pair(w: np.ndarray):
     np.sqrt(u2, out=u2)
     np.multiply(u1, _TWO_PI, out=u1)
     np.subtract(u1, np.pi, out=u1)
-    _, s, c = _ANGLE(u1, need_sinc=False)
+    _, s, c = angle(u1, need_sinc=False)
     np.negative(u2, out=u2)
     return u2 * c, np.multiply(u2, s, out=s)
