@@ -105,7 +105,7 @@ def word(key: np.ndarray, n: int, out: np.ndarray = None, tmp: np.ndarray = None
     return mix(out, tmp)
 
 
-BLOCK_WORDS = 1 << 21  # words of one block of slots (16 MiB with its scratch): bounds memory
+BLOCK_WORDS = 1 << 17  # words of one block of slots (about 1 MiB with its uniforms): bounds memory
 
 
 def block_slots(n: int, limit: int = 64) -> int:
