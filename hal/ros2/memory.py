@@ -29,7 +29,7 @@ from hal.ros2 import messages
 
 VALUE_TYPES = {messages.TWIST: messages.Velocity, messages.ODOMETRY: messages.Odom,
                messages.ILLUMINANCE: messages.Light, messages.HAZARDS: messages.Hazards,
-               messages.BATTERY: messages.Battery}
+               messages.BATTERY: messages.Battery, messages.DIAGNOSTICS: messages.Diagnostics}
 
 _bus_lock = threading.Lock()
 _endpoints = []  # (transport, domain, topic, kind) of every open transport

@@ -317,6 +317,7 @@ def document(plan, study, ran, seconds):
 
 def format_table(doc):
     """The text report: the study, the best trial per scenario, the tuned settings."""
+    from sim import tune
     from sim.intervals import format_count
 
     meta = doc["study_settings"]
@@ -329,10 +330,12 @@ def format_table(doc):
     best = doc["best"]
     if best is None:
         return "\n".join(lines + ["no complete trial yet"]) + "\n"
-    lines.append("best: trial %d, score %.4f" % (best["trial"], best["score"]))
+    lines.append("best: trial %d, objective %.4f = mean of the scenarios' reach x retention "
+                 "below - %g x mean arrival median / duration" % (best["trial"], best["score"],
+                                                                 tune.TIE_WEIGHT))
     lines.append("")
     rows = [("scenario", "reached [95% CI]", "retention median %", "arrival median s",
-             "score")]
+             "reach x retention")]
     for name, s in (best["scenarios"] or {}).items():
         rows.append((name, format_count(s["reached"], s["runs"]),
                      "%.1f" % (100 * s["retention_median"]), "%.1f" % s["arrival_median_s"],
