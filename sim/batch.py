@@ -59,15 +59,13 @@ from minitaxis.errors import BadParameter, BadReading
 from minitaxis.robot import MAX_ANGULAR_RAD_S
 from minitaxis.trace import CsvTrace
 from sim.batch_controllers import form as batch_form
-from sim.batch_controllers.learner import BatchLearnerController, learner_params
-from sim.batch_controllers.motion import BatchMotion
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Normals, Words, keys
 from sim.batch_world import BatchSensor, BatchWorld
 from sim.batch_zones import RoomZones
 from sim.engine import check_job, result_row
 
-__all__ = ["run_jobs", "run_batch", "BatchMotion", "Recording", "decision_times", "slot_count",
+__all__ = ["run_jobs", "run_batch", "Recording", "decision_times", "slot_count",
            "MAX_ROBOTS", "RunFailed", "ENGINE"]
 
 ENGINE = "batch"
@@ -213,16 +211,19 @@ def geometry_key(scen):
             scen.batch_sensor().normals_per_reading)
 
 
-def group_key(job, params=None, scen=None):
-    """Jobs with equal keys run in one batch: the controller kind (with the learner's
-    variant switches), the scenario's geometry (:func:`geometry_key`) and the watchdog."""
-    form = batch_form(job.controller)
+def group_key(job, prepared=None, scen=None):
+    """Jobs with equal keys run in one batch: the controller's batch form (the registry's
+    ``batch``) and what the form says splits it (the learner's variant switches), the
+    scenario's geometry (:func:`geometry_key`) and the watchdog. ``prepared``: the job's
+    ``Form.prepare`` value, when already built."""
     if scen is None:
         scen = job.build_scenario()
-    tail = geometry_key(scen) + (None if job.watchdog_s is None else float(job.watchdog_s),)
-    if form is BatchLearnerController:
-        return form.group_key(job, params) + tail
-    return form.group_key(job) + tail
+    return _key(batch_form(job.controller), job, prepared, geometry_key(scen))
+
+
+def _key(form, job, prepared, geometry):
+    return ((form,) + form.group_key(job, prepared) + geometry
+            + (None if job.watchdog_s is None else float(job.watchdog_s),))
 
 
 def _poses(jobs, scens):
@@ -328,7 +329,7 @@ def _scenarios_of(jobs, scen=None, cache=None):
     return out
 
 
-def run_batch(jobs, scen=None, record=False, _params=None, _scens=None):
+def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None):
     """Run ``jobs`` (one batch: the same :func:`group_key`) together; return their results
     in order, and a :class:`Recording` too with ``record=True``. ``scen``: the scenario of
     every job, when they share one (else each job's is built). Runs that met a
@@ -337,15 +338,15 @@ def run_batch(jobs, scen=None, record=False, _params=None, _scens=None):
     if not jobs:
         return ([], None) if record else []
     form = batch_form(jobs[0].controller)
-    is_learner = form is BatchLearnerController
-    if _params is None and is_learner:
-        _params = learner_params(jobs)
     scens = _scens if _scens is not None else _scenarios_of(jobs, scen)
     if _scens is None:
-        groups = len(plan_batches(jobs, len(jobs), scens))
-        if groups > 1:
+        batches = plan_batches(jobs, len(jobs), scens)
+        if len(batches) > 1:
             raise BadParameter("run_batch needs jobs of one controller kind, scenario "
-                               "geometry and watchdog: got %d different" % groups)
+                               "geometry and watchdog: got %d different" % len(batches))
+        _prepared = batches[0][1] if _prepared is None else _prepared
+    if _prepared is None:
+        _prepared = form.prepare(jobs)
     counts = [slot_count(float(j.duration_s), float(j.interval_s)) for j in jobs]
     first_seen = {}
     group = [first_seen.setdefault(id(sc), len(first_seen)) for sc in scens]
@@ -353,7 +354,7 @@ def run_batch(jobs, scen=None, record=False, _params=None, _scens=None):
     order = sorted(range(len(jobs)), key=lambda i: (-counts[i], group[i]))
     sj = [jobs[i] for i in order]
     run = _Batch(sj, [counts[i] for i in order], [scens[i] for i in order], form,
-                 None if _params is None else [_params[i] for i in order], record, order)
+                 [_prepared[i] for i in order], record, order)
     sorted_results = run.results()
     results = [None] * len(jobs)
     for pos, i in enumerate(order):
@@ -366,7 +367,7 @@ def run_batch(jobs, scen=None, record=False, _params=None, _scens=None):
 class _Batch:
     """One batch run (robots sorted longest first): the slot loop and the results."""
 
-    def __init__(self, jobs, counts, scens, form, params, record, order):
+    def __init__(self, jobs, counts, scens, form, prepared, record, order):
         self.jobs = jobs
         self.scens = scens
         distinct = {}
@@ -404,12 +405,7 @@ class _Batch:
         # zones.observer of every motion
         self.zones = RoomZones(self.metrics, scen, self.world.x, self.world.y)
         slots = int(self.counts[0]) if n else 0
-        if form is BatchLearnerController:
-            self.ctrl = form(jobs, params)
-        elif getattr(form, "name", "") == "extremum-seeking":
-            self.ctrl = form(jobs, slots=slots)
-        else:
-            self.ctrl = form(jobs)
+        self.ctrl = form(jobs, prepared, slots)
         self.readers = _Readers(uniq, which, self.ctrl.pair)
         per = self.per = self.readers.per
         self.pair = self.ctrl.pair
@@ -656,33 +652,31 @@ def _write_trace(path, rows):
 
 
 def plan_batches(jobs, max_robots=MAX_ROBOTS, scens=None):
-    """``[(indices, params)]``: the batches :func:`run_jobs` runs (by :func:`group_key`,
-    each split into chunks of at most ``max_robots``); ``params`` the learner's Params."""
-    from sim.batch_controllers import form as form_of
-
+    """``[(indices, prepared)]``: the batches :func:`run_jobs` runs (by :func:`group_key`,
+    each split into chunks of at most ``max_robots``); ``prepared`` each job's
+    ``Form.prepare`` value (its validated settings)."""
     scens = _scenarios_of(jobs) if scens is None else scens
+    forms = [batch_form(j.controller) for j in jobs]
+    prepared = [None] * len(jobs)
+    by_form = {}
+    for i, f in enumerate(forms):
+        by_form.setdefault(f, []).append(i)
+    for f, members in by_form.items():  # once per setting, validated by the scalar factory
+        for i, p in zip(members, f.prepare([jobs[i] for i in members])):
+            prepared[i] = p
     geometry = {}
     groups = {}
-    params = [None] * len(jobs)
-    learners = [i for i, j in enumerate(jobs) if form_of(j.controller) is BatchLearnerController]
-    if learners:
-        for i, p in zip(learners, learner_params([jobs[i] for i in learners])):
-            params[i] = p
     for i, job in enumerate(jobs):
         scen = scens[i]
         geo = geometry.get(id(scen))
         if geo is None:
             geo = geometry[id(scen)] = geometry_key(scen)
-        form = form_of(job.controller)
-        head = form.group_key(job, params[i]) if form is BatchLearnerController \
-            else form.group_key(job)
-        key = head + geo + (None if job.watchdog_s is None else float(job.watchdog_s),)
-        groups.setdefault(key, []).append(i)
+        groups.setdefault(_key(forms[i], job, prepared[i], geo), []).append(i)
     out = []
     for members in groups.values():
         for start in range(0, len(members), max_robots):
             chunk = members[start:start + max_robots]
-            out.append((chunk, [params[i] for i in chunk]))
+            out.append((chunk, [prepared[i] for i in chunk]))
     return out
 
 
@@ -698,13 +692,14 @@ def run_jobs(jobs, progress: Optional[Callable] = None, max_robots: int = MAX_RO
         raise BadParameter("max_robots=%r is invalid: expected an integer >= 1" % (max_robots,))
     for job in jobs:  # the scalar engine's one validator, before any batch runs
         check_job(job)
+        batch_form(job.controller)  # the registry's form, or "no batch form"
     results = [None] * len(jobs)
     scens = _scenarios_of(jobs)
     failed = []
     done = 0
-    for chunk, params in plan_batches(jobs, max_robots, scens):
+    for chunk, prepared in plan_batches(jobs, max_robots, scens):
         batch = run_batch([jobs[i] for i in chunk], _scens=[scens[i] for i in chunk],
-                          _params=params if params[0] is not None else None)
+                          _prepared=prepared)
         for i, r in zip(chunk, batch):
             if "failed" in r:
                 failed.append((i, r["failed"]))

@@ -33,16 +33,18 @@ import importlib
 import math
 from typing import Any, Callable, Iterable, Mapping, Optional
 
+from minitaxis import controllers as registry
 from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
 from sim import controllers
 from sim.metrics import ActionBins, Decoys, Metrics
-from sim.scenarios import Scenario, scenario as build_scenario
+from sim.rooms import Room
+from sim.scenarios import scenario as build_scenario
 from sim.world import SimPorts, World
 
 __all__ = ["Job", "simulate", "sim_ports", "result_row", "RESULT_KEYS", "trace_recorder",
-           "rows_recorder", "run", "run_job", "run_jobs", "get_engine",
+           "rows_recorder", "run", "run_job", "run_jobs", "check_job", "get_engine",
            "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
 
 DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
@@ -58,18 +60,19 @@ RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arriv
 class Job:
     """Everything that determines one run (two equal jobs give the same result, bit for bit).
 
-    ``start_index`` picks one of the scenario's starts (a room with random
-    starts draws it from ``seed``); ``start`` and ``heading_deg`` override it
-    when given. A room file runs with the scenario setting ``room`` (its path):
-    ``Job(name, scenario_settings={"room": "my-room.toml"})``. ``learner_settings``,
-    ``motion_settings`` and ``scenario_settings`` hold only the settings that
-    differ from the defaults. ``trace_path``: write the trace CSV there.
-    ``action_bins``: also count action 0 by heading-error bin. ``watchdog_s``:
-    enable the drive watchdog (None: off, as in the study). ``controller``: any
-    name of :data:`sim.controllers.CONTROLLERS` (default the thesis's learner),
-    built by :func:`sim.controllers.build`; ``baseline_settings``: a baseline's own
-    settings. ``interval_s`` is the interval the run decides at (a baseline with
-    an interval of its own is planned at it: :func:`sim.controllers.decision_interval`).
+    ``controller`` is a name of the registry (:mod:`minitaxis.controllers`);
+    ``controller_settings`` are its own settings as it runs them (its variant's
+    included: the learner's are :class:`~minitaxis.Params` settings),
+    ``motion_settings`` and ``scenario_settings`` the motion primitives' and the
+    scenario's; each holds only the settings that differ from the defaults.
+    ``interval_s`` is the interval the controller runs at (its own, or the
+    loop's). ``start_index`` picks one of the scenario's starts (a room with
+    random starts draws it from ``seed``); ``start`` and ``heading_deg`` override
+    it when given. A room file runs with the scenario setting ``room`` (its path):
+    ``Job(name, scenario_settings={"room": "my-room.toml"})``. ``trace_path``:
+    write the trace CSV there. ``action_bins``: also count action 0 by
+    heading-error bin. ``watchdog_s``: enable the drive watchdog (None: off, as in
+    the study).
     """
 
     scenario: str
@@ -77,7 +80,7 @@ class Job:
     seed: int = 0
     duration_s: float = DEFAULT_DURATION_S
     interval_s: float = DEFAULT_INTERVAL_S
-    learner_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    controller_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     motion_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     scenario_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     start: Optional[tuple] = None
@@ -85,14 +88,13 @@ class Job:
     trace_path: Optional[str] = None
     action_bins: bool = False
     watchdog_s: Optional[float] = None
-    controller: str = controllers.LEARNER
-    baseline_settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    controller: str = registry.DEFAULT
 
-    def build_scenario(self) -> Scenario:
-        """The job's :class:`~sim.scenarios.Scenario`."""
+    def build_scenario(self) -> Room:
+        """The job's :class:`~sim.rooms.Room`."""
         return build_scenario(self.scenario, **dict(self.scenario_settings))
 
-    def pose(self, scen: Scenario) -> tuple:
+    def pose(self, scen: Room) -> tuple:
         """``(x, y, heading_deg)`` the run starts from (a random start: drawn from the
         job's seed)."""
         x, y, h = scen.start(self.start_index, self.seed)
@@ -141,7 +143,7 @@ def rows_recorder(rows: list) -> Callable[[SimPorts], Callable]:
     return lambda sim: RowRecorder(sim.pose, rows)
 
 
-def sim_ports(world: World, scen: Scenario, seed: int, sensor_model=None) -> SimPorts:
+def sim_ports(world: World, scen: Room, seed: int, sensor_model=None) -> SimPorts:
     """The run's ports over ``world`` (:class:`~sim.world.SimPorts`): the room's
     sensor (:meth:`sim.rooms.Room.sensor`: its light, offset, noise, quantum, ...) on
     ``stream(seed, "world")``, or what ``sensor_model.sensor(world, scen, front, rng)``
@@ -177,14 +179,14 @@ def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metri
     return out
 
 
-def simulate(scen: Scenario, pose: tuple, controller, seed: int,
+def simulate(scen: Room, pose: tuple, controller, seed: int,
              duration_s: float = DEFAULT_DURATION_S, interval_s: float = DEFAULT_INTERVAL_S,
              recorders: Iterable[Callable[[SimPorts], Callable]] = (), sensor_model=None, *,
              start_index: Optional[int] = None, watchdog_s: Optional[float] = None,
              action_bins: bool = False) -> dict:
     """Simulate one run and return its result row: the one place a simulated run is assembled.
 
-    ``scen``: a :class:`~sim.scenarios.Scenario` (field, arena, sensor model,
+    ``scen``: a :class:`~sim.rooms.Room` (field, arena, sensor model,
     zones); ``pose``: the start ``(x, y, heading_deg)``; ``controller``: any
     controller for :func:`minitaxis.loop.run_loop` (:func:`sim.controllers.build`
     makes one by name on the seeded streams); ``seed``: the run's seed, which
@@ -226,21 +228,22 @@ def simulate(scen: Scenario, pose: tuple, controller, seed: int,
                       None if bins is None else bins.result())
 
 
-def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
+def run(job: Job, scen: Optional[Room] = None, controller=None, trace=None,
         rows: Optional[list] = None, sensor_model=None) -> dict:
     """Run ``job`` once through :func:`simulate`; return its result dict.
 
     ``scen``: the job's scenario, already built (saves re-reading a profile);
-    ``controller``: any controller (default: the thesis's learner on the job's
-    settings and seed); ``trace``: an open text file for the trace CSV; ``rows``:
-    a list that receives the trace rows as tuples (:class:`RowRecorder`);
-    ``sensor_model``: as for :func:`simulate`.
+    ``controller``: any controller (default: ``job.controller`` on the job's settings
+    and seed, :func:`sim.controllers.build`); ``trace``: an open text file for the trace
+    CSV; ``rows``: a list that receives the trace rows as tuples
+    (:class:`RowRecorder`); ``sensor_model``: as for :func:`simulate` (default: the one
+    ``job.controller`` needs when the controller is the job's).
     """
     if scen is None:
         scen = job.build_scenario()
     if controller is None:
-        controller = controllers.build(job.controller, job.seed, job.learner_settings,
-                                       job.motion_settings, job.baseline_settings)
+        controller = controllers.build(job.controller, job.seed, job.controller_settings,
+                                       job.motion_settings)
         if sensor_model is None:
             sensor_model = controllers.sensor_model(job.controller)
     recorders = []
@@ -253,7 +256,7 @@ def run(job: Job, scen: Optional[Scenario] = None, controller=None, trace=None,
                     watchdog_s=job.watchdog_s, action_bins=job.action_bins)
 
 
-def run_job(job: Job, scen: Optional[Scenario] = None, controller=None,
+def run_job(job: Job, scen: Optional[Room] = None, controller=None,
             sensor_model=None) -> dict:
     """:func:`run`, writing the trace CSV to ``job.trace_path`` when it is set."""
     if not job.trace_path:
@@ -263,13 +266,13 @@ def run_job(job: Job, scen: Optional[Scenario] = None, controller=None,
 
 
 def check_job(job: Job) -> Job:
-    """The one validator of a job's run description, for both engines: the controller,
-    the decision interval (the message of :func:`minitaxis.loop.run_loop`), the duration
-    and the watchdog. (The settings are validated by the controllers' own constructors,
+    """The one validator of a job's run description, for both engines: the controller (a
+    name of the registry), the decision interval (the message of
+    :func:`minitaxis.loop.run_loop`), the duration and the watchdog. (The settings are validated by the controllers' own constructors,
     which both engines call.) Raises :class:`~minitaxis.errors.BadParameter`."""
     from minitaxis.errors import BadParameter
 
-    controllers.check_controller(job.controller)
+    registry.get(job.controller)
     for name, value, positive in (("interval", job.interval_s, True),
                                   ("duration", job.duration_s, False)):
         if isinstance(value, bool) or not isinstance(value, (int, float)) \

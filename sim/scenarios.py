@@ -60,14 +60,12 @@ import math
 import os
 
 from minitaxis.errors import BadParameter
+from minitaxis.setting import NUMBER, OPTIONAL, TEXT, Setting
 from sim import rooms
 from sim.profile import EXAMPLE_PROFILE
-from sim.rooms import Room
 
-__all__ = ["Scenario", "scenario", "NAMES", "SETTINGS", "THESIS_STARTS", "LAMP_STARTS",
+__all__ = ["scenario", "NAMES", "SETTINGS", "THESIS_STARTS", "LAMP_STARTS",
            "ARENA_M", "setting_names", "DESCRIPTIONS", "ROOM"]
-
-Scenario = Room  # a scenario is a room (the name every study module uses)
 
 NAMES = ("gaussian-orientation", "gaussian-position", "light-profile", "angled-lamp")
 
@@ -87,32 +85,43 @@ THESIS_STARTS = _ROOMS["gaussian-orientation"].starts
 LAMP_STARTS = _ROOMS["angled-lamp"].starts
 ARENA_M = _ROOMS["angled-lamp"].arena  # the thesis's lab arena, xmin, ymin, xmax, ymax
 
-# setting -> what it is, per scenario (the defaults are the room files'); the profile's
-# None is the room's own (the shipped example), the tail's None the matched decay
-_COMMON = (("capture_radius", "m, arrival zone"), ("crossing_radius", "m, exact crossing"))
-_GAUSS = (("peak_x", "m"), ("peak_y", "m"), ("amplitude", "L0"), ("decay", "1/m^2, lambda"),
-          ("noise", "sigma"), ("sensor_offset", "m"), ("sensor_noise", "sd"),
-          ("quantum", "step, 0 off")) + _COMMON
+# setting -> (unit, what it is), per scenario (the defaults are the room files'); the
+# profile's None is the room's own (the shipped example), the tail's None the matched decay
+_COMMON = (("capture_radius", "m", "arrival zone"), ("crossing_radius", "m", "exact crossing"))
+_SENSOR = (("sensor_offset", "m", "sensor ahead of the centre"),
+           ("sensor_noise", "reading", "additive sd per reading"),
+           ("quantum", "reading", "readings rounded to multiples (0 off; 1 = integer counts)"))
+_GAUSS = (("peak_x", "m", "source"), ("peak_y", "m", "source"),
+          ("amplitude", "reading", "L0 of thesis eq. 6"),
+          ("decay", "1/m^2", "lambda of thesis eq. 7"),
+          ("noise", "reading", "sigma of thesis eq. 6-7 (sd at the peak)")) + _SENSOR + _COMMON
 _UNITS = {
     "gaussian-orientation": _GAUSS,
     "gaussian-position": _GAUSS,
     "light-profile": (
-        ("profile", "CSV path, default the shipped example"),
-        ("tail_decay", "1/m^2, default matches the spline's slope"),
-        ("peak_x", "m"), ("peak_y", "m"), ("noise", "sigma at the peak"),
-        ("sensor_offset", "m"), ("sensor_noise", "sd"), ("quantum", "step, 0 off"),
-    ) + _COMMON,
+        ("profile", "path", "CSV distance_m,reading; default the shipped example"),
+        ("tail_decay", "1/m^2", "decay of the tail; default matches the spline's slope"),
+        ("peak_x", "m", "source"), ("peak_y", "m", "source"),
+        ("noise", "reading", "sigma at the peak"),
+    ) + _SENSOR + _COMMON,
     "angled-lamp": (
-        ("peak_x", "m"), ("peak_y", "m"), ("beam_deg", "deg"),
-        ("amplitude", "counts above ambient"), ("ambient", "counts"),
-        ("spread_far", "m"), ("spread_near", "m"), ("spread_across", "m"),
-        ("sensor_offset", "m"), ("sensor_noise", "counts"), ("quantum", "counts"),
+        ("peak_x", "m", "bright spot"), ("peak_y", "m", "bright spot"),
+        ("beam_deg", "deg", "beam direction"), ("amplitude", "counts", "lamp above ambient"),
+        ("ambient", "counts", "room light"), ("spread_far", "m", "sd along the beam, far side"),
+        ("spread_near", "m", "sd along the beam, lamp side"),
+        ("spread_across", "m", "sd across the beam"),
+        ("sensor_offset", "m", "sensor ahead of the centre"),
+        ("sensor_noise", "counts", "additive sd per reading"),
+        ("quantum", "counts", "readings rounded to multiples (1 = integer counts)"),
     ) + _COMMON,
 }
 _OWN_DEFAULT = {"profile": None, "tail_decay": None}
+_KINDS = {"profile": TEXT, "tail_decay": OPTIONAL}
+# Each scenario's settings (``--param NAME=VALUE``), as Setting records.
 SETTINGS = dict(
-    (name, tuple((n, _OWN_DEFAULT[n] if n in _OWN_DEFAULT else _ROOMS[name].settings[n], unit)
-                 for n, unit in spec))
+    (name, tuple(Setting(n, _OWN_DEFAULT[n] if n in _OWN_DEFAULT else _ROOMS[name].settings[n],
+                         unit=unit, description=what, kind=_KINDS.get(n, NUMBER))
+                 for n, unit, what in spec))
     for name, spec in _UNITS.items())
 
 
@@ -136,7 +145,7 @@ def _lamp_description(peak, beam_deg):
 
 
 def _default(name, setting):
-    return dict((n, d) for n, d, _ in SETTINGS[name])[setting]
+    return dict((s.name, s.default) for s in SETTINGS[name])[setting]
 
 
 # One line per scenario (with its default settings), for tables and --help.
@@ -153,9 +162,9 @@ DESCRIPTIONS = {
 def setting_names(name=None):
     """The setting names of scenario ``name``, or of all scenarios (sorted, unique)."""
     if name is None:
-        return tuple(sorted(set(n for spec in SETTINGS.values() for n, _, _ in spec)))
+        return tuple(sorted(set(s.name for spec in SETTINGS.values() for s in spec)))
     _check_name(name)
-    return tuple(n for n, _, _ in SETTINGS[name])
+    return tuple(s.name for s in SETTINGS[name])
 
 
 def _check_name(name):
@@ -193,11 +202,11 @@ def scenario(name, **settings):
         return rooms.load(path, name=name, **settings)
     _check_name(name)
     spec = SETTINGS[name]
-    known = dict((n, d) for n, d, _ in spec)
+    known = dict((s.name, s.default) for s in spec)
     for key in settings:
         if key not in known:
             raise BadParameter("unknown setting %r for scenario %s: expected one of %s"
-                               % (key, name, ", ".join(n for n, _, _ in spec)))
+                               % (key, name, ", ".join(s.name for s in spec)))
     values = dict(known)
     values.update(settings)
     for key, value in values.items():

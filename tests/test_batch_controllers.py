@@ -20,10 +20,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from minitaxis.baselines import make as make_baseline
+from minitaxis import controllers as registry
 from minitaxis.errors import BadReading
 from minitaxis.motion import Motion
-from sim import controllers
 from sim.batch import RunFailed, run_batch, run_jobs as batch_engine
 from sim.compare import bootstrap_median
 from sim.engine import Job, run_jobs as scalar_engine
@@ -61,11 +60,11 @@ def batches(draw, name):
         motion = {"active_speed": float(rng.uniform(0.05, 0.306)),
                   "heading_noise": float(rng.uniform(0.0, 0.5)),
                   "turn_rate_min": float(lo), "turn_rate_max": float(hi)}
-        interval = controllers.decision_interval(name, float(rng.choice([0.5, 1.0, 1.5])), own)
+        interval = registry.get(name).interval(own, float(rng.choice([0.5, 1.0, 1.5])))
         jobs.append(Job(scen, start_index=int(rng.integers(0, 5)), seed=seed0 + i,
                         duration_s=float(rng.choice([5.0, 12.0, 20.5])), interval_s=interval,
                         motion_settings=motion if name in ("run-tumble", "random-walk") else {},
-                        controller=name, baseline_settings=own))
+                        controller=name, controller_settings=own))
     return jobs
 
 
@@ -75,7 +74,7 @@ def replay(jobs):
     for i, job in enumerate(jobs):
         src, msrc = Replay(), Replay()
         motion = Motion(msrc, **job.motion_settings)
-        ctrl = make_baseline(job.controller, dict(job.baseline_settings), rng=src, motion=motion)
+        ctrl = registry.get(job.controller).build(src, motion, dict(job.controller_settings))
         decided = 0
         for k in range(rec.decided.shape[0]):
             if not rec.decided[k, i]:
@@ -113,14 +112,14 @@ def test_every_baseline_replays_bit_for_bit_through_its_scalar_controller(name, 
 def test_bumped_baselines_replay_too(name):
     own = {} if name not in ("extremum-seeking", "braitenberg") else {"interval": 0.25}
     jobs = [Job("angled-lamp", start_index=i % 5, seed=i, duration_s=40.0,
-                interval_s=controllers.decision_interval(name, 0.5, own), controller=name,
-                baseline_settings=own) for i in range(60)]
+                interval_s=registry.get(name).interval(own, 0.5), controller=name,
+                controller_settings=own) for i in range(60)]
     assert replay(jobs) > 0
 
 
 def test_one_batch_holds_every_interval_and_duration():
     jobs = [Job("gaussian-position", start_index=i % 5, seed=i, duration_s=(30.0, 47.3, 5.0)[i % 3],
-                interval_s=(0.5, 1.5, 0.7, 2.9)[i % 4], learner_settings={"epsilon": 0.1 * (i % 4)})
+                interval_s=(0.5, 1.5, 0.7, 2.9)[i % 4], controller_settings={"epsilon": 0.1 * (i % 4)})
             for i in range(48)]
     together = batch_engine(jobs)
     for job, r in zip(jobs[::5], together[::5]):
@@ -141,10 +140,10 @@ CASES = [("learner", "gaussian-orientation"), ("learner:active-penalty", "light-
 
 
 def _jobs(name, scenario):
-    interval = controllers.decision_interval(name, 1.5)
-    learner = controllers.learner_settings(name) if controllers.is_learner(name) else {}
-    return [Job(scenario, start_index=i % 5, seed=i, duration_s=DURATION_S, interval_s=interval,
-                learner_settings=learner, controller=name) for i in range(RUNS)]
+    entry = registry.get(name)
+    return [Job(scenario, start_index=i % 5, seed=i, duration_s=DURATION_S,
+                interval_s=entry.interval(None, 1.5), controller_settings=entry.merged(),
+                controller=name) for i in range(RUNS)]
 
 
 def _arrivals(results):

@@ -30,7 +30,7 @@ import pytest
 
 from minitaxis.cli import main
 from minitaxis.errors import BadParameter
-from sim import batch as batch_module
+from sim.batch_controllers import motion as batch_motion
 from sim import batch_learner
 from sim.batch import run_jobs as batch_engine
 from sim.engine import Job, get_engine, run_jobs as scalar_engine
@@ -107,12 +107,12 @@ def broken(kind):
             return orig(self, -np.asarray(x), *args, **kw)
         target, attr, value = batch_learner.BatchLearner, "step", step
     elif kind == "speed":
-        orig = batch_module.BatchMotion.command
+        orig = batch_motion.BatchMotion.command
 
         def command(self, *args, **kw):
             v, w = orig(self, *args, **kw)
             return 0.8 * v, w
-        target, attr, value = batch_module.BatchMotion, "command", command
+        target, attr, value = batch_motion.BatchMotion, "command", command
     else:
         orig = batch_learner.BatchLearner.__init__
 
@@ -235,7 +235,7 @@ def test_action_bins_are_reported_when_asked():
 
 def test_bad_jobs_are_refused_with_a_clear_message():
     with pytest.raises(BadParameter, match="epsilon"):
-        batch_engine([Job("gaussian-orientation", learner_settings={"epsilon": 2.0})])
+        batch_engine([Job("gaussian-orientation", controller_settings={"epsilon": 2.0})])
     with pytest.raises(BadParameter, match="angled-lamp from start 0 with seed 4 is outside"):
         batch_engine([Job("angled-lamp", seed=3), Job("angled-lamp", seed=4, start=(7.0, 7.0))])
     with pytest.raises(BadParameter, match="unknown scenario"):

@@ -5,7 +5,7 @@ zeros and repeats), random uniforms and random subsets of deciding robots,
 every robot of :class:`sim.batch_learner.BatchLearner` must take the same
 phases, states, actions and rewards and end with the same Q-table as a
 :class:`minitaxis.Learner` fed that robot's readings and uniforms; and
-:class:`sim.batch.BatchMotion` the same commands as :class:`minitaxis.motion.Motion`.
+:class:`sim.batch_controllers.motion.BatchMotion` the same commands as :class:`minitaxis.motion.Motion`.
 """
 
 
@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from minitaxis import BadReading, Learner, Params
 from minitaxis.errors import BadParameter
 from minitaxis.motion import Motion
-from sim.batch import BatchMotion
+from sim.batch_controllers.motion import BatchMotion
 from sim.batch_learner import BatchLearner
 from support import Replay, bits
 

@@ -1,11 +1,11 @@
-"""The thesis's scenarios behave exactly as before the rooms (issue 17): golden outputs.
+"""The thesis's scenarios behave exactly as before the rooms: golden outputs.
 
 The files under ``tests/goldens/`` were captured from main f8afc0b, before the
 scenarios became room files, with ``python tests/test_goldens.py --capture``
 (never re-capture to make a change pass: a difference here is a change in what
 the thesis scenarios compute). Each case runs a command (or an engine) and
 compares its output with the golden one, byte for byte, after removing only
-what issue 17 adds:
+what the rooms add:
 
 * JSON: the keys of :data:`ADDED_KEYS` wherever they occur (the run rows'
   ``decoy_arrival_s``, ``ended_at``, ``start_x``, ``start_y``,
@@ -15,8 +15,8 @@ what issue 17 adds:
   -> ``5/5``) and in the reach column's header (``reached [95% CI]``), and the
   column padding that the wider reach column changes.
 
-Issue 18 (every controller on the batch engine) adds ``engine`` to the run rows
-(removed here as issue 17's keys are), makes ``compare``'s default engine the
+Every controller on the batch engine added ``engine`` to the run rows (removed
+here as the rooms' keys are), made ``compare``'s default engine the
 batch one (the ``compare-scalar`` cases say ``--engine scalar``), and runs the
 baselines on the batch engine too: the two ``compare-batch`` goldens were
 captured again then, after checking that their learner rows and settings were
@@ -41,7 +41,7 @@ GOLDENS = os.path.join(HERE, "goldens")
 
 ADDED_KEYS = frozenset(("decoy_arrival_s", "ended_at", "start_x", "start_y",
                         "start_heading_deg", "reach_ci", "ended_at_decoy", "room",
-                        "engine"))  # "engine": issue 18, every run row names its engine
+                        "engine"))  # "engine": every run row names its engine
 
 # (name, argv, kind): kind "text" or "json" for stdout; "--out" marks a case writing DIR
 CLI_CASES = (
@@ -66,7 +66,8 @@ CLI_CASES = (
                            "sensor_noise=1", "--param", "quantum=2", "--seeds", "2"], "text"),
     ("sim-zones", ["sim", "--scenario", "gaussian-orientation", "--param", "capture_radius=0.5",
                    "--param", "crossing_radius=0.2", "--seeds", "2", "--format", "json"], "json"),
-    # (compare's default engine is batch since issue 18: these name the scalar one)
+    # (compare's default engine is batch since every controller has a batch form: these
+    # name the scalar one)
     ("compare-scalar", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap", "200",
                         "--engine", "scalar"], "text"),
     ("compare-scalar-json", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap",
@@ -120,7 +121,7 @@ def _engine_rows(engine, seeds):
     return json.dumps(rows, sort_keys=True) + "\n"
 
 
-# -- normalising away what issue 17 adds --------------------------------------------------
+# -- normalising away what the rooms add -------------------------------------------------
 
 def strip_added(obj):
     """``obj`` (parsed JSON) without the keys of :data:`ADDED_KEYS`, at any depth."""

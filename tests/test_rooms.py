@@ -1,4 +1,4 @@
-"""Rooms (issue 17): the schema, bad rooms, lamps that add, the sensor model in both engines,
+"""Rooms: the schema, bad rooms, lamps that add, the sensor model in both engines,
 random starts, where runs end, and the two engines agreeing on a room with a decoy."""
 
 import json
@@ -103,7 +103,8 @@ def test_a_thesis_scenario_is_its_room_file(name):
     assert scen.field.describe() == room.field.describe()
     assert scen.sensor_model.to_dict() == room.sensor_model.to_dict()
     assert scen.starts == room.starts and scen.arena == room.arena
-    assert dict((n, d) for n, d, _ in scenarios.SETTINGS[name] if d is not None) == \
+    assert dict((s.name, s.default) for s in scenarios.SETTINGS[name]
+                if s.default is not None) == \
         dict((n, v) for n, v in room.settings.items()
              if n in scenarios.setting_names(name) and n not in ("profile", "tail_decay"))
 

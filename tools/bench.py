@@ -72,10 +72,10 @@ class Row:
         self.note = note
 
 
-# -- core decision: three implementations of learner.md, plus two references ------------
+# -- core decision: three implementations of the thesis rule, plus two references -------
 
 class NumpyLearner:
-    """learner.md over a numpy 4x2 Q-table, the way most RL code keeps one; everything
+    """The thesis rule over a numpy 4x2 Q-table, the way most RL code keeps one; everything
     else (parameters, checks, draws) is plain Python, so the table is what is measured."""
 
     def __init__(self, params, rng):
@@ -125,7 +125,7 @@ class NumpyLearner:
 
 
 class PlainLearner:
-    """learner.md as first written: nested lists, a params dict, a method per step."""
+    """The thesis rule as first written: nested lists, a params dict, a method per step."""
 
     def __init__(self, params, rng):
         self.params = dict(params)
@@ -353,7 +353,7 @@ def core_decision(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
                       ("epsilon_schedule", "static")):
         if defaults.get(name, off) != off:
             raise SystemExit("the default Params use a variant (%s=%r); the baselines "
-                             "implement learner.md only" % (name, defaults[name]))
+                             "implement the thesis rule only" % (name, defaults[name]))
     checked, visited = verify_same_decisions(defaults)
     readings = varied_readings(1000, seed=3)
     impls = (
@@ -423,8 +423,8 @@ def _verdict(met: bool, short_by: float | None = None) -> str:
 # -- simulator: the scalar engine, one 800 s run ----------------------------------------
 
 SIM_SCENARIOS = ("gaussian-orientation", "gaussian-position", "light-profile", "angled-lamp")
-SCALAR_TARGET_X = 50_000  # simulated s per wall s, issue 5
-BATCH_TARGET = 10e6  # simulated robot-s per wall s at N = 10,000, issue 5
+SCALAR_TARGET_X = 50_000  # simulated s per wall s: the scalar engine's target
+BATCH_TARGET = 10e6  # simulated robot-s per wall s at N = 10,000: the batch engine's target
 
 
 def _median_wall(fn, repeats: int) -> float:
@@ -611,27 +611,31 @@ def batch_memory(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
 
 # -- every controller on the batch engine ----------------------------------------------
 
-CONTROLLER_CASES = (("learner", 800.0), ("learner:filter", 800.0), ("learner:stay-explore", 800.0),
-                    ("run-tumble", 800.0), ("random-walk", 800.0), ("extremum-seeking", 80.0),
-                    ("braitenberg", 400.0))
+def controller_cases() -> list[tuple[str, float, float]]:
+    """``(name, interval, duration)`` of every registry controller: at its own interval or
+    the thesis's 1.5 s, runs of ``800 * min(1, interval)`` s (800 slots at most)."""
+    from minitaxis import controllers as registry
+
+    out = []
+    for entry in registry.CONTROLLERS:
+        interval = float(entry.interval(None, 1.5))
+        out.append((entry.name, interval, 800.0 * min(1.0, interval)))
+    return out
 
 
 def batch_controllers(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     """Per robot-decision cost of every controller's batch form at N = 10,000 (gaussian-
     orientation, each at its own interval), as a ratio to the learner's."""
-    from sim import controllers
+    from minitaxis import controllers as registry
     from sim.batch import run_jobs as batch_run
     from sim.engine import Job
 
     n = 10_000
     rows = []
     base = None
-    for name, duration in CONTROLLER_CASES:
-        interval = controllers.decision_interval(name, 1.5)
-        learner = controllers.learner_settings(name) if controllers.is_learner(name) else {}
+    for name, interval, duration in controller_cases():
         jobs = [Job("gaussian-orientation", start_index=k % 5, seed=k, duration_s=duration,
-                    interval_s=interval, learner_settings=learner, controller=name)
-                for k in range(n)]
+                    interval_s=interval, controller=name) for k in range(n)]
         batch_run(jobs[:50])  # warm up
         decisions = []
 
@@ -645,16 +649,15 @@ def batch_controllers(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
         ratio = ns / base
         note = "%.0f s runs at %g s: %s robot-decisions in %.2f s" % (
             duration, interval, "{:,}".format(decisions[0]), wall)
-        if name != "learner":
+        if name != registry.DEFAULT:
             note += "; target <= 2x the learner: %s" % _verdict(ratio <= 2.0, ratio / 2.0 - 1.0)
         rows.append(Row("batch controllers", "%s, N = 10,000" % name, ns, "ns/decision",
-                        None if name == "learner" else ratio, note))
+                        None if name == registry.DEFAULT else ratio, note))
     notes = ["batch controllers: median wall time of 3 calls of sim.batch.run_jobs on 10,000 "
              "robots (gaussian-orientation, 5 starts, default settings, each controller at its "
-             "own interval; setup and result dicts included) per robot-decision taken. "
-             "Extremum seeking and Braitenberg read their field once (twice: left and right) "
-             "per decision at a 0.1 s / 0.5 s interval; the run lengths are cut so that each "
-             "row takes a second or two."]
+             "own interval or 1.5 s, runs of 800 x min(1, interval) s; setup and result dicts "
+             "included) per robot-decision taken. Extremum seeking and Braitenberg read their "
+             "field once (twice: left and right) per decision at a 0.1 s / 0.5 s interval."]
     return rows, notes
 
 
@@ -674,9 +677,29 @@ def _cli_seconds(argv: list[str]) -> float:
 
 
 COMPARE_ARGV = ["compare", "--seeds", "20", "--format", "json"]
-# Tuning a baseline: the heaviest of the protocol (extremum seeking, 0.1 s interval) and the
-# lightest (run-and-tumble), one batch of k = 13 trials x 80 runs each on the batch engine.
-TUNE_CASES = (("extremum-seeking", 13), ("run-tumble", 13))
+
+
+def heavy_controller() -> str:
+    """The registry's controller with the shortest decision interval (extremum seeking, 0.1 s:
+    the most decision slots per run, the heaviest to tune)."""
+    from minitaxis import controllers as registry
+
+    return min(registry.CONTROLLERS, key=lambda e: e.interval(None, 1.5)).name
+
+
+def light_controller() -> str:
+    """The registry's first baseline (settings not the learner's) that drives the motion
+    primitives from one sensor (run-and-tumble: the lightest to tune)."""
+    from minitaxis import controllers as registry
+
+    return next(e.name for e in registry.CONTROLLERS
+                if not e.plain and e.uses_motion and e.sensors == 1)
+
+
+def tune_cases() -> tuple[tuple[str, int], ...]:
+    """Tuning a baseline: the heaviest of the protocol and the lightest, one batch of
+    k = 13 trials x 80 runs each on the batch engine."""
+    return ((heavy_controller(), 13), (light_controller(), 13))
 
 
 def _tune_argv(controller, trials):
@@ -698,7 +721,7 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
                     % (ratio, _verdict(ratio >= 10.0, 1.0 - ratio / 10.0))))
     rows.append(Row("study", "compare, all controllers, --seeds 20, scalar", scalar, "s",
                     scalar / batch, "the reference engine (the core's run_loop)"))
-    for controller, trials in TUNE_CASES:
+    for controller, trials in tune_cases():
         with tempfile.TemporaryDirectory() as tmp:
             times = {}
             for engine in ("batch", "scalar"):
@@ -736,10 +759,16 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
 
 # -- the compiled kernel (numba), measured against numpy in the same run -----------------
 
-KERNEL_CASES = (("extremum-seeking", "gaussian-orientation", 100, 300.0, 0.1),
-                ("extremum-seeking", "gaussian-orientation", 2000, 300.0, 0.1),
-                ("learner", "gaussian-orientation", 10_000, 300.0, 1.5),
-                ("extremum-seeking", "angled-lamp", 100, 300.0, 0.1))
+def kernel_cases() -> tuple[tuple[str, str, int, float, float], ...]:
+    """``(controller, scenario, N, duration, interval)``: the heaviest controller at small
+    and large N, the learner at N = 10,000, and the heaviest in the lamp room."""
+    from minitaxis import controllers as registry
+
+    heavy = heavy_controller()
+    return ((heavy, "gaussian-orientation", 100, 300.0, 0.1),
+            (heavy, "gaussian-orientation", 2000, 300.0, 0.1),
+            (registry.DEFAULT, "gaussian-orientation", 10_000, 300.0, 1.5),
+            (heavy, "angled-lamp", 100, 300.0, 0.1))
 
 
 def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
@@ -755,7 +784,7 @@ def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     rows = []
     saved = os.environ.get("MINITAXIS_KERNEL")
     try:
-        for controller, scen, n, duration, interval in KERNEL_CASES:
+        for controller, scen, n, duration, interval in kernel_cases():
             jobs = [Job(scen, start_index=k % 5, seed=k, duration_s=duration,
                         interval_s=interval, controller=controller) for k in range(n)]
             times = {"numba": [], "numpy": []}

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from sim.controllers import CONTROLLERS  # noqa: E402
+from minitaxis.controllers import NAMES  # noqa: E402
 
 OPEN = ["--scenario", "gaussian-orientation", "--scenario", "gaussian-position",
         "--scenario", "light-profile"]
@@ -72,7 +72,7 @@ def table(condition, options, seeds, summary, engine="batch"):
     scenarios = list(summary)
     lines.append("| controller | %s |" % " | ".join(scenarios))
     lines.append("|---|%s" % ("---|" * len(scenarios)))
-    for c in [c for c in CONTROLLERS if c in summary[scenarios[0]]]:
+    for c in [c for c in NAMES if c in summary[scenarios[0]]]:
         lines.append("| %s | %s |" % (c, " | ".join(_cell(summary[s][c]) for s in scenarios)))
     return "\n".join(lines) + "\n"
 
@@ -90,11 +90,9 @@ def run_all(conditions, seeds, engine):
         except UsageError as e:
             raise SystemExit("heldout: %s: %s" % (condition, e))
     runs = [r for p in plans for r in p[0]]
-    scenarios = {}
-    for p in plans:
-        scenarios.update(p[1])
-    results = compare.run_comparison(runs, scenarios, engine=None if engine == "scalar"
-                                     else get_engine(engine))
+    # the conditions share scenario names with different settings: every engine (the
+    # scalar one too) builds each run's room from its job
+    results = compare.run_comparison(runs, {}, engine=get_engine(engine))
     out = []
     at = 0
     for (runs_c, scens, controllers, used) in plans:

@@ -11,11 +11,18 @@ and ``tests/test_batch_controllers.py`` replay them through the scalar ones).
 The interface (:class:`BatchController`)
 ----------------------------------------
 
+Each registry entry's ``batch`` (:mod:`minitaxis.controllers`) names its form;
+the engine finds a job's form there and nowhere else.
+
 =================================== ============================================
-``Form(jobs)``                      one robot per :class:`sim.engine.Job`; the
-                                    settings are validated by the scalar
-                                    controller's own constructor (one validator)
-``Form.group_key(job)``             jobs with equal keys may share one batch
+``Form.prepare(jobs)``              per job, what the form is built from, validated
+                                    by the scalar controller's own factory (the
+                                    registry's ``build``; the learner's: its
+                                    :class:`~minitaxis.Params`), once per setting
+``Form.group_key(job, prepared)``   jobs of one form with equal keys may share one
+                                    batch (the learner: its variant switches)
+``Form(jobs, prepared, slots)``     one robot per :class:`sim.engine.Job`;
+                                    ``slots``: the most decisions any robot takes
 ``uses_words``                      True when :meth:`decide` reads the decision
                                     uniforms (:class:`sim.batch_rng.Words`)
 ``pair``                            None, or the two-sensor geometry
@@ -37,38 +44,28 @@ The interface (:class:`BatchController`)
 ``record()``                        the per-robot values the exactness tests
                                     replay (a dict of arrays)
 =================================== ============================================
-
-:data:`FORMS` maps every controller name to its form as ``"module:attr"`` (the
-registry's lazy batch factory); :func:`form` resolves one.
 """
-
-import importlib
 
 import numpy as np
 
-__all__ = ["BatchController", "FORMS", "form", "per_robot"]
+from minitaxis import controllers as registry
 
-FORMS = {
-    "learner": "sim.batch_controllers.learner:BatchLearnerController",
-    "run-tumble": "sim.batch_controllers.run_tumble:BatchRunTumble",
-    "random-walk": "sim.batch_controllers.random_walk:BatchRandomWalk",
-    "extremum-seeking": "sim.batch_controllers.extremum:BatchExtremumSeeking",
-    "braitenberg": "sim.batch_controllers.braitenberg:BatchBraitenberg",
-}
+__all__ = ["BatchController", "DrivingForm", "form", "per_robot", "distinct", "settings_key",
+           "scalar_controllers"]
 
 
 def form(name: str):
-    """The batch form (a :class:`BatchController` subclass) of controller ``name``
-    (``learner:<variant>`` is the learner's)."""
-    key = "learner" if name == "learner" or name.startswith("learner:") else name
-    target = FORMS.get(key)
-    if target is None:
+    """The batch form (a :class:`BatchController` subclass) of controller ``name``: its
+    registry entry's ``batch``; ``BadParameter`` when it has none (or the name is
+    unknown)."""
+    entry = registry.get(name)
+    found = entry.batch_form()
+    if found is None:
         from minitaxis.errors import BadParameter
 
-        raise BadParameter("controller %r has no batch form: expected one of %s"
-                           % (name, ", ".join(FORMS)))
-    module, _, attr = target.partition(":")
-    return getattr(importlib.import_module(module), attr)
+        raise BadParameter("controller %s has no batch form: run it on the scalar engine"
+                           % (name,))
+    return found
 
 
 def per_robot(values):
@@ -104,12 +101,24 @@ def settings_key(settings):
     return tuple(sorted((k, repr(v)) for k, v in dict(settings).items()))
 
 
+def scalar_controllers(jobs):
+    """One scalar controller per job, built by its registry entry from the job's settings
+    (over its variant) and motion settings: the scalar engine's factory, so the one
+    validator of both engines. Built once per distinct setting."""
+    from minitaxis.motion import Motion
+
+    uniq, index = distinct(jobs, lambda j: (j.controller, settings_key(j.controller_settings),
+                                            settings_key(j.motion_settings)))
+    built = [registry.get(j.controller).build(None, Motion(None, **dict(j.motion_settings)),
+                                              dict(j.controller_settings)) for j in uniq]
+    return [built[i] for i in index.tolist()]
+
+
 class BatchController:
     """Base of the batch forms: per-robot arrays, skipping and shrinking (see the module
     docstring). A subclass lists its per-robot state arrays in ``_STATE`` and its
     per-robot settings (floats or arrays) in ``_SETTINGS`` and implements :meth:`_decide`."""
 
-    name = ""
     uses_words = False
     pair = None
     may_overflow = False
@@ -118,12 +127,21 @@ class BatchController:
     _SETTINGS = ()
 
     @classmethod
-    def group_key(cls, job):
-        return (cls.name,)
+    def prepare(cls, jobs):
+        """Per job, the scalar controller (:func:`scalar_controllers`)."""
+        return scalar_controllers(jobs)
 
-    def __init__(self, jobs):
+    @classmethod
+    def group_key(cls, job, prepared=None):
+        """Nothing beyond the form itself splits a batch."""
+        return ()
+
+    def __init__(self, jobs, prepared=None, slots=None):
         self.n = len(jobs)
         self.steps = np.zeros(self.n, dtype=np.int64)
+
+    def _prepared(self, jobs, prepared):
+        return self.prepare(jobs) if prepared is None else list(prepared)
 
     def decide(self, reading, words, first, skip=None):
         """One decision (see the module docstring); returns ``(v, w)``."""

@@ -11,10 +11,8 @@ per robot, as :class:`~minitaxis.baselines.braitenberg.Braitenberg2b`::
 
 import numpy as np
 
-from minitaxis.baselines import make as make_baseline
 from minitaxis.robot import MAX_ANGULAR_RAD_S, WHEEL_BASE_M
-from sim.batch_controllers import (BatchController, DrivingForm, distinct, per_robot,
-                                   settings_key)
+from sim.batch_controllers import BatchController, DrivingForm, per_robot
 
 __all__ = ["BatchBraitenberg"]
 
@@ -22,18 +20,15 @@ __all__ = ["BatchBraitenberg"]
 class BatchBraitenberg(DrivingForm, BatchController):
     """N Braitenberg 2b vehicles; see the module docstring."""
 
-    name = "braitenberg"
     may_overflow = True
     _STATE = ("prev", "state")
     _SETTINGS = ("speed", "k2")
 
-    def __init__(self, jobs):
+    def __init__(self, jobs, prepared=None, slots=None):
         from sim.stereo import StereoModel
 
         super().__init__(jobs)
-        uniq, index = distinct(jobs, lambda j: settings_key(j.baseline_settings))
-        built = [make_baseline(self.name, dict(j.baseline_settings)) for j in uniq]
-        own = [built[i] for i in index.tolist()]
+        own = self._prepared(jobs, prepared)
         self.pair = StereoModel()
         self.speed = per_robot([c.speed for c in own])
         self.k2 = per_robot([2.0 * c.speed * c.gain for c in own])  # the scalar's first products

@@ -22,10 +22,8 @@ import math
 
 import numpy as np
 
-from minitaxis.baselines import make as make_baseline
 from minitaxis.robot import MAX_ANGULAR_RAD_S
-from sim.batch_controllers import (BatchController, DrivingForm, distinct, per_robot,
-                                   settings_key)
+from sim.batch_controllers import BatchController, DrivingForm, distinct, per_robot
 
 __all__ = ["BatchExtremumSeeking", "dither_tables"]
 
@@ -44,34 +42,30 @@ class BatchExtremumSeeking(DrivingForm, BatchController):
     """N extremum-seeking controllers; see the module docstring. ``slots``: the most
     decisions any robot takes (the tables' length)."""
 
-    name = "extremum-seeking"
     may_overflow = True
     _STATE = ("eta", "prev", "state", "xi", "row")
     _SETTINGS = ("speed", "gain", "alpha", "floor", "relative", "col")
 
-    def __init__(self, jobs, slots=None):
+    def __init__(self, jobs, prepared=None, slots=None):
         super().__init__(jobs)
-        uniq, index = distinct(jobs, lambda j: settings_key(j.baseline_settings))
-        built = [make_baseline(self.name, dict(j.baseline_settings)) for j in uniq]
-        own = [built[i] for i in index.tolist()]
+        own = self._prepared(jobs, prepared)
         self.speed = per_robot([c.speed for c in own])
         self.gain = per_robot([c.gain for c in own])
         self.alpha = per_robot([c._alpha for c in own])
         self.floor = per_robot([c.level_floor for c in own])
         self.relative = np.array([c.relative == 1.0 for c in own])
         if slots is None:
-            from sim.batch import decision_times
+            from sim.batch import slot_count
 
-            slots = max(len(decision_times(float(j.duration_s), c.interval))
-                        for j, c in zip(jobs, own))
+            slots = max(slot_count(float(j.duration_s), c.interval) for j, c in zip(jobs, own))
         self.slots = max(1, int(slots))
         # one table column per distinct (amplitude, frequency, interval)
-        dkeys, dindex = distinct(built, lambda c: (c.amplitude, c.frequency, c.interval))
+        dkeys, dindex = distinct(own, lambda c: (c.amplitude, c.frequency, c.interval))
         cols = [dither_tables(c.amplitude, c.frequency, c.interval, self.slots) for c in dkeys]
         self._sin = np.stack([c[0] for c in cols], axis=1).reshape(-1)  # [k * S + s]
         self._dither = np.stack([c[1] for c in cols], axis=1).reshape(-1)
         self._ncol = len(dkeys)
-        self.col = dindex[index]
+        self.col = dindex
         self.all_relative = bool(self.relative.all())
         self._driving_state()
         self.eta = np.zeros(self.n)

@@ -6,11 +6,12 @@ uniforms ``u_explore``, ``u_action``, ``u_switch`` of the slot), then
 :class:`~sim.batch_controllers.motion.BatchMotion` turns it into a command
 (``u_rate``, ``u_sign``). Robots sharing a batch share the variant switches
 (:func:`sim.batch_learner.variant_key`: they change the code path); every
-number, the filter's window included, may differ per robot.
+number, the filter's window included, may differ per robot. A job's settings are
+its :class:`~minitaxis.Params` settings over its registry entry's variant, as the
+scalar engine builds them.
 """
 
-import numpy as np
-
+from minitaxis import controllers as registry
 from minitaxis.params import Params
 from sim.batch_controllers import BatchController, distinct, settings_key
 from sim.batch_controllers.motion import BatchMotion, motions
@@ -20,30 +21,37 @@ __all__ = ["BatchLearnerController", "learner_params"]
 
 
 def learner_params(jobs):
-    """One validated :class:`~minitaxis.Params` per job (built once per setting)."""
-    uniq, index = distinct(jobs, lambda j: settings_key(j.learner_settings))
-    built = [Params(**dict(j.learner_settings)) for j in uniq]
+    """One validated :class:`~minitaxis.Params` per job: its settings over its entry's
+    variant (built once per setting)."""
+    uniq, index = distinct(jobs, lambda j: (j.controller, settings_key(j.controller_settings)))
+    built = [Params(**registry.get(j.controller).merged(j.controller_settings)) for j in uniq]
     return [built[i] for i in index.tolist()]
 
 
 class BatchLearnerController(BatchController):
     """N learners and their motion primitives; see the module docstring."""
 
-    name = "learner"
     uses_words = True
     may_overflow = False
     within_limits = True  # the motion's settings are validated within the limits
     pair = None
 
     @classmethod
-    def group_key(cls, job, params=None):
-        if params is None:
-            params = Params(**dict(job.learner_settings))
-        return ("learner",) + variant_key(params)
+    def prepare(cls, jobs):
+        """Per job, its :class:`~minitaxis.Params` (:func:`learner_params`)."""
+        return learner_params(jobs)
 
-    def __init__(self, jobs, params=None):
+    @classmethod
+    def group_key(cls, job, prepared=None):
+        """The variant switches (:func:`sim.batch_learner.variant_key`): they change the
+        code path."""
+        if prepared is None:
+            prepared = learner_params([job])[0]
+        return variant_key(prepared)
+
+    def __init__(self, jobs, prepared=None, slots=None):
         self.n = len(jobs)
-        self.learner = BatchLearner(learner_params(jobs) if params is None else params)
+        self.learner = BatchLearner(self._prepared(jobs, prepared))
         self.motion = BatchMotion(motions(jobs))
         self._coins = None
 

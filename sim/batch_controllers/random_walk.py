@@ -12,8 +12,7 @@ then the motion primitive of the new phase (``u_rate``, ``u_sign``).
 
 import numpy as np
 
-from minitaxis.baselines import make as make_baseline
-from sim.batch_controllers import BatchController, distinct, per_robot, settings_key
+from sim.batch_controllers import BatchController, per_robot
 from sim.batch_controllers.motion import PhaseForm
 
 __all__ = ["BatchRandomWalk"]
@@ -22,15 +21,12 @@ __all__ = ["BatchRandomWalk"]
 class BatchRandomWalk(PhaseForm, BatchController):
     """N random walks; see the module docstring."""
 
-    name = "random-walk"
     uses_words = True
     _SETTINGS = ("p_stop", "p_go")
 
-    def __init__(self, jobs):
+    def __init__(self, jobs, prepared=None, slots=None):
         BatchController.__init__(self, jobs)
-        uniq, index = distinct(jobs, lambda j: settings_key(j.baseline_settings))
-        built = [make_baseline(self.name, dict(j.baseline_settings)) for j in uniq]
-        own = [built[i] for i in index.tolist()]
+        own = self._prepared(jobs, prepared)
         self.p_stop = per_robot([c.p_stop for c in own])
         self.p_go = per_robot([c.p_go for c in own])
         self._phase_state(jobs, [bool(c.initial_phase) for c in own])

@@ -12,9 +12,8 @@ then the motion primitive of the new phase (``u_rate``, ``u_sign``).
 
 import numpy as np
 
-from minitaxis.baselines import make as make_baseline
 from sim.batch_controllers import BatchController
-from sim.batch_controllers.motion import PhaseForm, motions
+from sim.batch_controllers.motion import PhaseForm
 
 __all__ = ["BatchRunTumble"]
 
@@ -22,18 +21,12 @@ __all__ = ["BatchRunTumble"]
 class BatchRunTumble(PhaseForm, BatchController):
     """N run-and-tumble controllers; see the module docstring."""
 
-    name = "run-tumble"
     uses_words = True
 
-    def __init__(self, jobs):
+    def __init__(self, jobs, prepared=None, slots=None):
         BatchController.__init__(self, jobs)
-        seen = {}
-        for j, m in zip(jobs, motions(jobs)):  # the scalar constructor validates
-            key = id(m), repr(sorted(dict(j.baseline_settings).items()))
-            if key not in seen:
-                seen[key] = make_baseline(self.name, dict(j.baseline_settings), motion=m)
-        phase0 = [c.initial_phase for c in seen.values()][0]
-        self._phase_state(jobs, [bool(phase0)] * self.n)
+        own = self._prepared(jobs, prepared)  # the scalar constructor validates
+        self._phase_state(jobs, [bool(c.initial_phase) for c in own])
 
     def _decide(self, x, words, first):
         f = self.phase

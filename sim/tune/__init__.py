@@ -16,12 +16,13 @@ module          job
 The names below are the package's API (each defined in the module that has its job).
 """
 
+from minitaxis.setting import SCALES
 from sim.tune.executors import BatchExecutor, DaskExecutor, LocalExecutor
 from sim.tune.objective import (BATCH_MIN_RUNS, BATCH_ROBOTS, DEFAULT_SEED, ENGINES,
                                 MAX_BATCH_TRIALS, TIE_WEIGHT, Stopped, batch_trials,
                                 default_engine, engine_for, evaluate, evaluate_many, make_task,
                                 plan_trial, runs_per_trial, score, simulate)
-from sim.tune.space import SCALES, Dim, build_space, default_space, parse_space, trial_settings
+from sim.tune.space import Dim, build_space, default_space, parse_space, trial_settings
 from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_settings,
                             check_storage, complete_trials, open_study, optimize, study_meta)
 

@@ -12,10 +12,11 @@ Every trial runs the same runs: each scenario from each start ``seeds`` times,
 run ``k`` from start ``i`` with seed ``seed + i*seeds + k`` (the layout of
 ``minitaxis sim``/``compare``; tuning seeds default to :data:`DEFAULT_SEED`,
 far from the evaluation seeds). The runs go through :func:`simulate` on the
-study's engine: ``"batch"`` (the default where numpy is installed) or
-``"scalar"`` (the reference). A trial is a plain dict (:func:`make_task`), so it
-can be sent to another process; :func:`evaluate` runs it wherever it is, and
-:func:`evaluate_many` runs several trials' runs as one batch of the batch engine
+study's engine: ``"batch"`` (the default where numpy is installed; the controllers
+with a batch form, the registry's ``batch``) or ``"scalar"`` (the reference). A
+trial is a plain dict (:func:`make_task`), so it can be sent to another process;
+:func:`evaluate` runs it wherever it is, and :func:`evaluate_many` runs several
+trials' runs as one batch of the batch engine
 (:class:`sim.tune.executors.BatchExecutor` asks Optuna for ``k`` trials at a time,
 ``k`` from :func:`batch_trials`: enough trials to fill :data:`BATCH_ROBOTS`
 robots, at most :data:`MAX_BATCH_TRIALS`).
@@ -24,8 +25,8 @@ robots, at most :data:`MAX_BATCH_TRIALS`).
 import statistics
 import time
 
+from minitaxis import controllers as registry
 from sim import presets
-from sim.controllers import is_learner
 
 __all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "BATCH_ROBOTS", "MAX_BATCH_TRIALS",
            "ENGINES", "Stopped", "score", "engine_for", "default_engine", "batch_trials",
@@ -76,10 +77,10 @@ def _scenarios(specs):
 
 
 def engine_for(controller, runs):
-    """``"batch"`` for a learner trial of at least :data:`BATCH_MIN_RUNS` runs when numpy is
-    installed, else ``"scalar"`` (the choice for one trial at a time when no engine is
-    given; :func:`default_engine` is tune's default)."""
-    if is_learner(controller) and runs >= BATCH_MIN_RUNS:
+    """``"batch"`` for a trial of at least :data:`BATCH_MIN_RUNS` runs of a controller with a
+    batch form when numpy is installed, else ``"scalar"`` (the choice for one trial at a
+    time when no engine is given; :func:`default_engine` is tune's default)."""
+    if registry.get(controller).batch is not None and runs >= BATCH_MIN_RUNS:
         return default_engine()
     return "scalar"
 
@@ -106,9 +107,9 @@ def plan_trial(controller, settings, scenario_specs, seeds, seed, duration):
     """``(runs, scenarios)`` of one trial: ``minitaxis compare``'s runs
     (:func:`sim.presets.plan`) of ``controller`` with own ``settings``."""
     scens = _scenarios(scenario_specs)
-    learner, motion, interval, baseline = presets.split(controller, settings)
-    runs = presets.plan([controller], scens, seeds, seed, duration, interval, learner, motion,
-                        dict(scenario_specs), {controller: baseline} if baseline else {})
+    own, motion, interval = registry.get(controller).split(settings)
+    runs = presets.plan([controller], scens, seeds, seed, duration, interval, None, motion,
+                        dict(scenario_specs), {controller: own} if own else {})
     return runs, scens
 
 
@@ -118,9 +119,9 @@ def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine
 
     The one place tuning builds and runs simulations: the runs are
     ``minitaxis compare``'s (:func:`sim.presets.plan` over :func:`sim.compare.plan`,
-    the same seed layout and controllers from :mod:`sim.controllers`), each run
+    the same seed layout and the registry's controllers), each run
     through :func:`sim.engine.simulate`, the one assembly point of a simulated run
-    (the batch engine for a large learner trial). ``scenario_specs``:
+    (the batch engine for a large trial of a controller with a batch form). ``scenario_specs``:
     ``[(name, scenario settings)]``; ``stop``: a callable, true when the trial
     should stop (checked between runs; raises :class:`Stopped`).
     """
@@ -167,7 +168,7 @@ def evaluate_many(tasks, stop=None):
                              task["seed"], task["duration"])
         spans.append((len(jobs), len(jobs) + len(runs)))
         plans.append((specs, runs))
-        jobs += [r.job for r in runs]
+        jobs += runs
     failure = None
     try:
         results = get_engine("batch")(jobs)
@@ -179,7 +180,7 @@ def evaluate_many(tasks, stop=None):
         if any(r is None for r in results[lo:hi]):
             out.append(failure)
             continue
-        mine = [dict(r, controller=run.controller) for r, run in zip(results[lo:hi], runs)]
+        mine = [dict(r, controller=job.controller) for r, job in zip(results[lo:hi], runs)]
         value, per = score(mine, [n for n, _ in specs], task["duration"])
         out.append({"score": value, "scenarios": per, "seconds": seconds, "engine": "batch"})
     return out
