@@ -26,12 +26,16 @@ as ``m * 0.5`` (the same double). The reward-design variants of
 :mod:`minitaxis.variants` (``reward_rule``, ``filter_window``,
 ``epsilon_schedule``) are supported with the same arithmetic; within one
 :class:`BatchLearner` they must be the same for every robot (the engine
-groups jobs by them), while every numeric parameter may differ per robot.
+groups jobs by them), while every numeric parameter may differ per robot. The
+filter's window mean takes the scalar's fallback where the window's sum
+overflows (the left-to-right sum of ``x_i / n``, clamped to the largest finite
+double), so the two agree near the float limit too.
 
 The Q-table is a ``(N, 8)`` array: ``Q[n, 2*s + a]``.
 """
 
 import math
+import sys
 
 import numpy as np
 
@@ -43,6 +47,7 @@ __all__ = ["BatchLearner", "VARIANT_KEYS", "variant_key"]
 # Params fields that must agree within one batch (they change the code path); the
 # filter's window may differ per robot, only whether there is one (w > 1) must agree.
 VARIANT_KEYS = ("reward_rule", "filter_window", "epsilon_schedule")
+_MAX_FLOAT = sys.float_info.max  # the window mean's clamp (the scalar learner's)
 
 
 def variant_key(params):
@@ -367,9 +372,25 @@ class BatchLearner:
         i = head - n
         i[i < 0] += w[i < 0]
         total = np.zeros(st.n)
-        for k in range(self._w):
-            term = st.buf[rows, (i + k) % w]
-            total = np.where(k < n, total + term, total)
+        terms = [st.buf[rows, (i + k) % w] for k in range(self._w)]
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k, term in enumerate(terms):
+                total = np.where(k < n, total + term, total)
         st.head = head
         st.nbuf = n
-        return total / n
+        mean = total / n
+        over = ~np.isfinite(total)  # the scalar's total - total != 0: the sum overflowed
+        if over.any():
+            mean[over] = _mean_of_parts([t[over] for t in terms], n[over])
+        return mean
+
+
+def _mean_of_parts(terms, n):
+    """The window mean of robots whose sum overflowed, as the scalar learner's fallback: the
+    left-to-right sum of ``x_i / n`` from the oldest (``terms[k]``, used while ``k < n``),
+    clamped to the largest finite double."""
+    total = np.zeros(len(n))
+    with np.errstate(over="ignore"):
+        for k, term in enumerate(terms):
+            total = np.where(k < n, total + term / n, total)
+    return np.clip(total, -_MAX_FLOAT, _MAX_FLOAT)

@@ -104,6 +104,41 @@ def test_batch_learner_equals_scalar_learner_bit_for_bit(case):
         assert scalars[i].steps == int(batch.steps[i])
 
 
+@pytest.mark.parametrize("window", [2, 3, 5])
+def test_a_window_sum_that_overflows_takes_the_scalar_fallback_bit_for_bit(window):
+    """Readings near the float limit overflow the window's sum: every robot's compared value
+    (the left-to-right sum of ``x_i / n``, clamped) and its decisions are the scalar's."""
+    big = np.finfo(np.float64).max
+    rng = np.random.default_rng(window)
+    n, steps = 12, 30
+    levels = np.array([big, -big, 0.9 * big, -0.6 * big, 1e308, 1.0, -3.0, 0.0])
+    readings = levels[rng.integers(0, len(levels), (steps, n))]
+    readings[:, 0] = big  # one robot that always overflows, one that never does
+    readings[:, 1] = rng.normal(0.0, 1.0, steps)
+    uniforms = rng.random((steps, n, 3))
+    params = [Params(filter_window=window, epsilon=0.3) for _ in range(n)]
+    batch = BatchLearner(params)
+    sources = [Replay() for _ in range(n)]
+    scalars = [Learner(p, src) for p, src in zip(params, sources)]
+    overflowed = 0
+    for t in range(steps):
+        u = uniforms[t]
+        batch.step(readings[t], u[:, 0], u[:, 1] < 0.5, u[:, 2], first=(t == 0))
+        for i in range(n):
+            sources[i].values = [float(v) for v in u[i]]
+            assert scalars[i].step(float(readings[t, i])) == int(batch.phase[i])
+            assert (scalars[i].state, scalars[i].action) == (int(batch.state[i]),
+                                                              int(batch.action[i]))
+            y = scalars[i].previous_reading
+            assert bits(y) == bits(batch.previous_reading[i]), (t, i)
+            assert np.isfinite(batch.previous_reading[i])
+            overflowed += abs(y) >= 0.5 * big
+    assert overflowed > steps  # the fallback was taken, many times
+    for i in range(n):
+        assert [bits(v) for v in batch.q[i].reshape(-1)] == [bits(v) for row in scalars[i].q
+                                                              for v in row]
+
+
 def test_rejected_reading_changes_nothing():
     batch = BatchLearner([Params(), Params()])
     batch.step(np.array([1.0, 2.0]), np.array([0.9, 0.9]), np.array([True, True]),
