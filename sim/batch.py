@@ -58,6 +58,7 @@ import numpy as np
 from minitaxis.errors import BadParameter, BadReading
 from minitaxis.robot import MAX_ANGULAR_RAD_S
 from minitaxis.trace import CsvTrace
+from sim import batch_kernel as _kernel
 from sim.batch_controllers import form as batch_form
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Normals, Words, keys
@@ -275,16 +276,55 @@ class _Readers:
                                   m.saturation, m.recorded)
             idx = None if len(scens) == 1 else _as_slice(np.flatnonzero(which == g))
             self.groups.append([front, two, idx])
+        self.which = np.asarray(which, dtype=np.int64)  # each robot's group
         self.per = self.groups[0][0].normals_per_reading
         self.angles = None if pair is None else (pair.angle, -pair.angle)
+        self._fast = None
 
     def shrink(self, m):
+        self.which = self.which[:m]
         for g in self.groups:
             idx = g[2]
             if isinstance(idx, slice):
                 g[2] = slice(min(idx.start, m), min(idx.stop, m))
             elif idx is not None:
                 g[2] = _as_slice(idx[idx < m])
+
+    def loops(self):
+        """Read on the compiled loops (:class:`sim.batch_kernel.read.Readers`) where a
+        group's field and sensor model have one, on numpy where not: :meth:`read_fast`."""
+        from sim.batch_kernel.read import Readers
+
+        fronts = [g[0] for g in self.groups]
+        pairs = [g[1] for g in self.groups]
+        self._fast = (Readers(fronts), None if self.angles is None else Readers(pairs))
+        self._turns = [np.zeros(3)] + ([] if self.angles is None else [
+            np.array([1.0, math.cos(a), math.sin(a)]) for a in self.angles])
+        self._gid = [None if r is None else np.where(r.kind.take(self.which) >= 0,
+                                                     self.which, -1)
+                     for r in self._fast]
+
+    def read_fast(self, world, normals, which):
+        """:meth:`read` on the loops (the same readings), numpy for the groups without."""
+        m = len(world.x)
+        out = np.empty(m)
+        loops = self._fast[1 if which else 0]
+        gid = self._gid[1 if which else 0]
+        if gid.shape[0] != m:
+            gid = self._gid[1 if which else 0] = gid[:m]
+        loops.read(world.x, world.y, world.c, world.s, gid, normals, self._turns[which], out)
+        if len(self.groups) == 1 and loops.kind[0] >= 0:
+            return out
+        for j, (front, two, idx) in enumerate(self.groups):
+            if loops.kind[j] >= 0:
+                continue
+            w = _Turned(world, self.angles[which - 1]) if which else world
+            sensor = two if which else front
+            if idx is None:
+                return sensor.read(w, normals)
+            if (idx.stop > idx.start) if isinstance(idx, slice) else len(idx):
+                out[idx] = sensor.read(_Subset(w, idx), [z[idx] for z in normals])
+        return out
 
     def read(self, world, normals, which):
         """``which`` 0: the front sensor; 1, 2: the left and right of the pair."""
@@ -329,11 +369,13 @@ def _scenarios_of(jobs, scen=None, cache=None):
     return out
 
 
-def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None):
+def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None, fast=None):
     """Run ``jobs`` (one batch: the same :func:`group_key`) together; return their results
     in order, and a :class:`Recording` too with ``record=True``. ``scen``: the scenario of
     every job, when they share one (else each job's is built). Runs that met a
-    non-finite reading or command have ``{"failed": message}`` instead of a result."""
+    non-finite reading or command have ``{"failed": message}`` instead of a result.
+    ``fast``: run the slots on the compiled loops (:mod:`sim.batch_kernel`; None: as
+    :func:`sim.batch_kernel.use_for` says for this batch's slots); the same results."""
     jobs = list(jobs)
     if not jobs:
         return ([], None) if record else []
@@ -353,8 +395,10 @@ def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None):
     # longest first (the running robots are a prefix), then by scenario (one slice each)
     order = sorted(range(len(jobs)), key=lambda i: (-counts[i], group[i]))
     sj = [jobs[i] for i in order]
+    if fast is None:
+        fast = _kernel.use_for(max(counts))
     run = _Batch(sj, [counts[i] for i in order], [scens[i] for i in order], form,
-                 [_prepared[i] for i in order], record, order)
+                 [_prepared[i] for i in order], record, order, fast)
     sorted_results = run.results()
     results = [None] * len(jobs)
     for pos, i in enumerate(order):
@@ -367,7 +411,7 @@ def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None):
 class _Batch:
     """One batch run (robots sorted longest first): the slot loop and the results."""
 
-    def __init__(self, jobs, counts, scens, form, prepared, record, order):
+    def __init__(self, jobs, counts, scens, form, prepared, record, order, fast=False):
         self.jobs = jobs
         self.scens = scens
         distinct = {}
@@ -422,6 +466,15 @@ class _Batch:
         self.failed = {}  # sorted position -> message
         self.out = [None] * n  # per sorted position: (metrics, decisions, bumps, final)
         self.q_final = np.zeros((n, 4, 2)) if record and hasattr(self.ctrl, "q") else None
+        # the compiled loops: not with the watchdog, a recording, traces or action bins
+        self.fast = bool(fast) and self.world.watchdog is None and not record \
+            and not self.traced and self.bins is None
+        if self.fast:
+            _kernel.compile_all()
+            self.world.fast = True
+            self.readers.loops()
+            if self.ctrl.has_loop:
+                self.ctrl.compile_loop()
         self._run(slots)
 
     # -- the slot loop ---------------------------------------------------------------
@@ -486,12 +539,13 @@ class _Batch:
             self.words.draw(k)
         front = left = right = None
         readers, per = self.readers, self.per
+        read = readers.read_fast if self.fast else readers.read
         if self.pair is None:
-            front = reading = readers.read(world, self.normals.slot(k, 0, per), 0)
+            front = reading = read(world, self.normals.slot(k, 0, per), 0)
             total = reading
         else:
-            left = readers.read(world, self.normals.slot(k, per, per), 1)
-            right = readers.read(world, self.normals.slot(k, 2 * per, per), 2)
+            left = read(world, self.normals.slot(k, per, per), 1)
+            right = read(world, self.normals.slot(k, 2 * per, per), 2)
             reading = (left, right)
             total = left + right
             if self.traced or self.rec is not None:
@@ -508,7 +562,10 @@ class _Batch:
             skip = np.flatnonzero(hazard)
             if self.bins is not None:
                 idx = np.flatnonzero(~hazard)
-        v, w = ctrl.decide(reading, self.words, k == 0, skip)
+        if self.fast and ctrl.has_loop:
+            v, w = ctrl.decide_fast(reading, self.words, k == 0, hazard)
+        else:
+            v, w = ctrl.decide(reading, self.words, k == 0, skip)
         if ctrl.may_overflow and not math.isfinite(float(np.add.reduce(w)) +
                                                    float(np.add.reduce(v))):
             bad = ~(np.isfinite(w) & np.isfinite(v))
@@ -697,9 +754,14 @@ def run_jobs(jobs, progress: Optional[Callable] = None, max_robots: int = MAX_RO
     scens = _scenarios_of(jobs)
     failed = []
     done = 0
-    for chunk, prepared in plan_batches(jobs, max_robots, scens):
+    batches = plan_batches(jobs, max_robots, scens)
+    # the compiled loops or numpy, once for the call: by its slots (the same results)
+    fast = _kernel.use_for(sum(max(slot_count(float(jobs[i].duration_s),
+                                              float(jobs[i].interval_s)) for i in chunk)
+                               for chunk, _ in batches))
+    for chunk, prepared in batches:
         batch = run_batch([jobs[i] for i in chunk], _scens=[scens[i] for i in chunk],
-                          _prepared=prepared)
+                          _prepared=prepared, fast=fast)
         for i, r in zip(chunk, batch):
             if "failed" in r:
                 failed.append((i, r["failed"]))

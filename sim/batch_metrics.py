@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from sim import batch_kernel as _kernel
+from sim.batch_kernel import world as _loops
 from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M
 
 __all__ = ["Pieces", "BatchMetrics", "BatchActionBins"]
@@ -259,9 +259,6 @@ class BatchMetrics:
         self._unit = (c0, s0)
         forward = v.min(initial=0.0) >= 0.0  # the usual case: no reversing
         turns = self.may_turn_pi and self._turns(w, dt)
-        if idx is None and c0 is not None and _kernel.enabled():
-            self._classified(args, forward, turns, dot0, dot1, c0, s0)
-            return
         length = v * dt if forward else np.abs(v) * dt
         lo = 0.5 * ((d0 + d1) - length)
         # falls at the start, rises at the end: the piece passes its nearest point inside
@@ -316,12 +313,16 @@ class BatchMetrics:
             self.solve()
 
 
-    def _classified(self, args, forward, turns, dot0, dot1, c0, s0):
-        """:meth:`add_motion` for every robot by the compiled kernel (the same decisions
-        and the same queue, in the same order, as the numpy code)."""
-        idx, t0, x0, y0, h0, v, w, dt, x1, y1, d0, d1 = args
-        big, enter, kinds, part, full = _kernel.classify(
-            self, x0, y0, v, w, dt, x1, y1, d0, d1, dot0, dot1, c0, s0, forward, turns)
+    def add_pieces(self, t0, x0, y0, h0, v, w, dt, x1, y1, c1, s1, d1, dot0, dot1, c0, s0):
+        """:meth:`add_motion` for every robot on the compiled loop
+        (:func:`sim.batch_kernel.world.pieces`), which also writes the end distances ``d1``
+        and dots ``dot1`` (from the end headings ``c1``, ``s1``): the same decisions and
+        the same queue, in the same order, as the numpy code."""
+        self._lists = None
+        args = (None, t0, x0, y0, h0, v, w, dt, x1, y1, self.d, d1)
+        self._unit = (c0, s0)
+        big, enter, kinds, part, full, all_arrived, all_crossed = _loops.pieces(
+            self, x0, y0, v, w, dt, x1, y1, c1, s1, d1, dot1, dot0, c0, s0)
         if len(big):
             self._push(np.full(len(big), _CLOSEST, dtype=np.int8), big.copy(), args)
         if len(enter) or len(part):
@@ -329,7 +330,10 @@ class BatchMetrics:
             kk = np.concatenate([kinds, np.full(len(part), _PART, dtype=np.int8)])
             self._push(kk, k, args, full)
         self.d = d1
-        self._after_pieces()
+        self.all_arrived = self.all_arrived or all_arrived
+        self.all_crossed = self.all_crossed or all_crossed
+        if self._queued >= self.queue_limit:
+            self.solve()
 
     def shrink(self, m):
         """Keep robots ``[:m]`` (the batch engine drops robots whose run has ended; their

@@ -42,7 +42,7 @@ import numpy as np
 
 from minitaxis.errors import BadParameter
 from minitaxis.robot import BODY_RADIUS_M, MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
-from sim import batch_kernel as _kernel
+from sim.batch_kernel import world as _loops
 
 __all__ = ["BatchWorld", "BatchSensor", "SinCos", "RENORM_SLOTS"]
 
@@ -175,6 +175,7 @@ class BatchWorld:
         self._slots = 0
         self._dotp = None  # (metrics, heading . (position - peak)) after the last step
         self._spare = None  # buffers the next step writes into (made on first use)
+        self.fast = False  # the compiled loops (sim.batch_kernel; the batch engine sets it)
 
     def _set_arena(self, arena, r):
         """One arena ``(xmin, ymin, xmax, ymax)`` for every robot, or a list of one per robot
@@ -252,26 +253,28 @@ class BatchWorld:
         v, w = self.v, self.w
         nxt, (a, chord, cm, sm, t1, dx1, dy1) = self._scratch()
         x1, y1, h1, c1, s1, d1, dot1 = nxt
-        if _kernel.enabled():
-            _kernel.arc_step(self.trig, self.trig.uses_series(self.n), x0, y0, h0, c0, s0, v, w,
-                             move, x1, y1, h1, c1, s1)
+        near = None
+        if self.fast:  # the compiled loop: the same operations (sim.batch_kernel.world)
+            near = _loops.arcs(self, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1)
         else:
             self._arcs(x0, y0, h0, c0, s0, v, w, move, per_robot, a, chord, cm, sm, t1,
                        x1, y1, h1, c1, s1)
         tau = move
         hit = None
         if self.box is not None:
-            tau, hit = self._walls(x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1)
+            tau, hit = self._walls(x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1, near)
         self._slots += 1
         if self._slots % WRAP_SLOTS == 0:
             self._wrap(h1)
             if self._slots % RENORM_SLOTS == 0:
                 np.cos(h1, out=c1)
                 np.sin(h1, out=s1)
-        px, py = metrics.px, metrics.py
-        if _kernel.enabled():
-            _kernel.distances(x1, y1, c1, s1, px, py, d1, dot1)
+        dot0 = self._dot(metrics)
+        if self.fast:
+            metrics.add_pieces(t0, x0, y0, h0, v, w, tau, x1, y1, c1, s1, d1, dot0, dot1,
+                               c0, s0)
         else:
+            px, py = metrics.px, metrics.py
             np.subtract(x1, px, out=dx1)
             np.subtract(y1, py, out=dy1)
             np.multiply(dx1, dx1, out=d1)
@@ -279,8 +282,7 @@ class BatchWorld:
             np.sqrt(d1, out=d1)
             np.multiply(dx1, c1, out=dot1)
             dot1 += np.multiply(dy1, s1, out=t1)
-        dot0 = self._dot(metrics)
-        metrics.add_motion(t0, x0, y0, h0, v, w, tau, x1, y1, d1, dot0, dot1, c0=c0, s0=s0)
+            metrics.add_motion(t0, x0, y0, h0, v, w, tau, x1, y1, d1, dot0, dot1, c0=c0, s0=s0)
         self._spare = (x0, y0, h0, c0, s0) + self._swap_d(d1, dot1)
         self.x, self.y, self.h, self.c, self.s = x1, y1, h1, c1, s1
         self._dotp = (metrics, dot1)
@@ -398,19 +400,21 @@ class BatchWorld:
             h[lo] += _TWO_PI
 
     # -- walls --------------------------------------------------------------------
-    def _walls(self, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1):
+    def _walls(self, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1, k=None):
         """First contacts with the walls: fix the poses of the robots that hit one.
 
         Returns ``(tau, hit)``: per-robot time moved (an array) and the indices of
-        the robots that met a wall. Updates ``x1, y1, h1, c1, s1`` in place.
+        the robots that met a wall. Updates ``x1, y1, h1, c1, s1`` in place. ``k``: the
+        robots near a wall, when known (the compiled loop finds them).
         """
         bx0, by0, bx1, by1 = self.box
-        reach = np.abs(v) * move
-        near = (reach > 0.0) & ((x0 - bx0 <= reach) | (bx1 - x0 <= reach)
-                                | (y0 - by0 <= reach) | (by1 - y0 <= reach))
+        if k is None:
+            reach = np.abs(v) * move
+            near = (reach > 0.0) & ((x0 - bx0 <= reach) | (bx1 - x0 <= reach)
+                                    | (y0 - by0 <= reach) | (by1 - y0 <= reach))
+            k = np.flatnonzero(near)
         per_robot = isinstance(move, np.ndarray)
         tau = move.copy() if per_robot else np.full(self.n, move)
-        k = np.flatnonzero(near)
         if not len(k):
             return tau, k
         mk = move[k] if per_robot else move

@@ -30,6 +30,16 @@ class BatchDecoys:
                    s0=None):
         self.metrics.add_motion(t0, x0, y0, h0, v, w, dt, x1, y1, d1, dot0, dot1, idx=idx,
                                 c0=c0, s0=s0)
+        self._decoys(t0, x0, y0, h0, v, w, dt, x1, y1, idx, c0, s0)
+
+    def add_pieces(self, t0, x0, y0, h0, v, w, dt, x1, y1, c1, s1, d1, dot0, dot1, c0, s0):
+        """:meth:`add_motion` of every robot with the target's metrics on the compiled
+        loop (:meth:`~sim.batch_metrics.BatchMetrics.add_pieces`)."""
+        self.metrics.add_pieces(t0, x0, y0, h0, v, w, dt, x1, y1, c1, s1, d1, dot0, dot1,
+                                c0, s0)
+        self._decoys(t0, x0, y0, h0, v, w, dt, x1, y1, None, c0, s0)
+
+    def _decoys(self, t0, x0, y0, h0, v, w, dt, x1, y1, idx, c0, s0):
         moving = bool(np.any(v))
         if moving:
             c0 = np.cos(h0) if c0 is None else c0

@@ -168,19 +168,35 @@ def test_whole_runs_agree_with_the_scalar_engine(name, scenario):
 
 # -- bad input ---------------------------------------------------------------------------
 
-def test_a_non_finite_reading_names_the_run_and_keeps_the_others(monkeypatch):
-    from sim import batch_world
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_a_non_finite_reading_names_the_run_and_keeps_the_others(kernel, monkeypatch):
+    from sim import batch_kernel, batch_world
 
-    orig = batch_world.BatchSensor.read
+    if kernel == "numba" and not batch_kernel.available():
+        pytest.skip("numba is not installed")
+    monkeypatch.setenv("MINITAXIS_KERNEL", kernel)
+    if kernel == "numpy":
+        orig = batch_world.BatchSensor.read
 
-    def read(self, world, normals):
-        out = orig(self, world, normals)
-        if len(out) > 3:
-            out = out.copy()
-            out[3] = np.nan  # the fourth robot's sensor fails
-        return out
+        def read(self, world, normals):
+            out = orig(self, world, normals)
+            if len(out) > 3:
+                out = out.copy()
+                out[3] = np.nan  # the fourth robot's sensor fails
+            return out
 
-    monkeypatch.setattr(batch_world.BatchSensor, "read", read)
+        monkeypatch.setattr(batch_world.BatchSensor, "read", read)
+    else:
+        from sim.batch_kernel import read as loops
+
+        orig = loops.Readers.read
+
+        def read(self, x, y, c, s, gid, normals, turn, out):
+            orig(self, x, y, c, s, gid, normals, turn, out)
+            if len(out) > 3:
+                out[3] = np.nan  # the fourth robot's sensor fails
+
+        monkeypatch.setattr(loops.Readers, "read", read)
     jobs = [Job("gaussian-orientation", start_index=i % 5, seed=i, duration_s=30.0,
                 controller="extremum-seeking", interval_s=0.1) for i in range(8)]
     with pytest.raises(RunFailed) as caught:

@@ -129,7 +129,8 @@ def broken(kind):
 
 @pytest.mark.parametrize("kind, name", [("sign", "angled-lamp"), ("speed", "light-profile"),
                                         ("switch", "gaussian-orientation")])
-def test_the_check_catches_a_broken_engine(kind, name, scalar_results):
+def test_the_check_catches_a_broken_engine(kind, name, scalar_results, monkeypatch):
+    monkeypatch.setenv("MINITAXIS_KERNEL", "numpy")  # the numpy code is what is broken
     with broken(kind):
         batch = batch_engine(_jobs(name))
     assert disagreements(scalar_results[name], batch) != []

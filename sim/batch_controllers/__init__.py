@@ -43,6 +43,11 @@ the engine finds a job's form there and nowhere else.
                                     drops those whose run has ended)
 ``record()``                        the per-robot values the exactness tests
                                     replay (a dict of arrays)
+``decide_fast(reading, words,``     :meth:`decide` on the form's compiled loop
+``first, skipped)``                 (:mod:`sim.batch_kernel`; ``skipped`` a bool
+                                    mask or None), where ``has_loop``: the same
+                                    IEEE operations in the same order, so the
+                                    same decisions and commands bit for bit
 =================================== ============================================
 """
 
@@ -94,6 +99,21 @@ def distinct(items, key):
     return uniq, index
 
 
+def floats_of(obj, names, n):
+    """``obj``'s per-robot settings ``names`` (each a float or an array) as float64 arrays of
+    its ``n`` running robots, for the compiled loops (made again when robots were dropped)."""
+    cache = obj.__dict__.setdefault("_floats_of", {})
+    out = []
+    for name in names:
+        a = cache.get(name)
+        if a is None or a.shape[0] != n:
+            v = getattr(obj, name)
+            a = cache[name] = np.full(n, v) if isinstance(v, float) else \
+                np.ascontiguousarray(v[:n], dtype=np.float64)
+        out.append(a)
+    return out
+
+
 def settings_key(settings):
     """A hashable key of a settings mapping (values by ``repr``)."""
     if not settings:
@@ -123,6 +143,7 @@ class BatchController:
     pair = None
     may_overflow = False
     within_limits = True
+    has_loop = False  # decide_fast exists (the compiled loop)
     _STATE = ()
     _SETTINGS = ()
 
@@ -178,6 +199,19 @@ class BatchController:
 
     def record(self):
         return {}
+
+    def _floats(self, *names):
+        """The per-robot settings ``names`` as float64 arrays (:func:`floats_of`)."""
+        return floats_of(self, names, self.n)
+
+    def _skipped(self, skipped):
+        """``skipped`` as a bool array of the running robots (all False for None)."""
+        if skipped is not None:
+            return skipped
+        none = self.__dict__.get("_none")
+        if none is None or none.shape[0] != self.n:
+            none = self._none = np.zeros(self.n, dtype=bool)
+        return none
 
 
 class DrivingForm:

@@ -45,3 +45,45 @@ class BatchBraitenberg(DrivingForm, BatchController):
         mean = 0.5 * left
         mean += 0.5 * right
         return self._rose(mean, first), w
+
+    has_loop = True
+
+    @staticmethod
+    def compile_loop():
+        """Compile :func:`_loop` (numba; its cache keeps it)."""
+        from sim.batch_kernel.jit import jit_loops
+
+        jit_loops(globals(), ("_loop",))
+
+    def decide_fast(self, reading, words, first, skipped=None):
+        """:meth:`decide` on :func:`_loop` (the same operations; the state in place)."""
+        left, right = reading
+        speed, k2 = self._floats("speed", "k2")
+        v, w = np.empty(self.n), np.empty(self.n)
+        _loop(left, right, first, self._skipped(skipped), self.prev, self.state, self.steps,
+              speed, k2, WHEEL_BASE_M, MAX_ANGULAR_RAD_S, v, w)
+        return v, w
+
+
+def _loop(left, right, first, skipped, prev, state, steps, speed, k2, base, limit, v, w):
+    """:meth:`BatchBraitenberg._decide` and ``_rose`` per robot, in their order."""
+    for i in range(left.shape[0]):
+        if skipped[i]:
+            v[i] = speed[i]
+            w[i] = 0.0
+            continue
+        total = left[i] + right[i]
+        diff = (left[i] - right[i]) / total if total > 0.0 else 0.0
+        om = k2[i] * diff
+        om = om / base
+        if om < -limit or om != om:  # numpy.clip: NaN stays NaN
+            om = om if om != om else -limit
+        elif om > limit:
+            om = limit
+        mean = 0.5 * left[i]
+        mean = mean + 0.5 * right[i]
+        state[i] = 2 if first else (3 if mean > prev[i] else 2)
+        prev[i] = mean
+        steps[i] = steps[i] + 1
+        v[i] = speed[i]
+        w[i] = om

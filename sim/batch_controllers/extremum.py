@@ -96,3 +96,59 @@ class BatchExtremumSeeking(DrivingForm, BatchController):
 
     def record(self):
         return {"xi": self.xi}
+
+    has_loop = True
+
+    @staticmethod
+    def compile_loop():
+        """Compile :func:`_loop` (numba; its cache keeps it)."""
+        from sim.batch_kernel.jit import jit_loops
+
+        jit_loops(globals(), _LOOPS)
+
+    def decide_fast(self, reading, words, first, skipped=None):
+        """:meth:`decide` on :func:`_loop` (the same operations; the state in place)."""
+        x = np.asarray(reading, dtype=np.float64)
+        speed, gain, alpha, floor = self._floats("speed", "gain", "alpha", "floor")
+        v, w = np.empty(self.n), np.empty(self.n)
+        _loop(x, first, self._skipped(skipped), self.eta, self.xi, self.prev, self.state,
+              self.steps, self.row, self.col, self._ncol, self.relative, speed, gain, alpha,
+              floor, self._sin, self._dither, MAX_ANGULAR_RAD_S, v, w)
+        return v, w
+
+
+_LOOPS = ("_loop",)
+
+
+def _loop(x, first, skipped, eta, xis, prev, state, steps, row, col, ncol, relative, speed,
+          gain, alpha, floor, sin_now, dither, limit, v, w):
+    """:meth:`BatchExtremumSeeking._decide` and ``_rose`` per robot, in their order."""
+    for i in range(x.shape[0]):
+        if skipped[i]:
+            v[i] = speed[i]
+            w[i] = 0.0
+            continue
+        xv = x[i]
+        e = xv if first else eta[i]
+        xi = xv - e
+        if relative[i]:
+            level = abs(e)
+            xi = xi / (level if level > floor[i] else floor[i])
+        step = xv - e
+        step = step * alpha[i]
+        eta[i] = e + step
+        at = row[i] + col[i]
+        om = gain[i] * xi
+        om = om * sin_now[at]
+        om = dither[at] + om
+        if om < -limit or om != om:  # numpy.clip: NaN stays NaN
+            om = om if om != om else -limit
+        elif om > limit:
+            om = limit
+        xis[i] = xi
+        row[i] = row[i] + ncol
+        state[i] = 2 if first else (3 if xv > prev[i] else 2)
+        prev[i] = xv
+        steps[i] = steps[i] + 1
+        v[i] = speed[i]
+        w[i] = om

@@ -3,7 +3,7 @@
 import numpy as np
 
 from minitaxis.motion import Motion
-from sim.batch_controllers import distinct, per_robot, settings_key
+from sim.batch_controllers import distinct, floats_of, per_robot, settings_key
 
 __all__ = ["BatchMotion", "motions", "PhaseForm"]
 
@@ -61,6 +61,33 @@ class BatchMotion:
         return v, np.where(phase, run_w, turn_w)
 
 
+    def floats(self, n):
+        """Its settings as float64 arrays of ``n`` robots, in :func:`_command`'s order."""
+        return floats_of(self, self._SETTINGS, n)
+
+
+_LOOPS = ("_command",)
+
+
+def _command(new, u_rate, sign_coin, active_speed, heading_noise, passive_speed, turn_rate_min,
+             turn_span):
+    """:meth:`BatchMotion.command` of one robot (phase ``new``), in its order: ``(v, w)``."""
+    if new:
+        w = u_rate * 2.0
+        w = w - 1.0
+        return active_speed, w * heading_noise
+    w = u_rate * turn_span
+    w = w + turn_rate_min
+    return passive_speed, w * (1.0 if sign_coin else -1.0)
+
+
+def compile_loops():
+    """Compile :func:`_command` (numba)."""
+    from sim.batch_kernel.jit import jit_loops
+
+    jit_loops(globals(), _LOOPS)
+
+
 class PhaseForm:
     """Mixin of the batch forms that choose a phase and drive it with the learner's motion
     primitives (run-tumble, random-walk): the logging arrays, the previous reading, and
@@ -89,3 +116,24 @@ class PhaseForm:
         super().shrink(m)
         self.motion.shrink(m)
         self.reward = self.reward[:m]
+
+    has_loop = True
+
+    @classmethod
+    def compile_loop(cls):
+        """Compile the motion's :func:`_command` and the form's ``_loop`` (numba)."""
+        from sim.batch_kernel.jit import jit_loops
+
+        compile_loops()
+        jit_loops(cls._loop_namespace(), ("_loop",))
+
+    def _phase_arrays(self):
+        """The logging arrays as the loop writes them in place: phase as bool, state and
+        action as int8 (owned arrays, made once)."""
+        if not self.__dict__.get("_owned"):
+            self.phase = np.array(self.phase, dtype=bool)
+            self.state = np.array(self.state, dtype=np.int8)
+            self.action = np.array(self.action, dtype=np.int8)
+            self.prev = np.array(self.prev, dtype=np.float64)
+            self._owned = True
+        return self.phase, self.state, self.action, self.prev

@@ -13,6 +13,7 @@ then the motion primitive of the new phase (``u_rate``, ``u_sign``).
 import numpy as np
 
 from sim.batch_controllers import BatchController, per_robot
+from sim.batch_controllers import motion as _motion
 from sim.batch_controllers.motion import PhaseForm
 
 __all__ = ["BatchRandomWalk"]
@@ -36,3 +37,38 @@ class BatchRandomWalk(PhaseForm, BatchController):
         r = np.zeros(self.n, dtype=bool) if first else x > self.prev
         new = f ^ (words.u_switch() < np.where(f, self.p_stop, self.p_go))
         return self._drive(f, r, new, x, words)
+
+    @staticmethod
+    def _loop_namespace():
+        return globals()
+
+    def decide_fast(self, reading, words, first, skipped=None):
+        """:meth:`decide` on :func:`_loop` (the same operations; the state in place)."""
+        phase, state, action, prev = self._phase_arrays()
+        p_stop, p_go = self._floats("p_stop", "p_go")
+        v, w = np.empty(self.n), np.empty(self.n)
+        _loop(np.asarray(reading, dtype=np.float64), first, self._skipped(skipped), phase,
+              state, action, prev, self.steps, words.u_switch(), p_stop, p_go, words.u_rate(),
+              words.sign_coin(), *self.motion.floats(self.n), v, w)
+        return v, w
+
+
+def _loop(x, first, skipped, phase, state, action, prev, steps, u_switch, p_stop, p_go, u_rate,
+          sign_coin, active_speed, heading_noise, passive_speed, turn_rate_min, turn_span, v, w):
+    """:meth:`BatchRandomWalk._decide` and ``PhaseForm._drive`` per robot, in their order."""
+    for i in range(x.shape[0]):
+        if skipped[i]:
+            v[i] = 0.0
+            w[i] = 0.0
+            continue
+        f = phase[i]
+        r = False if first else x[i] > prev[i]
+        new = f != (u_switch[i] < (p_stop[i] if f else p_go[i]))
+        state[i] = 2 * f + r
+        action[i] = new != f
+        phase[i] = new
+        prev[i] = x[i]
+        steps[i] = steps[i] + 1
+        v[i], w[i] = _motion._command(new, u_rate[i], sign_coin[i], active_speed[i],
+                                      heading_noise[i], passive_speed[i], turn_rate_min[i],
+                                      turn_span[i])

@@ -1,0 +1,62 @@
+"""The compiled kernel's switches and its compiler (see :mod:`sim.batch_kernel`)."""
+
+import importlib.util
+import os
+
+__all__ = ["MODES", "AUTO_SLOTS", "available", "mode", "enabled", "use_for", "loaded",
+           "jit_loops"]
+
+MODES = ("auto", "numba", "numpy")
+AUTO_SLOTS = 1500  # slots a process asks for from which auto loads the loops (bench.py)
+_LOADED = set()  # namespaces (module names) whose loops are compiled in this process
+_ASKED = [0]  # decision slots the engine was asked for in this process (auto)
+
+
+def available():
+    """Whether numba is installed (without importing it)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def mode():
+    """``MINITAXIS_KERNEL`` as one of :data:`MODES` (anything else: ``auto``)."""
+    value = os.environ.get("MINITAXIS_KERNEL", "auto")
+    return value if value in MODES else "auto"
+
+
+def enabled():
+    """Whether the loops are forced on: ``MINITAXIS_KERNEL=numba`` and numba installed."""
+    return mode() == "numba" and available()
+
+
+def loaded():
+    """Whether the loops are loaded in this process already (then they cost nothing more)."""
+    return bool(_LOADED)
+
+
+def use_for(slots):
+    """Whether an engine call of ``slots`` decision slots runs on the loops: always with
+    ``numba``, never with ``numpy`` or without numba; ``auto``: once the loops are loaded,
+    or once this process has asked for :data:`AUTO_SLOTS` slots (this call's included)."""
+    m = mode()
+    if m == "numpy" or not available():
+        return False
+    if m == "numba" or loaded():
+        return True
+    _ASKED[0] += slots
+    return _ASKED[0] >= AUTO_SLOTS
+
+
+def jit_loops(namespace, names):
+    """Compile the functions ``names`` of a module's ``namespace`` (its ``globals()``) with
+    numba, in that order, rebinding them there, so that a loop calling another calls the
+    compiled one (list callees first). Once per module; numba's cache keeps them."""
+    key = namespace["__name__"]
+    if key in _LOADED:
+        return
+    import numba
+
+    jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE: x / 0 is inf
+    for name in names:
+        namespace[name] = jit(namespace[name])
+    _LOADED.add(key)
+
