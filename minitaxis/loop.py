@@ -17,18 +17,22 @@ from minitaxis.errors import BadParameter
 from minitaxis.learner import Learner
 from minitaxis.motion import Motion
 from minitaxis.params import Params
-from minitaxis.setting import Setting
+from minitaxis.setting import Setting, as_integer, as_number
 
 DEFAULT_INTERVAL_S = 1.5  # decision interval, s; chosen with tools/sweep.py (README)
 MIN_INTERVAL_S = 0.001
-"""The shortest decision interval any command accepts, s: a decision a millisecond is
+"""The shortest decision interval any way in accepts, s: a decision a millisecond is
 beyond what a sensor integrates or a drive follows, and it bounds a simulated run's
 decisions (``duration / interval``)."""
+MAX_INTERVAL_S = 86400.0
+"""The longest decision interval, s: a day (longer is no run, and no sleep a port takes)."""
 
-# The loop's setting: the decision interval of every controller without one of its own.
-SETTINGS = (Setting("interval", DEFAULT_INTERVAL_S, MIN_INTERVAL_S, None, "s",
+# The loop's setting: the decision interval of every controller without one of its own; its
+# check is the interval's one validator (minitaxis.limits.interval, run_loop, every file).
+SETTINGS = (Setting("interval", DEFAULT_INTERVAL_S, MIN_INTERVAL_S, MAX_INTERVAL_S, "s",
                     "decision interval: a reading, a decision and a command each interval",
-                    expected="seconds >= %g" % MIN_INTERVAL_S),)
+                    expected="seconds, %g <= x <= %g (a day)" % (MIN_INTERVAL_S,
+                                                                 MAX_INTERVAL_S)),)
 # Search space of ``minitaxis tune`` for the decision interval, s: rows
 # ``(name, low, high, scale)`` as motion.SPACE.
 SPACE = (("interval", 0.5, 3.0, "log"),)
@@ -104,11 +108,19 @@ def run_loop(controller, sensor, drive, clock, interval=DEFAULT_INTERVAL_S, dura
     recorder sees ``reading=None`` and the hazard's name. Returns the number
     of decisions taken. The drive is stopped on every way out.
     """
-    if isinstance(interval, bool) or not isinstance(interval, (int, float)) \
-            or not interval > 0 or interval - interval != 0.0:
-        raise BadParameter("interval=%r is invalid: expected seconds > 0" % (interval,))
+    interval = SETTINGS[0].check(interval)  # the interval's one validator
     if duration is None and max_steps is None:
         raise BadParameter("run_loop needs duration= or max_steps=, got neither")
+    if duration is not None:
+        d = as_number(duration)
+        if d is None or d != d or d < 0:  # infinity: until stopped
+            raise BadParameter("duration=%r is invalid: expected seconds >= 0 (or inf)"
+                               % (duration,))
+    if max_steps is not None:
+        n = as_integer(max_steps)
+        if n is None or n < 0:
+            raise BadParameter("max_steps=%r is invalid: expected an integer >= 0"
+                               % (max_steps,))
     steps = 0
     try:
         start = clock.now()

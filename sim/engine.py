@@ -34,6 +34,7 @@ import math
 from typing import Any, Callable, Iterable, Mapping, Optional
 
 from minitaxis import controllers as registry
+from minitaxis import limits, outputs
 from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
@@ -43,9 +44,9 @@ from sim.rooms import Room
 from sim.scenarios import scenario as build_scenario
 from sim.world import SimPorts, World
 
-__all__ = ["Job", "simulate", "sim_ports", "result_row", "RESULT_KEYS", "trace_recorder",
-           "rows_recorder", "run", "run_job", "run_jobs", "check_job", "get_engine",
-           "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
+__all__ = ["Job", "simulate", "sim_ports", "run_observer", "run_measured", "result_row",
+           "RESULT_KEYS", "trace_recorder", "rows_recorder", "run", "run_job", "run_jobs",
+           "check_job", "get_engine", "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
 
 DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
 
@@ -89,6 +90,11 @@ class Job:
     action_bins: bool = False
     watchdog_s: Optional[float] = None
     controller: str = registry.DEFAULT
+
+    def __post_init__(self):
+        # the bounds every way in shares (minitaxis.limits): a run of at most 10**7 decisions
+        limits.duration(self.duration_s, limits.interval(self.interval_s, "interval_s"),
+                        "duration_s", zero_ok=True)
 
     def build_scenario(self) -> Room:
         """The job's :class:`~sim.rooms.Room`."""
@@ -179,6 +185,26 @@ def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metri
     return out
 
 
+def run_observer(scen: Room, x: float, y: float) -> tuple:
+    """``(metrics, observer)`` of a run from ``(x, y)`` in ``scen``: the target's
+    :class:`~sim.metrics.Metrics`, and the world's observer (the metrics themselves, or a
+    :class:`~sim.metrics.Decoys` over them in a room with decoys)."""
+    metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
+    if scen.decoys:
+        return metrics, Decoys(metrics, scen.decoys, (x, y), scen.capture_radius)
+    return metrics, metrics
+
+
+def run_measured(scen: Room, metrics: Metrics, observer, world: World) -> dict:
+    """The measured part of a result row (:meth:`sim.metrics.Metrics.result`,
+    ``decoy_arrival_s`` and ``ended_at``) of a run whose :func:`run_observer` gave
+    ``(metrics, observer)``, its robot now where ``world`` holds it."""
+    measured = metrics.result()
+    measured["decoy_arrival_s"] = observer.arrival if observer is not metrics else None
+    measured["ended_at"] = scen.ended_at(world.x, world.y)
+    return measured
+
+
 def simulate(scen: Room, pose: tuple, controller, seed: int,
              duration_s: float = DEFAULT_DURATION_S, interval_s: float = DEFAULT_INTERVAL_S,
              recorders: Iterable[Callable[[SimPorts], Callable]] = (), sensor_model=None, *,
@@ -207,9 +233,7 @@ def simulate(scen: Room, pose: tuple, controller, seed: int,
     row, bit for bit.
     """
     x, y, h = pose
-    metrics = Metrics(scen.peak, (x, y), scen.capture_radius, scen.crossing_radius)
-    decoys = scen.decoys
-    watch = Decoys(metrics, decoys, (x, y), scen.capture_radius) if decoys else metrics
+    metrics, watch = run_observer(scen, x, y)
     world = World(x, y, math.radians(h), arena=scen.arena, observer=watch, watchdog=watchdog_s)
     sim = sim_ports(world, scen, seed, sensor_model)
     chain = [make(sim) for make in recorders]
@@ -220,9 +244,7 @@ def simulate(scen: Room, pose: tuple, controller, seed: int,
     recorder = None if not chain else chain[0] if len(chain) == 1 else _Fanout(chain)
     decisions = run_loop(controller, sim.sensor, sim.drive, sim.clock, interval_s,
                          duration=duration_s, hazards=sim.hazards, recorder=recorder)
-    measured = metrics.result()
-    measured["decoy_arrival_s"] = watch.arrival if decoys else None
-    measured["ended_at"] = scen.ended_at(world.x, world.y)
+    measured = run_measured(scen, metrics, watch, world)
     return result_row(scen.name, start_index, seed, (x, y, h), measured, decisions,
                       world.bumps, (world.x, world.y, heading_deg(world.heading)),
                       None if bins is None else bins.result())
@@ -261,7 +283,8 @@ def run_job(job: Job, scen: Optional[Room] = None, controller=None,
     """:func:`run`, writing the trace CSV to ``job.trace_path`` when it is set."""
     if not job.trace_path:
         return run(job, scen, controller=controller, sensor_model=sensor_model)
-    with open(job.trace_path, "w", encoding="utf-8", newline="") as f:
+    # written whole or not at all, never through a link into another run's file
+    with outputs.replacing("trace", job.trace_path, protect=False) as f:
         return run(job, scen, controller=controller, trace=f, sensor_model=sensor_model)
 
 

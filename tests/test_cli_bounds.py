@@ -29,7 +29,8 @@ def one_line_2(argv, cli, expected):
     (["--scenario", "angled-lamp", "--param", "sensor_noise=1e308"], "sensor_noise=1e+308"),
     (["--scenario", "angled-lamp", "--param", "quantum=1e-308"], "quantum=1e-308"),
     (["--param", "epsilon=" + "9" * 400], "(400 characters)' is out of range"),
-    (["--param", "interval=1e-300"], "interval 1e-300 is too short: expected seconds >= 0.001"),
+    (["--param", "interval=1e-300"],
+     "interval=1e-300 is out of range: expected seconds, 0.001 <= x <= 86400 (a day)"),
     (["--seeds", "9" * 26], "is too many: expected at most 100000 runs"),
     (["--seeds", "30000"], "runs: expected at most 100000"),
     (["--duration", "1e300"], "decisions a run: expected at most 10000000"),
@@ -46,7 +47,7 @@ def test_a_config_that_is_not_utf8_or_not_plain_settings_is_one_line(tmp_path, c
     bad.write_bytes(b"epsilon = 0.2\n\xff\xfe\n")
     one_line_2(["sim", "--config", bad], cli, "is not UTF-8 text: byte 14")
     bad.write_text("epsilon = nan\n")
-    one_line_2(["sim", "--config", bad], cli, "epsilon = nan is not finite")
+    one_line_2(["sim", "--config", bad], cli, "epsilon=nan is invalid: expected a finite number")
     bad.write_text("interval = %s\n" % ("9" * 5000))
     one_line_2(["sim", "--config", bad], cli, "holds a value Python cannot read")
     bad.write_text("epsilon = [0.1]\n")
@@ -130,7 +131,8 @@ def test_run_refuses_empty_paths_and_too_short_intervals(cli):
     base = ["run", "--sensor", "tsl2591:emulated", "--drive", "none", "--steps", 1]
     one_line_2(base + ["--log", ""], cli, "--log '' is empty")
     one_line_2(base + ["--checkpoint", ""], cli, "--checkpoint '' is empty")
-    one_line_2(base + ["--interval", "0.0001"], cli, "--interval 0.0001 is too short")
+    one_line_2(base + ["--interval", "0.0001"], cli,
+               "--interval 0.0001 is out of range: expected seconds, 0.001 <= x")
 
 
 def test_a_checkpoint_whose_learner_disagrees_with_its_run_is_refused(tmp_path, cli):
@@ -200,10 +202,13 @@ def test_compare_bootstrap_has_a_documented_upper_bound(capsys, cli):
         .replace("  ", " ")
 
 
-@pytest.mark.parametrize("key,value", [("capture_radius_m", 1e300), ("crossing_radius_m", -1),
-                                       ("capture_radius_m", "x"), ("peak", [1e400, 0]),
-                                       ("peak", [0, 0, 0])])
-def test_report_bounds_what_summary_json_says(tmp_path, cli, key, value):
+@pytest.mark.parametrize("key,value,expected", [
+    ("capture_radius_m", 1e300, "scenario gaussian-orientation"),
+    ("crossing_radius_m", -1, "scenario gaussian-orientation"),
+    ("capture_radius_m", "x", "scenario gaussian-orientation"),
+    ("peak", [1e400, 0], "Infinity is not a number JSON can hold"),  # the strict reader's
+    ("peak", [0, 0, 0], "scenario gaussian-orientation")])
+def test_report_bounds_what_summary_json_says(tmp_path, cli, key, value, expected):
     """A radius (or peak) from summary.json beyond what the figures draw is one line, not a
     hang in matplotlib."""
     out = tmp_path / "s"
@@ -213,7 +218,7 @@ def test_report_bounds_what_summary_json_says(tmp_path, cli, key, value):
     doc = json.loads((out / "summary.json").read_text())
     doc["scenarios"]["gaussian-orientation"][key] = value
     (out / "summary.json").write_text(json.dumps(doc))
-    one_line_2(["report", out, "--out", tmp_path / "r"], cli, "scenario gaussian-orientation")
+    one_line_2(["report", out, "--out", tmp_path / "r"], cli, expected)
 
 
 def test_a_presets_file_of_garbage_is_one_line(tmp_path, cli):
@@ -266,9 +271,9 @@ def test_profile_prints_a_name_that_is_not_utf8(tmp_path, cli, monkeypatch):
     assert "wrote p\\xff.csv" in out and (tmp_path / "p\udcff.csv").exists()
 
 
-def test_twin_on_a_full_disk_stops_its_record_and_says_so(cli, monkeypatch):
-    """--record on /dev/full: the twin serves its duration, then one line, exit 1. (The
-    in-memory transport stands in for DDS: the record, not the wire, is under test.)"""
+def test_twin_refuses_a_record_that_is_not_a_regular_file(cli, monkeypatch):
+    """--record on /dev/full: refused before the twin serves (the record is an output like
+    a run's log: a regular file of its own). (The in-memory transport stands in for DDS.)"""
     from hal.ros2 import contract, transport
 
     real = transport.open_transport
@@ -277,11 +282,9 @@ def test_twin_on_a_full_disk_stops_its_record_and_says_so(cli, monkeypatch):
                         real(contract.MEMORY, domain, needs, required))
     status, out, err = cli("twin", "--scenario", "gaussian-orientation", "--duration", "0.1",
                            "--record", "/dev/full")
-    assert status == 1, err
-    assert "Traceback" not in err
-    assert err.splitlines()[-1].startswith("minitaxis twin: error: cannot write --record "
-                                           "'/dev/full': No space left on device")
-    assert json.loads(out)["scenario"] == "gaussian-orientation"
+    assert status == 2, err
+    assert err.splitlines() == ["minitaxis twin: error: --record '/dev/full' is a character "
+                                "device: expected a regular file"]
 
 
 def test_a_second_run_on_a_live_runs_checkpoint_names_the_holder(tmp_path, cli):

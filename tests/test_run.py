@@ -176,6 +176,9 @@ def test_saturation_stops_the_run_with_a_message_naming_the_sensor(tmp_path, cli
     assert out.splitlines()[-1] == "drive: stop"
     assert checkpoint.load(str(tmp_path / "ck.json"))["decisions"] == 0
     os.unlink(tmp_path / "ck.json")
+    status, out, err = cli(*argv + ["--auto-range"])  # its journal is kept, never overwritten
+    assert status == 2 and "ck.json.journal.csv' holds 55 bytes already" in err, err
+    os.unlink(tmp_path / "ck.json.journal.csv")
     status, out, err = cli(*argv + ["--auto-range"])  # steps down to 1x and measures
     assert status == 0, err
 
@@ -209,7 +212,8 @@ def test_an_unwritable_log_is_refused_before_the_drive_opens(device, tmp_path, c
     status, out, err = cli("run", "--sensor", "serial:" + device.port, "--drive", "none",
                            "--interval", "0.02", "--steps", 50, "--log", "/dev/full",
                            "--checkpoint", tmp_path / "ck.json")
-    assert status == 2 and "cannot write log '/dev/full'" in err and "No space left" in err
+    assert status == 2 and "--log '/dev/full' is a character device: expected a regular file" \
+        in err
     assert out == "" and len(err.splitlines()) == 1  # nothing opened the drive
     assert not (tmp_path / "ck.json").exists()
 
@@ -301,15 +305,21 @@ def test_ros2_specs_without_the_plugin_say_why_and_exit_2(spec, kind, device, cl
     (["--sensor", "serial:/dev/ttyACM0@fast"], "baud rate 'fast' is invalid"),
     (["--sensor", "lamp"], "sensor 'lamp' is unknown"),
     (["--drive", "tank"], "drive 'tank' is unknown"),
-    (["--duration", "-1"], "--duration -1.0 is invalid"),
+    (["--duration", "-1"], "--duration -1.0 is out of range: expected seconds > 0"),
     (["--duration", "nan"], "--duration nan is invalid"),
-    (["--interval", "0"], "--interval 0.0 is invalid"),
+    (["--interval", "0"], "--interval 0.0 is out of range: expected seconds, 0.001 <= x"),
+    (["--interval", "1e300"], "--interval 1e+300 is out of range"),
+    (["--odom-timeout", "1e300"], "--odom-timeout 1e+300 is out of range: expected seconds, "
+                                  "0 < x <= 86400 (a day)"),
+    (["--max-reading-age", "1e300"], "--max-reading-age 1e+300 is out of range"),
+    (["--steps", str(10 ** 8)], "--steps 100000000 is invalid"),
+    (["--drive", "create3:/" + "a" * 300], "namespace '/aaaa"),  # before anything opens
     (["--steps", "0"], "--steps 0 is invalid"),
     (["--checkpoint-every", "0"], "--checkpoint-every 0 is invalid"),
     (["--param", "epsilon=2"], "epsilon=2 is out of range"),
     (["--param", "bogus=1"], "unknown setting 'bogus'"),
     (["--param", "interval=fast"], "--param interval 'fast' is invalid"),
-    (["--serial-timeout", "0"], "timeout=0.0 is invalid"),
+    (["--serial-timeout", "0"], "--serial-timeout 0.0 is out of range"),
 ])
 def test_usage_errors_exit_2_with_the_bad_value(argv, expected, cli):
     base = {"--sensor": "tsl2591:emulated", "--drive": "none"}
@@ -401,9 +411,11 @@ def test_a_drive_plugin_refusing_its_options_is_a_usage_error(tmp_path, cli, mon
 
     plugin.open_drive = refuse
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", plugin)
-    status, out, err = cli("run", "--sensor", "tsl2591:emulated", "--drive", "create3:bad ns",
-                           "--steps", 1, "--checkpoint", tmp_path / "ck.json")
-    assert status == 2 and "namespace 'bad ns' is invalid" in err
+    # a name the ROS 2 rules take (one that breaks them is refused before the plugin runs)
+    status, out, err = cli("run", "--sensor", "tsl2591:emulated", "--drive",
+                           "create3:/no_such_robot", "--steps", 1, "--checkpoint",
+                           tmp_path / "ck.json")
+    assert status == 2 and "namespace '/no_such_robot' is invalid" in err
     assert out == ""  # no drive was opened, so there was nothing to stop
 
 

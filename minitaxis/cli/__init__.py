@@ -15,6 +15,7 @@ import importlib
 import signal
 import sys
 
+from minitaxis.cli.options import one_line
 from minitaxis.errors import UsageError
 from minitaxis.cli.signals import EXIT_STATUS, Terminated
 
@@ -78,7 +79,7 @@ def main(argv=None):
         command = "minitaxis " + args.command
         return args.func(args)
     except UsageError as e:
-        print("%s: error: %s" % (command, e), file=sys.stderr)
+        print("%s: error: %s" % (command, one_line(e)), file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # a signal before (or after) a command's own handling
         print("%s: interrupted" % command, file=sys.stderr)

@@ -42,7 +42,7 @@ import textwrap
 import time
 from typing import Callable, List, Optional, Sequence, TextIO
 
-from minitaxis.cli.options import int_option, path_option, seconds_option, shown_path
+from minitaxis.cli.options import int_option, path_option, shown_path, timeout_option
 from minitaxis.errors import UsageError
 from minitaxis.cli.signals import EXIT_STATUS, StopOnSignal, Terminated
 
@@ -107,6 +107,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def parse_distances(text: str) -> List[float]:
     """``"0,0.5,1"`` -> ``[0.0, 0.5, 1.0]``, checked as the profile loader checks them."""
     from minitaxis.errors import BadParameter
+    from minitaxis.files import shown
     from sim.profile import ProfileCurve
 
     out = []
@@ -114,24 +115,32 @@ def parse_distances(text: str) -> List[float]:
         try:
             value = float(part)
         except ValueError:
-            raise UsageError("--distances %r: %r is not a number of metres: expected "
-                             "D1,D2,... e.g. 0,0.25,0.5,1,2" % (text, part.strip()))
+            raise UsageError("--distances %s: %s is not a number of metres: expected "
+                             "D1,D2,... e.g. 0,0.25,0.5,1,2" % (shown(text), shown(part.strip())))
         out.append(value)
     try:  # the loader's own checks (count, finite, >= 0, increasing) on a falling dummy
         ProfileCurve(out, [float(len(out) - i) for i in range(len(out))])
     except BadParameter as e:
-        raise UsageError("--distances %r: %s" % (text, str(e).replace("profile ", "", 1)))
+        raise UsageError("--distances %s: %s" % (shown(text), str(e).replace("profile ", "", 1)))
     return out
 
 
 def check_out(path: str) -> None:
-    """A UsageError now (before anything is recorded) if ``path`` cannot be written."""
+    """A UsageError now (before anything is recorded) if ``path`` cannot be written: a
+    directory, device or pipe, or a run's file (:func:`minitaxis.outputs.check_document`)."""
+    from minitaxis import outputs
+    from minitaxis.errors import BadParameter
+
     path_option("--out", path)
     if os.path.isdir(path):
         raise UsageError("--out %r is a directory: expected a file name such as my.csv" % path)
     if os.path.exists(path) and not os.path.isfile(path):  # the rename would replace it
         raise UsageError("--out %r is not a regular file (a device or a pipe): expected a file "
                          "name such as my.csv" % path)
+    try:
+        outputs.check_document("--out", path)
+    except BadParameter as e:
+        raise UsageError(str(e))
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise UsageError("--out %r: the folder %r does not exist" % (path, folder))
@@ -256,15 +265,9 @@ def write_profile(path: str, points: Sequence[Point], fitted: Sequence[float],
         s = p.stats
         lines.append("%.9g,%.9g,%.9g,%d  # mean %.9g%s" % (
             p.distance, w, s["stdev"], s["n"], s["mean"], ", pooled" if w != s["mean"] else ""))
-    tmp = "%s.tmp%d" % (path, os.getpid())
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write("\n".join(lines) + "\n")
-        os.replace(tmp, path)
-    except OSError:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    from minitaxis import outputs
+
+    outputs.write_document("--out", path, "\n".join(lines) + "\n")  # atomic, never a run's
 
 
 # ----- the command ----------------------------------------------------------------------------
@@ -278,7 +281,7 @@ def handle(args: argparse.Namespace, stdin: Optional[TextIO] = None) -> int:
     err = sys.stderr
     distances = parse_distances(args.distances)
     n = int_option("--readings", args.readings, low=1)
-    every = seconds_option("--every", args.every)
+    every = timeout_option("--every", args.every)  # a wait: at most a day
     check_out(args.out)
     try:
         sensor = specs.open_sensor(args.sensor, args)
@@ -336,9 +339,9 @@ def _finish(args: argparse.Namespace, points: Sequence[Point], unit: str, n: int
     note = "sensor %s, %d readings per distance, readings %s" % (args.sensor, n, unit)
     try:
         write_profile(args.out, points, fitted, note)
-    except OSError as e:
+    except (OSError, BadParameter) as e:  # the disk, or --out became a run's file meanwhile
         print("minitaxis profile: cannot write %r: %s; nothing written"
-              % (args.out, e.strerror or e), file=sys.stderr)
+              % (args.out, getattr(e, "strerror", None) or e), file=sys.stderr)
         return 1
     for line in table(points, fitted):
         print(line)
