@@ -74,7 +74,7 @@ def test_three_tuners_on_one_study_share_it(tmp_path):
 
 def test_a_killed_tuners_trial_alone_is_failed_by_two_live_ones(tmp_path):
     """Two tuners share the study a third one died in: they finish it, and they fail the
-    dead one's trial (its heartbeat stopped), none of their own."""
+    dead one's trials (their heartbeats stopped), none of their own."""
     db = tmp_path / "k.db"
     slow = ["--controller", "random-walk", "--scenario", "angled-lamp", "--seeds", "4",
             "--duration", "3000", "--storage", url(db)]
@@ -90,7 +90,13 @@ def test_a_killed_tuners_trial_alone_is_failed_by_two_live_ones(tmp_path):
                 continue
     victim.send_signal(signal.SIGKILL)
     victim.wait(30)
-    assert trial_states(db).count("RUNNING") == 1
+    running = trial_states(db).count("RUNNING")  # k of one batch (the batch engine)
+    assert running >= 1
+    # it died a minute ago (beyond the 2 s grace): the live ones need not outlast the grace
+    con = sqlite3.connect(db)
+    con.execute("update trial_heartbeats set heartbeat = datetime(heartbeat, '-60 seconds')")
+    con.commit()
+    con.close()
     target = trial_states(db).count("COMPLETE") + 8
     live = [start("tune", *slow, "--trials", target) for _ in range(2)]
     for p in live:
@@ -98,7 +104,7 @@ def test_a_killed_tuners_trial_alone_is_failed_by_two_live_ones(tmp_path):
         assert p.returncode == 0, err
         assert "dropped" not in err, err
     got = trial_states(db)
-    assert got.count("FAIL") == 1 and "RUNNING" not in got, got
+    assert got.count("FAIL") == running and "RUNNING" not in got, got
     assert got.count("COMPLETE") >= target
 
 

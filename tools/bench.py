@@ -771,6 +771,13 @@ def kernel_cases() -> tuple[tuple[str, str, int, float, float], ...]:
             (heavy, "angled-lamp", 100, 300.0, 0.1))
 
 
+def auto_slots() -> int:
+    """The slots from which ``MINITAXIS_KERNEL=auto`` loads the compiled loops."""
+    from sim.batch_kernel import AUTO_SLOTS
+
+    return AUTO_SLOTS
+
+
 def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     """The batch engine per decision slot with the optional numba kernel (sim.batch_kernel)
     and with numpy alone, interleaved, on the same jobs; the results must be equal."""
@@ -814,20 +821,27 @@ def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
             os.environ["MINITAXIS_KERNEL"] = saved
     import subprocess
 
-    probe = ("import time; t = time.perf_counter(); import numpy as np, sim.batch_kernel as k; "
-             "k._build(); a = np.zeros(3); k._distances(a, a, a, a, a[:1], a[:1], False, a, a); "
+    probe = ("import os, sys, time; os.environ['MINITAXIS_KERNEL'] = sys.argv[1]; "
+             "t = time.perf_counter(); from minitaxis import controllers as reg; "
+             "from sim.batch import run_jobs; from sim.engine import Job; "
+             "run_jobs([Job('gaussian-orientation', seed=k, duration_s=3.0, controller=e.name) "
+             "for k in range(2) for e in reg.CONTROLLERS if e.batch]); "
              "print(time.perf_counter() - t)")
-    start = float(subprocess.run([sys.executable, "-c", probe], cwd=str(ROOT), check=True,
-                                 capture_output=True, text=True).stdout)
-    rows.append(Row("compiled kernel", "start-up: import numba, load the compiled loops",
-                    start, "s", None, "per process, from numba's cache (fresh interpreter)"))
+    start = {}
+    for mode in ("numba", "numpy"):
+        start[mode] = float(subprocess.run([sys.executable, "-c", probe, mode], cwd=str(ROOT),
+                                           check=True, capture_output=True, text=True).stdout)
+    rows.append(Row("compiled kernel", "start-up: import numba, load every compiled loop",
+                    start["numba"] - start["numpy"], "s", None,
+                    "per process, from numba's cache (fresh interpreters: a 3 s run of every "
+                    "controller with and without the loops)"))
     notes = ["compiled kernel: best of 3 interleaved calls of sim.batch.run_jobs with "
-             "MINITAXIS_KERNEL=numba (the world's arcs, the distances to the peak and the "
-             "metrics' pass over the pieces compiled) and without; the ratio is numba / numpy. "
-             "The rest of a slot (the field, the sensor model, the controller, walls, the "
-             "queue of exact solutions) is numpy in both. The kernel is off by default: its "
-             "start-up (last row) is paid once per process and is won back only after "
-             "start-up / (numpy - numba) slots."]
+             "MINITAXIS_KERNEL=numba (the whole decision slot compiled: the world's arcs, the "
+             "distances and the metrics' pass, the fields and the sensor model, each batch "
+             "form's decision; sim/batch_kernel) and MINITAXIS_KERNEL=numpy; the ratio is "
+             "numba / numpy. The default (auto) loads the loops once a process has asked for "
+             "%d decision slots: the start-up (last row) is paid once per process and is won "
+             "back only after start-up / (numpy - numba) slots." % auto_slots()]
     return rows, notes
 
 

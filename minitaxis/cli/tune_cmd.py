@@ -339,8 +339,20 @@ def handle(args):
     from minitaxis.cli.signals import StopOnSignal
 
     stop = StopOnSignal().install()  # first: a signal while the options are checked counts
+    opened = {}
+    try:
+        return _handle(args, stop, opened)
+    finally:
+        if "storage" in opened:  # its connections closed: the study's file whole at rest
+            from sim import tune
+
+            tune.close_storage(opened["storage"])
+
+
+def _handle(args, stop, opened):
     try:
         plan = build(args)
+        opened["storage"] = plan["storage"]
         if stop.status:
             print("minitaxis tune: interrupted before the study was opened; nothing touched",
                   file=sys.stderr)

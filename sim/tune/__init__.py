@@ -27,12 +27,13 @@ from sim.tune.objective import (BATCH_MIN_RUNS, BATCH_ROBOTS, DEFAULT_SEED, ENGI
                                 plan_trial, runs_per_trial, score, simulate)
 from sim.tune.space import Dim, build_space, default_space, parse_space, trial_settings
 from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_settings,
-                            check_storage, complete_trials, open_study, optimize, study_meta)
+                            check_storage, close_storage, complete_trials, open_study,
+                            optimize, study_meta)
 
 __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "META_KEY",
            "SCALES", "Dim", "default_space", "parse_space", "build_space", "trial_settings",
            "score", "engine_for", "simulate", "evaluate", "make_task", "Stopped",
-           "StudyMismatch", "study_meta", "check_storage", "open_study", "optimize",
+           "StudyMismatch", "study_meta", "check_storage", "close_storage", "open_study", "optimize",
            "complete_trials", "best_settings", "LocalExecutor", "DaskExecutor",
            "BatchExecutor", "BATCH_ROBOTS", "MAX_BATCH_TRIALS", "ENGINES", "batch_trials",
            "default_engine", "evaluate_many", "plan_trial", "runs_per_trial"]

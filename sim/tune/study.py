@@ -48,7 +48,8 @@ from sim.tune.objective import Stopped
 from sim.tune.space import trial_settings
 
 __all__ = ["DEFAULT_STORAGE", "META_KEY", "HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S",
-           "StudyMismatch", "StorageError", "study_meta", "check_storage", "open_study",
+           "StudyMismatch", "StorageError", "study_meta", "check_storage", "close_storage",
+           "open_study",
            "complete_trials", "best_settings", "optimize", "Heartbeats", "describe_error"]
 
 DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
@@ -61,6 +62,12 @@ GRACE_S = 30
 SQLITE_BUSY_S = 60
 """Seconds an SQLite connection waits for another tuner's write before it gives up."""
 SQLITE_HEADER = b"SQLite format 3\x00"
+SQLITE_PRAGMAS = ("PRAGMA journal_mode=WAL", "PRAGMA synchronous=NORMAL")
+"""Every SQLite connection of a study: write-ahead logging, synced at checkpoints rather
+than at every commit (Optuna commits about 17 times per trial; a synced commit costs
+5-10 ms on a loaded disk, 0.02 ms in WAL). A killed tuner loses nothing; a power cut may
+lose the last commits, never the database. Where WAL cannot be had (a read-only
+directory, a network file system), the database keeps its own journal."""
 
 
 class StudyMismatch(BadParameter):
@@ -188,6 +195,45 @@ def _probe_write(url, storage):
         conn.close()
 
 
+def _set_pragmas(dbapi_connection, record=None):
+    """:data:`SQLITE_PRAGMAS` on a new SQLite connection (a pragma the file refuses, e.g.
+    WAL in a read-only directory, leaves its default)."""
+    cur = dbapi_connection.cursor()
+    try:
+        for pragma in SQLITE_PRAGMAS:
+            try:
+                cur.execute(pragma).fetchall()
+            except Exception:
+                pass
+    finally:
+        cur.close()
+
+
+class _sqlite_pragmas:
+    """While Optuna makes an SQLite storage's engine (it connects at once, to make its
+    tables), every new SQLAlchemy connection gets :data:`SQLITE_PRAGMAS`; the engine keeps
+    the listener for the connections it makes later."""
+
+    def __init__(self, sqlite):
+        self.sqlite = sqlite
+
+    def __enter__(self):
+        if self.sqlite:
+            from sqlalchemy import event
+            from sqlalchemy.engine import Engine
+
+            event.listen(Engine, "connect", _set_pragmas)
+        return self
+
+    def __exit__(self, *exc):
+        if self.sqlite:
+            from sqlalchemy import event
+            from sqlalchemy.engine import Engine
+
+            event.remove(Engine, "connect", _set_pragmas)
+        return False
+
+
 def check_storage(url, default=DEFAULT_STORAGE):
     """An Optuna RDB storage for ``url`` with heartbeats on, its file and its writability
     checked (module docstring); a bad one is a :class:`StorageError` (one line)."""
@@ -202,9 +248,14 @@ def check_storage(url, default=DEFAULT_STORAGE):
     kwargs = {"connect_args": {"timeout": SQLITE_BUSY_S}} if sqlite else {}
     for attempt in range(5):
         try:
-            storage = optuna.storages.RDBStorage(url, engine_kwargs=kwargs,
-                                                 heartbeat_interval=HEARTBEAT_S,
-                                                 grace_period=GRACE_S)
+            with _sqlite_pragmas(sqlite):
+                storage = optuna.storages.RDBStorage(url, engine_kwargs=kwargs,
+                                                     heartbeat_interval=HEARTBEAT_S,
+                                                     grace_period=GRACE_S)
+            if sqlite:  # the connections it makes from now on
+                from sqlalchemy import event
+
+                event.listen(storage.engine, "connect", _set_pragmas)
             break
         except Exception as e:  # SQLAlchemy and Optuna raise many kinds; all are a bad URL
             cause = str(root_cause(e))
@@ -215,6 +266,14 @@ def check_storage(url, default=DEFAULT_STORAGE):
     if sqlite:
         _probe_write(url, storage)
     return storage
+
+
+def close_storage(storage):
+    """Close ``storage``'s database connections (an SQLite file's write-ahead log is then
+    written back into it and removed: the file alone holds the study)."""
+    engine = getattr(storage, "engine", None)
+    if engine is not None:
+        engine.dispose()
 
 
 def fail_stale(study):
