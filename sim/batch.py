@@ -397,7 +397,7 @@ def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None, fast=N
     order = sorted(range(len(jobs)), key=lambda i: (-counts[i], group[i]))
     sj = [jobs[i] for i in order]
     if fast is None:
-        fast = _kernel.use_for(max(counts))
+        fast = _kernel.use_for(max(counts), len(jobs))
     run = _Batch(sj, [counts[i] for i in order], [scens[i] for i in order], form,
                  [_prepared[i] for i in order], record, order, fast)
     sorted_results = run.results()
@@ -757,12 +757,13 @@ def run_jobs(jobs, progress: Optional[Callable] = None, max_robots: int = MAX_RO
     done = 0
     batches = plan_batches(jobs, max_robots, scens)
     # the compiled loops or numpy, once for the call: by its slots (the same results)
+    # (the batches it suits: auto leaves large ones on numpy)
     fast = _kernel.use_for(sum(max(slot_count(float(jobs[i].duration_s),
                                               float(jobs[i].interval_s)) for i in chunk)
-                               for chunk, _ in batches))
+                               for chunk, _ in batches if _kernel.suits(len(chunk))))
     for chunk, prepared in batches:
         batch = run_batch([jobs[i] for i in chunk], _scens=[scens[i] for i in chunk],
-                          _prepared=prepared, fast=fast)
+                          _prepared=prepared, fast=fast and _kernel.suits(len(chunk)))
         for i, r in zip(chunk, batch):
             if "failed" in r:
                 failed.append((i, r["failed"]))

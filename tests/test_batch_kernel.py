@@ -86,7 +86,7 @@ def test_the_kernel_agrees_on_a_large_batch_too(monkeypatch):
     assert fast == slow
 
 
-def test_auto_loads_the_loops_only_for_enough_slots(monkeypatch):
+def test_auto_loads_the_loops_only_for_enough_slots_of_small_batches(monkeypatch):
     from sim.batch_kernel import jit
 
     monkeypatch.delenv("MINITAXIS_KERNEL", raising=False)
@@ -98,5 +98,8 @@ def test_auto_loads_the_loops_only_for_enough_slots(monkeypatch):
     monkeypatch.setattr(jit, "_ASKED", [0])
     jit._LOADED.add("a module")  # once loaded, every call takes them
     assert batch_kernel.use_for(1)
+    assert not batch_kernel.use_for(1, batch_kernel.AUTO_MAX_ROBOTS + 1)  # numpy's size
+    monkeypatch.setenv("MINITAXIS_KERNEL", "numba")
+    assert batch_kernel.use_for(1, 10 ** 6)
     monkeypatch.setenv("MINITAXIS_KERNEL", "numpy")
     assert not batch_kernel.use_for(10 ** 9)

@@ -11,8 +11,9 @@ its four variants and the four baselines) it runs ``minitaxis tune`` with the
 same budget: ``--trials`` trials, each on the four thesis scenarios from each
 start ``--seeds`` times, on the tuning seeds from ``--seed`` (default 100000;
 the README's evaluation seeds start at 0), 800 s runs, Optuna's TPE seeded from
-``--seed`` (as ``minitaxis tune`` seeds it) and trials one at a time in one process, so the same command
-gives the same presets. ``--engine batch`` (the default where numpy is installed)
+``--seed`` (as ``minitaxis tune`` seeds it), each study in one process, so the same
+command gives the same presets (``--jobs N`` runs N studies at once, the machine's cores
+by default: the studies are independent, so their results do not depend on it). ``--engine batch`` (the default where numpy is installed)
 evaluates several trials per batch of the vectorised engine, as ``minitaxis tune``
 does (the number per batch is recorded in each study); ``--engine scalar`` runs
 the reference engine, one trial at a time. Each controller's study lives in
@@ -30,6 +31,7 @@ import os
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -65,6 +67,11 @@ def tune_one(controller, args, log):
     return doc
 
 
+def default_jobs():
+    """The machine's cores (the studies are independent processes)."""
+    return max(1, os.cpu_count() or 1)
+
+
 def build_parser():
     """The options; their defaults are the protocol that wrote the shipped presets."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -82,6 +89,10 @@ def build_parser():
     parser.add_argument("--json", metavar="FILE", help="also write every study's result")
     parser.add_argument("--controller", action="append", default=[],
                         help="only these controllers (default: all of compare)")
+    parser.add_argument("--jobs", type=int, default=default_jobs(),
+                        help="studies run at once, each in its own process (default %d: the "
+                             "machine's cores); the studies do not depend on it"
+                             % default_jobs())
     parser.add_argument("--engine", choices=("scalar", "batch"), default=compare.default_engine(),
                         help="the engine of every study (default %s: batch where numpy is "
                              "installed)" % compare.default_engine())
@@ -89,12 +100,15 @@ def build_parser():
 
 
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error("--jobs %d is invalid: expected an integer >= 1" % args.jobs)
     names = args.controller or list(controllers.NAMES)
     t0 = time.perf_counter()
-    docs = {}
-    for c in names:
-        docs[c] = tune_one(c, args, sys.stderr)
+    with ThreadPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
+        futures = [(c, pool.submit(tune_one, c, args, sys.stderr)) for c in names]
+        docs = dict((c, f.result()) for c, f in futures)
     total = time.perf_counter() - t0
     budget = {"trials": args.trials, "seeds_per_start": args.seeds, "tuning_seed": args.seed,
               "duration_s": args.duration, "scenarios": "the four thesis scenarios",
@@ -105,8 +119,8 @@ def main(argv=None):
     comments = ["Tuned presets of minitaxis compare (code defaults <- variant <- preset <- "
                 "--config/--param).",
                 "Written by: python tools/tune_all.py --trials %d --seeds %d --seed %d "
-                "--duration %g --engine %s" % (args.trials, args.seeds, args.seed, args.duration,
-                                               args.engine),
+                "--duration %g --engine %s --jobs %d" % (args.trials, args.seeds, args.seed,
+                                                         args.duration, args.engine, args.jobs),
                 "Budget per controller: %d trials x %d runs (4 scenarios x 5 starts x %d "
                 "seeds), tuning seeds %d+." % (args.trials, 20 * args.seeds, args.seeds,
                                                args.seed),

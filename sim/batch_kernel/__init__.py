@@ -28,19 +28,22 @@ numpy), and any field or sensor model without a loop (several lamps, a recorded
 spread).
 
 ``MINITAXIS_KERNEL`` chooses: ``numba`` (always, where installed), ``numpy``
-(never), unset or ``auto`` (where installed, once the process has asked the
-engine for :data:`AUTO_SLOTS` decision slots in all, or the loops are loaded):
+(never), unset or ``auto`` (where installed, for batches of at most
+:data:`AUTO_MAX_ROBOTS` robots, once the process has asked the engine for
+:data:`AUTO_SLOTS` decision slots of them in all, or the loops are loaded):
 importing numba and loading the compiled loops from numba's cache costs about
 0.8 s of CPU per process (the first run on a machine compiles them, once, into
-``__pycache__``), which a few thousand slots win back. Since the results are the
-same, the choice changes only the time.
+``__pycache__``), which a few thousand slots win back; from about 2,000 robots a
+batch, numpy's whole-array calls cost no more per slot than the loops
+(``tools/bench.py --only compiled``). Since the results are the same, the choice
+changes only the time.
 """
 
-from sim.batch_kernel.jit import (AUTO_SLOTS, MODES, available, enabled, jit_loops, loaded,
-                                  mode, use_for)
+from sim.batch_kernel.jit import (AUTO_MAX_ROBOTS, AUTO_SLOTS, MODES, available, enabled,
+                                  jit_loops, loaded, mode, suits, use_for)
 
-__all__ = ["MODES", "AUTO_SLOTS", "available", "mode", "enabled", "use_for", "loaded",
-           "jit_loops", "compile_all"]
+__all__ = ["MODES", "AUTO_SLOTS", "AUTO_MAX_ROBOTS", "available", "suits", "mode", "enabled",
+           "use_for", "loaded", "jit_loops", "compile_all"]
 
 
 def compile_all():

@@ -3,11 +3,13 @@
 import importlib.util
 import os
 
-__all__ = ["MODES", "AUTO_SLOTS", "available", "mode", "enabled", "use_for", "loaded",
-           "jit_loops"]
+__all__ = ["MODES", "AUTO_SLOTS", "AUTO_MAX_ROBOTS", "available", "suits", "mode", "enabled",
+           "use_for", "loaded", "jit_loops"]
 
 MODES = ("auto", "numba", "numpy")
 AUTO_SLOTS = 1500  # slots a process asks for from which auto loads the loops (bench.py)
+AUTO_MAX_ROBOTS = 2500  # auto runs batches of more robots on numpy (bench.py: from about
+# 2,000 robots numpy's whole-array calls cost no more per slot than the loops)
 _LOADED = set()  # namespaces (module names) whose loops are compiled in this process
 _ASKED = [0]  # decision slots the engine was asked for in this process (auto)
 
@@ -33,14 +35,25 @@ def loaded():
     return bool(_LOADED)
 
 
-def use_for(slots):
-    """Whether an engine call of ``slots`` decision slots runs on the loops: always with
-    ``numba``, never with ``numpy`` or without numba; ``auto``: once the loops are loaded,
-    or once this process has asked for :data:`AUTO_SLOTS` slots (this call's included)."""
+def suits(robots):
+    """Whether a batch of ``robots`` robots runs on the loops once they are chosen: always
+    with ``numba``; ``auto``: at most :data:`AUTO_MAX_ROBOTS`."""
+    return mode() == "numba" or robots <= AUTO_MAX_ROBOTS
+
+
+def use_for(slots, robots=1):
+    """Whether an engine call of ``slots`` decision slots of batches of at most ``robots``
+    robots runs on the loops: always with ``numba``, never with ``numpy`` or without numba;
+    ``auto``: for at most :data:`AUTO_MAX_ROBOTS` robots, once the loops are loaded or once
+    this process has asked for :data:`AUTO_SLOTS` such slots (this call's included)."""
     m = mode()
     if m == "numpy" or not available():
         return False
-    if m == "numba" or loaded():
+    if not suits(robots):
+        return False
+    if m == "numba":
+        return True
+    if loaded():
         return True
     _ASKED[0] += slots
     return _ASKED[0] >= AUTO_SLOTS
