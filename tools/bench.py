@@ -741,13 +741,13 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
 
     import heldout
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with contextlib.redirect_stdout(io.StringIO()):
         heldout.main([])
-    held = time.perf_counter() - t0
+    held, cpu = time.perf_counter() - t0, time.process_time() - c0
     rows.append(Row("study", "held-out suite (tools/heldout.py), batch", held, "s", None,
-                    "target <= 20 s on this machine: %s" % _verdict(held <= 20.0,
-                                                                     held / 20.0 - 1.0)))
+                    "%.1f s of CPU; target <= 20 s on this machine: %s"
+                    % (cpu, _verdict(held <= 20.0, held / 20.0 - 1.0))))
     notes = ["study: wall time of one run each, in this process (imports and the sampler's "
              "own time included): `minitaxis %s --engine E`, `minitaxis %s --engine E "
              "--storage <fresh sqlite>` for each tuned controller (the batch engine evaluates "
@@ -766,7 +766,7 @@ def kernel_cases() -> tuple[tuple[str, str, int, float, float], ...]:
 
     heavy = heavy_controller()
     return ((heavy, "gaussian-orientation", 100, 300.0, 0.1),
-            (heavy, "gaussian-orientation", 2000, 300.0, 0.1),
+            (heavy, "gaussian-orientation", 1000, 300.0, 0.1),
             (registry.DEFAULT, "gaussian-orientation", 10_000, 300.0, 1.5),
             (heavy, "angled-lamp", 100, 300.0, 0.1))
 

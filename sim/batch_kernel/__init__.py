@@ -33,7 +33,7 @@ spread).
 :data:`AUTO_SLOTS` decision slots of them in all, or the loops are loaded):
 importing numba and loading the compiled loops from numba's cache costs about
 0.8 s of CPU per process (the first run on a machine compiles them, once, into
-``__pycache__``), which a few thousand slots win back; from about 2,000 robots a
+``__pycache__``), which a few thousand slots win back; from about 1,000 robots a
 batch, numpy's whole-array calls cost no more per slot than the loops
 (``tools/bench.py --only compiled``). Since the results are the same, the choice
 changes only the time.

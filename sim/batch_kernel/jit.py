@@ -8,8 +8,9 @@ __all__ = ["MODES", "AUTO_SLOTS", "AUTO_MAX_ROBOTS", "available", "suits", "mode
 
 MODES = ("auto", "numba", "numpy")
 AUTO_SLOTS = 1500  # slots a process asks for from which auto loads the loops (bench.py)
-AUTO_MAX_ROBOTS = 2500  # auto runs batches of more robots on numpy (bench.py: from about
-# 2,000 robots numpy's whole-array calls cost no more per slot than the loops)
+AUTO_MAX_ROBOTS = 800  # auto runs batches of more robots on numpy: the loops' cost per robot
+# is higher than numpy's whole-array calls' (numba / numpy per slot, extremum seeking: 0.5 at
+# 100 robots, 0.73 at 500, 1.06 at 1,040, 1.15 at 2,000; the learner 1.36 at 1,040)
 _LOADED = set()  # namespaces (module names) whose loops are compiled in this process
 _ASKED = [0]  # decision slots the engine was asked for in this process (auto)
 
