@@ -132,6 +132,9 @@ def test_one_batch_holds_every_interval_and_duration():
 
 RUNS = 200
 DURATION_S = 300.0
+# extremum seeking decides every 0.1 s (the scalar engine's slow case) and every run of it
+# arrives within 30 s in the light profile: 60 s runs see the same arrivals
+SHORTER_S = {"extremum-seeking": 60.0}
 CASES = [("learner", "gaussian-orientation"), ("learner:active-penalty", "light-profile"),
          ("learner:filter", "gaussian-orientation"), ("learner:decay", "angled-lamp"),
          ("learner:stay-explore", "light-profile"), ("run-tumble", "gaussian-position"),
@@ -141,7 +144,8 @@ CASES = [("learner", "gaussian-orientation"), ("learner:active-penalty", "light-
 
 def _jobs(name, scenario):
     entry = registry.get(name)
-    return [Job(scenario, start_index=i % 5, seed=i, duration_s=DURATION_S,
+    duration = SHORTER_S.get(name, DURATION_S)
+    return [Job(scenario, start_index=i % 5, seed=i, duration_s=duration,
                 interval_s=entry.interval(None, 1.5), controller_settings=entry.merged(),
                 controller=name) for i in range(RUNS)]
 
