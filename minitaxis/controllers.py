@@ -35,9 +35,9 @@ field             meaning
                   ``build(rng, motion, settings)`` is the factory, ``to_dict()`` /
                   ``from_dict(d, rng, motion)`` its checkpoint state
 ``batch``         ``"module:attr"`` of its form for the numpy batch engine, or None (it
-                  then runs on the scalar engine; :mod:`sim.batch` sets the interface:
-                  the learner's, :class:`sim.batch_learner.BatchLearner`, takes one
-                  :class:`~minitaxis.Params` per robot)
+                  then runs on the scalar engine); :mod:`sim.batch_controllers` sets the
+                  interface (``Form.prepare(jobs)``, ``Form(jobs, prepared, slots)``,
+                  ``decide``) and the engine finds a job's form here
 ``integer``       ``"module:Class"`` of its small-int form for a microcontroller
                   (:class:`minitaxis.IntLearner` for the learner,
                   :class:`minitaxis.IntRunTumble` for run-and-tumble), or None
@@ -326,7 +326,7 @@ class Controller:
 
 _LEARNER = "minitaxis.loop:LearnerController"
 _PARAMS = "minitaxis.params:SETTINGS"
-_BATCH_LEARNER = "sim.batch_learner:BatchLearner"
+_BATCH_LEARNER = "sim.batch_controllers.learner:BatchLearnerController"
 _INT_LEARNER = "minitaxis.intlearner:IntLearner"
 
 
@@ -357,19 +357,24 @@ CONTROLLERS = (
     Controller("run-tumble", "run while the reading rises, tumble otherwise (no learning)",
                "minitaxis.baselines.run_tumble:RunAndTumble",
                "minitaxis.baselines.run_tumble:SETTINGS",
+               batch="sim.batch_controllers.run_tumble:BatchRunTumble",
                integer="minitaxis.intruntumble:IntRunTumble", uses_motion=True),
     Controller("extremum-seeking", "Cochran & Krstic 2009: dither + washout",
                "minitaxis.baselines.extremum:ExtremumSeeking",
                "minitaxis.baselines.extremum:SETTINGS", ("minitaxis.baselines.extremum:SPACE",),
-               has_actions=False),
+               batch="sim.batch_controllers.extremum:BatchExtremumSeeking", has_actions=False),
     Controller("braitenberg", "vehicle 2b, two sensors, crossed excitatory",
                "minitaxis.baselines.braitenberg:Braitenberg2b",
                "minitaxis.baselines.braitenberg:SETTINGS",
-               ("minitaxis.baselines.braitenberg:SPACE",), sensors=2, has_actions=False),
+               ("minitaxis.baselines.braitenberg:SPACE",),
+               batch="sim.batch_controllers.braitenberg:BatchBraitenberg", sensors=2,
+               has_actions=False),
     Controller("random-walk", "blind run-and-tumble: the floor",
                "minitaxis.baselines.random_walk:RandomWalk",
                "minitaxis.baselines.random_walk:SETTINGS",
-               ("minitaxis.baselines.random_walk:SPACE",), uses_motion=True, sensors=0),
+               ("minitaxis.baselines.random_walk:SPACE",),
+               batch="sim.batch_controllers.random_walk:BatchRandomWalk", uses_motion=True,
+               sensors=0),
     Controller("beeclust", "BEECLUST: rest at each meeting, longer in brighter light (no "
                "messages)", "minitaxis.baselines.beeclust:Beeclust",
                "minitaxis.baselines.beeclust:SETTINGS", ("minitaxis.baselines.beeclust:SPACE",),

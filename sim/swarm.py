@@ -62,7 +62,7 @@ from sim.swarm_world import SwarmWorld, check_apart
 from sim.world import SimPose
 
 __all__ = ["SwarmJob", "swarm_poses", "place", "build_robot", "simulate_swarm", "run_swarm",
-           "run_swarm_jobs", "ROW_KEYS", "MAX_ROBOTS", "robot_id", "k_of"]
+           "run_swarm_jobs", "swarm_row", "ROW_KEYS", "MAX_ROBOTS", "robot_id", "k_of"]
 
 MAX_ROBOTS = 64
 ROW_KEYS = ("scenario", "start_index", "seed", "controller", "share", "n_robots", "robots",
@@ -267,38 +267,53 @@ def simulate_swarm(room, poses, controllers, seed, duration_s, interval_s, share
     finally:
         for i in range(n):
             world.stop(i)
-    return _row(room, poses, run, seed, share, start_index, controller_name)
-
-
-def _row(room, poses, run, seed, share, start_index, controller_name):
+    views = run.views
     world = run.world
     robots = []
     for i in range(world.n):
         w = world.worlds[i]
-        row = result_row(room.name, start_index, seed, poses[i], world.measured(i),
-                         run.decisions[i], world.bumps(i), (w.x, w.y, heading_deg(w.heading)))
-        row["robot"] = i + 1
-        row["contacts"] = world.contacts[i]
-        row["trace"] = None
-        robots.append(row)
-    arrivals = sorted(r["arrival_s"] for r in robots if r["arrival_s"] is not None)
-    k = k_of(world.n)
-    counts = dict(run.network.counts)
-    team = {"accepted": 0, "rejected": dict((r, 0) for r in sharing.REASONS), "merges": 0}
-    if run.views is not None:
+        robots.append(result_row(room.name, start_index, seed, poses[i], world.measured(i),
+                                 run.decisions[i], world.bumps(i),
+                                 (w.x, w.y, heading_deg(w.heading))))
+    team = _no_team()
+    if views is not None:
         for v, c in zip(run.views, run.controllers):
             team["accepted"] += v.accepted
             team["merges"] += c.merges
             for r, m in v.rejected.items():
                 team["rejected"][r] += m
-    return {"scenario": room.name, "start_index": start_index, "seed": seed,
-            "controller": controller_name, "share": share, "n_robots": world.n,
+    return swarm_row(room.name, start_index, seed, controller_name, share, robots,
+                     world.contacts, dict(run.network.counts), team)
+
+
+def _no_team():
+    return {"accepted": 0, "rejected": dict((r, 0) for r in sharing.REASONS), "merges": 0}
+
+
+def swarm_row(scenario, start_index, seed, controller, share, robots, contacts, counts=None,
+              team=None) -> dict:
+    """The row of one several-robot run (the module docstring; both swarm engines build it
+    here): ``robots`` each robot's :func:`sim.engine.result_row` (its ``seed`` set to the
+    run's), ``contacts`` each robot's contacts with the others, ``counts`` the network's
+    (:class:`sim.comm.Network`; None: nothing sent), ``team`` the views' counts."""
+    if counts is None:
+        counts = dict((c, 0) for c in comm.COUNTS)
+    for i, row in enumerate(robots):
+        row["seed"] = seed
+        row["robot"] = i + 1
+        row["contacts"] = int(contacts[i])
+        row["trace"] = None
+    n = len(robots)
+    arrivals = sorted(r["arrival_s"] for r in robots if r["arrival_s"] is not None)
+    k = k_of(n)
+    return {"scenario": scenario, "start_index": start_index, "seed": seed,
+            "controller": controller, "share": share, "n_robots": n,
             "robots": robots, "first_arrival_s": arrivals[0] if arrivals else None,
             "k": k, "k_arrival_s": arrivals[k - 1] if len(arrivals) >= k else None,
             "at_target_end": sum(1 for r in robots if r["ended_at"] == "target"),
             "at_decoy_end": sum(1 for r in robots if r["ended_at"] == "decoy"),
             "messages": counts["sent"], "bytes": counts["bytes"], "comm": counts,
-            "team": team}
+            "team": _no_team() if team is None else team}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -8,7 +8,8 @@ from minitaxis.cli import main
 from minitaxis.trace import HEADER
 
 RUN_KEYS = {"scenario", "start", "heading_deg", "seed", "arrival_s", "crossing_s", "closest_m",
-            "retention", "decoy_arrival_s", "ended_at", "start_x", "start_y", "start_heading_deg"}
+            "retention", "decoy_arrival_s", "ended_at", "start_x", "start_y", "start_heading_deg",
+            "engine"}
 
 
 def sim(capsys, *argv):

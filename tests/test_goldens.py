@@ -15,6 +15,13 @@ what the rooms add:
   -> ``5/5``) and in the reach column's header (``reached [95% CI]``), and the
   column padding that the wider reach column changes.
 
+Every controller on the batch engine added ``engine`` to the run rows (removed
+here as the rooms' keys are), made ``compare``'s default engine the
+batch one (the ``compare-scalar`` cases say ``--engine scalar``), and runs the
+baselines on the batch engine too: the two ``compare-batch`` goldens were
+captured again then, after checking that their learner rows and settings were
+the old ones bit for bit (only the baselines' rows, now batch runs, changed).
+
 Trace CSVs are compared by their SHA-256 (they are large); every other output
 in full. Engine cases compare the raw result rows at full float precision.
 """
@@ -33,7 +40,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 GOLDENS = os.path.join(HERE, "goldens")
 
 ADDED_KEYS = frozenset(("decoy_arrival_s", "ended_at", "start_x", "start_y",
-                        "start_heading_deg", "reach_ci", "ended_at_decoy", "room"))
+                        "start_heading_deg", "reach_ci", "ended_at_decoy", "room",
+                        "engine"))  # "engine": every run row names its engine
 
 # (name, argv, kind): kind "text" or "json" for stdout; "--out" marks a case writing DIR
 CLI_CASES = (
@@ -58,10 +66,12 @@ CLI_CASES = (
                            "sensor_noise=1", "--param", "quantum=2", "--seeds", "2"], "text"),
     ("sim-zones", ["sim", "--scenario", "gaussian-orientation", "--param", "capture_radius=0.5",
                    "--param", "crossing_radius=0.2", "--seeds", "2", "--format", "json"], "json"),
-    ("compare-scalar", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap", "200"],
-     "text"),
+    # (compare's default engine is batch since every controller has a batch form: these
+    # name the scalar one)
+    ("compare-scalar", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap", "200",
+                        "--engine", "scalar"], "text"),
     ("compare-scalar-json", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap",
-                             "200", "--format", "json"], "json"),
+                             "200", "--format", "json", "--engine", "scalar"], "json"),
     ("compare-batch", ["compare", "--seeds", "2", "--duration", "300", "--bootstrap", "200",
                        "--engine", "batch"], "text"),
     ("compare-batch-json", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap", "200",

@@ -221,7 +221,8 @@ def test_sim_robots_table_json_and_out(cli, tmp_path):
     (["--controller", "beeclust"], "needs other robots"),
     (["--robots", "2", "--controller", "beeclust", "--share", "best-reading"],
      "does not take --share best-reading"),
-    (["--robots", "2", "--engine", "batch"], "--robots runs on the scalar engine"),
+    (["--robots", "2", "--engine", "batch", "--share", "q-best"],
+     "--share q-best runs on the scalar engine"),
     (["--controller", "nope"], "unknown controller 'nope'"),
     (["--controller", "run-tumble", "--param", "epsilon=0.2"], "does not apply to controller"),
 ])
@@ -237,7 +238,8 @@ def test_sim_controller_runs_any_controller_alone(cli):
     assert status == 0, err
     status2, out2, _ = cli("compare", "--controller", "run-tumble", "--scenario",
                            "gaussian-orientation", "--duration", 60, "--seeds", 1,
-                           "--presets", "none", "--format", "json", "--bootstrap", 10)
+                           "--presets", "none", "--format", "json", "--bootstrap", 10,
+                           "--engine", "scalar")
     mine = [(r["seed"], r["arrival_s"]) for r in json.loads(out)["runs"]]
     theirs = [(r["seed"], r["arrival_s"]) for r in json.loads(out2)["runs"]]
     assert mine == theirs  # the same runs as compare's, at the code defaults

@@ -352,14 +352,16 @@ def test_presets_layer_under_the_users_settings(tmp_path, cli):
     assert code == 2 and "nope" in err and len(err.strip().splitlines()) == 1
 
 
-def test_a_large_learner_trial_runs_on_the_batch_engine_and_baselines_on_scalar():
+def test_a_large_trial_runs_on_the_batch_engine_and_a_small_one_on_scalar():
     pytest.importorskip("numpy")
     specs = [("gaussian-orientation", {}), ("angled-lamp", {})]
     seeds = -(-tune.BATCH_MIN_RUNS // 10)  # 2 scenarios x 5 starts x seeds >= the threshold
     big = tune.make_task("learner", {}, specs, seeds, 100000, 20.0)
     assert big["engine"] == "batch"
     assert tune.make_task("learner", {}, specs, 1, 100000, 20.0)["engine"] == "scalar"
-    assert tune.make_task("run-tumble", {}, specs, seeds, 100000, 20.0)["engine"] == "scalar"
+    for name in controllers.ALONE:  # every controller that runs alone has a batch form
+        assert controllers.get(name).batch is not None  # (BEECLUST: the scalar swarm's)
+        assert tune.make_task(name, {}, specs, seeds, 100000, 20.0)["engine"] == "batch"
     out = tune.evaluate(big)
     assert out["engine"] == "batch"
     assert sum(s["runs"] for s in out["scenarios"].values()) == 10 * seeds

@@ -11,9 +11,13 @@ its four variants and the four baselines) it runs ``minitaxis tune`` with the
 same budget: ``--trials`` trials, each on the four thesis scenarios from each
 start ``--seeds`` times, on the tuning seeds from ``--seed`` (default 100000;
 the README's evaluation seeds start at 0), 800 s runs, Optuna's TPE seeded from
-``--seed`` (as ``minitaxis tune`` seeds it) and trials one at a time in one process, so the same command
-gives the same presets. Each controller's study lives in ``--storage`` (one
-study per controller): rerunning continues where it stopped.
+``--seed`` (as ``minitaxis tune`` seeds it), each study in one process, so the same
+command gives the same presets (``--jobs N`` runs N studies at once, the machine's cores
+by default: the studies are independent, so their results do not depend on it). ``--engine batch`` (the default where numpy is installed)
+evaluates several trials per batch of the vectorised engine, as ``minitaxis tune``
+does (the number per batch is recorded in each study); ``--engine scalar`` runs
+the reference engine, one trial at a time. Each controller's study lives in
+``--storage`` (one study per controller): rerunning continues where it stopped.
 
 The presets file holds the budget and the time each study took at its top,
 then one table per controller with the tuned settings (in the controller's own
@@ -27,6 +31,7 @@ import os
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -34,7 +39,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from minitaxis import controllers  # noqa: E402
-from sim import presets  # noqa: E402
+from sim import compare, presets  # noqa: E402
 
 PROTOCOL_TRIALS = 100  # the budget the shipped presets were tuned with (their header)
 CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
@@ -45,7 +50,7 @@ def tune_one(controller, args, log):
     argv = ["tune", "--controller", controller, "--trials", str(args.trials),
             "--seeds", str(args.seeds), "--seed", str(args.seed), "--duration",
             str(args.duration), "--storage", args.storage, "--study", controller,
-            "--format", "json"]
+            "--format", "json", "--engine", args.engine]
     t0 = time.perf_counter()
     proc = subprocess.run(CLI + argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True, cwd=str(ROOT))
@@ -60,6 +65,11 @@ def tune_one(controller, args, log):
         controller, doc["trials_complete"], doc["best"]["score"], took))
     log.flush()
     return doc
+
+
+def default_jobs():
+    """The machine's cores (the studies are independent processes)."""
+    return max(1, os.cpu_count() or 1)
 
 
 def build_parser():
@@ -79,24 +89,38 @@ def build_parser():
     parser.add_argument("--json", metavar="FILE", help="also write every study's result")
     parser.add_argument("--controller", action="append", default=[],
                         help="only these controllers (default: all of compare)")
+    parser.add_argument("--jobs", type=int, default=default_jobs(),
+                        help="studies run at once, each in its own process (default %d: the "
+                             "machine's cores); the studies do not depend on it"
+                             % default_jobs())
+    parser.add_argument("--engine", choices=("scalar", "batch"), default=compare.default_engine(),
+                        help="the engine of every study (default %s: batch where numpy is "
+                             "installed)" % compare.default_engine())
     return parser
 
 
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error("--jobs %d is invalid: expected an integer >= 1" % args.jobs)
     names = args.controller or list(controllers.ALONE)
     t0 = time.perf_counter()
-    docs = {}
-    for c in names:
-        docs[c] = tune_one(c, args, sys.stderr)
+    with ThreadPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
+        futures = [(c, pool.submit(tune_one, c, args, sys.stderr)) for c in names]
+        docs = dict((c, f.result()) for c, f in futures)
     total = time.perf_counter() - t0
     budget = {"trials": args.trials, "seeds_per_start": args.seeds, "tuning_seed": args.seed,
               "duration_s": args.duration, "scenarios": "the four thesis scenarios",
-              "sampler": "Optuna TPE, seeded, one trial at a time"}
+              "engine": args.engine,
+              "sampler": "Optuna TPE, seeded, %s" % (
+                  "one trial at a time" if args.engine == "scalar" else
+                  "k trials per batch (constant liar), k in each study")}
     comments = ["Tuned presets of minitaxis compare (code defaults <- variant <- preset <- "
                 "--config/--param).",
                 "Written by: python tools/tune_all.py --trials %d --seeds %d --seed %d "
-                "--duration %g" % (args.trials, args.seeds, args.seed, args.duration),
+                "--duration %g --engine %s --jobs %d" % (args.trials, args.seeds, args.seed,
+                                                         args.duration, args.engine, args.jobs),
                 "Budget per controller: %d trials x %d runs (4 scenarios x 5 starts x %d "
                 "seeds), tuning seeds %d+." % (args.trials, 20 * args.seeds, args.seeds,
                                                args.seed),

@@ -125,11 +125,13 @@ def register(subparsers):
                         help="per-controller settings under --config/--param (default: the "
                              "tuned presets shipped with minitaxis, from tools/tune_all.py); "
                              "'none': every controller at its code defaults")
-    parser.add_argument("--engine", metavar="NAME", default="scalar",
-                        help="engine for the runs of every controller with a batch form: "
-                             "scalar (default) or batch (numpy, when installed; its runs draw "
-                             "from its own streams, so those rows no longer share the other "
-                             "controllers' random streams); the others always run on scalar")
+    parser.add_argument("--engine", metavar="NAME", default=None,
+                        help="batch (the default where numpy is installed: every controller "
+                             "on the vectorised engine, its own counter-based random "
+                             "streams) or scalar (the reference: the core's run_loop, one run "
+                             "at a time, Python's random streams; the default without numpy). "
+                             "A seed gives different runs on the two, equally distributed "
+                             "(docs/engines.md)")
     from minitaxis.cli import swarm_options
 
     swarm_options.add_options(parser, "every run")
@@ -161,12 +163,24 @@ def build(args):
         raise UsageError("--bootstrap %r is too many: expected at most %d resamples"
                          % (args.bootstrap, MAX_BOOTSTRAP))
     choice_option("--format", args.format, FORMATS)
+    if args.engine is None:
+        from sim.compare import default_engine
+
+        args.engine = "scalar" if team.several else default_engine()
     choice_option("--engine", args.engine, ENGINE_NAMES)
     names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
-    if args.out and args.engine != "scalar":
-        raise UsageError("--out writes traces with the scalar engine only: drop --engine")
-    if team.several and args.engine != "scalar":
-        raise UsageError("--robots runs on the scalar engine: drop --engine %s" % args.engine)
+    if team.several and args.engine == "batch":
+        from sim import batch_swarm
+
+        for name in controllers:
+            if batch_swarm.has_form(name):
+                try:
+                    batch_swarm.check_team(name, team.share)
+                except BadParameter as e:
+                    raise UsageError(str(e))
+        if args.out:
+            raise UsageError("the traces of several robots are written by the scalar engine: "
+                             "drop --engine batch or --out")
     from sim import presets as presets_mod
 
     try:
@@ -206,8 +220,8 @@ def _rounded(v, digits):
 
 def document(results, summary, used):
     """The JSON document: settings, per-scenario summaries and every run's metrics."""
-    runs = [{"controller": r["controller"], "scenario": r["scenario"],
-             "start_index": r["start_index"], "seed": r["seed"],
+    runs = [{"controller": r["controller"], "engine": r.get("engine", used.get("engine")),
+             "scenario": r["scenario"], "start_index": r["start_index"], "seed": r["seed"],
              "arrival_s": _rounded(r["arrival_s"], 3), "crossing_s": _rounded(r["crossing_s"], 3),
              "closest_m": _rounded(r["closest_m"], 4), "retention": _rounded(r["retention"], 4),
              "decoy_arrival_s": _rounded(r["decoy_arrival_s"], 3), "ended_at": r["ended_at"],
@@ -276,6 +290,8 @@ def _compare(args, engine, runs, scenarios, controllers, used, out=None):
     from sim import compare
 
     progress = _progress() if sys.stderr.isatty() else None
+    from minitaxis.errors import BadReading
+
     if "robots" in used:
         from minitaxis.cli import swarm_tables
 
@@ -283,7 +299,7 @@ def _compare(args, engine, runs, scenarios, controllers, used, out=None):
                                            out)
     try:
         results = compare.run_comparison(runs, scenarios, progress=progress, engine=engine)
-    except (OSError, BadParameter) as e:
+    except (OSError, BadReading, BadParameter) as e:
         print("minitaxis compare: error: %s" % e, file=sys.stderr)
         return 1
     summary = compare.summaries(results, controllers, list(scenarios), used["seed"],

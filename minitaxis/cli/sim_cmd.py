@@ -25,7 +25,7 @@ FORMATS = ("table", "json")
 ENGINE_NAMES = ("scalar", "batch")
 _RUN_KEYS = ("scenario", "start", "heading_deg", "seed", "arrival_s", "crossing_s", "closest_m",
              "retention", "decoy_arrival_s", "ended_at", "start_x", "start_y",
-             "start_heading_deg")
+             "start_heading_deg", "engine")
 _ROUND = {"arrival_s": 3, "crossing_s": 3, "closest_m": 4, "retention": 4,
           "arrival_median_s": 3, "arrival_mean_s": 3, "arrival_sd_s": 3,
           "retention_median": 4, "closest_median_m": 4, "decoy_arrival_s": 3, "reach_ci": 4}
@@ -228,10 +228,15 @@ def plan(args):
         used["controller"] = name
         used["controller_settings"] = full
     if team.several:
-        if args.engine != "scalar":
-            raise UsageError("--robots runs on the scalar engine: drop --engine %s" % args.engine)
         jobs = swarm_options.swarm_jobs(jobs, team, (lambda job: args.out) if args.out else None)
         swarm_options.check_fit(jobs, built)
+        if args.engine == "batch":
+            from sim import batch_swarm
+
+            try:
+                batch_swarm.check_job(jobs[0])
+            except BadParameter as e:
+                raise UsageError(str(e))
         used.update(team.describe())
         used["controller"] = name
     return jobs, built, used

@@ -14,7 +14,7 @@ import os
 import sys
 
 from minitaxis.cli.options import dumps
-from minitaxis.errors import BadParameter, UsageError
+from minitaxis.errors import BadParameter, BadReading, UsageError
 
 _ROBOT_KEYS = ("robot", "arrival_s", "crossing_s", "closest_m", "retention", "decoy_arrival_s",
                "ended_at", "start_x", "start_y", "start_heading_deg", "final", "decisions",
@@ -56,11 +56,16 @@ def _rounded_summary(s):
     return out
 
 
-def run_jobs(jobs, progress=None):
-    """The swarm runs of ``jobs``; a room that cannot hold the robots is a UsageError."""
+def run_jobs(jobs, progress=None, engine="scalar"):
+    """The swarm runs of ``jobs`` (``engine`` batch: :func:`sim.batch_swarm.run_mixed`); a
+    room that cannot hold the robots is a UsageError."""
     from sim.swarm import run_swarm_jobs
 
     try:
+        if engine == "batch":
+            from sim.batch_swarm import run_mixed
+
+            return run_mixed(jobs, progress)
         return run_swarm_jobs(jobs, progress)
     except BadParameter as e:
         raise UsageError(str(e))
@@ -133,8 +138,8 @@ def sim_output(args, jobs, scenarios, used, progress, out=None):
     """Run ``sim --robots``, print, write into ``out`` (the held ``--out`` directory, or
     None); the exit status."""
     try:
-        rows = run_jobs(jobs, progress)
-    except OSError as e:
+        rows = run_jobs(jobs, progress, used.get("engine", "scalar"))
+    except (OSError, BadReading) as e:  # a trace the disk refused; a run that failed
         print("minitaxis sim: error: %s" % e, file=sys.stderr)
         return 1
     doc = document(rows, scenarios, used)
@@ -208,8 +213,8 @@ def compare_output(args, runs, scenarios, controllers, used, progress, out=None)
         except BadParameter as e:
             raise UsageError(str(e))
     try:
-        rows = run_jobs(sjobs, progress)
-    except OSError as e:
+        rows = run_jobs(sjobs, progress, used.get("engine", "scalar"))
+    except (OSError, BadReading) as e:
         print("minitaxis compare: error: %s" % e, file=sys.stderr)
         return 1
     summary = compare_summaries(rows, controllers, scenarios, used)

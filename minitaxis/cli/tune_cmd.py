@@ -125,6 +125,14 @@ def register(subparsers):
                              "for 'minitaxis sim/compare/run --config FILE.toml'")
     parser.add_argument("--format", metavar="FORMAT", default="table",
                         help="table (default) or json")
+    parser.add_argument("--engine", metavar="NAME", default=None,
+                        help="batch (the default where numpy is installed: several trials "
+                             "per batch of the vectorised engine) or scalar (the reference, "
+                             "one trial at a time); recorded in the study")
+    parser.add_argument("--batch-trials", metavar="K", default=None,
+                        help="trials evaluated together per batch on the batch engine "
+                             "(default: enough to fill %d robots, at most %d); recorded in "
+                             "the study" % (tune.BATCH_ROBOTS, tune.MAX_BATCH_TRIALS))
     from minitaxis.cli import swarm_options
 
     swarm_options.add_options(parser, "each trial's run")
@@ -224,13 +232,49 @@ def build(args):
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
-    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed)
+    engine, batch = _engine(args, controller, swarm, workers, specs, seeds)
+    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed, engine, batch)
     if swarm is not None:
         meta["swarm"] = swarm  # a study of several robots is another study
     return {"controller": controller, "swarm": swarm, "trials": trials, "fixed": fixed, "specs": specs,
             "seeds": seeds, "seed": seed, "duration": duration, "space": space,
-            "workers": workers, "scheduler_timeout": scheduler_timeout, "storage": storage, "storage_url": args.storage, "meta": meta,
-            "study": args.study or controller}
+            "workers": workers, "scheduler_timeout": scheduler_timeout, "storage": storage,
+            "storage_url": args.storage, "meta": meta, "study": args.study or controller,
+            "engine": engine, "batch": batch}
+
+
+def _engine(args, controller, swarm, workers, specs, seeds):
+    """``(engine, trials per batch)`` of ``--engine`` and ``--batch-trials`` (several robots:
+    the scalar swarm engine by default; the batch swarm, one trial at a time, on request)."""
+    from minitaxis.errors import BadParameter
+    from sim import tune
+    engine = ("scalar" if swarm is not None else tune.default_engine()) if args.engine is None \
+        else args.engine
+    choice_option("--engine", engine, tune.ENGINES)
+    if swarm is not None and engine == "batch":
+        from sim import batch_swarm
+
+        try:
+            batch_swarm.check_team(controller, swarm["share"])
+        except BadParameter as e:
+            raise UsageError(str(e))
+    if engine == "batch":
+        try:
+            import numpy  # noqa: F401
+        except ImportError as e:
+            raise UsageError("--engine batch needs numpy: pip install 'minitaxis[sim]' (%s)" % e)
+    runs = tune.runs_per_trial(specs, seeds)
+    if args.batch_trials is not None:
+        if engine != "batch" or workers is not None or args.scheduler is not None \
+                or swarm is not None:
+            raise UsageError("--batch-trials needs --engine batch in this process (no "
+                             "--workers/--scheduler) and one robot a run")
+        batch = int_option("--batch-trials", args.batch_trials, 1)
+    elif engine == "batch" and workers is None and args.scheduler is None and swarm is None:
+        batch = tune.batch_trials(runs)
+    else:
+        batch = 1
+    return engine, batch
 
 
 def _storable_name(name):
@@ -258,6 +302,8 @@ def _executor(plan, args, stop):
     from sim.tune import cluster
 
     if plan["workers"] is None and args.scheduler is None:
+        if plan["engine"] == "batch":
+            return tune.BatchExecutor(plan["batch"], stop)
         return tune.LocalExecutor(stop)
     try:
         return tune.DaskExecutor(plan["workers"], args.scheduler, plan["scheduler_timeout"],
@@ -309,7 +355,7 @@ def _run(plan, args, stop):
 
     def task_of(settings):
         return tune.make_task(plan["controller"], settings, plan["specs"], plan["seeds"],
-                              plan["seed"], plan["duration"], plan["swarm"])
+                              plan["seed"], plan["duration"], plan["engine"], plan["swarm"])
 
     progress = _progress(t0) if sys.stderr.isatty() else None
     try:
@@ -329,8 +375,20 @@ def handle(args):
     from minitaxis.cli.signals import StopOnSignal
 
     stop = StopOnSignal().install()  # first: a signal while the options are checked counts
+    opened = {}
+    try:
+        return _handle(args, stop, opened)
+    finally:
+        if "storage" in opened:  # its connections closed: the study's file whole at rest
+            from sim import tune
+
+            tune.close_storage(opened["storage"])
+
+
+def _handle(args, stop, opened):
     try:
         plan = build(args)
+        opened["storage"] = plan["storage"]
         if stop.status:
             print("minitaxis tune: interrupted before the study was opened; nothing touched",
                   file=sys.stderr)

@@ -37,7 +37,7 @@ from gymnasium.vector.utils import batch_space
 from minitaxis.errors import BadParameter
 from minitaxis.motion import Motion
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
-from sim.batch import BatchMotion
+from sim.batch_controllers.motion import BatchMotion
 from sim.batch_metrics import BatchMetrics
 from sim.batch_world import BatchWorld
 from sim.batch_zones import BatchDecoys

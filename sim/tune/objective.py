@@ -11,11 +11,15 @@ breaks near-ties (it moves the score by at most 0.001).
 Every trial runs the same runs: each scenario from each start ``seeds`` times,
 run ``k`` from start ``i`` with seed ``seed + i*seeds + k`` (the layout of
 ``minitaxis sim``/``compare``; tuning seeds default to :data:`DEFAULT_SEED`,
-far from the evaluation seeds). The runs go through :func:`simulate`; a learner
-trial with at least :data:`BATCH_MIN_RUNS` runs of a controller with a batch
-form uses the batch engine (numpy), which is faster from that size on
-(``tools/bench_tune.py``); the others run on the scalar engine. A trial is a plain dict (:func:`make_task`),
-so it can be sent to another process; :func:`evaluate` runs it wherever it is.
+far from the evaluation seeds). The runs go through :func:`simulate` on the
+study's engine: ``"batch"`` (the default where numpy is installed; the controllers
+with a batch form, the registry's ``batch``) or ``"scalar"`` (the reference). A
+trial is a plain dict (:func:`make_task`), so it can be sent to another process;
+:func:`evaluate` runs it wherever it is, and :func:`evaluate_many` runs several
+trials' runs as one batch of the batch engine
+(:class:`sim.tune.executors.BatchExecutor` asks Optuna for ``k`` trials at a time,
+``k`` from :func:`batch_trials`: enough trials to fill :data:`BATCH_ROBOTS`
+robots, at most :data:`MAX_BATCH_TRIALS`).
 """
 
 import statistics
@@ -24,12 +28,16 @@ import time
 from minitaxis import controllers as registry
 from sim import presets
 
-__all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "Stopped", "score", "engine_for",
-           "simulate", "evaluate", "make_task"]
+__all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "BATCH_ROBOTS", "MAX_BATCH_TRIALS",
+           "ENGINES", "Stopped", "score", "engine_for", "default_engine", "batch_trials",
+           "runs_per_trial", "plan_trial", "simulate", "evaluate", "evaluate_many", "make_task"]
 
 DEFAULT_SEED = 100000  # tuning seeds: far from the README's evaluation seeds (0 on)
 TIE_WEIGHT = 0.001
 BATCH_MIN_RUNS = 200  # learner runs per trial from which the batch engine is faster (bench_tune)
+BATCH_ROBOTS = 1000  # robots per batch of trials: the engine's cost per robot is flat from here
+MAX_BATCH_TRIALS = 16  # at most this many trials per batch: TPE still learns between batches
+ENGINES = ("scalar", "batch")
 
 
 class Stopped(Exception):
@@ -70,14 +78,39 @@ def _scenarios(specs):
 
 def engine_for(controller, runs):
     """``"batch"`` for a trial of at least :data:`BATCH_MIN_RUNS` runs of a controller with a
-    batch form, when numpy is installed; else ``"scalar"``."""
+    batch form when numpy is installed, else ``"scalar"`` (the choice for one trial at a
+    time when no engine is given; :func:`default_engine` is tune's default)."""
     if registry.get(controller).batch is not None and runs >= BATCH_MIN_RUNS:
-        try:
-            import numpy  # noqa: F401
-        except ImportError:
-            return "scalar"
-        return "batch"
+        return default_engine()
     return "scalar"
+
+
+def default_engine():
+    """``"batch"`` where numpy is installed, else ``"scalar"``."""
+    from sim.compare import default_engine as compare_default
+
+    return compare_default()
+
+
+def batch_trials(runs_per_trial):
+    """``k``, the trials one batch evaluates: enough to fill :data:`BATCH_ROBOTS` robots, at
+    least 1, at most :data:`MAX_BATCH_TRIALS`."""
+    return max(1, min(MAX_BATCH_TRIALS, -(-BATCH_ROBOTS // max(1, runs_per_trial))))
+
+
+def runs_per_trial(scenario_specs, seeds):
+    """The number of runs of one trial."""
+    return seeds * sum(len(s.starts) for s in _scenarios(scenario_specs).values())
+
+
+def plan_trial(controller, settings, scenario_specs, seeds, seed, duration):
+    """``(runs, scenarios)`` of one trial: ``minitaxis compare``'s runs
+    (:func:`sim.presets.plan`) of ``controller`` with own ``settings``."""
+    scens = _scenarios(scenario_specs)
+    own, motion, interval = registry.get(controller).split(settings)
+    runs = presets.plan([controller], scens, seeds, seed, duration, interval, None, motion,
+                        dict(scenario_specs), {controller: own} if own else {})
+    return runs, scens
 
 
 def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine="scalar",
@@ -95,10 +128,7 @@ def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine
     from sim import compare
     from sim.engine import get_engine
 
-    scens = _scenarios(scenario_specs)
-    own, motion, interval = registry.get(controller).split(settings)
-    runs = presets.plan([controller], scens, seeds, seed, duration, interval, None, motion,
-                        dict(scenario_specs), {controller: own} if own else {})
+    runs, scens = plan_trial(controller, settings, scenario_specs, seeds, seed, duration)
 
     def check(done, total, run):
         if stop is not None and stop():
@@ -129,11 +159,52 @@ def evaluate(task, stop=None):
             "engine": task["engine"]}
 
 
-def make_task(controller, settings, scenario_specs, seeds, seed, duration, swarm=None):
-    """The plain dict :func:`evaluate` takes (picklable, sent to workers); ``swarm``: several
-    robots in one room (``{"robots", "share", "team", "network"}``, :mod:`sim.tune.team`)."""
-    runs = seeds * sum(len(s.starts) for s in _scenarios(scenario_specs).values())
-    engine = "scalar" if swarm else engine_for(controller, runs)
+def evaluate_many(tasks, stop=None):
+    """Several trials at once on the batch engine: every run of every task in one call of
+    the engine (one batch per controller kind), then each task scored as :func:`evaluate`
+    scores it; the outcomes in order (a trial with a run that failed: the
+    :class:`sim.batch.RunFailed` instead; the other trials keep their outcomes)."""
+    from sim.batch import RunFailed
+    from sim.engine import get_engine
+
+    t0 = time.perf_counter()
+    if stop is not None and stop():
+        raise Stopped()
+    jobs, spans, plans = [], [], []
+    for task in tasks:
+        specs = [(name, dict(s)) for name, s in task["scenarios"]]
+        runs, _ = plan_trial(task["controller"], task["settings"], specs, task["seeds"],
+                             task["seed"], task["duration"])
+        spans.append((len(jobs), len(jobs) + len(runs)))
+        plans.append((specs, runs))
+        jobs += runs
+    failure = None
+    try:
+        results = get_engine("batch")(jobs)
+    except RunFailed as e:  # only the trials with a failed run fail
+        results, failure = e.results, e
+    seconds = (time.perf_counter() - t0) / max(1, len(tasks))
+    out = []
+    for task, (lo, hi), (specs, runs) in zip(tasks, spans, plans):
+        if any(r is None for r in results[lo:hi]):
+            out.append(failure)
+            continue
+        mine = [dict(r, controller=job.controller) for r, job in zip(results[lo:hi], runs)]
+        value, per = score(mine, [n for n, _ in specs], task["duration"])
+        out.append({"score": value, "scenarios": per, "seconds": seconds, "engine": "batch"})
+    return out
+
+
+def make_task(controller, settings, scenario_specs, seeds, seed, duration, engine=None,
+              swarm=None):
+    """The plain dict :func:`evaluate` takes (picklable, sent to workers); ``engine`` None:
+    :func:`engine_for` the trial's size; ``swarm``: several robots in one room
+    (``{"robots", "share", "team", "network"}``, :mod:`sim.tune.team`; ``engine`` None: the
+    scalar swarm engine)."""
+    if swarm:
+        engine = engine or "scalar"
+    elif engine is None:
+        engine = engine_for(controller, runs_per_trial(scenario_specs, seeds))
     return {"controller": controller, "settings": dict(settings),
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
             "seed": seed, "duration": float(duration), "engine": engine,

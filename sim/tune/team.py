@@ -5,7 +5,8 @@ every robot of every run: per room the share of robots that reached the
 target's zone times the median retention of those that did, minus the tie
 term. The runs are the single-robot trial's (the same rooms, start slots and
 seeds), each with ``robots`` robots sharing as ``share`` says
-(:func:`sim.swarm.run_swarm`); robot 1 starts where the single robot would.
+(:func:`sim.swarm.run_swarm`; on the batch engine, :func:`sim.batch_swarm.run_swarm_jobs`,
+all the trial's runs in one batch); robot 1 starts where the single robot would.
 """
 
 from minitaxis import controllers as registry
@@ -26,10 +27,17 @@ def simulate_team(task, scens, check=None):
     runs = presets.plan([controller], scens, task["seeds"], task["seed"], task["duration"],
                         interval, None, motion, dict(specs), {controller: own} if own else {})
     team = task["swarm"]
-    rows = []
-    for job in runs:
+    sjobs = [SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
+                      dict(team["network"])) for job in runs]
+    if task.get("engine") == "batch":  # every run of the trial in one batch
+        from sim.batch_swarm import run_swarm_jobs
+
         if check is not None:
             check()
-        rows.append(run_swarm(SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
-                                       dict(team["network"])), scens[job.scenario]))
+        return flat_robots(run_swarm_jobs(sjobs))
+    rows = []
+    for sjob in sjobs:
+        if check is not None:
+            check()
+        rows.append(run_swarm(sjob, scens[sjob.job.scenario]))
     return flat_robots(rows)

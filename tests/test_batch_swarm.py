@@ -1,0 +1,131 @@
+"""The swarm on the batch engine: a one-robot run is the batch engine's single run bit for bit,
+bodies never overlap in a crowded room, the same seeds give the same rows, the scalar swarm
+engine agrees in distribution, and the commands' --robots --engine batch."""
+
+import json
+import math
+
+import pytest
+
+from minitaxis.robot import BODY_RADIUS_M
+from sim import batch
+from sim.batch_swarm import robot_seed, run_mixed, run_swarm_jobs
+from sim.engine import Job
+from sim.swarm import SwarmJob, run_swarm_jobs as scalar_swarm
+from sim.swarm_world import CONTACT_M
+
+pytest.importorskip("numpy")
+
+DECOY = {"room": "sim/data/rooms/decoy-window.toml"}
+BOX = """name = "box"
+[arena]
+width = 3.0
+height = 3.0
+[[lamp]]
+x = 1.5
+y = 1.5
+amplitude = 40.0
+decay = 0.5
+[starts]
+random = true
+"""
+
+
+def _decoy_runs(n_runs, robots, duration, controller="learner"):
+    return [SwarmJob(Job("decoy-window", start_index=i % 5, seed=i, duration_s=duration,
+                         scenario_settings=DECOY, controller=controller), robots=robots)
+            for i in range(n_runs)]
+
+
+def _robot_row(row):
+    return dict((k, v) for k, v in row.items() if k not in ("robot", "contacts", "trace"))
+
+
+@pytest.mark.parametrize("name,settings", [("gaussian-orientation", {}), ("decoy-window", DECOY)])
+def test_a_one_robot_batch_swarm_is_the_batch_engines_single_run_bit_for_bit(name, settings):
+    jobs = [Job(name, start_index=i, seed=10 + i, duration_s=200.0, scenario_settings=settings)
+            for i in range(3)]
+    swarm = run_swarm_jobs([SwarmJob(j, robots=1, body_radius_m=BODY_RADIUS_M) for j in jobs])
+    single = batch.run_jobs(jobs)
+    assert [_robot_row(r["robots"][0]) for r in swarm] == single
+    assert all(r["engine"] == "batch" and r["n_robots"] == 1 for r in swarm)
+
+
+def test_robot_streams_are_the_runs_for_robot_1_and_distinct_for_the_others():
+    assert robot_seed(7, 0) == 7
+    seeds = {robot_seed(s, k) for s in range(50) for k in range(1, 9)}
+    assert len(seeds) == 400 and not seeds & set(range(50))
+
+
+def test_bodies_never_overlap_in_a_crowded_room_and_meet_often(tmp_path):
+    (tmp_path / "box.toml").write_text(BOX)
+    sjobs = [SwarmJob(Job("box", seed=s, duration_s=120.0, interval_s=0.5,
+                          scenario_settings={"room": str(tmp_path / "box.toml")}), robots=8)
+             for s in range(12)]
+    gaps = []
+    rows = run_swarm_jobs(sjobs, _gaps=gaps)
+    assert min(gaps) >= CONTACT_M / 2 - 1e-9  # within the step floor's 0.6 nm
+    contacts = sum(r["contacts"] for row in rows for r in row["robots"])
+    assert contacts > 50  # eight bodies in 3 m x 3 m meet, and stop for it
+    for row in rows:
+        assert all(r["bumps"] >= r["contacts"] for r in row["robots"])
+        ends = [r["final"][:2] for r in row["robots"]]
+        assert all(math.dist(a, b) >= 0.34 - 1e-6 for i, a in enumerate(ends)
+                   for b in ends[i + 1:])
+
+
+def test_same_seeds_same_rows():
+    sjobs = _decoy_runs(6, 3, 150.0)
+    assert run_swarm_jobs(sjobs) == run_swarm_jobs(sjobs)
+
+
+def test_the_scalar_swarm_engine_agrees_in_distribution():
+    sjobs = _decoy_runs(100, 3, 300.0)
+    a, b = run_swarm_jobs(sjobs), scalar_swarm(sjobs)
+
+    def rates(rows):
+        n = sum(r["n_robots"] for r in rows)
+        return (sum(r["at_target_end"] for r in rows) / n,
+                sum(r["at_decoy_end"] for r in rows) / n,
+                sum(r["first_arrival_s"] is not None for r in rows) / len(rows),
+                sum(x["contacts"] for r in rows for x in r["robots"]) / n)
+
+    (ta, da, fa, ca), (tb, db, fb, cb) = rates(a), rates(b)
+    for p, q, n in ((ta, tb, 300), (da, db, 300), (fa, fb, 100)):
+        pooled = (p + q) / 2
+        assert abs(p - q) <= 4 * math.sqrt(max(pooled * (1 - pooled), 0.01) * 2 / n)
+    assert ca > 0 and cb > 0 and abs(ca - cb) <= 0.3 * max(ca, cb)
+
+
+def test_beeclust_runs_on_the_scalar_swarm_beside_the_batch_ones():
+    sjobs = _decoy_runs(2, 2, 60.0, "beeclust") + _decoy_runs(2, 2, 60.0)
+    rows = run_mixed(sjobs)
+    assert [r.get("engine") for r in rows] == [None, None, "batch", "batch"]
+    assert rows[:2] == scalar_swarm(sjobs[:2])
+
+
+def test_sim_and_compare_robots_on_the_batch_engine(cli):
+    status, out, err = cli("sim", "--room", DECOY["room"], "--robots", 3, "--engine", "batch",
+                           "--duration", 100, "--format", "json")
+    assert status == 0, err
+    doc = json.loads(out)
+    assert len(doc["runs"]) == 5 and all(r["n_robots"] == 3 for r in doc["runs"])
+    status, out, err = cli("compare", "--room", DECOY["room"], "--robots", 2, "--engine", "batch",
+                           "--duration", 60, "--controller", "learner", "--controller", "beeclust")
+    assert status == 0, err and "beeclust" in out
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["sim", "--share", "q-best"], "--share q-best runs on the scalar engine"),
+    (["compare", "--share", "best-reading"], "--share best-reading runs on the scalar engine"),
+    (["compare", "--out", "{tmp}"], "drop --engine batch or --out"),
+    (["sim", "--out", "{tmp}"], "drop --engine batch or --out"),
+    (["tune", "--share", "q-average", "--trials", "1"], "--share q-average runs on the scalar"),
+    (["sim", "--controller", "beeclust"], "has no batch form"),
+])
+def test_what_the_batch_swarm_does_not_run_is_one_line(cli, tmp_path, argv, message):
+    argv = [str(tmp_path / "out") if a == "{tmp}" else a for a in argv]
+    status, out, err = cli(*argv, "--room", DECOY["room"], "--robots", 2, "--engine", "batch",
+                           "--duration", 20)
+    assert status == 2 and message in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
