@@ -8,9 +8,10 @@ __all__ = ["MODES", "AUTO_SLOTS", "AUTO_MAX_ROBOTS", "available", "suits", "mode
 
 MODES = ("auto", "numba", "numpy")
 AUTO_SLOTS = 1500  # slots a process asks for from which auto loads the loops (bench.py)
-AUTO_MAX_ROBOTS = 800  # auto runs batches of more robots on numpy: the loops' cost per robot
-# is higher than numpy's whole-array calls' (numba / numpy per slot, extremum seeking: 0.5 at
-# 100 robots, 0.73 at 500, 1.06 at 1,040, 1.15 at 2,000; the learner 1.36 at 1,040)
+AUTO_MAX_ROBOTS = 1500  # auto runs larger batches on numpy: the loops' cost per robot is
+# higher than numpy's whole-array calls' (numba / numpy per slot in tools/bench.py runs and
+# direct measurements, extremum seeking: 0.3-0.55 at 100 robots, 0.73 at 500, 0.81-1.06 at
+# 1,000, 0.93-1.15 at 2,000; the learner 1.24-2.46 at 10,000): the crossover is 1,000-2,000
 _LOADED = set()  # namespaces (module names) whose loops are compiled in this process
 _ASKED = [0]  # decision slots the engine was asked for in this process (auto)
 
