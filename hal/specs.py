@@ -213,6 +213,69 @@ def open_sensor(spec: str, args: argparse.Namespace) -> Any:
     return sensor
 
 
+class SensorPair:
+    """Two opened sensors, left and right of the heading, as one sensor port for a
+    controller that reads two (``run --sensor LEFT --sensor RIGHT``).
+
+    ``read_pair()`` reads the left, then the right; ``read()`` returns both as one
+    :class:`minitaxis.baselines.braitenberg.PairReading` (a float: their mean, what the
+    log records; ``.left``, ``.right``: what the controller steers by). Its
+    ``min_interval_s`` is the longer of the two integration times; ``close()`` closes
+    both.
+    """
+
+    def __init__(self, left: Any, right: Any) -> None:
+        self.left = left
+        self.right = right
+        self.min_interval_s = max(getattr(left, "min_interval_s", 0.0) or 0.0,
+                                  getattr(right, "min_interval_s", 0.0) or 0.0)
+        units = set(getattr(s, "unit", None) for s in (left, right))
+        self.unit = units.pop() if len(units) == 1 else None
+
+    def read_pair(self) -> Tuple[float, float]:
+        return self.left.read(), self.right.read()
+
+    def read(self) -> float:
+        from minitaxis.baselines.braitenberg import PairReading
+
+        left, right = self.read_pair()
+        return PairReading(left, right)
+
+    def describe(self) -> str:
+        return "left %s; right %s" % tuple(
+            s.describe() if callable(getattr(s, "describe", None)) else repr(getattr(s, "spec", s))
+            for s in (self.left, self.right))
+
+    def close(self) -> None:
+        try:
+            _close(self.left)
+        finally:
+            _close(self.right)
+
+
+def _close(sensor):
+    close = getattr(sensor, "close", None)
+    if callable(close):
+        close()
+
+
+def open_sensors(specs: Any, args: argparse.Namespace) -> Any:
+    """One sensor (``open_sensor``) for one spec; a :class:`SensorPair` for two (left, right;
+    the left is closed again when the right cannot be opened)."""
+    specs = list(specs)
+    if len(specs) == 1:
+        return open_sensor(specs[0], args)
+    left = open_sensor(specs[0], args)
+    try:
+        right = open_sensor(specs[1], args)
+    except BaseException:
+        _close(left)
+        raise
+    pair = SensorPair(left, right)
+    pair.spec = " + ".join(specs)
+    return pair
+
+
 PHASE_NAMES = {0: "passive", 1: "active"}
 
 

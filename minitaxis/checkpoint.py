@@ -1,19 +1,26 @@
 """Run checkpoints: JSON files written atomically, so a run can resume exactly.
 
-A checkpoint of ``minitaxis run`` holds (``FORMAT`` 1)::
+A checkpoint of ``minitaxis run`` holds (``FORMAT`` 2)::
 
-    {"kind": "minitaxis-run-checkpoint", "format": 1,
-     "run":      {"seed": ..., "interval": ..., "learner": {...}, "motion": {...}},
-     "learner":  Learner.to_dict(),
-     "streams":  {"learner": <random state>, "motion": <random state>},
+    {"kind": "minitaxis-run-checkpoint", "format": 2,
+     "run":        {"seed": ..., "interval": ..., "controller": NAME,
+                    "settings": {its own settings}, "motion": {...}},
+     "controller": {"name": NAME, "state": its state (the registry's ``state()``)},
+     "streams":    {"learner": <random state>, "motion": <random state>},
      "decisions": n, "t": seconds of the last decision, "reason": why it was saved,
      "saved_at": ISO 8601 UTC,
-     "log":      {"path": the run's log (absolute), "rows": rows it held at this state}}
+     "log":        {"path": the run's log (absolute), "rows": rows it held at this state}}
+
+``NAME`` is the controller's name in :mod:`minitaxis.controllers` (``learner``,
+``run-tumble``, ...): ``minitaxis run --resume`` continues a checkpoint only
+under the controller it holds. Format 1 (earlier versions: the learner's state
+under ``"learner"``, its parameters under ``run.learner``) is read as the
+learner's.
 
 ``run`` are the parameters a resumed run must match (:func:`differences`);
 ``streams`` are the states of the ``minitaxis.seeding`` streams after the
-last decision, so the learner and the motion primitives draw on exactly where
-they stopped. Writing is atomic (temporary file in the same directory,
+last decision, so the controller (the learner's draws, the random walk's) and
+the motion primitives draw on exactly where they stopped. Writing is atomic (temporary file in the same directory,
 fsync, rename, fsync of the directory): a crash leaves the old checkpoint or
 the new one, never half of one. CPython only.
 
@@ -39,10 +46,13 @@ import random
 import tempfile
 from typing import Dict, List, Optional, Tuple
 
-from minitaxis.errors import CheckpointError
+from minitaxis import controllers as registry
+from minitaxis.errors import BadParameter, CheckpointError
 
 KIND = "minitaxis-run-checkpoint"
-FORMAT = 1
+FORMAT = 2
+OLD_FORMATS = (1,)  # read and turned into FORMAT's layout (:func:`_upgrade`)
+_FORMAT1_KEY = "learner"  # where format 1 kept the state (and run.* the parameters)
 
 
 def random_state(rng: random.Random) -> dict:
@@ -151,10 +161,12 @@ def load(path: str) -> dict:
     if not isinstance(data, dict) or data.get("kind") != KIND:
         raise CheckpointError("%r is not a minitaxis run checkpoint (no \"kind\": %r)"
                               % (path, KIND))
-    if data.get("format") != FORMAT:
+    if data.get("format") in OLD_FORMATS and not isinstance(data.get("format"), bool):
+        data = _upgrade(data)
+    if data.get("format") != FORMAT or isinstance(data.get("format"), bool):
         raise CheckpointError("checkpoint %r has format %r: expected %r"
                               % (path, data.get("format"), FORMAT))
-    for key in ("run", "learner", "streams", "decisions"):
+    for key in ("run", "controller", "streams", "decisions"):
         if key not in data:
             raise CheckpointError("checkpoint %r lacks %r" % (path, key))
     try:
@@ -171,31 +183,23 @@ def _no_constant(name):
     raise ValueError("%s is not a number JSON can hold" % name)
 
 
-def _check_learner(learner: dict) -> None:
-    """ValueError naming the first field of a saved learner state that is malformed (the
-    learner's own ``from_dict`` checks its meaning: ranges, the variants' state)."""
-    q = learner.get("q")
-    if not (isinstance(q, list) and len(q) == 4 and all(
-            isinstance(row, list) and len(row) == 2 and all(_is_number(v) for v in row)
-            for row in q)):
-        raise ValueError("learner.q %r: expected 4 rows of 2 finite numbers" % (q,))
-    for key, choices in (("phase", (0, 1)), ("state", (0, 1, 2, 3)), ("action", (0, 1))):
-        v = learner.get(key)
-        if not (_is_int(v) and v in choices):
-            raise ValueError("learner.%s %r: expected one of %s" % (key, v, choices))
-    for key in ("reward", "memory"):
-        if not _is_number(learner.get(key)):
-            raise ValueError("learner.%s %r: expected a finite number" % (key, learner.get(key)))
-    prev = learner.get("previous_reading")
-    if prev is not None and not _is_number(prev):
-        raise ValueError("learner.previous_reading %r: expected null or a finite number"
-                         % (prev,))
-    if not isinstance(learner.get("params"), dict):
-        raise ValueError("learner.params %r: expected an object" % (learner.get("params"),))
+def _upgrade(data: dict) -> dict:
+    """A format-1 checkpoint (the learner's state under ``"learner"``) in FORMAT's layout."""
+    out = dict(data, format=FORMAT)
+    run = data.get("run")
+    if isinstance(run, dict) and _FORMAT1_KEY in run:
+        run = dict(run)
+        run["settings"] = run.pop(_FORMAT1_KEY)
+        run["controller"] = registry.DEFAULT
+        out["run"] = run
+    if _FORMAT1_KEY in data:
+        out["controller"] = {"name": registry.DEFAULT, "state": out.pop(_FORMAT1_KEY)}
+    return out
 
 
 def _check(data: dict) -> None:
-    """ValueError naming the first field of a loaded checkpoint that is wrong."""
+    """ValueError naming the first field of a loaded checkpoint that is wrong (the state's
+    meaning is checked by the controller's own ``from_dict`` when it is restored)."""
     run = data["run"]
     if not isinstance(run, dict):
         raise ValueError("run %r: expected an object" % (run,))
@@ -203,16 +207,28 @@ def _check(data: dict) -> None:
         raise ValueError("run.seed %r: expected an integer" % (run.get("seed"),))
     if not (_is_number(run.get("interval")) and run["interval"] > 0):
         raise ValueError("run.interval %r: expected seconds > 0" % (run.get("interval"),))
-    for key in ("learner", "motion"):
+    for key in ("settings", "motion"):
         if not isinstance(run.get(key), dict):
             raise ValueError("run.%s %r: expected an object" % (key, run.get(key)))
-    learner = data["learner"]
-    if not isinstance(learner, dict):
-        raise ValueError("learner %r: expected an object" % (learner,))
-    _check_learner(learner)
-    if "params" in learner and learner["params"] != run["learner"]:
-        raise ValueError("learner.params %r disagree with the run's run.learner %r: expected "
-                         "the same parameters" % (learner["params"], run["learner"]))
+    held = data["controller"]
+    if not isinstance(held, dict) or not isinstance(held.get("state"), dict):
+        raise ValueError("controller %r: expected {\"name\": NAME, \"state\": {...}}"
+                         % (held,))
+    try:
+        entry = registry.get(held.get("name"))
+    except BadParameter as e:
+        raise ValueError("controller.name: %s" % (e,))
+    if run.get("controller") != entry.name:
+        raise ValueError("run.controller %r but the state is controller %s's: expected the "
+                         "same" % (run.get("controller"), entry.name))
+    saved = entry.saved_settings(held["state"])
+    if not isinstance(saved, dict):
+        raise ValueError("controller.state's settings %r: expected an object" % (saved,))
+    differ = sorted(k for k in saved if k in run["settings"] and saved[k] != run["settings"][k])
+    if differ:
+        raise ValueError("the state's settings (%s) disagree with the run's run.settings: "
+                         "expected the same" % ", ".join(
+                             "%s %r, run %r" % (k, saved[k], run["settings"][k]) for k in differ))
     streams = data["streams"]
     if not isinstance(streams, dict):
         raise ValueError("streams %r: expected an object" % (streams,))
@@ -224,9 +240,10 @@ def _check(data: dict) -> None:
     decisions = data["decisions"]
     if not (_is_int(decisions) and decisions >= 0):
         raise ValueError("decisions %r: expected an integer >= 0" % (decisions,))
-    if learner.get("steps") != decisions:
-        raise ValueError("decisions %r but learner.steps %r: expected them equal"
-                         % (decisions, learner.get("steps")))
+    steps = held["state"].get("steps", decisions)  # a state that counts its decisions
+    if steps != decisions or isinstance(steps, bool):
+        raise ValueError("decisions %r but controller.state.steps %r: expected them equal"
+                         % (decisions, steps))
     t = data.get("t")
     if t is not None and not (_is_number(t) and t >= 0):
         raise ValueError("t %r: expected null or seconds >= 0" % (t,))
@@ -241,14 +258,14 @@ def _check(data: dict) -> None:
 
 def make(run: dict, controller, streams: Dict[str, random.Random], decisions: int,
          t: Optional[float], reason: str, log: Optional[dict] = None) -> dict:
-    """A checkpoint dict: run parameters, the controller's state (``controller.to_dict()``,
-    under ``"learner"``), the named random streams (and ``log``, ``{"path": ...,
-    "rows": ...}``, when given)."""
+    """A checkpoint dict: run parameters (``run["controller"]`` names the controller), the
+    controller's state (``controller.to_dict()``, under ``"controller"`` with its name),
+    the named random streams (and ``log``, ``{"path": ..., "rows": ...}``, when given)."""
     data = {
         "kind": KIND,
         "format": FORMAT,
         "run": run,
-        "learner": controller.to_dict(),
+        "controller": {"name": run["controller"], "state": controller.to_dict()},
         "streams": dict((name, random_state(rng)) for name, rng in streams.items()),
         "decisions": decisions,
         "t": t,

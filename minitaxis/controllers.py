@@ -75,6 +75,7 @@ from minitaxis.errors import BadParameter
 
 DEFAULT = "learner"  # the controller a command runs when none is named: the thesis's
 NONE = "none"  # the sharing mode that costs nothing
+_STATE_SETTINGS = ("params", "settings")  # where a to_dict() keeps its own settings
 
 
 def resolve(path):
@@ -306,6 +307,30 @@ class Controller:
 
             motion = Motion()
         return self.controller_class.from_dict(d, rng, motion if self.uses_motion else None)
+
+    @staticmethod
+    def saved_settings(d):
+        """The own settings a :meth:`state` dict holds (``{}`` when it holds none): under
+        ``"params"`` (the learner's :class:`~minitaxis.Params`) or ``"settings"`` (the
+        baselines')."""
+        for key in _STATE_SETTINGS:
+            if key in d:
+                return d[key]
+        return {}
+
+    def resettled(self, controller, settings, rng=None, motion=None):
+        """``controller`` restored with its own ``settings`` replacing the saved ones (its
+        state kept: ``run --resume --override-params``)."""
+        d = dict(self.state(controller))
+        key = next((k for k in _STATE_SETTINGS if k in d), _STATE_SETTINGS[-1])
+        d[key] = dict(self.saved_settings(d), **settings)
+        return self.restore(d, rng, motion)
+
+    def replayed(self, reading):
+        """What to feed it again for a logged ``reading`` (a resumed run's replay): the
+        reading itself; for a two-sensor controller, which logs the pair's mean (all its
+        state depends on), the pair ``(mean, mean)``."""
+        return (reading, reading) if self.sensors == 2 else reading
 
     def __repr__(self):
         return "Controller(%r)" % (self.name,)

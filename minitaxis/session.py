@@ -65,15 +65,15 @@ def journal_path(log, checkpoint_path):
     return checkpoint_path + JOURNAL_SUFFIX if checkpoint_path else None
 
 
-def resume(checkpoint_path, journal, plan, entry, params=None):
+def resume(checkpoint_path, journal, plan, entry, settings=None, motion_settings=None):
     """The run saved in ``checkpoint_path``, continued through ``journal`` (:class:`Resumed`).
 
     ``plan`` is the requested run (the checkpoint's ``"run"`` layout); ``entry`` the
     :class:`~minitaxis.controllers.Controller` that runs it (it restores the saved
-    state); ``params``, when given, are :class:`~minitaxis.Params` that replace the saved
-    ones after the replay (``--override-params``); without them a checkpoint saved with
-    other settings is refused. Every refusal is a :class:`ResumeError` naming the file
-    and the cause.
+    state): a checkpoint of another controller is refused. ``settings`` (its own) and
+    ``motion_settings``, when given, replace the saved ones after the replay
+    (``--override-params``); without them a checkpoint saved with other settings is
+    refused. Every refusal is a :class:`ResumeError` naming the file and the cause.
     """
     from minitaxis.motion import Motion
 
@@ -81,28 +81,34 @@ def resume(checkpoint_path, journal, plan, entry, params=None):
         data = checkpoint.load(checkpoint_path)
     except CheckpointError as e:
         raise ResumeError("cannot resume from %r: %s" % (checkpoint_path, e))
+    held = data["controller"]["name"]
+    if held != entry.name:
+        raise ResumeError("checkpoint %r holds a run of controller %s, not %s: resume it with "
+                          "--controller %s, or start afresh with another --checkpoint"
+                          % (checkpoint_path, held, entry.name, held))
     diffs = checkpoint.differences(data["run"], plan)
-    if diffs and params is None:
+    if diffs and settings is None:
         raise ResumeError("checkpoint %r was saved with other parameters (%s): pass the same "
                           "settings, or --override-params to continue with the new ones"
                           % (checkpoint_path, "; ".join(diffs)))
     try:
         streams = checkpoint.restore_streams(data)
         motion = Motion(rng=streams["motion"].random, **data["run"]["motion"])
-        controller = entry.restore(data["learner"], streams["learner"].random, motion)
+        controller = entry.restore(data["controller"]["state"], streams["learner"].random,
+                                   motion)
     except (CheckpointError, BadParameter, TypeError, ValueError, KeyError, AttributeError,
             OverflowError, RecursionError) as e:
         raise ResumeError("cannot resume from %r: %s" % (checkpoint_path, e))
     notes = []
-    last_t, log_rows, replayed = _replay_journal(checkpoint_path, journal, data, controller,
-                                                 notes)
-    if params is not None:
-        controller = entry.restore(dict(entry.state(controller), params=params.to_dict()),
-                                   streams["learner"].random, motion)
+    last_t, log_rows, replayed = _replay_journal(checkpoint_path, journal, data, entry,
+                                                 controller, notes)
+    if settings is not None:
+        motion = Motion(rng=streams["motion"].random, **dict(motion_settings or {}))
+        controller = entry.resettled(controller, settings, streams["learner"].random, motion)
     return Resumed(controller, streams, data["decisions"] + replayed, last_t, log_rows, notes)
 
 
-def _replay_journal(checkpoint_path, path, data, controller, notes):
+def _replay_journal(checkpoint_path, path, data, entry, controller, notes):
     """Take again the decisions ``path`` holds after the checkpoint: ``(t of the last
     decision, rows the journal holds, decisions replayed)``."""
     from minitaxis.trace import TraceError, read_rows
@@ -130,34 +136,37 @@ def _replay_journal(checkpoint_path, path, data, controller, notes):
         raise ResumeError("log %r has %d rows, but checkpoint %r was saved after row %d: the "
                           "log is not the one of this checkpoint"
                           % (path, len(rows), checkpoint_path, start))
-    replayed = replay(controller, rows, start, path, checkpoint_path)
+    replayed = replay(controller, rows, start, path, checkpoint_path, entry.replayed)
     if replayed:
         notes.append("replayed the %d decision%s logged after the checkpoint"
                      % (replayed, "" if replayed == 1 else "s"))
     return (rows[-1].t if rows else last_t), len(rows), replayed
 
 
-def replay(controller, rows, start, path="log", source="the checkpoint"):
+def replay(controller, rows, start, path="log", source="the checkpoint", fed=None):
     """Feed ``controller`` the readings of ``rows[start:]`` (hazard rows skipped), checking
-    that each decision is the logged one; how many were replayed.
+    that each decision is the logged one; how many were replayed. ``fed(reading)`` is
+    what to give it for a logged reading (default the reading itself;
+    :meth:`minitaxis.controllers.Controller.replayed`).
 
     A reading the controller refuses, or a decision (phase, state, action, reward) other
     than the logged one, is a :class:`ResumeError` naming ``path`` and the line.
     """
     replayed = 0
     for i, row in enumerate(rows[start:], start + 2):
+        line = i if row.line is None else row.line
         if row.hazard is not None:
             continue
         try:
-            controller.act(row.reading)
+            controller.act(row.reading if fed is None else fed(row.reading))
         except BadReading as e:
-            raise ResumeError("log %r line %d: %s" % (path, i, e))
+            raise ResumeError("log %r line %d: %s" % (path, line, e))
         got = (controller.phase, controller.state, controller.action, controller.reward)
         logged = (row.phase, row.state, row.action, row.reward)
         if got != logged:
             raise ResumeError("log %r line %d does not follow from checkpoint %r (phase, state, "
                               "action, reward logged %r, replayed %r): it is another run's log"
-                              % (path, i, source, logged, got))
+                              % (path, line, source, logged, got))
         replayed += 1
     return replayed
 

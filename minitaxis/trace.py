@@ -14,6 +14,11 @@ reward          reward given at this decision
 hazard          empty, or the hazard that paused the run ("bump", ...)
 ======== ====== ==========================================================
 
+Lines that start with ``#`` are comments: ``minitaxis run`` starts its log with
+its provenance (:mod:`minitaxis.provenance`: controller, settings, seed,
+version, sensor, drive) and a resumed run adds a block before its first row.
+Ordinary tools skip them: pandas ``read_csv(path, comment="#")``.
+
 ``t`` is written with six decimals (``"%.6f"``, microseconds: ``0.000003``,
 never ``2.645000222400995e-06``); the pose, reading and reward with ``repr``,
 so they read back as exactly the floats the run used.
@@ -50,16 +55,20 @@ class CsvTrace:
     most that row; with ``sync`` as well every row (and the header) is
     fsynced to the disk, so a power cut loses at most that row too (a file
     that is not a regular file, like ``/dev/stdout``, is only flushed).
+    ``comments`` (text of ``#`` lines, each ending in a newline) is written first, before
+    the header (or, with ``header=False``, before the rows this trace appends).
     """
 
-    def __init__(self, file, pose=None, flush=True, header=True, sync=False):
+    def __init__(self, file, pose=None, flush=True, header=True, sync=False, comments=""):
         self.file = file
         self.pose = pose
         self.flush = flush or sync
         self.sync = sync and _is_regular(file)
         self.rows = 0
-        if header:
-            file.write(HEADER)
+        if comments and not all(line.startswith("#") for line in comments.splitlines()):
+            raise ValueError("comments %r: expected lines that start with '#'" % (comments,))
+        if header or comments:
+            file.write(comments + (HEADER if header else ""))
             self._flush()
 
     def __call__(self, t, reading, controller, hazard):
@@ -97,13 +106,15 @@ class TraceError(ValueError):
 
 
 class Row:
-    """One trace row read back: floats, ints, None for empty cells, ``hazard`` a str or None."""
+    """One trace row read back: floats, ints, None for empty cells, ``hazard`` a str or None;
+    ``line`` its line in the file (1-based; None when not read from one)."""
 
-    __slots__ = COLUMNS
+    __slots__ = COLUMNS + ("line",)
 
-    def __init__(self, values):
+    def __init__(self, values, line=None):
         for name, value in zip(COLUMNS, values):
             setattr(self, name, value)
+        self.line = line
 
     def __repr__(self):
         return "Row(%s)" % ", ".join("%s=%r" % (n, getattr(self, n)) for n in COLUMNS)
@@ -150,13 +161,15 @@ def parse_row(line):
     return Row([t] + pose + [reading, phase, state, action, reward, None])
 
 
-def read_rows(path, data=None):
+def read_rows(path, data=None, comments=None):
     """``(rows, valid_bytes, torn)`` of the trace at ``path``: the :class:`Row` s, the length
     of the well-formed part and the torn last line (bytes without a newline, else ``b""``).
 
-    ``data`` is the file's content when already read. A missing header, a malformed
+    ``data`` is the file's content when already read; ``comments``, a list, receives the
+    ``#`` lines as ``(line number, text after the '#')``. A missing header, a malformed
     line, a non-finite or non-increasing ``t`` or binary content is a :class:`TraceError`
-    naming the file and the line.
+    naming the file and the line. A file that holds only comments (and perhaps a header
+    cut short) has logged nothing: ``([], 0, data)``.
     """
     if data is None:
         try:
@@ -164,25 +177,43 @@ def read_rows(path, data=None):
                 data = f.read()
         except OSError as e:
             raise TraceError("cannot read trace %r: %s" % (path, e.strerror or e))
-    head, sep, rest = data.partition(b"\n")
-    if head.rstrip(b"\r") != HEADER.strip().encode():
-        if not sep and HEADER.encode().startswith(data):  # a header cut short: nothing logged
-            return [], 0, data
-        raise TraceError("%r is not a minitaxis trace: expected the header %s"
-                         % (path, HEADER.strip()))
-    lines = rest.split(b"\n")
+    lines = data.split(b"\n")
     torn = lines.pop()  # b"" when the file ends with its newline
+    found = [] if comments is None else comments
     rows = []
+    header = False
     last_t = None
-    for i, raw in enumerate(lines):
+    for i, raw in enumerate(lines, 1):
+        if raw.startswith(b"#"):
+            found.append((i, _comment(path, i, raw)))
+            continue
+        if not header:
+            if raw.rstrip(b"\r") != HEADER.strip().encode():
+                raise TraceError("%r is not a minitaxis trace: expected the header %s"
+                                 % (path, HEADER.strip()))
+            header = True
+            continue
         try:
             line = raw.decode("ascii").rstrip("\r")
             row = parse_row(line)
         except ValueError as e:  # UnicodeDecodeError included
-            raise TraceError("trace %r line %d is malformed: %s" % (path, i + 2, e))
+            raise TraceError("trace %r line %d is malformed: %s" % (path, i, e))
         if last_t is not None and not row.t > last_t:
             raise TraceError("trace %r line %d: t goes from %r to %r: expected strictly "
-                             "increasing time" % (path, i + 2, last_t, row.t))
+                             "increasing time" % (path, i, last_t, row.t))
         last_t = row.t
+        row.line = i
         rows.append(row)
+    if not header:
+        if torn.startswith(b"#") or HEADER.encode().startswith(torn):  # nothing logged
+            return [], 0, data
+        raise TraceError("%r is not a minitaxis trace: expected the header %s"
+                         % (path, HEADER.strip()))
     return rows, len(data) - len(torn), torn
+
+
+def _comment(path, i, raw):
+    try:
+        return raw[1:].decode("utf-8").rstrip("\r")
+    except UnicodeDecodeError:
+        raise TraceError("trace %r line %d: a comment that is not UTF-8 text" % (path, i))

@@ -2,9 +2,12 @@
 fixture of ``conftest.py``).
 
 - :func:`subprocess_cli`: ``minitaxis`` in a child process;
+- :func:`rows`, :func:`provenance`: a log's rows (its ``#`` lines skipped, as
+  any reader of the CSV does) and its provenance blocks;
 - :func:`replay`: an *uninterrupted* run fed the readings of a log, checked
   decision by decision against the log, built from the core alone (not from
-  the checkpoint code under test);
+  the checkpoint code under test); :func:`replay_baseline` the same for a
+  baseline controller, built from its class and the settings the log records;
 - :func:`sim_plugin`: a ROS 2 plugin (the ``hal.ros2.plugin`` contract) whose
   drive is the simulator's drive, pose and hazard ports over a walled world,
   for the paths a Create 3 exercises (pose in the log, hazards) without DDS.
@@ -31,9 +34,19 @@ def subprocess_cli(argv, out_path, **kwargs):
 
 
 def rows(path):
-    """The log's rows as dicts."""
+    """The log's rows as dicts (its ``#`` comment lines skipped)."""
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
+
+
+def provenance(path):
+    """The provenance blocks of the log at ``path`` (:mod:`minitaxis.provenance`)."""
+    from minitaxis import provenance as prov
+
+    with open(path, encoding="utf-8") as f:
+        comments = [(i, line[1:].rstrip("\n")) for i, line in enumerate(f, 1)
+                    if line.startswith("#")]
+    return prov.parse(comments)[0]
 
 
 def decisions(log_rows):
@@ -54,12 +67,48 @@ def replay(log_rows, seed=0, params=None, motion=None):
     return learner, streams
 
 
+def replay_logged(path):
+    """:func:`replay` of the log at ``path`` with the seed and settings its provenance
+    records (the learner's and the motion's): ``(learner, streams)``."""
+    from minitaxis import motion as motion_mod
+    from minitaxis import params as params_mod
+
+    info = provenance(path)[0].info
+    settings = info["settings"]
+    learner = dict((k, v) for k, v in settings.items() if k in params_mod.NAMES)
+    moving = dict((k, v) for k, v in settings.items() if k in motion_mod.NAMES)
+    return replay(rows(path), seed=info["seed"], params=Params(**learner), motion=moving)
+
+
 def assert_checkpoint_is(data, learner, streams):
     """The checkpoint holds exactly this learner and these random streams."""
-    assert data["learner"] == learner.to_dict()
+    assert data["controller"]["state"] == learner.to_dict()
     for name, rng in streams.items():
         assert data["streams"][name] == checkpoint.random_state(rng), name
     assert data["decisions"] == learner.steps
+
+
+def replay_baseline(cls, log_rows, settings, seed=0, motion=None):
+    """An uninterrupted baseline of class ``cls`` (built with its own ``settings``, on the
+    run's ``"learner"`` stream when it takes one, over a motion on ``"motion"`` when it has
+    one) fed the logged readings; asserts every logged decision. ``(controller,
+    streams)`` after the last row."""
+    import inspect
+
+    streams = {"learner": seeding.stream(seed, "learner"), "motion": seeding.stream(seed, "motion")}
+    takes = inspect.signature(cls.__init__).parameters
+    kwargs = dict(settings)
+    if "rng" in takes:
+        kwargs["rng"] = streams["learner"].random
+    if "motion" in takes:
+        kwargs["motion"] = Motion(rng=streams["motion"].random, **(motion or {}))
+    controller = cls(**kwargs)
+    for i, row in enumerate(decisions(log_rows)):
+        controller.act(float(row["reading"]))
+        got = (controller.phase, controller.state, controller.action, controller.reward)
+        logged = (int(row["phase"]), int(row["state"]), int(row["action"]), float(row["reward"]))
+        assert got == logged, "decision %d: uninterrupted %r, logged %r" % (i, got, logged)
+    return controller, streams
 
 
 class WorldDrive:

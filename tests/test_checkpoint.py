@@ -17,7 +17,8 @@ from minitaxis.learner import Learner
 from minitaxis.motion import Motion
 from minitaxis.params import Params
 
-RUN = {"seed": 3, "interval": 0.5, "learner": Params().to_dict(), "motion": Motion().to_dict()}
+RUN = {"seed": 3, "interval": 0.5, "controller": "learner", "settings": Params().to_dict(),
+       "motion": Motion().to_dict()}
 
 
 def fresh(seed=3):
@@ -48,7 +49,8 @@ def test_save_load_continues_exactly(tmp_path_factory, readings, cut):
 
     data = checkpoint.load(path)
     streams = checkpoint.restore_streams(data)
-    learner = Learner.from_dict(data["learner"], rng=streams["learner"].random)
+    assert data["controller"]["name"] == "learner"
+    learner = Learner.from_dict(data["controller"]["state"], rng=streams["learner"].random)
     motion = Motion(rng=streams["motion"].random, **data["run"]["motion"])
     got = []
     for x in readings[cut:]:
@@ -160,10 +162,10 @@ def test_load_errors_are_checkpoint_errors_naming_the_file(tmp_path):
 
 
 def test_differences_name_each_changed_parameter():
-    changed = dict(RUN, seed=4, learner=dict(RUN["learner"], epsilon=0.2))
+    changed = dict(RUN, seed=4, settings=dict(RUN["settings"], epsilon=0.2))
     diffs = checkpoint.differences(RUN, changed)
-    assert diffs == ["learner.epsilon: checkpoint %r, requested 0.2" % Params().epsilon,
-                     "seed: checkpoint 3, requested 4"]
+    assert diffs == ["seed: checkpoint 3, requested 4",
+                     "settings.epsilon: checkpoint %r, requested 0.2" % Params().epsilon]
     assert checkpoint.differences(RUN, json.loads(json.dumps(RUN))) == []
     assert checkpoint.differences({"a": 1}, {}) == ["a: checkpoint 1, requested '(absent)'"]
 

@@ -10,7 +10,8 @@ import pytest
 from hal.emulated_serial import PtyDevice
 from minitaxis import checkpoint
 from minitaxis.params import Params
-from run_support import assert_checkpoint_is, decisions, replay, rows, sim_plugin
+from run_support import (assert_checkpoint_is, decisions, replay, replay_logged, rows,
+                         sim_plugin)
 from support import random_readings
 
 
@@ -20,7 +21,9 @@ DEVICE_STREAM = {"readings": random_readings(7, 10.0, 500.0, 5000, 3), "period_s
 
 
 def bench(device, tmp_path, *extra):
+    """The learner at its code defaults (``--presets none``) on the bench."""
     return ["run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02",
+            "--presets", "none",
             "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json", *extra]
 
 
@@ -79,15 +82,15 @@ def test_resume_refuses_other_parameters_unless_overridden(device, tmp_path, cli
     status, _, err = cli(*bench(device, tmp_path, "--steps", 3, "--resume",
                                "--param", "epsilon=0.2", "--seed", 1))
     assert status == 2
-    assert "learner.epsilon: checkpoint %r, requested 0.2" % Params().epsilon in err
+    assert "settings.epsilon: checkpoint %r, requested 0.2" % Params().epsilon in err
     assert "seed: checkpoint 0, requested 1" in err and "--override-params" in err
     assert len(rows(tmp_path / "log.csv")) == 3  # nothing ran
     status, _, err = cli(*bench(device, tmp_path, "--steps", 3, "--resume", "--override-params",
                                "--param", "epsilon=0.2"))
     assert status == 0, err
     data = checkpoint.load(str(tmp_path / "ck.json"))
-    assert data["run"]["learner"]["epsilon"] == 0.2
-    assert data["learner"]["params"]["epsilon"] == 0.2 and data["decisions"] == 6
+    assert data["run"]["settings"]["epsilon"] == 0.2
+    assert data["controller"]["state"]["params"]["epsilon"] == 0.2 and data["decisions"] == 6
 
 
 @pytest.mark.parametrize("case", ["exists", "needs-file", "missing", "torn", "override-alone"])
@@ -151,7 +154,7 @@ def test_the_bench_drive_prints_commands_or_decisions_and_a_stop_once():
 @pytest.mark.parametrize("argv,expected", [
     (["--integration-ms", "300", "--interval", "0.2"],
      "shorter than the sensor's integration time 0.3 s"),
-    (["--param", "interval=0.15", "--integration-ms", "200"], "0.15 s is shorter"),
+    (["--param", "interval=0.15", "--integration-ms", "200"], "0.15 s of learner is shorter"),
 ])
 def test_the_interval_is_never_shorter_than_the_integration_time(argv, expected, cli):
     status, out, err = cli(*["run", "--sensor", "tsl2591:emulated", "--drive", "none",
@@ -192,7 +195,7 @@ def test_a_sensor_that_fails_mid_run_stops_the_drive_and_saves(tmp_path, cli):
     assert out.splitlines()[-1] == "drive: stop"
     data = checkpoint.load(str(tmp_path / "ck.json"))
     assert data["reason"].startswith("sensor")
-    learner, streams = replay(rows(tmp_path / "log.csv"))
+    learner, streams = replay_logged(tmp_path / "log.csv")  # the shipped preset, as logged
     assert_checkpoint_is(data, learner, streams)  # the log and the checkpoint agree
 
 
@@ -274,7 +277,7 @@ def test_a_drive_with_pose_and_hazards_fills_the_log(device, tmp_path, cli, monk
     bumps = [r for r in log if r["hazard"]]
     assert bumps and all(r["hazard"] == "bump" and r["reading"] == "" for r in bumps)
     assert len(decisions(log)) == 40  # hazard rows pause learning, they are not decisions
-    learner, streams = replay(log)
+    learner, streams = replay_logged(tmp_path / "log.csv")
     assert_checkpoint_is(checkpoint.load(str(tmp_path / "ck.json")), learner, streams)
 
 
@@ -331,7 +334,7 @@ def test_the_config_file_sets_parameters(device, tmp_path, cli):
     status, _, err = cli(*bench(device, tmp_path, "--steps", 2, "--config", config))
     assert status == 0, err
     data = json.loads((tmp_path / "ck.json").read_text())
-    assert data["run"]["learner"]["epsilon"] == 0.4
+    assert data["run"]["settings"]["epsilon"] == 0.4
     assert data["run"]["motion"]["active_speed"] == 0.2
     assert data["run"]["interval"] == 0.02  # --interval wins over the file
 
@@ -388,7 +391,7 @@ def test_a_sensor_giving_nan_is_a_sensor_failure(tmp_path, cli, monkeypatch):
                            "--checkpoint", tmp_path / "ck.json")
     assert status == 1 and "sensor 'ros:/light' failed" in err and "nan" in err
     assert out.splitlines()[-1] == "drive: stop"
-    assert checkpoint.load(str(tmp_path / "ck.json"))["learner"]["steps"] == 0  # unchanged
+    assert checkpoint.load(str(tmp_path / "ck.json"))["controller"]["state"]["steps"] == 0
 
 
 def test_a_drive_plugin_refusing_its_options_is_a_usage_error(tmp_path, cli, monkeypatch):

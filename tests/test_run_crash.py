@@ -1,11 +1,12 @@
 """``minitaxis run`` against SIGKILL, power cuts, a second run and damaged files.
 
 The soak kills a real child process at random instants (SIGKILL: no handler
-runs) and resumes it, again and again; afterwards the log must be one
-strictly time-ordered record and the final checkpoint exactly the state of a
-fresh learner fed the logged readings with the recorded seed. A power cut
-is what a SIGKILL leaves plus an unfinished last write: a torn line, appended
-here by hand.
+runs) and resumes it, again and again, for the learner and for extremum
+seeking (a baseline with state: its washout filter's level and its dither's
+phase); afterwards the log must be one strictly time-ordered record and the
+final checkpoint exactly the state of a fresh controller fed the logged
+readings with the recorded seed and settings. A power cut is what a SIGKILL
+leaves plus an unfinished last write: a torn line, appended here by hand.
 """
 
 import json
@@ -19,7 +20,11 @@ import time
 import pytest
 
 from minitaxis import checkpoint
-from run_support import assert_checkpoint_is, replay, rows, subprocess_cli
+from minitaxis.baselines.extremum import ExtremumSeeking
+from minitaxis.baselines.random_walk import RandomWalk
+from minitaxis.motion import NAMES as MOTION_NAMES
+from run_support import (assert_checkpoint_is, provenance, replay, replay_baseline, rows,
+                         subprocess_cli)
 from support import random_readings
 
 DEADLINE_S = 30.0  # generous: only a hung child ever gets near it
@@ -30,10 +35,14 @@ DEVICE_STREAM = {"readings": random_readings(5, 1.0, 100.0, 4000, 4), "period_s"
                  "fmt": "%.4f"}
 
 
-def argv(device, tmp_path, *extra):
+BASELINES = {"extremum-seeking": ExtremumSeeking, "random-walk": RandomWalk}
+
+
+def argv(device, tmp_path, *extra, controller="learner"):
+    """A bench run of ``controller`` at its code defaults (``--presets none``)."""
     return ["run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02",
             "--seed", SEED, "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json",
-            "--checkpoint-every", 7, *extra]
+            "--checkpoint-every", 7, "--presets", "none", "--controller", controller, *extra]
 
 
 def wait_for_rows(path, n, proc):
@@ -59,29 +68,50 @@ def finish(proc, out):
         out.close()
 
 
-def assert_consistent(tmp_path):
-    """One header, strictly increasing t, and the checkpoint = a fresh learner's replay."""
+def independent_replay(path, log, controller="learner"):
+    """A fresh ``controller`` (the learner, or a baseline's class) with the seed and the
+    settings the log's provenance records, fed the logged readings: asserts every logged
+    decision, one by one. ``(controller, streams)``."""
+    info = provenance(path)[0].info
+    assert info["controller"] == controller and info["seed"] == SEED
+    if controller == "learner":
+        return replay(log, seed=SEED)
+    cls = BASELINES[controller]
+    names = [s.name for s in sys.modules[cls.__module__].SETTINGS]
+    own = dict((k, v) for k, v in info["settings"].items() if k in names)
+    motion = dict((k, v) for k, v in info["settings"].items() if k in MOTION_NAMES)
+    return replay_baseline(cls, log, own, seed=SEED, motion=motion)
+
+
+def assert_consistent(tmp_path, controller="learner"):
+    """One header, strictly increasing t, and the checkpoint = a fresh controller's replay."""
     text = (tmp_path / "log.csv").read_text()
     assert text.count("t,x,y,") == 1 and text.endswith("\n")
     log = rows(tmp_path / "log.csv")
     ts = [float(r["t"]) for r in log]
     assert all(b > a for a, b in zip(ts, ts[1:])), "t is not strictly increasing"
     data = checkpoint.load(str(tmp_path / "ck.json"))
-    assert data["run"]["seed"] == SEED
-    # a fresh learner with the recorded seed, fed the logged readings: asserts every logged
-    # decision, one by one, then the state
-    learner, streams = replay(log, seed=data["run"]["seed"])
-    assert_checkpoint_is(data, learner, streams)
+    assert data["run"]["seed"] == SEED and data["controller"]["name"] == controller
+    fresh, streams = independent_replay(tmp_path / "log.csv", log, controller)
+    if controller == "learner":
+        assert_checkpoint_is(data, fresh, streams)
+    else:  # its whole state (the washout's level, the dither's step, ...) and the streams
+        assert data["controller"]["state"] == fresh.to_dict()
+        assert data["streams"] == dict((n, checkpoint.random_state(r))
+                                       for n, r in streams.items())
+        assert data["decisions"] == len(log)
     assert data["log"]["rows"] == len(log)
     return log
 
 
-def test_sigkill_at_random_instants_loses_nothing(device, tmp_path):
+@pytest.mark.parametrize("controller, rounds", [("learner", 8), ("extremum-seeking", 6)])
+def test_sigkill_at_random_instants_loses_nothing(device, tmp_path, controller, rounds):
     rng = random.Random(2026)
     resume = []
     kills = torn = cut = 0
-    for round_ in range(8):
-        proc, out = subprocess_cli(argv(device, tmp_path, *resume), tmp_path / "out.txt")
+    for round_ in range(rounds):
+        proc, out = subprocess_cli(argv(device, tmp_path, *resume, controller=controller),
+                                   tmp_path / "out.txt")
         before = len(rows(tmp_path / "log.csv")) if resume else 0
         wait_for_rows(tmp_path / "log.csv", before + 1, proc)  # it is deciding ...
         time.sleep(rng.uniform(0.0, 0.25))  # ... and dies anywhere in a decision
@@ -95,14 +125,15 @@ def test_sigkill_at_random_instants_loses_nothing(device, tmp_path):
         assert ("dropped the torn last line" in said) == cut, said
         resume = ["--resume"]
         cut = 0
-        if round_ % 3 == 2 or (round_ >= 5 and not torn):
+        if round_ % 3 == 2 or (round_ >= rounds - 3 and not torn):
             cut = _cut_the_last_row(tmp_path, rng)  # and the power went, too
             torn += cut
-    proc, out = subprocess_cli(argv(device, tmp_path, "--resume", "--steps", 5),
-                               tmp_path / "out.txt")
+    proc, out = subprocess_cli(argv(device, tmp_path, "--resume", "--steps", 5,
+                                    controller=controller), tmp_path / "out.txt")
     assert finish(proc, out) == 0, (tmp_path / "out.txt").read_text()
-    log = assert_consistent(tmp_path)
-    assert kills == 8 and len(log) >= 8 + 5 and torn >= 1
+    log = assert_consistent(tmp_path, controller)
+    assert kills == rounds and len(log) >= rounds + 5 and torn >= 1
+    assert len(provenance(tmp_path / "log.csv")) == rounds + 1  # a block per session
     assert not [n for n in os.listdir(tmp_path) if n.endswith(".tmp") or n.endswith(".lock")]
 
 
@@ -112,7 +143,8 @@ def _cut_the_last_row(tmp_path, rng):
     data = (tmp_path / "log.csv").read_bytes()
     covered = checkpoint.load(str(tmp_path / "ck.json"))["log"]["rows"]
     lines = data.split(b"\n")[:-1]
-    if len(lines) - 1 <= covered:
+    logged = len([line for line in lines if not line.startswith(b"#")]) - 1  # not the header
+    if logged <= covered or lines[-1].startswith(b"#"):
         return 0
     keep = rng.randrange(1, len(lines[-1]))
     (tmp_path / "log.csv").write_bytes(data[:len(data) - len(lines[-1]) - 1 + keep])
@@ -152,12 +184,14 @@ def test_a_log_that_does_not_follow_from_the_checkpoint_is_refused(device, tmp_p
     data["log"]["rows"] = 2  # so rows 3..6 are replayed, and one of them was altered:
     checkpoint.save(str(tmp_path / "ck.json"), data)
     text = (tmp_path / "log.csv").read_text().splitlines(True)
-    cells = text[5].split(",")
+    line = [i for i, t in enumerate(text) if not t.startswith("#")][5]  # the 5th row
+    cells = text[line].split(",")
     cells[5] = "1" if cells[5] == "0" else "0"  # another phase than the learner chose
-    text[5] = ",".join(cells)
+    text[line] = ",".join(cells)
     (tmp_path / "log.csv").write_text("".join(text))
     status, out, err = cli(*argv(device, tmp_path, "--steps", 2, "--resume"))
-    assert status == 2 and "does not follow from checkpoint" in err and "line " in err
+    assert status == 2 and "does not follow from checkpoint" in err
+    assert "line %d " % (line - 1) in err  # row 3, the first replayed: comments counted
     assert out == "" and len(err.splitlines()) == 1
 
 
@@ -207,9 +241,14 @@ def test_an_unwritable_checkpoint_is_found_before_the_drive_opens(device, tmp_pa
     assert out == "" and len(err.splitlines()) == 1
 
 
-def test_without_a_log_the_journal_beside_the_checkpoint_keeps_every_decision(device, tmp_path):
+@pytest.mark.parametrize("controller", ["learner", "random-walk"])
+def test_without_a_log_the_journal_beside_the_checkpoint_keeps_every_decision(device, tmp_path,
+                                                                              controller):
+    """SIGKILL between checkpoints, then --resume: the journal's decisions are replayed
+    (the random walk's phase and its random stream too)."""
     base = ["run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.02",
-            "--seed", SEED, "--checkpoint", tmp_path / "ck.json", "--checkpoint-every", 50]
+            "--seed", SEED, "--checkpoint", tmp_path / "ck.json", "--checkpoint-every", 50,
+            "--presets", "none", "--controller", controller]
     proc, out = subprocess_cli(base, tmp_path / "out.txt")
     wait_for_rows(tmp_path / "ck.json.journal.csv", 5, proc)
     proc.send_signal(signal.SIGKILL)
@@ -220,8 +259,14 @@ def test_without_a_log_the_journal_beside_the_checkpoint_keeps_every_decision(de
     said = (tmp_path / "out.txt").read_text()
     assert "replayed the %d decisions" % logged in said
     data = checkpoint.load(str(tmp_path / "ck.json"))
-    learner, streams = replay(rows(tmp_path / "ck.json.journal.csv"), seed=SEED)
-    assert_checkpoint_is(data, learner, streams)
+    journal = tmp_path / "ck.json.journal.csv"
+    fresh, streams = independent_replay(journal, rows(journal), controller)
+    if controller == "learner":
+        assert_checkpoint_is(data, fresh, streams)
+    else:
+        assert data["controller"]["state"] == fresh.to_dict()
+        assert data["streams"] == dict((n, checkpoint.random_state(r))
+                                       for n, r in streams.items())
     assert data["decisions"] == logged + 1
 
 
@@ -232,7 +277,9 @@ def _good_checkpoint(device, tmp_path, cli):
 
 DAMAGE = {
     "streams a string": lambda d: d.update(streams="x"),
-    "learner a number": lambda d: d.update(learner=5),
+    "controller a number": lambda d: d.update(controller=5),
+    "controller unknown": lambda d: d["controller"].update(name="moon"),
+    "controller not the run's": lambda d: d["controller"].update(name="run-tumble"),
     "t a string": lambda d: d.update(t="abc"),
     "t negative": lambda d: d.update(t=-1.0),
     "decisions a float": lambda d: d.update(decisions=3.0),
@@ -244,8 +291,8 @@ DAMAGE = {
     "random index out of range": lambda d: d["streams"]["motion"]["internal"].__setitem__(
         624, 999),
     "gauss_next a string": lambda d: d["streams"]["motion"].update(gauss_next="x"),
-    "q a dict": lambda d: d["learner"].update(q={"a": 1}),
-    "learner params a list": lambda d: d["learner"].update(params=[]),
+    "q a dict": lambda d: d["controller"]["state"].update(q={"a": 1}),
+    "learner params a list": lambda d: d["controller"]["state"].update(params=[]),
     "log rows negative": lambda d: d["log"].update(rows=-1),
     "log a string": lambda d: d.update(log="x"),
 }

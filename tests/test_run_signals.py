@@ -44,7 +44,7 @@ def finish(proc, out):
 
 def argv(device, tmp_path, *extra):
     return ["run", "--sensor", "serial:" + device.port, "--drive", "none", "--interval", "0.03",
-            "--seed", 3, "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json",
+            "--presets", "none", "--seed", 3, "--log", tmp_path / "log.csv", "--checkpoint", tmp_path / "ck.json",
             "--checkpoint-every", 4, *extra]
 
 

@@ -23,6 +23,11 @@ topic                       type                             what
                             DiagnosticArray``                1 Hz
 =========================== ================================ =================================
 
+The run's provenance (the log's ``#`` lines: controller, settings, seed,
+version, sensor, drive; :mod:`minitaxis.provenance`) is the bag's
+``custom_data`` entry ``minitaxis.provenance`` (in ``metadata.yaml``), and
+:func:`trace_text` puts it back at the top of the log it rebuilds.
+
 Why a type of our own for the decision: no standard message has these
 fields; ``std_msgs/Float64MultiArray`` would lose their names and kinds. Its
 definition (:data:`DECISION_MSG`) travels inside the MCAP file, so rosbags,
@@ -54,6 +59,7 @@ from minitaxis.errors import MinitaxisError
 from hal.ros2 import messages
 
 BAG_VERSION = 8  # rosbag2's metadata format of Jazzy
+PROVENANCE_KEY = "minitaxis.provenance"  # custom_data: the log's comment lines
 READING_TOPIC = "/minitaxis/reading"
 DECISION_TOPIC = "/minitaxis/decision"
 DECISION_MSGTYPE = "minitaxis_msgs/msg/Decision"
@@ -190,7 +196,7 @@ class BagRecorder:
     """
 
     def __init__(self, path, cmd_vel: str = "/cmd_vel", odom: str | None = None,
-                 diagnostics: bool = True, sync: bool = True):
+                 diagnostics: bool = True, sync: bool = True, provenance: str = ""):
         self.path = Path(path)
         if os.path.lexists(self.path):
             raise BagError("bag %r exists: a bag is the run's own output and is never "
@@ -213,6 +219,8 @@ class BagRecorder:
             raise BagError("bag %r: %s" % (str(path), e)) from e
         self._writer.storage.sync = sync
         self._sync = sync
+        if provenance:
+            self._writer.set_custom_data(PROVENANCE_KEY, provenance)
         add = self._writer.add_connection
         self._conn = {"cmd_vel": add(cmd_vel, TWIST, typestore=self.store)}
         if odom is not None:
@@ -427,15 +435,33 @@ def decisions(path) -> list:
     return rows
 
 
+def provenance(path) -> str:
+    """The provenance the bag at ``path`` recorded (the log's ``#`` lines), or ``""``."""
+    from rosbags.rosbag2 import Reader
+
+    try:
+        with Reader(path) as reader:
+            custom = reader.metadata.custom or {}
+    except Exception as e:  # rosbags' ReaderError and what a damaged metadata.yaml raises
+        raise BagError("cannot read bag %r: %s" % (str(path), e)) from e
+    text = custom.get(PROVENANCE_KEY, "") if isinstance(custom, dict) else ""
+    return text if isinstance(text, str) else ""
+
+
 def trace_text(path) -> str:
-    """The bag's decisions as the run's CSV log (:mod:`minitaxis.trace`), written by the
-    same trace writer, so ``report`` reads a bag exactly as it reads a log."""
+    """The bag's decisions as the run's CSV log (:mod:`minitaxis.trace`), its provenance
+    first, written by the same trace writer, so ``report`` reads a bag exactly as it
+    reads a log."""
     from minitaxis.trace import CsvTrace
 
     out = io.StringIO()
-    trace = CsvTrace(out)
+    rows = decisions(path)
+    comments = provenance(path)
+    if not all(line.startswith("#") for line in comments.splitlines()):
+        comments = ""  # not ours: the rows still read
+    trace = CsvTrace(out, comments=comments)
     pose = _HeldPose()
-    for row in decisions(path):
+    for row in rows:
         pose.value = row["pose"]
         trace.pose = pose if row["pose"] is not None else None
         if row["hazard"] is not None:

@@ -78,9 +78,10 @@ def hazards(args) -> str:
 def needs(args) -> tuple[tuple, tuple]:
     """``(kinds used, kinds required)`` by the ``--drive``/``--sensor`` in ``args``."""
     drive = (getattr(args, "drive", None) or "").strip().lower()
-    sensor = (getattr(args, "sensor", None) or "").strip().lower()
-    used = DRIVE_KINDS if drive.startswith(DRIVE_NAME) or not (drive or sensor) else ()
-    if sensor.startswith(SENSOR_PREFIX + ":"):
+    sensors = [(s or "").strip().lower() for s in getattr(args, "sensors", None)
+               or [getattr(args, "sensor", None)]]  # ``run``: one spec or two (a pair)
+    used = DRIVE_KINDS if drive.startswith(DRIVE_NAME) or not (drive or any(sensors)) else ()
+    if any(s.startswith(SENSOR_PREFIX + ":") for s in sensors):
         used = used + SENSOR_KINDS
     required = used
     if hazards(args) != contract.HAZARDS_REQUIRED:

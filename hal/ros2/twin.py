@@ -24,6 +24,11 @@ publishes ``<ns>/odom`` at 20 Hz    the world's pose and held velocity, in the
                                     (:meth:`sim.rooms.Room.sensor`: lamps, noise,
                                     quantisation, saturation) on ``light_topic`` as
                                     ``sensor_msgs/Illuminance`` at 20 Hz
+(two sensors, with ``pair_topics``) the readings of two sensors left and right of
+                                    the heading (:class:`sim.stereo.StereoSensor`:
+                                    0.14 m out at +-45 deg, the simulator's pair for
+                                    a two-sensor controller) on the two topics, left
+                                    first, at 20 Hz
 =================================== ==================================================
 
 Time is ``time.monotonic()`` (on Linux one clock for every process), world time
@@ -40,6 +45,7 @@ import threading
 import time
 
 from minitaxis import seeding
+from minitaxis.errors import BadParameter
 from minitaxis.robot import WATCHDOG_S
 from sim.world import SimDrive, World
 from hal.ros2 import contract, names
@@ -58,12 +64,14 @@ class Twin:
     """The scenario ``scen`` served on ``transport`` (see the module docstring).
 
     ``pose`` is the start ``(x_m, y_m, heading_deg)``; ``arena`` overrides the
-    scenario's walls (``(xmin, ymin, xmax, ymax)``; the default keeps them).
+    scenario's walls (``(xmin, ymin, xmax, ymax)``; the default keeps them);
+    ``pair_topics`` ``(left, right)`` also publishes two sensors' readings.
     """
 
     def __init__(self, transport, scen, pose: tuple[float, float, float], namespace: str = "",
                  light_topic: str = "/light", seed: int = 0, arena="scenario", record=None,
-                 clock=time.monotonic, hazards: str = contract.HAZARDS_AUTO):
+                 clock=time.monotonic, hazards: str = contract.HAZARDS_AUTO,
+                 pair_topics: tuple[str, str] | None = None):
         self.scenario = scen
         self.namespace = names.namespace(namespace)
         self.transport = transport
@@ -99,8 +107,25 @@ class Twin:
                                             contract.SENSOR)
         self._light = transport.publisher(self.topics["light"], messages.ILLUMINANCE,
                                           contract.SENSOR)
+        self._pair = self._pair_publishers(pair_topics, seed)
         transport.subscribe(self.topics["cmd_vel"], messages.TWIST, contract.RELIABLE,
                             self.receive)
+
+    def _pair_publishers(self, pair_topics, seed):
+        """``(StereoSensor, left publisher, right publisher)``, or None without topics."""
+        if pair_topics is None:
+            return None
+        from sim.stereo import StereoSensor
+
+        left, right = (names.topic(t) for t in pair_topics)
+        if left == right or self.topics["light"] in (left, right):
+            raise BadParameter("pair topics %r: expected two topics of their own, other than "
+                             "the light topic %r" % (pair_topics, self.topics["light"]))
+        self.topics["left"], self.topics["right"] = left, right
+        pair = StereoSensor(self.world, self.scenario.field, rng=seeding.stream(seed, "pair"),
+                            model=self.scenario.sensor_model)
+        return (pair,) + tuple(self.transport.publisher(t, messages.ILLUMINANCE,
+                                                        contract.SENSOR) for t in (left, right))
 
     # -- state ---------------------------------------------------------------------
 
@@ -202,11 +227,15 @@ class Twin:
             w = self.world
             odom = messages.Odom(None, w.x, w.y, w.heading, w.v, w.w)
             reading = self._sensor.read()
+            pair = None if self._pair is None else self._pair[0].read_pair()
             hazards = messages.Hazards(None, self.hazard_types())
         self._odom.publish(odom)
         if self._hazards is not None:
             self._hazards.publish(hazards)
         self._light.publish(messages.Light(None, reading, 0.0))
+        if pair is not None:
+            for publisher, value in zip(self._pair[1:], pair):
+                publisher.publish(messages.Light(None, value, 0.0))
         if tick % int(ODOM_HZ / BATTERY_HZ) == 0:
             self._battery.publish(FULL_BATTERY)
 

@@ -33,7 +33,9 @@ controllers (default: all, in this order):
 settings for --param / --config: the learner, motion, interval and scenario
   settings of `minitaxis sim` (learner settings apply to every learner row, on
   top of its variant's own), and a controller's own settings as
-  CONTROLLER.NAME (default, range):
+  CONTROLLER.NAME (default, range); the same file serves sim, twin and run,
+  and settings that apply to no chosen controller or scenario are named in
+  one line:
 %(own)s
 
 presets: each controller starts from its tuned preset (--presets; 'none'
@@ -141,20 +143,27 @@ def build(args):
     from minitaxis import controllers as registry
     from minitaxis.errors import BadParameter
 
+    from minitaxis.cli import settings_use
+
     controllers = list(dict.fromkeys(args.controller)) or list(registry.NAMES)
     try:
         for name in controllers:
             registry.get(name)
-        plain, own = registry.route(gather_settings(args))
     except BadParameter as e:
         raise UsageError(str(e))
+    kinds, own = settings_use.sort(gather_settings(args))
+    plain = dict((k, v) for group in kinds.values() for k, v in group.items())
+    unused = settings_use.controller_clauses("this comparison", kinds, own, chosen=controllers)
     resamples = int_option("--bootstrap", args.bootstrap, 1)
     if resamples > MAX_BOOTSTRAP:
         raise UsageError("--bootstrap %r is too many: expected at most %d resamples"
                          % (args.bootstrap, MAX_BOOTSTRAP))
     choice_option("--format", args.format, FORMATS)
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
+    names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(
+        args, plain, unused)
+    settings_use.note("compare", unused)
+    own = dict((c, v) for c, v in own.items() if c in controllers)
     if args.out and args.engine != "scalar":
         raise UsageError("--out writes traces with the scalar engine only: drop --engine")
     from sim import presets as presets_mod

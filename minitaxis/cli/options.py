@@ -8,15 +8,11 @@ them (learner, motion, loop, scenario, ...) with :func:`split_settings`.
 import json
 import math
 
-from minitaxis import files, loop, motion, params
+from minitaxis import files
+from minitaxis.cli import settings_use
+from minitaxis.cli.settings_use import LEARNER_GROUPS
 from minitaxis.loop import MIN_INTERVAL_S
 from minitaxis.errors import BadParameter, UsageError
-
-LOOP_NAMES = tuple(s.name for s in loop.SETTINGS)
-
-
-# Groups every command that runs the learner understands.
-LEARNER_GROUPS = (("learner", params.NAMES), ("motion", motion.NAMES), ("loop", LOOP_NAMES))
 
 
 MAX_INT_VALUE = 2 ** 63
@@ -238,15 +234,18 @@ def load_rooms(paths, taken=()):
     return out
 
 
-def plan_study(args, settings):
+def plan_study(args, settings, unused=None):
     """What ``sim`` and ``compare`` share: scenarios and rooms, seeds, duration, settings.
 
     Validates ``--scenario``, ``--room``, ``--seeds``, ``--seed``,
-    ``--duration`` and ``settings`` (learner, motion, loop and the chosen
-    scenarios' settings) and builds each scenario (a room file's under its
-    name, with the setting ``room`` naming the file). Returns ``(names, seeds,
-    seed, duration, groups, interval, scenarios, own)``: ``scenarios[name]``
-    the built scenario and ``own[name]`` the settings that apply to it.
+    ``--duration`` and ``settings`` (learner, motion, loop and scenario
+    settings, :mod:`minitaxis.cli.settings_use`) and builds each scenario (a
+    room file's under its name, with the setting ``room`` naming the file).
+    Returns ``(names, seeds, seed, duration, groups, interval, scenarios, own)``:
+    ``scenarios[name]`` the built scenario and ``own[name]`` the settings that
+    apply to it. A scenario setting that applies to none of the chosen scenarios
+    is not used: its clause goes to the list ``unused`` (when None, the command
+    says it in one line itself).
     """
     from minitaxis.errors import BadParameter
     from minitaxis.loop import DEFAULT_INTERVAL_S
@@ -277,7 +276,14 @@ def plan_study(args, settings):
         return sc.setting_names(name)
 
     scenario_names = sorted(set(n for name in names for n in names_of(name)))
-    groups = split_settings(settings, LEARNER_GROUPS + (("scenario", scenario_names),))
+    groups = split_settings(settings, LEARNER_GROUPS + (("scenario",
+                                                         settings_use.scenario_names()),))
+    other = settings_use.clause("settings of other scenarios", "theirs", ", ".join(names),
+                                [n for n in groups["scenario"] if n not in scenario_names])
+    if unused is not None:
+        unused.append(other)
+    else:
+        settings_use.note(getattr(args, "command", None) or "sim", [other])
     interval = groups["loop"].get("interval", DEFAULT_INTERVAL_S)
     if isinstance(interval, bool) or not isinstance(interval, (int, float)) \
             or not (math.isfinite(interval) and interval > 0):

@@ -1,20 +1,25 @@
-"""``minitaxis run``: the learner on a real sensor and drive, with a log and checkpoints.
+"""``minitaxis run``: a controller on a real sensor and drive, with a log and checkpoints.
 
 ::
 
-    minitaxis run --sensor SPEC --drive SPEC [--duration S | --steps N] [--interval S]
+    minitaxis run --sensor SPEC [--sensor SPEC] --drive SPEC [--controller NAME]
+                  [--duration S | --steps N] [--interval S] [--presets FILE.toml|none]
                   [--config FILE] [--param NAME=VALUE] [--seed N] [--log FILE.csv]
                   [--checkpoint FILE.json [--checkpoint-every N] [--resume [--override-params]]]
                   [--bag DIR] [--diagnostics auto|on|off]
 
-Specs are those of :mod:`hal.specs`. The bag and ``/diagnostics`` are
+Specs are those of :mod:`hal.specs`. The controller (any of the registry, from
+its tuned preset), its settings, interval and sensors are
+:mod:`minitaxis.cli.run_plan`; the log's first lines record them
+(:mod:`minitaxis.provenance`). The bag and ``/diagnostics`` are
 :mod:`minitaxis.cli.run_outputs`. Three steps (:func:`handle`):
 
 1. **open** (:func:`_open`): validate the options, lock the checkpoint and the
    log (:class:`minitaxis.checkpoint.Lock`; a second run is refused naming
    the holder's PID, a dead run's lock is taken over and said), restore the
-   learner (checkpoint, then the log's rows after it replayed) or start one,
-   open the sensor, write the log's header and save the checkpoint once:
+   controller (checkpoint, then the log's rows after it replayed; a checkpoint
+   of another controller is refused) or start one, open the sensor(s), write
+   the log's provenance and header and save the checkpoint once:
    every output is proven writable before the drive opens;
 2. **drive** (:func:`_drive`): open the drive and run the loop; each decision's
    log row is fsynced, then its snapshot taken, with signals held;
@@ -54,9 +59,9 @@ import sys
 
 from hal.optional_packages import EXIT_STATUS as EXIT_MISSING, PackageMissing
 from minitaxis import session
-from minitaxis.cli import run_outputs
-from minitaxis.cli.options import (LEARNER_GROUPS, add_setting_options, gather_settings,
-                                   interval_option, path_option, seconds_option, split_settings)
+from minitaxis.cli import run_outputs, run_plan
+from minitaxis.cli.options import (add_setting_options, gather_settings, path_option,
+                                   seconds_option)
 from minitaxis.cli.signals import EXIT_STATUS, REASON, StopOnSignal, Terminated
 from minitaxis.errors import (BadParameter, BadReading, CheckpointError, DriveError,
                               SensorError, UsageError)
@@ -101,41 +106,61 @@ def outcome(error, sensor_spec, drive_spec):
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``run`` to the subcommands."""
     from hal import specs
+    from minitaxis import controllers
     from minitaxis.loop import DEFAULT_INTERVAL_S
 
     p = subparsers.add_parser(
-        "run", help="run the learner on a robot (or on the bench with --drive none)",
-        description="Run the learner with a real sensor and drive, until --duration/--steps "
-                    "or Ctrl-C/SIGTERM; the drive is stopped on every way out.",
+        "run", help="run a controller on a robot (or on the bench with --drive none)",
+        description="Run a controller (default: the learner) with a real sensor and drive, "
+                    "until --duration/--steps or Ctrl-C/SIGTERM; the drive is stopped on "
+                    "every way out. The log starts with comment lines (#) recording the "
+                    "controller, its settings, the seed, the version, the sensor and drive.",
         epilog="sensor specs: %s; drive specs: %s. %s" % (specs.SENSOR_FORMS, specs.DRIVE_FORMS,
                                                           EPILOG))
-    p.add_argument("--sensor", required=True, metavar="SPEC", help="the light sensor")
+    p.add_argument("--sensor", required=True, metavar="SPEC", action="append",
+                   help="the light sensor; twice (left, then right) for a controller that "
+                        "reads two (%s)" % ", ".join(c.name for c in controllers.CONTROLLERS
+                                                     if c.sensors == 2))
     p.add_argument("--drive", required=True, metavar="SPEC",
                    help="what moves: none (bench: nothing moves) or create3[:NAMESPACE]")
+    p.add_argument("--controller", default=controllers.DEFAULT, metavar="NAME",
+                   help="what decides: %s (default %%(default)s; `minitaxis compare --help` "
+                        "describes them)" % ", ".join(controllers.NAMES))
+    p.add_argument("--presets", metavar="FILE.toml",
+                   help="the controller starts from its tuned preset, as in `minitaxis "
+                        "compare` (default: the presets shipped with minitaxis); FILE.toml: "
+                        "another presets file; 'none': the code defaults. --config and "
+                        "--param go on top")
     p.add_argument("--duration", type=float, metavar="S",
                    help="seconds to run (default: until stopped)")
     p.add_argument("--steps", type=int, metavar="N", help="decisions to take, at most")
     p.add_argument("--interval", type=float, metavar="S",
-                   help="decision interval in seconds (default: --param interval=, else %g); "
-                        "at least %g s and never shorter than the sensor's integration time"
-                        % (DEFAULT_INTERVAL_S, MIN_INTERVAL_S))
-    add_setting_options(p, 'learner, motion or interval')
+                   help="decision interval in seconds (default: --param interval=, else the "
+                        "preset's, else %g; for a controller with an interval of its own, "
+                        "that one: CONTROLLER.interval); at least %g s and never shorter "
+                        "than the sensor's integration time" % (DEFAULT_INTERVAL_S,
+                                                                 MIN_INTERVAL_S))
+    add_setting_options(p, 'learner, motion, interval or CONTROLLER.NAME (scenario settings '
+                           'are accepted and not used)')
     p.add_argument("--seed", type=int, default=0,
-                   help="master seed of the learner's and motion's random streams (default 0)")
+                   help="master seed of the controller's and motion's random streams "
+                        "(default 0)")
     p.add_argument("--log", metavar="FILE.csv",
                    help="write the trace (one row per decision, each fsynced; locked for the "
-                        "run as FILE.csv.lock)")
+                        "run as FILE.csv.lock), after comment lines (#) saying what produced "
+                        "it: pandas reads it with read_csv(FILE, comment='#')")
     p.add_argument("--checkpoint", metavar="FILE.json",
-                   help="save the learner here at the start, every --checkpoint-every "
+                   help="save the controller here at the start, every --checkpoint-every "
                         "decisions and on exit (locked for the run as FILE.json.lock; without "
                         "--log its decisions are journalled in FILE.json%s)" % session.JOURNAL_SUFFIX)
     p.add_argument("--checkpoint-every", type=int, default=DEFAULT_CHECKPOINT_EVERY, metavar="N",
                    help="decisions between checkpoints (default %(default)s)")
     p.add_argument("--resume", action="store_true",
                    help="continue the run saved in --checkpoint, from the last decision that "
-                        "reached its log (the rows after the checkpoint are replayed)")
+                        "reached its log (the rows after the checkpoint are replayed); under "
+                        "the controller it holds only")
     p.add_argument("--override-params", action="store_true",
-                   help="with --resume: continue even if the requested parameters differ from "
+                   help="with --resume: continue even if the requested settings differ from "
                         "the checkpoint's (the requested ones are used from now on)")
     run_outputs.add_options(p)
     specs.add_sensor_options(p)
@@ -146,24 +171,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 # ----- the run ---------------------------------------------------------------------------------
 
 def _plan(args):
-    """Validate the options; the run's parameters and settings (no hardware touched)."""
-    from minitaxis.loop import DEFAULT_INTERVAL_S
-    from minitaxis.motion import Motion
-    from minitaxis.params import Params
+    """Validate the options; ``(checkpoint run, RunPlan, duration)`` (no hardware touched).
 
+    ``args.sensors`` becomes the list of ``--sensor`` specs and ``args.sensor`` their one
+    description (``LEFT + RIGHT`` for two)."""
     for option in ("--log", "--checkpoint", "--config"):
         path_option(option, getattr(args, option[2:]))
-    groups = split_settings(gather_settings(args), LEARNER_GROUPS)
-    try:
-        params = Params(**groups["learner"])
-        motion = Motion(**groups["motion"]).to_dict()
-    except BadParameter as e:
-        raise UsageError(str(e))
-    if args.interval is not None:
-        interval = interval_option("--interval", args.interval)
-    else:
-        interval = interval_option("--param interval",
-                                   groups["loop"].get("interval", DEFAULT_INTERVAL_S))
+    chosen = run_plan.plan(args, gather_settings(args))
+    args.sensors = run_plan.check_sensors(chosen.entry, args.sensor)
+    args.sensor = " + ".join(args.sensors)
     duration = seconds_option("--duration", args.duration)
     if args.steps is not None and args.steps < 1:
         raise UsageError("--steps %r is invalid: expected decisions >= 1" % (args.steps,))
@@ -179,8 +195,7 @@ def _plan(args):
         raise UsageError("checkpoint %r exists: pass --resume to continue that run, or remove it "
                          "(or choose another file) to start afresh" % (args.checkpoint,))
     run_outputs.Outputs(args, None).plan()
-    run = {"seed": args.seed, "interval": interval, "learner": params.to_dict(), "motion": motion}
-    return run, params, motion, interval, duration
+    return chosen.checkpoint_run(args.seed), chosen, duration
 
 
 def _refuse_if_held(path):
@@ -226,13 +241,15 @@ def _lock(run, stack):
               "short", file=run.err)
 
 
-def _resume(run, plan, params, entry):
+def _resume(run, plan, chosen):
     """:class:`minitaxis.session.Resumed` from the checkpoint and the log after it (its
     refusals are usage errors)."""
     args = run.args
+    override = args.override_params
     try:
-        resumed = session.resume(args.checkpoint, run.journal, plan, entry,
-                                 params if args.override_params else None)
+        resumed = session.resume(args.checkpoint, run.journal, plan, chosen.entry,
+                                 chosen.own if override else None,
+                                 chosen.motion if override else None)
     except session.ResumeError as e:
         raise UsageError(str(e))
     for note in resumed.notes:
@@ -252,6 +269,8 @@ class _Run:
         self.log_rows = 0  # rows the journal held before this session
         self.traces = []  # (path, CsvTrace): the log, and the journal when it is another file
         self.controller = None  # what the loop drives (a registry controller)
+        self.chosen = None  # its run_plan.RunPlan
+        self.started = None  # when this session started (the log's provenance)
         self.decisions = 0  # decisions taken before this session
         self.sensor = None
         self.drive = None
@@ -274,37 +293,26 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _open(run, stack):
-    """Step 1: plan, lock, restore or start the learner, open the sensor, the log and the
-    checkpoint, each proven writable (nothing has moved yet).
+    """Step 1: plan, lock, restore or start the controller, open the sensor(s), the log and
+    the checkpoint, each proven writable (nothing has moved yet).
 
     Returns None when ready, or an exit status when the sensor cannot be opened.
     """
     from hal import specs
-    from minitaxis import checkpoint, controllers, seeding
-    from minitaxis.motion import Motion
+    from minitaxis import checkpoint
 
     args, err = run.args, run.err
-    plan, params, motion_settings, run.interval, run.duration = _plan(args)
+    plan, run.chosen, run.duration = _plan(args)
+    run.interval = run.chosen.interval
     _lock(run, stack)
-    entry = controllers.get(controllers.DEFAULT)  # what run drives: the registry's learner
-    if args.resume:
-        resumed = _resume(run, plan, params, entry)
-        controller, streams = resumed.controller, resumed.streams
-        decisions, last_t = resumed.decisions, resumed.last_t
-    else:
-        streams = {"learner": seeding.stream(args.seed, "learner"),
-                   "motion": seeding.stream(args.seed, "motion")}
-        controller = entry.build(streams["learner"].random,
-                                 Motion(rng=streams["motion"].random, **motion_settings),
-                                 params.to_dict())
-        decisions, last_t = 0, None
+    controller, streams, decisions, last_t = _controller(run, plan)
     offset = 0.0 if last_t is None else last_t + run.interval  # the log's time goes on
     run.controller = controller
     run.decisions = decisions
 
     specs.check_drive(args.drive)  # an unknown or unavailable drive fails before anything opens
     try:
-        run.sensor = specs.open_sensor(args.sensor, args)
+        run.sensor = specs.open_sensors(args.sensors, args)
     except SensorError as e:
         print("minitaxis run: sensor %r: %s" % (args.sensor, e), file=err)
         return EXIT_MISSING if isinstance(e, PackageMissing) else 1
@@ -312,9 +320,11 @@ def _open(run, stack):
         stack.callback(run.sensor.close)
     minimum = getattr(run.sensor, "min_interval_s", 0.0) or 0.0
     if run.interval < minimum - 1e-9:
-        raise UsageError("the decision interval %g s is shorter than the sensor's integration "
-                         "time %g s: use --interval %g or more (or a shorter --integration-ms)"
-                         % (run.interval, minimum, minimum))
+        raise UsageError("the decision interval %g s of %s is shorter than the sensor's "
+                         "integration time %g s: use --interval %g or more (or a shorter "
+                         "--integration-ms)" % (run.interval, run.chosen.entry.name, minimum,
+                                                minimum))
+    run.outputs.provenance = _provenance(run, args.resume)
     _open_traces(run, stack)
     run.outputs.open(stack)  # the bag, proven writable like the log
     journal = next((tr for path, tr in run.traces if path == run.journal), None)
@@ -338,6 +348,45 @@ def _open(run, stack):
     return None
 
 
+def _controller(run, plan):
+    """``(controller, streams, decisions, t of the last one)``: resumed from the checkpoint,
+    or a new one on the run's seeded streams; the settings it does not use are said."""
+    from minitaxis import seeding
+    from minitaxis.cli import settings_use
+    from minitaxis.motion import Motion
+
+    args, chosen = run.args, run.chosen
+    settings_use.note("run", chosen.unused, run.err)
+    if args.resume:
+        resumed = _resume(run, plan, chosen)
+        return resumed.controller, resumed.streams, resumed.decisions, resumed.last_t
+    streams = {"learner": seeding.stream(args.seed, "learner"),
+               "motion": seeding.stream(args.seed, "motion")}
+    motion = Motion(rng=streams["motion"].random, **chosen.motion) \
+        if chosen.entry.uses_motion else None
+    try:
+        controller = chosen.entry.build(streams["learner"].random, motion, chosen.own)
+    except BadParameter as e:
+        raise UsageError(str(e))
+    return controller, streams, 0, None
+
+
+def _provenance(run, append):
+    """The comment lines that start this session's part of the log."""
+    import datetime
+
+    from minitaxis import __version__, provenance
+
+    args = run.args
+    info = {"version": __version__, "controller": run.chosen.entry.name,
+            "settings": run.chosen.settings(), "seed": args.seed, "interval": run.interval,
+            "sensor": list(args.sensors), "drive": args.drive}
+    if run.started is None:  # one instant for the log, the journal and the bag
+        run.started = datetime.datetime.now(datetime.timezone.utc).isoformat(
+            timespec="seconds")
+    return provenance.block(info, run.started, run.decisions if append else None)
+
+
 def _open_traces(run, stack):
     """Open the log and the journal; the header is written (and fsynced) before any move."""
     from minitaxis import checkpoint
@@ -354,7 +403,8 @@ def _open_traces(run, stack):
             raise UsageError("cannot open %s %r: %s" % (what, path, e.strerror or e))
         stack.callback(_close_log, f, run.err)
         try:
-            trace = CsvTrace(f, header=not append, sync=True)
+            trace = CsvTrace(f, header=not append, sync=True,
+                             comments=_provenance(run, append))  # said per session
             if trace.sync and not append:
                 checkpoint.sync_directory(path)  # the new file's name survives a power cut too
         except OSError as e:

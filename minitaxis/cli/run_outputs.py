@@ -99,6 +99,7 @@ class Outputs:
         self.publisher = None
         self.drive = None
         self.snapshot = None
+        self.provenance = ""  # the log's comment lines, for the bag's custom_data
 
     def plan(self) -> None:
         """Refuse a ``--bag`` that exists or cannot be made (before anything opens)."""
@@ -131,7 +132,7 @@ class Outputs:
         topics = self._drive_topics()
         try:
             self.bag = bag.BagRecorder(self.args.bag, cmd_vel=topics.get("cmd_vel", "/cmd_vel"),
-                                       odom=topics.get("odom"))
+                                       odom=topics.get("odom"), provenance=self.provenance)
         except bag.BagError as e:
             raise UsageError(str(e))
         except OSError as e:
@@ -174,7 +175,8 @@ class Outputs:
     def _diagnostics_transport(self):
         """The run's ROS 2 transport for /diagnostics, or None (see ``--diagnostics``)."""
         mode = getattr(self.args, "diagnostics", "auto")
-        ros = self.args.drive.startswith("create3") or self.args.sensor.startswith("ros:")
+        sensors = getattr(self.args, "sensors", None) or [self.args.sensor]
+        ros = self.args.drive.startswith("create3") or any(s.startswith("ros:") for s in sensors)
         if mode == "off" or (mode == "auto" and not ros):
             return None
         from hal.ros2 import messages, session

@@ -176,8 +176,7 @@ def plan(args):
 
     choice_option("--format", args.format, FORMATS)
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    names, seeds, seed, duration, groups, interval, built, owns = plan_study(
-        args, gather_settings(args))
+    names, seeds, seed, duration, groups, interval, built, owns = _study(args)
     learner, motion = groups["learner"], groups["motion"]
     try:
         params = Params(**learner)
@@ -200,6 +199,24 @@ def plan(args):
     used = {"seed": seed, "seeds": seeds, "duration_s": duration, "interval_s": float(interval),
             "learner": params.to_dict(), "motion": motion_used, "engine": args.engine}
     return jobs, built, used
+
+
+def _study(args):
+    """:func:`plan_study` over the settings sim uses (the learner's, the motion's, the
+    interval, the chosen scenarios'); the others (other controllers' ``NAME.SETTING``,
+    other scenarios') are named in one line."""
+    from minitaxis import controllers
+    from minitaxis.cli import settings_use
+
+    plain, own = settings_use.sort(gather_settings(args))
+    flat = dict((k, v) for group in plain.values() for k, v in group.items())
+    flat.update(own.get(controllers.DEFAULT, {}))  # learner.NAME: the learner's own, spelled out
+    unused = []
+    study = plan_study(args, flat, unused)
+    unused += settings_use.controller_clauses("sim, which runs the learner", plain, own,
+                                              chosen=[controllers.DEFAULT])
+    settings_use.note("sim", unused)
+    return study
 
 
 def _round(v, digits):

@@ -5,14 +5,21 @@
     minitaxis twin [--scenario NAME | --room FILE.toml] [--start N | --pose X,Y,DEG]
                    [--namespace NS]
                    [--domain-id N] [--transport auto|dds|rclpy] [--duration S]
-                   [--light-topic TOPIC] [--arena none|XMIN,YMIN,XMAX,YMAX]
-                   [--param NAME=VALUE] [--seed N] [--record FILE.csv]
+                   [--light-topic TOPIC] [--pair-topics LEFT,RIGHT]
+                   [--arena none|XMIN,YMIN,XMAX,YMAX]
+                   [--config FILE.toml] [--param NAME=VALUE] [--seed N] [--record FILE.csv]
 
 It subscribes ``cmd_vel`` and publishes ``odom``, ``hazard_detection`` and
 ``battery_state`` under the namespace, and the scenario's reading on
 ``--light-topic`` (default ``/light``), so that
 ``minitaxis run --drive create3[:NS] --sensor ros:/light`` runs the real
-adapter against it. See :mod:`hal.ros2.twin`. When it stops it says so in a
+adapter against it; with ``--pair-topics /light/left,/light/right`` it also
+publishes two sensors left and right of the heading, for a controller that
+reads two (``run --controller braitenberg --sensor ros:/light/left --sensor
+ros:/light/right``). It takes the settings file of every command
+(``--config``, e.g. what ``tune --out`` wrote): it uses the scenario settings
+of its scenario and names the others in one line
+(:mod:`minitaxis.cli.settings_use`). See :mod:`hal.ros2.twin`. When it stops it says so in a
 last line on stderr (how it ended, seconds served, commands, watchdog stops,
 bumps) and prints a JSON summary on stdout. Ctrl-C or SIGTERM stops it within
 a second, also while it is still starting (it checks between the steps of its
@@ -54,6 +61,10 @@ def register(subparsers):
                    help="robot namespace, e.g. /robot_1 (default: none)")
     p.add_argument("--light-topic", default="/light", metavar="TOPIC",
                    help="where the reading is published (default %(default)s)")
+    p.add_argument("--pair-topics", metavar="LEFT,RIGHT",
+                   help="also publish two sensors, 0.14 m out at +-45 deg left and right of "
+                        "the heading, on these two topics (for a controller that reads two: "
+                        "run --sensor ros:LEFT --sensor ros:RIGHT)")
     p.add_argument("--duration", type=float, metavar="S", help="seconds to serve (default: "
                                                                "until Ctrl-C)")
     p.add_argument("--seed", type=int, default=0,
@@ -61,7 +72,7 @@ def register(subparsers):
                         "(default 0)")
     p.add_argument("--record", metavar="FILE.csv",
                    help="write every event (commands, watchdog stops, bumps) to FILE.csv")
-    add_setting_options(p, 'scenario')
+    add_setting_options(p, 'scenario (any other setting of the file is named and not used)')
     from hal.ros2 import plugin
 
     plugin.add_arguments(p, sensor=False, drive=False, hazards=True)
@@ -84,7 +95,8 @@ def build(args):
     """``(scenario, pose, arena)`` from the options; UsageError on bad ones."""
     from minitaxis.errors import BadParameter
     from sim import rooms, scenarios
-    from minitaxis.cli.options import load_rooms, split_settings
+    from minitaxis.cli import settings_use
+    from minitaxis.cli.options import load_rooms
 
     room = None
     if args.room:
@@ -95,12 +107,17 @@ def build(args):
                          % (args.scenario, ", ".join(scenarios.NAMES)))
     else:
         names = scenarios.setting_names(args.scenario)
-    settings = split_settings(gather_settings(args), (("scenario", names),))
+    plain, own = settings_use.sort(gather_settings(args))
+    mine = dict((k, v) for k, v in plain["scenario"].items() if k in names)
+    settings_use.note("twin", settings_use.controller_clauses("the twin", plain, own) + [
+        settings_use.clause("settings of other scenarios", "theirs",
+                            name if room is not None else args.scenario,
+                            [k for k in plain["scenario"] if k not in names])])
     try:
         if room is not None:
-            scen = scenarios.scenario(name, room=path, **settings["scenario"])
+            scen = scenarios.scenario(name, room=path, **mine)
         else:
-            scen = scenarios.scenario(args.scenario, **settings["scenario"])
+            scen = scenarios.scenario(args.scenario, **mine)
         if args.pose:
             pose = tuple(_numbers(args.pose, 3, "--pose"))
         elif not 1 <= args.start <= len(scen.starts):
@@ -133,7 +150,8 @@ def _serve(args, domain, hazards, scen, pose, arena, record):
         if chosen:
             print("minitaxis twin: %s" % chosen, file=sys.stderr, flush=True)
         twin = Twin(tr, scen, pose, namespace=args.namespace, light_topic=args.light_topic,
-                    seed=args.seed, arena=arena, record=record, hazards=hazards)
+                    seed=args.seed, arena=arena, record=record, hazards=hazards,
+                    pair_topics=_pair_topics(args.pair_topics))
     except BadParameter as e:
         tr.close()
         raise UsageError(str(e))
@@ -143,6 +161,17 @@ def _serve(args, domain, hazards, scen, pose, arena, record):
     if twin.hazards_missing:
         print("minitaxis twin: %s" % twin.hazards_missing, file=sys.stderr, flush=True)
     return tr, twin
+
+
+def _pair_topics(text):
+    """``--pair-topics LEFT,RIGHT`` as ``(left, right)``, or None."""
+    if text is None:
+        return None
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 2 or not all(parts):
+        raise UsageError("--pair-topics %r is malformed: expected LEFT,RIGHT (two topics, e.g. "
+                         "/light/left,/light/right)" % (text,))
+    return tuple(parts)
 
 
 def _final_line(signals, state, duration):
@@ -182,6 +211,7 @@ def _handle(args, signals):
         hazards = session.hazards(args)
     except BadParameter as e:
         raise UsageError(str(e))
+    _pair_topics(args.pair_topics)  # malformed: refused before anything opens
     if args.duration is not None and not args.duration > 0:
         raise UsageError("--duration %r is invalid: expected seconds > 0" % (args.duration,))
     record = None
@@ -204,10 +234,12 @@ def _handle(args, signals):
             return EXIT_MISSING if isinstance(e, PackageMissing) else 1
         try:
             print("minitaxis twin: %s from (%g, %g, %g deg), arena %s; cmd_vel on %s, odom on "
-                  "%s, light on %s; %s; %s" % (
+                  "%s, light on %s%s; %s; %s" % (
                       scen.name, pose[0], pose[1], pose[2],
                       "none" if twin.world.arena is None else list(twin.world.arena),
                       twin.topics["cmd_vel"], twin.topics["odom"], twin.topics["light"],
+                      " (left %s, right %s)" % (twin.topics["left"], twin.topics["right"])
+                      if "left" in twin.topics else "",
                       tr.describe(),
                       "for %g s" % args.duration if args.duration else "Ctrl-C to stop"),
                   file=sys.stderr, flush=True)

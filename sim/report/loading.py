@@ -3,7 +3,9 @@
 :func:`load_sim_dir` reads ``summary.json`` (which names each run's trace CSV
 and describes each scenario's field, peak and zones) and every trace it names;
 :func:`load_log` reads one trace CSV written by ``minitaxis run --log`` (with
-the peak given, since a robot's log does not know where the source is). Each
+the peak given, since a robot's log does not know where the source is), and
+its provenance (the ``#`` lines: controller, settings, seed, version, sensor,
+drive), which the page shows. Each
 gives :class:`Study` objects, one per scenario, holding :class:`Run` objects.
 
 Metrics: for a simulator directory, arrival, crossing, closest approach and
@@ -23,7 +25,7 @@ from minitaxis.errors import MinitaxisError
 from sim.metrics import from_trace
 from sim.zones import CAPTURE_RADIUS_M, CROSSING_RADIUS_M, MAX_RADIUS_M
 
-__all__ = ["ReportError", "Run", "Study", "read_trace", "field_from_description",
+__all__ = ["ReportError", "Run", "Study", "read_trace", "read_provenance", "field_from_description",
            "load_sim_dir", "load_log"]
 
 _EXACT = ("arrival_s", "crossing_s", "closest_m", "retention")  # taken from summary.json
@@ -52,7 +54,7 @@ class Study:
 
     def __init__(self, name, description, peak, capture_radius, crossing_radius, runs,
                  field=None, arena=None, starts=None, summary=None, duration=None,
-                 controller=None):
+                 controller=None, provenance=None):
         self.name = name
         self.description = description
         self.peak = peak
@@ -65,13 +67,15 @@ class Study:
         self.summary = summary
         self.duration = duration
         self.controller = registry.DEFAULT if controller is None else controller
+        self.provenance = list(provenance or ())  # minitaxis.provenance.Block s of a run's log
 
 
-def read_trace(path, data=None):
+def read_trace(path, data=None, comments=None):
     """The rows of a trace CSV as dicts; :class:`ReportError` when it is not one.
 
     Read strictly (:func:`minitaxis.trace.read_rows`): every cell a finite number
-    of its kind, ``t`` strictly increasing; a torn last line is left out.
+    of its kind, ``t`` strictly increasing; a torn last line is left out; ``#``
+    lines (a run log's provenance) go to the list ``comments`` when given.
     ``data``: the trace's bytes when they do not come from ``path`` (a bag's, say).
     """
     from minitaxis.trace import TraceError, read_rows
@@ -83,10 +87,23 @@ def read_trace(path, data=None):
     except OSError as e:
         raise ReportError("cannot read trace %r: %s" % (path, e.strerror or e))
     try:
-        _, valid, _ = read_rows(path, data)
+        _, valid, _ = read_rows(path, data, comments)
     except TraceError as e:
         raise ReportError(str(e))
-    return list(csv.DictReader(io.StringIO(data[:valid].decode("ascii"), newline="")))
+    lines = [line for line in data[:valid].decode("utf-8").splitlines(True)
+             if not line.startswith("#")]
+    return list(csv.DictReader(io.StringIO("".join(lines), newline="")))
+
+
+def read_provenance(path, comments):
+    """The :class:`minitaxis.provenance.Block` s of a log's comment lines (ReportError when
+    one is malformed)."""
+    from minitaxis import provenance
+
+    try:
+        return provenance.parse(comments)[0]
+    except ValueError as e:
+        raise ReportError("trace %r: provenance %s" % (path, e))
 
 
 def field_from_description(desc):
@@ -180,7 +197,12 @@ def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSI
              data=None):
     """A study of one ``minitaxis run --log`` trace; ``peak`` is the source's ``(x, y)``;
     ``data`` the trace's bytes when not read from ``path`` (a ``run --bag``'s)."""
-    rows = read_trace(path, data)
+    comments = []
+    rows = read_trace(path, data, comments)
+    blocks = read_provenance(path, comments)
+    controller = blocks[0].info.get("controller") if blocks else None
+    if controller not in registry.NAMES:
+        controller = None  # a log of an earlier version, or not ours: the learner's figures
     if not any(r["x"] not in ("", None) for r in rows):
         raise ReportError("trace %r has no poses (x, y empty): the figures need a pose "
                           "source (odometry) in the log" % path)
@@ -192,4 +214,5 @@ def load_log(path, peak, capture_radius=CAPTURE_RADIUS_M, crossing_radius=CROSSI
     first = next(r for r in rows if r["x"] not in ("", None))
     start = [float(first["x"]), float(first["y"]), float(first["heading"] or 0.0)]
     return [Study(name, "robot log %s" % _text(os.path.basename(path)), tuple(peak),
-                  capture_radius, crossing_radius, [Run(name, rows, metrics)], starts=[start])]
+                  capture_radius, crossing_radius, [Run(name, rows, metrics)], starts=[start],
+                  controller=controller, provenance=blocks)]

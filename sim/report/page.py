@@ -24,6 +24,7 @@ def _study_html(study, images):
     parts = ["<section><h2>%s</h2><p>%s; peak (%g, %g) m, capture zone %g m, crossing "
              "%g m.</p>" % (e(study.name), e(study.description), study.peak[0], study.peak[1],
                             study.capture_radius, study.crossing_radius)]
+    parts += _provenance_html(study.provenance)
     runs = study.runs
     s = summarize([r.metrics for r in runs])
     arrival = "not reached in any run"
@@ -55,6 +56,45 @@ def _study_html(study, images):
                      % (e(src), e(study.name), kind, e(_CAPTIONS[kind])))
     parts.append("</section>")
     return "\n".join(parts)
+
+
+_SHOWN = (("controller", "controller"), ("settings", "settings"), ("seed", "seed"),
+          ("interval", "interval (s)"), ("sensor", "sensor"), ("drive", "drive"),
+          ("version", "minitaxis"))
+
+
+def _shown(key, value):
+    if key == "settings" and isinstance(value, dict):
+        return ", ".join("%s=%s" % (k, _number(v)) for k, v in sorted(value.items()))
+    if key == "sensor" and isinstance(value, list):
+        return " (left), ".join(str(v) for v in value) + (" (right)" if len(value) == 2 else "")
+    return _number(value)
+
+
+def _number(v):
+    return "%.6g" % v if isinstance(v, float) else str(v)
+
+
+def _provenance_html(blocks):
+    """The run's provenance (its log's ``#`` lines) as a table, one row per session."""
+    if not blocks:
+        return []
+    e = html.escape
+    first = blocks[0].info
+    out = ["<table class='provenance'><tr><th colspan='2'>what produced this log (started "
+           "%s)</th></tr>" % e(blocks[0].started)]
+    for key, label in _SHOWN:
+        if key in first:
+            out.append("<tr><th>%s</th><td style='text-align:left'>%s</td></tr>"
+                       % (e(label), e(_shown(key, first[key]))))
+    for b in blocks[1:]:
+        changed = [k for k in b.info if b.info[k] != first.get(k)]
+        out.append("<tr><th>resumed</th><td style='text-align:left'>after decision %s, %s%s"
+                   "</td></tr>" % (b.resumed_after, e(b.started), "; changed: " + e("; ".join(
+                       "%s %s" % (k, _shown(k, b.info[k])) for k in changed)) if changed else
+                       ""))
+    out.append("</table>")
+    return out
 
 
 _CAPTIONS = {
