@@ -226,9 +226,10 @@ def _check(data: dict) -> None:
         raise ValueError("controller.state's settings %r: expected an object" % (saved,))
     differ = sorted(k for k in saved if k in run["settings"] and saved[k] != run["settings"][k])
     if differ:
-        raise ValueError("the state's settings (%s) disagree with the run's run.settings: "
-                         "expected the same" % ", ".join(
-                             "%s %r, run %r" % (k, saved[k], run["settings"][k]) for k in differ))
+        raise ValueError("controller.state's settings disagree with run.settings (%s): "
+                         "expected the same" % "; ".join(
+                             "%s: state %r, run %r" % (k, saved[k], run["settings"][k])
+                             for k in differ))
     streams = data["streams"]
     if not isinstance(streams, dict):
         raise ValueError("streams %r: expected an object" % (streams,))

@@ -161,7 +161,7 @@ def sim_plugin():
     module.drives = []
     module.calls = []
 
-    def add_arguments(parser, sensor=True, drive=True):
+    def add_arguments(parser, sensor=True, drive=True, **which):
         parser.add_argument("--sim-plugin-flag", action="store_true")
 
     def open_drive(spec, args):

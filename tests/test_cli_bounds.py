@@ -139,9 +139,9 @@ def test_a_checkpoint_whose_learner_disagrees_with_its_run_is_refused(tmp_path, 
             "--interval", "0.1", "--checkpoint", tmp_path / "ck.json"]
     assert cli(*argv)[0] == 0
     data = json.loads((tmp_path / "ck.json").read_text())
-    data["learner"]["params"]["epsilon"] = 0.9
+    data["controller"]["state"]["params"]["epsilon"] = 0.9
     (tmp_path / "ck.json").write_text(json.dumps(data))
-    one_line_2(argv + ["--resume"], cli, "learner.params")
+    one_line_2(argv + ["--resume"], cli, "disagree with run.settings (epsilon: state 0.9")
 
 
 def test_huge_seeds_and_runs_are_refused_before_any_memory_grows():

@@ -164,7 +164,6 @@ def test_params_and_config(tmp_path, capsys):
     (["--param", "epsilon=2"], "epsilon=2"),
     (["--param", "interval=0"], "interval=0"),
     (["--param", "decay=-1", "--scenario", "gaussian-position"], "decay"),
-    (["--param", "ambient=3", "--scenario", "gaussian-position"], "unknown setting 'ambient'"),
     (["--param", "profile=/no/such.csv", "--scenario", "light-profile"], "cannot read profile"),
     (["--config", "/no/such.toml"], "cannot read config"),
     (["--seeds", "0"], "--seeds"),

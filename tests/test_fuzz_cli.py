@@ -341,8 +341,8 @@ def _good_checkpoint():
 
     streams = {"learner": seeding.stream(0, "learner"), "motion": seeding.stream(0, "motion")}
     learner = Learner(params.Params(), rng=streams["learner"].random)
-    run = {"seed": 0, "interval": 0.1, "learner": params.Params().to_dict(),
-           "motion": motion.Motion().to_dict()}
+    run = {"seed": 0, "interval": 0.1, "controller": "learner",
+           "settings": params.Params().to_dict(), "motion": motion.Motion().to_dict()}
     return checkpoint.make(run, learner, streams, 0, None, "started")
 
 

@@ -14,6 +14,7 @@ import types
 import pytest
 
 import ros2_helpers as helpers
+from run_support import rows
 from support import wait_until
 
 helpers.require("cyclonedds")
@@ -166,7 +167,7 @@ def test_a_run_publishes_its_state_at_1_hz(tmp_path, run_over, listen_over):
     arrays = [d for _, d in heard]
     assert all([s.name for s in d.statuses] == NAMES for d in arrays)
     assert 3 <= len(arrays) <= 4 + 3  # 1 Hz over 4 s, and the last one (discovery may miss one)
-    decided = sum(1 for line in log.read_text().splitlines()[1:] if line.split(",")[4])
+    decided = sum(1 for row in rows(log) if row["reading"])
     running = [by_name(d) for d in arrays[:-1]]
     assert any(s["minitaxis: controller"].level == messages.OK
                and dict(s["minitaxis: controller"].values)["decisions"] != "0" for s in running)

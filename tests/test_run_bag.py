@@ -139,6 +139,12 @@ def test_a_twin_run_bag_matches_its_log_and_reports_as_the_log(tmp_path):
     assert sorted(os.listdir(out)) == ["metadata.yaml", "twin-bag.mcap"]
 
 
+def logged(log):
+    """Lines of the log after its provenance (# lines): the header and the rows."""
+    return sum(1 for line in log.read_text().splitlines(True)
+               if line.endswith("\n") and not line.startswith("#"))
+
+
 def test_sigkill_at_random_instants_leaves_a_readable_bag(tmp_path):
     rnd = random.Random(20261221)
     for k in range(4):
@@ -146,7 +152,7 @@ def test_sigkill_at_random_instants_leaves_a_readable_bag(tmp_path):
         proc = helpers.spawn("run", *BENCH, "--interval", 0.1, "--log", log, "--bag", out,
                              domain=helpers.domain_id())
         want = rnd.randrange(2, 14)
-        ok = wait_until(lambda: log.exists() and log.read_text().count("\n") > want,
+        ok = wait_until(lambda: log.exists() and logged(log) > want,
                                 timeout=60)
         time.sleep(rnd.uniform(0.0, 0.1))  # anywhere within a decision, writes included
         proc.send_signal(signal.SIGKILL)
@@ -162,7 +168,7 @@ def test_sigint_closes_the_bag_and_the_last_command_is_a_stop(tmp_path):
     log, out = tmp_path / "i.csv", tmp_path / "i"
     proc = helpers.spawn("run", *BENCH, "--interval", 0.1, "--log", log, "--bag", out,
                          domain=helpers.domain_id())
-    assert wait_until(lambda: log.exists() and log.read_text().count("\n") > 6, 60)
+    assert wait_until(lambda: log.exists() and logged(log) > 6, 60)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err

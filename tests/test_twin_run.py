@@ -6,13 +6,13 @@ twin's event record afterwards. 30 s is the issue's figure: long enough for
 the learner to move the robot around, short enough for CI.
 """
 
-import csv
 import json
 import math
 
 import pytest
 
 import ros2_helpers as helpers  # noqa: E402
+from run_support import rows as log_rows  # noqa: E402
 
 helpers.require("cyclonedds")
 helpers.require("sim.world")
@@ -33,8 +33,7 @@ def test_run_against_the_twin_moves_the_robot_and_fills_the_log(tmp_path):
         end = twin.events("cmd")[-1]
         twin.stop()
     summary = json.loads(twin.stdout)
-    with open(log, newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = log_rows(log)  # the rows after the log's provenance (# lines)
     # the log filled: one row per decision of the 30 s
     assert len(rows) == int(DURATION_S / INTERVAL_S)
     decided = [r for r in rows if r["reading"]]

@@ -441,7 +441,9 @@ def provenance(path) -> str:
 
     try:
         with Reader(path) as reader:
-            custom = reader.metadata.custom or {}
+            # rosbags keeps the parsed metadata.yaml on the reader (0.9) or its storage (0.10+)
+            meta = getattr(reader, "metadata", None) or getattr(reader.storage, "metadata", None)
+            custom = getattr(meta, "custom", None) or {}
     except Exception as e:  # rosbags' ReaderError and what a damaged metadata.yaml raises
         raise BagError("cannot read bag %r: %s" % (str(path), e)) from e
     text = custom.get(PROVENANCE_KEY, "") if isinstance(custom, dict) else ""

@@ -122,7 +122,8 @@ class Twin:
             raise BadParameter("pair topics %r: expected two topics of their own, other than "
                              "the light topic %r" % (pair_topics, self.topics["light"]))
         self.topics["left"], self.topics["right"] = left, right
-        pair = StereoSensor(self.world, self.scenario.field, rng=seeding.stream(seed, "pair"),
+        # a fresh copy of the world stream, as the simulator gives its pair
+        pair = StereoSensor(self.world, self.scenario.field, rng=seeding.stream(seed, "world"),
                             model=self.scenario.sensor_model)
         return (pair,) + tuple(self.transport.publisher(t, messages.ILLUMINANCE,
                                                         contract.SENSOR) for t in (left, right))
