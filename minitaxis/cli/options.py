@@ -2,7 +2,8 @@
 
 Settings are flat ``NAME=VALUE`` pairs; a TOML config file holds the same
 names at its top level. Each subcommand routes names to the group that owns
-them (learner, motion, loop, scenario, ...) with :func:`split_settings`.
+them (learner, motion, loop, scenario, ...) with
+:func:`minitaxis.cli.settings_use.split_settings`.
 """
 
 import json
@@ -110,23 +111,6 @@ def gather_settings(args):
     return settings
 
 
-def split_settings(settings, groups):
-    """Route ``settings`` into ``{group: {name: value}}``; unknown names are a UsageError.
-
-    ``groups`` is a sequence of ``(group, names)``.
-    """
-    out = dict((group, {}) for group, _ in groups)
-    for name, value in settings.items():
-        for group, names in groups:
-            if name in names:
-                out[group][name] = value
-                break
-        else:
-            known = sorted(n for _, names in groups for n in names)
-            raise UsageError("unknown setting %r: expected one of %s" % (name, ", ".join(known)))
-    return out
-
-
 def add_setting_options(parser, kinds="learner, motion, interval or scenario"):
     """Add ``--param NAME=VALUE`` (repeatable) and ``--config FILE.toml``.
 
@@ -137,7 +121,9 @@ def add_setting_options(parser, kinds="learner, motion, interval or scenario"):
                              "lists the names" % kinds)
     parser.add_argument("--config", metavar="FILE.toml",
                         help="read settings from a TOML file (same names as --param; "
-                             "--param wins)")
+                             "--param wins); the file of any command (sim, compare, run, "
+                             "twin, tune --out) is taken: the settings this command does not "
+                             "use are named in one line")
 
 
 def int_option(option, text, low=None):
@@ -276,7 +262,7 @@ def plan_study(args, settings, unused=None):
         return sc.setting_names(name)
 
     scenario_names = sorted(set(n for name in names for n in names_of(name)))
-    groups = split_settings(settings, LEARNER_GROUPS + (("scenario",
+    groups = settings_use.split_settings(settings, LEARNER_GROUPS + (("scenario",
                                                          settings_use.scenario_names()),))
     other = settings_use.clause("settings of other scenarios", "theirs", ", ".join(names),
                                 [n for n in groups["scenario"] if n not in scenario_names])

@@ -140,8 +140,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "that one: CONTROLLER.interval); at least %g s and never shorter "
                         "than the sensor's integration time" % (DEFAULT_INTERVAL_S,
                                                                  MIN_INTERVAL_S))
-    add_setting_options(p, 'learner, motion, interval or CONTROLLER.NAME (scenario settings '
-                           'are accepted and not used)')
+    add_setting_options(p, 'learner, motion, interval or CONTROLLER.NAME')
     p.add_argument("--seed", type=int, default=0,
                    help="master seed of the controller's and motion's random streams "
                         "(default 0)")

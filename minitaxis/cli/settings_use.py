@@ -36,7 +36,8 @@ from minitaxis import controllers as registry
 from minitaxis import loop, motion, params
 from minitaxis.errors import BadParameter, UsageError
 
-__all__ = ["KINDS", "LEARNER_GROUPS", "scenario_names", "sort", "clause", "line", "note",
+__all__ = ["KINDS", "LEARNER_GROUPS", "scenario_names", "sort", "split_settings", "clause",
+           "line", "note",
            "kinds_phrase", "controller_clauses"]
 
 LEARNER_GROUPS = (("learner", params.NAMES), ("motion", motion.NAMES),
@@ -72,19 +73,27 @@ def sort(settings):
         flat, own = registry.route(settings)
     except BadParameter as e:
         raise UsageError(str(e))
-    groups = _plain_groups()
-    plain = dict((kind, {}) for kind, _ in groups)
-    for name, value in flat.items():
-        for kind, names in groups:
+    return split_settings(flat, _plain_groups(), ", or CONTROLLER.NAME for a controller's own "
+                          "(`minitaxis compare --help` lists them)"), own
+
+
+def split_settings(settings, groups, more=""):
+    """Route ``settings`` into ``{group: {name: value}}``; a name of no group is a UsageError
+    listing the names (and ``more``, what else would be taken).
+
+    ``groups`` is a sequence of ``(group, names)``.
+    """
+    out = dict((group, {}) for group, _ in groups)
+    for name, value in settings.items():
+        for group, names in groups:
             if name in names:
-                plain[kind][name] = value
+                out[group][name] = value
                 break
         else:
             known = sorted(n for _, names in groups for n in names)
-            raise UsageError("unknown setting %r: expected one of %s, or CONTROLLER.NAME for a "
-                             "controller's own (`minitaxis compare --help` lists them)"
-                             % (name, ", ".join(known)))
-    return plain, own
+            raise UsageError("unknown setting %r: expected one of %s%s"
+                             % (name, ", ".join(known), more))
+    return out
 
 
 def _names(names):

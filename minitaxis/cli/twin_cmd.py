@@ -72,7 +72,7 @@ def register(subparsers):
                         "(default 0)")
     p.add_argument("--record", metavar="FILE.csv",
                    help="write every event (commands, watchdog stops, bumps) to FILE.csv")
-    add_setting_options(p, 'scenario (any other setting of the file is named and not used)')
+    add_setting_options(p, 'scenario')
     from hal.ros2 import plugin
 
     plugin.add_arguments(p, sensor=False, drive=False, hazards=True)
