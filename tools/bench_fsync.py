@@ -25,7 +25,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from minitaxis import checkpoint, seeding  # noqa: E402
-from minitaxis.cli.run_cmd import _Recorder  # noqa: E402
+from minitaxis.session import Recorder  # noqa: E402
 from minitaxis.cli.signals import StopOnSignal  # noqa: E402
 from minitaxis.learner import Learner  # noqa: E402
 from minitaxis.loop import LearnerController  # noqa: E402
@@ -39,22 +39,22 @@ def per_decision(directory, decisions, sync):
     streams = {"learner": seeding.stream(0, "learner"), "motion": seeding.stream(0, "motion")}
     learner = Learner(Params(), rng=streams["learner"].random)
     controller = LearnerController(learner, Motion(rng=streams["motion"].random))
-    run = {"seed": 0, "interval": 0.1, "learner": Params().to_dict(),
-           "motion": Motion().to_dict()}
+    run = {"seed": 0, "interval": 0.1, "controller": "learner",
+           "settings": Params().to_dict(), "motion": Motion().to_dict()}
     log_path = os.path.join(directory, "bench-%s.csv" % ("sync" if sync else "flush"))
     ck_path = os.path.join(directory, "bench-%s.json" % ("sync" if sync else "flush"))
     times = []
     with open(log_path, "w") as f:
         trace = CsvTrace(f, sync=sync)
 
-        def snapshot(t):
-            return checkpoint.make(run, learner, streams, learner.steps, t, "periodic",
+        def snapshot(t, decisions):
+            return checkpoint.make(run, learner, streams, decisions, t, "periodic",
                                    {"path": log_path, "rows": trace.rows})
 
         def save(data, reason):
             checkpoint.save(ck_path, dict(data, reason=reason))
 
-        recorder = _Recorder(StopOnSignal(), [trace], snapshot, save, 10, 0.0, 0)
+        recorder = Recorder(StopOnSignal(), [trace], snapshot, save, 10, 0.0, 0)
         for k in range(decisions):
             reading = 10.0 + (k * 7919 % 101)
             start = time.perf_counter()
