@@ -236,3 +236,22 @@ def test_the_twin_names_the_controller_settings_it_does_not_use(tmp_path, capsys
            "(epsilon, extremum-seeking.gain)" in err
     assert "settings of other scenarios are theirs: not used by angled-lamp (profile)" in err
     assert scen.describe()["settings"]["ambient"] == 3.0  # its own part is used
+
+
+def test_blocks_parse_back_with_resumptions_and_notes():
+    from minitaxis import provenance as prov
+    from sim.report.page import _provenance_html
+
+    info = {"version": "9", "controller": "run-tumble", "settings": {"active_speed": 0.1},
+            "seed": 2, "interval": 0.5, "sensor": ["serial:/dev/x"], "drive": "none"}
+    later = dict(info, drive="create3", settings={"active_speed": 0.2})
+    text = prov.block(info, "T0") + "# a person's note\n" + prov.block(later, "T1", 12)
+    comments = [(i, line[1:]) for i, line in enumerate(text.splitlines(), 1)]
+    blocks, notes = prov.parse(comments)
+    assert [b.info for b in blocks] == [info, later]
+    assert [(b.started, b.resumed_after) for b in blocks] == [("T0", None), ("T1", 12)]
+    assert notes == [(9, " a person's note")]
+    page = "\n".join(_provenance_html(blocks))
+    assert "after decision 12, T1; changed: settings active_speed=0.2; drive create3" in page
+    with pytest.raises(ValueError, match="line 3: settings"):
+        prov.parse([(1, " minitaxis run: started T"), (3, " settings: {not json")])

@@ -75,6 +75,19 @@ def _number(v):
     return "%.6g" % v if isinstance(v, float) else str(v)
 
 
+def _changes(first, info):
+    """``["drive create3:/r2", "settings gain=7", ...]``: what a resumed session changed."""
+    out = []
+    for key, _ in _SHOWN:
+        old, new = first.get(key), info.get(key)
+        if old == new:
+            continue
+        if key == "settings" and isinstance(old, dict) and isinstance(new, dict):
+            new = dict((k, v) for k, v in new.items() if old.get(k, object()) != v)
+        out.append("%s %s" % (key, _shown(key, new)))
+    return out
+
+
 def _provenance_html(blocks):
     """The run's provenance (its log's ``#`` lines) as a table, one row per session."""
     if not blocks:
@@ -88,11 +101,10 @@ def _provenance_html(blocks):
             out.append("<tr><th>%s</th><td style='text-align:left'>%s</td></tr>"
                        % (e(label), e(_shown(key, first[key]))))
     for b in blocks[1:]:
-        changed = [k for k in b.info if b.info[k] != first.get(k)]
+        changed = _changes(first, b.info)
         out.append("<tr><th>resumed</th><td style='text-align:left'>after decision %s, %s%s"
-                   "</td></tr>" % (b.resumed_after, e(b.started), "; changed: " + e("; ".join(
-                       "%s %s" % (k, _shown(k, b.info[k])) for k in changed)) if changed else
-                       ""))
+                   "</td></tr>" % (b.resumed_after, e(b.started),
+                                   "; changed: " + e("; ".join(changed)) if changed else ""))
     out.append("</table>")
     return out
 
