@@ -259,7 +259,7 @@ def test_out_round_trips_through_sim_compare_and_run(tmp_path, cli):
                            "1", "--config", toml, "--checkpoint", tmp_path / "ck.json")
     assert code == 0, err
     saved = json.loads((tmp_path / "ck.json").read_text())["run"]
-    assert saved["learner"] == learner and saved["motion"] == motion
+    assert saved["settings"] == learner and saved["motion"] == motion
     assert saved["interval"] == best["interval"]
 
 
