@@ -33,6 +33,7 @@ import math
 from typing import Any, Callable, Iterable, Mapping, Optional
 
 from minitaxis import controllers as registry
+from minitaxis import limits, outputs
 from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
@@ -87,6 +88,11 @@ class Job:
     action_bins: bool = False
     watchdog_s: Optional[float] = None
     controller: str = registry.DEFAULT
+
+    def __post_init__(self):
+        # the bounds every way in shares (minitaxis.limits): a run of at most 10**7 decisions
+        limits.duration(self.duration_s, limits.interval(self.interval_s, "interval_s"),
+                        "duration_s", zero_ok=True)
 
     def build_scenario(self) -> Room:
         """The job's :class:`~sim.rooms.Room`."""
@@ -273,7 +279,8 @@ def run_job(job: Job, scen: Optional[Room] = None, controller=None,
     """:func:`run`, writing the trace CSV to ``job.trace_path`` when it is set."""
     if not job.trace_path:
         return run(job, scen, controller=controller, sensor_model=sensor_model)
-    with open(job.trace_path, "w", encoding="utf-8", newline="") as f:
+    # written whole or not at all, never through a link into another run's file
+    with outputs.replacing("trace", job.trace_path, protect=False) as f:
         return run(job, scen, controller=controller, trace=f, sensor_model=sensor_model)
 
 

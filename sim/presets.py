@@ -56,7 +56,11 @@ def load(path=None):
     for controller, table in data.items():
         if not isinstance(table, dict):
             continue  # top-level notes (budget, seeds) are not settings
-        registry.get(controller).split(table)  # names check
+        try:  # every name applies, every value is valid (an interval of 1e-9 s is not)
+            registry.get(controller).full_settings(table)
+        except BadParameter as e:
+            raise BadParameter("presets %s [%s]: %s" % (files.shown(path, 200),
+                                                        files.shown(controller), e))
         out[controller] = dict(table)
     return out
 

@@ -22,8 +22,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 
 from minitaxis.errors import DriveError
 from hal.optional_packages import DrivePackageMissing
-from hal.ros2 import contract
-from hal.ros2 import messages
+from hal.ros2 import contract, messages, names
 
 _SPIN_TIMEOUT_S = 0.05  # how often the spin thread checks whether to stop
 _names = itertools.count()
@@ -152,6 +151,7 @@ class RclpyTransport(contract.Transport):
     name = contract.RCLPY
 
     def __init__(self, domain_id):
+        domain_id = names.domain_id(domain_id)  # checked before rcl sees it
         super().__init__(domain_id)
         self._context = Context()
         try:
@@ -188,10 +188,12 @@ class RclpyTransport(contract.Transport):
         return None
 
     def publisher(self, topic, kind, qos):
+        topic = names.topic(topic)  # the ROS 2 name rules, before rcl sees the name
         cls = _message_class(kind)
         return _Publisher(self._node.create_publisher(cls, topic, _qos(qos)), kind, cls)
 
     def subscribe(self, topic, kind, qos, callback):
+        topic = names.topic(topic)  # the ROS 2 name rules, before rcl sees the name
         cls = _message_class(kind)
 
         def on_message(msg):

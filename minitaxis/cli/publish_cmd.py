@@ -20,7 +20,7 @@ printed on exit.
 import sys
 import time
 
-from minitaxis.cli.options import dumps
+from minitaxis.cli.options import dumps, seconds_option
 from minitaxis.errors import UsageError
 from minitaxis.cli.signals import StopOnSignal
 
@@ -71,8 +71,7 @@ def handle(args):
     if not (MIN_RATE_HZ <= args.rate <= MAX_RATE_HZ):
         raise UsageError("--rate %r is invalid: expected %g <= HZ <= %g"
                          % (args.rate, MIN_RATE_HZ, MAX_RATE_HZ))
-    if args.duration is not None and not args.duration > 0:
-        raise UsageError("--duration %r is invalid: expected seconds > 0" % (args.duration,))
+    args.duration = seconds_option("--duration", args.duration)  # finite, > 0
     try:
         topic = names.topic(args.topic)
         domain = names.domain_id(args.domain_id)

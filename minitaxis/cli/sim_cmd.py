@@ -12,9 +12,11 @@ import os
 import sys
 import textwrap
 
-from minitaxis.cli.options import (MAX_DECISIONS, MAX_RUNS, add_room_option, add_setting_options,
+from minitaxis import outputs
+from minitaxis.cli.options import (MAX_RUNS, add_room_option, add_setting_options,
                                    choice_option, dumps, gather_settings, plan_study)
-from minitaxis.errors import UsageError
+from minitaxis.errors import BadParameter, UsageError
+from minitaxis.limits import MAX_DECISIONS
 from minitaxis.loop import MIN_INTERVAL_S
 
 _WIDTH = 78  # help text width (the epilog's), kept under RawDescriptionHelpFormatter
@@ -176,7 +178,7 @@ def plan(args):
 
     choice_option("--format", args.format, FORMATS)
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    names, seeds, seed, duration, groups, interval, built, owns = _study(args)
+    names, seeds, seed, duration, groups, interval, built, owns = _plan_study(args)
     learner, motion = groups["learner"], groups["motion"]
     try:
         params = Params(**learner)
@@ -201,7 +203,7 @@ def plan(args):
     return jobs, built, used
 
 
-def _study(args):
+def _plan_study(args):
     """:func:`plan_study` over the settings sim uses (the learner's, the motion's, the
     interval, the chosen scenarios'); the others (other controllers' ``NAME.SETTING``,
     other scenarios') are named in one line."""
@@ -345,25 +347,36 @@ def handle(args):
         engine = get_engine(args.engine)
     except LookupError as e:
         raise UsageError(str(e))
-    if args.out:
+    if not args.out:
+        return _study(args, engine, jobs, scenarios, used, None)
+    try:  # held for the command's life; every file it will write checked before any run
+        out = outputs.Directory("--out", args.out).open()
+    except BadParameter as e:
+        raise UsageError(str(e))
+    try:
         try:
-            os.makedirs(args.out, exist_ok=True)
-            probe = os.path.join(args.out, ".minitaxis-write-test")
-            with open(probe, "w"):
-                pass
-            os.remove(probe)
-        except OSError as e:
-            raise UsageError("cannot write to --out %r: %s" % (args.out, e.strerror or e))
+            out.check([job.trace_path for job in jobs] + [out.path_of("summary.json"),
+                                                          out.path_of("summary.txt")])
+        except BadParameter as e:
+            raise UsageError(str(e))
+        return _study(args, engine, jobs, scenarios, used, out)
+    finally:
+        out.close()
+
+
+def _study(args, engine, jobs, scenarios, used, out):
+    """Run the jobs, print the result, write the summaries into ``out`` (a held
+    :class:`minitaxis.outputs.Directory`, or None); the exit status."""
     progress = _progress() if sys.stderr.isatty() else None
     try:
         results = engine(jobs, progress=progress)
-    except OSError as e:
+    except (OSError, BadParameter) as e:  # a trace the disk refused, or that became a run's
         print("minitaxis sim: error: %s" % e, file=sys.stderr)
         return 1
     doc = report(results, scenarios)
     text = dumps(doc) + "\n" if args.format == "json" else table(doc, scenarios)
     sys.stdout.write(text)
-    if args.out:
+    if out is not None:
         full = dict(doc)
         full["runs"] = [dict(run, trace=os.path.basename(job.trace_path))
                         for run, job in zip(doc["runs"], jobs)]
@@ -372,11 +385,9 @@ def handle(args):
             described["action_bins"] = _pooled_bins([r for r in results if r["scenario"] == name])
         full["settings"] = used
         try:
-            with open(os.path.join(args.out, "summary.json"), "w", encoding="utf-8") as f:
-                f.write(dumps(full) + "\n")
-            with open(os.path.join(args.out, "summary.txt"), "w", encoding="utf-8") as f:
-                f.write(table(doc, scenarios))
-        except OSError as e:
+            out.write("summary.json", dumps(full) + "\n")
+            out.write("summary.txt", table(doc, scenarios))
+        except (OSError, BadParameter) as e:
             print("minitaxis sim: error: cannot write the summary: %s" % e, file=sys.stderr)
             return 1
     return 0

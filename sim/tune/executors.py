@@ -6,6 +6,7 @@ pending, ``wait(pending, timeout)`` -> the finished ones, ``result(p)``,
 (:func:`sim.tune.objective.evaluate`); they never see the storage.
 """
 
+from sim.tune import cluster
 from sim.tune.objective import evaluate
 
 __all__ = ["LocalExecutor", "DaskExecutor"]
@@ -51,30 +52,37 @@ class LocalExecutor:
 
 class DaskExecutor:
     """Trials on a Dask cluster: a new ``LocalCluster`` of ``workers`` processes, or the
-    existing one at ``scheduler`` (``tcp://HOST:PORT``); as many trials in flight as it has
-    workers. The workers only simulate (:func:`evaluate`); they never see the storage."""
+    existing one at ``scheduler`` (``tcp://HOST:PORT`` or ``tls://HOST:PORT``); as many
+    trials in flight as it has worker threads. The workers only simulate
+    (:func:`evaluate`); they never see the storage. Every wait on a remote scheduler is
+    bounded by ``timeout`` seconds and ended by ``stop()`` (:mod:`sim.tune.cluster`)."""
 
-    def __init__(self, workers=None, scheduler=None, timeout=20):
-        from distributed import Client, LocalCluster
-
+    def __init__(self, workers=None, scheduler=None, timeout=cluster.DEFAULT_TIMEOUT_S,
+                 stop=None):
         self._cluster = None
+        self.scheduler = scheduler
         if scheduler is not None:
-            self.client = Client(scheduler, timeout=timeout)
+            self.client = cluster.connect(scheduler, timeout, stop)
+            try:
+                self.width = cluster.wait_for_workers(self.client, scheduler, timeout, stop)
+            except BaseException:
+                self.client.close()
+                raise
         else:
-            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                         processes=True, dashboard_address=None)
-            self.client = Client(self._cluster)
-        self.width = max(1, len(self.client.scheduler_info().get("workers", {})) or (workers or 1))
+            self._cluster, self.client = cluster.local_cluster(workers)
+            self.width = workers or 1
 
     def submit(self, task):
         return self.client.submit(evaluate, task, pure=False)
 
     def wait(self, pending, timeout):
+        import asyncio
+
         from distributed import wait
 
         try:
             done, _ = wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
-        except Exception:  # distributed raises a TimeoutError of its own kind
+        except (TimeoutError, asyncio.TimeoutError):
             return []
         return list(done)
 
@@ -83,9 +91,14 @@ class DaskExecutor:
 
     def cancel(self, pending):
         if pending:
-            self.client.cancel(pending)
+            try:
+                self.client.cancel(pending)
+            except Exception:  # the scheduler is gone: nothing left to cancel
+                pass
 
     def close(self):
-        self.client.close()
-        if self._cluster is not None:
-            self._cluster.close()
+        try:
+            self.client.close(timeout=5)
+        finally:
+            if self._cluster is not None:
+                self._cluster.close(timeout=10)
