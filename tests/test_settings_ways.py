@@ -80,8 +80,8 @@ def _checkpoint(tmp_path, name, value):
 
     streams = {"learner": seeding.stream(0, "learner"), "motion": seeding.stream(0, "motion")}
     learner = Learner(params.Params(), rng=streams["learner"].random)
-    run = {"seed": 0, "interval": 0.1, "learner": params.Params().to_dict(),
-           "motion": motion.Motion().to_dict()}
+    run = {"seed": 0, "interval": 0.1, "controller": "learner",
+           "settings": params.Params().to_dict(), "motion": motion.Motion().to_dict()}
     data = checkpoint.make(run, learner, streams, 0, None, "started")
     if name == "interval":
         data["run"]["interval"] = value
