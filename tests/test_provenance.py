@@ -255,3 +255,43 @@ def test_blocks_parse_back_with_resumptions_and_notes():
     assert "after decision 12, T1; changed: settings active_speed=0.2; drive create3" in page
     with pytest.raises(ValueError, match="line 3: settings"):
         prov.parse([(1, " minitaxis run: started T"), (3, " settings: {not json")])
+
+
+def test_nothing_one_command_takes_is_refused_by_another(tmp_path, capsys):
+    """Every setting name of every kind (the learner's, the motion's, the interval, every
+    controller's own ``CONTROLLER.NAME``, every scenario's and room's), at a valid value,
+    in one file: sim, compare, twin and ``run`` under every controller plan with it (no
+    run starts), each naming what it does not use in one line."""
+    from minitaxis import motion, params
+    from minitaxis.cli import build_parser, compare_cmd, run_cmd, settings_use, sim_cmd, twin_cmd
+    from sim import scenarios
+
+    values = dict(params.Params().to_dict(), **motion.Motion().to_dict())
+    values["interval"] = 1.0
+    for entry in controllers.CONTROLLERS:
+        values.update(("%s.%s" % (entry.name, s.name), s.default) for s in entry.settings
+                      if s.default is not None)
+    for spec in scenarios.SETTINGS.values():
+        values.update((s.name, s.default) for s in spec
+                      if s.default is not None and s.name not in values)
+    values.update(profile="x.csv", tail_decay=1.0, saturation=60000.0, shot_noise=0.0)
+    assert set(settings_use.scenario_names()) <= set(values)
+    config = tmp_path / "every.toml"
+    config.write_text(presets.dumps_toml(values))
+    parse = build_parser().parse_args
+    study = ["--scenario", "gaussian-position", "--duration", "5", "--seeds", "1",
+             "--config", str(config)]
+    planners = {"sim": lambda: sim_cmd.plan(parse(["sim", *study])),
+                "compare": lambda: compare_cmd.build(parse(["compare", *study])),
+                "twin": lambda: twin_cmd.build(parse(["twin", "--config", str(config)]))}
+    for entry in controllers.CONTROLLERS:
+        sensors = ["--sensor", "tsl2591:emulated=200"] * (2 if entry.sensors == 2 else 1)
+        planners["run --controller " + entry.name] = (lambda argv: lambda: settings_use.note(
+            "run", run_cmd._plan(parse(argv))[1].unused))(  # as run says it, once opened
+            ["run", *sensors, "--drive", "none", "--controller", entry.name, "--config",
+             str(config)])
+    for command, plan in planners.items():
+        plan()  # a refusal (UsageError) fails here, naming nothing taken elsewhere
+        err = capsys.readouterr().err
+        assert err.count("not used by") >= 1 and len(
+            [line for line in err.splitlines() if "not used by" in line]) == 1, (command, err)
