@@ -349,6 +349,22 @@ def test_sigint_during_start_up_is_one_line_and_130(tmp_path):
     assert statuses <= {0, 130, -signal.SIGINT} and 130 in statuses
 
 
+def test_sigterm_while_the_commands_register_is_one_line_and_143():
+    """SIGTERM from the console script's first line on, before a command installs its own
+    handling (registering the commands takes a fifth of a second: a ``tune`` stopped
+    then was killed silently, -15): one line and 143. In a child, so that a regression
+    kills the child, not the test run."""
+    child = ("import os, signal, sys\nfrom minitaxis import cli\nreal = cli.build_parser\n"
+             "def registering():\n    os.kill(os.getpid(), signal.SIGTERM)\n"
+             "    return real()\n"
+             "cli.build_parser = registering\nsys.argv = ['minitaxis', 'tune', '--help']\n"
+             "cli.console()\n")
+    proc = subprocess.run([sys.executable, "-c", child], capture_output=True,
+                          timeout=DEADLINE_S)
+    assert (proc.returncode, proc.stderr, proc.stdout) == (143, b"minitaxis: terminated\n",
+                                                           b"")
+
+
 def test_a_log_that_is_not_a_trace_is_refused_on_resume(device, tmp_path, cli):
     assert cli(*argv(device, tmp_path, "--steps", 3))[0] == 0
     (tmp_path / "log.csv").write_bytes(b"t,x,y,heading,reading,phase,state,action,reward,"

@@ -89,10 +89,28 @@ def main(argv=None):
         return EXIT_STATUS[signal.SIGTERM]
 
 
+def _terminate(signum, frame):
+    raise Terminated(signum)
+
+
 def console():
-    """``minitaxis`` console script."""
+    """``minitaxis`` console script.
+
+    SIGTERM raises :class:`~minitaxis.cli.signals.Terminated` from here on (as SIGINT
+    raises KeyboardInterrupt), so that one arriving while the commands register, before
+    a command installs its own handling, still ends in one line and 143 (not a silent
+    kill); a SIGTERM ignored by the parent stays ignored.
+    """
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate)
     try:
-        status = main()
+        try:
+            status = main()
+        finally:  # exiting: the default disposition again
+            if signal.getsignal(signal.SIGTERM) is _terminate:
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
     except KeyboardInterrupt:  # between the interpreter's start and main's first line
         status = EXIT_STATUS[signal.SIGINT]
+    except Terminated:  # the same, or as main was returning
+        status = EXIT_STATUS[signal.SIGTERM]
     sys.exit(status)
