@@ -180,9 +180,12 @@ def test_decisions_logged_after_the_checkpoint_are_replayed(device, tmp_path, cl
 
 def test_a_log_that_does_not_follow_from_the_checkpoint_is_refused(device, tmp_path, cli):
     assert cli(*argv(device, tmp_path, "--steps", 6))[0] == 0
-    data = checkpoint.load(str(tmp_path / "ck.json"))
-    data["log"]["rows"] = 2  # so rows 3..6 are replayed, and one of them was altered:
-    checkpoint.save(str(tmp_path / "ck.json"), data)
+    log = rows(tmp_path / "log.csv")
+    learner, streams = replay(log[:2], seed=SEED)  # the state after row 2, exactly ...
+    old = checkpoint.load(str(tmp_path / "ck.json"))
+    checkpoint.save(str(tmp_path / "ck.json"), checkpoint.make(
+        old["run"], learner, streams, learner.steps, float(log[1]["t"]), "periodic",
+        {"path": "log.csv", "rows": 2}))  # ... so rows 3..6 are replayed; one was altered:
     text = (tmp_path / "log.csv").read_text().splitlines(True)
     line = [i for i, t in enumerate(text) if not t.startswith("#")][5]  # the 5th row
     cells = text[line].split(",")
@@ -191,7 +194,7 @@ def test_a_log_that_does_not_follow_from_the_checkpoint_is_refused(device, tmp_p
     (tmp_path / "log.csv").write_text("".join(text))
     status, out, err = cli(*argv(device, tmp_path, "--steps", 2, "--resume"))
     assert status == 2 and "does not follow from checkpoint" in err
-    assert "line %d " % (line - 1) in err  # row 3, the first replayed: comments counted
+    assert "line %d " % (line + 1) in err  # the altered row's line: comments counted
     assert out == "" and len(err.splitlines()) == 1
 
 
