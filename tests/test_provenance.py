@@ -7,7 +7,7 @@
   ``--presets FILE``, ``--config``/``--param`` on top; two sensors or a one-line
   refusal; a checkpoint resumed under another controller is refused in one line;
   a format-1 checkpoint (the learner's, of an earlier version) still resumes;
-- one settings file for ``twin``, ``sim``, ``compare`` and ``run``: each uses what
+- one settings file for ``twin``, ``sim``, ``compare``, ``run`` and ``tune``: each uses what
   applies to it and names the rest in one line.
 
 In this process (the ``cli`` fixture), on the bench or on the simulator's drive
@@ -295,3 +295,24 @@ def test_nothing_one_command_takes_is_refused_by_another(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("not used by") >= 1 and len(
             [line for line in err.splitlines() if "not used by" in line]) == 1, (command, err)
+
+
+def test_tune_takes_the_file_of_another_controller_naming_what_it_does_not_use(tmp_path,
+                                                                              capsys):
+    from minitaxis.cli import build_parser, tune_cmd
+
+    config = tmp_path / "es.toml"  # what tune --out wrote for extremum seeking, and more
+    config.write_text(presets.dumps_toml({"extremum-seeking.gain": 50.0, "epsilon": 0.2,
+                                          "turn_rate_max": 1.7, "ambient": 3.0}))
+    args = build_parser().parse_args(["tune", "--controller", "run-tumble", "--scenario",
+                                      "gaussian-position", "--config", str(config),
+                                      "--storage", "sqlite:///%s" % (tmp_path / "t.db")])
+    plan = tune_cmd.build(args)  # no trial runs
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert "learner settings are the learner's: not used by run-tumble (epsilon)" in err
+    assert "other controllers' settings are theirs: not used by run-tumble " \
+           "(extremum-seeking.gain)" in err
+    assert "settings of other scenarios are theirs: not used by gaussian-position " \
+           "(ambient)" in err
+    assert plan["fixed"] == {"turn_rate_max": 1.7} and "turn_rate_max" not in plan["space"]

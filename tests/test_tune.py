@@ -274,7 +274,7 @@ def _digest(path):
     (["--space", "active_speed=0.2"], "malformed"),
     (["--space", "interval=0:2:log"], "log"),
     (["--seeds", "2"], "other seeds"),  # the study exists with --seeds 1
-    (["--param", "braitenberg.gain=2"], "does not apply"),
+    (["--param", "moon.gain=2"], "'moon' is not a controller"),
     (["--trials", "0"], "--trials"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "exclude each other"),
 ])

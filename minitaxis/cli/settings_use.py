@@ -1,6 +1,6 @@
 """One settings file for every command: what each setting is, and the line naming the unused.
 
-``twin``, ``sim``, ``compare`` and ``run`` read the same
+``twin``, ``sim``, ``compare``, ``run`` and ``tune`` read the same
 ``--config FILE.toml`` / ``--param NAME=VALUE`` settings, e.g. the file
 ``minitaxis tune --out`` writes. A name is one of these kinds (:func:`sort`):
 

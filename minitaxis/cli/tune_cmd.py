@@ -132,21 +132,23 @@ def register(subparsers):
 def _fixed_settings(args, controller):
     """``(fixed own settings, scenario specs, seeds, seed, duration)`` from the options."""
     from minitaxis import controllers
+    from minitaxis.cli import settings_use
     from minitaxis.errors import BadParameter
 
-    try:
-        plain, prefixed = controllers.route(gather_settings(args))
-    except BadParameter as e:
-        raise UsageError(str(e))
-    for owner in prefixed:
-        if owner != controller:
-            raise UsageError("setting %s.* does not apply to controller %s"
-                             % (owner, controller))
-    names, seeds, seed, duration, groups, _, built, own = plan_study(args, plain)
+    entry = controllers.get(controller)
+    kinds, prefixed = settings_use.sort(gather_settings(args))
+    plain = dict((k, v) for group in kinds.values() for k, v in group.items())
+    # the settings file of any command: what does not apply to this controller is named
+    unused = settings_use.controller_clauses(controller, kinds, prefixed, entry=entry)
+    names, seeds, seed, duration, groups, _, built, own = plan_study(args, plain, unused)
+    settings_use.note("tune", unused)
     fixed = dict(prefixed.get(controller, {}))
-    fixed.update(groups["learner"])
-    fixed.update(groups["motion"])
-    fixed.update(groups["loop"])
+    if entry.plain:
+        fixed.update(groups["learner"])
+    if entry.uses_motion:
+        fixed.update(groups["motion"])
+    if not entry.own_interval:
+        fixed.update(groups["loop"])
     try:
         # every name applies, every value is valid
         controllers.get(controller).full_settings(fixed)
