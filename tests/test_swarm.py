@@ -224,7 +224,7 @@ def test_sim_robots_table_json_and_out(cli, tmp_path):
     (["--robots", "2", "--engine", "batch", "--share", "q-best"],
      "--share q-best runs on the scalar engine"),
     (["--controller", "nope"], "unknown controller 'nope'"),
-    (["--controller", "run-tumble", "--param", "epsilon=0.2"], "does not apply to controller"),
+    (["--controller", "run-tumble", "--param", "nope=0.2"], "nope"),
 ])
 def test_bad_swarm_options_are_one_line(cli, argv, message):
     status, out, err = cli("sim", "--duration", 3, *argv)

@@ -33,7 +33,9 @@ controllers (default: all, in this order):
 settings for --param / --config: the learner, motion, interval and scenario
   settings of `minitaxis sim` (learner settings apply to every learner row, on
   top of its variant's own), and a controller's own settings as
-  CONTROLLER.NAME (default, range):
+  CONTROLLER.NAME (default, range); the same file serves sim, twin and run,
+  and settings that apply to no chosen controller or scenario are named in
+  one line:
 %(own)s
 
 presets: each controller starts from its tuned preset (--presets; 'none'
@@ -144,7 +146,7 @@ def register(subparsers):
 def build(args):
     """Validate the options; return ``(runs, scenarios, controllers, used)``."""
     from minitaxis import controllers as registry
-    from minitaxis.cli import swarm_options
+    from minitaxis.cli import settings_use, swarm_options
     from minitaxis.errors import BadParameter
 
     team, settings = swarm_options.plan(args, gather_settings(args))
@@ -153,11 +155,13 @@ def build(args):
     try:
         for name in controllers:
             registry.get(name)
-        plain, own = registry.route(settings)
     except BadParameter as e:
         raise UsageError(str(e))
     for name in controllers:
         swarm_options.check_controller(name, team)
+    kinds, own = settings_use.sort(settings)
+    plain = dict((k, v) for group in kinds.values() for k, v in group.items())
+    unused = settings_use.controller_clauses("this comparison", kinds, own, chosen=controllers)
     resamples = int_option("--bootstrap", args.bootstrap, 1)
     if resamples > MAX_BOOTSTRAP:
         raise UsageError("--bootstrap %r is too many: expected at most %d resamples"
@@ -168,7 +172,10 @@ def build(args):
 
         args.engine = "scalar" if team.several else default_engine()
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
+    names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(
+        args, plain, unused)
+    settings_use.note("compare", unused)
+    own = dict((c, v) for c, v in own.items() if c in controllers)
     if team.several and args.engine == "batch":
         from sim import batch_swarm
 

@@ -194,19 +194,20 @@ def plan(args):
     name = args.controller or registry.DEFAULT
     try:
         entry = registry.get(name)
-        plain, own = registry.route(settings)
     except BadParameter as e:
         raise UsageError(str(e))
     swarm_options.check_controller(name, team)
-    for owner in own:
-        if owner != name:
-            raise UsageError("setting %s.* does not apply to controller %s" % (owner, name))
-    names, seeds, seed, duration, groups, interval, built, owns = plan_study(args, plain)
+    names, seeds, seed, duration, groups, interval, built, owns, own = _plan_study(
+        args, settings, entry)
     learner, motion = groups["learner"], groups["motion"]
     try:
-        flat = dict(own.get(name, {}), **learner)
-        flat.update(motion)
-        flat.update(groups["loop"])
+        flat = dict(own.get(name, {}))
+        if entry.plain:
+            flat.update(learner)
+        if entry.uses_motion:
+            flat.update(motion)
+        if not entry.own_interval:
+            flat.update(groups["loop"])
         full = entry.full_settings(flat)  # every name applies, every value is valid
         params = Params(**learner) if entry.plain else None
         motion_used = Motion(**motion).to_dict()
@@ -240,6 +241,25 @@ def plan(args):
         used.update(team.describe())
         used["controller"] = name
     return jobs, built, used
+
+
+def _plan_study(args, settings, entry):
+    """:func:`plan_study` over the settings sim uses (the controller's: for the learner its
+    own, the motion's, the interval; the chosen scenarios'), and that controller's own
+    ``NAME.SETTING`` s; the others (other controllers', other scenarios') are named in one
+    line."""
+    from minitaxis.cli import settings_use
+
+    plain, own = settings_use.sort(settings)
+    flat = dict((k, v) for group in plain.values() for k, v in group.items())
+    if entry.plain:  # learner.NAME: the learner's own, spelled out
+        flat.update(own.get(entry.name, {}))
+    unused = []
+    study = plan_study(args, flat, unused)
+    unused += settings_use.controller_clauses("sim, which runs %s" % entry.name, plain, own,
+                                              entry=entry)
+    settings_use.note("sim", unused)
+    return study + (dict((c, v) for c, v in own.items() if c == entry.name),)
 
 
 def _round(v, digits):
