@@ -256,7 +256,7 @@ def _plan_study(args, settings, entry):
         flat.update(own.get(entry.name, {}))
     unused = []
     study = plan_study(args, flat, unused)
-    unused += settings_use.controller_clauses("sim, which runs %s" % entry.name, plain, own,
+    unused += settings_use.controller_clauses("sim, which runs the %s" % entry.name, plain, own,
                                               entry=entry)
     settings_use.note("sim", unused)
     return study + (dict((c, v) for c, v in own.items() if c == entry.name),)
