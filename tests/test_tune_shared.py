@@ -33,6 +33,7 @@ pytest.importorskip("distributed")
 
 import support  # noqa: E402
 from ros2_helpers import require_tool  # noqa: E402
+from sim import tune  # noqa: E402
 
 # The CLI with the heartbeat shortened (0.5 s, dead after 2 s): the same code, shorter waits.
 FAST_HEARTBEAT = ("import sys, sim.tune.study as s; s.HEARTBEAT_S = 0.5; s.GRACE_S = 2; "
@@ -49,6 +50,15 @@ def url(path):
 def trial_states(db, name="random-walk"):
     study = optuna.load_study(study_name=name, storage=url(db))
     return [t.state.name for t in study.get_trials(deepcopy=False)]
+
+
+def _beating(db):
+    """The number of trials with a heartbeat."""
+    con = sqlite3.connect(db)
+    try:
+        return con.execute("select count(*) from trial_heartbeats").fetchone()[0]
+    finally:
+        con.close()
 
 
 def start(*argv, **kw):
@@ -79,12 +89,13 @@ def test_a_killed_tuners_trial_alone_is_failed_by_two_live_ones(tmp_path):
     slow = ["--controller", "random-walk", "--scenario", "angled-lamp", "--seeds", "4",
             "--duration", "3000", "--storage", url(db)]
     victim = start("tune", *slow, "--trials", "50")
+    first = tune.batch_trials(20)  # its first batch: 5 starts x 4 seeds per trial
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:  # until the victim has a trial running
+    while time.monotonic() < deadline:  # until it has asked its first batch, each with a beat
         time.sleep(0.2)
         if db.exists():
             try:
-                if "RUNNING" in trial_states(db):
+                if trial_states(db).count("RUNNING") == first == _beating(db):
                     break
             except Exception:  # the study is being created
                 continue
