@@ -11,13 +11,34 @@
 - ``wait_until``: :func:`support.wait_until`, polling with a timeout;
 - ``board``: a directory holding only the board's copy of the core
   (``micropython_support.BOARD_FILES``), as ``mpremote cp`` would put it on a board.
+
+Temporary files (``tmp_path``, ``tempfile``, in this process and in the processes the
+tests start) go to a tmpfs (``/dev/shm``) when ``$TMPDIR`` is unset and one exists: the
+code under test fsyncs what it writes (SQLite studies, checkpoints, logs, bags), about
+7 ms a call on this machine's disk and nothing on tmpfs. The tests kill writers and
+read back what is left, which is about renames and what reached the file, both the
+same on tmpfs; none can test survival of a power cut.
 """
 
+import os
 import shutil
+import tempfile
 
 import pytest
 
 import support
+
+FAST_TEMP = "/dev/shm"
+
+
+def _temp_on_tmpfs():
+    if "TMPDIR" not in os.environ and os.path.isdir(FAST_TEMP) and \
+            os.access(FAST_TEMP, os.W_OK | os.X_OK):
+        os.environ["TMPDIR"] = FAST_TEMP  # the children's tempfile and pytest's tmp_path
+        tempfile.tempdir = None  # this process's tempfile.gettempdir() reads it again
+
+
+_temp_on_tmpfs()
 
 
 @pytest.fixture
