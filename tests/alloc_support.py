@@ -51,10 +51,12 @@ class Measure:
 def measure(run, n):
     """Warm up with ``run(WARMUP)``, then measure ``run(n)``; ``run(k)`` makes k decisions.
 
-    Every GC-tracked object that exists before the measured run is held alive
-    (``held``), so no address can be reused: an object alive afterwards whose
-    ``id`` was not there before was created by a decision and outlived it,
-    even where a decision replaces the one before it (free lists included).
+    The collector stays off; a collection of the youngest generation after the
+    warm-up moves every GC-tracked object alive then out of it, so what is in
+    generation 0 after the measured run (``gc.get_objects(0)``) was created by a
+    decision and outlived it, even where a decision replaces the one before it
+    (free lists included): a cost in the objects born in the run, not in all the
+    objects of the process (hundreds of thousands late in the suite).
     """
     gc.collect()
     enabled = gc.isenabled()
@@ -62,21 +64,19 @@ def measure(run, n):
     tracemalloc.start()
     try:
         run(WARMUP)
-        held = gc.get_objects()
-        held_ids = set(id(o) for o in held)
+        gc.collect(0)  # what the warm-up left alive is now older than generation 0
         tracemalloc.reset_peak()
         start, _ = tracemalloc.get_traced_memory()
         run(n)
         end, peak = tracemalloc.get_traced_memory()
-        now = gc.get_objects()
-        new_objects = [type(o).__name__ for o in now
-                       if id(o) not in held_ids and o is not held and o is not held_ids]
+        young = gc.get_objects(0)  # taken before anything else is built
     finally:
         tracemalloc.stop()
         if enabled:
             gc.enable()
+    new_objects = sorted(type(o).__name__ for o in young)
     others = [t.name for t in threading.enumerate() if t is not threading.current_thread()]
-    return Measure(n, end - start, peak - start, sorted(new_objects), others)
+    return Measure(n, end - start, peak - start, new_objects, others)
 
 
 def assert_allocation_free(run, few=FEW, many=MANY):
