@@ -411,7 +411,11 @@ def test_the_static_check_can_fail():
 def test_int_learner_allocates_nothing_under_cpython():
     lrn = IntLearner(Params(epsilon=0.2), rng=XorShift32(3).next24)
     readings = tuple(int(50 + 30 * random.Random(k).random()) for k in range(1000))
-    assert_allocation_free(learner_run(lrn, readings))
+    # 5,000 and 20,000 decisions, as IntRunTumble's: every int past 256 of the fixed-point
+    # arithmetic and the XorShift32 draws is an allocation, which tracemalloc makes ~20
+    # times slower (100,000 took a minute); a leak of one object per decision shows as
+    # 80 KB at 5,000, and the peak still has to stay put from 5,000 to 20,000
+    assert_allocation_free(learner_run(lrn, readings), few=5_000, many=20_000)
 
 
 # -- agreement with the float learner (tools/agreement.py for the full figure) ----------------
