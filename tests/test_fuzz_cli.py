@@ -23,7 +23,8 @@ DDS and rclpy, which are tested with real DDS elsewhere), by replacing
 selects it. Options in ``SKIP`` are not fuzzed in-process: ``tune --workers N``
 starts a Dask cluster of N processes (seconds each; tested in the tune tests).
 Commands in ``THINNED`` sweep every other value of each option (the random
-fuzz still draws from all of them).
+fuzz still draws from all of them): a ``tune`` run opens a study, a ``report``
+run that gets past its checks draws four figures (~1 s).
 """
 
 import argparse
@@ -68,7 +69,7 @@ LIMITS = {"run": ["--steps", "1"], "probe": ["--count", "1"], "compare": ["--boo
           "profile": ["--readings", "1", "--every", "0.001"],
           "twin": ["--duration", "0.05"], "publish-light": ["--duration", "0.05"]}
 SKIP = {"tune": ("--workers",)}
-THINNED = ("tune",)  # a run opens a study (~0.3 s): the sweep takes every other value
+THINNED = ("tune", "report")  # a study opened, four figures drawn: every other value
 
 NUMBERS = ["nan", "inf", "-inf", "1e308", "1e400", "-1", "0", "", "99999999999999999999",
            "9" * 400, "9" * 5000, "x", "\udcff", "1e-300", "\u00b2", "1,2", "2"]
