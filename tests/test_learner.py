@@ -202,7 +202,12 @@ bad_readings = [float("nan"), float("inf"), -float("inf"), None, "3.0", b"1", [1
                 object(), complex(1, 0), 10**400]
 
 
-@pytest.mark.parametrize("bad", bad_readings, ids=repr)
+def _reading_id(value):
+    """A test id that is the same in every process (an object's repr holds its address)."""
+    return type(value).__name__ if type(value) is object else repr(value)
+
+
+@pytest.mark.parametrize("bad", bad_readings, ids=_reading_id)
 def test_rejected_reading_changes_nothing(bad):
     a = Learner(Params(epsilon=0.3), random.Random(7).random)
     b = Learner(Params(epsilon=0.3), random.Random(7).random)
