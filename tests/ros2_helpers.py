@@ -109,8 +109,13 @@ def serving_twin(tr, pose=(0.6, 3.0, 180.0), namespace="/robot_1", scenario="ang
 
 
 def domain_id():
-    """A fresh domain id (0..232) for this process: pid-based, different on every call."""
-    return (os.getpid() * 7 + next(_offsets) * 31) % 233
+    """A fresh domain id (0..232) for this process: pid-based, different on every call.
+
+    Under pytest-xdist each worker draws from its own residue class (worker k of n: ids
+    k, k + n, ...), so two workers of one run never share a domain."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:])
+    return (os.getpid() * 7 + next(_offsets) * 31) % (233 // workers) * workers + worker
 
 
 def env(domain=None):
