@@ -310,7 +310,7 @@ def test_a_broken_cyclonedds_install_fails_ci_instead_of_skipping(ci):
     if ci:
         env["CI"] = ci
     code = ("import sys; sys.modules['cyclonedds'] = None; import pytest; "
-            "sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', %r]))"
+            "sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', '-n0', %r]))"  # here, hidden
             % os.path.join(os.path.dirname(__file__), "test_ros2_msgs.py"))
     result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=120, cwd=os.path.dirname(os.path.dirname(__file__)))
