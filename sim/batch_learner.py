@@ -26,22 +26,34 @@ as ``m * 0.5`` (the same double). The reward-design variants of
 :mod:`minitaxis.variants` (``reward_rule``, ``filter_window``,
 ``epsilon_schedule``) are supported with the same arithmetic; within one
 :class:`BatchLearner` they must be the same for every robot (the engine
-groups jobs by them), while every numeric parameter may differ per robot.
+groups jobs by them), while every numeric parameter may differ per robot. The
+filter's window mean takes the scalar's fallback where the window's sum
+overflows (the left-to-right sum of ``x_i / n``, clamped to the largest finite
+double), so the two agree near the float limit too.
 
 The Q-table is a ``(N, 8)`` array: ``Q[n, 2*s + a]``.
 """
 
 import math
+import sys
 
 import numpy as np
 
 from minitaxis.errors import BadParameter, BadReading
 from minitaxis.params import Params
 
-__all__ = ["BatchLearner", "VARIANT_KEYS"]
+__all__ = ["BatchLearner", "VARIANT_KEYS", "variant_key"]
 
-# Params fields that must agree within one batch (they change the code path).
+# Params fields that must agree within one batch (they change the code path); the
+# filter's window may differ per robot, only whether there is one (w > 1) must agree.
 VARIANT_KEYS = ("reward_rule", "filter_window", "epsilon_schedule")
+_MAX_FLOAT = sys.float_info.max  # the window mean's clamp (the scalar learner's)
+
+
+def variant_key(params):
+    """What robots of one :class:`BatchLearner` share: the reward rule, whether the
+    readings are filtered (``filter_window > 1``) and the epsilon schedule."""
+    return (params.reward_rule, params.filter_window > 1, params.epsilon_schedule)
 
 
 def _per_robot(values):
@@ -98,6 +110,14 @@ class _State:
         if self.buf is not None:
             self.buf[idx] = sub.buf
 
+    def shrink(self, m):
+        """Keep robots ``[:m]`` (views)."""
+        self.n = m
+        for name in self._ARRAYS + ("base8",):
+            setattr(self, name, getattr(self, name)[:m])
+        if self.buf is not None:
+            self.buf = self.buf[:m]
+
 
 class BatchLearner:
     """N learners of the thesis's rule in numpy arrays; see the module docstring.
@@ -122,11 +142,14 @@ class BatchLearner:
             index[i] = slot[0]
         uniq = [p for _, p in sorted(distinct.values(), key=lambda t: t[0])]
         first = uniq[0]
-        for key in VARIANT_KEYS:
+        for key in ("reward_rule", "epsilon_schedule"):
             values = sorted(set(repr(getattr(p, key)) for p in uniq))
             if len(values) > 1:
                 raise BadParameter("a BatchLearner needs one %s for all robots, got %s: "
                                    "group the robots by it" % (key, ", ".join(values)))
+        if len(set(p.filter_window > 1 for p in uniq)) > 1:
+            raise BadParameter("a BatchLearner needs filter_window > 1 for all robots or for "
+                               "none: group the robots by it")
         self.n = len(params)
         self.params = params
 
@@ -135,7 +158,8 @@ class BatchLearner:
             return values if isinstance(values, float) else values[index]
 
         self._rule = 1 if first.reward_rule == "active-penalty" else 0
-        self._w = first.filter_window
+        self._w = max(p.filter_window for p in uniq)  # the ring's size (1: no filter)
+        self._wr = np.array([p.filter_window for p in uniq], dtype=np.int64)[index]
         self._sched = ("static", "decay", "stay-explore").index(first.epsilon_schedule)
         self._lr = per_robot(lambda p: p.learning_rate)
         self._gamma = per_robot(lambda p: p.discount)
@@ -151,6 +175,20 @@ class BatchLearner:
         phase0 = np.array([p.initial_phase for p in uniq], dtype=bool)[index]
         eps0 = np.array([p.epsilon for p in uniq])[index]
         self._s = _State(self.n, self._w, phase0, eps0)
+
+    _PER_ROBOT = ("_lr", "_gamma", "_eps", "_p10", "_p01", "_pen", "_decay", "_floor",
+                  "_eps_x", "_margin", "_wr")
+
+    def shrink(self, m):
+        """Keep robots ``[:m]`` (the batch engine drops robots whose run has ended)."""
+        self._s.shrink(m)
+        for name in self._PER_ROBOT:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                setattr(self, name, value[:m])
+        self.params = self.params[:m]
+        self.n = m
+        self.__dict__.pop("_bufs", None)
 
     # -- state ---------------------------------------------------------------------
     @property
@@ -238,7 +276,7 @@ class BatchLearner:
         lr, gamma, pen = self._lr, self._gamma, self._pen
         if idx is not None:
             lr, gamma, pen = _take(lr, idx), _take(gamma, idx), _take(pen, idx)
-        y = x if self._w == 1 else self._window_mean(st, x)
+        y = x if self._w == 1 else self._window_mean(st, x, idx)
         f = st.f
         q = st.Q.reshape(-1)
         f4 = f.view(np.int8) * np.int8(4)
@@ -322,20 +360,37 @@ class BatchLearner:
             np.full(st.n, eps)
         return eps
 
-    def _window_mean(self, st, x):
-        """The mean of the last w readings, summed oldest first as in variants.py."""
-        w = self._w
+    def _window_mean(self, st, x, idx=None):
+        """The mean of the last w readings (each robot its own w), summed oldest first as
+        in variants.py."""
+        w = self._wr if idx is None else self._wr[idx]
         rows = np.arange(st.n)
         st.buf[rows, st.head] = x
         head = st.head + 1
         head[head == w] = 0
         n = np.minimum(st.nbuf + 1, w)
         i = head - n
-        i[i < 0] += w
+        i[i < 0] += w[i < 0]
         total = np.zeros(st.n)
-        for k in range(w):
-            term = st.buf[rows, (i + k) % w]
-            total = np.where(k < n, total + term, total)
+        terms = [st.buf[rows, (i + k) % w] for k in range(self._w)]
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k, term in enumerate(terms):
+                total = np.where(k < n, total + term, total)
         st.head = head
         st.nbuf = n
-        return total / n
+        mean = total / n
+        over = ~np.isfinite(total)  # the scalar's total - total != 0: the sum overflowed
+        if over.any():
+            mean[over] = _mean_of_parts([t[over] for t in terms], n[over])
+        return mean
+
+
+def _mean_of_parts(terms, n):
+    """The window mean of robots whose sum overflowed, as the scalar learner's fallback: the
+    left-to-right sum of ``x_i / n`` from the oldest (``terms[k]``, used while ``k < n``),
+    clamped to the largest finite double."""
+    total = np.zeros(len(n))
+    with np.errstate(over="ignore"):
+        for k, term in enumerate(terms):
+            total = np.where(k < n, total + term / n, total)
+    return np.clip(total, -_MAX_FLOAT, _MAX_FLOAT)

@@ -30,7 +30,7 @@ import pytest
 
 from minitaxis.cli import main
 from minitaxis.errors import BadParameter
-from sim import batch as batch_module
+from sim.batch_controllers import motion as batch_motion
 from sim import batch_learner
 from sim.batch import run_jobs as batch_engine
 from sim.engine import Job, get_engine, run_jobs as scalar_engine
@@ -107,12 +107,12 @@ def broken(kind):
             return orig(self, -np.asarray(x), *args, **kw)
         target, attr, value = batch_learner.BatchLearner, "step", step
     elif kind == "speed":
-        orig = batch_module.BatchMotion.command
+        orig = batch_motion.BatchMotion.command
 
         def command(self, *args, **kw):
             v, w = orig(self, *args, **kw)
             return 0.8 * v, w
-        target, attr, value = batch_module.BatchMotion, "command", command
+        target, attr, value = batch_motion.BatchMotion, "command", command
     else:
         orig = batch_learner.BatchLearner.__init__
 
@@ -129,7 +129,8 @@ def broken(kind):
 
 @pytest.mark.parametrize("kind, name", [("sign", "angled-lamp"), ("speed", "light-profile"),
                                         ("switch", "gaussian-orientation")])
-def test_the_check_catches_a_broken_engine(kind, name, scalar_results):
+def test_the_check_catches_a_broken_engine(kind, name, scalar_results, monkeypatch):
+    monkeypatch.setenv("MINITAXIS_KERNEL", "numpy")  # the numpy code is what is broken
     with broken(kind):
         batch = batch_engine(_jobs(name))
     assert disagreements(scalar_results[name], batch) != []

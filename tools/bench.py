@@ -609,6 +609,242 @@ def batch_memory(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     return rows, notes
 
 
+# -- every controller on the batch engine ----------------------------------------------
+
+def controller_cases() -> list[tuple[str, float, float]]:
+    """``(name, interval, duration)`` of every registry controller: at its own interval or
+    the thesis's 1.5 s, runs of ``800 * min(1, interval)`` s (800 slots at most)."""
+    from minitaxis import controllers as registry
+
+    out = []
+    for entry in registry.CONTROLLERS:
+        interval = float(entry.interval(None, 1.5))
+        out.append((entry.name, interval, 800.0 * min(1.0, interval)))
+    return out
+
+
+def batch_controllers(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
+    """Per robot-decision cost of every controller's batch form at N = 10,000 (gaussian-
+    orientation, each at its own interval), as a ratio to the learner's."""
+    from minitaxis import controllers as registry
+    from sim.batch import run_jobs as batch_run
+    from sim.engine import Job
+
+    n = 10_000
+    rows = []
+    base = None
+    for name, interval, duration in controller_cases():
+        jobs = [Job("gaussian-orientation", start_index=k % 5, seed=k, duration_s=duration,
+                    interval_s=interval, controller=name) for k in range(n)]
+        batch_run(jobs[:50])  # warm up
+        decisions = []
+
+        def once():
+            decisions[:] = [sum(r["decisions"] for r in batch_run(jobs))]
+
+        wall = _median_wall(once, 3)
+        ns = wall / decisions[0] * 1e9
+        if base is None:
+            base = ns
+        ratio = ns / base
+        note = "%.0f s runs at %g s: %s robot-decisions in %.2f s" % (
+            duration, interval, "{:,}".format(decisions[0]), wall)
+        if name != registry.DEFAULT:
+            note += "; target <= 2x the learner: %s" % _verdict(ratio <= 2.0, ratio / 2.0 - 1.0)
+        rows.append(Row("batch controllers", "%s, N = 10,000" % name, ns, "ns/decision",
+                        None if name == registry.DEFAULT else ratio, note))
+    notes = ["batch controllers: median wall time of 3 calls of sim.batch.run_jobs on 10,000 "
+             "robots (gaussian-orientation, 5 starts, default settings, each controller at its "
+             "own interval or 1.5 s, runs of 800 x min(1, interval) s; setup and result dicts "
+             "included) per robot-decision taken. Extremum seeking and Braitenberg read their "
+             "field once (twice: left and right) per decision at a 0.1 s / 0.5 s interval."]
+    return rows, notes
+
+
+def _cli_seconds(argv: list[str]) -> float:
+    """Wall time of ``minitaxis ARGV`` run in this process, its output discarded."""
+    import contextlib
+    import io
+
+    from minitaxis.cli import main as cli_main
+
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        status = cli_main(argv)
+    if status != 0:
+        raise SystemExit("bench: minitaxis %s failed (exit %d)" % (" ".join(argv), status))
+    return time.perf_counter() - t0
+
+
+COMPARE_ARGV = ["compare", "--seeds", "20", "--format", "json"]
+
+
+def heavy_controller() -> str:
+    """The registry's controller with the shortest decision interval (extremum seeking, 0.1 s:
+    the most decision slots per run, the heaviest to tune)."""
+    from minitaxis import controllers as registry
+
+    return min(registry.CONTROLLERS, key=lambda e: e.interval(None, 1.5)).name
+
+
+def light_controller() -> str:
+    """The registry's first baseline (settings not the learner's) that drives the motion
+    primitives from one sensor (run-and-tumble: the lightest to tune)."""
+    from minitaxis import controllers as registry
+
+    return next(e.name for e in registry.CONTROLLERS
+                if not e.plain and e.uses_motion and e.sensors == 1)
+
+
+def tune_cases() -> tuple[tuple[str, int], ...]:
+    """Tuning a baseline: the heaviest of the protocol and the lightest, one batch of
+    k = 13 trials x 80 runs each on the batch engine."""
+    return ((heavy_controller(), 13), (light_controller(), 13))
+
+
+def _tune_argv(controller, trials):
+    return ["tune", "--controller", controller, "--trials", str(trials), "--seeds", "4",
+            "--format", "json"]
+
+
+def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
+    """The study on both engines: compare of all controllers at --seeds 20 and tuning a
+    baseline, batch beside scalar in this run; and the held-out suite on the batch engine."""
+    import tempfile
+
+    rows = []
+    scalar = _cli_seconds(COMPARE_ARGV + ["--engine", "scalar"])
+    batch = _cli_seconds(COMPARE_ARGV + ["--engine", "batch"])
+    ratio = scalar / batch
+    rows.append(Row("study", "compare, all controllers, --seeds 20, batch", batch, "s", None,
+                    "%.1fx faster than scalar; target >= 10x: %s"
+                    % (ratio, _verdict(ratio >= 10.0, 1.0 - ratio / 10.0))))
+    rows.append(Row("study", "compare, all controllers, --seeds 20, scalar", scalar, "s",
+                    scalar / batch, "the reference engine (the core's run_loop)"))
+    for controller, trials in tune_cases():
+        with tempfile.TemporaryDirectory() as tmp:
+            times = {}
+            for engine in ("batch", "scalar"):
+                url = "sqlite:///" + os.path.join(tmp, engine + ".db")
+                times[engine] = _cli_seconds(_tune_argv(controller, trials)
+                                             + ["--engine", engine, "--storage", url])
+        ratio = times["scalar"] / times["batch"]
+        label = "tune %s, %d trials x 80 runs" % (controller, trials)
+        rows.append(Row("study", label + ", batch", times["batch"], "s", None,
+                        "%.1fx faster than scalar; target >= 4x: %s"
+                        % (ratio, _verdict(ratio >= 4.0, 1.0 - ratio / 4.0))))
+        rows.append(Row("study", label + ", scalar", times["scalar"], "s", ratio,
+                        "the reference engine, one trial at a time"))
+    sys.path.insert(0, str(ROOT / "tools"))
+    import contextlib
+    import io
+
+    import heldout
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    with contextlib.redirect_stdout(io.StringIO()):
+        heldout.main([])
+    held, cpu = time.perf_counter() - t0, time.process_time() - c0
+    rows.append(Row("study", "held-out suite (tools/heldout.py), batch", held, "s", None,
+                    "%.1f s of CPU; target <= 20 s on this machine: %s"
+                    % (cpu, _verdict(held <= 20.0, held / 20.0 - 1.0))))
+    notes = ["study: wall time of one run each, in this process (imports and the sampler's "
+             "own time included): `minitaxis %s --engine E`, `minitaxis %s --engine E "
+             "--storage <fresh sqlite>` for each tuned controller (the batch engine evaluates "
+             "its k = 13 trials as one batch; docs/engines.md) and `python tools/heldout.py` "
+             "(200 runs per cell, its default; the batch engine)."
+             % (" ".join(COMPARE_ARGV), " ".join(_tune_argv("C", 13)))]
+    return rows, notes
+
+
+# -- the compiled kernel (numba), measured against numpy in the same run -----------------
+
+def kernel_cases() -> tuple[tuple[str, str, int, float, float], ...]:
+    """``(controller, scenario, N, duration, interval)``: the heaviest controller at small
+    and large N, the learner at N = 10,000, and the heaviest in the lamp room."""
+    from minitaxis import controllers as registry
+
+    heavy = heavy_controller()
+    return ((heavy, "gaussian-orientation", 100, 300.0, 0.1),
+            (heavy, "gaussian-orientation", 1000, 300.0, 0.1),
+            (registry.DEFAULT, "gaussian-orientation", 10_000, 300.0, 1.5),
+            (heavy, "angled-lamp", 100, 300.0, 0.1))
+
+
+def auto_slots() -> int:
+    """The slots from which ``MINITAXIS_KERNEL=auto`` loads the compiled loops."""
+    from sim.batch_kernel import AUTO_SLOTS
+
+    return AUTO_SLOTS
+
+
+def compiled_kernel(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
+    """The batch engine per decision slot with the optional numba kernel (sim.batch_kernel)
+    and with numpy alone, interleaved, on the same jobs; the results must be equal."""
+    from sim import batch_kernel
+    from sim.batch import run_jobs as batch_run
+    from sim.engine import Job
+
+    if not batch_kernel.available():
+        return [], ["compiled kernel: skipped, numba is not installed (pip install "
+                    "'minitaxis[accel]')."]
+    rows = []
+    saved = os.environ.get("MINITAXIS_KERNEL")
+    try:
+        for controller, scen, n, duration, interval in kernel_cases():
+            jobs = [Job(scen, start_index=k % 5, seed=k, duration_s=duration,
+                        interval_s=interval, controller=controller) for k in range(n)]
+            times = {"numba": [], "numpy": []}
+            out = {}
+            for rep in range(3):
+                for mode in ("numba", "numpy"):
+                    os.environ["MINITAXIS_KERNEL"] = mode  # "numpy": anything but "numba"
+                    if rep == 0:
+                        batch_run(jobs[:4])  # warm up (the kernel compiles once per machine)
+                    t0 = time.perf_counter()
+                    out[mode] = batch_run(jobs)
+                    times[mode].append(time.perf_counter() - t0)
+            if out["numba"] != out["numpy"]:
+                raise SystemExit("bench: the kernel's results differ from numpy's (%s, N = %d)"
+                                 % (controller, n))
+            slots = max(r["decisions"] + r["bumps"] for r in out["numpy"])
+            t_np, t_nb = min(times["numpy"]), min(times["numba"])
+            label = "%s, %s, N = %s" % (controller, scen, "{:,}".format(n))
+            rows.append(Row("compiled kernel", label + ", numpy", t_np / slots * 1e6, "us/slot",
+                            None, "%.2f s for %d slots" % (t_np, slots)))
+            rows.append(Row("compiled kernel", label + ", numba", t_nb / slots * 1e6, "us/slot",
+                            t_nb / t_np, "%.2f s; the same results, bit for bit" % t_nb))
+    finally:
+        if saved is None:
+            os.environ.pop("MINITAXIS_KERNEL", None)
+        else:
+            os.environ["MINITAXIS_KERNEL"] = saved
+    import subprocess
+
+    probe = ("import os, sys, time; os.environ['MINITAXIS_KERNEL'] = sys.argv[1]; "
+             "t = time.perf_counter(); from minitaxis import controllers as reg; "
+             "from sim.batch import run_jobs; from sim.engine import Job; "
+             "run_jobs([Job('gaussian-orientation', seed=k, duration_s=3.0, controller=e.name) "
+             "for k in range(2) for e in reg.CONTROLLERS if e.batch]); "
+             "print(time.perf_counter() - t)")
+    start = {}
+    for mode in ("numba", "numpy"):
+        start[mode] = float(subprocess.run([sys.executable, "-c", probe, mode], cwd=str(ROOT),
+                                           check=True, capture_output=True, text=True).stdout)
+    rows.append(Row("compiled kernel", "start-up: import numba, load every compiled loop",
+                    start["numba"] - start["numpy"], "s", None,
+                    "per process, from numba's cache (fresh interpreters: a 3 s run of every "
+                    "controller with and without the loops)"))
+    notes = ["compiled kernel: best of 3 interleaved calls of sim.batch.run_jobs with "
+             "MINITAXIS_KERNEL=numba (the whole decision slot compiled: the world's arcs, the "
+             "distances and the metrics' pass, the fields and the sensor model, each batch "
+             "form's decision; sim/batch_kernel) and MINITAXIS_KERNEL=numpy; the ratio is "
+             "numba / numpy. The default (auto) loads the loops once a process has asked for "
+             "%d decision slots: the start-up (last row) is paid once per process and is won "
+             "back only after start-up / (numpy - numba) slots." % auto_slots()]
+    return rows, notes
+
+
 # -- the table -------------------------------------------------------------------------
 
 GROUPS = [
@@ -616,6 +852,9 @@ GROUPS = [
     ("scalar simulator", scalar_simulator),
     ("batch engine", batch_engine),
     ("batch memory", batch_memory),
+    ("batch controllers", batch_controllers),
+    ("compiled kernel", compiled_kernel),
+    ("study", study),
 ]
 
 

@@ -35,10 +35,10 @@ from sim.scenarios import NAMES  # noqa: E402
 
 SPECS = [(n, {}) for n in NAMES]
 LEARNER = controllers.DEFAULT
-# The growth runs: the first controller without a batch form that drives the motion primitives
-# (run-and-tumble, the cheapest), and the first with an interval of its own (extremum seeking,
-# the heaviest trials: 8,000 decisions a run).
-LIGHT = next(c.name for c in controllers.CONTROLLERS if c.batch is None and c.uses_motion)
+# The growth runs: the first baseline (settings not the learner's) that drives the motion
+# primitives (run-and-tumble, the cheapest), and the first with an interval of its own
+# (extremum seeking, the heaviest trials: 8,000 decisions a run).
+LIGHT = next(c.name for c in controllers.CONTROLLERS if not c.plain and c.uses_motion)
 HEAVY = next(c.name for c in controllers.CONTROLLERS if c.own_interval)
 
 

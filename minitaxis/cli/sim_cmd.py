@@ -25,7 +25,7 @@ FORMATS = ("table", "json")
 ENGINE_NAMES = ("scalar", "batch")
 _RUN_KEYS = ("scenario", "start", "heading_deg", "seed", "arrival_s", "crossing_s", "closest_m",
              "retention", "decoy_arrival_s", "ended_at", "start_x", "start_y",
-             "start_heading_deg")
+             "start_heading_deg", "engine")
 _ROUND = {"arrival_s": 3, "crossing_s": 3, "closest_m": 4, "retention": 4,
           "arrival_median_s": 3, "arrival_mean_s": 3, "arrival_sd_s": 3,
           "retention_median": 4, "closest_median_m": 4, "decoy_arrival_s": 3, "reach_ci": 4}
@@ -178,8 +178,7 @@ def plan(args):
 
     choice_option("--format", args.format, FORMATS)
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    names, seeds, seed, duration, groups, interval, built, owns = plan_study(
-        args, gather_settings(args))
+    names, seeds, seed, duration, groups, interval, built, owns = _plan_study(args)
     learner, motion = groups["learner"], groups["motion"]
     try:
         params = Params(**learner)
@@ -202,6 +201,24 @@ def plan(args):
     used = {"seed": seed, "seeds": seeds, "duration_s": duration, "interval_s": float(interval),
             "learner": params.to_dict(), "motion": motion_used, "engine": args.engine}
     return jobs, built, used
+
+
+def _plan_study(args):
+    """:func:`plan_study` over the settings sim uses (the learner's, the motion's, the
+    interval, the chosen scenarios'); the others (other controllers' ``NAME.SETTING``,
+    other scenarios') are named in one line."""
+    from minitaxis import controllers
+    from minitaxis.cli import settings_use
+
+    plain, own = settings_use.sort(gather_settings(args))
+    flat = dict((k, v) for group in plain.values() for k, v in group.items())
+    flat.update(own.get(controllers.DEFAULT, {}))  # learner.NAME: the learner's own, spelled out
+    unused = []
+    study = plan_study(args, flat, unused)
+    unused += settings_use.controller_clauses("sim, which runs the learner", plain, own,
+                                              chosen=[controllers.DEFAULT])
+    settings_use.note("sim", unused)
+    return study
 
 
 def _round(v, digits):

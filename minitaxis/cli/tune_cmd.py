@@ -125,6 +125,14 @@ def register(subparsers):
                              "for 'minitaxis sim/compare/run --config FILE.toml'")
     parser.add_argument("--format", metavar="FORMAT", default="table",
                         help="table (default) or json")
+    parser.add_argument("--engine", metavar="NAME", default=None,
+                        help="batch (the default where numpy is installed: several trials "
+                             "per batch of the vectorised engine) or scalar (the reference, "
+                             "one trial at a time); recorded in the study")
+    parser.add_argument("--batch-trials", metavar="K", default=None,
+                        help="trials evaluated together per batch on the batch engine "
+                             "(default: enough to fill %d robots, at most %d); recorded in "
+                             "the study" % (tune.BATCH_ROBOTS, tune.MAX_BATCH_TRIALS))
     parser.set_defaults(func=handle)
     return parser
 
@@ -132,21 +140,23 @@ def register(subparsers):
 def _fixed_settings(args, controller):
     """``(fixed own settings, scenario specs, seeds, seed, duration)`` from the options."""
     from minitaxis import controllers
+    from minitaxis.cli import settings_use
     from minitaxis.errors import BadParameter
 
-    try:
-        plain, prefixed = controllers.route(gather_settings(args))
-    except BadParameter as e:
-        raise UsageError(str(e))
-    for owner in prefixed:
-        if owner != controller:
-            raise UsageError("setting %s.* does not apply to controller %s"
-                             % (owner, controller))
-    names, seeds, seed, duration, groups, _, built, own = plan_study(args, plain)
+    entry = controllers.get(controller)
+    kinds, prefixed = settings_use.sort(gather_settings(args))
+    plain = dict((k, v) for group in kinds.values() for k, v in group.items())
+    # the settings file of any command: what does not apply to this controller is named
+    unused = settings_use.controller_clauses(controller, kinds, prefixed, entry=entry)
+    names, seeds, seed, duration, groups, _, built, own = plan_study(args, plain, unused)
+    settings_use.note("tune", unused)
     fixed = dict(prefixed.get(controller, {}))
-    fixed.update(groups["learner"])
-    fixed.update(groups["motion"])
-    fixed.update(groups["loop"])
+    if entry.plain:
+        fixed.update(groups["learner"])
+    if entry.uses_motion:
+        fixed.update(groups["motion"])
+    if not entry.own_interval:
+        fixed.update(groups["loop"])
     try:
         # every name applies, every value is valid
         controllers.get(controller).full_settings(fixed)
@@ -208,11 +218,29 @@ def build(args):
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
-    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed)
+    engine = tune.default_engine() if args.engine is None else args.engine
+    choice_option("--engine", engine, tune.ENGINES)
+    if engine == "batch":
+        try:
+            import numpy  # noqa: F401
+        except ImportError as e:
+            raise UsageError("--engine batch needs numpy: pip install 'minitaxis[sim]' (%s)" % e)
+    runs = tune.runs_per_trial(specs, seeds)
+    if args.batch_trials is not None:
+        if engine != "batch" or workers is not None or args.scheduler is not None:
+            raise UsageError("--batch-trials needs --engine batch in this process (no "
+                             "--workers/--scheduler)")
+        batch = int_option("--batch-trials", args.batch_trials, 1)
+    elif engine == "batch" and workers is None and args.scheduler is None:
+        batch = tune.batch_trials(runs)
+    else:
+        batch = 1
+    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed, engine, batch)
     return {"controller": controller, "trials": trials, "fixed": fixed, "specs": specs,
             "seeds": seeds, "seed": seed, "duration": duration, "space": space,
-            "workers": workers, "scheduler_timeout": scheduler_timeout, "storage": storage, "storage_url": args.storage, "meta": meta,
-            "study": args.study or controller}
+            "workers": workers, "scheduler_timeout": scheduler_timeout, "storage": storage,
+            "storage_url": args.storage, "meta": meta, "study": args.study or controller,
+            "engine": engine, "batch": batch}
 
 
 def _storable_name(name):
@@ -240,6 +268,8 @@ def _executor(plan, args, stop):
     from sim.tune import cluster
 
     if plan["workers"] is None and args.scheduler is None:
+        if plan["engine"] == "batch":
+            return tune.BatchExecutor(plan["batch"], stop)
         return tune.LocalExecutor(stop)
     try:
         return tune.DaskExecutor(plan["workers"], args.scheduler, plan["scheduler_timeout"],
@@ -291,7 +321,7 @@ def _run(plan, args, stop):
 
     def task_of(settings):
         return tune.make_task(plan["controller"], settings, plan["specs"], plan["seeds"],
-                              plan["seed"], plan["duration"])
+                              plan["seed"], plan["duration"], plan["engine"])
 
     progress = _progress(t0) if sys.stderr.isatty() else None
     try:
@@ -311,8 +341,20 @@ def handle(args):
     from minitaxis.cli.signals import StopOnSignal
 
     stop = StopOnSignal().install()  # first: a signal while the options are checked counts
+    opened = {}
+    try:
+        return _handle(args, stop, opened)
+    finally:
+        if "storage" in opened:  # its connections closed: the study's file whole at rest
+            from sim import tune
+
+            tune.close_storage(opened["storage"])
+
+
+def _handle(args, stop, opened):
     try:
         plan = build(args)
+        opened["storage"] = plan["storage"]
         if stop.status:
             print("minitaxis tune: interrupted before the study was opened; nothing touched",
                   file=sys.stderr)
