@@ -3,12 +3,13 @@
 The learner, the motion primitives and the simulated world each draw from a
 stream of their own, so changing one (say, the field's noise) never shifts
 another (the learner's three draws per decision). ``"start"`` is a simulated
-room's random start pose (the same for every engine).
+room's random start pose (the same for every engine), ``"tune-start"`` a tuning
+run's (``sim.tune.starts``: never an evaluation's start).
 """
 
 import random
 
-STREAMS = ("learner", "motion", "world", "start")
+STREAMS = ("learner", "motion", "world", "start", "tune-start")
 
 
 def stream(seed, name):

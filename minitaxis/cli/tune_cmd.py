@@ -1,8 +1,11 @@
 """``minitaxis tune``: tune one controller's settings by simulation (Optuna, optional Dask).
 
-Every trial runs the same seeded runs (each chosen scenario from each start
-``--seeds`` times, tuning seeds from ``--seed``, default 100000) with the
-settings the sampler proposes; the score is :func:`sim.tune.score`. The study
+Every trial runs the same seeded runs (each chosen scenario or room from each
+start slot ``--seeds`` times, tuning seeds from ``--seed``, default 100000, from
+random starts that no evaluation uses unless ``--starts listed``) with the
+settings the sampler proposes; the objective is ``--objective`` (default
+``arrival``: the mean arrival median subject to ``--min-reach`` and
+``--min-retention``; :mod:`sim.tune.objective`). The study
 lives in ``--storage`` (SQLite by default) under ``--study``: the same command
 again continues it. See :mod:`sim.tune`.
 """
@@ -26,11 +29,26 @@ search spaces (--space NAME=LO:HI[:log|int] replaces or adds a dimension; a
   setting fixed with --param/--config is not tuned):
 %(spaces)s
 
-objective (the same for every controller, higher is better): the mean over
-  the scenarios of (share of runs that reached the 1 m zone) x (median
-  retention over the runs that arrived), minus 0.001 x the mean arrival
-  median as a fraction of --duration (a run that never arrived counts as
-  the whole duration): arriving sooner only breaks near-ties.
+objective (the same for every controller; docs/tuning.md):
+  arrival (default, lower is better): the mean over the scenarios of the
+    arrival median in s (a run that never arrived counts as --duration),
+    subject to, in every scenario, reach share >= --min-reach (default
+    %(min_reach)g) and median retention of the runs that arrived >=
+    --min-retention (default %(min_retention)g), through Optuna's
+    constraints; an infeasible trial ranks after every feasible one, by how
+    far it misses (sum of the shortfalls), then by its arrival.
+  reach-retention (the score before, higher is better): the mean over the
+    scenarios of (reach share) x (median retention of the runs that
+    arrived), minus 0.001 x the mean arrival median / --duration; no
+    constraints unless --min-reach/--min-retention are given.
+  The objective, its bounds and --starts are recorded in the study: the
+  same command continues the same study, another one is refused.
+
+starts (--starts): random (default) draws every tuning run's start from its
+  seed on a stream no evaluation uses (a room's own random ring; for listed
+  starts, the ring from half the nearest listed start's distance to the
+  target to the farthest's): tuning never starts where compare, sim or the
+  held-out suite start. listed: the rooms' own starts (as before).
 
 storage: an Optuna database URL; the default SQLite file is created in the
   current directory. Watch a study with
@@ -85,7 +103,8 @@ def register(subparsers):
             "Search one controller's settings for the best score on chosen scenarios, each "
             "trial on the same tuning seeds, with Optuna's seeded TPE sampler; the study is "
             "stored and resumable; trials can run on Dask workers.", _WIDTH),
-        epilog=_EPILOG % {"spaces": _space_lines()},
+        epilog=_EPILOG % {"spaces": _space_lines(), "min_reach": tune.DEFAULT_MIN_REACH,
+                          "min_retention": tune.DEFAULT_MIN_RETENTION},
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--controller", metavar="NAME", default=controllers.DEFAULT,
                         help="the controller to tune, any name 'minitaxis compare' knows "
@@ -103,6 +122,20 @@ def register(subparsers):
                              "0 on)" % tune.DEFAULT_SEED)
     parser.add_argument("--duration", metavar="S", default="800",
                         help="length of each run in simulated seconds (default 800)")
+    parser.add_argument("--objective", metavar="NAME", default=tune.DEFAULT_OBJECTIVE,
+                        help="what a trial is judged by: arrival (default; the mean arrival "
+                             "median subject to --min-reach and --min-retention) or "
+                             "reach-retention (the score before; see below)")
+    parser.add_argument("--min-reach", metavar="R",
+                        help="with every scenario's reach share at least R, 0 to 1 (default "
+                             "%g for arrival, 0 for reach-retention)" % tune.DEFAULT_MIN_REACH)
+    parser.add_argument("--min-retention", metavar="Q",
+                        help="with every scenario's median retention (runs that arrived) at "
+                             "least Q, 0 to 1 (default %g for arrival, 0 for reach-retention)"
+                             % tune.DEFAULT_MIN_RETENTION)
+    parser.add_argument("--starts", metavar="HOW", default="random",
+                        help="random (default: drawn per run from a stream no evaluation "
+                             "uses) or listed (the rooms' own starts)")
     add_setting_options(parser, "fixed learner, motion, interval, scenario or CONTROLLER.NAME")
     parser.add_argument("--space", action="append", metavar="NAME=LO:HI[:log|int]", default=[],
                         help="search NAME in [LO, HI] (repeatable; :log for a log scale, "
@@ -167,6 +200,15 @@ def build(args):
     except BadParameter as e:
         raise UsageError(str(e))
     choice_option("--format", args.format, FORMATS)
+    choice_option("--objective", args.objective, tune.OBJECTIVES)
+    choice_option("--starts", args.starts, tune.STARTS)
+    try:
+        objective, min_reach, min_retention = tune.check_objective(
+            args.objective, share_option("--min-reach", args.min_reach),
+            share_option("--min-retention", args.min_retention),
+            ("--objective", "--min-reach", "--min-retention"))
+    except BadParameter as e:
+        raise UsageError(str(e))
     trials = int_option("--trials", args.trials, 1)
     fixed, specs, seeds, seed, duration = _fixed_settings(args, controller)
     try:
@@ -208,11 +250,25 @@ def build(args):
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
-    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed)
+    meta = tune.study_meta(controller, space, specs, seeds, seed, duration, fixed, objective,
+                           min_reach, min_retention, args.starts)
     return {"controller": controller, "trials": trials, "fixed": fixed, "specs": specs,
             "seeds": seeds, "seed": seed, "duration": duration, "space": space,
+            "objective": objective, "min_reach": min_reach, "min_retention": min_retention,
+            "starts": args.starts,
             "workers": workers, "scheduler_timeout": scheduler_timeout, "storage": storage, "storage_url": args.storage, "meta": meta,
             "study": args.study or controller}
+
+
+def share_option(option, text):
+    """``text`` of a share option as a float (None stays None); UsageError unless a number
+    (the range is :func:`sim.tune.check_objective`'s)."""
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise UsageError("%s %r is invalid: expected a share from 0 to 1" % (option, text))
 
 
 def _storable_name(name):
@@ -225,10 +281,13 @@ def _storable_name(name):
 
 
 def _progress(t0):
+    from sim import tune
+
     def show(done, total, study):
-        best = study.best_trial
-        sys.stderr.write("\rtune: trial %d/%d, best %.4f (trial %d), %.0f s\x1b[K"
-                         % (done, total, best.value, best.number, time.perf_counter() - t0))
+        best = tune.best_trial(study)
+        sys.stderr.write("\rtune: trial %d/%d, best %.4f%s (trial %d), %.0f s\x1b[K"
+                         % (done, total, best.value, "" if not tune.violation(best)
+                            else " infeasible", best.number, time.perf_counter() - t0))
         if done == total:
             sys.stderr.write("\n")
         sys.stderr.flush()
@@ -291,7 +350,8 @@ def _run(plan, args, stop):
 
     def task_of(settings):
         return tune.make_task(plan["controller"], settings, plan["specs"], plan["seeds"],
-                              plan["seed"], plan["duration"])
+                              plan["seed"], plan["duration"], plan["objective"],
+                              plan["min_reach"], plan["min_retention"], plan["starts"])
 
     progress = _progress(t0) if sys.stderr.isatty() else None
     try:
@@ -365,6 +425,9 @@ def document(plan, study, ran, seconds):
     if best is not None:
         full = controllers.get(plan["controller"]).full_settings(settings)
         doc["best"] = {"trial": best.number, "score": best.value,
+                       "objective": plan["objective"], "feasible": not tune.violation(best),
+                       "violation": tune.violation(best),
+                       "constraints": dict(best.constraints),
                        "tuned": dict((k, settings[k]) for k in plan["space"]),
                        "settings": presets.param_names(plan["controller"], full),
                        "scenarios": best.user_attrs.get("scenarios")}
@@ -377,18 +440,28 @@ def format_table(doc):
     from sim.intervals import format_count
 
     meta = doc["study_settings"]
-    lines = ["tune: %s on %s; %d seed%s per start from seed %d, %g s runs" % (
+    lines = ["tune: %s on %s; %d seed%s per start from seed %d, %s starts, %g s runs" % (
         doc["controller"], ", ".join(n for n, _ in meta["scenarios"]), meta["seeds"],
-        "" if meta["seeds"] == 1 else "s", meta["seed"], meta["duration_s"]),
+        "" if meta["seeds"] == 1 else "s", meta["seed"], meta["starts"], meta["duration_s"]),
         "study %r: %d complete trials (%d in this call, %.1f s)" % (
             doc["study"], doc["trials_complete"], doc["trials_this_call"],
             doc["seconds_this_call"])]
     best = doc["best"]
     if best is None:
         return "\n".join(lines + ["no complete trial yet"]) + "\n"
-    lines.append("best: trial %d, objective %.4f = mean of the scenarios' reach x retention "
-                 "below - %g x mean arrival median / duration" % (best["trial"], best["score"],
-                                                                 tune.TIE_WEIGHT))
+    if meta["objective"] == "arrival":
+        lines.append("best: trial %d, objective %.1f s = mean of the scenarios' arrival "
+                     "medians below, subject to reach >= %g and retention >= %g in each%s"
+                     % (best["trial"], best["score"], meta["min_reach"], meta["min_retention"],
+                        "" if best["feasible"] else
+                        ": INFEASIBLE, no trial met them (this one misses by %.3f)"
+                        % best["violation"]))
+    else:
+        lines.append("best: trial %d, objective %.4f = mean of the scenarios' reach x "
+                     "retention below - %g x mean arrival median / duration%s"
+                     % (best["trial"], best["score"], tune.TIE_WEIGHT,
+                        "" if best["feasible"] else
+                        "; INFEASIBLE, misses its bounds by %.3f" % best["violation"]))
     lines.append("")
     rows = [("scenario", "reached [95% CI]", "retention median %", "arrival median s",
              "reach x retention")]

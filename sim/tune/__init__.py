@@ -7,7 +7,9 @@ one module per job:
 module          job
 =============== ====================================================================
 ``space``       search spaces: :class:`Dim`, a controller's default space, ``--space``
-``objective``   the runs of one trial and their score, the same for every controller
+``objective``   the runs of one trial and how they are judged (the objective and its
+                constraints), the same for every controller
+``starts``      tuning's random starts: never an evaluation's
 ``study``       the Optuna study: seeded TPE, ask and tell, a storage that resumes and
                 that concurrent tuners share (heartbeats)
 ``executors``   where trials run: this process or a Dask cluster
@@ -19,15 +21,21 @@ The names below are the package's API (each defined in the module that has its j
 """
 
 from sim.tune.executors import DaskExecutor, LocalExecutor
-from sim.tune.objective import (BATCH_MIN_RUNS, DEFAULT_SEED, TIE_WEIGHT, Stopped, engine_for,
-                                evaluate, make_task, score, simulate)
+from sim.tune.objective import (BATCH_MIN_RUNS, DEFAULT_MIN_REACH, DEFAULT_MIN_RETENTION,
+                                DEFAULT_OBJECTIVE, DEFAULT_SEED, DIRECTIONS, OBJECTIVES, STARTS,
+                                TIE_WEIGHT, Stopped, check_objective, engine_for, evaluate, judge,
+                                make_task, rank_key, score, simulate)
 from minitaxis.setting import SCALES
 from sim.tune.space import Dim, build_space, default_space, parse_space, trial_settings
 from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_settings,
-                            check_storage, complete_trials, open_study, optimize, study_meta)
+                            best_trial, check_storage, complete_trials, open_study, optimize,
+                            study_meta, violation)
 
 __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "META_KEY",
            "SCALES", "Dim", "default_space", "parse_space", "build_space", "trial_settings",
-           "score", "engine_for", "simulate", "evaluate", "make_task", "Stopped",
+           "score", "judge", "check_objective", "rank_key", "OBJECTIVES", "DEFAULT_OBJECTIVE",
+           "DEFAULT_MIN_REACH", "DEFAULT_MIN_RETENTION", "DIRECTIONS", "STARTS",
+           "engine_for", "simulate", "evaluate", "make_task", "Stopped",
            "StudyMismatch", "study_meta", "check_storage", "open_study", "optimize",
-           "complete_trials", "best_settings", "LocalExecutor", "DaskExecutor"]
+           "complete_trials", "best_trial", "best_settings", "violation", "LocalExecutor",
+           "DaskExecutor"]

@@ -1,17 +1,33 @@
-"""What a tuning trial runs and how it is scored: the same objective for every controller.
+"""What a tuning trial runs and how it is judged: the same objective for every controller.
 
-Per scenario: the share of runs that reached the 1 m zone times the median
-retention over the runs that arrived (0 when none arrived); the score is the
-mean of that over the scenarios, minus ``TIE_WEIGHT`` (0.001) times the mean
-over the scenarios of the arrival median as a fraction of the run's duration
-(the median over all runs, a run that never arrived counting as the whole
-duration). Higher is better: reaching and staying count, arriving sooner only
-breaks near-ties (it moves the score by at most 0.001).
+Two objectives (:data:`OBJECTIVES`), chosen with ``minitaxis tune --objective``:
+
+``arrival`` (the default)
+    The mean over the scenarios of the arrival median, in seconds (the median
+    over all runs; a run that never arrived counts as the whole duration),
+    lower is better, **subject to** two constraints on every scenario: the
+    share of runs that reached the 1 m zone is at least ``min_reach``
+    (default :data:`DEFAULT_MIN_REACH`) and the median retention over the
+    runs that arrived (0 when none did) is at least ``min_retention``
+    (default :data:`DEFAULT_MIN_RETENTION`). The constraints go to Optuna's
+    constraints support (``Trial.set_constraint``, one value per scenario
+    and bound, ``bound - measured``, feasible when every value is <= 0);
+    an infeasible trial ranks after every feasible one, by how far it
+    misses (the sum of the positive values), then by its arrival.
+``reach-retention`` (the score before issue 17)
+    Per scenario the reach share times the median retention over the runs
+    that arrived; the score is the mean of that over the scenarios, minus
+    ``TIE_WEIGHT`` (0.001) times the mean arrival median as a fraction of
+    the run's duration. Higher is better; arriving sooner only breaks
+    near-ties. No constraints unless ``min_reach``/``min_retention`` are given.
 
 Every trial runs the same runs: each scenario from each start ``seeds`` times,
 run ``k`` from start ``i`` with seed ``seed + i*seeds + k`` (the layout of
 ``minitaxis sim``/``compare``; tuning seeds default to :data:`DEFAULT_SEED`,
-far from the evaluation seeds). The runs go through :func:`simulate`; a learner
+far from the evaluation seeds). With ``starts="random"`` (``tune``'s default)
+each run starts from a pose of :mod:`sim.tune.starts`, drawn from the run's
+seed on a stream of its own, so tuning never starts where an evaluation does.
+The runs go through :func:`simulate`; a learner
 trial with at least :data:`BATCH_MIN_RUNS` runs of a controller with a batch
 form uses the batch engine (numpy), which is faster from that size on
 (``tools/bench_tune.py``); the others run on the scalar engine. A trial is a plain dict (:func:`make_task`),
@@ -21,23 +37,65 @@ so it can be sent to another process; :func:`evaluate` runs it wherever it is.
 import statistics
 import time
 
+import math
+
 from minitaxis import controllers as registry
+from minitaxis.errors import BadParameter
 from sim import presets
 
-__all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "Stopped", "score", "engine_for",
+__all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "OBJECTIVES", "DEFAULT_OBJECTIVE",
+           "DEFAULT_MIN_REACH", "DEFAULT_MIN_RETENTION", "DIRECTIONS", "STARTS",
+           "Stopped", "score", "judge", "check_objective", "rank_key", "engine_for",
            "simulate", "evaluate", "make_task"]
 
 DEFAULT_SEED = 100000  # tuning seeds: far from the README's evaluation seeds (0 on)
 TIE_WEIGHT = 0.001
 BATCH_MIN_RUNS = 200  # learner runs per trial from which the batch engine is faster (bench_tune)
 
+OBJECTIVES = ("arrival", "reach-retention")
+DEFAULT_OBJECTIVE = "arrival"
+DIRECTIONS = {"arrival": "minimize", "reach-retention": "maximize"}
+DEFAULT_MIN_REACH = 0.95
+"""``arrival``'s reach bound: at most 1 run in 20 may miss the zone, in every scenario."""
+DEFAULT_MIN_RETENTION = 0.9
+"""``arrival``'s retention bound: the thesis's worst simulated run held 88.8 %."""
+STARTS = ("random", "listed")
+"""Where tuning runs start: ``random`` (:mod:`sim.tune.starts`) or the rooms' listed starts."""
+
 
 class Stopped(Exception):
     """The tuning was asked to stop (a signal) in the middle of a trial."""
 
 
+def _bound(name, value, default):
+    if value is None:
+        return default
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or not 0.0 <= value <= 1.0:
+        raise BadParameter("%s%s%r is invalid: expected a share from 0 to 1"
+                           % (name, " " if name.startswith("-") else "=", value))
+    return float(value)
+
+
+def check_objective(objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=None,
+                    names=("objective", "min_reach", "min_retention")):
+    """``(objective, min_reach, min_retention)`` checked, the bounds' defaults filled in
+    (``arrival``: :data:`DEFAULT_MIN_REACH`, :data:`DEFAULT_MIN_RETENTION`;
+    ``reach-retention``: 0, no constraint); a :class:`BadParameter` names a bad one. The one
+    check of every way in (``tune``'s options, the tuning suite file, the API); ``names``:
+    how messages name the three (``tune`` names its options)."""
+    if not isinstance(objective, str) or objective not in OBJECTIVES:
+        raise BadParameter("%s %r is unknown: expected one of %s"
+                           % (names[0], objective, ", ".join(OBJECTIVES)))
+    arrival = objective == "arrival"
+    return (objective,
+            _bound(names[1], min_reach, DEFAULT_MIN_REACH if arrival else 0.0),
+            _bound(names[2], min_retention, DEFAULT_MIN_RETENTION if arrival else 0.0))
+
+
 def score(results, scenario_names, duration):
-    """``(score, {scenario: summary})`` of one trial's results (see the module docstring)."""
+    """``(score, {scenario: summary})`` of one trial's results: the ``reach-retention``
+    score (see the module docstring)."""
     per = {}
     for name in scenario_names:
         mine = [r for r in results if r["scenario"] == name]
@@ -51,6 +109,37 @@ def score(results, scenario_names, duration):
     main = statistics.fmean(p["score"] for p in per.values())
     tie = statistics.fmean(p["arrival_median_s"] / duration for p in per.values())
     return main - TIE_WEIGHT * tie, per
+
+
+def judge(results, scenario_names, duration, objective=DEFAULT_OBJECTIVE, min_reach=None,
+          min_retention=None):
+    """``{"value", "scenarios", "constraints", "violation"}`` of one trial's results under
+    ``objective`` (module docstring): ``value`` the objective (``arrival``: seconds, lower
+    is better; ``reach-retention``: higher is better), ``constraints`` ``{"reach:NAME" |
+    "retention:NAME": bound - measured}`` for each bound above 0 (feasible: every value <=
+    0), ``violation`` the sum of their positive parts (0: feasible)."""
+    objective, min_reach, min_retention = check_objective(objective, min_reach, min_retention)
+    old, per = score(results, scenario_names, duration)
+    if objective == "arrival":
+        value = statistics.fmean(p["arrival_median_s"] for p in per.values())
+    else:
+        value = old
+    constraints = {}
+    for name, p in per.items():
+        if min_reach > 0:
+            constraints["reach:" + name] = min_reach - p["reached"] / p["runs"]
+        if min_retention > 0:
+            constraints["retention:" + name] = min_retention - p["retention_median"]
+    violation = sum(v for v in constraints.values() if v > 0)
+    return {"value": value, "scenarios": per, "constraints": constraints,
+            "violation": violation}
+
+
+def rank_key(direction, value, violation):
+    """Sort key of a trial (smaller ranks first): every feasible trial (``violation`` 0)
+    before every infeasible one, infeasible ones by how far they miss, then ``value`` in
+    ``direction`` (``"minimize"`` or ``"maximize"``, :data:`DIRECTIONS`)."""
+    return (violation > 0, violation, value if direction == "minimize" else -value)
 
 
 _SCENARIOS = {}  # per process (a Dask worker builds each scenario once)
@@ -81,7 +170,7 @@ def engine_for(controller, runs):
 
 
 def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine="scalar",
-             stop=None):
+             stop=None, starts="listed"):
     """The results of ``controller`` with own ``settings`` on every run of a trial.
 
     The one place tuning builds and runs simulations: the runs are
@@ -90,15 +179,24 @@ def simulate(controller, settings, scenario_specs, seeds, seed, duration, engine
     through :func:`sim.engine.simulate`, the one assembly point of a simulated run
     (the batch engine for a large trial of a controller with a batch form). ``scenario_specs``:
     ``[(name, scenario settings)]``; ``stop``: a callable, true when the trial
-    should stop (checked between runs; raises :class:`Stopped`).
+    should stop (checked between runs; raises :class:`Stopped`); ``starts``: ``"listed"``
+    (the rooms' own starts, as ``compare`` runs them) or ``"random"`` (each run from
+    :func:`sim.tune.starts.pose` of its seed: never an evaluation's start).
     """
     from sim import compare
     from sim.engine import get_engine
 
+    if starts not in STARTS:
+        raise BadParameter("starts=%r is unknown: expected one of %s"
+                           % (starts, ", ".join(STARTS)))
     scens = _scenarios(scenario_specs)
     own, motion, interval = registry.get(controller).split(settings)
     runs = presets.plan([controller], scens, seeds, seed, duration, interval, None, motion,
                         dict(scenario_specs), {controller: own} if own else {})
+    if starts == "random":
+        from sim.tune.starts import place
+
+        runs = place(runs, scens)
 
     def check(done, total, run):
         if stop is not None and stop():
@@ -114,15 +212,25 @@ def evaluate(task, stop=None):
     t0 = time.perf_counter()
     specs = [(name, dict(s)) for name, s in task["scenarios"]]
     results = simulate(task["controller"], task["settings"], specs, task["seeds"],
-                       task["seed"], task["duration"], task["engine"], stop)
-    value, per = score(results, [n for n, _ in specs], task["duration"])
-    return {"score": value, "scenarios": per, "seconds": time.perf_counter() - t0,
-            "engine": task["engine"]}
+                       task["seed"], task["duration"], task["engine"], stop, task["starts"])
+    out = judge(results, [n for n, _ in specs], task["duration"], task["objective"],
+                task["min_reach"], task["min_retention"])
+    return {"score": out["value"], "scenarios": out["scenarios"],
+            "constraints": out["constraints"], "violation": out["violation"],
+            "seconds": time.perf_counter() - t0, "engine": task["engine"]}
 
 
-def make_task(controller, settings, scenario_specs, seeds, seed, duration):
-    """The plain dict :func:`evaluate` takes (picklable, sent to workers)."""
+def make_task(controller, settings, scenario_specs, seeds, seed, duration,
+              objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=None, starts="random"):
+    """The plain dict :func:`evaluate` takes (picklable, sent to workers); the objective and
+    its bounds are checked (:func:`check_objective`)."""
+    objective, min_reach, min_retention = check_objective(objective, min_reach, min_retention)
+    if starts not in STARTS:
+        raise BadParameter("starts=%r is unknown: expected one of %s"
+                           % (starts, ", ".join(STARTS)))
     runs = seeds * sum(len(s.starts) for s in _scenarios(scenario_specs).values())
     return {"controller": controller, "settings": dict(settings),
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
-            "seed": seed, "duration": float(duration), "engine": engine_for(controller, runs)}
+            "seed": seed, "duration": float(duration), "engine": engine_for(controller, runs),
+            "objective": objective, "min_reach": min_reach, "min_retention": min_retention,
+            "starts": starts}

@@ -42,12 +42,14 @@ import threading
 import time
 
 from minitaxis.errors import BadParameter
-from sim.tune.objective import Stopped
+from sim.tune.objective import (DEFAULT_OBJECTIVE, DIRECTIONS, Stopped, check_objective,
+                                rank_key)
 from sim.tune.space import trial_settings
 
 __all__ = ["DEFAULT_STORAGE", "META_KEY", "HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S",
            "StudyMismatch", "StorageError", "study_meta", "check_storage", "open_study",
-           "complete_trials", "best_settings", "optimize", "Heartbeats", "describe_error"]
+           "complete_trials", "best_trial", "best_settings", "violation", "optimize",
+           "Heartbeats", "describe_error"]
 
 DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
 META_KEY = "minitaxis"
@@ -65,11 +67,18 @@ class StudyMismatch(BadParameter):
     """An existing study was made for another controller, space, scenarios or runs."""
 
 
-def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed):
-    """What a study tunes, as stored in its user attributes (JSON-compatible)."""
+def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed,
+               objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=None,
+               starts="random"):
+    """What a study tunes and how it judges, as stored in its user attributes
+    (JSON-compatible): the same command again finds the same study, another objective,
+    bound or start rule is refused (:class:`StudyMismatch`)."""
+    objective, min_reach, min_retention = check_objective(objective, min_reach, min_retention)
     return {"controller": controller, "space": [d.as_list() for d in space.values()],
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
-            "seed": seed, "duration_s": float(duration), "fixed": dict(fixed)}
+            "seed": seed, "duration_s": float(duration), "fixed": dict(fixed),
+            "objective": objective, "direction": DIRECTIONS[objective],
+            "min_reach": min_reach, "min_retention": min_retention, "starts": starts}
 
 
 def _quiet_optuna():
@@ -220,17 +229,19 @@ def fail_stale(study):
 
 
 def open_study(storage, name, meta, seed, meta_key=META_KEY):
-    """The study ``name`` (created if new), checked against ``meta``, with a TPE sampler
-    seeded ``seed + len(trials)`` (modulo 2**32); running trials of dead tuners (no
-    heartbeat for :data:`GRACE_S`) are failed, those of live tuners left alone."""
+    """The study ``name`` (created if new, in ``meta``'s ``direction``, default maximize),
+    checked against ``meta``, with a TPE sampler seeded ``seed + len(trials)`` (modulo
+    2**32); running trials of dead tuners (no heartbeat for :data:`GRACE_S`) are failed,
+    those of live tuners left alone."""
     optuna = _quiet_optuna()
+    direction = meta.get("direction", "maximize") if isinstance(meta, dict) else "maximize"
     try:
         try:
             study = optuna.load_study(study_name=name, storage=storage)
         except KeyError:
             try:
                 study = optuna.create_study(study_name=name, storage=storage,
-                                            direction="maximize")
+                                            direction=direction)
                 study.set_user_attr(meta_key, meta)
             except optuna.exceptions.DuplicatedStudyError:  # another tuner made it just now
                 study = optuna.load_study(study_name=name, storage=storage)
@@ -259,11 +270,28 @@ def complete_trials(study):
     return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
 
 
+def violation(trial):
+    """How far ``trial`` misses its constraints: the sum of their positive values (0:
+    feasible, or a trial without constraints)."""
+    return sum(v for v in trial.constraints.values() if v > 0)
+
+
+def best_trial(study):
+    """The best complete trial (:func:`sim.tune.objective.rank_key`: feasible ones first,
+    then the least violation, then the objective in the study's direction), or None."""
+    trials = complete_trials(study)
+    if not trials:
+        return None
+    direction = study.direction.name.lower()
+    return min(trials, key=lambda t: rank_key(direction, t.value, violation(t)) + (t.number,))
+
+
 def best_settings(study):
-    """``(trial, own settings)`` of the best complete trial, or ``(None, None)``."""
-    if not complete_trials(study):
+    """``(trial, own settings)`` of the best complete trial (:func:`best_trial`), or
+    ``(None, None)``."""
+    best = best_trial(study)
+    if best is None:
         return None, None
-    best = study.best_trial
     return best, dict(best.user_attrs["settings"])
 
 
@@ -286,10 +314,12 @@ def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress
     inflight = {}
     failures = 0
 
-    def tell(trial, *args, attrs=(), **kwargs):
+    def tell(trial, *args, attrs=(), constraints=(), **kwargs):
         try:
             for key, value in attrs:
                 trial.set_user_attr(key, value)
+            for key, value in constraints:  # Optuna's constraints: what TPE ranks by
+                trial.set_constraint(key, value)
             study.tell(trial, *args, **kwargs)
         except optuna.exceptions.UpdateFinishedTrialError:
             if say is not None:
@@ -322,8 +352,11 @@ def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress
                         raise
                     continue
                 failures = 0
-                attrs = [(key, out[key]) for key in ("scenarios", "seconds", "engine")]
-                if tell(trial, out["score"], attrs=attrs) and progress is not None:
+                attrs = [(key, out[key]) for key in ("scenarios", "seconds", "engine")
+                         if key in out]
+                if tell(trial, out["score"], attrs=attrs,
+                        constraints=sorted((out.get("constraints") or {}).items())) \
+                        and progress is not None:
                     progress(len(complete_trials(study)), trials, study)
             done = len(complete_trials(study))  # this tuner's and any other's
     finally:
