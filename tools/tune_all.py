@@ -4,21 +4,29 @@
 Usage::
 
     python tools/tune_all.py                       # the protocol; writes sim/data/presets.toml
-    python tools/tune_all.py --trials 5 --seeds 1 --presets /tmp/p.toml   # a quick look
+    python tools/tune_all.py --trials 5 --seeds 1 --presets /tmp/p.toml   # a smaller budget
 
 For every controller of ``minitaxis compare`` (the learner with the thesis rule,
 its four variants and the four baselines) it runs ``minitaxis tune`` with the
-same budget: ``--trials`` trials, each on the four thesis scenarios from each
-start ``--seeds`` times, on the tuning seeds from ``--seed`` (default 100000;
-the README's evaluation seeds start at 0), 800 s runs, Optuna's TPE seeded from
-``--seed`` (as ``minitaxis tune`` seeds it) and trials one at a time in one process, so the same command
-gives the same presets. Each controller's study lives in ``--storage`` (one
-study per controller): rerunning continues where it stopped.
+same budget on the **tuning suite** (``--suite``, default
+``sim/data/tuning-suite.toml``, :mod:`sim.tune.suite`): its rooms (random
+starts, sensor noise, a decoy; never a held-out room), its objective and bounds
+(``arrival``: the mean arrival median with every room's reach >= 0.95 and
+median retention >= 0.9), ``trials`` trials of ``rooms x 5 start slots x
+seeds`` runs each, on the tuning seeds from ``seed`` (100000; every evaluation
+starts at 0), from random starts drawn on a stream no evaluation uses,
+Optuna's TPE seeded from ``seed``, and the code defaults as every study's
+first trial, so no preset is worse than its defaults on the tuning objective.
+The same command gives the same presets. ``--trials``/``--seeds`` override the
+suite's budget (a smaller run: the presets header says so). Each controller's
+study lives in ``--storage`` (one per controller): rerunning continues where it
+stopped.
 
-The presets file holds the budget and the time each study took at its top,
-then one table per controller with the tuned settings (in the controller's own
-names); ``minitaxis compare`` uses them by default (``--presets none``: the
-code defaults).
+The presets file holds the suite, the budget and the time each study took at
+its top, then one table per controller with the tuned settings (in the
+controller's own names); ``minitaxis compare`` uses them by default
+(``--presets none``: the code defaults). ``--json`` also writes every study's
+document (its best trial per room).
 """
 
 import argparse
@@ -34,21 +42,32 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from minitaxis import controllers  # noqa: E402
+from minitaxis.errors import BadParameter  # noqa: E402
 from sim import presets  # noqa: E402
+from sim.tune import suite as suites  # noqa: E402
 
-PROTOCOL_TRIALS = 100  # the budget the shipped presets were tuned with (their header)
+SUITE_PATH = os.path.join(str(ROOT), "sim", "data", "tuning-suite.toml")
 CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
 
 
-def tune_one(controller, args, log):
+def tune_argv(controller, suite, storage):
+    """The ``minitaxis tune`` arguments of ``controller``'s study in ``suite``."""
+    argv = ["tune", "--controller", controller]
+    for path in suite["rooms"]:
+        argv += ["--room", path]
+    argv += ["--objective", suite["objective"], "--min-reach", repr(suite["min_reach"]),
+             "--min-retention", repr(suite["min_retention"]), "--starts", suite["starts"],
+             "--trials", str(suite["trials"]), "--seeds", str(suite["seeds"]),
+             "--seed", str(suite["seed"]), "--duration", repr(suite["duration"]),
+             "--storage", storage, "--study", controller, "--format", "json"]
+    return argv
+
+
+def tune_one(controller, suite, storage, log):
     """Run ``minitaxis tune`` for ``controller``; its JSON document."""
-    argv = ["tune", "--controller", controller, "--trials", str(args.trials),
-            "--seeds", str(args.seeds), "--seed", str(args.seed), "--duration",
-            str(args.duration), "--storage", args.storage, "--study", controller,
-            "--format", "json"]
     t0 = time.perf_counter()
-    proc = subprocess.run(CLI + argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                          text=True, cwd=str(ROOT))
+    proc = subprocess.run(CLI + tune_argv(controller, suite, storage), stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
     took = time.perf_counter() - t0
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr)
@@ -56,22 +75,22 @@ def tune_one(controller, args, log):
                                                                       proc.returncode))
     doc = json.loads(proc.stdout)
     doc["wall_s"] = took
-    log.write("%s: %d trials, best score %.4f, %.0f s\n" % (
-        controller, doc["trials_complete"], doc["best"]["score"], took))
+    best = doc["best"]
+    log.write("%s: %d trials, best trial %d, objective %.4g%s, %.0f s\n" % (
+        controller, doc["trials_complete"], best["trial"], best["score"],
+        "" if best["feasible"] else " (infeasible by %.3f)" % best["violation"], took))
     log.flush()
     return doc
 
 
 def build_parser():
-    """The options; their defaults are the protocol that wrote the shipped presets."""
+    """The options; without any, the protocol that wrote the shipped presets."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--trials", type=int, default=PROTOCOL_TRIALS,
-                        help="trials per controller (%d, the shipped presets' budget)"
-                        % PROTOCOL_TRIALS)
-    parser.add_argument("--seeds", type=int, default=4,
-                        help="runs per start per trial (4: 80 runs per trial)")
-    parser.add_argument("--seed", type=int, default=100000, help="first tuning seed (100000)")
-    parser.add_argument("--duration", type=float, default=800.0, help="run length s (800)")
+    parser.add_argument("--suite", default=SUITE_PATH,
+                        help="the tuning suite file (default sim/data/tuning-suite.toml)")
+    parser.add_argument("--trials", type=int, help="trials per controller (default: the suite's)")
+    parser.add_argument("--seeds", type=int,
+                        help="runs per start slot per trial (default: the suite's)")
     parser.add_argument("--storage", default="sqlite:///tune-all.db",
                         help="Optuna storage of the studies (sqlite:///tune-all.db)")
     parser.add_argument("--presets", default=presets.PRESETS_PATH,
@@ -82,28 +101,76 @@ def build_parser():
     return parser
 
 
+def load_suite(args):
+    """The suite with the budget overrides applied and checked as the file's values are."""
+    try:
+        suite = suites.load(args.suite)
+    except BadParameter as e:
+        raise SystemExit("tune_all: %s" % e)
+    for key in ("trials", "seeds"):
+        value = getattr(args, key)
+        if value is not None:
+            try:
+                suite[key] = suites._int("--" + key, key, value, 1, suites.MAX_TRIALS
+                                         if key == "trials" else suites.MAX_SEEDS)
+            except BadParameter as e:
+                raise SystemExit("tune_all: %s" % e)
+    for c in args.controller:
+        try:
+            controllers.get(c)
+        except BadParameter as e:
+            raise SystemExit("tune_all: %s" % e)
+    return suite
+
+
+def header(suite, args, docs, total):
+    """``(budget table, comments)`` of the presets file."""
+    rel = os.path.relpath(suite["path"], str(ROOT))
+    smaller = args.trials is not None or args.seeds is not None
+    runs = 5 * len(suite["rooms"]) * suite["seeds"]
+    budget = {"suite": rel, "rooms": ", ".join(suite["names"]), "objective": suite["objective"],
+              "min_reach": suite["min_reach"], "min_retention": suite["min_retention"],
+              "starts": suite["starts"], "trials": suite["trials"],
+              "seeds_per_start": suite["seeds"], "tuning_seed": suite["seed"],
+              "duration_s": suite["duration"],
+              "sampler": "Optuna TPE, seeded, one trial at a time, code defaults first"}
+    command = "python tools/tune_all.py" + ("" if rel == os.path.join("sim", "data",
+                                                                      "tuning-suite.toml")
+                                            else " --suite %s" % rel)
+    if args.trials is not None:
+        command += " --trials %d" % args.trials
+    if args.seeds is not None:
+        command += " --seeds %d" % args.seeds
+    comments = [
+        "Tuned presets of minitaxis compare (code defaults <- variant <- preset <- "
+        "--config/--param).",
+        "Written by: %s%s" % (command, "  (A SMALLER BUDGET than the suite's protocol)"
+                              if smaller else ""),
+        "Budget per controller: %d trials x %d runs (%d rooms x 5 start slots x %d seeds), "
+        "tuning seeds %d+, random starts." % (suite["trials"], runs, len(suite["rooms"]),
+                                              suite["seeds"], suite["seed"]),
+        "Objective: %s%s." % (suite["objective"], " (mean arrival median s) subject to reach "
+                              ">= %g and retention >= %g in every room"
+                              % (suite["min_reach"], suite["min_retention"])
+                              if suite["objective"] == "arrival" else ""),
+        "Time: %.0f s in all; per controller: %s." % (total, ", ".join(
+            "%s %.0f s" % (c, d["wall_s"]) for c, d in docs.items())),
+        "Best per controller: %s." % ", ".join(
+            "%s %.4g%s" % (c, d["best"]["score"], "" if d["best"]["feasible"]
+                           else " (infeasible)") for c, d in docs.items())]
+    return budget, comments
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    suite = load_suite(args)
     names = args.controller or list(controllers.NAMES)
     t0 = time.perf_counter()
     docs = {}
     for c in names:
-        docs[c] = tune_one(c, args, sys.stderr)
+        docs[c] = tune_one(c, suite, args.storage, sys.stderr)
     total = time.perf_counter() - t0
-    budget = {"trials": args.trials, "seeds_per_start": args.seeds, "tuning_seed": args.seed,
-              "duration_s": args.duration, "scenarios": "the four thesis scenarios",
-              "sampler": "Optuna TPE, seeded, one trial at a time"}
-    comments = ["Tuned presets of minitaxis compare (code defaults <- variant <- preset <- "
-                "--config/--param).",
-                "Written by: python tools/tune_all.py --trials %d --seeds %d --seed %d "
-                "--duration %g" % (args.trials, args.seeds, args.seed, args.duration),
-                "Budget per controller: %d trials x %d runs (4 scenarios x 5 starts x %d "
-                "seeds), tuning seeds %d+." % (args.trials, 20 * args.seeds, args.seeds,
-                                               args.seed),
-                "Time: %.0f s in all; per controller: %s." % (total, ", ".join(
-                    "%s %.0f s" % (c, d["wall_s"]) for c, d in docs.items())),
-                "Best score per controller: %s." % ", ".join(
-                    "%s %.4f" % (c, d["best"]["score"]) for c, d in docs.items())]
+    budget, comments = header(suite, args, docs, total)
     tables = dict((c, d["best"]["tuned"]) for c, d in docs.items())
     text = presets.dumps_toml(budget, tables, comments)
     os.makedirs(os.path.dirname(os.path.abspath(args.presets)), exist_ok=True)

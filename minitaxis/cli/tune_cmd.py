@@ -42,7 +42,9 @@ objective (the same for every controller; docs/tuning.md):
     arrived), minus 0.001 x the mean arrival median / --duration; no
     constraints unless --min-reach/--min-retention are given.
   The objective, its bounds and --starts are recorded in the study: the
-  same command continues the same study, another one is refused.
+  same command continues the same study, another one is refused. The first
+  trial of a new study is the controller's code defaults (with the fixed
+  settings), so the best is never worse than them on this objective.
 
 starts (--starts): random (default) draws every tuning run's start from its
   seed on a stream no evaluation uses (a room's own random ring; for listed
@@ -339,6 +341,7 @@ def _run(plan, args, stop):
         return None, 0, 0.0
     try:
         study = tune.open_study(plan["storage"], plan["study"], plan["meta"], plan["seed"])
+        tune.enqueue_defaults(study, plan["controller"], plan["space"], plan["fixed"])
     except BadParameter as e:
         executor.close()
         raise UsageError(str(e))

@@ -28,8 +28,8 @@ from sim.tune.objective import (BATCH_MIN_RUNS, DEFAULT_MIN_REACH, DEFAULT_MIN_R
 from minitaxis.setting import SCALES
 from sim.tune.space import Dim, build_space, default_space, parse_space, trial_settings
 from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_settings,
-                            best_trial, check_storage, complete_trials, open_study, optimize,
-                            study_meta, violation)
+                            best_trial, check_storage, complete_trials, enqueue_defaults,
+                            open_study, optimize, study_meta, violation)
 
 __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "META_KEY",
            "SCALES", "Dim", "default_space", "parse_space", "build_space", "trial_settings",
@@ -37,5 +37,6 @@ __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "M
            "DEFAULT_MIN_REACH", "DEFAULT_MIN_RETENTION", "DIRECTIONS", "STARTS",
            "engine_for", "simulate", "evaluate", "make_task", "Stopped",
            "StudyMismatch", "study_meta", "check_storage", "open_study", "optimize",
-           "complete_trials", "best_trial", "best_settings", "violation", "LocalExecutor",
+           "complete_trials", "enqueue_defaults", "best_trial", "best_settings", "violation",
+           "LocalExecutor",
            "DaskExecutor"]

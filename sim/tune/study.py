@@ -48,7 +48,7 @@ from sim.tune.space import trial_settings
 
 __all__ = ["DEFAULT_STORAGE", "META_KEY", "HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S",
            "StudyMismatch", "StorageError", "study_meta", "check_storage", "open_study",
-           "complete_trials", "best_trial", "best_settings", "violation", "optimize",
+           "enqueue_defaults", "complete_trials", "best_trial", "best_settings", "violation", "optimize",
            "Heartbeats", "describe_error"]
 
 DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
@@ -262,6 +262,25 @@ def open_study(storage, name, meta, seed, meta_key=META_KEY):
         raise StorageError("study %r cannot be read from the storage: %s"
                            % (name, describe_error(e)))
     return study
+
+
+def enqueue_defaults(study, controller, space, fixed):
+    """Make the first trial of a new ``study`` its controller's code defaults (its variant's,
+    under ``fixed``), so the best trial is never worse than the defaults on the tuning
+    objective (a default outside the searched range is still run as it is). Returns the
+    enqueued values, or None when the study already holds trials."""
+    from minitaxis import controllers as registry
+
+    if study.trials:
+        return None
+    full = registry.get(controller).full_settings(fixed)
+    params = dict((name, full[name]) for name in space if name in full)
+    import warnings
+
+    with warnings.catch_warnings():  # a default beyond a --space range: run as it is
+        warnings.simplefilter("ignore")
+        study.enqueue_trial(params, user_attrs={"code_defaults": True})
+    return params
 
 
 def complete_trials(study):

@@ -1,0 +1,110 @@
+"""The tuning suite: the rooms, objective and budget ``tools/tune_all.py`` tunes every controller
+with, as a TOML file (``sim/data/tuning-suite.toml`` ships the protocol's).
+
+================= ======================================================================
+key               meaning (default)
+================= ======================================================================
+``rooms``         room files, relative to the suite file (required, 1 to 16); none may be
+                  a held-out room (under ``heldout/``, or named ``heldout-*``)
+``objective``     ``arrival`` or ``reach-retention`` (``arrival``)
+``min_reach``     every room's reach share at least this, 0 to 1 (the objective's)
+``min_retention`` every room's median retention at least this, 0 to 1 (the objective's)
+``starts``        ``random`` or ``listed`` (``random``: never an evaluation's start)
+``trials``        complete trials per controller, 1 to 10000 (required)
+``seeds``         runs per start slot per trial, 1 to 1000 (required)
+``seed``          first tuning seed, at least :data:`MIN_TUNING_SEED` (100000)
+``duration``      seconds per run, above 0, at most a day (800)
+================= ======================================================================
+
+Every value is checked by the check its option has on the command line
+(:func:`sim.tune.check_objective` for the objective and its bounds); a bad
+one is one :class:`~minitaxis.errors.BadParameter` line naming the file and
+the key.
+"""
+
+import math
+import os
+
+from minitaxis import files
+from minitaxis.errors import BadParameter
+from sim.tune.objective import DEFAULT_SEED, STARTS, check_objective
+
+__all__ = ["load", "KEYS", "MIN_TUNING_SEED", "HELDOUT_PREFIX", "is_heldout"]
+
+KEYS = ("rooms", "objective", "min_reach", "min_retention", "starts", "trials", "seeds",
+        "seed", "duration")
+MIN_TUNING_SEED = DEFAULT_SEED
+"""Tuning seeds start here or above: every evaluation (``compare``, the held-out suite) starts at 0."""
+MAX_TRIALS = 10000
+MAX_SEEDS = 1000
+MAX_ROOMS = 16
+MAX_DURATION_S = 86400.0
+HELDOUT_PREFIX = "heldout-"
+
+
+def is_heldout(path, room):
+    """Whether ``room`` (loaded from ``path``) belongs to the held-out suite."""
+    parts = os.path.normpath(os.path.abspath(path)).split(os.sep)
+    return "heldout" in parts[:-1] or room.name.startswith(HELDOUT_PREFIX)
+
+
+def _int(where, key, value, low, high):
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise BadParameter("%s: %s=%r is invalid: expected an integer %d to %d"
+                           % (where, key, value, low, high))
+    return value
+
+
+def load(path):
+    """The suite in ``path``: ``{"path", "rooms": [absolute paths], "names", "objective",
+    "min_reach", "min_retention", "starts", "trials", "seeds", "seed", "duration"}``."""
+    from sim import rooms as rooms_mod
+
+    path = os.fspath(path)
+    where = "tuning suite %s" % files.shown(path, 80)
+    doc = files.load_toml(path, "tuning suite")
+    unknown = sorted(set(doc) - set(KEYS))
+    if unknown:
+        raise BadParameter("%s: unknown key %r: expected %s" % (where, unknown[0],
+                                                                ", ".join(KEYS)))
+    for key in ("rooms", "trials", "seeds"):
+        if key not in doc:
+            raise BadParameter("%s has no %s" % (where, key))
+    listed = doc["rooms"]
+    if not isinstance(listed, list) or not 1 <= len(listed) <= MAX_ROOMS \
+            or not all(isinstance(p, str) and p for p in listed):
+        raise BadParameter("%s: rooms=%r is invalid: expected 1 to %d room files"
+                           % (where, listed, MAX_ROOMS))
+    base = os.path.dirname(os.path.abspath(path))
+    paths, names = [], []
+    for rel in listed:
+        full = rel if os.path.isabs(rel) else os.path.join(base, rel)
+        room = rooms_mod.load(full)  # a bad room is its own one line
+        if is_heldout(full, room):
+            raise BadParameter("%s: room %r is a held-out room: the tuning suite is never the "
+                               "evaluation suite" % (where, rel))
+        if room.name in names:
+            raise BadParameter("%s: two rooms are named %r" % (where, room.name))
+        paths.append(full)
+        names.append(room.name)
+    try:
+        objective, min_reach, min_retention = check_objective(
+            doc.get("objective", "arrival"), doc.get("min_reach"), doc.get("min_retention"))
+    except BadParameter as e:
+        raise BadParameter("%s: %s" % (where, e))
+    starts = doc.get("starts", "random")
+    if starts not in STARTS:
+        raise BadParameter("%s: starts=%r is unknown: expected one of %s"
+                           % (where, starts, ", ".join(STARTS)))
+    trials = _int(where, "trials", doc["trials"], 1, MAX_TRIALS)
+    seeds = _int(where, "seeds", doc["seeds"], 1, MAX_SEEDS)
+    seed = _int(where, "seed", doc.get("seed", DEFAULT_SEED), MIN_TUNING_SEED, 2 ** 62)
+    duration = doc.get("duration", 800.0)
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) \
+            or not math.isfinite(duration) or not 0 < duration <= MAX_DURATION_S:
+        raise BadParameter("%s: duration=%r is invalid: expected seconds above 0, at most %g"
+                           % (where, duration, MAX_DURATION_S))
+    return {"path": os.path.abspath(path), "rooms": paths, "names": names,
+            "objective": objective, "min_reach": min_reach, "min_retention": min_retention,
+            "starts": starts, "trials": trials, "seeds": seeds, "seed": seed,
+            "duration": float(duration)}
