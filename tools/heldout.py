@@ -1,83 +1,202 @@
 #!/usr/bin/env python3
-"""The held-out study: every controller, tuned presets, on conditions no controller was tuned on.
+"""The held-out study: every controller, tuned presets, in rooms no controller was tuned in.
 
 Usage::
 
-    python tools/heldout.py                 # 200 runs per cell (--seeds 40), all conditions
-    python tools/heldout.py --seeds 4       # a quick look
+    python tools/heldout.py                   # 200 runs per cell (--seeds 40), every room
+    python tools/heldout.py --seeds 4         # a quick look (20 runs per cell)
+    python tools/heldout.py --defaults        # also the code defaults: is a preset dominated?
 
-Each condition is one ``minitaxis compare`` command (printed above its table),
-with the shipped presets and the evaluation seeds (``--seed 0``); the tuning
-never saw these settings. The table shows per controller and scenario: reached
-n/N, the arrival median over all runs (``n.r.`` when more than half never
-arrived) and the median retention of the runs that arrived.
+The suite is the rooms under ``sim/data/rooms/heldout/`` (additive noise at two
+levels, TSL2591 counts, a dimmer and a brighter decoy, random starts up to 8 m,
+the source in a corner, an ambient offset, the recorded spread of a measured
+profile). It is one ``minitaxis compare`` command (printed above the tables),
+with the shipped presets and the evaluation seeds 0 on; the tuning
+(``tools/tune_all.py``) never saw these rooms, their seeds or their starts
+(tuning seeds start at 100000, and tuning starts are drawn on a stream of their
+own: :mod:`sim.tune.starts`).
+
+Per room and controller: reached n/N with its Wilson 95 % interval, the arrival
+median over all runs with its bootstrap interval (``n.r.`` when more than half
+never arrived), the median retention of the runs that arrived, and the runs
+that ended in a decoy's zone. ``--defaults`` runs the same command with
+``--presets none`` too and says, per controller and room, whether the preset is
+**dominated** by the code defaults: the defaults reach at least as often and
+arrive sooner beyond both intervals (the defaults' interval ends before the
+preset's begins). ``--json FILE`` writes every summary.
 """
 
 import argparse
-import io
 import json
+import os
 import sys
-from contextlib import redirect_stdout
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from minitaxis.cli import main as cli_main  # noqa: E402
 from minitaxis.controllers import NAMES  # noqa: E402
+from sim.intervals import format_count  # noqa: E402
+from sim.rooms import ROOMS_DIR  # noqa: E402
 
-OPEN = ["--scenario", "gaussian-orientation", "--scenario", "gaussian-position",
-        "--scenario", "light-profile"]
-LAMP = ["--scenario", "angled-lamp"]
-GAUSS = ["--scenario", "gaussian-orientation", "--scenario", "gaussian-position"]
-
-# (condition, its settings as compare options)
-CONDITIONS = (
-    ("noise x3 (field noise 0.1 -> 0.3)", OPEN + ["--param", "noise=0.3"]),
-    ("noise x3 (lamp sensor noise 2 -> 6 counts)", LAMP + ["--param", "sensor_noise=6"]),
-    ("source moved to (5, 2) (starts 2.8-7.1 m away)",
-     OPEN + ["--param", "peak_x=5", "--param", "peak_y=2"]),
-    ("bright spot moved to (3, 4)", LAMP + ["--param", "peak_x=3", "--param", "peak_y=4"]),
-    ("flatter field (decay 0.5 -> 0.25)", GAUSS + ["--param", "decay=0.25"]),
-    ("flatter lamp (spreads x1.6)", LAMP + ["--param", "spread_far=4", "--param",
-                                            "spread_near=1.3", "--param", "spread_across=1.9"]),
-)
+HELDOUT_DIR = os.path.join(ROOMS_DIR, "heldout")
+SEEDS = 40  # 5 start slots x 40 seeds: 200 runs per cell
 
 
-def _cell(s):
-    arrival = "n.r." if s["arrival_median_s"] is None else "%.0f s" % s["arrival_median_s"]
-    ret = "-" if s["retention_median"] is None else "%.0f %%" % (100 * s["retention_median"])
-    return "%d/%d, %s, %s" % (s["reached"], s["runs"], arrival, ret)
+def rooms():
+    """The held-out room files, sorted."""
+    return sorted(os.path.join(HELDOUT_DIR, n) for n in os.listdir(HELDOUT_DIR)
+                  if n.endswith(".toml"))
 
 
-def run(condition, options, seeds):
-    argv = ["compare", "--seeds", str(seeds), "--format", "json", "--bootstrap", "1"] + options
-    buf = io.StringIO()
-    with redirect_stdout(buf):
-        status = cli_main(argv)
-    if status != 0:
-        raise SystemExit("heldout: %s failed (exit %d)" % (" ".join(argv), status))
-    summary = json.loads(buf.getvalue())["summary"]
-    shown = ["minitaxis compare --seeds %d" % seeds] + options
-    print("**%s**: `%s`\n" % (condition, " ".join(shown)))
-    scenarios = list(summary)
-    print("| controller | %s |" % " | ".join(scenarios))
-    print("|---|%s" % ("---|" * len(scenarios)))
-    for c in [c for c in NAMES if c in summary[scenarios[0]]]:
-        print("| %s | %s |" % (c, " | ".join(_cell(summary[s][c]) for s in scenarios)))
-    print()
-    sys.stdout.flush()
+def compare_argv(paths, seeds, engine, presets=None):
+    """The one ``minitaxis compare`` command of the suite."""
+    argv = ["compare", "--seeds", str(seeds), "--engine", engine]
+    if presets is not None:
+        argv += ["--presets", presets]
+    for p in paths:
+        argv += ["--room", p]
+    return argv
+
+
+def shown_command(argv):
+    out = []
+    for a in argv:
+        out.append(os.path.relpath(a, str(ROOT)) if os.path.isabs(a) else a)
+    return "minitaxis " + " ".join(out)
+
+
+def run(argv, bootstrap):
+    """``(summary, scenarios)`` of one ``compare`` command, run here (no subprocess)."""
+    from minitaxis.cli import build_parser
+    from minitaxis.cli.compare_cmd import build
+    from sim import compare
+    from sim.engine import get_engine
+
+    args = build_parser().parse_args(argv + ["--bootstrap", str(bootstrap)])
+    runs, scenarios, controllers, used = build(args)
+    engine = None if args.engine == "scalar" else get_engine(args.engine)
+    results = compare.run_comparison(runs, scenarios, engine=engine)
+    return (compare.summaries(results, controllers, list(scenarios), used["seed"],
+                              used["bootstrap"]), scenarios)
+
+
+def _arrival(s):
+    if s["arrival_median_s"] is None:
+        return "n.r."
+    lo, hi = s["arrival_ci_s"]
+    return "%.0f [%s-%s]" % (s["arrival_median_s"], "%.0f" % lo if lo is not None else "?",
+                             "%.0f" % hi if hi is not None else "n.r.")
+
+
+def _retention(s):
+    return "-" if s["retention_median"] is None else "%.0f %%" % (100 * s["retention_median"])
+
+
+def room_table(name, room, summary):
+    """The markdown table of one room."""
+    lines = ["**%s** (`%s`): %s" % (name, os.path.relpath(room.source, str(ROOT))
+                                   if room.source else name, room.description), "",
+             "| controller | reached [95 % CI] | arrival median s [95 % CI] | retention median |"
+             " ended at a decoy |", "|---|---|---|---|---|"]
+    for c in [c for c in NAMES if c in summary]:
+        s = summary[c]
+        lines.append("| %s | %s | %s | %s | %s |" % (
+            c, format_count(s["reached"], s["runs"]), _arrival(s), _retention(s),
+            "%d/%d" % (s["ended_at_decoy"], s["runs"]) if room.decoys else "-"))
+    return "\n".join(lines) + "\n"
+
+
+def reach_matrix(summary, names):
+    """Reach of every controller (rows) in every room (columns): ``n`` of 200 and arrival."""
+    lines = ["| controller | %s |" % " | ".join(n.replace("heldout-", "") for n in names),
+             "|---|%s" % ("---|" * len(names))]
+    for c in [c for c in NAMES if c in summary[names[0]]]:
+        cells = []
+        for n in names:
+            s = summary[n][c]
+            arrival = "n.r." if s["arrival_median_s"] is None else "%.0f s" % s["arrival_median_s"]
+            cells.append("%d, %s" % (s["reached"], arrival))
+        lines.append("| %s | %s |" % (c, " | ".join(cells)))
+    return "\n".join(lines) + "\n"
+
+
+def dominated(preset, defaults):
+    """Whether the code defaults dominate the preset in one room: they reach at least as often
+    and arrive sooner beyond both arrival intervals."""
+    if defaults["reached"] < preset["reached"]:
+        return False
+    d_hi = defaults["arrival_ci_s"][1]
+    p_lo = preset["arrival_ci_s"][0]
+    if d_hi is None:  # the defaults' interval reaches 'never arrived'
+        return False
+    if p_lo is None:
+        return True
+    return d_hi < p_lo
+
+
+def dominance_table(tuned, defaults, names):
+    lines = ["| controller | rooms where the code defaults dominate the preset |", "|---|---|"]
+    verdicts = {}
+    for c in [c for c in NAMES if c in tuned[names[0]]]:
+        where = [n for n in names if dominated(tuned[n][c], defaults[n][c])]
+        verdicts[c] = where
+        lines.append("| %s | %s |" % (c, ", ".join(n.replace("heldout-", "") for n in where)
+                                      or "none"))
+    return "\n".join(lines) + "\n", verdicts
 
 
 def main(argv=None):
+    from sim.compare import DEFAULT_BOOTSTRAP
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", type=int, default=40, help="runs per start (40: 200 per cell)")
+    parser.add_argument("--seeds", type=int, default=SEEDS,
+                        help="runs per start slot (%d: 200 per cell)" % SEEDS)
+    parser.add_argument("--engine", choices=("scalar", "batch"), default="batch",
+                        help="the engine (batch, the default: numpy)")
+    parser.add_argument("--presets", help="presets file (default the shipped one)")
+    parser.add_argument("--defaults", action="store_true",
+                        help="also run the code defaults (--presets none) and check that no "
+                             "preset is dominated by them")
+    parser.add_argument("--bootstrap", type=int, default=DEFAULT_BOOTSTRAP,
+                        help="bootstrap resamples per median's interval (%d)" % DEFAULT_BOOTSTRAP)
+    parser.add_argument("--json", metavar="FILE", help="also write every summary as JSON")
     args = parser.parse_args(argv)
-    print("(cells: reached, arrival median over all runs, median retention of the runs that "
-          "arrived)\n")
-    for condition, options in CONDITIONS:
-        run(condition, options, args.seeds)
+    if args.seeds < 1:
+        parser.error("--seeds %d: expected at least 1" % args.seeds)
+    paths = rooms()
+    argv_tuned = compare_argv(paths, args.seeds, args.engine, args.presets)
+    t0 = time.perf_counter()
+    tuned, scens = run(argv_tuned, args.bootstrap)
+    took = time.perf_counter() - t0
+    names = list(scens)
+    runs = sum(s["runs"] for per in tuned.values() for s in per.values())
+    print("Held-out suite: `%s` (%d runs, %.0f s here)\n" % (shown_command(argv_tuned), runs,
+                                                             took))
+    print("Reached (of %d) and arrival median per room:\n" % (5 * args.seeds))
+    print(reach_matrix(tuned, names))
+    for n in names:
+        print(room_table(n, scens[n], tuned[n]))
+    doc = {"command": shown_command(argv_tuned), "seconds": took, "runs": runs,
+           "summary": tuned}
+    if args.defaults:
+        argv_none = compare_argv(paths, args.seeds, args.engine, "none")
+        t1 = time.perf_counter()
+        defaults, _ = run(argv_none, args.bootstrap)
+        print("Code defaults: `%s` (%.0f s)\n" % (shown_command(argv_none),
+                                                  time.perf_counter() - t1))
+        print(reach_matrix(defaults, names))
+        text, verdicts = dominance_table(tuned, defaults, names)
+        print("Dominated presets (the defaults reach at least as often and arrive sooner "
+              "beyond both intervals):\n")
+        print(text)
+        doc.update({"defaults_command": shown_command(argv_none), "defaults": defaults,
+                    "dominated": verdicts})
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump(doc, f, indent=1, sort_keys=True)
     return 0
 
 

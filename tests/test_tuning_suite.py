@@ -1,0 +1,121 @@
+"""The tuning suite and the held-out suite (issue 17 part 5): the suite file is checked as the
+options are, it holds random starts, sensor noise and a decoy, and it shares no room, seed or
+start with the held-out suite; the protocol gives every controller the same ``tune`` budget;
+the held-out tool's dominance verdict is the one it documents."""
+
+import importlib.util
+import os
+
+import pytest
+
+from minitaxis import controllers
+from minitaxis.errors import BadParameter
+from sim import rooms
+from sim.tune import starts as tune_starts
+from sim.tune import suite as suites
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SUITE = os.path.join(ROOT, "sim", "data", "tuning-suite.toml")
+
+
+def tool(name):
+    spec = importlib.util.spec_from_file_location(name, os.path.join(ROOT, "tools", name + ".py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def write(tmp_path, text, name="suite.toml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return str(path)
+
+
+GOOD = 'rooms = ["%s"]\ntrials = 3\nseeds = 1\n' % rooms.shipped("decoy-window")
+
+
+def test_the_shipped_suite_tunes_on_random_starts_noise_and_a_decoy():
+    s = suites.load(SUITE)
+    built = [rooms.load(p) for p in s["rooms"]]
+    assert s["objective"] == "arrival" and s["starts"] == "random"
+    assert all(r.random_starts for r in built)
+    assert any(r.decoys for r in built)
+    assert all(r.sensor_model.noise_sd > 0 or r.sensor_model.shot_noise > 0 for r in built)
+
+
+def test_the_tuning_suite_shares_no_room_seed_or_start_with_the_heldout_suite():
+    s = suites.load(SUITE)
+    heldout = tool("heldout")
+    held = [rooms.load(p) for p in heldout.rooms()]
+    assert len(held) >= 9
+    assert not {os.path.realpath(p) for p in s["rooms"]} & {os.path.realpath(p)
+                                                             for p in heldout.rooms()}
+    assert not set(s["names"]) & {r.name for r in held}
+    # seeds: the held-out runs use 0 .. 5*40-1, tuning starts at 100000
+    assert s["seed"] >= suites.MIN_TUNING_SEED > 5 * heldout.SEEDS
+    # starts: tuning draws on its own stream, so even at one seed the poses differ
+    for r in held[:3]:
+        assert tune_starts.pose(r, 7) != r.start(0, 7)
+
+
+@pytest.mark.parametrize("text, expected", [
+    (GOOD + "min_reach = 1.2\n", "min_reach=1.2 is invalid"),
+    (GOOD + "min_retention = -0.5\n", "min_retention=-0.5 is invalid"),
+    (GOOD + 'objective = "fast"\n', "objective 'fast' is unknown"),
+    (GOOD + 'starts = "mine"\n', "starts='mine' is unknown"),
+    (GOOD + "seed = 0\n", "seed=0 is invalid"),
+    (GOOD + "duration = 0\n", "duration=0 is invalid"),
+    (GOOD + "colour = 1\n", "unknown key 'colour'"),
+    (GOOD.replace("trials = 3", "trials = 0"), "trials=0 is invalid"),
+    (GOOD.replace("seeds = 1", "seeds = true"), "seeds=True is invalid"),
+    ('rooms = []\ntrials = 1\nseeds = 1\n', "rooms=[] is invalid"),
+    ('trials = 1\nseeds = 1\n', "has no rooms"),
+    ('rooms = ["%s"]\ntrials = 1\nseeds = 1\n' % os.path.join(rooms.ROOMS_DIR, "heldout",
+                                                               "corner.toml"),
+     "is a held-out room"),
+    ('rooms = ["missing.toml"]\ntrials = 1\nseeds = 1\n', "missing.toml"),
+])
+def test_a_bad_suite_is_one_line_naming_the_key(tmp_path, text, expected):
+    with pytest.raises(BadParameter) as e:
+        suites.load(write(tmp_path, text))
+    assert expected in str(e.value) and "\n" not in str(e.value), str(e.value)
+
+
+def test_every_controller_gets_the_same_tune_command_but_its_name():
+    tune_all = tool("tune_all")
+    s = suites.load(SUITE)
+    argvs = [tune_all.tune_argv(c, s, "sqlite:///x.db") for c in controllers.NAMES]
+    for argv, c in zip(argvs, controllers.NAMES):
+        assert argv.count(c) == 2  # --controller C --study C
+    blank = [[a for a in argv if a not in controllers.NAMES] for argv in argvs]
+    assert all(b == blank[0] for b in blank)
+    assert blank[0].count("--room") == len(s["rooms"])
+    assert ["--min-reach", "0.95"] == blank[0][blank[0].index("--min-reach"):][:2]
+
+
+def test_the_protocol_writes_presets_that_say_their_budget(tmp_path):
+    tune_all = tool("tune_all")
+    suite = write(tmp_path, GOOD.replace("trials = 3", "trials = 2"))
+    out = tmp_path / "p.toml"
+    assert tune_all.main(["--suite", suite, "--controller", "run-tumble", "--seeds", "1",
+                          "--storage", "sqlite:///%s" % (tmp_path / "t.db"),
+                          "--presets", str(out)]) == 0
+    text = out.read_text()
+    assert "A SMALLER BUDGET" in text and 'objective = "arrival"' in text
+    assert "[run-tumble]" in text
+    from sim import presets
+
+    assert set(presets.load(str(out))) == {"run-tumble"}
+
+
+def test_a_preset_is_dominated_only_when_the_defaults_reach_as_often_and_arrive_sooner():
+    heldout = tool("heldout")
+
+    def s(reached, lo, hi):
+        return {"reached": reached, "arrival_ci_s": [lo, hi]}
+
+    assert heldout.dominated(s(200, 150, 170), s(200, 40, 50))
+    assert not heldout.dominated(s(200, 150, 170), s(199, 40, 50))  # reaches less often
+    assert not heldout.dominated(s(200, 45, 170), s(200, 40, 50))   # intervals overlap
+    assert not heldout.dominated(s(10, None, None), s(50, 400, None))  # may never arrive
+    assert heldout.dominated(s(10, None, None), s(150, 300, 420))
