@@ -361,11 +361,16 @@ def _loaders():
 
     with open(EXAMPLE_PROFILE, "rb") as f:
         profile = f.read()
+    from sim.tune import suite as tuning_suite
+
     with open(rooms.shipped("gaussian-orientation"), "rb") as f:
         room = f.read()
+    suite = ('rooms = ["%s"]\ntrials = 1\nseeds = 1\n'
+             % rooms.shipped("decoy-window").replace("\\", "/")).encode()
     return ((checkpoint.load, CheckpointError, GOOD), (load_config, UsageError, GOOD_CONFIG),
             (load_profile, BadParameter, profile), (read_rows, TraceError, GOOD_TRACE),
-            (read_trace, ReportError, GOOD_TRACE), (rooms.load, BadParameter, room))
+            (read_trace, ReportError, GOOD_TRACE), (rooms.load, BadParameter, room),
+            (tuning_suite.load, BadParameter, suite))
 
 
 LOADERS = _loaders()

@@ -82,9 +82,12 @@ def test_tune_labels_its_headline_and_its_score_column():
     doc = {"controller": "run-tumble", "study": "s", "trials_complete": 1,
            "trials_this_call": 1, "seconds_this_call": 0.1,
            "study_settings": {"scenarios": [["gaussian-orientation", {}]], "seeds": 1,
-                              "seed": 1, "duration_s": 100.0,
+                              "seed": 1, "duration_s": 100.0, "starts": "listed",
+                              "objective": "reach-retention", "min_reach": 0.0,
+                              "min_retention": 0.0,
                               "space": [["active_speed", 0.05, 0.306, "linear"]]},
            "best": {"trial": 0, "score": 0.999348, "tuned": {"active_speed": 0.1},
+                    "feasible": True, "violation": 0.0,
                     "scenarios": {"gaussian-orientation": {
                         "runs": 5, "reached": 5, "retention_median": 1.0,
                         "arrival_median_s": 65.2, "score": 1.0}}}}
@@ -93,3 +96,10 @@ def test_tune_labels_its_headline_and_its_score_column():
                         "retention below - 0.001 x mean arrival median / duration")
     assert lines[4].split()[-3:] == ["reach", "x", "retention"]
     assert lines[5].split()[-1] == "1.0000"
+    # the arrival objective says its unit, its bounds, and when no trial met them
+    doc["study_settings"].update(objective="arrival", min_reach=0.95, min_retention=0.9)
+    doc["best"].update(score=65.2, feasible=False, violation=0.05)
+    assert format_table(doc).splitlines()[2] == (
+        "best: trial 0, objective 65.2 s = mean of the scenarios' arrival medians below, "
+        "subject to reach >= 0.95 and retention >= 0.9 in each: INFEASIBLE, no trial met "
+        "them (this one misses by 0.050)")
