@@ -22,7 +22,8 @@ suite's budget (a smaller run: the presets header says so). Each controller's
 study lives in ``--storage`` (one per controller): rerunning continues where it
 stopped.
 
-The presets file holds the suite, the budget and the time each study took at
+The presets file holds the suite, the budget and the time each study took (its
+trials' own times, summed: the same whether it ran in one call or several) at
 its top, then one table per controller with the tuned settings (in the
 controller's own names); ``minitaxis compare`` uses them by default
 (``--presets none``: the code defaults). ``--json`` also writes every study's
@@ -153,8 +154,9 @@ def header(suite, args, docs, total):
                               ">= %g and retention >= %g in every room"
                               % (suite["min_reach"], suite["min_retention"])
                               if suite["objective"] == "arrival" else ""),
-        "Time: %.0f s in all; per controller: %s." % (total, ", ".join(
-            "%s %.0f s" % (c, d["wall_s"]) for c, d in docs.items())),
+        "Time (the trials' own, summed over each study): %.0f s in all; per controller: %s."
+        % (sum(d["seconds_all_trials"] for d in docs.values()), ", ".join(
+            "%s %.0f s" % (c, d["seconds_all_trials"]) for c, d in docs.items())),
         "Best per controller: %s." % ", ".join(
             "%s %.4g%s" % (c, d["best"]["score"], "" if d["best"]["feasible"]
                            else " (infeasible)") for c, d in docs.items())]

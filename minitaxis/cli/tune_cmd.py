@@ -423,7 +423,10 @@ def document(plan, study, ran, seconds):
            "storage": plan["storage_url"],
            "trials_requested": plan["trials"],
            "trials_complete": len(tune.complete_trials(study)), "trials_this_call": ran,
-           "seconds_this_call": round(seconds, 3), "study_settings": plan["meta"],
+           "seconds_this_call": round(seconds, 3),
+           "seconds_all_trials": round(sum(t.user_attrs.get("seconds", 0.0)
+                                           for t in tune.complete_trials(study)), 3),
+           "study_settings": plan["meta"],
            "best": None}
     if best is not None:
         full = controllers.get(plan["controller"]).full_settings(settings)
