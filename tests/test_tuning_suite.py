@@ -66,6 +66,9 @@ def test_the_tuning_suite_shares_no_room_seed_or_start_with_the_heldout_suite():
     (GOOD + "seed = 0\n", "seed=0 is invalid"),
     (GOOD + "duration = 0\n", "duration=0 is invalid"),
     (GOOD + "colour = 1\n", "unknown key 'colour'"),
+    (GOOD + "validation_seed = 100003\n", "overlap the trials' seeds 100000 to 100004"),
+    (GOOD + "top = 0\n", "top=0 is invalid"),
+    (GOOD + "validation_seeds = 1001\n", "validation_seeds=1001 is invalid"),
     (GOOD.replace("trials = 3", "trials = 0"), "trials=0 is invalid"),
     (GOOD.replace("seeds = 1", "seeds = true"), "seeds=True is invalid"),
     ('rooms = []\ntrials = 1\nseeds = 1\n', "rooms=[] is invalid"),
@@ -102,7 +105,14 @@ def test_the_protocol_writes_presets_that_say_their_budget(tmp_path):
                           "--presets", str(out)]) == 0
     text = out.read_text()
     assert "A SMALLER BUDGET" in text and 'objective = "arrival"' in text
-    assert "[run-tumble]" in text
+    assert "[run-tumble]" in text and "Validation (the 5 best trials and the code defaults on "
+    "40 fresh runs each, seeds 200000+) chose: run-tumble " in text
+    # the validation's candidates: the best trials and the code defaults' trial
+    db = "sqlite:///%s" % (tmp_path / "t.db")
+    assert sorted(c[0] for c in tune_all.candidates(db, "run-tumble", 2)) == [
+        "code defaults (trial 0)", "trial 1"]
+    top = [c[0] for c in tune_all.candidates(db, "run-tumble", 1)]
+    assert "code defaults (trial 0)" in top and len(top) in (1, 2)
     from sim import presets
 
     assert set(presets.load(str(out))) == {"run-tumble"}

@@ -16,8 +16,13 @@ median retention >= 0.9), ``trials`` trials of ``rooms x 5 start slots x
 seeds`` runs each, on the tuning seeds from ``seed`` (100000; every evaluation
 starts at 0), from random starts drawn on a stream no evaluation uses,
 Optuna's TPE seeded from ``seed``, and the code defaults as every study's
-first trial, so no preset is worse than its defaults on the tuning objective.
-The same command gives the same presets. ``--trials``/``--seeds`` override the
+first trial. Then a **validation** on the same rooms and fresh seeds
+(``validation_seed``, 200000 on; ``validation_seeds`` per start slot) re-runs
+the study's ``top`` best trials and the code defaults, and the preset is the
+candidate that ranks first there (feasible first, then the least shortfall,
+then the objective): a best trial that was only lucky on its 80 runs does
+not become a preset, and no preset is worse than its code defaults on the
+validation runs. The same command gives the same presets. ``--trials``/``--seeds`` override the
 suite's budget (a smaller run: the presets header says so). Each controller's
 study lives in ``--storage`` (one per controller): rerunning continues where it
 stopped.
@@ -84,6 +89,52 @@ def tune_one(controller, suite, storage, log):
     return doc
 
 
+def candidates(storage, controller, top):
+    """``[(label, own settings, tuned values)]``: the ``top`` best complete trials of
+    ``controller``'s study (:func:`sim.tune.best_trial`'s order) and its code-defaults
+    trial."""
+    import optuna
+
+    from sim import tune
+
+    study = optuna.load_study(study_name=controller, storage=storage)
+    trials = tune.complete_trials(study)
+    direction = study.direction.name.lower()
+    ranked = sorted(trials, key=lambda t: tune.rank_key(direction, t.value, tune.violation(t))
+                    + (t.number,))
+    chosen = ranked[:top]
+    chosen += [t for t in trials if t.user_attrs.get("code_defaults") and t not in chosen]
+    return [("code defaults (trial %d)" % t.number if t.user_attrs.get("code_defaults")
+             else "trial %d" % t.number, dict(t.user_attrs["settings"]), dict(t.params))
+            for t in chosen]
+
+
+def validate(controller, suite, storage, log):
+    """The candidate that ranks first on the validation runs: ``(label, tuned values,
+    [(label, outcome)])``."""
+    from sim import tune
+
+    specs = [(name, {"room": path}) for name, path in zip(suite["names"], suite["rooms"])]
+    scored = []
+    seconds = 0.0
+    for label, settings, tuned in candidates(storage, controller, suite["top"]):
+        task = tune.make_task(controller, settings, specs, suite["validation_seeds"],
+                              suite["validation_seed"], suite["duration"], suite["objective"],
+                              suite["min_reach"], suite["min_retention"], suite["starts"])
+        out = tune.evaluate(task)
+        seconds += out["seconds"]
+        scored.append((tune.rank_key(tune.DIRECTIONS[suite["objective"]], out["score"],
+                                     out["violation"]), label, tuned, out))
+    scored.sort(key=lambda x: x[0])
+    best = scored[0]
+    log.write("%s: validation picks %s (objective %.4g%s) of %s\n" % (
+        controller, best[1], best[3]["score"], "" if not best[3]["violation"] else
+        ", infeasible by %.3f" % best[3]["violation"], ", ".join(x[1] for x in scored)))
+    log.flush()
+    return best[1], best[2], [(x[1], {"score": x[3]["score"], "violation": x[3]["violation"]})
+                              for x in scored], seconds
+
+
 def build_parser():
     """The options; without any, the protocol that wrote the shipped presets."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -134,7 +185,9 @@ def header(suite, args, docs, total):
               "starts": suite["starts"], "trials": suite["trials"],
               "seeds_per_start": suite["seeds"], "tuning_seed": suite["seed"],
               "duration_s": suite["duration"],
-              "sampler": "Optuna TPE, seeded, one trial at a time, code defaults first"}
+              "sampler": "Optuna TPE, seeded, one trial at a time, code defaults first",
+              "top": suite["top"], "validation_seeds": suite["validation_seeds"],
+              "validation_seed": suite["validation_seed"]}
     command = "python tools/tune_all.py" + ("" if rel == os.path.join("sim", "data",
                                                                       "tuning-suite.toml")
                                             else " --suite %s" % rel)
@@ -154,12 +207,23 @@ def header(suite, args, docs, total):
                               ">= %g and retention >= %g in every room"
                               % (suite["min_reach"], suite["min_retention"])
                               if suite["objective"] == "arrival" else ""),
-        "Time (the trials' own, summed over each study): %.0f s in all; per controller: %s."
-        % (sum(d["seconds_all_trials"] for d in docs.values()), ", ".join(
-            "%s %.0f s" % (c, d["seconds_all_trials"]) for c, d in docs.items())),
-        "Best per controller: %s." % ", ".join(
+        "Time (the trials' own, summed over each study, + the validation's): %.0f s in all; "
+        "per controller: %s." % (
+            sum(d["seconds_all_trials"] + d["validation"]["seconds"] for d in docs.values()),
+            ", ".join("%s %.0f + %.0f s" % (c, d["seconds_all_trials"],
+                                            d["validation"]["seconds"])
+                      for c, d in docs.items())),
+        "Best trial per controller: %s." % ", ".join(
             "%s %.4g%s" % (c, d["best"]["score"], "" if d["best"]["feasible"]
-                           else " (infeasible)") for c, d in docs.items())]
+                           else " (infeasible)") for c, d in docs.items()),
+        "Validation (the %d best trials and the code defaults on %d fresh runs each, seeds "
+        "%d+) chose: %s." % (suite["top"], 5 * len(suite["rooms"]) * suite["validation_seeds"],
+                             suite["validation_seed"], ", ".join(
+                                 "%s %s (%.4g%s)" % (c, d["validation"]["chosen"],
+                                                    d["validation"]["ranking"][0][1]["score"],
+                                                    "" if not d["validation"]["ranking"][0][1]
+                                                    ["violation"] else ", infeasible")
+                                 for c, d in docs.items()))]
     return budget, comments
 
 
@@ -171,9 +235,13 @@ def main(argv=None):
     docs = {}
     for c in names:
         docs[c] = tune_one(c, suite, args.storage, sys.stderr)
+    tables = {}
+    for c in names:
+        label, tuned, ranking, seconds = validate(c, suite, args.storage, sys.stderr)
+        docs[c]["validation"] = {"chosen": label, "ranking": ranking, "seconds": seconds}
+        tables[c] = tuned
     total = time.perf_counter() - t0
     budget, comments = header(suite, args, docs, total)
-    tables = dict((c, d["best"]["tuned"]) for c, d in docs.items())
     text = presets.dumps_toml(budget, tables, comments)
     os.makedirs(os.path.dirname(os.path.abspath(args.presets)), exist_ok=True)
     with open(args.presets, "w", encoding="utf-8") as f:

@@ -14,6 +14,11 @@ key               meaning (default)
 ``seeds``         runs per start slot per trial, 1 to 1000 (required)
 ``seed``          first tuning seed, at least :data:`MIN_TUNING_SEED` (100000)
 ``duration``      seconds per run, above 0, at most a day (800)
+``top``           candidates the validation re-runs: the study's best ``top`` trials and
+                  the code defaults, 1 to 50 (5)
+``validation_seeds`` runs per start slot of the validation, 1 to 1000 (8)
+``validation_seed`` its first seed, at least :data:`MIN_TUNING_SEED`, its runs apart
+                  from the trials' (200000)
 ================= ======================================================================
 
 Every value is checked by the check its option has on the command line
@@ -32,7 +37,7 @@ from sim.tune.objective import DEFAULT_SEED, STARTS, check_objective
 __all__ = ["load", "KEYS", "MIN_TUNING_SEED", "HELDOUT_PREFIX", "is_heldout"]
 
 KEYS = ("rooms", "objective", "min_reach", "min_retention", "starts", "trials", "seeds",
-        "seed", "duration")
+        "seed", "duration", "top", "validation_seeds", "validation_seed")
 MIN_TUNING_SEED = DEFAULT_SEED
 """Tuning seeds start here or above: every evaluation (``compare``, the held-out suite) starts at 0."""
 MAX_TRIALS = 10000
@@ -104,7 +109,17 @@ def load(path):
             or not math.isfinite(duration) or not 0 < duration <= MAX_DURATION_S:
         raise BadParameter("%s: duration=%r is invalid: expected seconds above 0, at most %g"
                            % (where, duration, MAX_DURATION_S))
+    top = _int(where, "top", doc.get("top", 5), 1, 50)
+    vseeds = _int(where, "validation_seeds", doc.get("validation_seeds", 8), 1, MAX_SEEDS)
+    vseed = _int(where, "validation_seed", doc.get("validation_seed", 2 * DEFAULT_SEED),
+                 MIN_TUNING_SEED, 2 ** 62)
+    slots = max(len(rooms_mod.load(p).starts) for p in paths)
+    if vseed < seed + slots * seeds and seed < vseed + slots * vseeds:
+        raise BadParameter("%s: validation seeds %d+ overlap the trials' seeds %d to %d: "
+                           "expected seeds of their own" % (where, vseed, seed,
+                                                            seed + slots * seeds - 1))
     return {"path": os.path.abspath(path), "rooms": paths, "names": names,
             "objective": objective, "min_reach": min_reach, "min_retention": min_retention,
             "starts": starts, "trials": trials, "seeds": seeds, "seed": seed,
-            "duration": float(duration)}
+            "duration": float(duration), "top": top, "validation_seeds": vseeds,
+            "validation_seed": vseed}
