@@ -38,7 +38,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from minitaxis.controllers import NAMES  # noqa: E402
-from sim.intervals import format_count  # noqa: E402
+from sim.intervals import format_count, wilson_interval  # noqa: E402
 from sim.rooms import ROOMS_DIR  # noqa: E402
 
 HELDOUT_DIR = os.path.join(ROOMS_DIR, "heldout")
@@ -123,6 +123,28 @@ def reach_matrix(summary, names):
     return "\n".join(lines) + "\n"
 
 
+def pooled_table(summary, names, scens):
+    """Per controller, over every room: reached with its Wilson interval, the rooms where the
+    reach's interval lies above 90 %, the range of the arrival medians, decoy endings."""
+    lines = ["| controller | reached, all rooms [95 % CI] | rooms reached in >= 90 % "
+             "(Wilson low end) | arrival medians, s | ended at a decoy (decoy rooms) |",
+             "|---|---|---|---|---|"]
+    decoy_rooms = [n for n in names if scens[n].decoys]
+    for c in [c for c in NAMES if c in summary[names[0]]]:
+        cells = [summary[n][c] for n in names]
+        k, n = sum(s["reached"] for s in cells), sum(s["runs"] for s in cells)
+        good = sum(1 for s in cells if wilson_interval(s["reached"], s["runs"])[0] >= 0.9)
+        arrivals = [s["arrival_median_s"] for s in cells if s["arrival_median_s"] is not None]
+        span = ("%.0f-%.0f (%d rooms)" % (min(arrivals), max(arrivals), len(arrivals))
+                if arrivals else "n.r.")
+        dk = sum(summary[r][c]["ended_at_decoy"] for r in decoy_rooms)
+        dn = sum(summary[r][c]["runs"] for r in decoy_rooms)
+        lines.append("| %s | %s | %d of %d | %s | %s |" % (
+            c, format_count(k, n), good, len(names), span,
+            format_count(dk, dn) if dn else "-"))
+    return "\n".join(lines) + "\n"
+
+
 def dominated(preset, defaults):
     """Whether the code defaults dominate the preset in one room: they reach at least as often
     and arrive sooner beyond both arrival intervals."""
@@ -160,6 +182,10 @@ def main(argv=None):
     parser.add_argument("--defaults", action="store_true",
                         help="also run the code defaults (--presets none) and check that no "
                              "preset is dominated by them")
+    parser.add_argument("--defaults-from", metavar="FILE.json",
+                        help="with --defaults: read the code defaults' summaries from the --json "
+                             "of an earlier 'heldout.py --presets none' (same --seeds) instead "
+                             "of running them")
     parser.add_argument("--bootstrap", type=int, default=DEFAULT_BOOTSTRAP,
                         help="bootstrap resamples per median's interval (%d)" % DEFAULT_BOOTSTRAP)
     parser.add_argument("--json", metavar="FILE", help="also write every summary as JSON")
@@ -175,6 +201,8 @@ def main(argv=None):
     runs = sum(s["runs"] for per in tuned.values() for s in per.values())
     print("Held-out suite: `%s` (%d runs, %.0f s here)\n" % (shown_command(argv_tuned), runs,
                                                              took))
+    print("Over all rooms:\n")
+    print(pooled_table(tuned, names, scens))
     print("Reached (of %d) and arrival median per room:\n" % (5 * args.seeds))
     print(reach_matrix(tuned, names))
     for n in names:
@@ -184,9 +212,17 @@ def main(argv=None):
     if args.defaults:
         argv_none = compare_argv(paths, args.seeds, args.engine, "none")
         t1 = time.perf_counter()
-        defaults, _ = run(argv_none, args.bootstrap)
-        print("Code defaults: `%s` (%.0f s)\n" % (shown_command(argv_none),
-                                                  time.perf_counter() - t1))
+        if args.defaults_from:
+            with open(args.defaults_from, encoding="utf-8") as f:
+                earlier = json.load(f)
+            if earlier["command"] != shown_command(argv_none):
+                parser.error("--defaults-from %s ran `%s`, not `%s`" % (
+                    args.defaults_from, earlier["command"], shown_command(argv_none)))
+            defaults, took_none = earlier["summary"], earlier["seconds"]
+        else:
+            defaults, _ = run(argv_none, args.bootstrap)
+            took_none = time.perf_counter() - t1
+        print("Code defaults: `%s` (%.0f s)\n" % (shown_command(argv_none), took_none))
         print(reach_matrix(defaults, names))
         text, verdicts = dominance_table(tuned, defaults, names)
         print("Dominated presets (the defaults reach at least as often and arrive sooner "
