@@ -111,6 +111,9 @@ def test_the_protocol_writes_presets_that_say_their_budget(tmp_path):
     db = "sqlite:///%s" % (tmp_path / "t.db")
     assert sorted(c[0] for c in tune_all.candidates(db, "run-tumble", 2)) == [
         "code defaults (trial 0)", "trial 1"]
+    for _, settings, tuned in tune_all.candidates(db, "run-tumble", 2):
+        assert tuned == dict((k, settings[k]) for k in tuned)  # as the trial ran them
+        assert settings.get("turn_rate_min", 0) <= settings.get("turn_rate_max", 2)
     top = [c[0] for c in tune_all.candidates(db, "run-tumble", 1)]
     assert "code defaults (trial 0)" in top and len(top) in (1, 2)
     from sim import presets
@@ -129,3 +132,22 @@ def test_a_preset_is_dominated_only_when_the_defaults_reach_as_often_and_arrive_
     assert not heldout.dominated(s(200, 45, 170), s(200, 40, 50))   # intervals overlap
     assert not heldout.dominated(s(10, None, None), s(50, 400, None))  # may never arrive
     assert heldout.dominated(s(10, None, None), s(150, 300, 420))
+
+
+def test_a_preset_holds_the_values_its_trial_ran_not_the_samplers_raw_draws(tmp_path):
+    """A drawn turn_rate_min above turn_rate_max runs swapped; the preset must say so (a
+    preset of the raw draws is refused by every command that loads it)."""
+    optuna = pytest.importorskip("optuna")
+    from sim import tune
+
+    tune_all = tool("tune_all")
+    db = "sqlite:///%s" % (tmp_path / "s.db")
+    study = optuna.create_study(study_name="run-tumble", storage=db, direction="minimize")
+    space = {n: tune.Dim(n, 0.3, 1.9) for n in ("turn_rate_min", "turn_rate_max")}
+    study.enqueue_trial({"turn_rate_min": 1.6, "turn_rate_max": 1.3})
+    trial = study.ask()
+    settings = tune.trial_settings(space, {}, trial)
+    trial.set_user_attr("settings", settings)
+    study.tell(trial, 10.0)
+    (label, ran, tuned), = tune_all.candidates(db, "run-tumble", 1)
+    assert tuned == {"turn_rate_min": 1.3, "turn_rate_max": 1.6} == ran

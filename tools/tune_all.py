@@ -104,9 +104,11 @@ def candidates(storage, controller, top):
                     + (t.number,))
     chosen = ranked[:top]
     chosen += [t for t in trials if t.user_attrs.get("code_defaults") and t not in chosen]
+    # the tuned values as the trial ran them (its settings: a drawn turn_rate_min above
+    # turn_rate_max was swapped), not the sampler's raw params
     return [("code defaults (trial %d)" % t.number if t.user_attrs.get("code_defaults")
-             else "trial %d" % t.number, dict(t.user_attrs["settings"]), dict(t.params))
-            for t in chosen]
+             else "trial %d" % t.number, dict(t.user_attrs["settings"]),
+             dict((k, t.user_attrs["settings"][k]) for k in t.params)) for t in chosen]
 
 
 def validate(controller, suite, storage, log):
