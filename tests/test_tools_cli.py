@@ -12,12 +12,20 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_tune_all_defaults_are_the_budget_of_the_shipped_presets():
     # The README says `python tools/tune_all.py` writes sim/data/presets.toml: its defaults
-    # must be the budget recorded at the top of that file (it once defaulted to 80 trials
-    # where the file was written with 100).
+    # (the tuning suite's) must be the budget recorded at the top of that file (it once
+    # defaulted to 80 trials where the file was written with 100).
     budget = presets._read_toml(presets.PRESETS_PATH)
-    args = load_tool("tune_all").build_parser().parse_args([])
-    assert (args.trials, args.seeds, args.seed, args.duration) == (
-        budget["trials"], budget["seeds_per_start"], budget["tuning_seed"], budget["duration_s"])
+    tune_all = load_tool("tune_all")
+    args = tune_all.build_parser().parse_args([])
+    suite = tune_all.load_suite(args)
+    assert (suite["trials"], suite["seeds"], suite["seed"], suite["duration"],
+            suite["objective"], suite["min_reach"], suite["min_retention"], suite["starts"],
+            suite["top"], suite["validation_seeds"], suite["validation_seed"]) == (
+        budget["trials"], budget["seeds_per_start"], budget["tuning_seed"], budget["duration_s"],
+        budget["objective"], budget["min_reach"], budget["min_retention"], budget["starts"],
+        budget["top"], budget["validation_seeds"], budget["validation_seed"])
+    assert budget["suite"] == "sim/data/tuning-suite.toml"
+    assert "A SMALLER BUDGET" not in open(presets.PRESETS_PATH, encoding="utf-8").read()
 
 
 def run_tool(name, *argv):
