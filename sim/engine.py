@@ -23,7 +23,8 @@ Result dict, the *result row* of both engines (JSON-compatible,
 ``closest_m``, ``retention``, ``decoy_arrival_s``, ``ended_at`` (see
 :mod:`sim.metrics`), ``decisions``, ``bumps``, ``final`` ``[x, y,
 heading_deg]``, ``start_x``, ``start_y``, ``start_heading_deg`` (the start
-pose again, flat: drawn from the seed in a room with random starts), and
+pose again, flat: drawn from the seed in a room with random starts),
+``engine`` (``"scalar"`` or ``"batch"``: which engine ran it), and
 ``action_bins`` when the job asks for them.
 """
 
@@ -45,14 +46,15 @@ from sim.world import SimPorts, World
 
 __all__ = ["Job", "simulate", "sim_ports", "run_observer", "run_measured", "result_row",
            "RESULT_KEYS", "trace_recorder", "rows_recorder", "run", "run_job", "run_jobs",
-           "get_engine", "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
+           "check_job", "get_engine", "ENGINES", "DEFAULT_DURATION_S", "RowRecorder"]
 
 DEFAULT_DURATION_S = 800.0  # thesis section 5.2: simulated runs last 800 s
 
 # The result row of one run, in this order (both engines): see the module docstring.
 RESULT_KEYS = ("scenario", "start_index", "start", "heading_deg", "seed", "arrival_s",
                "crossing_s", "closest_m", "retention", "decoy_arrival_s", "ended_at",
-               "decisions", "bumps", "final", "start_x", "start_y", "start_heading_deg")
+               "decisions", "bumps", "final", "start_x", "start_y", "start_heading_deg",
+               "engine")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,14 +162,15 @@ def sim_ports(world: World, scen: Room, seed: int, sensor_model=None) -> SimPort
 
 
 def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metrics: Mapping,
-               decisions: int, bumps: int, final, action_bins: Optional[dict] = None) -> dict:
+               decisions: int, bumps: int, final, action_bins: Optional[dict] = None,
+               engine: str = "scalar") -> dict:
     """One run's result row, :data:`RESULT_KEYS` in order (both engines build it here).
 
     ``pose``: the start ``(x, y, heading_deg)``; ``metrics``: the
     :meth:`sim.metrics.Metrics.result` keys, and ``decoy_arrival_s`` and
     ``ended_at`` (None when left out); ``final``: ``(x, y, heading_deg)`` at the
-    end; ``action_bins`` (:meth:`sim.metrics.ActionBins.result`) is added when
-    given.
+    end; ``engine``: the engine's name; ``action_bins``
+    (:meth:`sim.metrics.ActionBins.result`) is added when given.
     """
     x, y, h = pose
     out = {"scenario": scenario, "start_index": start_index, "start": [x, y], "heading_deg": h,
@@ -175,7 +178,8 @@ def result_row(scenario: str, start_index: Optional[int], seed: int, pose, metri
            "closest_m": metrics["closest_m"], "retention": metrics["retention"],
            "decoy_arrival_s": metrics.get("decoy_arrival_s"),
            "ended_at": metrics.get("ended_at"), "decisions": decisions, "bumps": bumps,
-           "final": list(final), "start_x": x, "start_y": y, "start_heading_deg": h}
+           "final": list(final), "start_x": x, "start_y": y, "start_heading_deg": h,
+           "engine": engine}
     if action_bins is not None:
         out["action_bins"] = action_bins
     return out
@@ -284,6 +288,27 @@ def run_job(job: Job, scen: Optional[Room] = None, controller=None,
         return run(job, scen, controller=controller, trace=f, sensor_model=sensor_model)
 
 
+def check_job(job: Job) -> Job:
+    """The one validator of a job's run description, for both engines: the controller (a
+    name of the registry), the decision interval (the message of
+    :func:`minitaxis.loop.run_loop`), the duration and the watchdog. (The settings are validated by the controllers' own constructors,
+    which both engines call.) Raises :class:`~minitaxis.errors.BadParameter`."""
+    from minitaxis.errors import BadParameter
+
+    registry.get(job.controller)
+    for name, value, positive in (("interval", job.interval_s, True),
+                                  ("duration", job.duration_s, False)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or (positive and not value > 0):
+            raise BadParameter("%s=%r is invalid: expected seconds%s"
+                               % (name, value, " > 0" if positive else ""))
+    w = job.watchdog_s
+    if w is not None and (isinstance(w, bool) or not isinstance(w, (int, float))
+                          or not w > 0 or not math.isfinite(w)):
+        raise BadParameter("watchdog=%r is invalid: expected seconds > 0 or None" % (w,))
+    return job
+
+
 def _scenario_key(job):
     return job.scenario, tuple(sorted(dict(job.scenario_settings).items()))
 
@@ -294,6 +319,8 @@ def run_jobs(jobs, progress: Optional[Callable[[int, int, Job], None]] = None) -
     cache = {}
     results = []
     jobs = list(jobs)
+    for job in jobs:
+        check_job(job)
     for i, job in enumerate(jobs):
         key = _scenario_key(job)
         scen = cache.get(key)

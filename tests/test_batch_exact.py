@@ -5,7 +5,8 @@ reading its learner consumed, the three uniforms of the learner and the two of
 the motion primitive. Fed to :class:`minitaxis.Learner` and
 :class:`minitaxis.motion.Motion` one robot at a time, they must give the same
 phases, states, actions, rewards, Q values and commands, bit for bit, for
-random scenarios, parameters (numeric ones per robot, variants per batch),
+random scenarios, parameters (numeric ones and the filter's window per robot, the
+other variant switches per batch),
 motion settings and batches of up to a few hundred robots. The recorded poses
 and readings must also be those of the scalar kinematics and fields.
 """
@@ -21,7 +22,7 @@ from sim.batch import run_batch, run_jobs
 from sim.engine import Job
 from sim.kinematics import arc
 from sim.scenarios import NAMES
-from support import bits
+from support import Replay, bits
 
 VARIANTS = [{}, {}, {"reward_rule": "active-penalty"}, {"filter_window": 2},
             {"epsilon_schedule": "decay"}, {"epsilon_schedule": "stay-explore"}]
@@ -48,6 +49,8 @@ def batches(draw):
                        p_active_to_passive=float(rng.uniform(0.0, 1.0)),
                        p_passive_to_active=float(rng.uniform(0.0, 0.5)),
                        initial_phase=int(rng.integers(0, 2)))
+        if "filter_window" in variant:  # each robot its own window
+            learner["filter_window"] = int(rng.integers(2, 7))
         lo, hi = sorted(rng.uniform(0.5, 1.9, 2))
         motion = {"active_speed": float(rng.uniform(0.05, 0.306)),
                   "heading_noise": float(rng.uniform(0.0, 0.5)),
@@ -56,14 +59,6 @@ def batches(draw):
                         duration_s=duration, interval_s=interval, controller_settings=learner,
                         motion_settings=motion, scenario_settings=settings_))
     return jobs
-
-
-class Replay:
-    def __init__(self):
-        self.values = []
-
-    def __call__(self):
-        return self.values.pop(0)
 
 
 @settings(max_examples=14, deadline=None, suppress_health_check=[HealthCheck.too_slow,
@@ -83,7 +78,7 @@ def check_replay(jobs):
     """Replay every robot of ``jobs`` through the scalar core; the number of bumps."""
     results, rec = run_batch(jobs, record=True)
     scen = jobs[0].build_scenario()
-    slots = len(rec.times)
+    slots = rec.times.shape[0]
     k = 0
     while k * jobs[0].interval_s < jobs[0].duration_s - 1e-9:  # run_loop's decision times
         k += 1
@@ -115,7 +110,7 @@ def check_replay(jobs):
         # the poses follow the exact arcs of the recorded commands (no bump in between)
         for k in range(slots - 1):
             if rec.decided[k + 1, i] and rec.decided[k, i]:
-                dt = rec.times[k + 1] - rec.times[k]
+                dt = rec.times[k + 1, i] - rec.times[k, i]
                 ex, ey, eh = arc(rec.x[k, i], rec.y[k, i], rec.heading[k, i], rec.v[k, i],
                                  rec.w[k, i], dt)
                 assert abs(rec.x[k + 1, i] - ex) < 1e-9 and abs(rec.y[k + 1, i] - ey) < 1e-9
@@ -126,7 +121,7 @@ def check_replay(jobs):
             if not rec.decided[k, i]:
                 continue
             h = rec.heading[k, i]
-            xi = rec.xi[k, :, i]
+            xi = rec.normals[k, :, i]
             c = scen.field.sample(rec.x[k, i] + off * math.cos(h), rec.y[k, i] + off * math.sin(h),
                                   h, float(xi[0]) if scen.field.noisy else 0.0)
             c += scen.sensor_noise * (float(xi[-1]) if scen.sensor_noise else 0.0)
@@ -160,3 +155,12 @@ def test_mixed_jobs_are_grouped_and_returned_in_order():
     assert sorted(id(j) for _, _, j in seen) == sorted(id(j) for j in jobs)
     for job, r in zip(jobs, results):
         assert r == run_jobs([job])[0]
+
+
+def test_robots_with_different_filter_windows_share_a_batch_and_replay():
+    from sim.batch import plan_batches
+
+    jobs = [Job("light-profile", start_index=i % 5, seed=i, duration_s=40.0, interval_s=0.5,
+                controller_settings={"filter_window": 2 + i % 5, "epsilon": 0.2}) for i in range(30)]
+    assert len(plan_batches(jobs)) == 1
+    check_replay(jobs)

@@ -8,7 +8,8 @@ from minitaxis.cli import main
 from minitaxis.trace import HEADER
 
 RUN_KEYS = {"scenario", "start", "heading_deg", "seed", "arrival_s", "crossing_s", "closest_m",
-            "retention", "decoy_arrival_s", "ended_at", "start_x", "start_y", "start_heading_deg"}
+            "retention", "decoy_arrival_s", "ended_at", "start_x", "start_y", "start_heading_deg",
+            "engine"}
 
 
 def sim(capsys, *argv):
@@ -164,7 +165,6 @@ def test_params_and_config(tmp_path, capsys):
     (["--param", "epsilon=2"], "epsilon=2"),
     (["--param", "interval=0"], "interval=0"),
     (["--param", "decay=-1", "--scenario", "gaussian-position"], "decay"),
-    (["--param", "ambient=3", "--scenario", "gaussian-position"], "unknown setting 'ambient'"),
     (["--param", "profile=/no/such.csv", "--scenario", "light-profile"], "cannot read profile"),
     (["--config", "/no/such.toml"], "cannot read config"),
     (["--seeds", "0"], "--seeds"),

@@ -41,6 +41,7 @@ import os
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -65,7 +66,8 @@ def tune_argv(controller, suite, storage):
              "--min-retention", repr(suite["min_retention"]), "--starts", suite["starts"],
              "--trials", str(suite["trials"]), "--seeds", str(suite["seeds"]),
              "--seed", str(suite["seed"]), "--duration", repr(suite["duration"]),
-             "--storage", storage, "--study", controller, "--format", "json"]
+             "--storage", storage, "--study", controller, "--format", "json",
+             "--engine", suite["engine"]]
     return argv
 
 
@@ -121,8 +123,9 @@ def validate(controller, suite, storage, log):
     seconds = 0.0
     for label, settings, tuned in candidates(storage, controller, suite["top"]):
         task = tune.make_task(controller, settings, specs, suite["validation_seeds"],
-                              suite["validation_seed"], suite["duration"], suite["objective"],
-                              suite["min_reach"], suite["min_retention"], suite["starts"])
+                              suite["validation_seed"], suite["duration"], suite["engine"],
+                              objective=suite["objective"], min_reach=suite["min_reach"],
+                              min_retention=suite["min_retention"], starts=suite["starts"])
         out = tune.evaluate(task)
         seconds += out["seconds"]
         scored.append((tune.rank_key(tune.DIRECTIONS[suite["objective"]], out["score"],
@@ -152,6 +155,11 @@ def build_parser():
     parser.add_argument("--json", metavar="FILE", help="also write every study's result")
     parser.add_argument("--controller", action="append", default=[],
                         help="only these controllers (default: all of compare)")
+    parser.add_argument("--engine", choices=("scalar", "batch"),
+                        help="the engine of every study (default: the suite's)")
+    parser.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
+                        help="studies run at once, each in its own process (default: the "
+                             "machine's cores); the studies do not depend on it")
     return parser
 
 
@@ -161,6 +169,10 @@ def load_suite(args):
         suite = suites.load(args.suite)
     except BadParameter as e:
         raise SystemExit("tune_all: %s" % e)
+    if args.engine is not None:
+        suite["engine"] = args.engine
+    if args.jobs < 1:
+        raise SystemExit("tune_all: --jobs %d is invalid: expected an integer >= 1" % args.jobs)
     for key in ("trials", "seeds"):
         value = getattr(args, key)
         if value is not None:
@@ -187,7 +199,10 @@ def header(suite, args, docs, total):
               "starts": suite["starts"], "trials": suite["trials"],
               "seeds_per_start": suite["seeds"], "tuning_seed": suite["seed"],
               "duration_s": suite["duration"],
-              "sampler": "Optuna TPE, seeded, one trial at a time, code defaults first",
+              "engine": suite["engine"],
+              "sampler": "Optuna TPE, seeded, %s, code defaults first" % (
+                  "one trial at a time" if suite["engine"] == "scalar" else
+                  "k trials per batch (constant liar), k in each study"),
               "top": suite["top"], "validation_seeds": suite["validation_seeds"],
               "validation_seed": suite["validation_seed"]}
     command = "python tools/tune_all.py" + ("" if rel == os.path.join("sim", "data",
@@ -197,6 +212,8 @@ def header(suite, args, docs, total):
         command += " --trials %d" % args.trials
     if args.seeds is not None:
         command += " --seeds %d" % args.seeds
+    if args.engine is not None:
+        command += " --engine %s" % args.engine
     comments = [
         "Tuned presets of minitaxis compare (code defaults <- variant <- preset <- "
         "--config/--param).",
@@ -234,9 +251,10 @@ def main(argv=None):
     suite = load_suite(args)
     names = args.controller or list(controllers.NAMES)
     t0 = time.perf_counter()
-    docs = {}
-    for c in names:
-        docs[c] = tune_one(c, suite, args.storage, sys.stderr)
+    with ThreadPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
+        futures = [(c, pool.submit(tune_one, c, suite, args.storage, sys.stderr))
+                   for c in names]
+        docs = dict((c, f.result()) for c, f in futures)
     tables = {}
     for c in names:
         label, tuned, ranking, seconds = validate(c, suite, args.storage, sys.stderr)

@@ -2,21 +2,18 @@
 
 Settings are flat ``NAME=VALUE`` pairs; a TOML config file holds the same
 names at its top level. Each subcommand routes names to the group that owns
-them (learner, motion, loop, scenario, ...) with :func:`split_settings`.
+them (learner, motion, loop, scenario, ...) with
+:func:`minitaxis.cli.settings_use.split_settings`.
 """
 
 import json
 import math
 
-from minitaxis import files, limits, loop, motion, params
+from minitaxis import files, limits
+from minitaxis.cli import settings_use
+from minitaxis.cli.settings_use import LEARNER_GROUPS
 from minitaxis.errors import BadParameter, UsageError
 from minitaxis.setting import check_number
-
-LOOP_NAMES = tuple(s.name for s in loop.SETTINGS)
-
-
-# Groups every command that runs the learner understands.
-LEARNER_GROUPS = (("learner", params.NAMES), ("motion", motion.NAMES), ("loop", LOOP_NAMES))
 
 
 MAX_INT_VALUE = 2 ** 63
@@ -129,23 +126,6 @@ def gather_settings(args):
     return settings
 
 
-def split_settings(settings, groups):
-    """Route ``settings`` into ``{group: {name: value}}``; unknown names are a UsageError.
-
-    ``groups`` is a sequence of ``(group, names)``.
-    """
-    out = dict((group, {}) for group, _ in groups)
-    for name, value in settings.items():
-        for group, names in groups:
-            if name in names:
-                out[group][name] = value
-                break
-        else:
-            known = sorted(n for _, names in groups for n in names)
-            raise UsageError("unknown setting %r: expected one of %s" % (name, ", ".join(known)))
-    return out
-
-
 def add_setting_options(parser, kinds="learner, motion, interval or scenario"):
     """Add ``--param NAME=VALUE`` (repeatable) and ``--config FILE.toml``.
 
@@ -156,7 +136,9 @@ def add_setting_options(parser, kinds="learner, motion, interval or scenario"):
                              "lists the names" % kinds)
     parser.add_argument("--config", metavar="FILE.toml",
                         help="read settings from a TOML file (same names as --param; "
-                             "--param wins)")
+                             "--param wins); the file of any command (sim, compare, run, "
+                             "twin, tune --out) is taken: the settings this command does not "
+                             "use are named in one line")
 
 
 def int_option(option, text, low=None):
@@ -296,15 +278,18 @@ def load_rooms(paths, taken=()):
     return out
 
 
-def plan_study(args, settings):
+def plan_study(args, settings, unused=None):
     """What ``sim`` and ``compare`` share: scenarios and rooms, seeds, duration, settings.
 
     Validates ``--scenario``, ``--room``, ``--seeds``, ``--seed``,
-    ``--duration`` and ``settings`` (learner, motion, loop and the chosen
-    scenarios' settings) and builds each scenario (a room file's under its
-    name, with the setting ``room`` naming the file). Returns ``(names, seeds,
-    seed, duration, groups, interval, scenarios, own)``: ``scenarios[name]``
-    the built scenario and ``own[name]`` the settings that apply to it.
+    ``--duration`` and ``settings`` (learner, motion, loop and scenario
+    settings, :mod:`minitaxis.cli.settings_use`) and builds each scenario (a
+    room file's under its name, with the setting ``room`` naming the file).
+    Returns ``(names, seeds, seed, duration, groups, interval, scenarios, own)``:
+    ``scenarios[name]`` the built scenario and ``own[name]`` the settings that
+    apply to it. A scenario setting that applies to none of the chosen scenarios
+    is not used: its clause goes to the list ``unused`` (when None, the command
+    says it in one line itself).
     """
     from minitaxis.errors import BadParameter
     from minitaxis.loop import DEFAULT_INTERVAL_S
@@ -334,7 +319,14 @@ def plan_study(args, settings):
         return sc.setting_names(name)
 
     scenario_names = sorted(set(n for name in names for n in names_of(name)))
-    groups = split_settings(settings, LEARNER_GROUPS + (("scenario", scenario_names),))
+    groups = settings_use.split_settings(settings, LEARNER_GROUPS + (("scenario",
+                                                         settings_use.scenario_names()),))
+    other = settings_use.clause("settings of other scenarios", "theirs", ", ".join(names),
+                                [n for n in groups["scenario"] if n not in scenario_names])
+    if unused is not None:
+        unused.append(other)
+    else:
+        settings_use.note(getattr(args, "command", None) or "sim", [other])
     interval = groups["loop"].get("interval", DEFAULT_INTERVAL_S)
     if isinstance(interval, str):  # a setting of TOML or --param text that is not a number
         raise UsageError("interval=%s is invalid: expected %s"

@@ -3,10 +3,12 @@ that concurrent tuners share.
 
 A trial's simulation runs where the executor sends it (:mod:`sim.tune.executors`);
 the tuning processes alone talk to the storage. A study records what it tunes
-(controller, space, scenarios, seeds, duration, fixed settings) in its user
-attributes; resuming it with other ones is refused (:class:`StudyMismatch`). On a
-resumed study the sampler is seeded with ``seed + trials already in it``, so a
-resumed study never re-proposes its first points.
+(controller, space, scenarios, seeds, duration, fixed settings, the engine and
+``k``, the trials evaluated per batch) in its user attributes; resuming it with
+other ones is refused (:class:`StudyMismatch`). On a resumed study the sampler is
+seeded with ``seed + trials already in it``, so a resumed study never re-proposes
+its first points; with ``k > 1`` it runs with Optuna's constant liar, so the ``k``
+points of one batch spread out.
 
 Concurrent tuners
 -----------------
@@ -47,9 +49,9 @@ from sim.tune.objective import (DEFAULT_OBJECTIVE, DIRECTIONS, Stopped, check_ob
 from sim.tune.space import trial_settings
 
 __all__ = ["DEFAULT_STORAGE", "META_KEY", "HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S",
-           "StudyMismatch", "StorageError", "study_meta", "check_storage", "open_study",
-           "enqueue_defaults", "complete_trials", "best_trial", "best_settings", "violation", "optimize",
-           "Heartbeats", "describe_error"]
+           "StudyMismatch", "StorageError", "study_meta", "check_storage", "close_storage",
+           "open_study", "enqueue_defaults", "complete_trials", "best_trial", "best_settings",
+           "violation", "optimize", "Heartbeats", "describe_error"]
 
 DEFAULT_STORAGE = "sqlite:///minitaxis-tune.db"
 META_KEY = "minitaxis"
@@ -61,22 +63,30 @@ GRACE_S = 30
 SQLITE_BUSY_S = 60
 """Seconds an SQLite connection waits for another tuner's write before it gives up."""
 SQLITE_HEADER = b"SQLite format 3\x00"
+SQLITE_PRAGMAS = ("PRAGMA journal_mode=WAL", "PRAGMA synchronous=NORMAL")
+"""Every SQLite connection of a study: write-ahead logging, synced at checkpoints rather
+than at every commit (Optuna commits about 17 times per trial; a synced commit costs
+5-10 ms on a loaded disk, 0.02 ms in WAL). A killed tuner loses nothing; a power cut may
+lose the last commits, never the database. Where WAL cannot be had (a read-only
+directory, a network file system), the database keeps its own journal."""
 
 
 class StudyMismatch(BadParameter):
     """An existing study was made for another controller, space, scenarios or runs."""
 
 
-def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed,
-               objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=None,
+def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed, engine="scalar",
+               batch=1, objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=None,
                starts="random"):
     """What a study tunes and how it judges, as stored in its user attributes
-    (JSON-compatible): the same command again finds the same study, another objective,
-    bound or start rule is refused (:class:`StudyMismatch`)."""
+    (JSON-compatible): the engine and ``batch`` (``k``, trials per batch) too, since both
+    change what a seed gives; the same command again finds the same study, another
+    objective, bound, start rule or engine is refused (:class:`StudyMismatch`)."""
     objective, min_reach, min_retention = check_objective(objective, min_reach, min_retention)
     return {"controller": controller, "space": [d.as_list() for d in space.values()],
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
             "seed": seed, "duration_s": float(duration), "fixed": dict(fixed),
+            "engine": engine, "batch_trials": int(batch),
             "objective": objective, "direction": DIRECTIONS[objective],
             "min_reach": min_reach, "min_retention": min_retention, "starts": starts}
 
@@ -192,6 +202,45 @@ def _probe_write(url, storage):
         conn.close()
 
 
+def _set_pragmas(dbapi_connection, record=None):
+    """:data:`SQLITE_PRAGMAS` on a new SQLite connection (a pragma the file refuses, e.g.
+    WAL in a read-only directory, leaves its default)."""
+    cur = dbapi_connection.cursor()
+    try:
+        for pragma in SQLITE_PRAGMAS:
+            try:
+                cur.execute(pragma).fetchall()
+            except Exception:
+                pass
+    finally:
+        cur.close()
+
+
+class _sqlite_pragmas:
+    """While Optuna makes an SQLite storage's engine (it connects at once, to make its
+    tables), every new SQLAlchemy connection gets :data:`SQLITE_PRAGMAS`; the engine keeps
+    the listener for the connections it makes later."""
+
+    def __init__(self, sqlite):
+        self.sqlite = sqlite
+
+    def __enter__(self):
+        if self.sqlite:
+            from sqlalchemy import event
+            from sqlalchemy.engine import Engine
+
+            event.listen(Engine, "connect", _set_pragmas)
+        return self
+
+    def __exit__(self, *exc):
+        if self.sqlite:
+            from sqlalchemy import event
+            from sqlalchemy.engine import Engine
+
+            event.remove(Engine, "connect", _set_pragmas)
+        return False
+
+
 def check_storage(url, default=DEFAULT_STORAGE):
     """An Optuna RDB storage for ``url`` with heartbeats on, its file and its writability
     checked (module docstring); a bad one is a :class:`StorageError` (one line)."""
@@ -206,9 +255,14 @@ def check_storage(url, default=DEFAULT_STORAGE):
     kwargs = {"connect_args": {"timeout": SQLITE_BUSY_S}} if sqlite else {}
     for attempt in range(5):
         try:
-            storage = optuna.storages.RDBStorage(url, engine_kwargs=kwargs,
-                                                 heartbeat_interval=HEARTBEAT_S,
-                                                 grace_period=GRACE_S)
+            with _sqlite_pragmas(sqlite):
+                storage = optuna.storages.RDBStorage(url, engine_kwargs=kwargs,
+                                                     heartbeat_interval=HEARTBEAT_S,
+                                                     grace_period=GRACE_S)
+            if sqlite:  # the connections it makes from now on
+                from sqlalchemy import event
+
+                event.listen(storage.engine, "connect", _set_pragmas)
             break
         except Exception as e:  # SQLAlchemy and Optuna raise many kinds; all are a bad URL
             cause = str(root_cause(e))
@@ -221,6 +275,14 @@ def check_storage(url, default=DEFAULT_STORAGE):
     return storage
 
 
+def close_storage(storage):
+    """Close ``storage``'s database connections (an SQLite file's write-ahead log is then
+    written back into it and removed: the file alone holds the study)."""
+    engine = getattr(storage, "engine", None)
+    if engine is not None:
+        engine.dispose()
+
+
 def fail_stale(study):
     """Mark failed the running trials of dead tuners (no heartbeat for :data:`GRACE_S`)."""
     import optuna
@@ -231,8 +293,9 @@ def fail_stale(study):
 def open_study(storage, name, meta, seed, meta_key=META_KEY):
     """The study ``name`` (created if new, in ``meta``'s ``direction``, default maximize),
     checked against ``meta``, with a TPE sampler seeded ``seed + len(trials)`` (modulo
-    2**32); running trials of dead tuners (no heartbeat for :data:`GRACE_S`) are failed,
-    those of live tuners left alone."""
+    2**32), with the constant liar when ``meta`` evaluates several trials per batch;
+    running trials of dead tuners (no heartbeat for :data:`GRACE_S`) are failed, those of
+    live tuners left alone."""
     optuna = _quiet_optuna()
     direction = meta.get("direction", "maximize") if isinstance(meta, dict) else "maximize"
     try:
@@ -255,7 +318,9 @@ def open_study(storage, name, meta, seed, meta_key=META_KEY):
                                 "another --study, or the same options" % (name, ", ".join(diff)))
         fail_stale(study)
         # Optuna takes seeds in [0, 2**32): any tuning seed (negative, or huge) is folded there
-        study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32)
+        liar = int(meta.get("batch_trials", 1)) > 1
+        study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32,
+                                                   constant_liar=liar)
     except BadParameter:
         raise
     except Exception as e:

@@ -17,6 +17,7 @@ key               meaning (default)
 ``top``           candidates the validation re-runs: the study's best ``top`` trials and
                   the code defaults, 1 to 50 (5)
 ``validation_seeds`` runs per start slot of the validation, 1 to 1000 (8)
+``engine``        ``scalar`` (one trial at a time) or ``batch`` (k trials a batch) ("scalar")
 ``validation_seed`` its first seed, at least :data:`MIN_TUNING_SEED`, its runs apart
                   from the trials' (200000)
 ================= ======================================================================
@@ -37,7 +38,8 @@ from sim.tune.objective import DEFAULT_SEED, STARTS, check_objective
 __all__ = ["load", "KEYS", "MIN_TUNING_SEED", "HELDOUT_PREFIX", "is_heldout"]
 
 KEYS = ("rooms", "objective", "min_reach", "min_retention", "starts", "trials", "seeds",
-        "seed", "duration", "top", "validation_seeds", "validation_seed")
+        "seed", "duration", "top", "validation_seeds", "validation_seed", "engine")
+ENGINES = ("scalar", "batch")
 MIN_TUNING_SEED = DEFAULT_SEED
 """Tuning seeds start here or above: every evaluation (``compare``, the held-out suite) starts at 0."""
 MAX_TRIALS = 10000
@@ -109,6 +111,10 @@ def load(path):
             or not math.isfinite(duration) or not 0 < duration <= MAX_DURATION_S:
         raise BadParameter("%s: duration=%r is invalid: expected seconds above 0, at most %g"
                            % (where, duration, MAX_DURATION_S))
+    engine = doc.get("engine", "scalar")
+    if engine not in ENGINES:
+        raise BadParameter("%s: engine=%r is unknown: expected one of %s"
+                           % (where, engine, ", ".join(ENGINES)))
     top = _int(where, "top", doc.get("top", 5), 1, 50)
     vseeds = _int(where, "validation_seeds", doc.get("validation_seeds", 8), 1, MAX_SEEDS)
     vseed = _int(where, "validation_seed", doc.get("validation_seed", 2 * DEFAULT_SEED),
@@ -122,4 +128,4 @@ def load(path):
             "objective": objective, "min_reach": min_reach, "min_retention": min_retention,
             "starts": starts, "trials": trials, "seeds": seeds, "seed": seed,
             "duration": float(duration), "top": top, "validation_seeds": vseeds,
-            "validation_seed": vseed}
+            "validation_seed": vseed, "engine": engine}
