@@ -124,14 +124,17 @@ def test_the_protocol_writes_presets_that_say_their_budget(tmp_path):
 def test_a_preset_is_dominated_only_when_the_defaults_reach_as_often_and_arrive_sooner():
     heldout = tool("heldout")
 
-    def s(reached, lo, hi):
-        return {"reached": reached, "arrival_ci_s": [lo, hi]}
+    def s(reached, lo, hi, retention=1.0):
+        return {"reached": reached, "arrival_ci_s": [lo, hi], "retention_median": retention,
+                "retention_ci": [retention - 0.01, retention]}
 
     assert heldout.dominated(s(200, 150, 170), s(200, 40, 50))
     assert not heldout.dominated(s(200, 150, 170), s(199, 40, 50))  # reaches less often
     assert not heldout.dominated(s(200, 45, 170), s(200, 40, 50))   # intervals overlap
     assert not heldout.dominated(s(10, None, None), s(50, 400, None))  # may never arrive
     assert heldout.dominated(s(10, None, None), s(150, 300, 420))
+    # faster but it does not stay (Braitenberg's code defaults): not dominating
+    assert not heldout.dominated(s(200, 66, 74), s(200, 15, 17, retention=0.07))
 
 
 def test_a_preset_holds_the_values_its_trial_ran_not_the_samplers_raw_draws(tmp_path):

@@ -21,9 +21,10 @@ median over all runs with its bootstrap interval (``n.r.`` when more than half
 never arrived), the median retention of the runs that arrived, and the runs
 that ended in a decoy's zone. ``--defaults`` runs the same command with
 ``--presets none`` too and says, per controller and room, whether the preset is
-**dominated** by the code defaults: the defaults reach at least as often and
-arrive sooner beyond both intervals (the defaults' interval ends before the
-preset's begins). ``--json FILE`` writes every summary.
+**dominated** by the code defaults: the defaults reach at least as often, hold
+the zone about as well (their retention median is not below the preset's
+interval) and arrive sooner beyond both intervals (the defaults' interval ends
+before the preset's begins). ``--json FILE`` writes every summary.
 """
 
 import argparse
@@ -146,10 +147,14 @@ def pooled_table(summary, names, scens):
 
 
 def dominated(preset, defaults):
-    """Whether the code defaults dominate the preset in one room: they reach at least as often
-    and arrive sooner beyond both arrival intervals."""
+    """Whether the code defaults dominate the preset in one room: they reach at least as
+    often, hold the zone about as well (their retention median no lower than the preset's
+    interval) and arrive sooner beyond both arrival intervals."""
     if defaults["reached"] < preset["reached"]:
         return False
+    p_ret, d_ret = preset.get("retention_ci", [None])[0], defaults.get("retention_median")
+    if p_ret is not None and (d_ret is None or d_ret < p_ret):
+        return False  # faster, but it does not stay: not better
     d_hi = defaults["arrival_ci_s"][1]
     p_lo = preset["arrival_ci_s"][0]
     if d_hi is None:  # the defaults' interval reaches 'never arrived'
@@ -225,8 +230,8 @@ def main(argv=None):
         print("Code defaults: `%s` (%.0f s)\n" % (shown_command(argv_none), took_none))
         print(reach_matrix(defaults, names))
         text, verdicts = dominance_table(tuned, defaults, names)
-        print("Dominated presets (the defaults reach at least as often and arrive sooner "
-              "beyond both intervals):\n")
+        print("Dominated presets (the defaults reach at least as often, hold the zone about "
+              "as well and arrive sooner beyond both intervals):\n")
         print(text)
         doc.update({"defaults_command": shown_command(argv_none), "defaults": defaults,
                     "dominated": verdicts})
