@@ -3,7 +3,8 @@
 The learner, the motion primitives and the simulated world each draw from a
 stream of their own, so changing one (say, the field's noise) never shifts
 another (the learner's three draws per decision). ``"start"`` is a simulated
-room's random start pose (the same for every engine); ``"comm"`` the
+room's random start pose (the same for every engine); ``"tune-start"`` a tuning
+run's (``sim.tune.starts``: never an evaluation's start); ``"comm"`` the
 simulated network's losses (several robots, :mod:`sim.comm`).
 
 Several robots in one run (:mod:`sim.swarm`): robot 0 draws from the run's
@@ -13,7 +14,7 @@ robot ``k > 0`` from streams of its own (:func:`robot_stream`).
 
 import random
 
-STREAMS = ("learner", "motion", "world", "start", "comm")
+STREAMS = ("learner", "motion", "world", "start", "comm", "tune-start")
 
 
 def stream(seed, name):
