@@ -15,16 +15,10 @@ fault of the hardware.
 
 from typing import Optional
 
-from minitaxis.errors import DriveError, MinitaxisError, SensorError
+from minitaxis.errors import DriveError, MinitaxisError, SensorError, install_hint
 
 EXIT_STATUS = 2
 """Exit status of a command that cannot run because an optional package is missing."""
-
-
-def install_hint(extra: str) -> str:
-    """How to install ``extra``, for an installed package and for a clone of the repository."""
-    return ("pip install 'minitaxis[%s]' (or pip install -e '.[%s]' in a clone of the "
-            "repository)" % (extra, extra))
 
 
 def needs(what: str, package: str, extra: str) -> str:

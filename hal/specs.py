@@ -75,7 +75,7 @@ def ros2_plugin(what: str) -> ModuleType:
     try:
         plugin = importlib.import_module(PLUGIN)
     except ImportError as e:
-        from hal.optional_packages import install_hint
+        from minitaxis.errors import install_hint
 
         raise UsageError(
             "%s is not available: the ROS 2 adapter could not be loaded (%s); it needs "

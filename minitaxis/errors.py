@@ -15,6 +15,13 @@ class MinitaxisError(Exception):
     """Base of every error minitaxis raises on purpose."""
 
 
+def install_hint(extra):
+    """How to install the pip extra ``extra``: from the clone of the repository, since
+    minitaxis is not on the package index (another machine installs the wheel that
+    ``pip wheel --no-deps .`` builds in the clone)."""
+    return "pip install -e '.[%s]' in the minitaxis repository" % extra
+
+
 def _bases(builtin):
     try:
         type("_Probe", (MinitaxisError, builtin), {})

@@ -312,7 +312,7 @@ def get_engine(name: str) -> Callable:
     """The engine function called ``name`` (``"scalar"`` or ``"batch"``).
 
     Raises ``LookupError`` naming what is missing when the engine is unknown or
-    cannot be imported (the batch engine needs numpy: ``pip install minitaxis[sim]``).
+    cannot be imported (the batch engine needs numpy: ``pip install -e '.[sim]'`` in the clone).
     """
     target = ENGINES.get(name)
     if target is None:

@@ -7,46 +7,46 @@ scenarios are rooms shipped under ``sim/data/rooms/`` (:mod:`sim.scenarios`
 builds them), and ``--room FILE.toml`` reads your own. ``docs/rooms.md`` is
 the user's guide; the schema in short:
 
-================ ================== ======================================================
-table            key                meaning (unit; default)
-================ ================== ======================================================
-(top level)      ``name``           the room's name in tables and file names (letters,
-                                    digits, ``-_.``; default the file's stem)
-                 ``description``    one line for tables (default: made from the lamps)
-``[arena]``      ``width``,         the walled floor, m; without ``[arena]`` the open
-                 ``height``         plane
-                 ``origin``         ``[x, y]`` of its lower-left corner (``[0, 0]``)
-``[[lamp]]``     ``x``, ``y``       where the lamp's light peaks, m (required)
-(one or more)    ``amplitude``,     a Gaussian lamp: ``amplitude * exp(-decay d^2)``
-                 ``decay``          (reading at the peak; 1/m^2)
-                 ``profile``        or a measured radial profile (CSV of
-                                    ``minitaxis profile``; relative to the room file),
-                 ``tail_decay``     its tail's decay (1/m^2; default: matched)
-                 ``beam_deg``,      or a beam (the angled lamp): direction of the beam
-                 ``spread_far``,    axis away from the lamp (deg), sd along it on the
-                 ``spread_near``,   smooth far side and the steep lamp side, sd across
-                 ``spread_across``  it, m; with ``amplitude``
-                 ``flicker``        sd of a Gaussian or profile lamp's brightness at its
-                                    peak, per reading (the thesis's sigma, eq. 7; 0)
-                 ``target``         true on the lamp that counts (default: the brightest;
-                                    every other lamp is a decoy)
-``[sensor]``     ``offset``         ambient light: a reading added everywhere (0)
-                 ``noise_sd``       sd of additive noise per reading (0)
-                 ``shot_noise``     ``k`` of shot noise, sd ``k sqrt(reading)`` (0)
-                 ``noise``          ``"recorded"``: also the spread the profile's ``sd``
-                                    column recorded at the sensor's distance
-                 ``quantum``        round readings to multiples of it (0: off)
-                 ``saturation``     the largest reading, a full scale (none)
-                 ``orientation``    the thesis's orientation factor on every lamp (false)
-                 ``sensor_offset``  sensor this far ahead of the centre, m (0)
-``[starts]``     ``poses``          ``[[x, y, heading_deg], ...]``: listed starts
-                 ``random``         true: ``count`` random starts per seed set (5),
-                 ``min_distance``,  uniform over the floor between these distances from
-                 ``max_distance``   the target (m; 0 and the arena's farthest point),
-                                    heading uniform; drawn from the run's seed
-``[zones]``      ``capture_radius`` the arrival zone around each lamp, m (1.0)
+================ =================== ======================================================
+table            key                 meaning (unit; default)
+================ =================== ======================================================
+(top level)      ``name``            the room's name in tables and file names (letters,
+                                     digits, ``-_.``; default the file's stem)
+                 ``description``     one line for tables (default: made from the lamps)
+``[arena]``      ``width``,          the walled floor, m; without ``[arena]`` the open
+                 ``height``          plane
+                 ``origin``          ``[x, y]`` of its lower-left corner (``[0, 0]``)
+``[[lamp]]``     ``x``, ``y``        where the lamp's light peaks, m (required)
+(one or more)    ``amplitude``,      a Gaussian lamp: ``amplitude * exp(-decay d^2)``
+                 ``decay``           (reading at the peak; 1/m^2)
+                 ``profile``         or a measured radial profile (CSV of
+                                     ``minitaxis profile``; relative to the room file),
+                 ``tail_decay``      its tail's decay (1/m^2; default: matched)
+                 ``beam_deg``,       or a beam (the angled lamp): direction of the beam
+                 ``spread_far``,     axis away from the lamp (deg), sd along it on the
+                 ``spread_near``,    smooth far side and the steep lamp side, sd across
+                 ``spread_across``   it, m; with ``amplitude``
+                 ``flicker``         sd of a Gaussian or profile lamp's brightness at its
+                                     peak, per reading (the thesis's sigma, eq. 7; 0)
+                 ``target``          true on the lamp that counts (default: the brightest;
+                                     every other lamp is a decoy)
+``[sensor]``     ``offset``          ambient light: a reading added everywhere (0)
+                 ``noise_sd``        sd of additive noise per reading (0)
+                 ``shot_noise``      ``k`` of shot noise, sd ``k sqrt(reading)`` (0)
+                 ``noise``           ``"recorded"``: also the spread the profile's ``sd``
+                                     column recorded at the sensor's distance
+                 ``quantum``         round readings to multiples of it (0: off)
+                 ``saturation``      the largest reading, a full scale (none)
+                 ``orientation``     the thesis's orientation factor on every lamp (false)
+                 ``sensor_offset``   sensor this far ahead of the centre, m (0)
+``[starts]``     ``poses``           ``[[x, y, heading_deg], ...]``: listed starts
+                 ``random``          true: ``count`` random starts per seed set (5),
+                 ``min_distance``,   uniform over the floor between these distances from
+                 ``max_distance``    the target (m; 0 and the arena's farthest point),
+                                     heading uniform; drawn from the run's seed
+``[zones]``      ``capture_radius``  the arrival zone around each lamp, m (1.0)
                  ``crossing_radius`` the exact crossing, m (0.1)
-================ ================== ======================================================
+================ =================== ======================================================
 
 Every number is checked (finite, in range, coordinates within
 :data:`MAX_COORD_M`); an unknown key, a lamp without a position, two targets, a

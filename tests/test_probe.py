@@ -93,7 +93,7 @@ def test_probe_without_the_ros2_plugin_says_why(cli, monkeypatch):
     monkeypatch.setitem(sys.modules, "hal.ros2.plugin", None)
     for argv in (["--drive", "create3"], ["--sensor", "ros:/light"]):
         status, _, err = cli(*["probe"] + argv)
-        assert status == 2 and "is not available" in err and "minitaxis[dds]" in err
+        assert status == 2 and "is not available" in err and "'.[dds]'" in err
 
 
 @pytest.mark.parametrize("argv,expected", [
@@ -134,8 +134,7 @@ def test_probe_drive_without_cyclonedds_is_one_line_and_exit_2(transport, cli, m
     assert out.splitlines() == [
         "drive: create3, namespace (none)",
         "transport: unavailable: transport 'dds' needs the cyclonedds package, which is not "
-        "installed: pip install 'minitaxis[dds]' (or pip install -e '.[dds]' in a clone of the "
-        "repository); or source a ROS 2 installation and use rclpy (--transport rclpy)"]
+        "installed: pip install -e '.[dds]' in the minitaxis repository; or source a ROS 2 installation and use rclpy (--transport rclpy)"]
     assert err == ""
 
 
@@ -170,8 +169,8 @@ def test_probe_a_sensor_whose_package_is_missing_says_so(spec, package, cli, mon
     assert status == 2
     assert "not found" not in out
     assert out.splitlines() == ["sensor %r: cannot open: the %s needs the %s package, which is "
-                                "not installed: pip install 'minitaxis[hal]' (or pip install -e "
-                                "'.[hal]' in a clone of the repository)"
+                                "not installed: pip install -e '.[hal]' in the minitaxis "
+                                "repository"
                                 % (spec, "TSL2591 driver" if package == "smbus2" else
                                    "serial sensor", package)]
 

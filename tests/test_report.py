@@ -147,7 +147,7 @@ def test_missing_matplotlib_names_the_plot_extra(sim_dir, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
     out = sim_dir / "no-plot"
     assert main(["report", str(sim_dir), "--out", str(out)]) == 2
-    assert "minitaxis[plot]" in capsys.readouterr()[1]
+    assert "pip install -e '.[plot]'" in capsys.readouterr()[1]
     assert not os.path.exists(out)
 
 

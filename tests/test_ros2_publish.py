@@ -82,7 +82,7 @@ def test_without_cyclonedds_every_command_says_which_extra_and_exits_2(argv):
     lines = [l for l in text.splitlines() if "cyclonedds" in l]
     assert len(lines) == 1, text
     assert "needs the cyclonedds package, which is not installed" in lines[0]
-    assert "pip install 'minitaxis[dds]'" in lines[0] and "'.[dds]'" in lines[0]
+    assert "pip install -e '.[dds]' in the minitaxis repository" in lines[0]
     assert "rclpy" in lines[0]
 
 
@@ -92,5 +92,5 @@ def test_without_the_hal_packages_publish_light_and_run_exit_2(package, spec):
                  ["run", "--sensor", spec, "--drive", "none", "--steps", "1"]):
         result = helpers.cli(*argv, domain=helpers.domain_id(), hidden=(package,))
         assert result.returncode == 2, result.stderr
-        assert "pip install 'minitaxis[hal]'" in result.stderr and "Traceback" not in \
+        assert "pip install -e '.[hal]'" in result.stderr and "Traceback" not in \
             result.stderr

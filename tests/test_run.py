@@ -291,7 +291,7 @@ def test_ros2_specs_without_the_plugin_say_why_and_exit_2(spec, kind, device, cl
     status, out, err = cli("run", "--sensor", sensor, "--drive", drive, "--steps", 1)
     assert status == 2
     assert "%s %r is not available" % (kind, spec) in err
-    assert "pip install 'minitaxis[dds]'" in err and "rclpy" in err
+    assert "pip install -e '.[dds]'" in err and "rclpy" in err
     assert "drive:" not in out
 
 

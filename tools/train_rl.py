@@ -2,7 +2,7 @@
 """Deep RL on the environments: DQN and PPO with a reading history, beside the tabular learner,
 on the held-out rooms (the thesis's deep-Q question, section 6.1, answered with numbers).
 
-Usage (needs ``pip install 'minitaxis[rl]'``: stable-baselines3 and a CPU torch)::
+Usage (needs ``pip install -e '.[rl]'`` in the clone: stable-baselines3 and a CPU torch)::
 
     python tools/train_rl.py                              # PPO 200k, DQN 100k steps
     python tools/train_rl.py --ppo-steps 20000 --dqn-steps 10000 --episodes 40   # a look

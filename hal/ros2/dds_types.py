@@ -9,7 +9,7 @@ Humble (``builtin_interfaces``, ``std_msgs``, ``geometry_msgs``, ``nav_msgs``,
 ``HazardDetectionVector``). ``tests/test_ros2_msgs.py`` checks their bytes
 against ``rosbags``, an independent CDR implementation.
 
-Requires the ``cyclonedds`` package (``pip install minitaxis[dds]``).
+Requires the ``cyclonedds`` package (``pip install -e '.[dds]'`` in the clone).
 """
 
 from dataclasses import dataclass, field

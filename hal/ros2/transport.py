@@ -104,7 +104,7 @@ def _open_rclpy(domain):
         raise DrivePackageMissing(
             "transport 'rclpy' needs a ROS 2 installation (rclpy is not importable): "
             "source /opt/ros/humble/setup.bash first (on x86_64 Linux with CPython 3.10-3.12, "
-            "pip install 'minitaxis[ros2]' brings ROS 2 Jazzy's rclpy), or use --transport dds",
+            "pip install -e '.[ros2]' in the minitaxis repository brings ROS 2 Jazzy's rclpy), or use --transport dds",
             "rclpy")
     missing_rmw = rmw_missing()
     if missing_rmw:

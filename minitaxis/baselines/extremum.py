@@ -44,19 +44,19 @@ the relative ripple, as if ``J`` were ``ln J``. The fields' units differ by
 orders of magnitude (a Gaussian of peak 40, lux, raw counts) and a gain in
 reading units cannot suit them all; ``relative = 0`` is the paper's law.
 
-============== ======= ======= =================================================
-setting        default unit    meaning
-============== ======= ======= =================================================
-``speed``      0.25    m/s     V, constant forward speed
-``amplitude``  0.9     rad     a, heading dither amplitude
-``frequency``  1.5     rad/s   omega, dither frequency (period 4.2 s)
-``gain``       30.0    rad/s   c, demodulation gain (per unit of relative
-                               ripple with ``relative = 1``)
-``washout``    3.0     rad/s   h, washout corner frequency
-``interval``   0.1     s       dt, this controller's decision interval
-``relative``   1       -       1: demodulate ``xi/|eta|``; 0: ``xi`` (paper)
-``level_floor``1e-9    reading smallest ``|eta|`` divided by
-============== ======= ======= =================================================
+=============== ======= ======= =================================================
+setting         default unit    meaning
+=============== ======= ======= =================================================
+``speed``       0.25    m/s     V, constant forward speed
+``amplitude``   0.9     rad     a, heading dither amplitude
+``frequency``   1.5     rad/s   omega, dither frequency (period 4.2 s)
+``gain``        30.0    rad/s   c, demodulation gain (per unit of relative
+                                ripple with ``relative = 1``)
+``washout``     3.0     rad/s   h, washout corner frequency
+``interval``    0.1     s       dt, this controller's decision interval
+``relative``    1       -       1: demodulate ``xi/|eta|``; 0: ``xi`` (paper)
+``level_floor`` 1e-9    reading smallest ``|eta|`` divided by
+=============== ======= ======= =================================================
 
 The defaults were chosen by measurement on the four thesis scenarios (a grid
 over ``a``, ``omega``, ``c``, ``h`` and ``V``, 10 runs per scenario, scored

@@ -35,7 +35,7 @@ def add_options(parser) -> None:
                         "which must not exist: cmd_vel, odom, the reading "
                         "(/minitaxis/reading), each decision (/minitaxis/decision) and "
                         "/diagnostics; readable after a crash; 'minitaxis report DIR' reads "
-                        "it (needs the bag extra: pip install 'minitaxis[bag]')")
+                        "it (needs the bag extra: pip install -e '.[bag]' in the clone)")
     g.add_argument("--diagnostics", choices=DIAGNOSTICS_MODES, default="auto",
                    help="publish diagnostic_msgs/DiagnosticArray on /diagnostics at 1 Hz "
                         "(sensor, odometry, battery, controller; OK/WARN/ERROR/STALE): auto "

@@ -15,7 +15,7 @@ import time
 from minitaxis.cli.options import (add_room_option, add_setting_options, choice_option, dumps,
                                    duration_option, gather_settings, int_option, one_line,
                                    plan_study, timeout_option)
-from minitaxis.errors import UsageError
+from minitaxis.errors import UsageError, install_hint
 
 _WIDTH = 78
 FORMATS = ("table", "json")
@@ -41,7 +41,8 @@ workers: --workers N starts a Dask LocalCluster of N processes here, on
   loopback only, its dashboard off (its HTTP port answers /health only);
   --scheduler tcp://HOST:PORT uses a running cluster (`dask scheduler`,
   then `dask worker tcp://HOST:PORT` on each machine, each with minitaxis
-  installed: pip install 'minitaxis[tune]'). Every wait on it (handshake,
+  installed: `pip wheel --no-deps .` in the clone builds the wheel to
+  pip install there, with [tune]). Every wait on it (handshake,
   first worker) is bounded by --scheduler-timeout. A tcp:// scheduler is
   unauthenticated: anyone who reaches its port runs code on its workers.
   Beyond a network you trust, use tls://HOST:PORT with Dask's TLS
@@ -193,7 +194,7 @@ def build(args):
     try:
         import optuna  # noqa: F401
     except ImportError as e:
-        raise UsageError("tune needs Optuna: pip install 'minitaxis[tune]' (%s)" % e)
+        raise UsageError("tune needs Optuna: %s (%s)" % (install_hint("tune"), e))
     try:
         storage = tune.check_storage(args.storage)
     except BadParameter as e:
@@ -245,8 +246,8 @@ def _executor(plan, args, stop):
         return tune.DaskExecutor(plan["workers"], args.scheduler, plan["scheduler_timeout"],
                                  stop)
     except ImportError as e:
-        raise UsageError("--workers/--scheduler need Dask: pip install 'minitaxis[tune]' (%s)"
-                         % e)
+        raise UsageError("--workers/--scheduler need Dask: %s (%s)"
+                         % (install_hint("tune"), e))
     except cluster.Stopped:
         raise  # a signal while the cluster was being reached: the caller says so
     except (OSError, TimeoutError) as e:  # sim.tune.cluster.ClusterError is an OSError

@@ -1,6 +1,6 @@
 """Reinforcement-learning environments on the simulator: Gymnasium and PettingZoo.
 
-``pip install 'minitaxis[envs]'`` (gymnasium, pettingzoo). Importing this package
+``pip install -e '.[envs]'`` in the clone (gymnasium, pettingzoo). Importing this package
 registers ``minitaxis/Phototaxis-v0`` (Gymnasium 1.x has no plug-in namespaces:
 ``import sim.envs`` first, or ``gym.make("sim.envs:minitaxis/Phototaxis-v0")``)::
 
@@ -30,8 +30,10 @@ module                           what
 try:
     import gymnasium
 except ImportError as e:  # pragma: no cover - the extra is missing
+    from minitaxis.errors import install_hint
+
     raise ImportError("sim.envs needs gymnasium (and pettingzoo for the swarm): "
-                      "pip install 'minitaxis[envs]'") from e
+                      + install_hint("envs")) from e
 
 from sim.envs.config import ACTION_MODES, OBS_MODES, REWARDS, EnvConfig
 from sim.envs.phototaxis import PhototaxisEnv

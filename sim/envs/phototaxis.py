@@ -147,6 +147,13 @@ class PhototaxisEnv(gym.Env):
         return obs, self._info(reading, False, False)
 
     def step(self, action):
+        """One decision: apply ``action`` for one decision interval, then read the sensor.
+
+        Returns ``(observation, reward, terminated, truncated, info)`` as Gymnasium's
+        ``Env.step``: ``terminated`` when ``end_at_arrival`` and the robot reached the target
+        zone, ``truncated`` when the episode's decisions are used up; a bump pauses the next
+        step (the robot stops); ``info`` carries the reading and, at the end, ``outcome``.
+        """
         if self._world is None or self._done:
             raise ResetNeeded("step() before reset() or after the episode ended: call reset()")
         cfg = self.config

@@ -1,6 +1,6 @@
 """A Stable-Baselines3 ``VecEnv`` over :class:`sim.envs.vector.PhototaxisVectorEnv`.
 
-``pip install 'minitaxis[rl]'`` (stable-baselines3 and a CPU build of torch). SB3 does
+``pip install -e '.[rl]'`` in the clone (stable-baselines3 and a CPU build of torch). SB3 does
 not take Gymnasium's vector environments: :class:`PhototaxisSB3VecEnv` runs the
 vector environment with same-step autoreset and speaks SB3's ``VecEnv`` API: ``done``
 is ``terminated or truncated``; a robot whose episode ended returns its next

@@ -12,18 +12,18 @@ obstacle to the others.
 
 Sharing (``share=``), what each robot is told of the others, every decision:
 
-=============== ============================================================================
-mode            what is sent and how it is observed
-=============== ============================================================================
-``none``        nothing (the default): each agent observes what it alone would
+================ ============================================================================
+mode             what is sent and how it is observed
+================ ============================================================================
+``none``         nothing (the default): each agent observes what it alone would
 ``best-reading`` each robot sends the best reading it has had this episode; every robot
-                receives every message at once (no range, loss or latency here). A Box
-                observation gains the team's best reading / ``reading_scale`` as its last
-                entry; the ``thesis`` observation becomes Discrete(8): ``s + 4 b`` with
-                ``b = 1`` while the robot's reading is below the team's best by the
-                stay-explore rule (:func:`minitaxis.variants.near_best`, ``1 -
-                stay_fraction`` of it)
-=============== ============================================================================
+                 receives every message at once (no range, loss or latency here). A Box
+                 observation gains the team's best reading / ``reading_scale`` as its last
+                 entry; the ``thesis`` observation becomes Discrete(8): ``s + 4 b`` with
+                 ``b = 1`` while the robot's reading is below the team's best by the
+                 stay-explore rule (:func:`minitaxis.variants.near_best`, ``1 -
+                 stay_fraction`` of it)
+================ ============================================================================
 
 The learners' own merges (``q-average``, ``q-best``) belong to controllers that
 hold a Q-table (the swarm study), not to an environment whose agents learn by

@@ -45,8 +45,10 @@ def matplotlib_classes():
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
+        from minitaxis.errors import install_hint
+
         raise ReportError("the report needs matplotlib, which is not installed: "
-                          "pip install 'minitaxis[plot]'")
+                          + install_hint("plot"))
     return Figure, FigureCanvasAgg
 
 
