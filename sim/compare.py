@@ -39,6 +39,7 @@ from minitaxis import controllers as registry
 from minitaxis.errors import BadParameter
 from minitaxis.motion import Motion
 from sim.intervals import format_count, wilson_interval
+from sim.metrics import legend
 
 __all__ = ["plan", "run_one", "run_comparison", "bootstrap_median", "summarize", "summaries",
            "format_tables", "trace_dir_name", "trace_name", "DEFAULT_BOOTSTRAP"]
@@ -269,4 +270,6 @@ def format_tables(summary, scenarios, seeds=None):
         lines.append("")
     lines.append("n.r. = not reached: more than half the runs (or the runs at that bound) never "
                  "entered the 1 m zone.")
+    lines.append("")
+    lines.extend(legend(dict((name, scenarios[name]) for name in summary), over_all_runs=True))
     return "\n".join(lines) + "\n"

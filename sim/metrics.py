@@ -403,3 +403,63 @@ def summarize(results):
         "retention_median": statistics.median(retentions) if retentions else None,
         "closest_median_m": statistics.median(closest) if closest else None,
     }
+
+
+# ----- what the tables' columns mean -------------------------------------------------------
+
+LEGEND_TITLE = "what the columns mean:"
+"""The first line of the legend that ends every ``sim`` and ``compare`` table."""
+
+KNOWN_RESULT_SCENARIO = "gaussian-position"
+"""The thesis scenario where the thesis's reward rule is known to fail (the study's RQ1)."""
+
+_LEGEND_WIDTH = 100
+
+
+def legend(scenarios, over_all_runs=False):
+    """The lines that end a table of ``scenarios`` (name -> room): one per column (reached,
+    arrival, crossed, retention, closest), then, when the position-only Gaussian is among them,
+    that the thesis rule failing there is the known result. ``over_all_runs``: the arrival
+    median is over all runs, those that never arrived ranked last (``compare``); else over
+    the runs that arrived (``sim``)."""
+    import textwrap
+
+    zones = set((float(s.capture_radius), float(s.crossing_radius)) for s in scenarios.values())
+    if len(zones) == 1:
+        ((capture, crossing),) = zones
+        capture, crossing = "%g m" % capture, "%g m" % crossing
+    else:
+        capture = crossing = "the scenario's radius"
+    if over_all_runs:
+        arrival = ("median time of the first entry into that zone, s, over all runs with its 95 % "
+                   "bootstrap interval (a run that never arrived ranks last: n.r. when more "
+                   "than half never did)")
+        retention = "median over the runs that arrived of the share of the time after arrival"
+        closest = "median over the runs of the nearest the robot's centre came to the peak, m"
+    else:
+        arrival = ("time of the first entry into that zone, s (the summary's median and mean "
+                   "are over the runs that arrived)")
+        retention = "share of the time after arrival"
+        closest = "the nearest the robot's centre came to the peak, m"
+    rows = (
+        ("reached", "runs that entered the capture zone (%s around the target's peak), n/N "
+                    "with its Wilson 95 %% interval" % capture),
+        ("arrival", arrival),
+        ("crossed", "runs that came within %s of the peak (crossing: the first time, s)"
+                    % crossing),
+        ("retention", retention + " spent inside the capture zone, %"),
+        ("closest", closest),
+    )
+    lines = [LEGEND_TITLE]
+    for name, text in rows:
+        lines.extend(textwrap.wrap(text, _LEGEND_WIDTH, initial_indent="  %-10s " % name,
+                                   subsequent_indent=" " * 13))
+    if KNOWN_RESULT_SCENARIO in scenarios:
+        lines.extend(textwrap.wrap(
+            "%s: few arrivals for the thesis's reward rule (learner) are the known result, not "
+            "a fault: the reading depends on position only and the sensor sits at the robot's "
+            "centre, so turning in place changes it only by noise, and the rule's active "
+            "reward ignores whether the reading improved (docs/study.md)."
+            % KNOWN_RESULT_SCENARIO, _LEGEND_WIDTH, initial_indent="note: ",
+            subsequent_indent="      "))
+    return lines

@@ -2,6 +2,8 @@
 
 import json
 
+import re
+
 import pytest
 
 from minitaxis.cli import main
@@ -49,6 +51,11 @@ def test_table_summary_with_arrivals(capsys):
     assert len([line for line in out.splitlines() if line.startswith("(")]) == 10
 
 
+def _summary(text):
+    (line,) = [l for l in text.splitlines() if l.startswith("summary:")]
+    return line
+
+
 def _row(seed, arrival):
     return {"scenario": "gaussian-position", "start": [0.0, 0.0], "heading_deg": 0.0,
             "seed": seed, "arrival_s": arrival, "crossing_s": None,
@@ -63,17 +70,51 @@ def test_summary_line_says_the_arrival_statistics_are_over_the_runs_that_arrived
     scen = {"gaussian-position": scenario("gaussian-position")}
     results = [_row(0, 400.0), _row(1, None), _row(2, 500.0), _row(3, None), _row(4, None)]
     doc = report(results, scen)
-    assert table(doc, scen).splitlines()[-1] == (
+    assert _summary(table(doc, scen)) == (
         "summary: reached 2/5 [11.8-76.9 %]; crossed 0/5; arrival median 450.0 s, mean 450.0 "
         "+- 70.7 s "
         "over the 2 runs that arrived; median retention 50.0 %")
     assert doc["summary"]["gaussian-position"]["arrival_median_s"] == 450.0  # the arrived only
     assert compare_summary(results)["arrival_median_s"] is None  # compare: 3/5 never, n.r.
     one = [_row(0, 400.0), _row(1, None)]
-    assert table(report(one, scen), scen).splitlines()[-1] == (
+    assert _summary(table(report(one, scen), scen)) == (
         "summary: reached 1/2 [9.5-90.5 %]; crossed 0/2; arrival median 400.0 s, mean 400.0 s "
         "over the 1 "
         "run that arrived; median retention 50.0 %")
+
+
+def _legend(text):
+    from sim.metrics import LEGEND_TITLE
+
+    lines = text.splitlines()
+    return lines[lines.index(LEGEND_TITLE):]
+
+
+def test_sim_and_compare_tables_end_with_what_each_column_means():
+    """Both tables end with one line per column, and say that the thesis rule failing on the
+    position-only Gaussian is the known result; without that scenario there is no such note."""
+    from minitaxis.cli.sim_cmd import report, table
+    from sim.compare import format_tables, summaries
+    from sim.scenarios import scenario
+
+    results = [_row(0, 400.0), _row(1, None), _row(2, 500.0)]
+    position = {"gaussian-position": scenario("gaussian-position")}
+    sim_legend = _legend(table(report(results, position), position))
+    rows = [dict(r, controller="learner") for r in results]
+    compare_legend = _legend(format_tables(summaries(rows, ["learner"], position), position))
+    for lines in (sim_legend, compare_legend):
+        names = [line.split()[0] for line in lines[1:] if line.startswith("  ") and
+                 not line.startswith("   ")]
+        assert names == ["reached", "arrival", "crossed", "retention", "closest"], lines
+        note = " ".join(line.strip() for line in lines[lines.index(
+            [l for l in lines if l.startswith("note:")][0]):])
+        assert note.startswith("note: gaussian-position:") and "known result, not a fault" in note
+        assert "1 m around" in " ".join(lines) and "0.1 m of the peak" in " ".join(lines)
+    flat = [re.sub(r"\s+", " ", " ".join(lines)) for lines in (sim_legend, compare_legend)]
+    assert "over the runs that arrived" in flat[0] and "over all runs" in flat[1]
+    orientation = {"gaussian-orientation": scenario("gaussian-orientation")}
+    other = [dict(r, scenario="gaussian-orientation") for r in results]
+    assert "note:" not in "\n".join(_legend(table(report(other, orientation), orientation)))
 
 
 def test_help_documents_the_json_summary_keys(capsys):

@@ -134,8 +134,15 @@ _WILSON = re.compile(r"(\d+/\d+) \[\d+(?:\.\d+)?-\d+(?:\.\d+)? %\]")
 def table_text(text):
     """A text table normalised: Wilson intervals after counts removed, runs of spaces
     between columns made one (the reach column is wider with its interval)."""
+    from sim.metrics import LEGEND_TITLE
+
     out = []
-    for line in text.splitlines():
+    lines = text.splitlines()
+    if LEGEND_TITLE in lines:  # the legend the tables gained, not a computed result
+        lines = lines[:lines.index(LEGEND_TITLE)]
+        while lines and not lines[-1]:
+            lines.pop()
+    for line in lines:
         line = _WILSON.sub(r"\1", line).replace("reached [95% CI]", "reached")
         out.append(re.sub(r" {2,}", "  ", line).rstrip())
     return "\n".join(out) + "\n"

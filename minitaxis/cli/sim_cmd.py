@@ -251,6 +251,7 @@ def table(doc, scenarios):
     """The text table: per scenario, aligned rows then the summary line (a room with decoys
     adds when each run entered a decoy's zone and where it ended)."""
     from sim.intervals import format_count
+    from sim.metrics import legend
 
     lines = []
     for name, scen in scenarios.items():
@@ -291,6 +292,7 @@ def table(doc, scenarios):
             parts.append("arrival: not reached in any run")
         lines.append("summary: " + "; ".join(parts))
         lines.append("")
+    lines.extend(legend(scenarios) + [""])
     return "\n".join(lines)
 
 
