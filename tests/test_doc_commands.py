@@ -30,7 +30,7 @@ from test_readme import exists, named_paths
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PAGES = ["README.md"] + sorted("docs/" + p.name for p in (ROOT / "docs").glob("*.md"))
 COMMAND = re.compile(r"^\s*(?:\$ )?(?:minitaxis|python3?|pip3?|mpremote|mpy-cross|sudo|i2cdetect)"
-                     r"\b", re.M)
+                     r"[ \t]", re.M)
 FENCE = re.compile(r"^([ \t]*)(`{3,})([^\n`]*)\n(.*?)^\1\2[ \t]*$", re.M | re.S)
 # A block whose first line is ``# NAME.toml`` (or .csv) is that file: written before the commands.
 NAMED_FILE = re.compile(r"\A# ([\w.-]+\.(?:toml|csv))\n")
@@ -49,6 +49,12 @@ REWRITES = (
      r": \1", "acts on the host or on hardware (a board, the robot's ROS 2 tools)"),
     (r"^((?:dask (?:scheduler|worker)|.*tls://HOST)\b.*)$", r": \1",
      "machines of a Dask cluster with certificates of your own"),
+    (r"^((?:source /opt/ros|python3 -m venv --system-site-packages|cd minitaxis &&"
+     r"|export (?:ROS_DOMAIN_ID|RMW_IMPLEMENTATION)=|unset ROS_LOCALHOST_ONLY)\b.*)$", r": \1",
+     "sets up a Jetson's ROS 2 and venv (this environment is the venv; the domain the test's)"),
+    (r"~/mt/bin/", "", "the Jetson's venv: here, this environment"),
+    (r"^(minitaxis profile\b(?:(?!--every).)*)$", r"printf '\\n%.0s' {1..100} | \1",
+     "Enter pressed at each distance"),
     (r"tsl2591:(?:/dev/i2c-\d+|\d+)(?::0x29)?", "tsl2591:emulated=200",
      "no I2C bus here: the same driver on the emulated chip"),
     (r"--peak X,Y", "--peak 3.5,3.5", "the placeholder for the source's position"),
@@ -169,7 +175,8 @@ def test_every_path_a_page_names_exists(page):
     made = set(re.findall(r"(?:--out|--log|--bag|-o|mkdir -p|mv \S+) ([\w.-]+)/?", text))
     missing = sorted(p for p in named_paths(text)
                      if not (exists(p) or (ROOT / "docs" / p).resolve().exists()
-                             or p.split("/")[0] in made or ENV_ID.fullmatch(p)))
+                             or p.split("/")[0] in made or ENV_ID.fullmatch(p)
+                             or p.startswith("docs/_build/")))  # the site sphinx-build writes
     assert not missing, "%s names paths that are not in the repository: %s" % (page, missing)
 
 
