@@ -14,10 +14,12 @@ have, and a line skipped only where it acts on the host or on hardware no test c
 real adapter, only the robot is simulated.
 """
 
+import contextlib
 import os
 import pathlib
 import re
 import shutil
+import signal
 import textwrap
 import subprocess
 import sys
@@ -42,15 +44,15 @@ COPIED = ("minitaxis", "hal", "sim", "tools", "docs", "tests", "pyproject.toml",
 REWRITES = (
     (r"^python3 -m venv \.venv && \. \.venv/bin/activate && pip install [^&]*&& ", "",
      "the tests run inside that environment already"),
-    (r"^(pip3? install .*)$", r": \1",
+    (r"^(pip3? install .*)$", r"# \1",
      "the test extra is installed (and a test may not install packages)"),
-    (r"^(python -m pytest.*)$", r": \1", "the test suite itself (this test is in it)"),
-    (r"^((?:sudo|i2cdetect|mpremote|scp|ros2|optuna-dashboard|export CYCLONEDDS_URI)\b.*)$",
-     r": \1", "acts on the host or on hardware (a board, the robot's ROS 2 tools)"),
-    (r"^((?:dask (?:scheduler|worker)|.*tls://HOST)\b.*)$", r": \1",
+    (r"^(python -m pytest.*)$", r"# \1", "the test suite itself (this test is in it)"),
+    (r"^(export CYCLONEDDS_URI=.*)$", r": \1", "the network of a real robot (the test's is loopback)"),
+    (r"^((?:sudo|i2cdetect|mpremote|scp|ros2|optuna-dashboard)\b.*)$", r"# \1", "acts on the host or on hardware (a board, the robot's ROS 2 tools)"),
+    (r"^((?:dask (?:scheduler|worker)|.*tls://HOST)\b.*)$", r"# \1",
      "machines of a Dask cluster with certificates of your own"),
     (r"^((?:source /opt/ros|python3 -m venv --system-site-packages|cd minitaxis &&"
-     r"|export (?:ROS_DOMAIN_ID|RMW_IMPLEMENTATION)=|unset ROS_LOCALHOST_ONLY)\b.*)$", r": \1",
+     r"|export (?:ROS_DOMAIN_ID|RMW_IMPLEMENTATION)=|unset ROS_LOCALHOST_ONLY).*)$", r"# \1",
      "sets up a Jetson's ROS 2 and venv (this environment is the venv; the domain the test's)"),
     (r"~/mt/bin/", "", "the Jetson's venv: here, this environment"),
     (r"^(minitaxis profile\b(?:(?!--every).)*)$", r"printf '\\n%.0s' {1..100} | \1",
@@ -61,14 +63,21 @@ REWRITES = (
     (r"--domain-id \d+", "--domain-id $ROS_DOMAIN_ID", "the test's own domain id"),
     (r"--seeds \d+", "--seeds 1", "small arguments"),
     (r"--trials \d+", "--trials 2", "small arguments"),
-    (r"--steps \d+", "--steps 3", "small arguments"),
+    (r"--steps \d+", "--steps 2 --interval 0.2", "small arguments: 2 decisions, 0.2 s apart"),
+    (r"--readings \d+", "--readings 2", "small arguments"),
     (r"--count \d+", "--count 3", "small arguments"),
     (r"^(minitaxis (?:sim|compare|tune)\b(?:(?! --duration)[^&|;])*?)(\s*(?:[&|;#]|$))",
-     r"\1 --duration 60\2", "small arguments: 60 s runs"),
-    (r"(minitaxis (?:sim|compare|tune)\b[^&|;]*?--duration )\d+", r"\g<1>60", "small arguments"),
-    (r"(minitaxis run\b[^&|;]*?--duration )\d+", r"\g<1>4", "small arguments: a 4 s run"),
-    (r"(minitaxis publish-light\b(?:(?!--duration).)*)$", r"\1 --duration 2",
-     "publish-light runs until stopped"),
+     r"\1 --duration 20\2", "small arguments: 20 s runs"),
+    (r"(minitaxis (?:sim|compare|tune)\b[^&|;]*?--duration )\d+", r"\g<1>20", "small arguments"),
+    (r"^(minitaxis tune\b(?:(?!--trials)[^&|;#])*?)(\s*(?:[&|;#]|$))", r"\1 --trials 2\2",
+     "small arguments: 2 trials"),
+    (r"^(minitaxis compare\b(?:(?!--seeds)[^&|;#])*?)(\s*(?:[&|;#]|$))", r"\1 --seeds 1\2",
+     "small arguments: 1 seed"),
+    (r"(minitaxis run\b[^&|;]*?--duration )\d+", r"\g<1>2", "small arguments: a 2 s run"),
+    (r"^(minitaxis run\b(?:(?!--duration|--steps)[^&|;#])*?)(\s*(?:[&|;#]|$))",
+     r"\1 --duration 2\2", "a run without an end runs until stopped"),
+    (r"^(minitaxis publish-light\b[^#]*?)(\s*(?:#.*)?)$", r"\1 --duration 5 &\2",
+     "serves the learner's machine: here in the background, for 5 s"),
     (r"^(minitaxis twin\b(?:(?!--duration)[^&])*)$", r"\1 --duration 2",
      "a twin in the foreground serves until Ctrl-C"),
     (r"(python tools/heldout\.py)\b", r"\1 --seeds 1", "small arguments"),
@@ -107,15 +116,35 @@ def rewrite(body):
     return "\n".join(out) + "\n"
 
 
-def with_twin(script):
-    """``script`` with a twin serving each Create 3 it drives (by namespace), if it starts none."""
-    if "--drive create3" not in script or "minitaxis twin" in script:
-        return script
-    spaces = sorted(set(re.findall(r"--drive create3(?::(\S+))?", script)))
-    start = "".join("minitaxis twin --scenario angled-lamp%s > /dev/null 2>&1 &\ntwins=\"$twins $!\"\n"
-                    % (" --namespace " + ns if ns else "") for ns in spaces)
-    return ("twins=''\n" + start + "trap 'kill -INT $twins 2>/dev/null; wait' EXIT\n"
-            "sleep 2\n" + script)
+def robots(page):
+    """The namespaces of the Create 3s the page's blocks drive without starting a twin."""
+    spaces = set()
+    for _, body in command_blocks(page):
+        script = rewrite(body)
+        if "minitaxis twin" not in script:
+            spaces.update(re.findall(r"--drive create3(?::(\S+))?", script))
+    return sorted(spaces)
+
+
+@contextlib.contextmanager
+def twins(page, env):
+    """A twin for each robot of :func:`robots`, serving while the page runs; its light goes to a
+    topic of its own, so a ``ros:/light`` of the page reads the page's own publisher."""
+    procs = [subprocess.Popen([sys.executable, "-c", helpers.MAIN, "twin", "--scenario",
+                               "angled-lamp", "--light-topic", "/twin_light"]
+                              + (["--namespace", ns] if ns else []), env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             for ns in robots(page)]
+    try:
+        yield
+    finally:
+        for proc in procs:
+            proc.send_signal(signal.SIGINT)
+        for proc in procs:
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
 
 
 def sandbox(tmp_path):
@@ -138,13 +167,14 @@ def run_page(page, tmp_path):
     env = helpers.env(helpers.domain_id())
     env["PATH"] = os.path.dirname(sys.executable) + os.pathsep + env.get("PATH", "")
     env["MPLBACKEND"] = "Agg"
-    for line, body in command_blocks(page):
-        script = with_twin(rewrite(body))
-        result = subprocess.run(["bash", "-euo", "pipefail", "-c", script], cwd=folder, env=env,
-                                capture_output=True, text=True, timeout=600,
-                                stdin=subprocess.DEVNULL)
-        assert result.returncode == 0, "%s:%d failed (exit %d):\n%s\n--- stderr:\n%s" % (
-            page, line, result.returncode, script, result.stderr[-4000:])
+    with twins(page, env):
+        for line, body in command_blocks(page):
+            script = rewrite(body) + "wait\n"  # for what a block started in the background
+            result = subprocess.run(["bash", "-euo", "pipefail", "-c", script], cwd=folder,
+                                    env=env, capture_output=True, text=True, timeout=600,
+                                    stdin=subprocess.DEVNULL)
+            assert result.returncode == 0, "%s:%d failed (exit %d):\n%s\n--- stderr:\n%s" % (
+                page, line, result.returncode, script, result.stderr[-4000:])
 
 
 @pytest.mark.parametrize("page", [p for p in PAGES if command_blocks(p)])
@@ -181,13 +211,16 @@ def test_every_path_a_page_names_exists(page):
 
 
 def test_the_rewrites_shrink_and_stand_in_as_they_say():
-    assert rewrite("minitaxis sim --seeds 20\n") == "minitaxis sim --seeds 1 --duration 60\n"
+    assert rewrite("minitaxis sim --seeds 20\n") == "minitaxis sim --seeds 1 --duration 20\n"
     assert rewrite("minitaxis sim --duration 800 --out a/ && minitaxis report a/\n") == \
-        "minitaxis sim --duration 60 --out a/ && minitaxis report a/\n"
-    assert rewrite("minitaxis run --sensor tsl2591:7 --drive none --duration 600\n") == \
-        "minitaxis run --sensor tsl2591:emulated=200 --drive none --duration 4\n"
-    assert rewrite("sudo usermod -aG i2c $USER\n") == ": sudo usermod -aG i2c $USER\n"
+        "minitaxis sim --duration 20 --out a/ && minitaxis report a/\n"
+    assert rewrite("minitaxis run --sensor tsl2591:7 --drive none --duration 200\n") == \
+        "minitaxis run --sensor tsl2591:emulated=200 --drive none --duration 2\n"
+    assert rewrite("minitaxis run --drive create3 --config a.toml   # on the robot\n") == \
+        "minitaxis run --drive create3 --config a.toml --duration 2   # on the robot\n"
+    assert rewrite("sudo usermod -aG i2c $USER\n") == "# sudo usermod -aG i2c $USER\n"
+    assert rewrite("pip install x && x serve\n") == "# pip install x && x serve\n"
     assert rewrite("minitaxis tune --trials 60 --out a.toml   # note\n") == \
-        "minitaxis tune --trials 2 --out a.toml --duration 60   # note\n"
-    twin = with_twin("minitaxis run --drive create3:/robot_1 --duration 4\n")
-    assert "minitaxis twin --scenario angled-lamp --namespace /robot_1" in twin
+        "minitaxis tune --trials 2 --out a.toml --duration 20   # note\n"
+    assert rewrite("minitaxis tune --controller learner --workers 2\n") == \
+        "minitaxis tune --controller learner --workers 2 --duration 20 --trials 2\n"
