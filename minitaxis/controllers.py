@@ -61,7 +61,7 @@ Its interval is its own when ``interval`` is one of its settings, else the
 loop's (:data:`minitaxis.loop.DEFAULT_INTERVAL_S`, ``--param interval=``).
 
 The variants' numbers were chosen by measurement on seeds (1000 on) other than
-those the README's table uses: ``filter_window`` 2 (of 2, 3, 4: every window
+those the study's tables use: ``filter_window`` 2 (of 2, 3, 4: every window
 slowed the learner, 2 least), ``epsilon_decay`` 0.995 (of 0.99, 0.995, 0.998
 with ``epsilon_min`` 0 or 0.02: no difference beyond noise; 0.995 reaches the
 floor within a run), ``epsilon_explore`` 0.2 with ``stay_fraction`` 0.8 (of
@@ -325,7 +325,7 @@ def _learner(name, summary, variant=None, search=()):
 
 
 CONTROLLERS = (
-    _learner(DEFAULT, "the thesis's four-state Q-learner (the README's rule)"),
+    _learner(DEFAULT, "the thesis's four-state Q-learner (docs/method.md)"),
     _learner("learner:active-penalty", "active steps that do not improve get passive_penalty",
              {"reward_rule": "active-penalty"}),
     _learner("learner:filter", "r compares means of the last %(filter_window)d readings",

@@ -45,7 +45,7 @@ a double near 1 has ``2.2e-16``). The scale is three bits finer than a bound
 of ``2**50`` would give (``tools/agreement.py`` measures what that gains).
 
 One decision, with ``x`` the reading and ``(s, a)`` the previous state and
-action, in the steps of :class:`minitaxis.Learner` (the README's numbering):
+action, in the steps of :class:`minitaxis.Learner` (the numbering of ``docs/method.md``):
 
 1. **validate** ``x`` as :class:`Learner` does (NaN, infinities, ``None``,
    bools, strings raise ``BadReading`` and change nothing). An int stays an

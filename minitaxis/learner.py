@@ -1,4 +1,4 @@
-"""The four-state Q-learner of the reference thesis (the README, "The learner's rule, exactly").
+"""The four-state Q-learner of the reference thesis (``docs/method.md``, "The learner's rule, exactly").
 
 State ``s = 2*f + r``:
 
@@ -15,7 +15,7 @@ Actions: 0 lets the two-state Markov switch decide the phase
 (``p_active_to_passive`` when active, ``p_passive_to_active`` when passive);
 1 forces a phase switch.
 
-One decision, ``step(reading)``, in the steps the README numbers (the code's
+One decision, ``step(reading)``, in the steps ``docs/method.md`` numbers (the code's
 comments carry the same numbers; :class:`minitaxis.IntLearner` and the batch
 learner use them too):
 

@@ -19,7 +19,7 @@ from minitaxis.motion import Motion
 from minitaxis.params import Params
 from minitaxis.setting import Setting, as_integer, as_number
 
-DEFAULT_INTERVAL_S = 1.5  # decision interval, s; chosen with tools/sweep.py (README)
+DEFAULT_INTERVAL_S = 1.5  # decision interval, s; chosen with tools/sweep.py (docs/study.md)
 MIN_INTERVAL_S = 0.001
 """The shortest decision interval any way in accepts, s: a decision a millisecond is
 beyond what a sensor integrates or a drive follows, and it bounds a simulated run's

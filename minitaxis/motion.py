@@ -14,7 +14,7 @@ Each call draws exactly two uniforms from the motion's own random source
 (``u_rate``, then ``u_sign``), whatever the phase, so the learner's stream is
 never touched and runs replay exactly. Defaults lie within the Create 3
 limits of :mod:`minitaxis.robot` and were chosen by measurement with
-``tools/sweep.py`` (README, "How the defaults were chosen"): runs at 0.2 m/s,
+``tools/sweep.py`` (``docs/study.md``, "How the defaults were chosen"): runs at 0.2 m/s,
 tumbles turning at 1.5-1.9 rad/s (near the robot's 1.9 rad/s maximum) in place.
 """
 

@@ -1,4 +1,4 @@
-"""Parameters of the learner (the README, "The learner's rule, exactly").
+"""Parameters of the learner (``docs/method.md``, "The learner's rule, exactly").
 
 ========================= ============ ===================================== ===========
 name                      thesis       meaning                               valid range
@@ -26,7 +26,7 @@ thesis rule. Each parameter is a :class:`minitaxis.setting.Setting` in
 table above, of ``--help`` and of ``docs/settings.md``.
 
 The defaults are the project's, chosen by measurement with ``tools/sweep.py``
-(see the README, "How the defaults were chosen"): a high ``p_active_to_passive``
+(see ``docs/study.md``, "How the defaults were chosen"): a high ``p_active_to_passive``
 (0.9), a low ``p_passive_to_active`` (0.02), a static ``epsilon`` (0.1) and a
 low ``discount`` (0.1), as the thesis used; it did not publish its values.
 """

@@ -1,6 +1,6 @@
 """Reward-design variants of the learner (RQ2): the exact rules.
 
-The thesis's rule (the README, "The learner's rule, exactly", steps 1-8 of a
+The thesis's rule (``docs/method.md``, "The learner's rule, exactly", steps 1-8 of a
 decision) is the default. Each variant changes one step of that decision and
 is selected by :class:`minitaxis.Params` fields that are off by default; they
 combine freely. ``x`` is the reading after validation (step 1), ``f`` the

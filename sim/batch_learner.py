@@ -6,8 +6,8 @@ order, on IEEE doubles as :class:`minitaxis.Learner`, so each robot's phases,
 actions, rewards and Q values equal those of a scalar learner fed the same
 readings and the same uniforms, bit for bit (``tests/test_batch_learner.py``).
 
-Per decision, for every robot, in the steps of the README's rule ("The learner's
-rule, exactly")::
+Per decision, for every robot, in the steps of the learner's rule
+(``docs/method.md``, "The learner's rule, exactly")::
 
     1. validate: every reading finite, else BadReading naming the robot, nothing changed
     2. compare:  r = y > previous                   (0 at the first decision)

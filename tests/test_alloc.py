@@ -1,4 +1,4 @@
-"""Allocation-free decisions (the README, "Allocation-free decisions").
+"""Allocation-free decisions (docs/microcontroller.md, "Allocation-free decisions").
 
 A decision (``Learner.step``, and the control loop's read -> act -> command
 path) must create no container or instance that outlives it. Measured with

@@ -31,9 +31,9 @@ def test_the_readme_points_at_the_settings_page():
     assert "docs/settings.md" in (ROOT / "README.md").read_text(encoding="utf-8")
 
 
-def _readme_table(header):
-    """The rows (lists of cells) of the README table whose header row is ``header``."""
-    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+def _study_table(header):
+    """The rows (lists of cells) of the study page's table whose header row is ``header``."""
+    lines = (ROOT / "docs" / "study.md").read_text(encoding="utf-8").splitlines()
     start = lines.index(header)
     rows = []
     for line in lines[start + 2:]:
@@ -43,13 +43,13 @@ def _readme_table(header):
     return rows
 
 
-def test_the_readme_controller_table_is_the_registry():
+def test_the_study_controller_table_is_the_registry():
     """Every registry controller has its row, and the row says what it senses as the entry
     does (1 sensor, 2 sensors, or nothing: the floor)."""
     from minitaxis import controllers
 
     named = {}
-    for row in _readme_table("| controller | law | senses | source |"):
+    for row in _study_table("| controller | law | senses | source |"):
         first = None
         for cell in row[0].split(","):
             name = cell.strip().strip("`")

@@ -1,4 +1,4 @@
-"""The learner against the README's rule: an independent reference and every listed invariant."""
+"""The learner against the rule of docs/method.md: an independent reference and every listed invariant."""
 
 import json
 import math
@@ -13,7 +13,7 @@ from support import bits
 
 
 class Reference:
-    """The README's rule transcribed plainly, sharing no code with minitaxis.learner."""
+    """The rule of docs/method.md transcribed plainly, sharing no code with minitaxis.learner."""
 
     def __init__(self, p, rng):
         self.p, self.rng = p, rng

@@ -1,4 +1,4 @@
-"""The core on MicroPython (the README, "The core on a microcontroller").
+"""The core on MicroPython (docs/microcontroller.md).
 
 The files a board needs (``BOARD_FILES``) are copied alone into a scratch
 directory, as ``mpremote cp`` would put them on a board, and

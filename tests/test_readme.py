@@ -91,4 +91,18 @@ def test_the_readme_names_nothing_outside_the_repository():
 
 def test_the_output_folders_are_made_by_the_readmes_own_commands():
     for name in OUTPUT_DIRS:
-        assert re.search(r"(--out|-o|mkdir -p) %s/" % name, README), name
+        if re.search(r"(?<![\w/.-])%s/" % name, README):
+            assert re.search(r"(--out|-o|mkdir -p) %s/" % name, README), name
+
+
+def test_the_readme_routes_in_at_most_300_lines():
+    """The README says what minitaxis is, its two commands, the extras and the commands, the
+    study's answer and where to read on; everything else lives in docs/."""
+    lines = README.splitlines()
+    assert len(lines) <= 300, len(lines)
+    heads = [l for l in lines if l.startswith("## ")]
+    assert heads == ["## What it is", "## Install: the extras", "## The commands",
+                     "## The study's answer", "## Where next"], heads
+    for page in sorted((ROOT / "docs").glob("*.md")):
+        if page.stem not in ("index", "changelog"):
+            assert "docs/%s" % page.name in README, page.name  # every page is routed to

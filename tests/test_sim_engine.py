@@ -74,7 +74,7 @@ def test_angled_lamp_starts_inside_and_bumps_are_in_the_trace(scenarios):
 def test_the_default_configuration_learns(scenarios):
     """gaussian-orientation, defaults, 2 seeded runs per start: most reach the 1 m zone.
 
-    (The README's 100-run figures come from ``minitaxis sim --scenario
+    (The study's 100-run figures come from ``minitaxis sim --scenario
     gaussian-orientation --seeds 20``.)"""
     scen = scenarios["gaussian-orientation"]
     assert scen.starts == THESIS_STARTS

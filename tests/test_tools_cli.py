@@ -1,4 +1,4 @@
-"""The command lines (the tools and the CLI's help) say what the README says they do."""
+"""The command lines (the tools and the CLI's help) say what the docs say they do."""
 
 import subprocess
 import sys
@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_tune_all_defaults_are_the_budget_of_the_shipped_presets():
-    # The README says `python tools/tune_all.py` writes sim/data/presets.toml: its defaults
+    # The study page says `python tools/tune_all.py` writes sim/data/presets.toml: its defaults
     # must be the budget recorded at the top of that file (it once defaulted to 80 trials
     # where the file was written with 100).
     budget = presets._read_toml(presets.PRESETS_PATH)
@@ -61,7 +61,7 @@ def test_param_help_points_at_a_help_that_lists_the_names():
 
 
 def test_space_syntax_names_the_int_scale_in_usage_and_error():
-    # The README documents --space NAME=LO:HI[:log|int]; the usage line and the error for a
+    # The tuning page documents --space NAME=LO:HI[:log|int]; the usage line and the error for a
     # malformed --space once left ':int' out.
     import pytest
 

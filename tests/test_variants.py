@@ -2,7 +2,7 @@
 
 The reference below transcribes the variants' specification plainly and
 shares no code with minitaxis.learner; each variant must match it bit for
-bit, keep the properties the README lists (bounds, reproducibility, a
+bit, keep the properties docs/method.md lists (bounds, reproducibility, a
 rejected reading changes nothing, exact mid-run restore) and allocate
 nothing per decision.
 """
@@ -27,7 +27,7 @@ NAMED = [c for c in controllers.CONTROLLERS if c.plain and c.variant]
 
 
 class Reference:
-    """The README's rule plus the variants of minitaxis/variants.py, written out plainly."""
+    """The rule of docs/method.md plus the variants of minitaxis/variants.py, written out plainly."""
 
     def __init__(self, p, rng):
         self.p, self.rng = p, rng

@@ -35,7 +35,7 @@ Stages (each prints a markdown table):
 Score of a configuration on a scenario: share of runs that arrive times the
 median retention (0 when none arrive); ties go to the faster median arrival.
 Seeds: stages 1-2 use 10000+, stages 3-4 use 20000+, so the figures the
-README prints (``minitaxis sim`` with ``--seed 0``) are on runs the sweep never saw.
+study prints (``minitaxis sim`` with ``--seed 0``) are on runs the sweep never saw.
 """
 
 import argparse

@@ -10,7 +10,7 @@ For every controller of ``minitaxis compare`` (the learner with the thesis rule,
 its four variants and the four baselines) it runs ``minitaxis tune`` with the
 same budget: ``--trials`` trials, each on the four thesis scenarios from each
 start ``--seeds`` times, on the tuning seeds from ``--seed`` (default 100000;
-the README's evaluation seeds start at 0), 800 s runs, Optuna's TPE seeded from
+the study's evaluation seeds start at 0), 800 s runs, Optuna's TPE seeded from
 ``--seed`` (as ``minitaxis tune`` seeds it) and trials one at a time in one process, so the same command
 gives the same presets. Each controller's study lives in ``--storage`` (one
 study per controller): rerunning continues where it stopped.

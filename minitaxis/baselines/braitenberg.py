@@ -30,7 +30,7 @@ setting      default unit  meaning
 ``interval`` 0.5     s     this controller's decision interval
 ============ ======= ===== ================================================
 
-The defaults were chosen by measurement (README, "Baselines"): ``gain`` in
+The defaults were chosen by measurement (``docs/study.md``): ``gain`` in
 {0.5, 1, 2, 4} x ``speed`` in {0.1, 0.15, 0.25} m/s on the four thesis
 scenarios, 10 runs each; ``gain >= 2`` climbs as fast at every speed, 0.25 m/s
 arrives soonest. A reactive vehicle is a continuous-time law: it runs at its

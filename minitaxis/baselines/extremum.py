@@ -60,7 +60,7 @@ setting         default unit    meaning
 
 The defaults were chosen by measurement on the four thesis scenarios (a grid
 over ``a``, ``omega``, ``c``, ``h`` and ``V``, 10 runs per scenario, scored
-by arrivals, crossings and retention; README, "Baselines"), within the
+by arrivals, crossings and retention; ``docs/study.md``), within the
 Create 3 limits: ``a*omega = 1.35 rad/s <= 1.9``. ``h = 3 rad/s`` is above
 ``omega``: the washout's phase lead is what lets it climb with a centre
 sensor and no orientation factor (``gaussian-position``). At the learner's

@@ -27,7 +27,7 @@ The defaults (runs of 5 decisions on average, tumbles of 2: running 71 % of
 the time) were chosen by measurement as the strongest blind walk of a grid
 ``p_stop`` in {0.05, 0.1, 0.2, 0.5} x ``p_go`` in {0.1, 0.5, 0.9} (most
 arrivals over 50 runs each on ``gaussian-position`` and ``angled-lamp``;
-README, "Baselines"): the floor is not made weak on purpose.
+``docs/study.md``): the floor is not made weak on purpose.
 
 Logged attributes: ``phase``; ``state = 2*f + r`` (observed, unused);
 ``action`` 1 when the phase switched, else 0; ``reward`` always 0.0.

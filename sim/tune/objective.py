@@ -27,7 +27,7 @@ from sim import presets
 __all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "Stopped", "score", "engine_for",
            "simulate", "evaluate", "make_task"]
 
-DEFAULT_SEED = 100000  # tuning seeds: far from the README's evaluation seeds (0 on)
+DEFAULT_SEED = 100000  # tuning seeds: far from the study's evaluation seeds (0 on)
 TIE_WEIGHT = 0.001
 BATCH_MIN_RUNS = 200  # learner runs per trial from which the batch engine is faster (bench_tune)
 
