@@ -27,7 +27,7 @@ import sys
 import pytest
 
 import ros2_helpers as helpers
-from test_readme import exists, named_paths
+from test_readme import FORBIDDEN, exists, named_paths
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PAGES = ["README.md"] + sorted("docs/" + p.name for p in (ROOT / "docs").glob("*.md"))
@@ -208,6 +208,13 @@ def test_every_path_a_page_names_exists(page):
                              or p.split("/")[0] in made or ENV_ID.fullmatch(p)
                              or p.startswith("docs/_build/")))  # the site sphinx-build writes
     assert not missing, "%s names paths that are not in the repository: %s" % (page, missing)
+
+
+@pytest.mark.parametrize("page", [p for p in PAGES if p != "README.md"])
+def test_no_page_names_anything_outside_the_repository(page):
+    text = (ROOT / page).read_text(encoding="utf-8")
+    assert not [word for word in FORBIDDEN if word in text]
+    assert not re.search(r"\bissue\s+\d", text, re.I)  # nor the tracker's issue numbers
 
 
 def test_the_rewrites_shrink_and_stand_in_as_they_say():
