@@ -217,6 +217,18 @@ def test_no_page_names_anything_outside_the_repository(page):
     assert not re.search(r"\bissue\s+\d", text, re.I)  # nor the tracker's issue numbers
 
 
+@pytest.mark.parametrize("page", PAGES)
+def test_every_python_block_is_python(page):
+    import ast
+
+    for line, info, body in blocks(page):
+        if info.split()[:1] == ["python"]:
+            try:
+                ast.parse(body)
+            except SyntaxError as e:
+                pytest.fail("%s:%d: %s" % (page, line + (e.lineno or 0), e))
+
+
 def test_the_rewrites_shrink_and_stand_in_as_they_say():
     assert rewrite("minitaxis sim --seeds 20\n") == "minitaxis sim --seeds 1 --duration 20\n"
     assert rewrite("minitaxis sim --duration 800 --out a/ && minitaxis report a/\n") == \
