@@ -590,7 +590,7 @@ def test_the_agreement_check_catches_a_batch_sensor_blind_to_the_decoy(decoy_roo
 def test_the_docs_example_room_and_code_run(tmp_path, monkeypatch):
     with open(DOCS, encoding="utf-8") as f:
         text = f.read()
-    toml = re.search(r"```toml\n(name = \"kitchen\".*?)```", text, re.S).group(1)
+    toml = re.search(r"```toml\n(?:# my-room.toml\n)?(name = \"kitchen\".*?)```", text, re.S).group(1)
     code = re.search(r"## From Python\n\n```python\n(.*?)```", text, re.S).group(1)
     (tmp_path / "my-room.toml").write_text(toml)
     monkeypatch.chdir(tmp_path)
