@@ -33,9 +33,9 @@ field             meaning
                   ``build(rng, motion, settings)`` is the factory, ``to_dict()`` /
                   ``from_dict(d, rng, motion)`` its checkpoint state
 ``batch``         ``"module:attr"`` of its form for the numpy batch engine, or None (it
-                  then runs on the scalar engine; :mod:`sim.batch` sets the interface:
-                  the learner's, :class:`sim.batch_learner.BatchLearner`, takes one
-                  :class:`~minitaxis.Params` per robot)
+                  then runs on the scalar engine); :mod:`sim.batch_controllers` sets the
+                  interface (``Form.prepare(jobs)``, ``Form(jobs, prepared, slots)``,
+                  ``decide``) and the engine finds a job's form here
 ``integer``       ``"module:Class"`` of its small-int form for a microcontroller
                   (:class:`minitaxis.IntLearner` for the learner,
                   :class:`minitaxis.IntRunTumble` for run-and-tumble), or None
@@ -75,6 +75,7 @@ from minitaxis.errors import BadParameter
 
 DEFAULT = "learner"  # the controller a command runs when none is named: the thesis's
 NONE = "none"  # the sharing mode that costs nothing
+_STATE_SETTINGS = ("params", "settings")  # where a to_dict() keeps its own settings
 
 
 def resolve(path):
@@ -307,13 +308,37 @@ class Controller:
             motion = Motion()
         return self.controller_class.from_dict(d, rng, motion if self.uses_motion else None)
 
+    @staticmethod
+    def saved_settings(d):
+        """The own settings a :meth:`state` dict holds (``{}`` when it holds none): under
+        ``"params"`` (the learner's :class:`~minitaxis.Params`) or ``"settings"`` (the
+        baselines')."""
+        for key in _STATE_SETTINGS:
+            if key in d:
+                return d[key]
+        return {}
+
+    def resettled(self, controller, settings, rng=None, motion=None):
+        """``controller`` restored with its own ``settings`` replacing the saved ones (its
+        state kept: ``run --resume --override-params``)."""
+        d = dict(self.state(controller))
+        key = next((k for k in _STATE_SETTINGS if k in d), _STATE_SETTINGS[-1])
+        d[key] = dict(self.saved_settings(d), **settings)
+        return self.restore(d, rng, motion)
+
+    def replayed(self, reading):
+        """What to feed it again for a logged ``reading`` (a resumed run's replay): the
+        reading itself; for a two-sensor controller, which logs the pair's mean (all its
+        state depends on), the pair ``(mean, mean)``."""
+        return (reading, reading) if self.sensors == 2 else reading
+
     def __repr__(self):
         return "Controller(%r)" % (self.name,)
 
 
 _LEARNER = "minitaxis.loop:LearnerController"
 _PARAMS = "minitaxis.params:SETTINGS"
-_BATCH_LEARNER = "sim.batch_learner:BatchLearner"
+_BATCH_LEARNER = "sim.batch_controllers.learner:BatchLearnerController"
 _INT_LEARNER = "minitaxis.intlearner:IntLearner"
 
 
@@ -341,19 +366,24 @@ CONTROLLERS = (
     Controller("run-tumble", "run while the reading rises, tumble otherwise (no learning)",
                "minitaxis.baselines.run_tumble:RunAndTumble",
                "minitaxis.baselines.run_tumble:SETTINGS",
+               batch="sim.batch_controllers.run_tumble:BatchRunTumble",
                integer="minitaxis.intruntumble:IntRunTumble", uses_motion=True),
     Controller("extremum-seeking", "Cochran & Krstic 2009: dither + washout",
                "minitaxis.baselines.extremum:ExtremumSeeking",
                "minitaxis.baselines.extremum:SETTINGS", ("minitaxis.baselines.extremum:SPACE",),
-               has_actions=False),
+               batch="sim.batch_controllers.extremum:BatchExtremumSeeking", has_actions=False),
     Controller("braitenberg", "vehicle 2b, two sensors, crossed excitatory",
                "minitaxis.baselines.braitenberg:Braitenberg2b",
                "minitaxis.baselines.braitenberg:SETTINGS",
-               ("minitaxis.baselines.braitenberg:SPACE",), sensors=2, has_actions=False),
+               ("minitaxis.baselines.braitenberg:SPACE",),
+               batch="sim.batch_controllers.braitenberg:BatchBraitenberg", sensors=2,
+               has_actions=False),
     Controller("random-walk", "blind run-and-tumble: the floor",
                "minitaxis.baselines.random_walk:RandomWalk",
                "minitaxis.baselines.random_walk:SETTINGS",
-               ("minitaxis.baselines.random_walk:SPACE",), uses_motion=True, sensors=0),
+               ("minitaxis.baselines.random_walk:SPACE",),
+               batch="sim.batch_controllers.random_walk:BatchRandomWalk", uses_motion=True,
+               sensors=0),
 )
 NAMES = tuple(c.name for c in CONTROLLERS)
 _BY_NAME = dict((c.name, c) for c in CONTROLLERS)

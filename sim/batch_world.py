@@ -42,6 +42,7 @@ import numpy as np
 
 from minitaxis.errors import BadParameter
 from minitaxis.robot import BODY_RADIUS_M, MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
+from sim.batch_kernel import world as _loops
 
 __all__ = ["BatchWorld", "BatchSensor", "SinCos", "RENORM_SLOTS"]
 
@@ -68,8 +69,11 @@ class SinCos:
     the series cost more than they save), numpy's own are used.
     """
 
-    def __init__(self, amax):
+    def __init__(self, amax, series=None):
         self.amax = float(amax)
+        # None: the series from 2,048 angles on; True / False: always / never (a batch fixes
+        # it from its size at the start, so a robot's bits do not change as runs end)
+        self.series = series
         self.halvings = 0
         b = self.amax
         while b > _HALF_BELOW:
@@ -87,6 +91,12 @@ class SinCos:
         self.coefs = tuple(reversed(terms))  # Horner, highest first
         self.scale = 2.0 ** -self.halvings
 
+    def uses_series(self, n):
+        """Whether ``n`` angles are evaluated by the series (else by libm)."""
+        if self.libm:
+            return False
+        return n >= _SERIES_FROM if self.series is None else self.series
+
     def _buffers(self, n):
         bufs = self.__dict__.get("_bufs")
         if bufs is None or bufs[0].shape[0] != n:
@@ -98,7 +108,7 @@ class SinCos:
 
         The results live in buffers of this object: use them before the next call.
         """
-        if self.libm or a.shape[0] < _SERIES_FROM:
+        if not self.uses_series(a.shape[0]):
             s = np.sin(a)
             with np.errstate(divide="ignore", invalid="ignore"):
                 sinc = np.where(np.abs(a) < 1e-4, 1.0 - a * a / 6.0, s / a)
@@ -158,29 +168,55 @@ class BatchWorld:
         self.box = None
         r = float(body_radius)
         if arena is not None:
-            xmin, ymin, xmax, ymax = (float(a) for a in arena)
-            if not (xmax - xmin > 2 * r and ymax - ymin > 2 * r):
-                raise BadParameter("arena=%r is too small for a body of radius %r m" % (arena, r))
-            self.arena = (xmin, ymin, xmax, ymax)
-            self.box = (xmin + r, ymin + r, xmax - r, ymax - r)
-            bx0, by0, bx1, by1 = self.box
-            out = ~((bx0 <= self.x) & (self.x <= bx1) & (by0 <= self.y) & (self.y <= by1))
-            if out.any():
-                i = int(np.flatnonzero(out)[0])
-                raise BadParameter("start (%r, %r) of robot %d is outside the arena %r for a "
-                                   "body of radius %r m" % (float(self.x[i]), float(self.y[i]),
-                                                            i, self.arena, r))
+            self._set_arena(arena, r)
         self.dt_max = float(dt_max)
-        self.trig = SinCos(0.5 * MAX_ANGULAR_RAD_S * self.dt_max)
+        # the series or libm for this batch's whole run, by its size at the start
+        self.trig = SinCos(0.5 * MAX_ANGULAR_RAD_S * self.dt_max, series=self.n >= _SERIES_FROM)
         self._slots = 0
         self._dotp = None  # (metrics, heading . (position - peak)) after the last step
         self._spare = None  # buffers the next step writes into (made on first use)
+        self.fast = False  # the compiled loops (sim.batch_kernel; the batch engine sets it)
+
+    def _set_arena(self, arena, r):
+        """One arena ``(xmin, ymin, xmax, ymax)`` for every robot, or a list of one per robot
+        (None: no walls for that robot; the box bounds are then infinite)."""
+        per_robot = isinstance(arena, list)
+        arenas = arena if per_robot else [arena]
+        boxes = []
+        for a in arenas:
+            if a is None:
+                boxes.append((-math.inf, -math.inf, math.inf, math.inf))
+                continue
+            xmin, ymin, xmax, ymax = (float(v) for v in a)
+            if not (xmax - xmin > 2 * r and ymax - ymin > 2 * r):
+                raise BadParameter("arena=%r is too small for a body of radius %r m" % (a, r))
+            boxes.append((xmin + r, ymin + r, xmax - r, ymax - r))
+        if per_robot:
+            if all(a is None for a in arenas):
+                return
+            if len(arenas) != self.n:
+                raise BadParameter("arena holds %d arenas for %d robots: expected one per robot"
+                                   % (len(arenas), self.n))
+            self.arena = list(arenas)
+            self.box = tuple(np.array(col) for col in zip(*boxes))
+        else:
+            self.arena = tuple(float(v) for v in arena)
+            self.box = boxes[0]
+        bx0, by0, bx1, by1 = self.box
+        out = ~((bx0 <= self.x) & (self.x <= bx1) & (by0 <= self.y) & (self.y <= by1))
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise BadParameter("start (%r, %r) of robot %d is outside the arena %r for a "
+                               "body of radius %r m" % (float(self.x[i]), float(self.y[i]), i,
+                                                        arenas[i if per_robot else 0], r))
 
     # -- the drive ----------------------------------------------------------------
-    def command(self, v, w, idx=None):
-        """Hold ``(v, w)``, clipped to the Create 3 limits (all robots or robots ``idx``)."""
-        v = _clipped(np.asarray(v, dtype=np.float64), MAX_LINEAR_M_S)
-        w = _clipped(np.asarray(w, dtype=np.float64), MAX_ANGULAR_RAD_S)
+    def command(self, v, w, idx=None, clip=True):
+        """Hold ``(v, w)``, clipped to the Create 3 limits (all robots or robots ``idx``);
+        ``clip=False``: the caller guarantees they are within them."""
+        if clip:
+            v = _clipped(np.asarray(v, dtype=np.float64), MAX_LINEAR_M_S)
+            w = _clipped(np.asarray(w, dtype=np.float64), MAX_ANGULAR_RAD_S)
         if idx is None:
             self.v, self.w = v, w
         else:
@@ -188,9 +224,10 @@ class BatchWorld:
             self.w[idx] = w
 
     def stop(self, mask):
-        """Hold zero for the robots where ``mask`` is True."""
-        self.v[mask] = 0.0
-        self.w[mask] = 0.0
+        """Hold zero for the robots where ``mask`` is True (new arrays: the commands given
+        may be the caller's)."""
+        self.v = np.where(mask, 0.0, self.v)
+        self.w = np.where(mask, 0.0, self.w)
 
     def place(self, idx, x, y, heading):
         """Put robots ``idx`` at ``(x, y, heading)`` (arrays, rad), standing still, no bump
@@ -198,7 +235,7 @@ class BatchWorld:
         h = np.arctan2(np.sin(heading), np.cos(heading))
         h = np.where(h == -_PI, _PI, h)
         if self.box is not None:
-            bx0, by0, bx1, by1 = self.box
+            bx0, by0, bx1, by1 = (b if isinstance(b, float) else b[idx] for b in self.box)
             out = ~((bx0 <= x) & (x <= bx1) & (by0 <= y) & (y <= by1))
             if np.any(out):
                 raise BadParameter("start (%r, %r) is outside the arena %r" % (
@@ -215,17 +252,91 @@ class BatchWorld:
 
     # -- physics ------------------------------------------------------------------
     def advance(self, t0, dt, metrics):
-        """Integrate every robot's held command from ``t0`` for ``dt`` seconds."""
-        if not dt > 0.0:
+        """Integrate every robot's held command from ``t0`` for ``dt`` seconds (each a
+        float, or one value per robot: robots on their own clocks)."""
+        per_robot = isinstance(dt, np.ndarray)
+        if per_robot:
+            if not (dt > 0.0).any():
+                return
+        elif not dt > 0.0:
             return
         move = dt
-        if self.watchdog is not None and self.watchdog < dt:
-            move = self.watchdog  # the command lapses: move, then stand still
+        lapse = False
+        if self.watchdog is not None:
+            if per_robot:
+                lapse = bool((dt > self.watchdog).any())
+                if lapse:
+                    move = np.minimum(dt, self.watchdog)
+            elif self.watchdog < dt:
+                lapse = True
+                move = self.watchdog  # the command lapses: move, then stand still
         x0, y0, h0, c0, s0 = self.x, self.y, self.h, self.c, self.s
         v, w = self.v, self.w
         nxt, (a, chord, cm, sm, t1, dx1, dy1) = self._scratch()
         x1, y1, h1, c1, s1, d1, dot1 = nxt
-        np.multiply(w, 0.5 * move, out=a)
+        near = None
+        if self.fast:  # the compiled loop: the same operations (sim.batch_kernel.world)
+            near = _loops.arcs(self, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1)
+        else:
+            self._arcs(x0, y0, h0, c0, s0, v, w, move, per_robot, a, chord, cm, sm, t1,
+                       x1, y1, h1, c1, s1)
+        tau = move
+        hit = None
+        if self.box is not None:
+            tau, hit = self._walls(x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1, near)
+        self._slots += 1
+        if self._slots % WRAP_SLOTS == 0:
+            self._wrap(h1)
+            if self._slots % RENORM_SLOTS == 0:
+                np.cos(h1, out=c1)
+                np.sin(h1, out=s1)
+        dot0 = self._dot(metrics)
+        if self.fast:
+            metrics.add_pieces(t0, x0, y0, h0, v, w, tau, x1, y1, c1, s1, d1, dot0, dot1,
+                               c0, s0)
+        else:
+            px, py = metrics.px, metrics.py
+            np.subtract(x1, px, out=dx1)
+            np.subtract(y1, py, out=dy1)
+            np.multiply(dx1, dx1, out=d1)
+            d1 += np.multiply(dy1, dy1, out=t1)
+            np.sqrt(d1, out=d1)
+            np.multiply(dx1, c1, out=dot1)
+            dot1 += np.multiply(dy1, s1, out=t1)
+            metrics.add_motion(t0, x0, y0, h0, v, w, tau, x1, y1, d1, dot0, dot1, c0=c0, s0=s0)
+        self._spare = (x0, y0, h0, c0, s0) + self._swap_d(d1, dot1)
+        self.x, self.y, self.h, self.c, self.s = x1, y1, h1, c1, s1
+        self._dotp = (metrics, dot1)
+        rest_mask = None
+        if hit is not None and len(hit):
+            self.v = v = v.copy()
+            self.w = w = w.copy()
+            v[hit] = 0.0
+            w[hit] = 0.0
+            self.bumped[hit] = True
+            self.bumps[hit] += 1
+            rest_mask = hit
+        if lapse:  # watchdog: everyone stands still for the rest
+            self.v = np.zeros(self.n)
+            self.w = np.zeros(self.n)
+            idx = np.arange(self.n)
+            tau_all = np.broadcast_to(np.asarray(tau, dtype=np.float64), (self.n,))
+            rest = np.broadcast_to(np.asarray(dt, dtype=np.float64), (self.n,)) - tau_all
+            self._rest(metrics, t0, tau_all, idx, rest, d1, dot1)
+        elif rest_mask is not None:
+            dts = dt[rest_mask] if per_robot else dt
+            rest = dts - tau[rest_mask]
+            self._rest(metrics, t0, tau[rest_mask], rest_mask, rest, d1[rest_mask],
+                       dot1[rest_mask])
+
+    def _arcs(self, x0, y0, h0, c0, s0, v, w, move, per_robot, a, chord, cm, sm, t1,
+              x1, y1, h1, c1, s1):
+        """The exact arcs of the held commands, into ``x1 .. s1`` (numpy)."""
+        if per_robot:
+            np.multiply(w, move, out=a)
+            a *= 0.5
+        else:
+            np.multiply(w, 0.5 * move, out=a)
         sinc, sa, ca = self.trig(a)
         np.multiply(v, move, out=chord)
         chord *= sinc
@@ -243,48 +354,21 @@ class BatchWorld:
         s1 += np.multiply(cm, sa, out=t1)
         np.multiply(w, move, out=h1)
         h1 += h0
-        tau = move
-        hit = None
-        if self.box is not None:
-            tau, hit = self._walls(x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1)
-        self._slots += 1
-        if self._slots % WRAP_SLOTS == 0:
-            self._wrap(h1)
-            if self._slots % RENORM_SLOTS == 0:
-                np.cos(h1, out=c1)
-                np.sin(h1, out=s1)
-        px, py = metrics.px, metrics.py
-        np.subtract(x1, px, out=dx1)
-        np.subtract(y1, py, out=dy1)
-        np.multiply(dx1, dx1, out=d1)
-        d1 += np.multiply(dy1, dy1, out=t1)
-        np.sqrt(d1, out=d1)
-        dot0 = self._dot(metrics)
-        np.multiply(dx1, c1, out=dot1)
-        dot1 += np.multiply(dy1, s1, out=t1)
-        metrics.add_motion(t0, x0, y0, h0, v, w, tau, x1, y1, d1, dot0, dot1, c0=c0, s0=s0)
-        self._spare = (x0, y0, h0, c0, s0) + self._swap_d(d1, dot1)
-        self.x, self.y, self.h, self.c, self.s = x1, y1, h1, c1, s1
-        self._dotp = (metrics, dot1)
-        rest_mask = None
-        if hit is not None and len(hit):
-            self.v = v = v.copy()
-            self.w = w = w.copy()
-            v[hit] = 0.0
-            w[hit] = 0.0
-            self.bumped[hit] = True
-            self.bumps[hit] += 1
-            rest_mask = hit
-        if move < dt:  # watchdog: everyone stands still for the rest
-            self.v = np.zeros(self.n)
-            self.w = np.zeros(self.n)
-            idx = np.arange(self.n)
-            rest = dt - tau if np.ndim(tau) else np.full(self.n, dt - move)
-            self._rest(metrics, t0, tau, idx, rest, d1, dot1)
-        elif rest_mask is not None:
-            rest = dt - tau[rest_mask]
-            self._rest(metrics, t0, tau[rest_mask], rest_mask, rest, d1[rest_mask],
-                       dot1[rest_mask])
+
+    def shrink(self, m):
+        """Keep robots ``[:m]`` (views; the batch engine drops robots whose run has ended)."""
+        for name in ("x", "y", "h", "c", "s", "v", "w", "bumped", "bumps"):
+            setattr(self, name, getattr(self, name)[:m])
+        if self.box is not None and isinstance(self.box[0], np.ndarray):
+            self.box = tuple(b[:m] for b in self.box)
+            self.arena = self.arena[:m]
+        if self._spare is not None:
+            self._spare = tuple(b[:m] for b in self._spare)
+            self._tmp = tuple(b[:m] for b in self._tmp)
+            self._dd = [b[:m] for b in self._dd]
+        if self._dotp is not None:
+            self._dotp = (self._dotp[0], self._dotp[1][:m])
+        self.n = m
 
     def _scratch(self):
         """The next pose buffers (they become the state) and scratch arrays."""
@@ -321,6 +405,8 @@ class BatchWorld:
             return
         zero = np.zeros(len(idx))
         x, y, h = self.x[idx], self.y[idx], self.h[idx]
+        if isinstance(t0, np.ndarray):
+            t0 = t0[idx]
         metrics.add_motion(t0 + tau, x, y, h, zero, zero, rest, x, y, d1, dot1, dot1, idx=idx)
 
     @staticmethod
@@ -335,31 +421,40 @@ class BatchWorld:
             h[lo] += _TWO_PI
 
     # -- walls --------------------------------------------------------------------
-    def _walls(self, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1):
+    def _walls(self, x0, y0, h0, c0, s0, v, w, move, x1, y1, h1, c1, s1, k=None):
         """First contacts with the walls: fix the poses of the robots that hit one.
 
         Returns ``(tau, hit)``: per-robot time moved (an array) and the indices of
-        the robots that met a wall. Updates ``x1, y1, h1, c1, s1`` in place.
+        the robots that met a wall. Updates ``x1, y1, h1, c1, s1`` in place. ``k``: the
+        robots near a wall, when known (the compiled loop finds them).
         """
         bx0, by0, bx1, by1 = self.box
-        reach = np.abs(v) * move
-        near = (reach > 0.0) & ((x0 - bx0 <= reach) | (bx1 - x0 <= reach)
-                                | (y0 - by0 <= reach) | (by1 - y0 <= reach))
-        tau = np.full(self.n, move)
-        k = np.flatnonzero(near)
+        if k is None:
+            reach = np.abs(v) * move
+            near = (reach > 0.0) & ((x0 - bx0 <= reach) | (bx1 - x0 <= reach)
+                                    | (y0 - by0 <= reach) | (by1 - y0 <= reach))
+            k = np.flatnonzero(near)
+        per_robot = isinstance(move, np.ndarray)
+        tau = move.copy() if per_robot else np.full(self.n, move)
         if not len(k):
             return tau, k
-        tk = contact_times(x0[k], y0[k], h0[k], v[k], w[k], move, self.box)
+        mk = move[k] if per_robot else move
+        if isinstance(bx0, np.ndarray):  # one arena per robot: these robots' bounds
+            bx0, by0, bx1, by1 = bx0[k], by0[k], bx1[k], by1[k]
+        box = (bx0, by0, bx1, by1)
+        tk = contact_times(x0[k], y0[k], h0[k], v[k], w[k], mk, box)
         # a robot whose end point is outside without a contact found (grazing): stop at once
         out = ((x1[k] < bx0 - _TOL_M) | (x1[k] > bx1 + _TOL_M) | (y1[k] < by0 - _TOL_M)
                | (y1[k] > by1 + _TOL_M))
-        tk = np.where(out & ~(tk <= move), 0.0, tk)
-        hit_local = tk <= move
+        tk = np.where(out & ~(tk <= mk), 0.0, tk)
+        hit_local = tk <= mk
         hit = k[hit_local]
         if not len(hit):
             return tau, hit
         th = tk[hit_local]
         xs, ys, hs = _arc(x0[hit], y0[hit], h0[hit], v[hit], w[hit], th)
+        if isinstance(bx0, np.ndarray):
+            bx0, by0, bx1, by1 = bx0[hit_local], by0[hit_local], bx1[hit_local], by1[hit_local]
         x1[hit] = np.clip(xs, bx0, bx1)
         y1[hit] = np.clip(ys, by0, by1)
         h1[hit] = hs
@@ -367,6 +462,7 @@ class BatchWorld:
         s1[hit] = np.sin(hs)
         tau[hit] = th
         return tau, hit
+
 
 
 def _clipped(a, limit):
@@ -404,7 +500,10 @@ def contact_times(x0, y0, h0, v, w, dt, box):
     bx0, by0, bx1, by1 = box
     sh, ch = np.sin(h0), np.cos(h0)
     # the four walls as rows: x = bx1, x = bx0, y = by1, y = by0, outward sign +1/-1
-    bound = np.array([[bx1], [bx0], [by1], [by0]])
+    if isinstance(bx0, np.ndarray):
+        bound = np.stack([bx1, bx0, by1, by0])
+    else:
+        bound = np.array([[bx1], [bx0], [by1], [by0]])
     out_sign = _OUT_SIGN
     p0 = np.stack([x0, x0, y0, y0])
     comp = np.stack([ch, ch, sh, sh])  # the heading's component along each wall's axis
@@ -439,6 +538,8 @@ def contact_times(x0, y0, h0, v, w, dt, box):
     if len(hit):  # one Newton step on the exact chord form, kept only if it helps
         t = best[hit]
         xs, ys, _ = _arc(x0[hit], y0[hit], h0[hit], v[hit], w[hit], t)
+        if isinstance(bx0, np.ndarray):
+            box = (bx0[hit], by0[hit], bx1[hit], by1[hit])
         g = _wall_excess(xs, ys, box)
         wall = np.argmax(g, axis=0)
         gw = g[wall, np.arange(len(hit))]
@@ -446,7 +547,7 @@ def contact_times(x0, y0, h0, v, w, dt, box):
         speed = v[hit] * np.stack([np.cos(hh), -np.cos(hh), np.sin(hh), -np.sin(hh)])
         sw = speed[wall, np.arange(len(hit))]
         with np.errstate(divide="ignore", invalid="ignore"):
-            t2 = np.clip(t - gw / sw, 0.0, dt)
+            t2 = np.clip(t - gw / sw, 0.0, dt[hit] if isinstance(dt, np.ndarray) else dt)
         xs2, ys2, _ = _arc(x0[hit], y0[hit], h0[hit], v[hit], w[hit], t2)
         g2 = np.max(_wall_excess(xs2, ys2, box), axis=0)
         better = np.isfinite(t2) & (np.abs(g2) < np.abs(gw))

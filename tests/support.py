@@ -1,6 +1,7 @@
 """Small helpers every kind of test uses (fixtures are in ``conftest.py``).
 
 - :func:`bits`: a float's IEEE-754 bits, for bit-for-bit comparisons;
+- :class:`Replay`: a random source that returns given uniforms (the exactness tests);
 - :func:`wait_until`: poll a condition with a timeout (no fixed sleeps in tests);
 - :func:`random_readings`: a seeded list of readings for an emulated sensor;
 - :func:`load_tool`: a script of ``tools/`` imported as a module;
@@ -23,6 +24,16 @@ ROOT = Path(__file__).resolve().parent.parent
 def bits(x):
     """The 8 bytes of ``x`` as an IEEE-754 double (little-endian): equal bits, equal bytes."""
     return struct.pack("<d", float(x))
+
+
+class Replay:
+    """A zero-argument random source that returns given uniforms, in order."""
+
+    def __init__(self):
+        self.values = []
+
+    def __call__(self):
+        return self.values.pop(0)
 
 
 def wait_until(predicate, timeout=10.0, step=0.01):

@@ -129,9 +129,11 @@ def robots(page):
 @contextlib.contextmanager
 def twins(page, env):
     """A twin for each robot of :func:`robots`, serving while the page runs; its light goes to a
-    topic of its own, so a ``ros:/light`` of the page reads the page's own publisher."""
+    topic of its own, so a ``ros:/light`` of the page reads the page's own publisher, and it
+    serves the two sensors a two-sensor controller reads (``ros:/light/left``, ``/right``)."""
     procs = [subprocess.Popen([sys.executable, "-c", helpers.MAIN, "twin", "--scenario",
-                               "angled-lamp", "--light-topic", "/twin_light"]
+                               "angled-lamp", "--light-topic", "/twin_light",
+                               "--pair-topics", "/light/left,/light/right"]
                               + (["--namespace", ns] if ns else []), env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
              for ns in robots(page)]

@@ -238,7 +238,7 @@ def test_out_round_trips_through_sim_compare_and_run(tmp_path, cli):
                            "1", "--config", toml, "--checkpoint", tmp_path / "ck.json")
     assert code == 0, err
     saved = json.loads((tmp_path / "ck.json").read_text())["run"]
-    assert saved["learner"] == learner and saved["motion"] == motion
+    assert saved["settings"] == learner and saved["motion"] == motion
     assert saved["interval"] == best["interval"]
 
 
@@ -274,7 +274,7 @@ def _digest(path):
     (["--space", "active_speed=0.2"], "malformed"),
     (["--space", "interval=0:2:log"], "log"),
     (["--seeds", "2"], "other seeds"),  # the study exists with --seeds 1
-    (["--param", "braitenberg.gain=2"], "does not apply"),
+    (["--param", "moon.gain=2"], "'moon' is not a controller"),
     (["--trials", "0"], "--trials"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "exclude each other"),
 ])
@@ -352,14 +352,16 @@ def test_presets_layer_under_the_users_settings(tmp_path, cli):
     assert code == 2 and "nope" in err and len(err.strip().splitlines()) == 1
 
 
-def test_a_large_learner_trial_runs_on_the_batch_engine_and_baselines_on_scalar():
+def test_a_large_trial_runs_on_the_batch_engine_and_a_small_one_on_scalar():
     pytest.importorskip("numpy")
     specs = [("gaussian-orientation", {}), ("angled-lamp", {})]
     seeds = -(-tune.BATCH_MIN_RUNS // 10)  # 2 scenarios x 5 starts x seeds >= the threshold
     big = tune.make_task("learner", {}, specs, seeds, 100000, 20.0)
     assert big["engine"] == "batch"
     assert tune.make_task("learner", {}, specs, 1, 100000, 20.0)["engine"] == "scalar"
-    assert tune.make_task("run-tumble", {}, specs, seeds, 100000, 20.0)["engine"] == "scalar"
+    for c in controllers.CONTROLLERS:  # every controller has a batch form
+        assert c.batch is not None
+        assert tune.make_task(c.name, {}, specs, seeds, 100000, 20.0)["engine"] == "batch"
     out = tune.evaluate(big)
     assert out["engine"] == "batch"
     assert sum(s["runs"] for s in out["scenarios"].values()) == 10 * seeds

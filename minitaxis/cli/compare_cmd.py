@@ -33,7 +33,9 @@ controllers (default: all, in this order):
 settings for --param / --config: the learner, motion, interval and scenario
   settings of `minitaxis sim` (learner settings apply to every learner row, on
   top of its variant's own), and a controller's own settings as
-  CONTROLLER.NAME (default, range):
+  CONTROLLER.NAME (default, range); the same file serves sim, twin and run,
+  and settings that apply to no chosen controller or scenario are named in
+  one line:
 %(own)s
 
 presets: each controller starts from its tuned preset (--presets; 'none'
@@ -125,11 +127,13 @@ def register(subparsers):
                         help="per-controller settings under --config/--param (default: the "
                              "tuned presets shipped with minitaxis, from tools/tune_all.py); "
                              "'none': every controller at its code defaults")
-    parser.add_argument("--engine", metavar="NAME", default="scalar",
-                        help="engine for the runs of every controller with a batch form: "
-                             "scalar (default) or batch (numpy, when installed; its runs draw "
-                             "from its own streams, so those rows no longer share the other "
-                             "controllers' random streams); the others always run on scalar")
+    parser.add_argument("--engine", metavar="NAME", default=None,
+                        help="batch (the default where numpy is installed: every controller "
+                             "on the vectorised engine, its own counter-based random "
+                             "streams) or scalar (the reference: the core's run_loop, one run "
+                             "at a time, Python's random streams; the default without numpy). "
+                             "A seed gives different runs on the two, equally distributed "
+                             "(docs/engines.md)")
 
     parser.set_defaults(func=handle)
     return parser
@@ -141,22 +145,31 @@ def build(args):
     from minitaxis import controllers as registry
     from minitaxis.errors import BadParameter
 
+    from minitaxis.cli import settings_use
+
     controllers = list(dict.fromkeys(args.controller)) or list(registry.NAMES)
     try:
         for name in controllers:
             registry.get(name)
-        plain, own = registry.route(gather_settings(args))
     except BadParameter as e:
         raise UsageError(str(e))
+    kinds, own = settings_use.sort(gather_settings(args))
+    plain = dict((k, v) for group in kinds.values() for k, v in group.items())
+    unused = settings_use.controller_clauses("this comparison", kinds, own, chosen=controllers)
     resamples = int_option("--bootstrap", args.bootstrap, 1)
     if resamples > MAX_BOOTSTRAP:
         raise UsageError("--bootstrap %r is too many: expected at most %d resamples"
                          % (args.bootstrap, MAX_BOOTSTRAP))
     choice_option("--format", args.format, FORMATS)
+    if args.engine is None:
+        from sim.compare import default_engine
+
+        args.engine = default_engine()
     choice_option("--engine", args.engine, ENGINE_NAMES)
-    names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(args, plain)
-    if args.out and args.engine != "scalar":
-        raise UsageError("--out writes traces with the scalar engine only: drop --engine")
+    names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(
+        args, plain, unused)
+    settings_use.note("compare", unused)
+    own = dict((c, v) for c, v in own.items() if c in controllers)
     from sim import presets as presets_mod
 
     try:
@@ -193,8 +206,8 @@ def _rounded(v, digits):
 
 def document(results, summary, used):
     """The JSON document: settings, per-scenario summaries and every run's metrics."""
-    runs = [{"controller": r["controller"], "scenario": r["scenario"],
-             "start_index": r["start_index"], "seed": r["seed"],
+    runs = [{"controller": r["controller"], "engine": r.get("engine", used.get("engine")),
+             "scenario": r["scenario"], "start_index": r["start_index"], "seed": r["seed"],
              "arrival_s": _rounded(r["arrival_s"], 3), "crossing_s": _rounded(r["crossing_s"], 3),
              "closest_m": _rounded(r["closest_m"], 4), "retention": _rounded(r["retention"], 4),
              "decoy_arrival_s": _rounded(r["decoy_arrival_s"], 3), "ended_at": r["ended_at"],
@@ -263,9 +276,11 @@ def _compare(args, engine, runs, scenarios, controllers, used, out=None):
     from sim import compare
 
     progress = _progress() if sys.stderr.isatty() else None
+    from minitaxis.errors import BadReading
+
     try:
         results = compare.run_comparison(runs, scenarios, progress=progress, engine=engine)
-    except (OSError, BadParameter) as e:
+    except (OSError, BadReading, BadParameter) as e:
         print("minitaxis compare: error: %s" % e, file=sys.stderr)
         return 1
     summary = compare.summaries(results, controllers, list(scenarios), used["seed"],

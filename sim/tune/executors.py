@@ -1,4 +1,4 @@
-"""Where tuning trials run: here, one at a time, or on a Dask cluster.
+"""Where tuning trials run: here, one at a time or k at a time as one batch, or on Dask.
 
 An executor has ``width`` (trials in flight at once), ``submit(task)`` ->
 pending, ``wait(pending, timeout)`` -> the finished ones, ``result(p)``,
@@ -6,10 +6,11 @@ pending, ``wait(pending, timeout)`` -> the finished ones, ``result(p)``,
 (:func:`sim.tune.objective.evaluate`); they never see the storage.
 """
 
+from minitaxis.errors import BadParameter
 from sim.tune import cluster
-from sim.tune.objective import evaluate
+from sim.tune.objective import evaluate, evaluate_many
 
-__all__ = ["LocalExecutor", "DaskExecutor"]
+__all__ = ["LocalExecutor", "BatchExecutor", "DaskExecutor"]
 
 
 class _Pending:
@@ -48,6 +49,32 @@ class LocalExecutor:
 
     def close(self):
         pass
+
+
+class BatchExecutor(LocalExecutor):
+    """``k`` trials at a time in this process, all their runs in one batch of the batch
+    engine (:func:`sim.tune.objective.evaluate_many`); ``stop`` is checked before each
+    batch."""
+
+    def __init__(self, k, stop=None):
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise BadParameter("k=%r is invalid: expected trials per batch >= 1" % (k,))
+        super().__init__(stop)
+        self.width = k
+
+    def wait(self, pending, timeout):
+        try:
+            outcomes = evaluate_many([p.task for p in pending], self.stop)
+        except Exception as e:  # handed back to the loop, which records the trials as failed
+            for p in pending:
+                p.error = e
+        else:
+            for p, outcome in zip(pending, outcomes):
+                if isinstance(outcome, Exception):
+                    p.error = outcome
+                else:
+                    p.outcome = outcome
+        return list(pending)
 
 
 class DaskExecutor:
