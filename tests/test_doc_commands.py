@@ -32,7 +32,7 @@ from test_readme import FORBIDDEN, exists, named_paths
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PAGES = ["README.md"] + sorted("docs/" + p.name for p in (ROOT / "docs").glob("*.md"))
 COMMAND = re.compile(r"^\s*(?:\$ )?(?:minitaxis|python3?|pip3?|mpremote|mpy-cross|sudo|i2cdetect)"
-                     r"[ \t]", re.M)
+                     r"[ \t](?![\w-]+: )", re.M)  # not a message ("minitaxis run: ...")
 FENCE = re.compile(r"^([ \t]*)(`{3,})([^\n`]*)\n(.*?)^\1\2[ \t]*$", re.M | re.S)
 # A block whose first line is ``# NAME.toml`` (or .csv) is that file: written before the commands.
 NAMED_FILE = re.compile(r"\A# ([\w.-]+\.(?:toml|csv))\n")

@@ -225,7 +225,7 @@ def build(args):
         try:
             import numpy  # noqa: F401
         except ImportError as e:
-            raise UsageError("--engine batch needs numpy: pip install 'minitaxis[sim]' (%s)" % e)
+            raise UsageError("--engine batch needs numpy: %s (%s)" % (install_hint("sim"), e))
     runs = tune.runs_per_trial(specs, seeds)
     if args.batch_trials is not None:
         if engine != "batch" or workers is not None or args.scheduler is not None:

@@ -1,6 +1,6 @@
 """An optional compiled kernel (numba) for the batch engine's decision slot, bit for bit.
 
-With numba installed (``pip install 'minitaxis[accel]'``), the batch engine can
+With numba installed (``pip install -e '.[accel]'`` in the clone), the batch engine can
 run a decision slot as a few compiled loops over the robots instead of some
 hundreds of numpy calls:
 
