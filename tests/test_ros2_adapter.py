@@ -113,7 +113,7 @@ def test_without_cyclonedds_the_dds_transport_says_how_to_install_it(monkeypatch
     for name in [n for n in sys.modules if n.split(".")[0] == "cyclonedds"] + ["cyclonedds"]:
         monkeypatch.setitem(sys.modules, name, None)  # as if it were not installed
     monkeypatch.delitem(sys.modules, "hal.ros2.dds", raising=False)
-    with pytest.raises(DriveError, match=r"pip install 'minitaxis\[dds\]'"):
+    with pytest.raises(DriveError, match=re.escape("pip install -e '.[dds]' in the minitaxis repository")):
         transport.open_transport("dds", 0)
 
 
