@@ -22,8 +22,12 @@ the study's ``top`` best trials and the code defaults, and the preset is the
 candidate that ranks first there (feasible first, then the least shortfall,
 then the objective): a best trial that was only lucky on its 80 runs does
 not become a preset, and no preset is worse than its code defaults on the
-validation runs. The same command gives the same presets. ``--trials``/``--seeds`` override the
-suite's budget (a smaller run: the presets header says so). Each controller's
+validation runs. The same command gives the same presets (``--jobs N`` runs N
+studies at once, the machine's cores by default: the studies are independent, so
+their results do not depend on it). ``--engine batch`` (the default where numpy
+is installed) evaluates several trials per batch of the vectorised engine, as
+``minitaxis tune`` does; ``--engine scalar`` runs the reference engine, one trial
+at a time. ``--trials``/``--seeds`` override the suite's budget (a smaller run: the presets header says so). Each controller's
 study lives in ``--storage`` (one per controller): rerunning continues where it
 stopped.
 

@@ -19,22 +19,22 @@ Q-table its agent last handed over); each robot's view of its team holds the
 newest message of each peer that reached it (sent at a step, it arrives at a
 later one). What the agents see:
 
-=============== ============================================================================
-mode            observation and info
-=============== ============================================================================
-``none``        nothing (the default): each agent observes what it alone would
+================ ============================================================================
+mode             observation and info
+================ ============================================================================
+``none``         nothing (the default): each agent observes what it alone would
 ``best-reading`` ``team_best = max(own best, peers' best in its view)``. A Box observation
-                gains ``team_best / reading_scale`` as its last entry; the ``thesis``
-                observation becomes Discrete(8): ``s + 4 b`` with ``b = 1`` while the
-                robot's reading is below the team's best by the stay-explore rule
-                (:func:`minitaxis.variants.near_best`, ``1 - stay_fraction`` of it);
-                info ``team_best``
-``q-average``,  the same observation and ``team_best``; an agent that learns a Q-table
-``q-best``      hands it over with :meth:`SwarmEnv.share_q` (4 x 2, the learner's layout);
-                every ``merge_every`` steps its info holds ``team_q``, its last table
-                merged with its peers' by the mode's rule (AVE-Q or BEST-Q), for the
-                agent to load
-=============== ============================================================================
+                 gains ``team_best / reading_scale`` as its last entry; the ``thesis``
+                 observation becomes Discrete(8): ``s + 4 b`` with ``b = 1`` while the
+                 robot's reading is below the team's best by the stay-explore rule
+                 (:func:`minitaxis.variants.near_best`, ``1 - stay_fraction`` of it);
+                 info ``team_best``
+``q-average``,   the same observation and ``team_best``; an agent that learns a Q-table
+``q-best``       hands it over with :meth:`SwarmEnv.share_q` (4 x 2, the learner's layout);
+                 every ``merge_every`` steps its info holds ``team_q``, its last table
+                 merged with its peers' by the mode's rule (AVE-Q or BEST-Q), for the
+                 agent to load
+================ ============================================================================
 
 The last step's ``outcome`` adds the run's ``messages`` and ``bytes`` (its team's).
 :meth:`SwarmEnv.state` (for centralised critics) holds, per robot in agent order,

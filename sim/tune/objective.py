@@ -52,7 +52,7 @@ __all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "BATCH_ROBOTS", "MAX_
            "check_objective", "rank_key", "engine_for", "default_engine", "batch_trials",
            "runs_per_trial", "plan_trial", "simulate", "evaluate", "evaluate_many", "make_task"]
 
-DEFAULT_SEED = 100000  # tuning seeds: far from the README's evaluation seeds (0 on)
+DEFAULT_SEED = 100000  # tuning seeds: far from the study's evaluation seeds (0 on)
 TIE_WEIGHT = 0.001
 BATCH_MIN_RUNS = 200  # learner runs per trial from which the batch engine is faster (bench_tune)
 BATCH_ROBOTS = 1000  # robots per batch of trials: the engine's cost per robot is flat from here
