@@ -84,6 +84,8 @@ REWRITES = (
     (r"(python tools/hostile_examples\.py)\b", r"\1 --only 'a run folder that was moved'",
      "one example of the pass (each has its own test)"),
     (r"(python tools/(?:sweep|bench_tune)\.py)\b", r"\1 --quick", "small arguments"),
+    (r"(python tools/swarm_study\.py)\b", r"\1 --robots 2 --trials 1 --tune-seeds 1 "
+     r"--eval-seeds 1 --duration 20", "small arguments"),
     (r"(python tools/bench_fsync\.py)\b", r"\1 --decisions 20", "small arguments"),
     (r"(python tools/mp_bench\.py)\b", r"\1 --decisions 200 --repeats 1", "small arguments"),
     (r"(python tools/tune_all\.py)\b", r"\1 --trials 1 --seeds 1 --controller "

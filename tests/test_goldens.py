@@ -22,6 +22,11 @@ baselines on the batch engine too: the two ``compare-batch`` goldens were
 captured again then, after checking that their learner rows and settings were
 the old ones bit for bit (only the baselines' rows, now batch runs, changed).
 
+The presets were retuned on the tuning suite of rooms (``tools/tune_all.py``): the
+``compare`` cases run the presets they were captured with,
+``tests/goldens/presets-thesis-scenarios.toml`` (the protocol on the four thesis
+scenarios), so they still check what the engines compute, not which presets ship.
+
 Trace CSVs are compared by their SHA-256 (they are large); every other output
 in full. Engine cases compare the raw result rows at full float precision.
 """
@@ -38,6 +43,7 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 GOLDENS = os.path.join(HERE, "goldens")
+PRESETS = os.path.join(GOLDENS, "presets-thesis-scenarios.toml")
 
 ADDED_KEYS = frozenset(("decoy_arrival_s", "ended_at", "start_x", "start_y",
                         "start_heading_deg", "reach_ci", "ended_at_decoy", "room",
@@ -68,13 +74,13 @@ CLI_CASES = (
                    "--param", "crossing_radius=0.2", "--seeds", "2", "--format", "json"], "json"),
     # (compare's default engine is batch since every controller has a batch form: these
     # name the scalar one)
-    ("compare-scalar", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap", "200",
+    ("compare-scalar", ["compare", "--presets", PRESETS, "--seeds", "1", "--duration", "300", "--bootstrap", "200",
                         "--engine", "scalar"], "text"),
-    ("compare-scalar-json", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap",
+    ("compare-scalar-json", ["compare", "--presets", PRESETS, "--seeds", "1", "--duration", "300", "--bootstrap",
                              "200", "--format", "json", "--engine", "scalar"], "json"),
-    ("compare-batch", ["compare", "--seeds", "2", "--duration", "300", "--bootstrap", "200",
+    ("compare-batch", ["compare", "--presets", PRESETS, "--seeds", "2", "--duration", "300", "--bootstrap", "200",
                        "--engine", "batch"], "text"),
-    ("compare-batch-json", ["compare", "--seeds", "1", "--duration", "300", "--bootstrap", "200",
+    ("compare-batch-json", ["compare", "--presets", PRESETS, "--seeds", "1", "--duration", "300", "--bootstrap", "200",
                             "--engine", "batch", "--format", "json"], "json"),
 )
 
@@ -133,9 +139,14 @@ def strip_added(obj):
 
 
 def json_text(text):
-    """JSON text normalised: the added keys removed, dumped as the commands dump it."""
-    return json.dumps(strip_added(json.loads(text)), sort_keys=True, allow_nan=False,
-                      indent=2) + "\n"
+    """JSON text normalised: the added keys removed, dumped as the commands dump it; the
+    ``presets`` label of a compare given :data:`PRESETS` reads ``"shipped"``, as it did
+    when those presets shipped (the file's name, not a computed result)."""
+    doc = strip_added(json.loads(text))
+    used = doc.get("settings") if isinstance(doc, dict) else None
+    if isinstance(used, dict) and used.get("presets") == PRESETS:
+        used["presets"] = "shipped"
+    return json.dumps(doc, sort_keys=True, allow_nan=False, indent=2) + "\n"
 
 
 _WILSON = re.compile(r"(\d+/\d+) \[\d+(?:\.\d+)?-\d+(?:\.\d+)? %\]")

@@ -31,8 +31,9 @@ def _run(k, transport, duration, log, domain):
 
 
 def _rows(path):
+    """The log's rows (its ``#`` provenance lines skipped)."""
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
 
 
 def test_three_runs_share_a_topic_across_processes_and_vendors(tmp_path):

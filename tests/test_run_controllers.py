@@ -35,7 +35,7 @@ from run_support import provenance, rows  # noqa: E402
 
 TRANSPORTS = ("dds", "rclpy")
 LANES = 3  # controllers run at once per transport, each against a twin of its own
-STEPS = 4
+STEPS = 16  # 4 s runs: a new rclpy participant can take seconds to discover the listener
 INTERVAL_S = 0.25  # for every controller whose own interval is not shorter
 
 
@@ -93,7 +93,9 @@ def runs(tmp_path_factory, module_loopback):
     opened = []
     try:
         for kind in TRANSPORTS:
-            tr = transport.open_transport(kind, domains[kind])  # heard as it was sent
+            # heard on the wire by a Cyclone DDS reader for both transports' runs (the
+            # rclpy runs' statuses cross vendors, as a ROS tool on the robot would hear them)
+            tr = transport.open_transport("dds", domains[kind])
             opened.append(tr)
             tr.subscribe(messages.DIAGNOSTICS_TOPIC, messages.DIAGNOSTICS, contract.RELIABLE,
                          heard[kind].append)

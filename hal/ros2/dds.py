@@ -143,6 +143,16 @@ class _Publisher:
     def publish(self, value):
         self._writer.write(self._encode(value))
 
+    def flush(self, timeout_s):
+        """Wait up to ``timeout_s`` until every matched reader has acknowledged what was
+        written (reliable topics); True when it has."""
+        from cyclonedds.util import duration
+
+        try:
+            return bool(self._writer.wait_for_acks(duration(nanoseconds=int(timeout_s * 1e9))))
+        except Exception:  # a timeout is reported as an error by some versions
+            return False
+
 
 class DdsTransport(contract.Transport):
     """ROS 2 over Cyclone DDS directly (one domain participant)."""

@@ -46,6 +46,7 @@ from hal.ros2 import contract
 from hal.ros2 import messages
 
 PERIOD_S = 1.0  # 1 Hz, as diagnostic_updater's default
+FLUSH_S = 1.0  # at the end, the longest wait for subscribers to acknowledge the last status
 SENSOR_WARN_INTERVALS = 2.0
 ODOM_WARN_S = 0.5
 BATTERY_WARN = 0.20
@@ -270,6 +271,12 @@ class DiagnosticsPublisher:
         self._stop.set()
         self._thread.join(timeout=5.0)
         self.send()
+        flush = getattr(self._publisher, "flush", None)
+        if flush is not None and self.failure is None:  # the last status reaches who listens
+            try:
+                flush(FLUSH_S)
+            except Exception:  # the run's end does not depend on it
+                pass
         self.sinks = []
         if self.transport is not None:
             self.transport.close()

@@ -157,6 +157,13 @@ class _Publisher:
     def publish(self, value):
         self._publisher.publish(_encode(self._kind, self._cls, value))
 
+    def flush(self, timeout_s):
+        """Wait up to ``timeout_s`` until every matched subscription has acknowledged what
+        was published (reliable topics); True when it has."""
+        from rclpy.duration import Duration
+
+        return bool(self._publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9))))
+
 
 class RclpyTransport(contract.Transport):
     """ROS 2 through rclpy: a private context, one node, a spin thread."""
