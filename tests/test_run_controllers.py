@@ -16,6 +16,7 @@ controllers run at once on each transport (a run spends most of its two or three
 seconds starting and discovering, not computing): the 18 runs take about 15 s.
 """
 
+import math
 import threading
 import time
 
@@ -35,8 +36,17 @@ from run_support import provenance, rows  # noqa: E402
 
 TRANSPORTS = ("dds", "rclpy")
 LANES = 3  # controllers run at once per transport, each against a twin of its own
-STEPS = 16  # 4 s runs: a new rclpy participant can take seconds to discover the listener
+RUN_S = 4.0  # each run this long: a new rclpy participant can take seconds to discover the
+# listener, and a status published before it has does not reach it (the last one included)
 INTERVAL_S = 0.25  # for every controller whose own interval is not shorter
+
+
+def pace(entry):
+    """``(interval, steps)`` of ``entry``'s run: its own interval where that is shorter
+    than :data:`INTERVAL_S` (extremum seeking's 0.1 s), and steps to last :data:`RUN_S`."""
+    own = entry.interval() if entry.own_interval else None
+    interval = own if own is not None and own <= INTERVAL_S else INTERVAL_S
+    return interval, int(math.ceil(RUN_S / interval - 1e-9))
 
 
 def lane_topics(lane):
@@ -75,11 +85,11 @@ def argv(entry, kind, lane, out):
     sensors = ["--sensor", "ros:" + light]
     if entry.sensors == 2:
         sensors = ["--sensor", "ros:" + pair[0], "--sensor", "ros:" + pair[1]]
-    own = entry.interval() if entry.own_interval else None
-    pace = [] if own is not None and own <= INTERVAL_S else ["--interval", INTERVAL_S]
+    interval, steps = pace(entry)
+    paced = [] if interval != INTERVAL_S else ["--interval", INTERVAL_S]
     stem = out / ("%s-%s" % (entry.name.replace(":", "-"), kind))
     return ["run", "--drive", "create3:" + ns, *sensors, "--controller", entry.name,
-            "--steps", STEPS, *pace, "--transport", kind, "--seed", 7,
+            "--steps", steps, *paced, "--transport", kind, "--seed", 7,
             "--log", str(stem) + ".csv", "--checkpoint", str(stem) + ".json"]
 
 
@@ -138,7 +148,8 @@ def test_every_controller_runs_against_the_twin_over_both_transports(runs, name)
         assert "normal end after" in err
         log = rows(path)
         decided = [r for r in log if not r["hazard"]]
-        assert 1 <= len(decided) <= STEPS and len(log) >= STEPS
+        steps = pace(entry)[1]
+        assert 1 <= len(decided) <= steps and len(log) >= steps
         assert all(r["x"] and r["y"] for r in log)  # the twin's odometry in every row
         if not entry.has_actions:
             assert all(r["action"] == "0" for r in decided)
@@ -159,4 +170,6 @@ def test_every_controller_runs_against_the_twin_over_both_transports(runs, name)
                        and "stopped" in controller_status(a).message
                        and dict(controller_status(a).values)["phase"].startswith(last)
                        for a in heard[kind])
-        assert wait_until(said, 5.0), (kind, [controller_status(a) for a in heard[kind][-3:]])
+        own = [controller_status(a) for a in heard[kind]
+               if dict(controller_status(a).values).get("controller") == name]
+        assert wait_until(said, 5.0), (kind, last, len(own), own[-2:])
