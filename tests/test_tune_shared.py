@@ -4,7 +4,8 @@
   the trials asked for, none failed;
 - a tuner killed with SIGKILL mid-trial, then two tuners on its study: they finish it, and
   the dead one's trial alone is failed, once its heartbeat is older than the grace period
-  (shortened here to keep the test short);
+  (shortened here to keep the test short); a tuner killed between asking for a trial and
+  its first heartbeat leaves no trial running forever;
 - ``--scheduler`` to a peer that accepts and never answers: one line, exit 1, within
   ``--scheduler-timeout``; SIGTERM meanwhile: exit 143 at once; a scheduler without
   workers: "no workers after N s"; a scheme Dask does not speak: exit 2;
@@ -117,6 +118,45 @@ def test_a_killed_tuners_trial_alone_is_failed_by_two_live_ones(tmp_path):
     got = trial_states(db)
     assert got.count("FAIL") == running and "RUNNING" not in got, got
     assert got.count("COMPLETE") >= target
+
+
+ASK_AND_DIE = """
+import os, signal, sys
+from sim.tune import study as s
+storage = s.check_storage(sys.argv[1])
+study = s.open_study(storage, "raced", {"direction": "maximize"}, 0)
+study.ask()  # RUNNING from here, its first heartbeat not yet recorded
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_a_tuner_killed_between_ask_and_its_first_heartbeat_leaves_no_trial_running(tmp_path):
+    """The race: a real tuner process asks Optuna for a trial and is killed (SIGKILL) before
+    its first heartbeat. Optuna's own check passes over a running trial without a
+    heartbeat; ours fails it once it started longer ago than the grace period, and not
+    before (it may be a live tuner's, a moment from its first beat)."""
+    db = tmp_path / "race.db"
+    p = subprocess.run([sys.executable, "-c", ASK_AND_DIE, url(db)], capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == -signal.SIGKILL, p.stderr
+    assert trial_states(db, "raced") == ["RUNNING"] and _beating(db) == 0
+    storage = tune.check_storage(url(db))
+    try:
+        tune.open_study(storage, "raced", {"direction": "maximize"}, 0)  # fails stale trials
+        assert trial_states(db, "raced") == ["RUNNING"]  # younger than the grace: left alone
+    finally:
+        tune.close_storage(storage)
+    # it was asked a minute ago (beyond the grace period): time passes, nothing else changes
+    con = sqlite3.connect(db)
+    con.execute("update trials set datetime_start = datetime(datetime_start, '-60 seconds')")
+    con.commit()
+    con.close()
+    storage = tune.check_storage(url(db))
+    try:
+        tune.open_study(storage, "raced", {"direction": "maximize"}, 0)
+    finally:
+        tune.close_storage(storage)
+    assert trial_states(db, "raced") == ["FAIL"]
 
 
 def _silent_peer():

@@ -20,7 +20,9 @@ together). Each tuner records a **heartbeat** for each of its running trials
 every :data:`HEARTBEAT_S` seconds (Optuna's ``trial_heartbeats`` table). A
 trial whose heartbeat is older than :data:`GRACE_S` belongs to a tuner that
 died (SIGKILL, a power cut): any tuner of the study marks it failed, when it
-starts and then every heartbeat. No tuner ever fails a trial of a live one;
+starts and then every heartbeat; so is a running trial that never had a
+heartbeat and started longer than :data:`GRACE_S` ago (its tuner died between
+asking for it and its first heartbeat). No tuner ever fails a trial of a live one;
 if one is ended anyway (a tuner stalled past the grace period), its result
 is dropped with one line and the tuner goes on.
 
@@ -284,10 +286,44 @@ def close_storage(storage):
 
 
 def fail_stale(study):
-    """Mark failed the running trials of dead tuners (no heartbeat for :data:`GRACE_S`)."""
+    """Mark failed the running trials of dead tuners: those whose heartbeat is older than
+    the grace period (:data:`GRACE_S`), and those that never had one and started longer ago
+    than that (a tuner killed between Optuna's ask and its first heartbeat: Optuna's own
+    check passes over a trial without a heartbeat, which would stay RUNNING forever)."""
     import optuna
 
     optuna.storages.fail_stale_trials(study)
+    storage = study._storage  # Optuna wraps an RDB storage in its cache
+    backend = getattr(storage, "_backend", storage)
+    if not isinstance(backend, optuna.storages.RDBStorage) or backend.heartbeat_interval is None:
+        return
+    for trial_id in _unbeaten_stale(study, backend):
+        try:
+            storage.set_trial_state_values(trial_id, state=optuna.trial.TrialState.FAIL)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            pass  # another tuner (or its own tell) ended it just now
+
+
+def _unbeaten_stale(study, storage):
+    """Ids of ``study``'s running trials without a heartbeat that started more than the
+    grace period ago (on this machine's clock, as Optuna stamps a trial's start)."""
+    import datetime
+
+    import optuna
+    from optuna.storages._rdb import models
+    from optuna.storages._rdb.storage import _create_scoped_session
+
+    grace = storage.grace_period if storage.grace_period is not None else GRACE_S
+    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    cutoff = datetime.datetime.now() - datetime.timedelta(seconds=grace)
+    old = dict((t._trial_id, t) for t in running
+               if t.datetime_start is not None and t.datetime_start < cutoff)
+    if not old:
+        return []
+    with _create_scoped_session(storage.scoped_session) as session:
+        beating = set(row[0] for row in session.query(models.TrialHeartbeatModel.trial_id)
+                      .filter(models.TrialHeartbeatModel.trial_id.in_(list(old))).all())
+    return sorted(i for i in old if i not in beating)
 
 
 def open_study(storage, name, meta, seed, meta_key=META_KEY):
