@@ -40,6 +40,7 @@ image is malformed``, user attributes that are not JSON) is one line naming
 the storage and the cause.
 """
 
+import math
 import os
 import stat
 import threading
@@ -438,8 +439,7 @@ def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress
         try:
             for key, value in attrs:
                 trial.set_user_attr(key, value)
-            for key, value in constraints:  # Optuna's constraints: what TPE ranks by
-                trial.set_constraint(key, value)
+            set_constraints(trial, constraints)
             study.tell(trial, *args, **kwargs)
         except optuna.exceptions.UpdateFinishedTrialError:
             if say is not None:
@@ -486,6 +486,21 @@ def optimize(study, trials, space, fixed, task_of, executor, stop=None, progress
             tell(trial, state=fail)
     return done
 
+
+def set_constraints(trial, constraints):
+    """``Trial.set_constraint(key, value)`` for each pair of a new trial (Optuna's
+    constraints: what TPE ranks by), the same system attributes written, without the read
+    of all the trial's system attributes that each call makes first (a storage round trip
+    per constraint: a fifth of a short study's time)."""
+    from optuna.trial._trial import _CONSTRAINTS_KEY
+
+    for key, value in constraints:
+        value = float(value)
+        if math.isnan(value):
+            raise ValueError("constraint %r is NaN: expected a number" % (key,))
+        name = "%s:%s" % (_CONSTRAINTS_KEY, key)
+        trial.storage.set_trial_system_attr(trial._trial_id, name, value)
+        trial._cached_frozen_trial.system_attrs[name] = value
 
 
 class Heartbeats:
