@@ -63,7 +63,7 @@ from sim import batch_kernel as _kernel
 from sim.batch_controllers import form as batch_form
 from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Normals, Words, keys
-from sim.batch_world import BatchSensor, BatchWorld
+from sim.batch_world import SERIES_FROM, BatchSensor, BatchWorld
 from sim.batch_zones import RoomZones
 from sim.engine import check_job, result_row
 
@@ -370,6 +370,14 @@ def _scenarios_of(jobs, scen=None, cache=None):
     return out
 
 
+def _sorted_order(counts, scens):
+    """A batch's robot order: longest first (the running robots are a prefix), then by
+    scenario (one slice each)."""
+    first_seen = {}
+    group = [first_seen.setdefault(id(sc), len(first_seen)) for sc in scens]
+    return sorted(range(len(counts)), key=lambda i: (-counts[i], group[i]))
+
+
 def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None, fast=None):
     """Run ``jobs`` (one batch: the same :func:`group_key`) together; return their results
     in order, and a :class:`Recording` too with ``record=True``. ``scen``: the scenario of
@@ -391,10 +399,7 @@ def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None, fast=N
     if _prepared is None:
         _prepared = form.prepare(jobs)
     counts = [slot_count(float(j.duration_s), float(j.interval_s)) for j in jobs]
-    first_seen = {}
-    group = [first_seen.setdefault(id(sc), len(first_seen)) for sc in scens]
-    # longest first (the running robots are a prefix), then by scenario (one slice each)
-    order = sorted(range(len(jobs)), key=lambda i: (-counts[i], group[i]))
+    order = _sorted_order(counts, scens)
     sj = [jobs[i] for i in order]
     if fast is None:
         fast = _kernel.use_for(max(counts), len(jobs))
@@ -413,6 +418,33 @@ class _Batch:
     """One batch run (robots sorted longest first): the slot loop and the results."""
 
     def __init__(self, jobs, counts, scens, form, prepared, record, order, fast=False):
+        uniq, which = self._world(jobs, counts, scens)
+        n = self.n
+        slots = int(self.counts[0]) if n else 0
+        self.ctrl = form(jobs, prepared, slots)
+        self.readers = _Readers(uniq, which, self.ctrl.pair)
+        per = self.per = self.readers.per
+        self.pair = self.ctrl.pair
+        seeds = [j.seed for j in jobs]
+        self.words = Words(keys(seeds, "decide")) if self.ctrl.uses_words else None
+        self.normals = Normals(keys(seeds, "world"), per * (3 if self.pair else 1))
+        self._outputs(jobs, record, order)
+        self.q_final = np.zeros((n, 4, 2)) if record and hasattr(self.ctrl, "q") else None
+        # the compiled loops: not with the watchdog, a recording, traces or action bins
+        self.fast = bool(fast) and self.world.watchdog is None and not record \
+            and not self.traced and self.bins is None
+        if self.fast:
+            _kernel.compile_all()
+            self.world.fast = True
+            self.readers.loops()
+            if self.ctrl.has_loop:
+                self.ctrl.compile_loop()
+        self._run(slots)
+
+    def _world(self, jobs, counts, scens, series=None):
+        """The robots' world, metrics and zones (what every controller of a batch shares);
+        ``(distinct scenarios, each robot's)``. ``series``: the world's sin/cos rule (None:
+        by the batch's size, :class:`sim.batch_world.SinCos`)."""
         self.jobs = jobs
         self.scens = scens
         distinct = {}
@@ -440,7 +472,8 @@ class _Batch:
             if len(set(tuple(sc.peak) for sc in uniq)) > 1:
                 peak = np.array([sc.peak for sc in scens], dtype=np.float64)
         try:
-            self.world = BatchWorld(x, y, h, dt_max, arena=arena, watchdog=jobs[0].watchdog_s)
+            self.world = BatchWorld(x, y, h, dt_max, arena=arena, watchdog=jobs[0].watchdog_s,
+                                    series=series)
         except BadParameter as e:
             raise BadParameter(_name_robot(str(e), jobs))
         self.metrics = BatchMetrics(peak, self.world.x, self.world.y, scen.capture_radius,
@@ -449,14 +482,12 @@ class _Batch:
         # decoys (the same in every scenario of a batch: geometry_key); the world tells
         # zones.observer of every motion
         self.zones = RoomZones(self.metrics, scen, self.world.x, self.world.y)
-        slots = int(self.counts[0]) if n else 0
-        self.ctrl = form(jobs, prepared, slots)
-        self.readers = _Readers(uniq, which, self.ctrl.pair)
-        per = self.per = self.readers.per
-        self.pair = self.ctrl.pair
-        seeds = [j.seed for j in jobs]
-        self.words = Words(keys(seeds, "decide")) if self.ctrl.uses_words else None
-        self.normals = Normals(keys(seeds, "world"), per * (3 if self.pair else 1))
+        self._peak = peak
+        return uniq, which
+
+    def _outputs(self, jobs, record, order):
+        """Action bins, traces, the recording and the results' places."""
+        n, peak = self.n, self._peak
         self.want_bins = [j.action_bins for j in jobs]
         self.bins = BatchActionBins(n, peak) if any(self.want_bins) else None
         self.traced = [i for i, j in enumerate(jobs) if j.trace_path]
@@ -466,17 +497,6 @@ class _Batch:
         self.dead = np.zeros(n, dtype=bool)
         self.failed = {}  # sorted position -> message
         self.out = [None] * n  # per sorted position: (metrics, decisions, bumps, final)
-        self.q_final = np.zeros((n, 4, 2)) if record and hasattr(self.ctrl, "q") else None
-        # the compiled loops: not with the watchdog, a recording, traces or action bins
-        self.fast = bool(fast) and self.world.watchdog is None and not record \
-            and not self.traced and self.bins is None
-        if self.fast:
-            _kernel.compile_all()
-            self.world.fast = True
-            self.readers.loops()
-            if self.ctrl.has_loop:
-                self.ctrl.compile_loop()
-        self._run(slots)
 
     # -- the slot loop ---------------------------------------------------------------
     def _run(self, slots):
@@ -609,15 +629,17 @@ class _Batch:
         values["normals"] = np.array(xi).reshape(len(xi), m)
         self.rec.add(m, **values)
 
-    def _fail(self, bad, values, what):
+    def _fail(self, bad, values, what, lo=0):
+        """Stop the runs where ``bad`` (robots ``lo`` on), naming each once."""
         for i in np.flatnonzero(bad).tolist():
-            if i not in self.failed:
+            if lo + i not in self.failed:
                 value = values[i] if not isinstance(values, tuple) else \
                     (float(values[0][i]), float(values[1][i]))
-                self.failed[i] = ("%s %r of %s is not finite: expected a finite float; the "
-                                  "run was stopped" % (what, value if isinstance(value, tuple)
-                                                       else float(value), _describe(self.jobs[i])))
-        self.dead |= bad
+                self.failed[lo + i] = ("%s %r of %s is not finite: expected a finite float; "
+                                       "the run was stopped"
+                                       % (what, value if isinstance(value, tuple)
+                                          else float(value), _describe(self.jobs[lo + i])))
+        self.dead[lo:lo + len(bad)] |= bad
 
     # -- runs that end -------------------------------------------------------------------
     def _finish(self, lo, hi, t_prev):
@@ -633,7 +655,7 @@ class _Batch:
         fh = np.degrees(np.arctan2(np.sin(h), np.cos(h)))  # trace.heading_deg
         fh[fh == -180.0] = 180.0
         fx, fy, fh = world.x[lo:hi].tolist(), world.y[lo:hi].tolist(), fh.tolist()
-        decisions = self.ctrl.steps[lo:hi].tolist()
+        decisions = self._steps(lo, hi)
         bumps = world.bumps[lo:hi].tolist()
         for j, i in enumerate(range(lo, hi)):
             mi = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],
@@ -643,12 +665,20 @@ class _Batch:
         if self.q_final is not None:
             self.q_final[lo:hi] = self.ctrl.q[lo:hi]
 
-    def _shrink(self, m):
+    def _steps(self, lo, hi):
+        """The decisions taken by robots ``[lo, hi)``."""
+        return self.ctrl.steps[lo:hi].tolist()
+
+    def _shrink_world(self, m):
         self.world.shrink(m)
         self.metrics.shrink(m)
         if self.zones.decoys is not None:
             for each in self.zones.decoys._each:
                 each.shrink(m)
+        self.dead = self.dead[:m]
+
+    def _shrink(self, m):
+        self._shrink_world(m)
         self.ctrl.shrink(m)
         if self.words is not None:
             self.words.shrink(m)
@@ -656,7 +686,6 @@ class _Batch:
         self.readers.shrink(m)
         if self.bins is not None:
             self.bins.shrink(m)
-        self.dead = self.dead[:m]
         if self.traced:
             self.traced_idx = self.traced_idx[self.traced_idx < m]
 
@@ -678,6 +707,193 @@ class _Batch:
                                    self.bins.result(i) if self.want_bins[i] else None,
                                    engine=ENGINE))
         return rows
+
+
+class _Part:
+    """The robots ``[lo, hi)`` of a merged batch that one group's controller drives, with
+    that group's sensors and random streams (``m``: how many of them still run)."""
+
+    __slots__ = ("lo", "hi", "m", "ctrl", "readers", "per", "words", "normals")
+
+    def __init__(self, form, jobs, scens, prepared, lo, hi, slots):
+        distinct = {}
+        which = np.array([distinct.setdefault(id(sc), len(distinct)) for sc in scens],
+                         dtype=np.int64)
+        uniq = list(dict((id(sc), sc) for sc in scens).values())
+        self.lo, self.hi, self.m = lo, hi, hi - lo
+        self.ctrl = form(jobs, prepared, slots)
+        self.readers = _Readers(uniq, which, self.ctrl.pair)
+        self.per = self.readers.per
+        seeds = [j.seed for j in jobs]
+        self.words = Words(keys(seeds, "decide")) if self.ctrl.uses_words else None
+        self.normals = Normals(keys(seeds, "world"), self.per * (3 if self.ctrl.pair else 1))
+
+    def shrink(self, m):
+        self.m = m
+        self.ctrl.shrink(m)
+        if self.words is not None:
+            self.words.shrink(m)
+        self.normals.shrink(m)
+        self.readers.shrink(m)
+
+
+class _Merged(_Batch):
+    """Several batches (groups of :func:`group_key`) in one slot loop: one world, one
+    metrics and zones for all their robots, so that a slot's numpy calls for the motion and
+    the metrics are paid once for all of them; each group keeps its controller, its
+    sensors and its random streams on its own slice of the robots, in the order its own
+    batch has. :func:`plan_merges` merges only groups that give each robot the same bits
+    as its own batch: the groups' runs are ordered so that the running robots stay a
+    prefix and each group one slice (no group's run lengths overlap another's), each group
+    is below the size from which the world uses its sin/cos series (the merged world keeps
+    libm), and nothing is traced, recorded or binned."""
+
+    def __init__(self, jobs, counts, scens, groups, order):
+        self._world(jobs, counts, scens, series=False)
+        self.parts = [_Part(form, jobs[lo:hi], scens[lo:hi], prepared, lo, hi,
+                            int(self.counts[lo])) for form, lo, hi, prepared in groups]
+        self._outputs(jobs, False, order)
+        self.q_final = None
+        self.fast = False
+        self.ctrl = None
+        self.clip = not all(part.ctrl.within_limits for part in self.parts)
+        self._run(int(self.counts[0]) if self.n else 0)
+
+    def _slot(self, k, m, walls, t):
+        world = self.world
+        hazard = None
+        if walls and world.bumped.any():
+            hazard = world.bumped.copy()
+            world.stop(hazard)
+            world.bumped[:] = False
+        if self.failed and self.dead.any():
+            hazard = self.dead.copy() if hazard is None else hazard | self.dead
+            world.stop(self.dead)
+        v_all = np.empty(m)
+        w_all = np.empty(m)
+        for part in self.parts:
+            lo = part.lo
+            if lo >= m:
+                break
+            hi = lo + part.m
+            v, w = self._decide(part, k, _Subset(world, slice(lo, hi)),
+                                None if hazard is None else hazard[lo:hi])
+            v_all[lo:hi] = v
+            w_all[lo:hi] = w
+        world.command(v_all, w_all, clip=self.clip)  # elementwise: as each group's own
+
+    def _decide(self, part, k, world, hazard):
+        """One part's readings and decision, as :meth:`_Batch._slot` makes them; its
+        commands (the world clips them), zero where it skips."""
+        ctrl, readers, per, normals = part.ctrl, part.readers, part.per, part.normals
+        lo = part.lo
+        if part.words is not None:
+            part.words.draw(k)
+        if ctrl.pair is None:
+            reading = total = readers.read(world, normals.slot(k, 0, per), 0)
+        else:
+            left = readers.read(world, normals.slot(k, per, per), 1)
+            right = readers.read(world, normals.slot(k, 2 * per, per), 2)
+            reading = (left, right)
+            total = left + right
+        if not math.isfinite(float(np.add.reduce(total))):
+            bad = ~np.isfinite(total)
+            if hazard is not None:
+                bad &= ~hazard
+            if bad.any():
+                self._fail(bad, reading, "reading", lo)
+                hazard = bad if hazard is None else hazard | bad
+        skip = None if hazard is None else np.flatnonzero(hazard)
+        v, w = ctrl.decide(reading, part.words, k == 0, skip)
+        if ctrl.may_overflow and not math.isfinite(float(np.add.reduce(w)) +
+                                                   float(np.add.reduce(v))):
+            bad = ~(np.isfinite(w) & np.isfinite(v))
+            self._fail(bad, w, "command", lo)
+            v = np.where(bad, 0.0, v)
+            w = np.where(bad, 0.0, w)
+            hazard = bad if hazard is None else hazard | bad
+            skip = np.flatnonzero(hazard)
+        if skip is not None and len(skip):  # a skipped robot stays stopped: no command
+            v = np.array(v, dtype=np.float64)
+            w = np.array(w, dtype=np.float64)
+            v[skip] = 0.0
+            w[skip] = 0.0
+        return v, w
+
+    def _steps(self, lo, hi):
+        out = []
+        for part in self.parts:
+            a, b = max(lo, part.lo), min(hi, part.lo + part.m)
+            if a < b:
+                out += part.ctrl.steps[a - part.lo:b - part.lo].tolist()
+        return out
+
+    def _shrink(self, m):
+        self._shrink_world(m)
+        for part in self.parts:
+            keep = min(max(m - part.lo, 0), part.m)
+            if keep < part.m:
+                part.shrink(keep)
+
+
+def plan_merges(jobs, batches, scens, fast, max_robots=MAX_ROBOTS):
+    """``[[batch, ...]]``: :func:`plan_batches`' batches in the slot loops that run them;
+    a list of several is one :class:`_Merged` loop (its conditions there), ``fast[b]``
+    whether batch ``b`` runs on the compiled loops (such a batch runs alone)."""
+    alone, pools = [], {}
+    for b, (chunk, _) in enumerate(batches):
+        job = jobs[chunk[0]]
+        if fast[b] or len(chunk) >= SERIES_FROM or any(
+                jobs[i].trace_path or jobs[i].action_bins for i in chunk):
+            alone.append([b])
+            continue
+        key = (geometry_key(scens[chunk[0]]),
+               None if job.watchdog_s is None else float(job.watchdog_s))
+        pools.setdefault(key, []).append(b)
+    out = []
+    for members in pools.values():
+        spans = {}
+        for b in members:
+            counts = [slot_count(float(jobs[i].duration_s), float(jobs[i].interval_s))
+                      for i in batches[b][0]]
+            spans[b] = (max(counts), min(counts))
+        members.sort(key=lambda b: (-spans[b][0], -spans[b][1], b))
+        loop, size = [], 0
+        for b in members:
+            n = len(batches[b][0])
+            if loop and (spans[loop[-1]][1] < spans[b][0] or size + n > max_robots):
+                out.append(loop)
+                loop, size = [], 0
+            loop.append(b)
+            size += n
+        if loop:
+            out.append(loop)
+    return sorted(alone + out)
+
+
+def _run_merged(jobs, batches, scens):
+    """Run several batches in one :class:`_Merged` slot loop; their results, per batch."""
+    sj, ss, counts, groups, order, spans = [], [], [], [], [], []
+    for chunk, prepared in batches:
+        c = [slot_count(float(jobs[i].duration_s), float(jobs[i].interval_s)) for i in chunk]
+        local = _sorted_order(c, [scens[i] for i in chunk])
+        lo = len(sj)
+        sj += [jobs[chunk[i]] for i in local]
+        ss += [scens[chunk[i]] for i in local]
+        counts += [c[i] for i in local]
+        groups.append((batch_form(jobs[chunk[0]].controller), lo, len(sj),
+                       [prepared[i] for i in local]))
+        order += [lo + i for i in local]  # unused (no recording): the sorted positions
+        spans.append((lo, local))
+    run = _Merged(sj, counts, ss, groups, order)
+    rows = run.results()
+    out = []
+    for (lo, local), (chunk, _) in zip(spans, batches):
+        mine = [None] * len(chunk)
+        for pos, i in enumerate(local):
+            mine[i] = rows[lo + pos]
+        out.append(mine)
+    return out
 
 
 def _trace_slot(rows, idx, t, world, reading, ctrl, hazard):
@@ -761,17 +977,23 @@ def run_jobs(jobs, progress: Optional[Callable] = None, max_robots: int = MAX_RO
     fast = _kernel.use_for(sum(max(slot_count(float(jobs[i].duration_s),
                                               float(jobs[i].interval_s)) for i in chunk)
                                for chunk, _ in batches if _kernel.suits(len(chunk))))
-    for chunk, prepared in batches:
-        batch = run_batch([jobs[i] for i in chunk], _scens=[scens[i] for i in chunk],
-                          _prepared=prepared, fast=fast and _kernel.suits(len(chunk)))
-        for i, r in zip(chunk, batch):
-            if "failed" in r:
-                failed.append((i, r["failed"]))
-                r = None
-            results[i] = r
-            done += 1
-            if progress is not None:
-                progress(done, len(jobs), jobs[i])
+    fast = [fast and _kernel.suits(len(chunk)) for chunk, _ in batches]
+    for loop in plan_merges(jobs, batches, scens, fast, max_robots):
+        if len(loop) > 1:
+            ran = _run_merged(jobs, [batches[b] for b in loop], scens)
+        else:
+            chunk, prepared = batches[loop[0]]
+            ran = [run_batch([jobs[i] for i in chunk], _scens=[scens[i] for i in chunk],
+                             _prepared=prepared, fast=fast[loop[0]])]
+        for b, batch in zip(loop, ran):
+            for i, r in zip(batches[b][0], batch):
+                if "failed" in r:
+                    failed.append((i, r["failed"]))
+                    r = None
+                results[i] = r
+                done += 1
+                if progress is not None:
+                    progress(done, len(jobs), jobs[i])
     if failed:
         failed.sort()
         more = "" if len(failed) == 1 else " (and %d more runs)" % (len(failed) - 1)

@@ -44,7 +44,7 @@ from minitaxis.errors import BadParameter
 from minitaxis.robot import BODY_RADIUS_M, MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
 from sim.batch_kernel import world as _loops
 
-__all__ = ["BatchWorld", "BatchSensor", "SinCos", "RENORM_SLOTS"]
+__all__ = ["BatchWorld", "BatchSensor", "SinCos", "RENORM_SLOTS", "SERIES_FROM"]
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -54,7 +54,7 @@ _OUT_SIGN = np.array([[1.0], [-1.0], [1.0], [-1.0]])  # walls x = max, x = min, 
 WRAP_SLOTS = 8  # wrap the heading angles into (-pi, pi] this often (and at the end)
 RENORM_SLOTS = 64  # re-derive the heading vector from the angle this often (a multiple)
 _HALF_BELOW = 0.75  # rad: halve the angle until it is below this before the series
-_SERIES_FROM = 2048  # robots: below this, two libm calls beat ~30 calls of the series
+SERIES_FROM = 2048  # robots: below this, two libm calls beat ~30 calls of the series
 
 
 class SinCos:
@@ -95,7 +95,7 @@ class SinCos:
         """Whether ``n`` angles are evaluated by the series (else by libm)."""
         if self.libm:
             return False
-        return n >= _SERIES_FROM if self.series is None else self.series
+        return n >= SERIES_FROM if self.series is None else self.series
 
     def _buffers(self, n):
         bufs = self.__dict__.get("_bufs")
@@ -144,12 +144,13 @@ class BatchWorld:
     """N robot poses in the plane, optionally walled in; see the module docstring.
 
     ``BatchWorld(x, y, heading, dt_max, arena=None, body_radius=BODY_RADIUS_M,
-    watchdog=None)``: start arrays (heading in rad); ``dt_max`` the longest
-    piece of motion (it sizes the series for ``sin``/``cos``).
+    watchdog=None, series=None)``: start arrays (heading in rad); ``dt_max`` the longest
+    piece of motion (it sizes the series for ``sin``/``cos``); ``series``: the series
+    (True) or libm (False) for ``sin``/``cos``, None: by the number of robots.
     """
 
     def __init__(self, x, y, heading, dt_max, arena=None, body_radius=BODY_RADIUS_M,
-                 watchdog=None):
+                 watchdog=None, series=None):
         self.n = len(x)
         self.x = np.array(x, dtype=np.float64)
         self.y = np.array(y, dtype=np.float64)
@@ -170,8 +171,10 @@ class BatchWorld:
         if arena is not None:
             self._set_arena(arena, r)
         self.dt_max = float(dt_max)
-        # the series or libm for this batch's whole run, by its size at the start
-        self.trig = SinCos(0.5 * MAX_ANGULAR_RAD_S * self.dt_max, series=self.n >= _SERIES_FROM)
+        # the series or libm for this batch's whole run, by its size at the start (or as
+        # the caller says: a merged batch keeps each of its groups' own rule)
+        self.trig = SinCos(0.5 * MAX_ANGULAR_RAD_S * self.dt_max,
+                           series=self.n >= SERIES_FROM if series is None else bool(series))
         self._slots = 0
         self._dotp = None  # (metrics, heading . (position - peak)) after the last step
         self._spare = None  # buffers the next step writes into (made on first use)
