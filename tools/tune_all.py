@@ -42,10 +42,9 @@ document (its best trial per room).
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -58,7 +57,6 @@ from sim import presets  # noqa: E402
 from sim.tune import suite as suites  # noqa: E402
 
 SUITE_PATH = os.path.join(str(ROOT), "sim", "data", "tuning-suite.toml")
-CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
 
 
 def tune_argv(controller, suite, storage):
@@ -76,16 +74,22 @@ def tune_argv(controller, suite, storage):
 
 
 def tune_one(controller, suite, storage, log):
-    """Run ``minitaxis tune`` for ``controller``; its JSON document."""
+    """Run ``minitaxis tune`` for ``controller`` in this process (its imports paid once per
+    process, not once per study); its JSON document."""
+    import contextlib
+    import io
+
+    from minitaxis.cli import main as cli_main
+
     t0 = time.perf_counter()
-    proc = subprocess.run(CLI + tune_argv(controller, suite, storage), stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        status = cli_main(tune_argv(controller, suite, storage))
     took = time.perf_counter() - t0
-    if proc.returncode != 0:
-        sys.stderr.write(proc.stderr)
-        raise SystemExit("tune_all: %s failed with exit status %d" % (controller,
-                                                                      proc.returncode))
-    doc = json.loads(proc.stdout)
+    sys.stderr.write(err.getvalue())  # tune's own lines (a dropped trial), if any
+    if status != 0:
+        raise SystemExit("tune_all: %s failed with exit status %d" % (controller, status))
+    doc = json.loads(out.getvalue())
     doc["wall_s"] = took
     best = doc["best"]
     log.write("%s: %d trials, best trial %d, objective %.4g%s, %.0f s\n" % (
@@ -123,14 +127,22 @@ def validate(controller, suite, storage, log):
     from sim import tune
 
     specs = [(name, {"room": path}) for name, path in zip(suite["names"], suite["rooms"])]
+    chosen = candidates(storage, controller, suite["top"])
+    tasks = [tune.make_task(controller, settings, specs, suite["validation_seeds"],
+                            suite["validation_seed"], suite["duration"], suite["engine"],
+                            objective=suite["objective"], min_reach=suite["min_reach"],
+                            min_retention=suite["min_retention"], starts=suite["starts"])
+             for _, settings, _ in chosen]
+    if suite["engine"] == "batch":  # every candidate's runs in one batch (the same results)
+        outs = tune.evaluate_many(tasks)
+        for out in outs:
+            if isinstance(out, Exception):
+                raise out
+    else:
+        outs = [tune.evaluate(task) for task in tasks]
     scored = []
     seconds = 0.0
-    for label, settings, tuned in candidates(storage, controller, suite["top"]):
-        task = tune.make_task(controller, settings, specs, suite["validation_seeds"],
-                              suite["validation_seed"], suite["duration"], suite["engine"],
-                              objective=suite["objective"], min_reach=suite["min_reach"],
-                              min_retention=suite["min_retention"], starts=suite["starts"])
-        out = tune.evaluate(task)
+    for (label, settings, tuned), out in zip(chosen, outs):
         seconds += out["seconds"]
         scored.append((tune.rank_key(tune.DIRECTIONS[suite["objective"]], out["score"],
                                      out["violation"]), label, tuned, out))
@@ -162,8 +174,9 @@ def build_parser():
     parser.add_argument("--engine", choices=("scalar", "batch"),
                         help="the engine of every study (default: the suite's)")
     parser.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
-                        help="studies run at once, each in its own process (default: the "
-                             "machine's cores); the studies do not depend on it")
+                        help="studies run at once, in that many worker processes, each "
+                             "study then validated by its worker (default: the machine's "
+                             "cores); the studies do not depend on it")
     return parser
 
 
@@ -250,20 +263,37 @@ def header(suite, args, docs, total):
     return budget, comments
 
 
+def study(controller, suite, storage):
+    """``controller``'s study and its validation: ``(document, tuned values)``."""
+    doc = tune_one(controller, suite, storage, sys.stderr)
+    label, tuned, ranking, seconds = validate(controller, suite, storage, sys.stderr)
+    doc["validation"] = {"chosen": label, "ranking": ranking, "seconds": seconds}
+    return doc, tuned
+
+
+def heaviest_first(names):
+    """``names`` by decisions per run, most first (the studies that take longest start
+    first, so that the workers end together)."""
+    return sorted(names, key=lambda c: controllers.get(c).interval(None, 1.5))
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
     suite = load_suite(args)
     names = args.controller or list(controllers.ALONE)
     t0 = time.perf_counter()
-    with ThreadPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
-        futures = [(c, pool.submit(tune_one, c, suite, args.storage, sys.stderr))
-                   for c in names]
-        docs = dict((c, f.result()) for c, f in futures)
-    tables = {}
-    for c in names:
-        label, tuned, ranking, seconds = validate(c, suite, args.storage, sys.stderr)
-        docs[c]["validation"] = {"chosen": label, "ranking": ranking, "seconds": seconds}
-        tables[c] = tuned
+    jobs = min(args.jobs, len(names))
+    if jobs == 1:
+        done = dict((c, study(c, suite, args.storage)) for c in names)
+    else:  # forked workers: this process's imports, each study's own storage connection
+        import multiprocessing
+
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+            futures = dict((c, pool.submit(study, c, suite, args.storage))
+                           for c in heaviest_first(names))
+            done = dict((c, futures[c].result()) for c in names)
+    docs = dict((c, done[c][0]) for c in names)
+    tables = dict((c, done[c][1]) for c in names)
     total = time.perf_counter() - t0
     budget, comments = header(suite, args, docs, total)
     text = presets.dumps_toml(budget, tables, comments)
