@@ -7,7 +7,12 @@ dicts, in order, with ``"engine": "batch"``. Every controller has a batch form
 differs: the controller kind (for the learner, its variant switches), the
 scenario (its field) and the watchdog; within a group every robot has its own
 settings, decision interval and duration. A group is split into
-:data:`MAX_ROBOTS` chunks for memory only.
+:data:`MAX_ROBOTS` chunks for memory only. Groups that share the scenarios'
+geometry and the watchdog run in one slot loop where that gives every robot
+the same bits as its group's own batch (:func:`plan_merges`): one world and
+one set of metrics move all their robots, each group's controller decides for
+its own slice, so a slot's motion and metrics are paid once, not once per
+controller kind.
 
 Stepping: robot ``i`` takes its decisions at ``k * interval_i`` while
 ``k * interval_i < duration_i - 1e-9`` (as :func:`minitaxis.loop.run_loop`);

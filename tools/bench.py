@@ -677,6 +677,15 @@ def _cli_seconds(argv: list[str]) -> float:
 
 
 COMPARE_ARGV = ["compare", "--seeds", "20", "--format", "json"]
+COMPARE_RUNS_PER_CONTROLLER = 4 * 5 * 20  # the thesis's 4 scenarios x 5 starts x --seeds
+
+
+def compare_controllers() -> int:
+    """The controllers ``minitaxis compare`` runs by default (every one of the registry's
+    that runs alone)."""
+    from minitaxis import controllers as registry
+
+    return len(registry.ALONE)
 
 
 def heavy_controller() -> str:
@@ -745,15 +754,27 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     with contextlib.redirect_stdout(io.StringIO()):
         heldout.main([])
     held, cpu = time.perf_counter() - t0, time.process_time() - c0
+    runs = len(heldout.rooms()) * compare_controllers() * 5 * heldout.SEEDS
+    per_run = held / runs
+    scalar_per_run = scalar / (compare_controllers() * COMPARE_RUNS_PER_CONTROLLER)
     rows.append(Row("study", "held-out suite (tools/heldout.py), batch", held, "s", None,
-                    "%.1f s of CPU; target <= 20 s on this machine: %s"
-                    % (cpu, _verdict(held <= 20.0, held / 20.0 - 1.0))))
+                    "%s runs (%d rooms x %d controllers x %d), %.1f s of CPU; %.2f ms per run, "
+                    "%.1fx less than a run of the scalar compare above (%.1f ms)"
+                    % ("{:,}".format(runs), len(heldout.rooms()), compare_controllers(),
+                       5 * heldout.SEEDS, cpu, per_run * 1e3, scalar_per_run / per_run,
+                       scalar_per_run * 1e3)))
     notes = ["study: wall time of one run each, in this process (imports and the sampler's "
              "own time included): `minitaxis %s --engine E`, `minitaxis %s --engine E "
              "--storage <fresh sqlite>` for each tuned controller (the batch engine evaluates "
              "its k = 13 trials as one batch; docs/engines.md) and `python tools/heldout.py` "
-             "(200 runs per cell, its default; the batch engine)."
-             % (" ".join(COMPARE_ARGV), " ".join(_tune_argv("C", 13)))]
+             "(200 runs per cell, its default; the batch engine). The held-out suite is not "
+             "run on the scalar engine here (it would take several minutes): its ratio is per "
+             "run, against the scalar compare's runs of the same controllers in this run "
+             "(other rooms: an estimate, not a measurement of the suite on the scalar "
+             "engine). Its first target, <= 20 s, was set for an earlier suite of 6 "
+             "conditions; the suite is now %d rooms x %d controllers x 200 runs."
+             % (" ".join(COMPARE_ARGV), " ".join(_tune_argv("C", 13)), len(heldout.rooms()),
+                compare_controllers())]
     return rows, notes
 
 
