@@ -612,12 +612,15 @@ def batch_memory(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
 # -- every controller on the batch engine ----------------------------------------------
 
 def controller_cases() -> list[tuple[str, float, float]]:
-    """``(name, interval, duration)`` of every registry controller: at its own interval or
-    the thesis's 1.5 s, runs of ``800 * min(1, interval)`` s (800 slots at most)."""
+    """``(name, interval, duration)`` of every registry controller with a batch form: at its
+    own interval or the thesis's 1.5 s, runs of ``800 * min(1, interval)`` s (800 slots at
+    most)."""
     from minitaxis import controllers as registry
 
     out = []
     for entry in registry.CONTROLLERS:
+        if entry.batch is None:  # scalar only (a team controller): nothing to time here
+            continue
         interval = float(entry.interval(None, 1.5))
         out.append((entry.name, interval, 800.0 * min(1.0, interval)))
     return out
