@@ -664,19 +664,34 @@ def batch_controllers(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     return rows, notes
 
 
-def _cli_seconds(argv: list[str]) -> float:
-    """Wall time of ``minitaxis ARGV`` run in this process, its output discarded."""
+def _cli_seconds(argv: list[str]) -> tuple[float, float]:
+    """``(wall, CPU)`` seconds of ``minitaxis ARGV`` run in this process, its output
+    discarded."""
     import contextlib
     import io
 
     from minitaxis.cli import main as cli_main
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
         status = cli_main(argv)
     if status != 0:
         raise SystemExit("bench: minitaxis %s failed (exit %d)" % (" ".join(argv), status))
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def _warm_imports() -> None:
+    """Import what either engine's compare and tune import (numpy, the engines, Optuna and
+    its storage's SQLAlchemy and Alembic), so that neither engine's first timed call pays
+    the other's imports."""
+    import optuna  # noqa: F401
+
+    import sim.batch  # noqa: F401
+    import sim.compare  # noqa: F401
+    from sim import tune
+
+    storage = tune.check_storage("sqlite:///:memory:")
+    tune.close_storage(storage)
 
 
 COMPARE_ARGV = ["compare", "--seeds", "20", "--format", "json"]
@@ -725,14 +740,17 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
     import tempfile
 
     rows = []
-    scalar = _cli_seconds(COMPARE_ARGV + ["--engine", "scalar"])
-    batch = _cli_seconds(COMPARE_ARGV + ["--engine", "batch"])
+    _warm_imports()
+    scalar, scalar_cpu = _cli_seconds(COMPARE_ARGV + ["--engine", "scalar"])
+    batch, batch_cpu = _cli_seconds(COMPARE_ARGV + ["--engine", "batch"])
     ratio = scalar / batch
     rows.append(Row("study", "compare, all controllers, --seeds 20, batch", batch, "s", None,
-                    "%.1fx faster than scalar; target >= 10x: %s"
-                    % (ratio, _verdict(ratio >= 10.0, 1.0 - ratio / 10.0))))
+                    "%.1fx faster than scalar (CPU: %.1f s, %.1fx); target >= 10x: %s"
+                    % (ratio, batch_cpu, scalar_cpu / batch_cpu,
+                       _verdict(ratio >= 10.0, 1.0 - ratio / 10.0))))
     rows.append(Row("study", "compare, all controllers, --seeds 20, scalar", scalar, "s",
-                    scalar / batch, "the reference engine (the core's run_loop)"))
+                    scalar / batch, "the reference engine (the core's run_loop); CPU %.1f s"
+                    % scalar_cpu))
     for controller, trials in tune_cases():
         with tempfile.TemporaryDirectory() as tmp:
             times = {}
@@ -740,13 +758,15 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
                 url = "sqlite:///" + os.path.join(tmp, engine + ".db")
                 times[engine] = _cli_seconds(_tune_argv(controller, trials)
                                              + ["--engine", engine, "--storage", url])
-        ratio = times["scalar"] / times["batch"]
+        ratio = times["scalar"][0] / times["batch"][0]
         label = "tune %s, %d trials x 80 runs" % (controller, trials)
-        rows.append(Row("study", label + ", batch", times["batch"], "s", None,
-                        "%.1fx faster than scalar; target >= 4x: %s"
-                        % (ratio, _verdict(ratio >= 4.0, 1.0 - ratio / 4.0))))
-        rows.append(Row("study", label + ", scalar", times["scalar"], "s", ratio,
-                        "the reference engine, one trial at a time"))
+        rows.append(Row("study", label + ", batch", times["batch"][0], "s", None,
+                        "%.1fx faster than scalar (CPU: %.1f s, %.1fx); target >= 4x: %s"
+                        % (ratio, times["batch"][1], times["scalar"][1] / times["batch"][1],
+                           _verdict(ratio >= 4.0, 1.0 - ratio / 4.0))))
+        rows.append(Row("study", label + ", scalar", times["scalar"][0], "s", ratio,
+                        "the reference engine, one trial at a time; CPU %.1f s"
+                        % times["scalar"][1]))
     sys.path.insert(0, str(ROOT / "tools"))
     import contextlib
     import io
@@ -766,8 +786,10 @@ def study(args: argparse.Namespace) -> tuple[list[Row], list[str]]:
                     % ("{:,}".format(runs), len(heldout.rooms()), compare_controllers(),
                        5 * heldout.SEEDS, cpu, per_run * 1e3, scalar_per_run / per_run,
                        scalar_per_run * 1e3)))
-    notes = ["study: wall time of one run each, in this process (imports and the sampler's "
-             "own time included): `minitaxis %s --engine E`, `minitaxis %s --engine E "
+    notes = ["study: wall and CPU time of one run each, in this process, after the imports "
+             "both engines share (numpy, the engines, Optuna, SQLAlchemy and Alembic: else the "
+             "first engine timed pays them; a fresh process adds about 2-3 s to either), the "
+             "storage's setup and the sampler's own time included: `minitaxis %s --engine E`, `minitaxis %s --engine E "
              "--storage <fresh sqlite>` for each tuned controller (the batch engine evaluates "
              "its k = 13 trials as one batch; docs/engines.md) and `python tools/heldout.py` "
              "(200 runs per cell, its default; the batch engine). The held-out suite is not "
