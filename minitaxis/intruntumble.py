@@ -42,6 +42,7 @@ from minitaxis.errors import BadParameter
 from minitaxis.intlearner import _int_reading as int_reading
 from minitaxis.learner import as_reading
 from minitaxis.motion import NAMES, SETTINGS
+from minitaxis.prng import check_stream
 from minitaxis.setting import check_phase
 
 DRAW_BITS = 24
@@ -93,11 +94,7 @@ class IntMotion:
         if values["turn_rate_min"] > values["turn_rate_max"]:
             raise BadParameter("turn_rate_min=%r is above turn_rate_max=%r: expected min <= max"
                                % (values["turn_rate_min"], values["turn_rate_max"]))
-        if rng is None:
-            rng = _default_source()
-        elif not callable(rng):
-            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
-        self._rng = rng
+        self._rng = _default_source() if rng is None else check_stream(rng)
         self._settings = values
         self.active = _milli(values["active_speed"])
         self.noise = _milli(values["heading_noise"])

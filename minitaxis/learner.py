@@ -62,6 +62,7 @@ The module runs unchanged under MicroPython.
 from minitaxis.errors import BadParameter, BadReading
 from minitaxis import variants as variants_module
 from minitaxis.params import Q_BOUND, Params
+from minitaxis.prng import check_stream, own_stream
 from minitaxis.setting import is_bool
 from minitaxis.statecheck import FLOAT, StateCheck, core_rows
 
@@ -72,16 +73,7 @@ _STATE_KEYS = ("format", "params", "q", "phase", "state", "action", "reward", "m
 
 
 def _default_rng():
-    import random
-
-    if hasattr(random, "Random"):
-        return random.Random(0).random
-    # MicroPython: no random.Random; a stream of this object's own, not the
-    # module-wide generator that a learner and a motion would share; one
-    # small-int xorshift step and one float per draw.
-    from minitaxis.prng import XorShift32
-
-    return XorShift32(0).random
+    return own_stream(None, 0)
 
 
 def as_reading(reading):
@@ -111,7 +103,6 @@ def as_reading(reading):
     if x - x != 0.0:  # NaN or +-inf
         raise BadReading("reading %r is not finite: expected a finite float" % (reading,))
     return x
-
 
 
 def shaped_reward(phase, improved, memory, passive_penalty):
@@ -217,10 +208,7 @@ class Readouts:
             params = Params()
         elif not isinstance(params, Params):
             raise BadParameter("params=%r is invalid: expected a minitaxis.Params" % (params,))
-        if rng is None:
-            rng = default_source()
-        elif not callable(rng):
-            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
+        rng = default_source() if rng is None else check_stream(rng)
         self._params = params
         if valid is None:
             self._random = FirstDrawCheck(self, rng)

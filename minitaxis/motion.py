@@ -19,6 +19,7 @@ tumbles turning at 1.5-1.9 rad/s (near the robot's 1.9 rad/s maximum) in place.
 """
 
 from minitaxis.errors import BadParameter
+from minitaxis.prng import own_stream
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
 from minitaxis.setting import Setting, apply, values
 
@@ -49,19 +50,6 @@ SPACE = (
 )
 
 
-def _default_rng():
-    import random
-
-    if hasattr(random, "Random"):
-        return random.Random(1).random
-    # MicroPython: no random.Random; a stream of this object's own, not the
-    # module-wide generator that a learner and a motion would share; one
-    # small-int xorshift step and one float per draw.
-    from minitaxis.prng import XorShift32
-
-    return XorShift32(1).random
-
-
 class Motion:
     """Maps a phase to ``(linear, angular)``; see the module docstring.
 
@@ -76,11 +64,7 @@ class Motion:
         if self.turn_rate_min > self.turn_rate_max:
             raise BadParameter("turn_rate_min=%r is above turn_rate_max=%r: expected min <= max"
                                % (self.turn_rate_min, self.turn_rate_max))
-        if rng is None:
-            rng = _default_rng()
-        elif not callable(rng):
-            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
-        self._rng = rng
+        self._rng = own_stream(rng, 1)
         self.linear = 0.0
         self.angular = 0.0
 

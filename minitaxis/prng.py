@@ -12,6 +12,30 @@ portable pseudo-random number generator", Applied Statistics 31 (1982) 188-190.
 Period about 6.95e12; good enough for exploration noise, not for cryptography.
 """
 
+from minitaxis.errors import BadParameter
+
+
+def check_stream(rng):
+    """``rng`` if it is callable (a zero-argument source of draws), else :class:`BadParameter`."""
+    if not callable(rng):
+        raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
+    return rng
+
+
+def own_stream(rng, seed):
+    """``rng`` checked by :func:`check_stream`, or, if ``None``, a float stream of the
+    caller's own seeded with ``seed``: ``random.Random(seed).random`` under CPython,
+    ``XorShift32(seed).random`` on MicroPython, which has no ``random.Random`` and
+    whose one module-wide generator a learner and a motion would share."""
+    if rng is not None:
+        return check_stream(rng)
+    import random
+
+    if hasattr(random, "Random"):
+        return random.Random(seed).random
+    return XorShift32(seed).random
+
+
 
 class WichmannHill:
     """``WichmannHill(seed).random`` is a zero-argument callable returning floats in [0, 1)."""

@@ -61,8 +61,8 @@ Logged attributes: ``phase`` 1 while running, 0 while waiting or turning;
 
 import math
 
-from minitaxis.errors import BadParameter
 from minitaxis.learner import as_reading
+from minitaxis.prng import own_stream
 from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S
 from minitaxis.setting import Setting, apply, values
 from minitaxis.statecheck import CHOICE, NUMBER, controller_state
@@ -99,12 +99,6 @@ SPACE = (
 )
 
 
-def _default_rng():
-    import random
-
-    return random.Random(3).random
-
-
 class Beeclust:
     """BEECLUST (Schmickl et al. 2009); see the module docstring.
 
@@ -115,11 +109,7 @@ class Beeclust:
 
     def __init__(self, rng=None, **settings):
         apply(self, SETTINGS, settings, "beeclust")
-        if rng is None:
-            rng = _default_rng()
-        elif not callable(rng):
-            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
-        self._rng = rng
+        self._rng = own_stream(rng, 3)
         self.linear = 0.0
         self.angular = 0.0
         self.action = 0

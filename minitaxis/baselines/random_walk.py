@@ -33,9 +33,9 @@ Logged attributes: ``phase``; ``state = 2*f + r`` (observed, unused);
 ``action`` 1 when the phase switched, else 0; ``reward`` always 0.0.
 """
 
-from minitaxis.errors import BadParameter
 from minitaxis.learner import as_reading
 from minitaxis.motion import Motion
+from minitaxis.prng import own_stream
 from minitaxis.setting import Setting, apply, check_phase, values
 from minitaxis.statecheck import CHOICE, READING, controller_state
 
@@ -53,15 +53,6 @@ SPACE = (
 )
 
 
-def _default_rng():
-    import random
-
-    if hasattr(random, "Random"):
-        return random.Random(2).random
-    random.seed(2)  # MicroPython: only the module's generator
-    return random.random
-
-
 class RandomWalk:
     """A blind two-state Markov walk over the learner's motion primitives.
 
@@ -72,11 +63,7 @@ class RandomWalk:
 
     def __init__(self, rng=None, motion=None, initial_phase=1, **settings):
         apply(self, SETTINGS, settings, "random-walk")
-        if rng is None:
-            rng = _default_rng()
-        elif not callable(rng):
-            raise BadParameter("rng=%r is invalid: expected a zero-argument callable" % (rng,))
-        self._rng = rng
+        self._rng = own_stream(rng, 2)
         self.motion = Motion() if motion is None else motion
         self.initial_phase = check_phase(initial_phase)
         self.linear = 0.0
