@@ -38,7 +38,30 @@ SETTINGS = (Setting("interval", DEFAULT_INTERVAL_S, MIN_INTERVAL_S, MAX_INTERVAL
 SPACE = (("interval", 0.5, 3.0, "log"),)
 
 
-class LearnerController:
+class LearnerReadouts:
+    """``phase``, ``state``, ``action`` and ``reward`` of the learner an object holds as
+    ``.learner``: the readouts a loop logs, for a controller built around a learner."""
+
+    __slots__ = ()
+
+    @property
+    def phase(self):
+        return self.learner.phase
+
+    @property
+    def state(self):
+        return self.learner.state
+
+    @property
+    def action(self):
+        return self.learner.action
+
+    @property
+    def reward(self):
+        return self.learner.reward
+
+
+class LearnerController(LearnerReadouts):
     """The learner and a motion primitive, as a controller for :func:`run_loop`.
 
     ``LearnerController(learner=None, motion=None)``; :meth:`build` makes one from a
@@ -77,22 +100,6 @@ class LearnerController:
         motion.command(self.learner.step(reading))
         self.linear = motion.linear
         self.angular = motion.angular
-
-    @property
-    def phase(self):
-        return self.learner.phase
-
-    @property
-    def state(self):
-        return self.learner.state
-
-    @property
-    def action(self):
-        return self.learner.action
-
-    @property
-    def reward(self):
-        return self.learner.reward
 
     # -- in a team (minitaxis.sharing): the learner's own sharing hooks ----------------------
     @property

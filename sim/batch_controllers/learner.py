@@ -14,6 +14,7 @@ scalar engine builds them.
 import numpy as np
 
 from minitaxis import controllers as registry
+from minitaxis.loop import LearnerReadouts
 from minitaxis.params import Params
 from sim.batch_controllers import BatchController, distinct, floats_of, settings_key
 from sim.batch_controllers import motion as _motion
@@ -31,7 +32,7 @@ def learner_params(jobs):
     return [built[i] for i in index.tolist()]
 
 
-class BatchLearnerController(BatchController):
+class BatchLearnerController(LearnerReadouts, BatchController):
     """N learners and their motion primitives; see the module docstring."""
 
     uses_words = True
@@ -57,22 +58,6 @@ class BatchLearnerController(BatchController):
         self.learner = BatchLearner(self._prepared(jobs, prepared))
         self.motion = BatchMotion(motions(jobs))
         self._coins = None
-
-    @property
-    def phase(self):
-        return self.learner.phase
-
-    @property
-    def state(self):
-        return self.learner.state
-
-    @property
-    def action(self):
-        return self.learner.action
-
-    @property
-    def reward(self):
-        return self.learner.reward
 
     @property
     def steps(self):
