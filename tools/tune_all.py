@@ -107,9 +107,16 @@ def candidates(storage, controller, top):
 
     from sim import tune
 
-    study = optuna.load_study(study_name=controller, storage=storage)
-    trials = tune.complete_trials(study)
-    direction = study.direction.name.lower()
+    # closed before returning: a worker runs further studies on this file, and opening
+    # it then (the storage check) must find no connection of this process open, whose
+    # locks closing another descriptor of the file would drop
+    opened = optuna.storages.RDBStorage(storage)
+    try:
+        study = optuna.load_study(study_name=controller, storage=opened)
+        trials = tune.complete_trials(study)
+        direction = study.direction.name.lower()
+    finally:
+        tune.close_storage(opened)
     ranked = sorted(trials, key=lambda t: tune.rank_key(direction, t.value, tune.violation(t))
                     + (t.number,))
     chosen = ranked[:top]
