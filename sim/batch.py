@@ -660,7 +660,7 @@ class _Batch:
         fh = np.degrees(np.arctan2(np.sin(h), np.cos(h)))  # trace.heading_deg
         fh[fh == -180.0] = 180.0
         fx, fy, fh = world.x[lo:hi].tolist(), world.y[lo:hi].tolist(), fh.tolist()
-        decisions = self._steps(lo, hi)
+        decisions = self._decisions_of(lo, hi)
         bumps = world.bumps[lo:hi].tolist()
         for j, i in enumerate(range(lo, hi)):
             mi = {"arrival_s": arrival[i], "crossing_s": crossing[i], "closest_m": closest[i],
@@ -670,7 +670,7 @@ class _Batch:
         if self.q_final is not None:
             self.q_final[lo:hi] = self.ctrl.q[lo:hi]
 
-    def _steps(self, lo, hi):
+    def _decisions_of(self, lo, hi):
         """The decisions taken by robots ``[lo, hi)``."""
         return self.ctrl.steps[lo:hi].tolist()
 
@@ -825,7 +825,7 @@ class _Merged(_Batch):
             w[skip] = 0.0
         return v, w
 
-    def _steps(self, lo, hi):
+    def _decisions_of(self, lo, hi):
         out = []
         for part in self.parts:
             a, b = max(lo, part.lo), min(hi, part.lo + part.m)
