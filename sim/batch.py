@@ -592,19 +592,7 @@ class _Batch:
             v, w = ctrl.decide_fast(reading, self.words, k == 0, hazard)
         else:
             v, w = ctrl.decide(reading, self.words, k == 0, skip)
-        if ctrl.may_overflow and not math.isfinite(float(np.add.reduce(w)) +
-                                                   float(np.add.reduce(v))):
-            bad = ~(np.isfinite(w) & np.isfinite(v))
-            self._fail(bad, w, "command")
-            v = np.where(bad, 0.0, v)
-            w = np.where(bad, 0.0, w)
-            hazard = bad if hazard is None else hazard | bad
-            skip = np.flatnonzero(hazard)
-        if skip is not None and len(skip):  # a skipped robot stays stopped: no command
-            v = np.array(v, dtype=np.float64)
-            w = np.array(w, dtype=np.float64)
-            v[skip] = 0.0
-            w[skip] = 0.0
+        v, w, hazard, skip = self._commands(ctrl, v, w, hazard, skip)
         world.command(v, w, clip=not ctrl.within_limits)
         if self.bins is not None:
             if idx is None:
@@ -615,6 +603,24 @@ class _Batch:
             _trace_slot(self.trace_rows, self.traced_idx, t, world, front, ctrl, hazard)
         if self.rec is not None:
             self._record(k, m, t, front, left, right, hazard)
+
+    def _commands(self, ctrl, v, w, hazard, skip, lo=0):
+        """``(v, w, hazard, skip)``: the decided commands with a non-finite one's run
+        stopped (robots ``lo`` on) and every skipped robot's zero."""
+        if ctrl.may_overflow and not math.isfinite(float(np.add.reduce(w)) +
+                                                   float(np.add.reduce(v))):
+            bad = ~(np.isfinite(w) & np.isfinite(v))
+            self._fail(bad, w, "command", lo)
+            v = np.where(bad, 0.0, v)
+            w = np.where(bad, 0.0, w)
+            hazard = bad if hazard is None else hazard | bad
+            skip = np.flatnonzero(hazard)
+        if skip is not None and len(skip):  # a skipped robot stays stopped: no command
+            v = np.array(v, dtype=np.float64)
+            w = np.array(w, dtype=np.float64)
+            v[skip] = 0.0
+            w[skip] = 0.0
+        return v, w, hazard, skip
 
     def _record(self, k, m, t, front, left, right, hazard):
         world, ctrl, words = self.world, self.ctrl, self.words
@@ -810,20 +816,7 @@ class _Merged(_Batch):
                 hazard = bad if hazard is None else hazard | bad
         skip = None if hazard is None else np.flatnonzero(hazard)
         v, w = ctrl.decide(reading, part.words, k == 0, skip)
-        if ctrl.may_overflow and not math.isfinite(float(np.add.reduce(w)) +
-                                                   float(np.add.reduce(v))):
-            bad = ~(np.isfinite(w) & np.isfinite(v))
-            self._fail(bad, w, "command", lo)
-            v = np.where(bad, 0.0, v)
-            w = np.where(bad, 0.0, w)
-            hazard = bad if hazard is None else hazard | bad
-            skip = np.flatnonzero(hazard)
-        if skip is not None and len(skip):  # a skipped robot stays stopped: no command
-            v = np.array(v, dtype=np.float64)
-            w = np.array(w, dtype=np.float64)
-            v[skip] = 0.0
-            w[skip] = 0.0
-        return v, w
+        return self._commands(ctrl, v, w, hazard, skip, lo)[:2]
 
     def _decisions_of(self, lo, hi):
         out = []

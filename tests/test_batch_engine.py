@@ -254,3 +254,22 @@ def test_zero_and_odd_durations_follow_run_loop():
         want = run(job)
         assert got["decisions"] == want["decisions"]
         assert (got["arrival_s"] is None) == (want["arrival_s"] is None)
+
+
+def test_controller_kinds_in_one_slot_loop_give_each_run_its_own_batchs_row():
+    """run_jobs runs every controller kind of a compare in one slot loop (sim.batch's merged
+    batches): each run's row is the one its own group's batch gives, bit for bit."""
+    from sim import batch
+
+    names = ("extremum-seeking", "braitenberg", "learner", "run-tumble")
+    jobs = [Job(scen, start_index=k % 5, seed=k, duration_s=40.0, controller=c)
+            for c in names for scen in ("gaussian-orientation", "angled-lamp")
+            for k in range(6)]
+    scens = batch._scenarios_of(jobs)
+    batches = batch.plan_batches(jobs, batch.MAX_ROBOTS, scens)
+    loops = batch.plan_merges(jobs, batches, scens, [False] * len(batches))
+    assert max(len(loop) for loop in loops) > 1  # something was merged
+    merged = batch_engine(jobs)
+    for chunk, _ in batches:
+        alone = batch.run_batch([jobs[i] for i in chunk])
+        assert [merged[i] for i in chunk] == alone
