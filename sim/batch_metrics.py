@@ -249,6 +249,8 @@ class BatchMetrics:
         pause after a bump); ``dt`` may be a scalar or an array.
         """
         self._lists = None
+        if idx is not None and not v.any() and self._standing(idx, d1):
+            return
         if idx is None:
             d0, near, inside = self.d, self.near, self.inside
             arrived, crossed = self.arrived, self.crossed
@@ -301,6 +303,23 @@ class BatchMetrics:
             self.arrived[idx] = arrived
             self.crossed[idx] = crossed
         self._after_pieces()
+
+    def _standing(self, idx, d1):
+        """Standing pieces of robots ``idx`` (the rest of an interval after a bump) when none
+        of them is in the zone: what :meth:`add_motion` would do for them (no nearest point
+        inside, no entry, no time inside), in a few operations; False (nothing done) when
+        one of them is in the zone."""
+        d0 = self.d[idx]
+        if (0.5 * (d0 + d1) <= self.rc).any():
+            return False
+        self.near[idx] = np.minimum(self.near[idx], d1)
+        if not self.all_arrived:
+            self.arrived[idx] |= d1 <= self.rc
+        if not self.all_crossed:
+            self.crossed[idx] |= d1 <= self.cr
+        self.d[idx] = d1
+        self._after_pieces()
+        return True
 
     def _after_pieces(self):
         """The bookkeeping after a call of :meth:`add_motion`: the all-arrived flags, and the
@@ -445,14 +464,19 @@ class BatchMetrics:
         self._queue = []
         if not rows:
             return None
+        if len(rows) == 1:  # one push since the last solve (the vector environment's step)
+            return dict(zip(self._FIELDS + ("kind",), rows[0]))
         return dict(zip(self._FIELDS + ("kind",), (np.concatenate(c) for c in zip(*rows))))
 
     @classmethod
     def _select(cls, q, bit):
         """The queued pieces of one kind, or None."""
-        k = np.flatnonzero(q["kind"] & bit)
+        of = q["kind"] & bit
+        k = np.flatnonzero(of)
         if not len(k):
             return None
+        if len(k) == len(of):  # all of them: the arrays as they are
+            return dict((f, q[f]) for f in cls._FIELDS)
         return dict((f, q[f][k]) for f in cls._FIELDS)
 
     def _pieces(self, q):

@@ -433,7 +433,7 @@ class BatchWorld:
             reach = np.abs(v) * move
             near = (reach > 0.0) & ((x0 - bx0 <= reach) | (bx1 - x0 <= reach)
                                     | (y0 - by0 <= reach) | (by1 - y0 <= reach))
-            k = np.flatnonzero(near)
+            k = near.nonzero()[0]
         per_robot = isinstance(move, np.ndarray)
         tau = move.copy() if per_robot else np.full(self.n, move)
         if not len(k):
@@ -444,8 +444,9 @@ class BatchWorld:
         box = (bx0, by0, bx1, by1)
         tk = contact_times(x0[k], y0[k], h0[k], v[k], w[k], mk, box)
         # a robot whose end point is outside without a contact found (grazing): stop at once
-        out = ((x1[k] < bx0 - _TOL_M) | (x1[k] > bx1 + _TOL_M) | (y1[k] < by0 - _TOL_M)
-               | (y1[k] > by1 + _TOL_M))
+        x1k, y1k = x1[k], y1[k]
+        out = ((x1k < bx0 - _TOL_M) | (x1k > bx1 + _TOL_M) | (y1k < by0 - _TOL_M)
+               | (y1k > by1 + _TOL_M))
         tk = np.where(out & ~(tk <= mk), 0.0, tk)
         hit_local = tk <= mk
         hit = k[hit_local]
@@ -472,19 +473,20 @@ def _clipped(a, limit):
     return a
 
 
-def _arc(x, y, h, v, w, dt):
-    """:func:`sim.kinematics.arc` over arrays (libm sin/cos; for the few contact robots)."""
+def _arc(x, y, h, v, w, dt, heading=True):
+    """:func:`sim.kinematics.arc` over arrays (libm sin/cos; for the few contact robots);
+    ``heading=False``: the end position only (the heading None)."""
     a = 0.5 * w * dt
     with np.errstate(divide="ignore", invalid="ignore"):
         sinc = np.where(np.abs(a) < 1e-4, 1.0 - a * a / 6.0, np.sin(a) / a)
     chord = v * dt * sinc
     mid = h + a
-    return x + chord * np.cos(mid), y + chord * np.sin(mid), h + w * dt
+    return x + chord * np.cos(mid), y + chord * np.sin(mid), (h + w * dt if heading else None)
 
 
 def _wall_excess(x, y, box):
     bx0, by0, bx1, by1 = box
-    return np.stack([x - bx1, bx0 - x, y - by1, by0 - y])
+    return np.array([x - bx1, bx0 - x, y - by1, by0 - y])
 
 
 def contact_times(x0, y0, h0, v, w, dt, box):
@@ -496,59 +498,74 @@ def contact_times(x0, y0, h0, v, w, dt, box):
     outwards is found in closed form (one family of solutions mod 2 pi per
     wall), the first one ahead is taken and polished by a Newton step on the
     chord form. A robot touching a wall and moving out through it hits at once.
+
+    The robots here are few (those near a wall), so the cost is the number of numpy
+    calls, not their length: the four walls are rows of one array, and the segment or
+    arc solution is computed only when some robot needs it.
     """
     bx0, by0, bx1, by1 = box
     sh, ch = np.sin(h0), np.cos(h0)
     # the four walls as rows: x = bx1, x = bx0, y = by1, y = by0, outward sign +1/-1
     if isinstance(bx0, np.ndarray):
-        bound = np.stack([bx1, bx0, by1, by0])
+        bound = np.array([bx1, bx0, by1, by0])
     else:
         bound = np.array([[bx1], [bx0], [by1], [by0]])
     out_sign = _OUT_SIGN
-    p0 = np.stack([x0, x0, y0, y0])
-    comp = np.stack([ch, ch, sh, sh])  # the heading's component along each wall's axis
-    arcs = np.abs(w) >= _LINE_W
+    p0 = np.array([x0, x0, y0, y0])
+    comp = np.array([ch, ch, sh, sh])  # the heading's component along each wall's axis
+    aw = np.abs(w)
+    arcs = aw >= _LINE_W
+    n_arcs = np.count_nonzero(arcs)
     with np.errstate(divide="ignore", invalid="ignore"):
         g0 = out_sign * (p0 - bound)  # excess at the start (<= 0 inside)
-        vel = (v * out_sign) * comp  # outward speed at the start
-        touching = (g0 >= -_TOL_M) & (vel > 0.0)  # at a wall and moving out: hits at once
-        # segments: g(t) = g0 + vel t
-        t_line = np.where(vel > 0.0, np.maximum(-g0 / vel, 0.0), np.inf)
-        # arcs: the heading theta where the coordinate reaches the bound
-        rr = np.where(arcs, v / w, np.inf)
-        q = np.empty_like(p0)
-        q[:2] = (bound[:2] - x0) / rr + sh  # x = x0 + R (sin th - sin h0) = bound
-        q[2:] = ch - (bound[2:] - y0) / rr  # y = y0 - R (cos th - cos h0) = bound
-        qc = np.clip(q, -1.0, 1.0)
-        outward = out_sign * v > 0.0
-        theta = np.empty_like(p0)
-        base = np.arcsin(qc[:2])  # outward means out_sign * v cos th > 0
-        theta[:2] = np.where(outward[:2], base, _PI - base)
-        base = np.arccos(qc[2:])  # outward means out_sign * v sin th > 0
-        theta[2:] = np.where(outward[2:], base, -base)
-        turn = np.where(w > 0.0, np.mod(theta - h0, _TWO_PI), np.mod(h0 - theta, _TWO_PI))
-        at_start = (turn < 1e-12) | (turn > _TWO_PI - 1e-12)
-        turn = np.where(at_start, np.where(touching, 0.0, _TWO_PI), turn)
-        t_arc = np.where(np.abs(q) <= 1.0, turn / np.abs(w), np.inf)
-        t = np.where(arcs, t_arc, t_line)
+        vs = v * out_sign
+        vel = vs * comp  # outward speed at the start
+        moving_out = vel > 0.0
+        touching = (g0 >= -_TOL_M) & moving_out  # at a wall and moving out: hits at once
+        if n_arcs < len(arcs):  # segments: g(t) = g0 + vel t
+            t_line = np.where(moving_out, np.maximum(-g0 / vel, 0.0), np.inf)
+        if n_arcs:  # arcs: the heading theta where the coordinate reaches the bound
+            rr = v / w if n_arcs == len(arcs) else np.where(arcs, v / w, np.inf)
+            q = np.empty_like(p0)
+            q[:2] = (bound[:2] - x0) / rr + sh  # x = x0 + R (sin th - sin h0) = bound
+            q[2:] = ch - (bound[2:] - y0) / rr  # y = y0 - R (cos th - cos h0) = bound
+            qc = np.clip(q, -1.0, 1.0)
+            outward = vs > 0.0
+            theta = np.empty_like(p0)
+            base = np.arcsin(qc[:2])  # outward means out_sign * v cos th > 0
+            theta[:2] = np.where(outward[:2], base, _PI - base)
+            base = np.arccos(qc[2:])  # outward means out_sign * v sin th > 0
+            theta[2:] = np.where(outward[2:], base, -base)
+            ahead = theta - h0  # turned through, the way the robot turns (h0 - theta: -ahead)
+            turn = np.mod(np.where(w > 0.0, ahead, -ahead), _TWO_PI)
+            at_start = (turn < 1e-12) | (turn > _TWO_PI - 1e-12)
+            turn = np.where(at_start, np.where(touching, 0.0, _TWO_PI), turn)
+            t = np.where(np.abs(q) <= 1.0, turn / aw, np.inf)
+            if n_arcs < len(arcs):
+                t = np.where(arcs, t, t_line)
+        else:
+            t = t_line
         t[touching] = 0.0
         best = t.min(axis=0)
     best[best > dt] = np.inf
-    hit = np.flatnonzero(np.isfinite(best) & (best > 0.0))
+    hit = (np.isfinite(best) & (best > 0.0)).nonzero()[0]
     if len(hit):  # one Newton step on the exact chord form, kept only if it helps
         t = best[hit]
-        xs, ys, _ = _arc(x0[hit], y0[hit], h0[hit], v[hit], w[hit], t)
+        xh, yh, hh0, vh, wh = x0[hit], y0[hit], h0[hit], v[hit], w[hit]
+        xs, ys, _ = _arc(xh, yh, hh0, vh, wh, t, heading=False)
         if isinstance(bx0, np.ndarray):
             box = (bx0[hit], by0[hit], bx1[hit], by1[hit])
         g = _wall_excess(xs, ys, box)
         wall = np.argmax(g, axis=0)
-        gw = g[wall, np.arange(len(hit))]
-        hh = h0[hit] + w[hit] * t
-        speed = v[hit] * np.stack([np.cos(hh), -np.cos(hh), np.sin(hh), -np.sin(hh)])
-        sw = speed[wall, np.arange(len(hit))]
+        cols = np.arange(len(hit))
+        gw = g[wall, cols]
+        hh = hh0 + wh * t
+        c, s = np.cos(hh), np.sin(hh)
+        speed = vh * np.array([c, -c, s, -s])
+        sw = speed[wall, cols]
         with np.errstate(divide="ignore", invalid="ignore"):
             t2 = np.clip(t - gw / sw, 0.0, dt[hit] if isinstance(dt, np.ndarray) else dt)
-        xs2, ys2, _ = _arc(x0[hit], y0[hit], h0[hit], v[hit], w[hit], t2)
+        xs2, ys2, _ = _arc(xh, yh, hh0, vh, wh, t2, heading=False)
         g2 = np.max(_wall_excess(xs2, ys2, box), axis=0)
         better = np.isfinite(t2) & (np.abs(g2) < np.abs(gw))
         best[hit] = np.where(better, t2, t)
