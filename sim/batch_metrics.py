@@ -70,8 +70,8 @@ class Pieces:
         per_robot = isinstance(px, np.ndarray)
         with np.errstate(divide="ignore", invalid="ignore"):
             self.line = (w == 0.0) | (np.abs(v / w) > _LINE_RADIUS_M)
-        self.li = np.flatnonzero(self.line)
-        self.ai = np.flatnonzero(~self.line)
+        self.li = self.line.nonzero()[0]
+        self.ai = (~self.line).nonzero()[0]
         li, ai = self.li, self.ai
         if len(li):  # d^2(tau) = a2 tau^2 + b1 tau + c0
             h, vv = h0[li], v[li]
@@ -229,8 +229,8 @@ class BatchMetrics:
         self.inside = np.zeros(self.n)
         self.arrived = ~np.isnan(self.arrival)  # known to have arrived (time maybe queued)
         self.crossed = ~np.isnan(self.crossing)
-        self.all_arrived = bool(self.arrived.all())
-        self.all_crossed = bool(self.crossed.all())
+        self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
+        self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
         self._queue = []  # rows of queued pieces, each with its kinds (bits)
         # False when no piece can turn by pi (the world sets it: |w| dt_max < pi)
         self.may_turn_pi = True
@@ -249,7 +249,7 @@ class BatchMetrics:
         pause after a bump); ``dt`` may be a scalar or an array.
         """
         self._lists = None
-        if idx is not None and not v.any() and self._standing(idx, d1):
+        if idx is not None and not np.count_nonzero(v) and self._standing(idx, d1):
             return
         if idx is None:
             d0, near, inside = self.d, self.near, self.inside
@@ -273,18 +273,18 @@ class BatchMetrics:
         cand &= length > 0.0
         if turns:
             cand |= (lo < near) & (np.abs(w) * dt >= math.pi) & (length > 0.0)
-        if cand.any():
-            self._closest_candidates(np.flatnonzero(cand), args, length, near)
+        if np.count_nonzero(cand):
+            self._closest_candidates(cand.nonzero()[0], args, length, near)
         np.minimum(near, d1, out=near)
         zone = lo <= self.rc
-        if zone.any():
+        if np.count_nonzero(zone):
             full = lo + length <= self.rc  # wholly inside (a standing piece: when in the zone)
             full &= zone
             cz = None if self.all_crossed else zone & (lo <= self.cr) & ~crossed
             az = None if self.all_arrived else zone & ~arrived
             sure = zone if az is None else zone & arrived
             inside += (full & sure) * dt
-            part = np.flatnonzero(sure & ~full)
+            part = (sure & ~full).nonzero()[0]
             k, kinds = self._entering(cz, az, args, passing, crossed, arrived)
             if len(part):
                 k = np.concatenate([k, part])
@@ -310,7 +310,7 @@ class BatchMetrics:
         inside, no entry, no time inside), in a few operations; False (nothing done) when
         one of them is in the zone."""
         d0 = self.d[idx]
-        if (0.5 * (d0 + d1) <= self.rc).any():
+        if np.count_nonzero(0.5 * (d0 + d1) <= self.rc):
             return False
         self.near[idx] = np.minimum(self.near[idx], d1)
         if not self.all_arrived:
@@ -325,9 +325,9 @@ class BatchMetrics:
         """The bookkeeping after a call of :meth:`add_motion`: the all-arrived flags, and the
         queue solved when it is full."""
         if not self.all_arrived:
-            self.all_arrived = bool(self.arrived.all())
+            self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
         if not self.all_crossed:
-            self.all_crossed = bool(self.crossed.all())
+            self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
         if self._queued >= self.queue_limit:
             self.solve()
 
@@ -367,8 +367,8 @@ class BatchMetrics:
             self.t = self.t[:m]
         self.n = m
         self._lists = None
-        self.all_arrived = bool(self.arrived.all())
-        self.all_crossed = bool(self.crossed.all())
+        self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
+        self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
 
     @staticmethod
     def _turns(w, dt):
@@ -383,7 +383,7 @@ class BatchMetrics:
         by pi or more always). Robots that certainly enter (1e-12 m inside) are marked in
         ``crossed`` / ``arrived`` at once: the time is in the queue, later pieces need not be."""
         need = cz if az is None else az if cz is None else cz | az
-        k = _EMPTY if need is None else np.flatnonzero(need)
+        k = _EMPTY if need is None else need.nonzero()[0]
         if not len(k):
             return _EMPTY, _NO_KINDS
         idx, t0, x0, y0, h0, v, w, dt, x1, y1, d0, d1 = args
@@ -391,7 +391,7 @@ class BatchMetrics:
         big = np.abs(w[k]) * dtk >= math.pi
         inner = passing[k] & (v[k] != 0.0) & ~big
         m = np.minimum(d0[k], d1[k])
-        j = np.flatnonzero(inner)
+        j = inner.nonzero()[0]
         if len(j):
             m[j] = np.minimum(m[j], self._nearest(k[j], args))
         kinds = np.zeros(len(k), dtype=np.int8)
@@ -439,7 +439,7 @@ class BatchMetrics:
         idx, t0, x0, y0, h0, v, w, dt, x1, y1, d0, d1 = args
         dtk = dt[k] if isinstance(dt, np.ndarray) else dt
         big = np.abs(w[k]) * dtk >= math.pi
-        if big.any():
+        if np.count_nonzero(big):
             self._push(np.full(int(big.sum()), _CLOSEST, dtype=np.int8), k[big], args)
             k = k[~big]
         near[k] = np.minimum(near[k], self._nearest(k, args))
@@ -472,7 +472,7 @@ class BatchMetrics:
     def _select(cls, q, bit):
         """The queued pieces of one kind, or None."""
         of = q["kind"] & bit
-        k = np.flatnonzero(of)
+        k = of.nonzero()[0]
         if not len(k):
             return None
         if len(k) == len(of):  # all of them: the arrays as they are
@@ -510,18 +510,18 @@ class BatchMetrics:
             new = np.isnan(self.crossing) & ~np.isnan(when)
             self.crossing[new] = when[new]
             self.crossed |= new
-            self.all_crossed = bool(self.crossed.all())
+            self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
         q = self._select(whole, _ARRIVE)
         if q is not None:
             when = self._first(q, self.rc)
             new = np.isnan(self.arrival) & ~np.isnan(when)
             self.arrival[new] = when[new]
             self.arrived |= new
-            self.all_arrived = bool(self.arrived.all())
+            self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
             a = self.arrival[q["id"]]
             after = ~np.isnan(a) & (q["t0"] + q["dt"] >= a)  # the arrival piece and later
             gain = np.where(q["full"], q["dt"], 0.0)
-            k = np.flatnonzero(after & ~q["full"])
+            k = (after & ~q["full"]).nonzero()[0]
             if len(k):
                 sub = dict((f, q[f][k]) for f in self._FIELDS)
                 gain[k] = self._pieces(sub).time_within(self.rc)
@@ -545,8 +545,8 @@ class BatchMetrics:
         self.inside[idx] = 0.0
         self.arrived[idx] = d <= self.rc
         self.crossed[idx] = d <= self.cr
-        self.all_arrived = bool(self.arrived.all())
-        self.all_crossed = bool(self.crossed.all())
+        self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
+        self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
 
     def columns(self):
         """``(arrival_s, crossing_s, closest_m, retention)`` as lists over the robots,
@@ -561,7 +561,7 @@ class BatchMetrics:
 
         def listed(values, none):
             out = values.tolist()
-            for i in np.flatnonzero(none).tolist():
+            for i in none.nonzero()[0].tolist():
                 out[i] = None
             return out
 

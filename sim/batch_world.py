@@ -398,7 +398,7 @@ class BatchWorld:
     def _rest(self, metrics, t0, tau, idx, rest, d1, dot1):
         """A stationary piece after ``tau`` for robots ``idx`` (bump or lapsed command)."""
         keep = rest > 0.0
-        if not keep.all():
+        if np.count_nonzero(keep) < len(keep):
             idx, rest, d1, dot1 = idx[keep], rest[keep], d1[keep], dot1[keep]
             tau = tau[keep] if np.ndim(tau) else tau
         if not len(idx):
@@ -414,10 +414,10 @@ class BatchWorld:
         """``h`` wrapped into (-pi, pi] in place."""
         h -= np.rint(h * (1.0 / _TWO_PI)) * _TWO_PI
         hi = h > _PI
-        if hi.any():
+        if np.count_nonzero(hi):
             h[hi] -= _TWO_PI
         lo = h <= -_PI
-        if lo.any():
+        if np.count_nonzero(lo):
             h[lo] += _TWO_PI
 
     # -- walls --------------------------------------------------------------------

@@ -208,23 +208,34 @@ class PhototaxisVectorEnv(VectorEnv):
                               "...}) them first" % np.flatnonzero(self._ended)[:8].tolist())
         fresh = self._ended.copy() if mode == AutoresetMode.NEXT_STEP else \
             np.zeros(n, dtype=bool)
+        # the usual step has no robot starting anew: every mask below is then the plain
+        # value (N = 256 costs the number of numpy calls, not their length)
+        any_fresh = bool(np.count_nonzero(fresh))
         acting = ~fresh  # an ended robot stands still this step and starts anew at its end
-        paused = self._pending & acting
-        deciding = acting & ~paused
+        paused = self._pending & acting if any_fresh else self._pending.copy()
+        any_paused = bool(np.count_nonzero(paused))
+        deciding = acting & ~paused if any_paused or any_fresh else acting
         v, w = self._commands(actions, deciding)
         world = self._world
-        world.command(np.where(deciding, v, 0.0), np.where(deciding, w, 0.0))
-        self._command[:, 0] = np.where(acting, world.v, self._command[:, 0])
-        self._command[:, 1] = np.where(acting, world.w, self._command[:, 1])
-        reward, terminated, truncated = self._advance(acting, paused)
-        if fresh.any():
-            self._restart(np.flatnonzero(fresh), None)
+        if any_paused or any_fresh:
+            v, w = np.where(deciding, v, 0.0), np.where(deciding, w, 0.0)
+        world.command(v, w)
+        if any_fresh:
+            self._command[:, 0] = np.where(acting, world.v, self._command[:, 0])
+            self._command[:, 1] = np.where(acting, world.w, self._command[:, 1])
+        else:
+            self._command[:, 0] = world.v
+            self._command[:, 1] = world.w
+        reward, terminated, truncated = self._advance(acting, paused, any_fresh)
+        if any_fresh:
+            self._restart(fresh.nonzero()[0], None)
         obs = self._observation()
         info = self._info(np.arange(n), self._bump_seen, paused)
         done = terminated | truncated
-        if done.any():
+        any_done = bool(np.count_nonzero(done))
+        if any_done:
             info["outcome"], info["_outcome"] = self._rows(done, info), done.copy()
-        if mode == AutoresetMode.SAME_STEP and done.any():
+        if mode == AutoresetMode.SAME_STEP and any_done:
             idx = np.flatnonzero(done)
             fo = np.empty(n, dtype=object)
             for i in idx.tolist():
@@ -237,7 +248,8 @@ class PhototaxisVectorEnv(VectorEnv):
             info["final_info"], info["_final_info"] = final_info, done.copy()
             done = np.zeros(n, dtype=bool)
         self._ended = done
-        reward = np.where(fresh, 0.0, reward)
+        if any_fresh:
+            reward = np.where(fresh, 0.0, reward)
         return obs, reward, terminated, truncated, info
 
     def _commands(self, actions, deciding):
@@ -254,8 +266,8 @@ class PhototaxisVectorEnv(VectorEnv):
             self._phase = np.where(deciding, v > 0.0, self._phase)
             return v, w
         a = np.asarray(actions)
-        if a.shape != (n,) or not (np.issubdtype(a.dtype, np.integer)
-                                   or a.dtype == bool) or ((a != 0) & (a != 1)).any():
+        if a.shape != (n,) or a.dtype.kind not in "iub" or (
+                a.dtype.kind != "b" and (a.min() < 0 or a.max() > 1)):
             if a.shape == (n,):
                 bad = [x for x in a.tolist() if x not in (0, 1)][:1]
                 discrete_action(bad[0] if bad else a[0])  # names the value
@@ -272,18 +284,19 @@ class PhototaxisVectorEnv(VectorEnv):
         u = gen.random((2, n))
         return self._motion.command(self._phase, u[0], u[1] < 0.5)
 
-    def _advance(self, acting, paused):
+    def _advance(self, acting, paused, any_fresh=True):
         """The interval for every robot: readings, rewards, ``(reward, terminated,
-        truncated)``."""
+        truncated)``; ``any_fresh`` False: every robot is ``acting``."""
         cfg = self.config
         world, m = self._world, self._metrics
         k = self._k + acting
-        last = acting & (k >= cfg.steps)
+        last = acting & (k >= cfg.steps) if any_fresh else k >= cfg.steps
         dt_last = cfg.duration_s - cfg.times[-1]
         observer = m if self._decoys is None else self._decoys
         t0 = self._clock
         early = None
-        if last.any() and not last.all() and dt_last < cfg.interval_s - 1e-12:
+        n_last = np.count_nonzero(last)
+        if n_last and n_last < len(last) and dt_last < cfg.interval_s - 1e-12:
             # some robots' last interval is short: they end within the step, then stand still
             world.advance(t0, dt_last, observer)
             if m._queued:
@@ -293,12 +306,12 @@ class PhototaxisVectorEnv(VectorEnv):
             world.advance(t0 + dt_last, cfg.interval_s - dt_last, observer)
             self._clock = t0 + cfg.interval_s
         else:
-            dt = dt_last if last.all() else cfg.interval_s
+            dt = dt_last if n_last == len(last) else cfg.interval_s
             world.advance(t0, dt, observer)
             self._clock = t0 + dt
         reading = self._read()
         bump = world.bumped.copy()
-        self._end_clock = np.full(self.num_envs, self._clock)
+        self._end_clock = None  # every robot's interval ended on the clock
         self._inside_end = None
         if early is not None:
             reading = np.where(last, early[0], reading)
@@ -307,30 +320,43 @@ class PhototaxisVectorEnv(VectorEnv):
             self._inside_end = early[2]
         if world.box is not None:
             world.bumped[:] = False
-        self._bump_seen = bump & acting
-        self._pending = np.where(acting, bump, self._pending)
         self._paused_n += paused
         self._k = k
         improved = reading > self._reading
-        reward = self._reward(reading, improved, acting)
-        self._reading = np.where(acting, reading, self._reading)
-        sel = np.flatnonzero(acting)
+        reward = self._reward(reading, improved, acting, any_fresh)
         hist = self._hist
-        hist[sel, :-1] = hist[sel, 1:]
-        hist[sel, -1] = self._scaled(reading[sel])
-        self._improved = np.where(acting, improved, self._improved)
+        if any_fresh:
+            self._bump_seen = bump & acting
+            self._pending = np.where(acting, bump, self._pending)
+            self._reading = np.where(acting, reading, self._reading)
+            sel = acting.nonzero()[0]
+            hist[sel, :-1] = hist[sel, 1:]
+            hist[sel, -1] = self._scaled(reading[sel])
+            self._improved = np.where(acting, improved, self._improved)
+        else:
+            self._bump_seen = bump
+            self._pending = bump.copy()
+            self._reading = reading
+            sel = None
+            hist[:, :-1] = hist[:, 1:]
+            hist[:, -1] = self._scaled(reading)
+            self._improved = improved
         if self._trails is not None:
-            for i in sel.tolist():
+            for i in (range(self.num_envs) if sel is None else sel.tolist()):
                 self._trails[i].append((float(world.x[i]), float(world.y[i])))
-        terminated = acting & (cfg.end_at_arrival & m.arrived)
-        truncated = last & ~terminated
+        if cfg.end_at_arrival:
+            terminated = acting & m.arrived
+            truncated = last & ~terminated
+        else:
+            terminated = np.zeros(self.num_envs, dtype=bool)
+            truncated = last
         return reward, terminated, truncated
 
-    def _reward(self, reading, improved, acting):
+    def _reward(self, reading, improved, acting, any_fresh=True):
         cfg = self.config
         if cfg.reward == "thesis":
             r = thesis_reward(self._phase, improved, self._memory, cfg.params.passive_penalty)
-            self._memory = np.where(acting, r, self._memory)
+            self._memory = np.where(acting, r, self._memory) if any_fresh else r
             return r
         if cfg.reward == "potential":
             return (reading - self._reading) / cfg.reading_scale
@@ -365,11 +391,13 @@ class PhototaxisVectorEnv(VectorEnv):
         world, m = self._world, self._metrics
         if m._queued:
             m.solve()
-        now = getattr(self, "_end_clock", None)
-        now = np.full(self.num_envs, self._clock) if now is None else \
-            np.where(self._k == 0, self._clock, now)
-        inside = m.inside if getattr(self, "_inside_end", None) is None else \
-            np.where(now < self._clock, self._inside_end, m.inside)
+        now = self._end_clock  # None: every robot's interval ended on the clock
+        if now is None:
+            now, inside = self._clock, m.inside
+        else:
+            now = np.where(self._k == 0, self._clock, now)
+            inside = m.inside if self._inside_end is None else \
+                np.where(now < self._clock, self._inside_end, m.inside)
         t = now - self._t0
         arrival = m.arrival - self._t0
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -377,8 +405,10 @@ class PhototaxisVectorEnv(VectorEnv):
             retention = np.where(after > 0.0, np.minimum(1.0, inside / after), 1.0)
         retention = np.where(np.isnan(arrival), np.nan, retention)
         ended = self._ended_at()
-        info = {"t": t, "pose": np.stack([world.x, world.y, np.arctan2(world.s, world.c)],
-                                         axis=1),
+        pose = np.empty((self.num_envs, 3))
+        pose[:, 0], pose[:, 1] = world.x, world.y
+        np.arctan2(world.s, world.c, out=pose[:, 2])
+        info = {"t": t, "pose": pose,
                 "reading": self._reading.copy(), "phase": self._phase.astype(np.int64),
                 "bump": bump.copy(), "paused": paused.copy(), "reached": m.arrived.copy(),
                 "arrival_s": arrival, "retention": retention, "ended_at": ended}
