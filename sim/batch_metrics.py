@@ -64,7 +64,10 @@ class Pieces:
     def __init__(self, x0, y0, h0, v, w, dt, px, py, x1, y1):
         n = len(x0)
         self.x0, self.y0, self.h0, self.v, self.w = x0, y0, h0, v, w
-        self.dt = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
+        if isinstance(dt, np.ndarray) and dt.shape == (n,) and dt.dtype == np.float64:
+            self.dt = dt  # the queue's own column (broadcast_to costs more than the rest)
+        else:
+            self.dt = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
         self.px, self.py = px, py
         self.x1, self.y1 = x1, y1
         per_robot = isinstance(px, np.ndarray)
@@ -471,6 +474,8 @@ class BatchMetrics:
     @classmethod
     def _select(cls, q, bit):
         """The queued pieces of one kind, or None."""
+        if not q["any"] & bit:
+            return None
         of = q["kind"] & bit
         k = of.nonzero()[0]
         if not len(k):
@@ -500,6 +505,7 @@ class BatchMetrics:
         self._queued = 0
         if whole is None:
             return
+        whole["any"] = int(np.bitwise_or.reduce(whole["kind"]))  # the kinds queued at all
         q = self._select(whole, _CLOSEST)
         if q is not None:
             m = self._pieces(q).min_distance(q["d0"], q["d1"])

@@ -51,6 +51,7 @@ _TWO_PI = 2.0 * math.pi
 _TOL_M = 1e-12  # as sim.world: this far past a wall bound counts as touching it
 _LINE_W = 1e-9  # |w| (rad/s) below which a contact is solved on the straight line
 _OUT_SIGN = np.array([[1.0], [-1.0], [1.0], [-1.0]])  # walls x = max, x = min, y = max, y = min
+_Q_SIGN = np.array([[-1.0], [-1.0], [1.0], [1.0]])  # contact_times: sin th rows, cos th rows
 WRAP_SLOTS = 8  # wrap the heading angles into (-pi, pi] this often (and at the end)
 RENORM_SLOTS = 64  # re-derive the heading vector from the angle this often (a multiple)
 _HALF_BELOW = 0.75  # rad: halve the angle until it is below this before the series
@@ -517,7 +518,8 @@ def contact_times(x0, y0, h0, v, w, dt, box):
     arcs = aw >= _LINE_W
     n_arcs = np.count_nonzero(arcs)
     with np.errstate(divide="ignore", invalid="ignore"):
-        g0 = out_sign * (p0 - bound)  # excess at the start (<= 0 inside)
+        gap = p0 - bound
+        g0 = out_sign * gap  # excess at the start (<= 0 inside)
         vs = v * out_sign
         vel = vs * comp  # outward speed at the start
         moving_out = vel > 0.0
@@ -526,9 +528,10 @@ def contact_times(x0, y0, h0, v, w, dt, box):
             t_line = np.where(moving_out, np.maximum(-g0 / vel, 0.0), np.inf)
         if n_arcs:  # arcs: the heading theta where the coordinate reaches the bound
             rr = v / w if n_arcs == len(arcs) else np.where(arcs, v / w, np.inf)
-            q = np.empty_like(p0)
-            q[:2] = (bound[:2] - x0) / rr + sh  # x = x0 + R (sin th - sin h0) = bound
-            q[2:] = ch - (bound[2:] - y0) / rr  # y = y0 - R (cos th - cos h0) = bound
+            # x = x0 + R (sin th - sin h0) = bound: sin th = sin h0 + (bound - x0) / R;
+            # y = y0 - R (cos th - cos h0) = bound: cos th = cos h0 - (bound - y0) / R
+            # (bound - p0 = -gap exactly, so both are one expression over the four rows)
+            q = np.array([sh, sh, ch, ch]) + _Q_SIGN * (gap / rr)
             qc = np.clip(q, -1.0, 1.0)
             outward = vs > 0.0
             theta = np.empty_like(p0)
