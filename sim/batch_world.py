@@ -432,8 +432,10 @@ class BatchWorld:
         bx0, by0, bx1, by1 = self.box
         if k is None:
             reach = np.abs(v) * move
-            near = (reach > 0.0) & ((x0 - bx0 <= reach) | (bx1 - x0 <= reach)
-                                    | (y0 - by0 <= reach) | (by1 - y0 <= reach))
+            # within reach of some wall: the nearest wall's gap (a minimum is one of the four
+            # gaps exactly, so this is the same test as one comparison per wall)
+            gap = np.minimum(np.minimum(x0 - bx0, bx1 - x0), np.minimum(y0 - by0, by1 - y0))
+            near = (reach > 0.0) & (gap <= reach)
             k = near.nonzero()[0]
         per_robot = isinstance(move, np.ndarray)
         tau = move.copy() if per_robot else np.full(self.n, move)

@@ -230,7 +230,7 @@ class PhototaxisVectorEnv(VectorEnv):
         if any_fresh:
             self._restart(fresh.nonzero()[0], None)
         obs = self._observation()
-        info = self._info(np.arange(n), self._bump_seen, paused)
+        info = self._info(None, self._bump_seen, paused)
         done = terminated | truncated
         any_done = bool(np.count_nonzero(done))
         if any_done:
@@ -243,7 +243,7 @@ class PhototaxisVectorEnv(VectorEnv):
             self._restart(idx, None)
             final_info = info
             obs = self._observation()
-            info = self._info(np.arange(n), self._bump_seen & ~done, paused & ~done)
+            info = self._info(None, self._bump_seen & ~done, paused & ~done)
             info["final_obs"], info["_final_obs"] = fo, done.copy()
             info["final_info"], info["_final_info"] = final_info, done.copy()
             done = np.zeros(n, dtype=bool)
@@ -388,6 +388,8 @@ class PhototaxisVectorEnv(VectorEnv):
         return np.concatenate([self._hist, tail], axis=1).astype(np.float32)
 
     def _info(self, idx, bump, paused):
+        """The step's info (the scalar environment's keys as arrays); ``idx`` the robots it
+        is about (their ``_key`` masks True), None: all."""
         world, m = self._world, self._metrics
         if m._queued:
             m.solve()
@@ -412,8 +414,11 @@ class PhototaxisVectorEnv(VectorEnv):
                 "reading": self._reading.copy(), "phase": self._phase.astype(np.int64),
                 "bump": bump.copy(), "paused": paused.copy(), "reached": m.arrived.copy(),
                 "arrival_s": arrival, "retention": retention, "ended_at": ended}
-        mask = np.zeros(self.num_envs, dtype=bool)
-        mask[idx] = True
+        if idx is None:
+            mask = np.ones(self.num_envs, dtype=bool)
+        else:
+            mask = np.zeros(self.num_envs, dtype=bool)
+            mask[idx] = True
         for key in list(info):
             info["_" + key] = mask
         return info
