@@ -29,7 +29,8 @@ from minitaxis.robot import WATCHDOG_S
 from sim.swarm_world import SwarmWorld
 from hal.ros2 import contract, messages, names
 from hal.ros2.create3 import hazard_policy
-from hal.ros2.twin import BATTERY_HZ, FULL_BATTERY, ODOM_HZ, REFLEX_S, REFLEX_SPEED_M_S
+from hal.ros2.twin import (BATTERY_HZ, FULL_BATTERY, ODOM_HZ, REFLEX_S, REFLEX_SPEED_M_S,
+                           publish_at_rate)
 
 __all__ = ["SwarmTwin", "RECORD_COLUMNS", "namespaces"]
 
@@ -231,20 +232,9 @@ class SwarmTwin:
     def run(self, duration=None, stop=None):
         """Serve until ``duration`` seconds have passed or ``stop`` (an Event) is set."""
         stop = threading.Event() if stop is None else stop
-        period = 1.0 / ODOM_HZ
         start = self.start()
-        tick = 0
         try:
-            while not stop.is_set():
-                self._publish(tick)
-                tick += 1
-                if duration is not None and self._clock() - start >= duration:
-                    break
-                delay = start + tick * period - self._clock()
-                if delay < 0:
-                    tick = int((self._clock() - start) / period) + 1
-                    delay = start + tick * period - self._clock()
-                stop.wait(max(delay, 0.0))
+            publish_at_rate(self._publish, self._clock, start, duration, stop)
         finally:
             with self._lock:
                 self._advance(self._clock())

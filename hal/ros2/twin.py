@@ -60,6 +60,24 @@ FULL_BATTERY = messages.Battery(None, 1.0, 16.8)  # 4S Li-ion, charged
 RECORD_COLUMNS = ("time", "event", "linear", "angular", "x", "y", "heading")
 
 
+def publish_at_rate(publish, clock, start, duration, stop, rate_hz=ODOM_HZ):
+    """Call ``publish(tick)`` at ``rate_hz`` from ``start`` (on ``clock``) until ``duration``
+    seconds have passed (None: no end) or ``stop`` (an Event) is set; a loop that falls
+    behind keeps the rate and skips the missed ticks (the twins' serving loop)."""
+    period = 1.0 / rate_hz
+    tick = 0
+    while not stop.is_set():
+        publish(tick)
+        tick += 1
+        if duration is not None and clock() - start >= duration:
+            break
+        delay = start + tick * period - clock()
+        if delay < 0:  # fell behind: keep the rate, skip the missed ticks
+            tick = int((clock() - start) / period) + 1
+            delay = start + tick * period - clock()
+        stop.wait(max(delay, 0.0))
+
+
 class Twin:
     """The scenario ``scen`` served on ``transport`` (see the module docstring).
 
@@ -251,20 +269,9 @@ class Twin:
     def run(self, duration: float | None = None, stop: threading.Event | None = None) -> None:
         """Serve until ``duration`` seconds have passed or ``stop`` (an Event) is set."""
         stop = threading.Event() if stop is None else stop
-        period = 1.0 / ODOM_HZ
         start = self.start()
-        tick = 0
         try:
-            while not stop.is_set():
-                self._publish(tick)
-                tick += 1
-                if duration is not None and self._clock() - start >= duration:
-                    break
-                delay = start + tick * period - self._clock()
-                if delay < 0:  # fell behind: keep the rate, skip the missed ticks
-                    tick = int((self._clock() - start) / period) + 1
-                    delay = start + tick * period - self._clock()
-                stop.wait(max(delay, 0.0))
+            publish_at_rate(self._publish, self._clock, start, duration, stop)
         finally:
             with self._lock:
                 self._advance(self._clock())
