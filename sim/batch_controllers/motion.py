@@ -1,5 +1,7 @@
 """:class:`minitaxis.motion.Motion` for N robots (same arithmetic, bit for bit)."""
 
+import sys
+
 import numpy as np
 
 from minitaxis.motion import Motion
@@ -118,6 +120,22 @@ class PhaseForm:
         self.reward = self.reward[:m]
 
     has_loop = True
+
+    @classmethod
+    def _loop_namespace(cls):
+        """The globals of the form's module, which hold its ``_loop`` (compiled in place)."""
+        return vars(sys.modules[cls.__module__])
+
+    def _run_loop(self, reading, first, skipped, *own):
+        """``decide_fast`` on the module's ``_loop``: the logging arrays written in place;
+        ``own`` the form's arguments between ``steps`` and the motion's settings (its
+        uniforms and settings, in the loop's order). Returns ``(v, w)``."""
+        phase, state, action, prev = self._phase_arrays()
+        v, w = np.empty(self.n), np.empty(self.n)
+        self._loop_namespace()["_loop"](
+            np.asarray(reading, dtype=np.float64), first, self._skipped(skipped), phase,
+            state, action, prev, self.steps, *own, *self.motion.floats(self.n), v, w)
+        return v, w
 
     @classmethod
     def compile_loop(cls):

@@ -38,19 +38,11 @@ class BatchRandomWalk(PhaseForm, BatchController):
         new = f ^ (words.u_switch() < np.where(f, self.p_stop, self.p_go))
         return self._drive(f, r, new, x, words)
 
-    @staticmethod
-    def _loop_namespace():
-        return globals()
-
     def decide_fast(self, reading, words, first, skipped=None):
         """:meth:`decide` on :func:`_loop` (the same operations; the state in place)."""
-        phase, state, action, prev = self._phase_arrays()
         p_stop, p_go = self._floats("p_stop", "p_go")
-        v, w = np.empty(self.n), np.empty(self.n)
-        _loop(np.asarray(reading, dtype=np.float64), first, self._skipped(skipped), phase,
-              state, action, prev, self.steps, words.u_switch(), p_stop, p_go, words.u_rate(),
-              words.sign_coin(), *self.motion.floats(self.n), v, w)
-        return v, w
+        return self._run_loop(reading, first, skipped, words.u_switch(), p_stop, p_go,
+                              words.u_rate(), words.sign_coin())
 
 
 def _loop(x, first, skipped, phase, state, action, prev, steps, u_switch, p_stop, p_go, u_rate,
