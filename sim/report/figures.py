@@ -190,7 +190,7 @@ def _key(handles, labels, ax, ncol):
 
 def _draw_map(ax, study, extent, groups, norm, zoom=False):
     """Heat map, paths, start markers, zones and source on ``ax`` over ``extent``; the image."""
-    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.patches import Circle
 
     im = None
     if study.field is not None:
@@ -213,6 +213,17 @@ def _draw_map(ax, study, extent, groups, norm, zoom=False):
                         color=DISC_ON_MAP if on_map else "#008080", linewidth=2.0 if zoom else 1.0))
     ax.plot(*study.peak, marker="*", markersize=6 if zoom else 15, color="yellow", zorder=7,
             markeredgecolor="black", markeredgewidth=0.5 if zoom else 1.0, linestyle="none")
+    room_frame(ax, study, extent)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    return im
+
+
+def room_frame(ax, study, extent):
+    """The room's walls (when it has an arena) on ``ax``, its limits ``extent`` and an equal
+    aspect: the frame of every map (the runs' and the team's)."""
+    from matplotlib.patches import Rectangle
+
     if study.arena:
         x0, y0, x1, y1 = study.arena
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, color="black",
@@ -220,9 +231,6 @@ def _draw_map(ax, study, extent, groups, norm, zoom=False):
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    return im
 
 
 def zoom_extent(study):

@@ -11,7 +11,7 @@ import math
 
 from minitaxis.robot import FOOTPRINT_RADIUS_M
 from sim.report.figures import (DPI, HEAT_GAMMA, _color, _extent, _figure, _heat, colour_scale,
-                                matplotlib_classes)
+                                matplotlib_classes, room_frame)
 
 __all__ = ["team_figure", "MAX_PANELS"]
 
@@ -20,7 +20,7 @@ COLUMNS = 3
 
 
 def _panel(ax, study, team, extent, norm):
-    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.patches import Circle
 
     if study.field is not None:
         ax.imshow(_heat(study.field, study.peak, extent), origin="lower", extent=extent,
@@ -47,13 +47,7 @@ def _panel(ax, study, team, extent, norm):
                             linewidth=1.4))
     ax.plot(*study.peak, marker="*", markersize=12, color="yellow", zorder=7,
             markeredgecolor="black", linestyle="none")
-    if study.arena:
-        x0, y0, x1, y1 = study.arena
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, color="black",
-                               linewidth=2))
-    ax.set_xlim(extent[0], extent[1])
-    ax.set_ylim(extent[2], extent[3])
-    ax.set_aspect("equal")
+    room_frame(ax, study, extent)
     seed = study.runs[team[0]].meta.get("seed")
     ax.set_title("seed %s: %d of %d robots ended at the target, %d at a decoy"
                  % (seed, ended["target"], len(team), ended["decoy"]), fontsize=8)
