@@ -141,6 +141,16 @@ def add_setting_options(parser, kinds="learner, motion, interval or scenario"):
                              "use are named in one line")
 
 
+def add_group(parser, title, options):
+    """A group ``title`` of ``parser``'s options (a section of ``--help``) holding
+    ``options``, ``(flag, settings)`` pairs added in order as ``add_argument(flag,
+    **settings)``; returns the group."""
+    g = parser.add_argument_group(title)
+    for flag, settings in options:
+        g.add_argument(flag, **settings)
+    return g
+
+
 def int_option(option, text, low=None):
     """``text`` as an int for ``option``, at least ``low``; else a UsageError."""
     try:

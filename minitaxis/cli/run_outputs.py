@@ -29,19 +29,21 @@ DIAGNOSTICS_MODES = ("auto", "on", "off")
 
 def add_options(parser) -> None:
     """``--bag`` and ``--diagnostics``."""
-    g = parser.add_argument_group("bag and diagnostics")
-    g.add_argument("--bag", metavar="DIR",
-                   help="also record the run as a ROS 2 bag (rosbag2, MCAP storage) in DIR, "
-                        "which must not exist: cmd_vel, odom, the reading "
-                        "(/minitaxis/reading), each decision (/minitaxis/decision) and "
-                        "/diagnostics; readable after a crash; 'minitaxis report DIR' reads "
-                        "it (needs the bag extra: pip install -e '.[bag]' in the clone)")
-    g.add_argument("--diagnostics", choices=DIAGNOSTICS_MODES, default="auto",
-                   help="publish diagnostic_msgs/DiagnosticArray on /diagnostics at 1 Hz "
-                        "(sensor, odometry, battery, controller; OK/WARN/ERROR/STALE): auto "
-                        "(default) when the run speaks ROS 2 already (drive create3 or "
-                        "sensor ros:), on (also for a bench run; a transport that cannot "
-                        "carry it is an error), off")
+    from minitaxis.cli.options import add_group
+
+    add_group(parser, "bag and diagnostics", (
+        ("--bag", dict(metavar="DIR", help=(
+            "also record the run as a ROS 2 bag (rosbag2, MCAP storage) in DIR, which must "
+            "not exist: cmd_vel, odom, the reading (/minitaxis/reading), each decision "
+            "(/minitaxis/decision) and /diagnostics; readable after a crash; 'minitaxis "
+            "report DIR' reads it (needs the bag extra: pip install -e '.[bag]' in the "
+            "clone)"))),
+        ("--diagnostics", dict(choices=DIAGNOSTICS_MODES, default="auto", help=(
+            "publish diagnostic_msgs/DiagnosticArray on /diagnostics at 1 Hz (sensor, "
+            "odometry, battery, controller; OK/WARN/ERROR/STALE): auto (default) when the "
+            "run speaks ROS 2 already (drive create3 or sensor ros:), on (also for a bench "
+            "run; a transport that cannot carry it is an error), off"))),
+    ))
 
 
 class PoseSnapshot:

@@ -35,19 +35,19 @@ def team_names():
 def add_options(parser, what="each run"):
     """``--robots N`` and ``--share MODE``."""
     from minitaxis import sharing
+    from minitaxis.cli.options import add_group
 
-    g = parser.add_argument_group("several robots in one room")
-    g.add_argument("--robots", metavar="N",
-                   help="put N robots (1..%d) in %s's room, each its own controller and random "
-                        "streams, on one clock; bodies of radius 0.17 m never overlap (a "
-                        "contact is a bump for both); random starts, or one listed pose per "
-                        "robot; on the scalar engine unless --engine batch is given (sharing "
-                        "mode none; the others run on scalar)" % (MAX_ROBOTS, what))
-    g.add_argument("--share", metavar="MODE",
-                   help="what the robots share (with --robots): %s (default none); the team's "
-                        "settings are --param %s" % (", ".join(sharing.MODES),
-                                                      ", ".join(team_names())))
-    return g
+    return add_group(parser, "several robots in one room", (
+        ("--robots", dict(metavar="N", help=(
+            "put N robots (1..%d) in %s's room, each its own controller and random streams, "
+            "on one clock; bodies of radius 0.17 m never overlap (a contact is a bump for "
+            "both); random starts, or one listed pose per robot; on the scalar engine unless "
+            "--engine batch is given (sharing mode none; the others run on scalar)"
+            % (MAX_ROBOTS, what)))),
+        ("--share", dict(metavar="MODE", help=(
+            "what the robots share (with --robots): %s (default none); the team's settings "
+            "are --param %s" % (", ".join(sharing.MODES), ", ".join(team_names()))))),
+    ))
 
 
 class Team:
