@@ -19,6 +19,7 @@ The issue's target: at least 10x at N = 256.
 """
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -66,8 +67,11 @@ def main(argv=None):
             parser.error("--%s=%r is invalid: expected an integer >= 1" % (name, getattr(args,
                                                                                      name)))
     n = args.envs
-    print("N = %d, %d steps, best of %d (python tools/bench_envs.py %s)\n"
-          % (n, args.steps, args.repeat, " ".join(sys.argv[1:] if argv is None else argv)))
+    load = "load average %.2f at the start; " % os.getloadavg()[0] \
+        if hasattr(os, "getloadavg") else ""
+    print("N = %d, %d steps, best of %d; %s%d cores (python tools/bench_envs.py %s)\n"
+          % (n, args.steps, args.repeat, load, os.cpu_count() or 1,
+             " ".join(sys.argv[1:] if argv is None else argv)))
     print("| configuration | engine | robot-steps/s | ratio |")
     print("|---|---|---:|---:|")
     for label, kwargs in CONFIGS:
