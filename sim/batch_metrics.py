@@ -115,15 +115,20 @@ class Pieces:
         length[zero] = np.where(k[zero] >= 0.0, _TWO_PI, 0.0)
         return start, length
 
-    def _sweep(self, start, length):
-        """``(first entry tau or NaN, time inside)`` of each arc's sweep in its periodic set."""
+    def _sweep(self, start, length, need=(True, True)):
+        """``(first entry tau or NaN, time inside)`` of each arc's sweep in its periodic set;
+        ``need`` says which of the two to compute (the other is None)."""
         w = self.wa
         o = np.where(w > 0.0, np.mod(self.phi0 - start, _TWO_PI),
                      np.mod(start + length - self.phi0, _TWO_PI))
         aw = np.abs(w)
         theta = aw * self.dt[self.ai]
-        gap = _TWO_PI - o
-        first = np.where(o <= length, 0.0, np.where(gap <= theta, gap / aw, np.nan))
+        first = None
+        if need[0]:
+            gap = _TWO_PI - o
+            first = np.where(o <= length, 0.0, np.where(gap <= theta, gap / aw, np.nan))
+        if not need[1]:
+            return first, None
 
         def cum(u):
             turns = np.floor(u / _TWO_PI)
@@ -157,7 +162,7 @@ class Pieces:
             tau[self.li] = self._line_roots(radius)[0]
         if len(self.ai):
             start, length = self._disc(radius)
-            first = self._sweep(start, length)[0]
+            first = self._sweep(start, length, (True, False))[0]
             tau[self.ai] = np.where(np.isnan(length), np.nan, first)
         at_start = np.hypot(self.x0 - self.px, self.y0 - self.py) <= radius
         tau[at_start] = 0.0  # decided by the end point itself, not by rounding
@@ -173,7 +178,8 @@ class Pieces:
             out[self.li] = np.where(np.isnan(lo), 0.0, hi - lo)
         if len(self.ai):
             start, length = self._disc(radius)
-            inside = self._sweep(start, np.where(np.isnan(length), 0.0, length))[1]
+            inside = self._sweep(start, np.where(np.isnan(length), 0.0, length),
+                                 (False, True))[1]
             out[self.ai] = np.where(np.isnan(length), 0.0, inside)
         return out
 
@@ -189,7 +195,8 @@ class Pieces:
                 m = np.sqrt(np.maximum(0.0, c - b * b / (4.0 * a)))
             out[li] = np.where(inner, m, out[li])
         if len(ai):
-            first = self._sweep(np.full(len(ai), 1.5 * math.pi), np.zeros(len(ai)))[0]
+            first = self._sweep(np.full(len(ai), 1.5 * math.pi), np.zeros(len(ai)),
+                                (True, False))[0]
             out[ai] = np.where(np.isnan(first), out[ai], np.abs(self.dn - np.abs(self.rr)))
         return out
 
