@@ -554,27 +554,34 @@ def contact_times(x0, y0, h0, v, w, dt, box):
         best = t.min(axis=0)
     best[best > dt] = np.inf
     hit = (np.isfinite(best) & (best > 0.0)).nonzero()[0]
-    if len(hit):  # one Newton step on the exact chord form, kept only if it helps
-        t = best[hit]
-        xh, yh, hh0, vh, wh = x0[hit], y0[hit], h0[hit], v[hit], w[hit]
-        xs, ys, _ = _arc(xh, yh, hh0, vh, wh, t, heading=False)
-        if isinstance(bx0, np.ndarray):
-            box = (bx0[hit], by0[hit], bx1[hit], by1[hit])
-        g = _wall_excess(xs, ys, box)
-        wall = np.argmax(g, axis=0)
-        cols = np.arange(len(hit))
-        gw = g[wall, cols]
-        hh = hh0 + wh * t
-        c, s = np.cos(hh), np.sin(hh)
-        speed = vh * np.array([c, -c, s, -s])
-        sw = speed[wall, cols]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t2 = np.clip(t - gw / sw, 0.0, dt[hit] if isinstance(dt, np.ndarray) else dt)
-        xs2, ys2, _ = _arc(xh, yh, hh0, vh, wh, t2, heading=False)
-        g2 = np.max(_wall_excess(xs2, ys2, box), axis=0)
-        better = np.isfinite(t2) & (np.abs(g2) < np.abs(gw))
-        best[hit] = np.where(better, t2, t)
+    if len(hit):
+        _polish(best, hit, x0, y0, h0, v, w, dt, box)
     return best
+
+
+def _polish(best, hit, x0, y0, h0, v, w, dt, box):
+    """:func:`contact_times`' one Newton step on the exact chord form for the robots ``hit``
+    (their contact times ``best`` > 0), kept only where it helps; ``best`` in place."""
+    bx0, by0, bx1, by1 = box
+    t = best[hit]
+    xh, yh, hh0, vh, wh = x0[hit], y0[hit], h0[hit], v[hit], w[hit]
+    xs, ys, _ = _arc(xh, yh, hh0, vh, wh, t, heading=False)
+    if isinstance(bx0, np.ndarray):
+        box = (bx0[hit], by0[hit], bx1[hit], by1[hit])
+    g = _wall_excess(xs, ys, box)
+    wall = np.argmax(g, axis=0)
+    cols = np.arange(len(hit))
+    gw = g[wall, cols]
+    hh = hh0 + wh * t
+    c, s = np.cos(hh), np.sin(hh)
+    speed = vh * np.array([c, -c, s, -s])
+    sw = speed[wall, cols]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t2 = np.clip(t - gw / sw, 0.0, dt[hit] if isinstance(dt, np.ndarray) else dt)
+    xs2, ys2, _ = _arc(xh, yh, hh0, vh, wh, t2, heading=False)
+    g2 = np.max(_wall_excess(xs2, ys2, box), axis=0)
+    better = np.isfinite(t2) & (np.abs(g2) < np.abs(gw))
+    best[hit] = np.where(better, t2, t)
 
 
 class BatchSensor:
