@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Throughput of the vector environment on the batch engine beside a SyncVectorEnv of the
-same environment, measured in one run, as robot-steps per wall second and their ratio.
+same environment, measured in one run, as robot-steps per second and their ratio.
 
 Usage::
 
@@ -13,8 +13,10 @@ PhototaxisVectorEnv`) and ``"sync"`` (Gymnasium's SyncVectorEnv of N ``gym.make`
 environments, the scalar engine's world, with make's default wrappers), and the
 SyncVectorEnv of N unwrapped environments as a second baseline; the same random
 actions, ``--steps`` steps after a reset, the best of ``--repeat`` rounds
-(interleaved). Configurations: the thesis's modes in ``gaussian-orientation`` (open
-plane), and a reading history with phase actions in ``random-starts`` (walls, bumps).
+(interleaved), by the wall clock and by this process's CPU time (both, for a machine
+shared with other jobs). Configurations: the thesis's modes in
+``gaussian-orientation`` (open plane), and a reading history with phase actions in
+``random-starts`` (walls, bumps).
 The issue's target: at least 10x at N = 256.
 """
 
@@ -49,11 +51,12 @@ def _make(kind, n, kwargs):
 
 
 def _time(env, actions):
+    """``(wall s, CPU s)`` of the steps after a reset."""
     env.reset(seed=0)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for a in actions:
         env.step(a)
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
 def main(argv=None):
@@ -72,24 +75,30 @@ def main(argv=None):
     print("N = %d, %d steps, best of %d; %s%d cores (python tools/bench_envs.py %s)\n"
           % (n, args.steps, args.repeat, load, os.cpu_count() or 1,
              " ".join(sys.argv[1:] if argv is None else argv)))
-    print("| configuration | engine | robot-steps/s | ratio |")
-    print("|---|---|---:|---:|")
+    print("| configuration | engine | robot-steps/s | ratio | per CPU second | CPU ratio |")
+    print("|---|---|---:|---:|---:|---:|")
     for label, kwargs in CONFIGS:
         envs = dict((kind, _make(kind, n, kwargs)) for kind in ("vector", "sync", "bare"))
         space = envs["vector"].action_space
         space.seed(0)
         actions = [space.sample() for _ in range(args.steps)]
         best = dict((k, float("inf")) for k in envs)
+        cpu = dict(best)
         for _ in range(args.repeat):
             for kind, env in envs.items():
-                best[kind] = min(best[kind], _time(env, actions))
+                wall, used = _time(env, actions)
+                best[kind] = min(best[kind], wall)
+                cpu[kind] = min(cpu[kind], used)
         rate = dict((k, n * args.steps / v) for k, v in best.items())
+        per_cpu = dict((k, n * args.steps / max(v, 1e-9)) for k, v in cpu.items())
         names = {"vector": "PhototaxisVectorEnv (batch)", "sync": "SyncVectorEnv of gym.make",
                  "bare": "SyncVectorEnv, unwrapped"}
         for kind in ("vector", "sync", "bare"):
-            print("| %s | %s | %.0f | %s |" % (label, names[kind], rate[kind],
-                                               "1" if kind == "vector" else
-                                               "%.1fx" % (rate["vector"] / rate[kind])))
+            first = kind == "vector"
+            print("| %s | %s | %.0f | %s | %.0f | %s |" % (
+                label, names[kind], rate[kind],
+                "1" if first else "%.1fx" % (rate["vector"] / rate[kind]), per_cpu[kind],
+                "1" if first else "%.1fx" % (per_cpu["vector"] / per_cpu[kind])))
         for env in envs.values():
             env.close()
     return 0
