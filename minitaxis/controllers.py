@@ -403,7 +403,8 @@ CONTROLLERS = (
     Controller("beeclust", "BEECLUST: rest at each meeting, longer in brighter light (no "
                "messages)", "minitaxis.baselines.beeclust:Beeclust",
                "minitaxis.baselines.beeclust:SETTINGS", ("minitaxis.baselines.beeclust:SPACE",),
-               has_actions=False, team_only=True),
+               batch="sim.batch_controllers.beeclust:BatchBeeclust", has_actions=False,
+               team_only=True),
 )
 NAMES = tuple(c.name for c in CONTROLLERS)
 ALONE = tuple(c.name for c in CONTROLLERS if not c.team_only)

@@ -189,7 +189,7 @@ class _Pose:  # pose port for CsvTrace over recorded rows
 
 
 class _Decision:  # controller-like row for CsvTrace
-    __slots__ = ("phase", "state", "action", "reward")
+    __slots__ = ("phase", "state", "action", "reward", "team_best")
 
 
 def _settings_key(settings):
@@ -412,6 +412,12 @@ def run_batch(jobs, scen=None, record=False, _prepared=None, _scens=None, fast=N
 class _Batch:
     """One batch run (robots sorted longest first): the slot loop and the results."""
 
+    # what a shared clock adds to the traces (sim.batch_swarm): per running robot, whether
+    # its hazard this slot is another robot (else a wall), and its team's best reading
+    met = None
+    team_best = None
+    team_traces = False  # the traces have the team_best column
+
     def __init__(self, jobs, counts, scens, form, prepared, record, order, fast=False):
         self.jobs = jobs
         self.scens = scens
@@ -531,6 +537,9 @@ class _Batch:
             hazard = world.bumped.copy()
             world.stop(hazard)
             world.bumped[:] = False
+            notice = getattr(ctrl, "notice_hazards", None)
+            if notice is not None:  # a controller that listens (BEECLUST): a wall
+                notice(wall=hazard)
         dead = self.dead
         anydead = bool(dead.any()) if self.failed else False
         if anydead:
@@ -587,7 +596,8 @@ class _Batch:
             else:
                 self.bins.add(world.x[idx], world.y[idx], world.h[idx], ctrl.action[idx], idx=idx)
         if self.traced:
-            _trace_slot(self.trace_rows, self.traced_idx, t, world, front, ctrl, hazard)
+            _trace_slot(self.trace_rows, self.traced_idx, t, world, front, ctrl, hazard,
+                        self.met, self.team_best)
         if self.rec is not None:
             self._record(k, m, t, front, left, right, hazard)
 
@@ -663,7 +673,7 @@ class _Batch:
     def results(self):
         """Every robot's result row (sorted order); failed runs as ``{"failed": message}``."""
         for i in self.traced:
-            _write_trace(self.jobs[i].trace_path, self.trace_rows[i])
+            _write_trace(self.jobs[i].trace_path, self.trace_rows[i], self.team_traces)
         if self.rec is not None:
             self.rec.finish(self.q_final)
         rows = []
@@ -680,32 +690,42 @@ class _Batch:
         return rows
 
 
-def _trace_slot(rows, idx, t, world, reading, ctrl, hazard):
+def _trace_slot(rows, idx, t, world, reading, ctrl, hazard, met=None, team_best=None):
+    """One slot's trace rows of robots ``idx``: ``(t, pose, decision, extra)``, ``extra``
+    the hazard's name (``"robot"`` where ``met``, else ``"bump"``) or the decision's
+    ``team_best`` (None without a team)."""
     xs, ys, hs = world.x[idx], world.y[idx], world.h[idx]
     rd, ph = reading[idx], np.asarray(ctrl.phase)[idx]
     st, ac, rw = ctrl.state[idx], ctrl.action[idx], ctrl.reward[idx]
     ts = np.broadcast_to(np.asarray(t, dtype=np.float64), (len(world.x),))[idx]
     hz = None if hazard is None else hazard[idx]
+    mt = None if met is None else met[idx]
+    tb = None if team_best is None else team_best[idx]
     for j, i in enumerate(idx.tolist()):
         pose = (float(xs[j]), float(ys[j]), float(hs[j]))
         if hz is not None and hz[j]:
-            rows[i].append((float(ts[j]), pose, None))
+            rows[i].append((float(ts[j]), pose, None,
+                            "robot" if mt is not None and mt[j] else "bump"))
         else:
             rows[i].append((float(ts[j]), pose, (float(rd[j]), int(ph[j]), int(st[j]),
-                                                 int(ac[j]), float(rw[j]))))
+                                                 int(ac[j]), float(rw[j])),
+                            None if tb is None else float(tb[j])))
 
 
-def _write_trace(path, rows):
+def _write_trace(path, rows, team=False):
+    """Write the rows of :func:`_trace_slot` to ``path`` as the scalar engine does (``team``:
+    with the team_best column, as the scalar swarm's)."""
     pose = _Pose()
     decision = _Decision()
     with outputs.replacing("trace", path, protect=False) as f:  # as the scalar engine's
-        trace = CsvTrace(f, pose=pose, flush=False)
-        for t, p, d in rows:
+        trace = CsvTrace(f, pose=pose, flush=False, team=team)
+        for t, p, d, extra in rows:
             pose.p = p
             if d is None:
-                trace(t, None, decision, "bump")
+                trace(t, None, decision, extra)
             else:
                 reading, decision.phase, decision.state, decision.action, decision.reward = d
+                decision.team_best = extra
                 trace(t, reading, decision, None)
 
 

@@ -175,6 +175,9 @@ class BatchLearner:
         phase0 = np.array([p.initial_phase for p in uniq], dtype=bool)[index]
         eps0 = np.array([p.epsilon for p in uniq])[index]
         self._s = _State(self.n, self._w, phase0, eps0)
+        # sharing best-reading (minitaxis.variants): the team's best reading per robot,
+        # set before each decision by the batch swarm's team (sim.batch_team), or None
+        self.team_best = None
 
     _PER_ROBOT = ("_lr", "_gamma", "_eps", "_p10", "_p01", "_pen", "_decay", "_floor",
                   "_eps_x", "_margin", "_wr")
@@ -342,8 +345,9 @@ class BatchLearner:
     def _epsilon(self, st, idx, y, first):
         if self._sched == 0:
             eps = self._eps if idx is None else _take(self._eps, idx)
-            return eps
-        if self._sched == 1:  # decay: e_k, then e_{k+1} = max(floor, e_k * decay)
+            if self.team_best is None:
+                return eps
+        elif self._sched == 1:  # decay: e_k, then e_{k+1} = max(floor, e_k * decay)
             eps = st.eps_k
             decay = self._decay if idx is None else _take(self._decay, idx)
             floor = self._floor if idx is None else _take(self._floor, idx)
@@ -356,6 +360,13 @@ class BatchLearner:
             eps0 = self._eps if idx is None else _take(self._eps, idx)
             epsx = self._eps_x if idx is None else _take(self._eps_x, idx)
             eps = np.where(y >= best - margin * np.abs(best), eps0, epsx)
+        team = self.team_best
+        if team is not None:  # best-reading sharing: below the team's best, explore
+            if idx is not None:
+                team = team[idx]
+            margin = self._margin if idx is None else _take(self._margin, idx)
+            epsx = self._eps_x if idx is None else _take(self._eps_x, idx)
+            eps = np.where(y >= team - margin * np.abs(team), eps, epsx)
         st.eps_used = np.array(eps, dtype=np.float64) if np.ndim(eps) else \
             np.full(st.n, eps)
         return eps

@@ -26,6 +26,10 @@ stream       words                     use
                                        ``u_action`` = bits 16..31 / 2**16,
                                        ``u_sign`` = bits 0..15 / 2**16
 ``world``    ``j``                     Box-Muller pair ``j`` of standard normals
+``comm``     ``64 k + r``              the swarm's network (:mod:`sim.batch_team`): the
+                                       loss uniform (high 53 bits / 2**53) of the
+                                       copy the receiver gets at slot ``k`` from its
+                                       peer of id rank ``r``
 ============ ========================= =========================================
 
 ``u_action`` and ``u_sign`` are only ever compared with 0.5 (a fair coin),
@@ -57,7 +61,7 @@ _BIT15 = np.uint64(1 << 15)
 _TO_UNIT32 = 2.0 ** -32
 _TO_UNIT16 = 2.0 ** -16
 _TWO_PI = 2.0 * np.pi
-STREAMS = ("decide", "world")
+STREAMS = ("decide", "world", "comm")
 
 
 def stream_key(seed: int, name: str) -> int:

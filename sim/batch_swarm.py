@@ -34,10 +34,19 @@ together (the scalar engine takes them one by one, in robot order), so the two
 engines agree in distribution, not run for run (their random streams differ
 as well); ``tests/test_batch_swarm.py`` compares them.
 
-Supported: sharing mode ``none`` (each robot alone, the others obstacles), for
-every controller with a batch form; no drive watchdog, no traces (the scalar
-swarm engine has them). Other modes and BEECLUST (which listens to the
-contacts) run on the scalar swarm engine.
+Sharing: every mode of the scalar swarm engine, with its network (range, loss,
+latency, period; ``messages`` and ``bytes`` counted the same way), by
+:class:`sim.batch_team.BatchTeam` around the batch form's decision: the views
+receive before the slot's decisions, the merges follow them, the messages are
+sent after them (:mod:`sim.swarm`'s order). A contact with another robot is
+the hazard ``"robot"`` (a wall's ``"bump"``; a meeting overrides a wall), told
+to the forms that listen (BEECLUST, :mod:`sim.batch_controllers.beeclust`).
+Runs of one sharing mode share a batch.
+
+Traces (``SwarmJob.trace_dir``): each robot's CSV in the scalar swarm's format
+and name (:meth:`sim.swarm.SwarmJob.trace_name`; the ``team_best`` column when
+the robots share). Not here: the drive watchdog (the scalar swarm engine has
+it; :func:`run_mixed` sends those runs there).
 """
 
 import dataclasses
@@ -55,8 +64,8 @@ from sim.batch_world import BatchWorld
 from sim.swarm import swarm_poses, swarm_row
 from sim.swarm_world import CONTACT_M
 
-__all__ = ["run_swarm_jobs", "run_mixed", "check_job", "check_team", "has_form", "robot_seed",
-           "ENGINE"]
+__all__ = ["run_swarm_jobs", "run_mixed", "check_job", "check_team", "has_form", "covers",
+           "robot_seed", "ENGINE"]
 
 ENGINE = "batch"
 _FLOOR_S = 1e-9  # the shortest step (sim.swarm_world's)
@@ -76,10 +85,14 @@ def robot_seed(seed, k):
 
 def check_team(controller, share):
     """``BadParameter`` unless ``controller`` with sharing mode ``share`` runs on the batch
-    swarm: mode ``none`` and a controller with a batch form."""
-    if share != sharing.NONE:
-        raise BadParameter("--share %s runs on the scalar engine: drop --engine batch" % share)
-    batch_form(controller)  # "no batch form" names the controller
+    swarm: a controller with a batch form and a mode it takes (its registry entry's
+    ``sharing``)."""
+    mode = sharing.mode(share)
+    form = batch_form(controller)  # "no batch form" names the controller
+    missing = [a for a in mode.needs() if not hasattr(form, a)]
+    if missing:  # sharing.TeamController's refusal, for the batch form
+        raise BadParameter("share=%r needs a controller with %s: %s has not"
+                           % (mode.name, ", ".join(missing), controller))
 
 
 def has_form(controller):
@@ -91,14 +104,21 @@ def has_form(controller):
     return True
 
 
+def covers(sjob):
+    """Whether the batch swarm runs ``sjob`` (:func:`check_job` passes)."""
+    try:
+        check_job(sjob)
+    except BadParameter:
+        return False
+    return True
+
+
 def check_job(sjob):
-    """``BadParameter`` when ``sjob`` cannot run on the batch swarm: a sharing mode other than
-    ``none``, a controller without a batch form, traces or the drive watchdog."""
+    """``BadParameter`` when ``sjob`` cannot run on the batch swarm: a controller without a
+    batch form or a sharing mode it cannot take (:func:`check_team`), or the drive
+    watchdog."""
     job = sjob.job
     check_team(job.controller, sjob.share)
-    if sjob.trace_dir is not None:
-        raise BadParameter("the traces of several robots are written by the scalar engine: "
-                           "drop --engine batch or --out")
     if job.watchdog_s is not None:
         raise BadParameter("the drive watchdog with several robots runs on the scalar engine")
 
@@ -121,11 +141,18 @@ class _SwarmBatch(batch._Batch):
     """A batch of whole runs whose robots (``team[i]``: robot ``i``'s run, in the sorted
     order) share their run's clock and collide."""
 
-    def __init__(self, team, body_radius, *args):
+    def __init__(self, team, body_radius, crew, *args):
         self._team = np.asarray(team, dtype=np.int64)
         self._radius = float(body_radius)
+        self.crew = crew  # the runs' sim.batch_team.BatchTeam, or None (mode none)
         self.min_gap = math.inf  # the least gap between two bodies seen (for the tests)
+        self.team_traces = crew is not None
         super().__init__(*args)
+
+    @property
+    def team_best(self):
+        """Each running robot's team best of its last decision (the traces' column)."""
+        return None if self.crew is None else self.crew.team_best
 
     # -- set-up, once the world exists (the batch runs from its constructor) ------------
     def _run(self, slots):
@@ -137,6 +164,9 @@ class _SwarmBatch(batch._Batch):
             world._set_arena(world.arena, self._radius)
         n = self.n
         self.contacts = np.zeros(n, dtype=np.int64)
+        self._met = np.zeros(n, dtype=bool)  # met another robot since the last slot
+        if self.crew is not None:
+            self.ctrl = _TeamForm(self.ctrl, self.crew)
         first = {}
         for i, r in enumerate(self._team.tolist()):
             first.setdefault(r, []).append(i)
@@ -158,7 +188,24 @@ class _SwarmBatch(batch._Batch):
         super()._run(slots)
 
     def _slot(self, k, m, walls, t):
+        met = self._met[:m]
+        self.met = met.copy()  # this slot's hazards that are meetings (the traces)
+        if met.any():
+            notice = getattr(self.ctrl, "notice_hazards", None)
+            if notice is not None:
+                notice(robot=met.copy())
+            met[:] = False
+        crew = self.crew
+        if crew is not None:
+            crew.receive(t)
         super()._slot(k, m, True, t)  # a contact is a hazard in rooms without walls too
+        if crew is not None:
+            crew.send(self.ctrl.form, t, k, self.world.x, self.world.y)
+
+    def _shrink(self, m):
+        super()._shrink(m)
+        if self.crew is not None:
+            self.crew.shrink(m)
 
     # -- the shared clock ----------------------------------------------------------------
     def _pairs(self, m):
@@ -265,6 +312,7 @@ class _SwarmBatch(batch._Batch):
             mask[b] = True
             world.stop(mask)
             world.bumped |= mask
+            self._met |= mask
             for side in (a, b):
                 np.add.at(self.contacts, side, 1)
                 np.add.at(world.bumps, side, 1)
@@ -315,11 +363,35 @@ class _SwarmBatch(batch._Batch):
         return rows
 
 
+class _TeamForm:
+    """A batch form with its team's rules around each decision (:class:`sim.batch_team.
+    BatchTeam`'s ``before`` and ``after``), as :class:`minitaxis.sharing.TeamController` is
+    around one controller; every other attribute is the form's."""
+
+    def __init__(self, form, crew):
+        self.form = form
+        self.crew = crew
+
+    def __getattr__(self, name):
+        return getattr(self.form, name)
+
+    def decide(self, reading, words, first, skip=None):
+        form = self.form
+        deciding = np.ones(form.n, dtype=bool)
+        if skip is not None:
+            deciding[skip] = False
+        self.crew.before(form, reading, deciding)
+        v, w = form.decide(reading, words, first, skip)
+        self.crew.after(form, deciding)
+        return v, w
+
+
 def _robot_jobs(sjob, room):
     job = sjob.job
     poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m)
+    paths = sjob.trace_paths() or [None] * len(poses)
     return [dataclasses.replace(job, start=(x, y), heading_deg=h, seed=robot_seed(job.seed, k),
-                                trace_path=None, action_bins=False)
+                                trace_path=paths[k], action_bins=False)
             for k, (x, y, h) in enumerate(poses)]
 
 
@@ -337,21 +409,44 @@ def _chunks(members, run_of, max_robots):
     return out
 
 
-def _run_chunk(jobs, scens, prepared, run_of, body_radius):
+def _crew(sjobs, runs, local, jobs):
+    """The :class:`sim.batch_team.BatchTeam` of a batch's robots (``runs[i]`` robot ``i``'s
+    SwarmJob, ``local[i]`` its index in its run), or None in mode ``none``."""
+    share = sjobs[0].share
+    if share == sharing.NONE:
+        return None
+    from sim.batch_team import BatchTeam
+
+    ids = {}
+    run = [ids.setdefault(id(s), len(ids)) for s in runs]
+    return BatchTeam(share, run, local, [s.robots for s in runs], [j.seed for j in jobs],
+                     [s.team for s in runs], [s.network for s in runs])
+
+
+def _run_chunk(jobs, scens, prepared, run_of, body_radius, sjobs, local):
+    """One batch of whole runs: its robots' rows, the least gap, and per run (its index
+    in ``sjobs``) the network's and the team's counts."""
     counts = [batch.slot_count(float(j.duration_s), float(j.interval_s)) for j in jobs]
     seen = {}
     group = [seen.setdefault(id(sc), len(seen)) for sc in scens]
     order = sorted(range(len(jobs)), key=lambda i: (-counts[i], group[i]))  # stable: runs stay whole
     compact = {}
     team = [compact.setdefault(run_of[i], len(compact)) for i in order]
-    run = _SwarmBatch(team, body_radius, [jobs[i] for i in order], [counts[i] for i in order],
-                      [scens[i] for i in order], batch_form(jobs[0].controller),
-                      [prepared[i] for i in order], False, order, False)
+    crew = _crew(sjobs, [sjobs[run_of[i]] for i in order], [local[i] for i in order],
+                 [jobs[i] for i in order])
+    run = _SwarmBatch(team, body_radius, crew, [jobs[i] for i in order],
+                      [counts[i] for i in order], [scens[i] for i in order],
+                      batch_form(jobs[0].controller), [prepared[i] for i in order], False,
+                      order, False)
     rows = run.results()
     out = [None] * len(jobs)
     for pos, i in enumerate(order):
         out[i] = rows[pos]
-    return out, run.min_gap
+    talk = {}
+    if crew is not None:
+        for r, c in compact.items():
+            talk[r] = crew.run_counts(c)
+    return out, run.min_gap, talk
 
 
 def run_swarm_jobs(sjobs, progress: Optional[Callable] = None,
@@ -365,7 +460,7 @@ def run_swarm_jobs(sjobs, progress: Optional[Callable] = None,
     for sjob in sjobs:
         check_job(sjob)
     rooms = {}
-    jobs, run_of, room_of = [], [], []
+    jobs, run_of, room_of, local = [], [], [], []
     for r, sjob in enumerate(sjobs):
         key = batch.scenario_key(sjob.job)
         room = rooms.get(key)
@@ -375,18 +470,23 @@ def run_swarm_jobs(sjobs, progress: Optional[Callable] = None,
         jobs += mine
         run_of += [r] * len(mine)
         room_of += [room] * len(mine)
-    radius = {sjob.body_radius_m for sjob in sjobs}
+        local += list(range(len(mine)))
+    kinds = sorted({(sjob.body_radius_m, sjob.share) for sjob in sjobs})
     rows = [None] * len(jobs)
+    talk = {}
     failed = []
     done = 0
     for members, prepared in batch.plan_batches(jobs, len(jobs) or 1, room_of):
         by_index = dict(zip(members, prepared))
-        for each in sorted(radius):  # one body radius per batch
-            mine = [i for i in members if sjobs[run_of[i]].body_radius_m == each]
+        for kind in kinds:  # one body radius and one sharing mode per batch
+            mine = [i for i in members
+                    if (sjobs[run_of[i]].body_radius_m, sjobs[run_of[i]].share) == kind]
             for chunk in _chunks(mine, run_of, max_robots):
-                out, gap = _run_chunk([jobs[i] for i in chunk], [room_of[i] for i in chunk],
-                                      [by_index[i] for i in chunk], [run_of[i] for i in chunk],
-                                      each)
+                out, gap, said = _run_chunk(
+                    [jobs[i] for i in chunk], [room_of[i] for i in chunk],
+                    [by_index[i] for i in chunk], [run_of[i] for i in chunk], kind[0], sjobs,
+                    [local[i] for i in chunk])
+                talk.update(said)
                 if _gaps is not None:
                     _gaps.append(gap)
                 for i, row in zip(chunk, out):
@@ -408,7 +508,10 @@ def run_swarm_jobs(sjobs, progress: Optional[Callable] = None,
         contacts = [row.pop("contacts") for row in mine]
         job = sjob.job
         row = swarm_row(mine[0]["scenario"], job.start_index, job.seed, job.controller,
-                        sjob.share, mine, contacts)
+                        sjob.share, mine, contacts, *talk.get(r, (None, None)))
+        if sjob.trace_dir is not None:
+            for i, robot in enumerate(row["robots"]):
+                robot["trace"] = sjob.trace_name(i)
         row["engine"] = ENGINE
         out.append(row)
     if failed:
@@ -418,14 +521,14 @@ def run_swarm_jobs(sjobs, progress: Optional[Callable] = None,
 
 
 def run_mixed(sjobs, progress: Optional[Callable] = None) -> list:
-    """Every row, in order: the runs of controllers with a batch form on the batch swarm
-    (:func:`run_swarm_jobs`; each checked by :func:`check_job`), the others (BEECLUST) on the
-    scalar swarm engine (:func:`sim.swarm.run_swarm_jobs`)."""
+    """Every row, in order: the runs the batch swarm covers (:func:`covers`) on it
+    (:func:`run_swarm_jobs`), the others (a controller without a batch form, the drive
+    watchdog) on the scalar swarm engine (:func:`sim.swarm.run_swarm_jobs`)."""
     from sim import swarm
 
     sjobs = list(sjobs)
-    on_batch = [i for i, s in enumerate(sjobs) if has_form(s.job.controller)]
-    rest = [i for i, s in enumerate(sjobs) if not has_form(s.job.controller)]
+    on_batch = [i for i, s in enumerate(sjobs) if covers(s)]
+    rest = [i for i, s in enumerate(sjobs) if not covers(s)]
     rows = [None] * len(sjobs)
     offset = 0
     for idx, run in ((on_batch, run_swarm_jobs), (rest, swarm.run_swarm_jobs)):

@@ -170,7 +170,7 @@ def build(args):
     if args.engine is None:
         from sim.compare import default_engine
 
-        args.engine = "scalar" if team.several else default_engine()
+        args.engine = default_engine()  # several robots: the batch swarm where it covers them
     choice_option("--engine", args.engine, ENGINE_NAMES)
     names, seeds, seed, duration, groups, interval, built, own_settings = plan_study(
         args, plain, unused)
@@ -185,9 +185,6 @@ def build(args):
                     batch_swarm.check_team(name, team.share)
                 except BadParameter as e:
                     raise UsageError(str(e))
-        if args.out:
-            raise UsageError("the traces of several robots are written by the scalar engine: "
-                             "drop --engine batch or --out")
     from sim import presets as presets_mod
 
     try:

@@ -41,8 +41,9 @@ def add_options(parser, what="each run"):
                    help="put N robots (1..%d) in %s's room, each its own controller and random "
                         "streams, on one clock; bodies of radius 0.17 m never overlap (a "
                         "contact is a bump for both); random starts, or one listed pose per "
-                        "robot; on the scalar engine unless --engine batch is given (sharing "
-                        "mode none; the others run on scalar)" % (MAX_ROBOTS, what))
+                        "robot; --engine batch runs them on the batch swarm (every sharing "
+                        "mode and controller; compare's default, sim's and tune's on "
+                        "request), the drive watchdog on the scalar one" % (MAX_ROBOTS, what))
     g.add_argument("--share", metavar="MODE",
                    help="what the robots share (with --robots): %s (default none); the team's "
                         "settings are --param %s" % (", ".join(sharing.MODES),

@@ -82,6 +82,25 @@ class BatchLearnerController(BatchController):
     def q(self):
         return self.learner.q
 
+    # -- sharing in a team (sim.batch_team), as minitaxis.LearnerController's -------------
+    @property
+    def team_best(self):
+        """The team's best reading per robot the epsilon rule compares with (best-reading
+        sharing), or None."""
+        return self.learner.team_best
+
+    @team_best.setter
+    def team_best(self, value):
+        self.learner.team_best = None if value is None else np.asarray(value, dtype=np.float64)
+
+    def q_values(self):
+        """The Q-tables, ``(robots, 8)``: ``Q[s][a]`` at index ``2 s + a`` (the state itself)."""
+        return self.learner._s.Q
+
+    def load_q(self, rows, values):
+        """Replace the Q-tables of robots ``rows`` (indices) by ``values`` ``(len(rows), 8)``."""
+        self.learner._s.Q[rows] = values
+
     def decide(self, reading, words, first, skip=None):
         ue, us, ur = words.u_explore(), words.u_switch(), words.u_rate()
         coin_a, coin_s = words.action_coin(), words.sign_coin()
