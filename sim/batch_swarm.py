@@ -312,7 +312,7 @@ class _SwarmBatch(batch._Batch):
             mask[b] = True
             world.stop(mask)
             world.bumped |= mask
-            self._met |= mask
+            self._met[:world.n] |= mask
             for side in (a, b):
                 np.add.at(self.contacts, side, 1)
                 np.add.at(world.bumps, side, 1)

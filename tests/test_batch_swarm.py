@@ -2,6 +2,7 @@
 bodies never overlap in a crowded room, the same seeds give the same rows, the scalar swarm
 engine agrees in distribution, and the commands' --robots --engine batch."""
 
+import dataclasses
 import json
 import math
 
@@ -97,35 +98,113 @@ def test_the_scalar_swarm_engine_agrees_in_distribution():
     assert ca > 0 and cb > 0 and abs(ca - cb) <= 0.3 * max(ca, cb)
 
 
-def test_beeclust_runs_on_the_scalar_swarm_beside_the_batch_ones():
+def _agree(a, b, robots_share=True):
+    """Reach at the end, decoy at the end and first arrival within binomial noise (4 sigma
+    of the pooled rate), and the first arrivals' medians within 35 %."""
+    n_robots = sum(r["n_robots"] for r in a)
+
+    def rates(rows):
+        return (sum(r["at_target_end"] for r in rows) / n_robots,
+                sum(r["at_decoy_end"] for r in rows) / n_robots,
+                sum(r["first_arrival_s"] is not None for r in rows) / len(rows))
+
+    for p, q, n in zip(rates(a), rates(b), (n_robots, n_robots, len(a))):
+        pooled = (p + q) / 2
+        assert abs(p - q) <= 4 * math.sqrt(max(pooled * (1 - pooled), 0.01) * 2 / n), (p, q)
+    ma, mb = (sorted(r["first_arrival_s"] for r in rows if r["first_arrival_s"] is not None)
+              for rows in (a, b))
+    if len(ma) > 10 and len(mb) > 10:
+        qa, qb = ma[len(ma) // 2], mb[len(mb) // 2]
+        assert abs(qa - qb) <= 0.35 * max(qa, qb), (qa, qb)
+
+
+@pytest.mark.parametrize("share,network", [
+    ("best-reading", {}),
+    ("q-average", {"latency_s": 2.0}),
+    ("q-best", {"drop_rate": 0.3, "comm_range_m": 3.0}),
+])
+def test_every_sharing_mode_agrees_with_the_scalar_swarm_in_distribution(share, network):
+    sjobs = [dataclasses.replace(s, share=share, network=network)
+             for s in _decoy_runs(60, 3, 300.0)]
+    a, b = run_swarm_jobs(sjobs), scalar_swarm(sjobs)
+    _agree(a, b)
+    for key in ("sent", "bytes"):  # a robot sends after each decision: within 5 %
+        x, y = (sum(r["comm"][key] for r in rows) for rows in (a, b))
+        assert abs(x - y) <= 0.05 * y
+    for rows in (a, b):
+        assert all(r["messages"] == r["comm"]["sent"] and r["bytes"] > 0 for r in rows)
+    if share != "best-reading":
+        ma, mb = (sum(r["team"]["merges"] for r in rows) for rows in (a, b))
+        assert ma > 0 and abs(ma - mb) <= 0.1 * mb
+    if "drop_rate" in network:
+        for rows in (a, b):
+            c = dict((k, sum(r["comm"][k] for r in rows)) for k in ("dropped", "delivered"))
+            assert 0.2 < c["dropped"] / (c["dropped"] + c["delivered"]) < 0.4
+
+
+def test_beeclust_agrees_with_the_scalar_swarm_in_distribution():
+    sjobs = _decoy_runs(40, 4, 400.0, "beeclust")
+    a, b = run_swarm_jobs(sjobs), scalar_swarm(sjobs)
+    _agree(a, b)
+    ca, cb = (sum(x["contacts"] for r in rows for x in r["robots"]) for rows in (a, b))
+    assert ca > 100 and abs(ca - cb) <= 0.3 * max(ca, cb)
+
+
+def test_every_run_is_covered_but_the_watchdogs():
     sjobs = _decoy_runs(2, 2, 60.0, "beeclust") + _decoy_runs(2, 2, 60.0)
+    sjobs[1] = dataclasses.replace(sjobs[1], job=dataclasses.replace(sjobs[1].job,
+                                                                     watchdog_s=1.0))
     rows = run_mixed(sjobs)
-    assert [r.get("engine") for r in rows] == [None, None, "batch", "batch"]
-    assert rows[:2] == scalar_swarm(sjobs[:2])
+    assert [r.get("engine") for r in rows] == ["batch", None, "batch", "batch"]
+    assert rows[1] == scalar_swarm(sjobs[1:2])[0]
+
+
+def test_traces_are_the_scalar_swarms_format_and_report_draws_them(cli, tmp_path):
+    out = tmp_path / "out"
+    status, _, err = cli("sim", "--room", DECOY["room"], "--robots", 3, "--engine", "batch",
+                         "--share", "best-reading", "--duration", 60, "--seeds", 1, "--out",
+                         out, "--format", "json")
+    assert status == 0, err
+    doc = json.loads((out / "summary.json").read_text())
+    traces = [r["trace"] for run_ in doc["runs"] for r in run_["robots"]]
+    assert len(traces) == 15 and all((out / t).exists() for t in traces)
+    assert doc["settings"]["engine"] == "batch"
+    text = (out / traces[0]).read_text()
+    assert text.startswith("t,x,y,heading,reading,phase,state,action,reward,hazard,team_best\n")
+    rows = [line.split(",") for line in text.splitlines()[1:]]
+    assert len(rows) == 40 and all(r[10] for r in rows if not r[9])  # 60 s at 1.5 s
+    status, _, err = cli("report", out)
+    assert status == 0, err
 
 
 def test_sim_and_compare_robots_on_the_batch_engine(cli):
     status, out, err = cli("sim", "--room", DECOY["room"], "--robots", 3, "--engine", "batch",
-                           "--duration", 100, "--format", "json")
+                           "--duration", 100, "--format", "json", "--share", "q-average")
     assert status == 0, err
     doc = json.loads(out)
     assert len(doc["runs"]) == 5 and all(r["n_robots"] == 3 for r in doc["runs"])
-    status, out, err = cli("compare", "--room", DECOY["room"], "--robots", 2, "--engine", "batch",
-                           "--duration", 60, "--controller", "learner", "--controller", "beeclust")
-    assert status == 0, err and "beeclust" in out
+    assert all(r["messages"] > 0 for r in doc["runs"])
+    status, out, err = cli("compare", "--room", DECOY["room"], "--robots", 2, "--duration", 60,
+                           "--controller", "learner", "--controller", "beeclust", "--format",
+                           "json")
+    assert status == 0, err
+    doc = json.loads(out)
+    assert doc["settings"]["engine"] == "batch"  # compare's default
 
 
-@pytest.mark.parametrize("argv,message", [
-    (["sim", "--share", "q-best"], "--share q-best runs on the scalar engine"),
-    (["compare", "--share", "best-reading"], "--share best-reading runs on the scalar engine"),
-    (["compare", "--out", "{tmp}"], "drop --engine batch or --out"),
-    (["sim", "--out", "{tmp}"], "drop --engine batch or --out"),
-    (["tune", "--share", "q-average", "--trials", "1"], "--share q-average runs on the scalar"),
-    (["sim", "--controller", "beeclust"], "has no batch form"),
+@pytest.mark.parametrize("argv", [
+    ["--robots", "2", "--controller", "beeclust", "--share", "best-reading"],
+    ["--robots", "2", "--share", "gossip"],
+    ["--robots", "2", "--param", "drop_rate=1.5"],
+    ["--robots", "2", "--param", "merge_every=0"],
+    ["--robots", "65"],
+    ["--robots", "8", "--scenario", "gaussian-orientation"],
 ])
-def test_what_the_batch_swarm_does_not_run_is_one_line(cli, tmp_path, argv, message):
-    argv = [str(tmp_path / "out") if a == "{tmp}" else a for a in argv]
-    status, out, err = cli(*argv, "--room", DECOY["room"], "--robots", 2, "--engine", "batch",
-                           "--duration", 20)
-    assert status == 2 and message in err and "Traceback" not in err
-    assert len(err.strip().splitlines()) == 1
+def test_bad_input_is_the_scalar_paths_one_line(cli, argv):
+    lines = []
+    for engine in ("scalar", "batch"):
+        status, out, err = cli("sim", "--duration", 3, "--engine", engine, *argv)
+        assert status == 2 and out == "" and "Traceback" not in err
+        assert len(err.strip().splitlines()) == 1
+        lines.append(err)
+    assert lines[0] == lines[1]

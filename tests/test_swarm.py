@@ -221,8 +221,8 @@ def test_sim_robots_table_json_and_out(cli, tmp_path):
     (["--controller", "beeclust"], "needs other robots"),
     (["--robots", "2", "--controller", "beeclust", "--share", "best-reading"],
      "does not take --share best-reading"),
-    (["--robots", "2", "--engine", "batch", "--share", "q-best"],
-     "--share q-best runs on the scalar engine"),
+    (["--robots", "2", "--engine", "batch", "--controller", "beeclust", "--share", "q-best"],
+     "does not take --share q-best"),
     (["--controller", "nope"], "unknown controller 'nope'"),
     (["--controller", "run-tumble", "--param", "nope=0.2"], "nope"),
 ])

@@ -359,8 +359,8 @@ def test_a_large_trial_runs_on_the_batch_engine_and_a_small_one_on_scalar():
     big = tune.make_task("learner", {}, specs, seeds, 100000, 20.0)
     assert big["engine"] == "batch"
     assert tune.make_task("learner", {}, specs, 1, 100000, 20.0)["engine"] == "scalar"
-    for name in controllers.ALONE:  # every controller that runs alone has a batch form
-        assert controllers.get(name).batch is not None  # (BEECLUST: the scalar swarm's)
+    assert all(c.batch is not None for c in controllers.CONTROLLERS)  # every one has a batch form
+    for name in controllers.ALONE:
         assert tune.make_task(name, {}, specs, seeds, 100000, 20.0)["engine"] == "batch"
     out = tune.evaluate(big)
     assert out["engine"] == "batch"

@@ -7,6 +7,8 @@ Usage::
 
     python tools/bench_swarm.py                       # 200 runs of 4 robots, 300 s, decoy-window
     python tools/bench_swarm.py --runs 50 --robots 8 --duration 800
+    python tools/bench_swarm.py --share q-average --runs 400      # a sharing mode
+    python tools/bench_swarm.py --controller beeclust             # BEECLUST
 """
 
 import argparse
@@ -37,10 +39,13 @@ def main(argv=None):
     parser.add_argument("--robots", type=int, default=4, help="robots a run (4)")
     parser.add_argument("--duration", type=float, default=300.0, help="run length, s (300)")
     parser.add_argument("--room", default=ROOM, help="room file (decoy-window)")
+    parser.add_argument("--share", default="none", help="sharing mode (none)")
+    parser.add_argument("--controller", default="learner", help="controller (learner)")
     args = parser.parse_args(argv)
     name = Path(args.room).stem
     sjobs = [SwarmJob(Job(name, start_index=i % 5, seed=i, duration_s=args.duration,
-                          scenario_settings={"room": args.room}), robots=args.robots)
+                          scenario_settings={"room": args.room}, controller=args.controller),
+                      robots=args.robots, share=args.share)
              for i in range(args.runs)]
     times = {}
     for label, engine in (("scalar", scalar_swarm), ("batch", batch_swarm)):
@@ -49,12 +54,13 @@ def main(argv=None):
         times[label] = time.perf_counter() - t0
         contacts = sum(x["contacts"] for r in rows for x in r["robots"]) / (
             args.runs * args.robots)
+        messages = sum(r["messages"] for r in rows) / args.runs
         print("%-6s %8.2f s  robots at the target %.3f, at a decoy %.3f, contacts per robot "
-              "%.1f" % (label, times[label], _share(rows, "at_target_end"),
-                        _share(rows, "at_decoy_end"), contacts))
-    print("batch / scalar time: %.2f (%d runs of %d robots, %g s, %s; CPython %s)"
+              "%.1f, messages per run %.0f" % (label, times[label], _share(rows, "at_target_end"),
+                                               _share(rows, "at_decoy_end"), contacts, messages))
+    print("batch / scalar time: %.2f (%d runs of %d robots, %g s, %s, %s, share %s; CPython %s)"
           % (times["batch"] / times["scalar"], args.runs, args.robots, args.duration, name,
-             sys.version.split()[0]))
+             args.controller, args.share, sys.version.split()[0]))
     return 0
 
 

@@ -29,7 +29,10 @@ so N = 1 runs ``none`` only), and every team-only controller of the registry
    and the cost in messages and kB per robot-hour.
 
 Every step writes its result under ``--out`` and is skipped when the result is
-there already, so a run that stops continues where it stopped.
+there already, so a run that stops continues where it stopped. Both steps run on
+the batch swarm (``--engine batch``, the default: tuning evaluates several trials
+per batch, as ``tune`` does for one robot) or on the scalar swarm engine
+(``--engine scalar``).
 """
 
 import argparse
@@ -88,7 +91,7 @@ def tune(cell, args, log):
             "--share", mode, "--trials", args.trials, "--seeds", args.tune_seeds,
             "--duration", args.duration, "--storage",
             "sqlite:///" + os.path.join(os.path.abspath(args.out), "tune.db"),
-            "--study", name, "--out", path, "--format", "json"]
+            "--study", name, "--out", path, "--format", "json", "--engine", args.engine]
     if mode == sharing.BEST_READING:
         for dim in BEST_READING_SPACE:
             argv += ["--space", dim]
@@ -107,7 +110,8 @@ def evaluate(cell, config, args, log):
     if not os.path.exists(path):
         argv = ["compare", "--controller", controller, "--robots", n, "--share", mode,
                 "--config", config, "--presets", "none", "--seeds", args.eval_seeds,
-                "--duration", args.duration, "--room", TUNING_ROOM, "--format", "json"]
+                "--duration", args.duration, "--room", TUNING_ROOM, "--format", "json",
+                "--engine", args.engine]
         for room in HELDOUT_ROOMS:
             argv += ["--room", room]
         out, took = _cli(argv, log)
@@ -157,6 +161,9 @@ def main(argv=None):
     parser.add_argument("--tune-seeds", default="2", help="runs per start slot per trial (2)")
     parser.add_argument("--eval-seeds", default="20", help="evaluation runs per start slot (20)")
     parser.add_argument("--duration", default="800", help="run length, s (800)")
+    parser.add_argument("--engine", default="batch",
+                        help="batch (default: the batch swarm, several trials per batch) or "
+                             "scalar (the reference swarm engine, one run at a time)")
     args = parser.parse_args(argv)
     for sub in ("cells", "eval"):
         os.makedirs(os.path.join(args.out, sub), exist_ok=True)

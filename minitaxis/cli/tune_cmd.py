@@ -293,11 +293,10 @@ def build(args):
 
 def _engine(args, controller, swarm, workers, specs, seeds):
     """``(engine, trials per batch)`` of ``--engine`` and ``--batch-trials`` (several robots:
-    the scalar swarm engine by default; the batch swarm, one trial at a time, on request)."""
+    the batch swarm too, its trials' robots counted to fill a batch)."""
     from minitaxis.errors import BadParameter
     from sim import tune
-    engine = ("scalar" if swarm is not None else tune.default_engine()) if args.engine is None \
-        else args.engine
+    engine = tune.default_engine() if args.engine is None else args.engine
     choice_option("--engine", engine, tune.ENGINES)
     if swarm is not None and engine == "batch":
         from sim import batch_swarm
@@ -312,13 +311,14 @@ def _engine(args, controller, swarm, workers, specs, seeds):
         except ImportError as e:
             raise UsageError("--engine batch needs numpy: %s (%s)" % (install_hint("sim"), e))
     runs = tune.runs_per_trial(specs, seeds)
+    if swarm is not None:  # a trial's robots fill a batch as a trial's runs do
+        runs *= swarm["robots"]
     if args.batch_trials is not None:
-        if engine != "batch" or workers is not None or args.scheduler is not None \
-                or swarm is not None:
+        if engine != "batch" or workers is not None or args.scheduler is not None:
             raise UsageError("--batch-trials needs --engine batch in this process (no "
-                             "--workers/--scheduler) and one robot a run")
+                             "--workers/--scheduler)")
         batch = int_option("--batch-trials", args.batch_trials, 1)
-    elif engine == "batch" and workers is None and args.scheduler is None and swarm is None:
+    elif engine == "batch" and workers is None and args.scheduler is None:
         batch = tune.batch_trials(runs)
     else:
         batch = 1

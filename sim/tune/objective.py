@@ -278,16 +278,26 @@ def evaluate_many(tasks, stop=None):
     if stop is not None and stop():
         raise Stopped()
     jobs, spans, plans = [], [], []
+    swarm = any(task.get("swarm") for task in tasks)
+    if swarm:  # several robots in one room: the batch swarm, every robot scored
+        from sim.batch_swarm import run_swarm_jobs as engine
+        from sim.swarm_stats import flat_robots
+        from sim.tune.team import team_jobs
+    else:
+        engine = get_engine("batch")
     for task in tasks:
         specs = [(name, dict(s)) for name, s in task["scenarios"]]
-        runs, _ = plan_trial(task["controller"], task["settings"], specs, task["seeds"],
-                             task["seed"], task["duration"], task["starts"])
+        if swarm:
+            runs = team_jobs(task, _scenarios(specs))
+        else:
+            runs, _ = plan_trial(task["controller"], task["settings"], specs, task["seeds"],
+                                 task["seed"], task["duration"], task["starts"])
         spans.append((len(jobs), len(jobs) + len(runs)))
         plans.append((specs, runs))
         jobs += runs
     failure = None
     try:
-        results = get_engine("batch")(jobs)
+        results = engine(jobs)
     except RunFailed as e:  # only the trials with a failed run fail
         results, failure = e.results, e
     seconds = (time.perf_counter() - t0) / max(1, len(tasks))
@@ -296,7 +306,10 @@ def evaluate_many(tasks, stop=None):
         if any(r is None for r in results[lo:hi]):
             out.append(failure)
             continue
-        mine = [dict(r, controller=job.controller) for r, job in zip(results[lo:hi], runs)]
+        if swarm:
+            mine = flat_robots(results[lo:hi])
+        else:
+            mine = [dict(r, controller=job.controller) for r, job in zip(results[lo:hi], runs)]
         judged = judge(mine, [n for n, _ in specs], task["duration"], task["objective"],
                        task["min_reach"], task["min_retention"])
         out.append({"score": judged["value"], "scenarios": judged["scenarios"],

@@ -6,7 +6,8 @@ target's zone times the median retention of those that did, minus the tie
 term. The runs are the single-robot trial's (the same rooms, start slots and
 seeds), each with ``robots`` robots sharing as ``share`` says
 (:func:`sim.swarm.run_swarm`; on the batch engine, :func:`sim.batch_swarm.run_swarm_jobs`,
-all the trial's runs in one batch); robot 1 starts where the single robot would.
+all the trial's runs in one batch, or several trials' together:
+:func:`sim.tune.objective.evaluate_many`); robot 1 starts where the single robot would.
 """
 
 from minitaxis import controllers as registry
@@ -14,21 +15,27 @@ from sim import presets
 from sim.swarm import SwarmJob, run_swarm
 from sim.swarm_stats import flat_robots
 
-__all__ = ["simulate_team"]
+__all__ = ["simulate_team", "team_jobs"]
 
 
-def simulate_team(task, scens, check=None):
-    """Every robot's result row of ``task``'s swarm runs (``task["swarm"]``: ``robots``,
-    ``share``, ``team``, ``network``) in the rooms ``scens`` (name -> Room); ``check()``
-    is called before each run (it raises to stop the trial)."""
+def team_jobs(task, scens):
+    """The :class:`sim.swarm.SwarmJob` s of ``task``'s trial (``task["swarm"]``: ``robots``,
+    ``share``, ``team``, ``network``) in the rooms ``scens`` (name -> Room)."""
     specs = [(name, dict(s)) for name, s in task["scenarios"]]
     controller = task["controller"]
     own, motion, interval = registry.get(controller).split(task["settings"])
     runs = presets.plan([controller], scens, task["seeds"], task["seed"], task["duration"],
                         interval, None, motion, dict(specs), {controller: own} if own else {})
     team = task["swarm"]
-    sjobs = [SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
-                      dict(team["network"])) for job in runs]
+    return [SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
+                     dict(team["network"])) for job in runs]
+
+
+def simulate_team(task, scens, check=None):
+    """Every robot's result row of ``task``'s swarm runs (:func:`team_jobs`) in the rooms
+    ``scens`` (name -> Room); ``check()`` is called before each run (it raises to stop the
+    trial)."""
+    sjobs = team_jobs(task, scens)
     if task.get("engine") == "batch":  # every run of the trial in one batch
         from sim.batch_swarm import run_swarm_jobs
 
