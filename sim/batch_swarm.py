@@ -364,8 +364,8 @@ class _SwarmBatch(batch._Batch):
 
 
 class _TeamForm:
-    """A batch form with its team's rules around each decision (:class:`sim.batch_team.
-    BatchTeam`'s ``before`` and ``after``), as :class:`minitaxis.sharing.TeamController` is
+    """A batch form with its team's rules around each decision (``before`` and ``after`` of
+    :class:`sim.batch_team.BatchTeam`), as :class:`minitaxis.sharing.TeamController` is
     around one controller; every other attribute is the form's."""
 
     def __init__(self, form, crew):

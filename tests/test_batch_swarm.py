@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from minitaxis import controllers as registry
 from minitaxis.robot import BODY_RADIUS_M
 from sim import batch
 from sim.batch_swarm import robot_seed, run_mixed, run_swarm_jobs
@@ -33,8 +34,10 @@ random = true
 
 
 def _decoy_runs(n_runs, robots, duration, controller="learner"):
+    interval = registry.get(controller).interval()  # BEECLUST's own, else the loop's
     return [SwarmJob(Job("decoy-window", start_index=i % 5, seed=i, duration_s=duration,
-                         scenario_settings=DECOY, controller=controller), robots=robots)
+                         interval_s=interval, scenario_settings=DECOY, controller=controller),
+                     robots=robots)
             for i in range(n_runs)]
 
 
@@ -208,3 +211,19 @@ def test_bad_input_is_the_scalar_paths_one_line(cli, argv):
         assert len(err.strip().splitlines()) == 1
         lines.append(err)
     assert lines[0] == lines[1]
+
+
+def test_tune_robots_runs_several_trials_per_batch_of_the_batch_swarm(cli, tmp_path):
+    db = "sqlite:///" + str(tmp_path / "t.db")
+    status, out, err = cli("tune", "--room", DECOY["room"], "--robots", 2, "--share", "q-best",
+                           "--trials", 3, "--seeds", 1, "--duration", 30, "--format", "json",
+                           "--storage", db, "--study", "b")
+    assert status == 0, err
+    doc = json.loads(out)
+    used = doc["study_settings"]
+    assert used["engine"] == "batch" and used["batch_trials"] == 16  # 10 runs x 2 robots
+    assert used["swarm"]["share"] == "q-best" and doc["trials_complete"] == 3
+    status, out, err = cli("tune", "--room", DECOY["room"], "--robots", 2, "--trials", 1,
+                           "--seeds", 1, "--duration", 30, "--format", "json", "--storage",
+                           db, "--study", "s", "--engine", "scalar")
+    assert status == 0, err and json.loads(out)["study_settings"]["batch_trials"] == 1

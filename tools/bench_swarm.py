@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from minitaxis import controllers  # noqa: E402
 from sim.batch_swarm import run_swarm_jobs as batch_swarm  # noqa: E402
 from sim.engine import Job  # noqa: E402
 from sim.swarm import SwarmJob, run_swarm_jobs as scalar_swarm  # noqa: E402
@@ -43,8 +44,10 @@ def main(argv=None):
     parser.add_argument("--controller", default="learner", help="controller (learner)")
     args = parser.parse_args(argv)
     name = Path(args.room).stem
+    interval = controllers.get(args.controller).interval()  # its own, else the loop's
     sjobs = [SwarmJob(Job(name, start_index=i % 5, seed=i, duration_s=args.duration,
-                          scenario_settings={"room": args.room}, controller=args.controller),
+                          interval_s=interval, scenario_settings={"room": args.room},
+                          controller=args.controller),
                       robots=args.robots, share=args.share)
              for i in range(args.runs)]
     times = {}
