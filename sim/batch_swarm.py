@@ -508,11 +508,10 @@ def run_swarm_jobs(sjobs, progress: Optional[Callable] = None,
         contacts = [row.pop("contacts") for row in mine]
         job = sjob.job
         row = swarm_row(mine[0]["scenario"], job.start_index, job.seed, job.controller,
-                        sjob.share, mine, contacts, *talk.get(r, (None, None)))
+                        sjob.share, mine, contacts, *talk.get(r, (None, None)), engine=ENGINE)
         if sjob.trace_dir is not None:
             for i, robot in enumerate(row["robots"]):
                 robot["trace"] = sjob.trace_name(i)
-        row["engine"] = ENGINE
         out.append(row)
     if failed:
         more = "" if len(failed) == 1 else " (and %d more runs)" % (len(failed) - 1)

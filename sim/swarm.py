@@ -41,7 +41,8 @@ single-robot result row (:func:`sim.engine.result_row`: ``arrival_s``,
 ``at_target_end`` and ``at_decoy_end`` (robots whose run ended in the
 target's zone, in a decoy's); ``messages`` and ``bytes`` (broadcasts and their
 size on the wire); ``comm`` (the network's counts) and ``team`` (messages kept
-and dropped by reason, Q-table merges).
+and dropped by reason, Q-table merges); ``engine`` (``"scalar"`` here, ``"batch"``
+from :mod:`sim.batch_swarm`).
 """
 
 import contextlib
@@ -67,7 +68,7 @@ __all__ = ["SwarmJob", "swarm_poses", "place", "build_robot", "simulate_swarm", 
 MAX_ROBOTS = 64
 ROW_KEYS = ("scenario", "start_index", "seed", "controller", "share", "n_robots", "robots",
             "first_arrival_s", "k", "k_arrival_s", "at_target_end", "at_decoy_end",
-            "messages", "bytes", "comm", "team")
+            "messages", "bytes", "comm", "team", "engine")
 _START_TRIES = 1000  # random draws per robot before "they do not fit"
 
 
@@ -291,11 +292,12 @@ def _no_team():
 
 
 def swarm_row(scenario, start_index, seed, controller, share, robots, contacts, counts=None,
-              team=None) -> dict:
+              team=None, engine="scalar") -> dict:
     """The row of one several-robot run (the module docstring; both swarm engines build it
     here): ``robots`` each robot's :func:`sim.engine.result_row` (its ``seed`` set to the
     run's), ``contacts`` each robot's contacts with the others, ``counts`` the network's
-    (:class:`sim.comm.Network`; None: nothing sent), ``team`` the views' counts."""
+    (:class:`sim.comm.Network`; None: nothing sent), ``team`` the views' counts, ``engine``
+    the engine that ran it."""
     if counts is None:
         counts = dict((c, 0) for c in comm.COUNTS)
     for i, row in enumerate(robots):
@@ -313,7 +315,7 @@ def swarm_row(scenario, start_index, seed, controller, share, robots, contacts, 
             "at_target_end": sum(1 for r in robots if r["ended_at"] == "target"),
             "at_decoy_end": sum(1 for r in robots if r["ended_at"] == "decoy"),
             "messages": counts["sent"], "bytes": counts["bytes"], "comm": counts,
-            "team": _no_team() if team is None else team}
+            "team": _no_team() if team is None else team, "engine": engine}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -158,7 +158,7 @@ def test_every_run_is_covered_but_the_watchdogs():
     sjobs[1] = dataclasses.replace(sjobs[1], job=dataclasses.replace(sjobs[1].job,
                                                                      watchdog_s=1.0))
     rows = run_mixed(sjobs)
-    assert [r.get("engine") for r in rows] == ["batch", None, "batch", "batch"]
+    assert [r["engine"] for r in rows] == ["batch", "scalar", "batch", "batch"]
     assert rows[1] == scalar_swarm(sjobs[1:2])[0]
 
 

@@ -21,7 +21,7 @@ _ROBOT_KEYS = ("robot", "arrival_s", "crossing_s", "closest_m", "retention", "de
                "bumps", "contacts", "trace")
 _RUN_KEYS = ("scenario", "start_index", "seed", "controller", "share", "n_robots",
              "first_arrival_s", "k", "k_arrival_s", "at_target_end", "at_decoy_end", "messages",
-             "bytes", "comm", "team")
+             "bytes", "comm", "team", "engine")
 _DIGITS = {"arrival_s": 3, "crossing_s": 3, "closest_m": 4, "retention": 4,
            "decoy_arrival_s": 3, "first_arrival_s": 3, "k_arrival_s": 3}
 
