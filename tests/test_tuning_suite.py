@@ -154,3 +154,46 @@ def test_a_preset_holds_the_values_its_trial_ran_not_the_samplers_raw_draws(tmp_
     study.tell(trial, 10.0)
     (label, ran, tuned), = tune_all.candidates(db, "run-tumble", 1)
     assert tuned == {"turn_rate_min": 1.3, "turn_rate_max": 1.6} == ran
+
+
+def run_tool(name, *argv, cwd=None):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, os.path.join(ROOT, "tools", name + ".py")]
+                          + [str(a) for a in argv], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True, cwd=cwd or ROOT, timeout=120)
+
+
+def test_heldout_refuses_a_bad_input_or_output_in_one_line_before_any_run(tmp_path):
+    # A malformed or missing --defaults-from, a --json that is a directory or a FIFO and a
+    # missing --presets were tracebacks (or a hang), and only after the whole held-out suite
+    # had run: now each is one line and exit 2 before the first run.
+    import json
+
+    heldout = tool("heldout")
+    bad = write(tmp_path, "{bad", "bad.json")
+    keys = write(tmp_path, '{"command": 1}', "keys.json")
+    other = write(tmp_path, json.dumps({"command": heldout.shown_command(heldout.compare_argv(
+        heldout.rooms(), 1, "batch", "none")), "summary": {}, "seconds": 1.0}), "other.json")
+    (tmp_path / "dir").mkdir()
+    os.mkfifo(str(tmp_path / "fifo"))
+    cases = [
+        (["--defaults", "--defaults-from", bad], "is not valid JSON"),
+        (["--defaults", "--defaults-from", tmp_path / "missing.json"], "No such file"),
+        (["--defaults", "--defaults-from", keys], "has no summary and seconds"),
+        (["--defaults", "--defaults-from", tmp_path / "fifo"], "not a regular file"),
+        (["--seeds", "2", "--defaults", "--defaults-from", other],
+         "'--seeds 1' where this one has '--seeds 2'"),
+        (["--json", tmp_path / "dir"], "is a directory"),
+        (["--json", tmp_path / "fifo"], "is a FIFO"),
+        (["--presets", tmp_path / "missing.toml"], "cannot read presets"),
+        (["--bootstrap", "0"], "--bootstrap '0' is out of range"),
+    ]
+    for argv, expected in cases:
+        proc = run_tool("heldout", "--seeds", "1", *argv)
+        assert proc.returncode == 2, (argv, proc.stderr)
+        assert expected in proc.stderr and proc.stderr.count("\n") == 1, (argv, proc.stderr)
+        assert "Traceback" not in proc.stderr and proc.stdout == "", argv
+    proc = run_tool("heldout", "--defaults-from", other)
+    assert proc.returncode == 2 and "--defaults-from needs --defaults" in proc.stderr

@@ -38,7 +38,10 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from minitaxis import outputs  # noqa: E402
+from minitaxis.cli.options import one_line  # noqa: E402
 from minitaxis.controllers import NAMES  # noqa: E402
+from minitaxis.errors import BadParameter, UsageError  # noqa: E402
 from sim.intervals import format_count, wilson_interval  # noqa: E402
 from sim.rooms import ROOMS_DIR  # noqa: E402
 
@@ -69,14 +72,54 @@ def shown_command(argv):
     return "minitaxis " + " ".join(out)
 
 
+def command_args(argv, bootstrap):
+    """The parsed options of the ``compare`` command ``argv``."""
+    from minitaxis.cli import build_parser
+
+    return build_parser().parse_args(argv + ["--bootstrap", str(bootstrap)])
+
+
+def check_compare(argv, bootstrap):
+    """UsageError unless ``compare`` takes ``argv`` (its presets, bootstrap, seeds): checked
+    before any run, as ``compare`` checks them."""
+    from minitaxis.cli.compare_cmd import build
+
+    build(command_args(argv, bootstrap))
+
+
+def load_defaults(path, expected_command, seeds):
+    """The code defaults' ``(summary, seconds)`` from an earlier ``--json`` of ``heldout.py
+    --presets none``; BadParameter (one line) unless it is one, of ``expected_command``."""
+    from minitaxis import files
+    from minitaxis.errors import BadParameter
+
+    doc = files.load_json(path, "--defaults-from", expected="the --json of an earlier "
+                          "'heldout.py --presets none --seeds %d'" % seeds)
+    where = "--defaults-from %s" % files.shown(path, 200)
+    if not isinstance(doc, dict) or not isinstance(doc.get("summary"), dict) \
+            or not isinstance(doc.get("seconds"), (int, float)) \
+            or isinstance(doc.get("seconds"), bool):
+        raise BadParameter("%s has no summary and seconds: expected the --json of an earlier "
+                           "'heldout.py --presets none --seeds %d'" % (where, seeds))
+    if doc.get("command") != expected_command:
+        theirs = str(doc.get("command")).split(" ")
+        mine = expected_command.split(" ")
+        i = next((i for i, (a, b) in enumerate(zip(theirs, mine)) if a != b),
+                 min(len(theirs), len(mine)))
+        raise BadParameter("%s ran another command: %s where this one has %s; expected the "
+                           "--json of 'heldout.py --presets none' with the same --seeds and "
+                           "--engine" % (where, files.shown(" ".join(theirs[max(0, i - 1):i + 1])),
+                                         files.shown(" ".join(mine[max(0, i - 1):i + 1]))))
+    return doc["summary"], doc["seconds"]
+
+
 def run(argv, bootstrap):
     """``(summary, scenarios)`` of one ``compare`` command, run here (no subprocess)."""
-    from minitaxis.cli import build_parser
     from minitaxis.cli.compare_cmd import build
     from sim import compare
     from sim.engine import get_engine
 
-    args = build_parser().parse_args(argv + ["--bootstrap", str(bootstrap)])
+    args = command_args(argv, bootstrap)
     runs, scenarios, controllers, used = build(args)
     engine = None if args.engine == "scalar" else get_engine(args.engine)
     results = compare.run_comparison(runs, scenarios, engine=engine)
@@ -197,8 +240,21 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error("--seeds %d: expected at least 1" % args.seeds)
+    if args.defaults_from and not args.defaults:
+        parser.error("--defaults-from needs --defaults")
     paths = rooms()
     argv_tuned = compare_argv(paths, args.seeds, args.engine, args.presets)
+    argv_none = compare_argv(paths, args.seeds, args.engine, "none")
+    earlier = None
+    try:  # every input and output checked before the first run: a bad one costs nothing
+        check_compare(argv_tuned, args.bootstrap)
+        if args.json:
+            outputs.check_document("--json", args.json)
+        if args.defaults_from:
+            earlier = load_defaults(args.defaults_from, shown_command(argv_none), args.seeds)
+    except (UsageError, BadParameter) as e:
+        print("heldout.py: error: %s" % one_line(e), file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     tuned, scens = run(argv_tuned, args.bootstrap)
     took = time.perf_counter() - t0
@@ -215,15 +271,9 @@ def main(argv=None):
     doc = {"command": shown_command(argv_tuned), "seconds": took, "runs": runs,
            "summary": tuned}
     if args.defaults:
-        argv_none = compare_argv(paths, args.seeds, args.engine, "none")
         t1 = time.perf_counter()
-        if args.defaults_from:
-            with open(args.defaults_from, encoding="utf-8") as f:
-                earlier = json.load(f)
-            if earlier["command"] != shown_command(argv_none):
-                parser.error("--defaults-from %s ran `%s`, not `%s`" % (
-                    args.defaults_from, earlier["command"], shown_command(argv_none)))
-            defaults, took_none = earlier["summary"], earlier["seconds"]
+        if earlier is not None:
+            defaults, took_none = earlier
         else:
             defaults, _ = run(argv_none, args.bootstrap)
             took_none = time.perf_counter() - t1
@@ -235,9 +285,13 @@ def main(argv=None):
         print(text)
         doc.update({"defaults_command": shown_command(argv_none), "defaults": defaults,
                     "dominated": verdicts})
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(doc, f, indent=1, sort_keys=True)
+    if args.json:  # whole or not at all, never over a run's file (minitaxis.outputs)
+        try:
+            outputs.write_document("--json", args.json, json.dumps(doc, indent=1,
+                                                                   sort_keys=True))
+        except (OSError, ValueError) as e:
+            print("heldout.py: error: %s" % one_line(e), file=sys.stderr)
+            return 1
     return 0
 
 
