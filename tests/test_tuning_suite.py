@@ -197,3 +197,25 @@ def test_heldout_refuses_a_bad_input_or_output_in_one_line_before_any_run(tmp_pa
         assert "Traceback" not in proc.stderr and proc.stdout == "", argv
     proc = run_tool("heldout", "--defaults-from", other)
     assert proc.returncode == 2 and "--defaults-from needs --defaults" in proc.stderr
+
+
+def test_a_heldout_room_under_another_name_file_or_starts_is_still_held_out(tmp_path):
+    # The suite refused a held-out room by its directory or its name only: a copy renamed
+    # (name = "corner-copy") with other starts tuned on the held-out world.
+    corner = os.path.join(suites.HELDOUT_DIR, "corner.toml")
+    text = open(corner, encoding="utf-8").read()
+    copy = text.replace('name = "heldout-corner"', 'name = "corner-copy"').replace(
+        "max_distance = 6.0", "max_distance = 5.0")
+    assert copy != text and "heldout-" not in copy.split("description")[0]
+    write(tmp_path, copy, "corner-copy.toml")
+    os.symlink(corner, str(tmp_path / "link.toml"))
+    for room in ("corner-copy.toml", "link.toml"):
+        with pytest.raises(BadParameter) as e:
+            suites.load(write(tmp_path, 'rooms = ["%s"]\ntrials = 1\nseeds = 1\n' % room))
+        assert "is a held-out room" in str(e.value) and room in str(e.value)
+    # a world of its own is not held out
+    own = copy.replace("x = 1.0\ny = 1.0", "x = 2.0\ny = 2.0")
+    write(tmp_path, own, "own.toml")
+    assert suites.load(write(tmp_path, 'rooms = ["own.toml"]\ntrials = 1\nseeds = 1\n'))[
+        "names"] == ["corner-copy"]
+

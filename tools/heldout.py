@@ -43,16 +43,14 @@ from minitaxis.cli.options import one_line  # noqa: E402
 from minitaxis.controllers import NAMES  # noqa: E402
 from minitaxis.errors import BadParameter, UsageError  # noqa: E402
 from sim.intervals import format_count, wilson_interval  # noqa: E402
-from sim.rooms import ROOMS_DIR  # noqa: E402
+from sim.tune.suite import heldout_rooms  # noqa: E402
 
-HELDOUT_DIR = os.path.join(ROOMS_DIR, "heldout")
 SEEDS = 40  # 5 start slots x 40 seeds: 200 runs per cell
 
 
 def rooms():
-    """The held-out room files, sorted."""
-    return sorted(os.path.join(HELDOUT_DIR, n) for n in os.listdir(HELDOUT_DIR)
-                  if n.endswith(".toml"))
+    """The held-out room files, sorted (:func:`sim.tune.suite.heldout_rooms`)."""
+    return heldout_rooms()
 
 
 def compare_argv(paths, seeds, engine, presets=None):

@@ -5,7 +5,8 @@ with, as a TOML file (``sim/data/tuning-suite.toml`` ships the protocol's).
 key               meaning (default)
 ================= ======================================================================
 ``rooms``         room files, relative to the suite file (required, 1 to 16); none may be
-                  a held-out room (under ``heldout/``, or named ``heldout-*``)
+                  a held-out room (under ``heldout/``, links resolved, named ``heldout-*``,
+                  or a copy of one's lamps, sensor and arena under another name)
 ``objective``     ``arrival`` or ``reach-retention`` (``arrival``)
 ``min_reach``     every room's reach share at least this, 0 to 1 (the objective's)
 ``min_retention`` every room's median retention at least this, 0 to 1 (the objective's)
@@ -35,7 +36,7 @@ from minitaxis import files
 from minitaxis.errors import BadParameter
 from sim.tune.objective import DEFAULT_SEED, STARTS, check_objective
 
-__all__ = ["load", "KEYS", "HELDOUT_PREFIX", "is_heldout"]
+__all__ = ["load", "KEYS", "HELDOUT_PREFIX", "HELDOUT_DIR", "heldout_rooms", "is_heldout"]
 
 KEYS = ("rooms", "objective", "min_reach", "min_retention", "starts", "trials", "seeds",
         "seed", "duration", "top", "validation_seeds", "validation_seed", "engine")
@@ -45,12 +46,35 @@ MAX_SEEDS = 1000
 MAX_ROOMS = 16
 MAX_DURATION_S = 86400.0
 HELDOUT_PREFIX = "heldout-"
+HELDOUT_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data",
+                           "rooms", "heldout")
+"""The held-out suite's rooms (``tools/heldout.py`` evaluates every controller in them)."""
+
+
+def heldout_rooms():
+    """The held-out suite's room files (:data:`HELDOUT_DIR`), sorted."""
+    return sorted(os.path.join(HELDOUT_DIR, n) for n in os.listdir(HELDOUT_DIR)
+                  if n.endswith(".toml"))
+
+
+def _world(room):
+    """What a room is, whatever it is called and wherever it starts: its lamps, sensor and
+    arena (:meth:`sim.rooms.Room.to_dict` less its name, description, starts and zones)."""
+    d = room.to_dict()
+    return repr((d["lamp"], d["sensor"], d.get("arena")))
 
 
 def is_heldout(path, room):
-    """Whether ``room`` (loaded from ``path``) belongs to the held-out suite."""
-    parts = os.path.normpath(os.path.abspath(path)).split(os.sep)
-    return "heldout" in parts[:-1] or room.name.startswith(HELDOUT_PREFIX)
+    """Whether ``room`` (loaded from ``path``) belongs to the held-out suite: a file under a
+    ``heldout`` directory (links resolved), a name ``heldout-*``, or the world (lamps,
+    sensor, arena) of a room of :data:`HELDOUT_DIR` under another name or file."""
+    from sim import rooms as rooms_mod
+
+    parts = os.path.realpath(path).split(os.sep)
+    if "heldout" in parts[:-1] or room.name.startswith(HELDOUT_PREFIX):
+        return True
+    world = _world(room)
+    return any(_world(rooms_mod.load(p)) == world for p in heldout_rooms())
 
 
 def _int(where, key, value, low, high):
