@@ -219,3 +219,41 @@ def test_a_heldout_room_under_another_name_file_or_starts_is_still_held_out(tmp_
     assert suites.load(write(tmp_path, 'rooms = ["own.toml"]\ntrials = 1\nseeds = 1\n'))[
         "names"] == ["corner-copy"]
 
+
+def test_tune_all_refuses_a_bad_option_or_output_in_one_line_before_any_study(tmp_path):
+    # Usage errors exited 1; a --presets directory or a --json FIFO was a traceback (or a
+    # hang) after every study had run; --presets or --json on the storage's file replaced
+    # the studies; an in-memory storage lost them before the validation (a traceback); a
+    # team-only controller failed inside its tune process.
+    suite = write(tmp_path, GOOD.replace("trials = 3", "trials = 1"))
+    db = tmp_path / "t.db"
+    storage = "sqlite:///%s" % db
+    (tmp_path / "dir").mkdir()
+    os.mkfifo(str(tmp_path / "fifo"))
+    os.symlink(str(db), str(tmp_path / "db-link"))
+    presets = tmp_path / "p.toml"
+    base = ["--suite", suite, "--controller", "random-walk", "--storage", storage]
+    cases = [
+        (["--presets", tmp_path / "dir"], "--presets %r is a directory" % str(tmp_path / "dir")),
+        (["--presets", presets, "--json", tmp_path / "fifo"], "is a FIFO"),
+        (["--presets", presets, "--json", presets], "--presets and --json are the same file"),
+        (["--presets", db], "--presets and --storage are the same file"),
+        (["--presets", presets, "--json", tmp_path / "db-link"],
+         "--json and --storage are the same file"),
+        (["--presets", presets, "--storage", "sqlite:///:memory:"], "is in memory"),
+        (["--presets", presets, "--storage", "tune.db"], "expected a database URL"),
+        (["--presets", presets, "--controller", "beeclust"], "runs only in a team"),
+        (["--presets", presets, "--jobs", "0"], "--jobs 0 is invalid"),
+        (["--presets", presets, "--trials", "0"], "trials=0 is invalid"),
+        (["--presets", presets, "--suite", tmp_path / "dir"], "is not a regular file"),
+    ]
+    for argv, expected in cases:
+        proc = run_tool("tune_all", *(base + argv))
+        assert proc.returncode == 2, (argv, proc.stderr)
+        assert expected in proc.stderr and proc.stderr.count("\n") == 1, (argv, proc.stderr)
+        assert "Traceback" not in proc.stderr, argv
+        assert not presets.exists(), argv
+    import optuna
+
+    if db.exists():  # opened by the storage check at most: no study in it
+        assert optuna.study.get_all_study_names(storage) == []

@@ -53,6 +53,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from minitaxis import controllers  # noqa: E402
+from minitaxis.cli.options import one_line  # noqa: E402
 from minitaxis.errors import BadParameter  # noqa: E402
 from sim import presets  # noqa: E402
 from sim.tune import suite as suites  # noqa: E402
@@ -75,6 +76,14 @@ def tune_argv(controller, suite, storage):
     return argv
 
 
+class Failed(Exception):
+    """A controller's ``minitaxis tune`` failed: its exit status (2: a usage error)."""
+
+    def __init__(self, controller, status):
+        super().__init__("%s failed with exit status %d" % (controller, status))
+        self.status = status
+
+
 def tune_one(controller, suite, storage, log):
     """Run ``minitaxis tune`` for ``controller``; its JSON document."""
     t0 = time.perf_counter()
@@ -83,8 +92,7 @@ def tune_one(controller, suite, storage, log):
     took = time.perf_counter() - t0
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr)
-        raise SystemExit("tune_all: %s failed with exit status %d" % (controller,
-                                                                      proc.returncode))
+        raise Failed(controller, proc.returncode)
     doc = json.loads(proc.stdout)
     doc["wall_s"] = took
     best = doc["best"]
@@ -167,16 +175,21 @@ def build_parser():
     return parser
 
 
+class Usage(Exception):
+    """A usage error of tune_all: one line, exit status 2, nothing run or written."""
+
+
 def load_suite(args):
-    """The suite with the budget overrides applied and checked as the file's values are."""
+    """The suite with the budget overrides applied and checked as the file's values are;
+    :class:`Usage` (one line) on a bad one."""
     try:
         suite = suites.load(args.suite)
     except BadParameter as e:
-        raise SystemExit("tune_all: %s" % e)
+        raise Usage(str(e))
     if args.engine is not None:
         suite["engine"] = args.engine
     if args.jobs < 1:
-        raise SystemExit("tune_all: --jobs %d is invalid: expected an integer >= 1" % args.jobs)
+        raise Usage("--jobs %d is invalid: expected an integer >= 1" % args.jobs)
     for key in ("trials", "seeds"):
         value = getattr(args, key)
         if value is not None:
@@ -184,13 +197,49 @@ def load_suite(args):
                 suite[key] = suites._int("--" + key, key, value, 1, suites.MAX_TRIALS
                                          if key == "trials" else suites.MAX_SEEDS)
             except BadParameter as e:
-                raise SystemExit("tune_all: %s" % e)
+                raise Usage(str(e))
     for c in args.controller:
         try:
-            controllers.get(c)
+            name = controllers.get(c).name
         except BadParameter as e:
-            raise SystemExit("tune_all: %s" % e)
+            raise Usage(str(e))
+        if name not in controllers.ALONE:
+            raise Usage("--controller %s runs only in a team (several robots): expected one of "
+                        "%s" % (name, ", ".join(controllers.ALONE)))
     return suite
+
+
+def check_outputs(args):
+    """Every output checked before any study runs (:mod:`minitaxis.outputs`: a regular file,
+    not a run's, and the presets, the JSON and the storage's file three files); the
+    storage opened once (:func:`sim.tune.check_storage`: its URL, file and writability).
+    :class:`Usage` on a bad one."""
+    from minitaxis import outputs
+    from sim import tune
+    from sim.tune.study import _sqlite_file
+
+    try:
+        paths = [("--presets", outputs.check_document("--presets", args.presets))]
+        if args.json:
+            paths.append(("--json", outputs.check_document("--json", args.json)))
+        sqlite = _sqlite_file(args.storage) if isinstance(args.storage, str) else None
+        if sqlite is None and args.storage.startswith("sqlite:") and (
+                args.storage.rstrip("/") in ("sqlite:", "sqlite:") or ":memory:" in args.storage
+                or "mode=memory" in args.storage):
+            raise BadParameter("--storage %r is in memory: expected a database file the tune "
+                               "processes share, such as sqlite:///tune-all.db" % args.storage)
+        if sqlite is not None:
+            paths.append(("--storage", os.path.realpath(sqlite)))
+        for i, (a, pa) in enumerate(paths):
+            for b, pb in paths[i + 1:]:
+                if pa == pb or (os.path.exists(pa) and os.path.exists(pb)
+                                and os.path.samefile(pa, pb)):
+                    raise BadParameter("%s and %s are the same file %r: expected files of "
+                                       "their own" % (a, b, pa))
+        storage = tune.check_storage(args.storage)
+    except BadParameter as e:
+        raise Usage(str(e))
+    tune.close_storage(storage)
 
 
 def header(suite, args, docs, total):
@@ -252,13 +301,22 @@ def header(suite, args, docs, total):
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
-    suite = load_suite(args)
+    try:
+        suite = load_suite(args)
+        check_outputs(args)
+    except Usage as e:
+        print("tune_all: error: %s" % one_line(e), file=sys.stderr)
+        return 2
     names = args.controller or list(controllers.ALONE)
     t0 = time.perf_counter()
-    with ThreadPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
-        futures = [(c, pool.submit(tune_one, c, suite, args.storage, sys.stderr))
-                   for c in names]
-        docs = dict((c, f.result()) for c, f in futures)
+    try:
+        with ThreadPoolExecutor(max_workers=min(args.jobs, len(names))) as pool:
+            futures = [(c, pool.submit(tune_one, c, suite, args.storage, sys.stderr))
+                       for c in names]
+            docs = dict((c, f.result()) for c, f in futures)
+    except Failed as e:
+        print("tune_all: error: %s" % e, file=sys.stderr)
+        return e.status if e.status == 2 else 1
     tables = {}
     for c in names:
         label, tuned, ranking, seconds = validate(c, suite, args.storage, sys.stderr)
@@ -267,13 +325,18 @@ def main(argv=None):
     total = time.perf_counter() - t0
     budget, comments = header(suite, args, docs, total)
     text = presets.dumps_toml(budget, tables, comments)
-    os.makedirs(os.path.dirname(os.path.abspath(args.presets)), exist_ok=True)
-    with open(args.presets, "w", encoding="utf-8") as f:
-        f.write(text)
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"budget": budget, "total_s": total, "studies": docs}, f, indent=1,
-                      sort_keys=True)
+    from minitaxis import outputs
+
+    try:  # each whole or not at all, never over a run's file (minitaxis.outputs)
+        os.makedirs(os.path.dirname(os.path.abspath(args.presets)), exist_ok=True)
+        outputs.write_document("--presets", args.presets, text)
+        if args.json:
+            outputs.write_document("--json", args.json, json.dumps(
+                {"budget": budget, "total_s": total, "studies": docs}, indent=1,
+                sort_keys=True))
+    except (OSError, ValueError) as e:
+        print("tune_all: error: %s" % one_line(e), file=sys.stderr)
+        return 1
     sys.stderr.write("tune_all: %d controllers in %.0f s; presets in %s\n"
                      % (len(docs), total, args.presets))
     return 0
