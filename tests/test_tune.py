@@ -376,3 +376,28 @@ def test_the_shipped_presets_cover_every_controller_within_its_space():
         for name, value in table.items():
             assert space[name].low <= value <= space[name].high, (c, name)
         controllers.get(c).full_settings(table)  # and they are valid settings
+
+
+def test_a_study_whose_room_file_changed_is_refused_not_continued(tmp_path):
+    # The study recorded its rooms by path only: after the room file was edited (the lamp
+    # ten times dimmer), the same command continued the study, its old and new trials
+    # judged in two different rooms under one name.
+    room = tmp_path / "room.toml"
+    room.write_text((support.ROOT / "sim" / "data" / "rooms" / "random-starts.toml").read_text(
+        encoding="utf-8"), encoding="utf-8")
+    db = tmp_path / "r.db"
+    argv = CLI + ["tune", "--controller", "random-walk", "--room", str(room), "--seeds", "1",
+                  "--duration", "10", "--engine", "scalar", "--storage", url(db), "--study", "r"]
+
+    def tune_cli(*extra):
+        return subprocess.run(argv + list(extra), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, cwd=str(tmp_path), timeout=120)
+
+    assert tune_cli("--trials", "1").returncode == 0
+    assert tune_cli("--trials", "2").returncode == 0  # unchanged: continued
+    room.write_text(room.read_text().replace("amplitude = 40.0", "amplitude = 4.0"))
+    before = _digest(db)
+    proc = tune_cli("--trials", "3")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.count("\n") == 1 and "made in another 'random-starts'" in proc.stderr
+    assert _digest(db) == before and len(complete(load(db, "r"))) == 2

@@ -41,8 +41,10 @@ objective (the same for every controller; docs/tuning.md):
     scenarios of (reach share) x (median retention of the runs that
     arrived), minus 0.001 x the mean arrival median / --duration; no
     constraints unless --min-reach/--min-retention are given.
-  The objective, its bounds and --starts are recorded in the study: the
-  same command continues the same study, another one is refused. The first
+  The objective, its bounds, --starts and what each room holds (a digest
+  of its lamps, profile samples, sensor, arena, starts and zones) are
+  recorded in the study: the same command continues the same study,
+  another one, or a room file changed since, is refused. The first
   trial of a new study is the controller's code defaults (with the fixed
   settings), so the best is never worse than them on this objective.
 

@@ -88,7 +88,30 @@ def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed, 
             "seed": seed, "duration_s": float(duration), "fixed": dict(fixed),
             "engine": engine, "batch_trials": int(batch),
             "objective": objective, "direction": DIRECTIONS[objective],
-            "min_reach": min_reach, "min_retention": min_retention, "starts": starts}
+            "min_reach": min_reach, "min_retention": min_retention, "starts": starts,
+            ROOM_CONTENTS: room_contents(scenario_specs)}
+
+
+ROOM_CONTENTS = "room_contents"
+"""The study attribute of :func:`room_contents`."""
+
+
+def room_contents(scenario_specs):
+    """``{scenario: digest}`` of what each scenario's room is (:meth:`sim.rooms.Room.describe`:
+    its lamps with a profile's samples, sensor, arena, starts and zones), so that a study
+    whose room file (or profile) changed since is refused, not continued in another room
+    under the same path."""
+    import hashlib
+    import json
+
+    from sim.scenarios import scenario
+
+    out = {}
+    for name, settings in scenario_specs:  # read now: a trial's cache may hold the old room
+        room = scenario(name, **dict(settings))
+        out[name] = hashlib.sha256(json.dumps(room.describe(), sort_keys=True, default=repr)
+                                   .encode("utf-8")).hexdigest()[:16]
+    return out
 
 
 def _quiet_optuna():
@@ -314,6 +337,13 @@ def open_study(storage, name, meta, seed, meta_key=META_KEY):
             old = meta
         if old != meta:
             diff = sorted(k for k in meta if not isinstance(old, dict) or old.get(k) != meta.get(k))
+            if diff == [ROOM_CONTENTS] and isinstance(old.get(ROOM_CONTENTS), dict):
+                changed = sorted(n for n, d in meta[ROOM_CONTENTS].items()
+                                 if old[ROOM_CONTENTS].get(n) != d)
+                raise StudyMismatch("study %r in this storage was made in another %s: its "
+                                    "room file or profile changed since; choose another "
+                                    "--study, or restore the file" % (name, " and ".join(
+                                        repr(n) for n in changed)))
             raise StudyMismatch("study %r in this storage was made with other %s: choose "
                                 "another --study, or the same options" % (name, ", ".join(diff)))
         fail_stale(study)
