@@ -317,7 +317,8 @@ class _SwarmBatch(batch._Batch):
 
 def _robot_jobs(sjob, room):
     job = sjob.job
-    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m)
+    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m,
+                        sjob.starts)
     return [dataclasses.replace(job, start=(x, y), heading_deg=h, seed=robot_seed(job.seed, k),
                                 trace_path=None, action_bins=False)
             for k, (x, y, h) in enumerate(poses)]

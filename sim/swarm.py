@@ -103,18 +103,35 @@ def _box(room, radius):
     return None if a is None else (a[0] + radius, a[1] + radius, a[2] - radius, a[3] - radius)
 
 
-def swarm_poses(room, start_index, seed, n, body_radius=FOOTPRINT_RADIUS_M):
+START_RULES = ("room", "tune")
+"""Where a run's robots start: ``room`` (the room's own starts, as ``sim`` and ``compare``
+place them) or ``tune`` (tuning's ring and stream, :mod:`sim.tune.starts`: never where an
+evaluation starts)."""
+
+
+def swarm_poses(room, start_index, seed, n, body_radius=FOOTPRINT_RADIUS_M, starts="room"):
     """The ``n`` start poses ``(x, y, heading_deg)`` of a run, bodies apart (:func:`place`):
     random starts from ``stream(seed, "start")`` (robot 1's is the single-robot run's
-    start); listed starts from ``start_index`` on, in the room's order and round."""
+    start); listed starts from ``start_index`` on, in the room's order and round.
+    ``starts="tune"``: every robot from tuning's ring of the room on its stream
+    (:mod:`sim.tune.starts`; robot 1's is the single-robot tuning run's start)."""
+    if starts == "tune":
+        from sim.tune.starts import STREAM, ring
+
+        return place(room, n, seeding.stream(seed, STREAM).random, None, body_radius,
+                     ring(room))
+    if starts != "room":
+        raise BadParameter("starts=%r is unknown: expected one of %s"
+                           % (starts, ", ".join(START_RULES)))
     count = len(room.starts)
     return place(room, n, seeding.stream(seed, "start").random,
                  [(start_index + k) % count for k in range(count)], body_radius)
 
 
-def place(room, n, uniform, order=None, body_radius=FOOTPRINT_RADIUS_M):
+def place(room, n, uniform, order=None, body_radius=FOOTPRINT_RADIUS_M, ring=None):
     """``n`` start poses in ``room``, bodies of ``body_radius`` apart and clear of the walls:
-    its random starts drawn from ``uniform`` one after the other, a pose whose body would
+    its random starts (or ``ring``'s, a :class:`~sim.rooms.RandomStarts`) drawn from
+    ``uniform`` one after the other, a pose whose body would
     overlap one already placed (or a wall: the room draws for the single robot's smaller
     body) drawn again; or its listed starts in ``order`` (indices; default the room's), each
     skipped when a robot already covers it or it is nearer a wall than the body. Too many
@@ -123,10 +140,11 @@ def place(room, n, uniform, order=None, body_radius=FOOTPRINT_RADIUS_M):
     r2 = 2.0 * body_radius
     box = _box(room, body_radius)
     taken = []
-    if room.random_starts:
+    if ring is not None or room.random_starts:
+        ring = room.starts if ring is None else ring
         for _ in range(n):
             for _ in range(_START_TRIES):
-                p = room.starts.draw(uniform)
+                p = ring.draw(uniform)
                 if _free(p, taken, r2, box):
                     break
             else:
@@ -325,7 +343,8 @@ class SwarmJob:
     ``share``, ``team``, ``network``: the sharing mode and its settings
     (:mod:`minitaxis.sharing`, :mod:`sim.comm`; only those that differ from the
     defaults); ``trace_dir``: write each robot's trace CSV there (:func:`trace_name`);
-    ``body_radius_m``: each body's radius (the Create 3's footprint, 0.17 m).
+    ``body_radius_m``: each body's radius (the Create 3's footprint, 0.17 m); ``starts``:
+    where the robots start (:data:`START_RULES`, :func:`swarm_poses`).
     """
 
     job: Job
@@ -335,6 +354,7 @@ class SwarmJob:
     network: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     trace_dir: Optional[str] = None
     body_radius_m: float = FOOTPRINT_RADIUS_M
+    starts: str = "room"
 
     def trace_name(self, i):
         """Robot ``i``'s (0-based) trace file name: ``SCENARIO-startS-seedN-robotK.csv``."""
@@ -355,7 +375,8 @@ def run_swarm(sjob: SwarmJob, room=None) -> dict:
 
     job = sjob.job
     room = job.build_scenario() if room is None else room
-    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m)
+    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m,
+                        sjob.starts)
     ctrls = [build_robot(job.controller, job.seed, i, job.controller_settings,
                          job.motion_settings) for i in range(sjob.robots)]
     model = sim_controllers.sensor_model(job.controller)

@@ -253,3 +253,54 @@ def test_compare_robots_ranks_every_controller_that_takes_the_mode(cli):
     rows = [line.split()[0] for line in out.splitlines()[2:] if line.strip()][:-1]
     assert rows[:2] == ["learner", "learner:active-penalty"] and "run-tumble" not in rows
     assert "2 robots, k = 1, share q-average" in out.splitlines()[0]
+
+
+def test_tuning_robots_start_on_tunings_ring_never_where_an_evaluation_starts():
+    # tune --robots N (default --starts random) placed its robots from the rooms' own starts
+    # (the listed poses compare and the held-out suite start from) while the study recorded
+    # random starts.
+    from sim import tune
+    from sim.tune.starts import pose
+    from sim.tune.team import swarm_jobs
+
+    room = scenario("gaussian-orientation")
+    swarm = {"robots": 3, "share": "none", "team": {}, "network": {}}
+    specs = [("gaussian-orientation", {})]
+    task = tune.make_task("random-walk", {}, specs, 2, 100000, 10.0, swarm=swarm)
+    jobs = swarm_jobs(task, {"gaussian-orientation": room})
+    assert {j.starts for j in jobs} == {"tune"} and len(jobs) == 2 * len(room.starts)
+    listed = {tuple(p[:2]) for p in room.starts}
+    for sjob in jobs:
+        poses = swarm_poses(room, sjob.job.start_index, sjob.job.seed, 3, starts=sjob.starts)
+        assert poses[0] == pose(room, sjob.job.seed)  # robot 1: the one-robot tuning start
+        assert not listed & {tuple(p[:2]) for p in poses}
+        assert all(math.dist(p[:2], q[:2]) >= 2 * FOOTPRINT_RADIUS_M
+                   for i, p in enumerate(poses) for q in poses[:i])
+    task = tune.make_task("random-walk", {}, specs, 1, 100000, 10.0, swarm=swarm,
+                          starts="listed")
+    sjob = swarm_jobs(task, {"gaussian-orientation": room})[0]
+    assert swarm_poses(room, 0, sjob.job.seed, 3, starts=sjob.starts) == swarm_poses(
+        room, 0, sjob.job.seed, 3)
+
+
+def test_tune_robots_checks_every_runs_placement_before_the_study(tmp_path):
+    # The check tried each start slot's first seed only: a seed further on whose draws
+    # could not place the robots failed the trials at run time, exit 1, a study created.
+    import subprocess
+    import sys
+
+    optuna = pytest.importorskip("optuna")
+    room = tmp_path / "tiny.toml"
+    room.write_text('name = "tiny"\n[arena]\nwidth = 1.2\nheight = 1.2\n[[lamp]]\nx = 0.6\n'
+                    'y = 0.6\namplitude = 40.0\ndecay = 0.5\n[starts]\nrandom = true\n'
+                    'count = 2\nmin_distance = 0.2\nmax_distance = 0.5\n', encoding="utf-8")
+    storage = "sqlite:///%s" % (tmp_path / "t.db")
+    proc = subprocess.run(
+        [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())",
+         "tune", "--room", str(room), "--robots", "5", "--seeds", "50", "--trials", "1",
+         "--duration", "2", "--engine", "scalar", "--storage", storage],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stdout == "", proc.stderr
+    assert proc.stderr.count("\n") == 1 and "5 robots do not fit apart" in proc.stderr
+    assert ", seed 1000" in proc.stderr  # the run it found
+    assert optuna.study.get_all_study_names(storage) == []

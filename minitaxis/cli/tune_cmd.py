@@ -207,15 +207,15 @@ def _fixed_settings(args, controller):
         raise UsageError(str(e))
     specs = [(name, dict(own[name])) for name in names]
     swarm = team.describe() if team.several else None
-    if swarm is not None:
-        from sim.swarm import swarm_poses
+    if swarm is not None:  # every run's robots placed, as the trials will place them
+        from sim import tune
+        from sim.tune.team import check_fit
 
-        for name in names:
-            for i in range(len(built[name].starts)):
-                try:
-                    swarm_poses(built[name], i, seed + i * seeds, team.robots)
-                except BadParameter as e:
-                    raise UsageError("--robots %d: %s" % (team.robots, e))
+        try:
+            check_fit(tune.make_task(controller, fixed, specs, seeds, seed, duration,
+                                     starts=args.starts, swarm=swarm), built)
+        except BadParameter as e:
+            raise UsageError("--robots %d: %s" % (team.robots, e))
     return fixed, specs, seeds, seed, duration, swarm
 
 

@@ -6,7 +6,9 @@ target's zone times the median retention of those that did, minus the tie
 term. The runs are the single-robot trial's (the same rooms, start slots and
 seeds), each with ``robots`` robots sharing as ``share`` says
 (:func:`sim.swarm.run_swarm`; on the batch engine, :func:`sim.batch_swarm.run_swarm_jobs`,
-all the trial's runs in one batch); robot 1 starts where the single robot would.
+all the trial's runs in one batch); robot 1 starts where the single robot would: with
+``starts="random"`` every robot from tuning's ring on its stream (:mod:`sim.tune.starts`),
+never where ``sim``/``compare --robots`` start, with ``listed`` from the room's starts.
 """
 
 from minitaxis import controllers as registry
@@ -14,21 +16,43 @@ from sim import presets
 from sim.swarm import SwarmJob, run_swarm
 from sim.swarm_stats import flat_robots
 
-__all__ = ["simulate_team"]
+__all__ = ["simulate_team", "swarm_jobs", "check_fit"]
 
 
-def simulate_team(task, scens, check=None):
-    """Every robot's result row of ``task``'s swarm runs (``task["swarm"]``: ``robots``,
-    ``share``, ``team``, ``network``) in the rooms ``scens`` (name -> Room); ``check()``
-    is called before each run (it raises to stop the trial)."""
+def swarm_jobs(task, scens):
+    """The :class:`~sim.swarm.SwarmJob` s of ``task``'s trial in the rooms ``scens``."""
     specs = [(name, dict(s)) for name, s in task["scenarios"]]
     controller = task["controller"]
     own, motion, interval = registry.get(controller).split(task["settings"])
     runs = presets.plan([controller], scens, task["seeds"], task["seed"], task["duration"],
                         interval, None, motion, dict(specs), {controller: own} if own else {})
     team = task["swarm"]
-    sjobs = [SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
-                      dict(team["network"])) for job in runs]
+    rule = "tune" if task.get("starts", "random") == "random" else "room"
+    return [SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
+                     dict(team["network"]), starts=rule) for job in runs]
+
+
+def check_fit(task, scens):
+    """``BadParameter`` (one line naming the room, the start slot and the seed) unless every
+    run of ``task`` places its robots: checked before a study is touched, since the draws of
+    one seed may fit where another's do not."""
+    from minitaxis.errors import BadParameter
+    from sim.swarm import swarm_poses
+
+    for sjob in swarm_jobs(task, scens):
+        job = sjob.job
+        try:
+            swarm_poses(scens[job.scenario], job.start_index, job.seed, sjob.robots,
+                        sjob.body_radius_m, sjob.starts)
+        except BadParameter as e:
+            raise BadParameter("%s (start %d, seed %d)" % (e, job.start_index + 1, job.seed))
+
+
+def simulate_team(task, scens, check=None):
+    """Every robot's result row of ``task``'s swarm runs (``task["swarm"]``: ``robots``,
+    ``share``, ``team``, ``network``) in the rooms ``scens`` (name -> Room); ``check()``
+    is called before each run (it raises to stop the trial)."""
+    sjobs = swarm_jobs(task, scens)
     if task.get("engine") == "batch":  # every run of the trial in one batch
         from sim.batch_swarm import run_swarm_jobs
 
