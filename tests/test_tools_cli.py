@@ -83,3 +83,43 @@ def test_space_syntax_names_the_int_scale_in_usage_and_error():
                             "sys.exit(main())", "tune", "--help"], stdout=subprocess.PIPE,
                            text=True, cwd=str(ROOT)).stdout
     assert "[--space NAME=LO:HI[:log|int]]" in usage
+
+
+def test_swarm_study_checks_its_options_and_its_directory_before_anything(tmp_path):
+    # --robots x or '' was a traceback; --robots 0, --trials 0, --duration nan failed in the
+    # first tune process (exit 1) after the directories were made; an --out that is a file
+    # was a traceback; a study continued with another budget reused the old cells silently;
+    # a torn evaluation JSON was a traceback on resume.
+    import json
+
+    (tmp_path / "file").write_text("mine")
+    small = ["--trials", "1", "--tune-seeds", "1", "--eval-seeds", "1", "--duration", "20"]
+    for argv, expected in [
+            (["--robots", "x"], "--robots 'x' is not an integer"),
+            (["--robots", ""], "--robots '' is not an integer"),
+            (["--robots", "2,65"], "robots=65 is invalid"),
+            (["--robots", "0"], "--robots '0' is out of range"),
+            (["--trials", "0"], "--trials '0' is out of range"),
+            (["--duration", "nan"], "--duration nan is invalid"),
+            (["--out", str(tmp_path / "file")], "is not a directory")]:
+        out = tmp_path / "new"
+        proc = run_tool("swarm_study", "--out", str(out), "--robots", "1", *small, *argv)
+        assert proc.returncode == 2, (argv, proc.stderr)
+        assert expected in proc.stderr and proc.stderr.count("\n") == 1, (argv, proc.stderr)
+        assert not out.exists() and (tmp_path / "file").read_text() == "mine"
+    study = tmp_path / "study"
+    (study / "cells").mkdir(parents=True)
+    (study / "eval").mkdir()
+    (study / "cells" / "learner-n1-none.toml").write_text("")
+    proc = run_tool("swarm_study", "--out", str(study), "--robots", "1", *small)
+    assert proc.returncode == 2 and "holds results without study.json" in proc.stderr
+    (study / "study.json").write_text(json.dumps(
+        {"trials": 1, "tune_seeds": 1, "eval_seeds": 1, "duration": 20.0}))
+    proc = run_tool("swarm_study", "--out", str(study), "--robots", "1", *small[:-2],
+                    "--duration", "40")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "made with other options: --duration 20.0 (this run: 40.0)" in proc.stderr
+    (study / "eval" / "learner-n1-none.json").write_text("{")
+    proc = run_tool("swarm_study", "--out", str(study), "--robots", "1", *small)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "is not valid JSON" in proc.stderr and "remove it" in proc.stderr

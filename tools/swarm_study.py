@@ -29,7 +29,10 @@ so N = 1 runs ``none`` only), and every team-only controller of the registry
    and the cost in messages and kB per robot-hour.
 
 Every step writes its result under ``--out`` and is skipped when the result is
-there already, so a run that stops continues where it stopped.
+there already, so a run that stops continues where it stopped. ``OUT/study.json``
+records the budget (``--trials``, ``--tune-seeds``, ``--eval-seeds``,
+``--duration``): continuing with another is refused, never mixed; every option
+is checked before anything is made.
 """
 
 import argparse
@@ -44,7 +47,9 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from minitaxis import controllers, sharing  # noqa: E402
+from minitaxis import controllers, files, outputs, sharing  # noqa: E402
+from minitaxis.cli.options import duration_option, int_option, one_line, path_option  # noqa: E402
+from minitaxis.errors import BadParameter, UsageError  # noqa: E402
 
 CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
 ROOMS = os.path.join(ROOT, "sim", "data", "rooms")
@@ -67,14 +72,23 @@ def cells(robots):
     return out
 
 
+class Failed(Exception):
+    """A step failed: one line; ``status`` 2 for a usage error, else 1."""
+
+    def __init__(self, message, status=1):
+        super().__init__(message)
+        self.status = status
+
+
 def _cli(argv, log):
     t0 = time.perf_counter()
     proc = subprocess.run(CLI + [str(a) for a in argv], stdout=subprocess.PIPE,
                           stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr)
-        raise SystemExit("swarm_study: %s failed with exit status %d"
-                         % (" ".join(map(str, argv[:3])), proc.returncode))
+        raise Failed("%s failed with exit status %d" % (" ".join(map(str, argv[:3])),
+                                                        proc.returncode),
+                     2 if proc.returncode == 2 else 1)
     return proc.stdout, time.perf_counter() - t0
 
 
@@ -111,12 +125,13 @@ def evaluate(cell, config, args, log):
         for room in HELDOUT_ROOMS:
             argv += ["--room", room]
         out, took = _cli(argv, log)
-        with open(path, "w", encoding="utf-8") as f:
-            f.write(out)
+        outputs.write_document("--out", path, out)  # whole or not at all: a resume reads it
         log.write("evaluate %s: %.0f s\n" % (name, took))
         log.flush()
-    with open(path, encoding="utf-8") as f:
-        return json.load(f)
+    try:
+        return files.load_json(path, "evaluation", limit=64 * files.MAX_FILE_BYTES)
+    except BadParameter as e:
+        raise Failed("%s; remove it to evaluate the cell again" % e, 2)
 
 
 def _pct(k, n, ci):
@@ -149,6 +164,62 @@ def tables(results, args):
     return "\n".join(lines) + "\n"
 
 
+MANIFEST = "study.json"
+"""The options a study directory was made with (``--out``): a resume with others is refused."""
+
+
+def check(args):
+    """``(team sizes, {option: value})`` of the options, each checked as ``tune`` and
+    ``compare`` check it; UsageError (one line) on a bad one, before anything is made."""
+    from sim.swarm import check_robots
+    from sim.tune import default_space
+
+    robots = []
+    for text in args.robots.split(","):
+        n = int_option("--robots", text.strip(), 1)
+        try:
+            check_robots(n)
+        except BadParameter as e:
+            raise UsageError("--robots %r: %s" % (args.robots, e))
+        if n not in robots:
+            robots.append(n)
+    options = {"trials": int_option("--trials", args.trials, 1),
+               "tune_seeds": int_option("--tune-seeds", args.tune_seeds, 1),
+               "eval_seeds": int_option("--eval-seeds", args.eval_seeds, 1),
+               "duration": duration_option("--duration", args.duration,
+                                           default_space(controllers.DEFAULT)["interval"].low)}
+    return robots, options
+
+
+def start(out, options):
+    """Make the study directory ``out`` (``cells/``, ``eval/``) or check that the one there
+    was made with ``options`` (its :data:`MANIFEST`): a study continued with another budget
+    would mix its cells silently. UsageError (one line) otherwise; nothing is made then."""
+    path_option("--out", out)
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise UsageError("--out %r is not a directory: expected the study's directory"
+                         % (out,))
+    manifest = os.path.join(out, MANIFEST)
+    if os.path.exists(manifest):
+        made = files.load_json(manifest, "study manifest")
+        diff = [k for k in options if not isinstance(made, dict) or made.get(k) != options[k]]
+        if diff:
+            raise UsageError("--out %r holds a study made with other options: %s; choose "
+                             "another --out, or the same options" % (out, ", ".join(
+                                 "--%s %s (this run: %s)" % (k.replace("_", "-"),
+                                                             made.get(k) if isinstance(made, dict)
+                                                             else "?", options[k])
+                                 for k in diff)))
+    elif any(os.listdir(os.path.join(out, sub)) for sub in ("cells", "eval")
+             if os.path.isdir(os.path.join(out, sub))):
+        raise UsageError("--out %r holds results without %s (its options unknown): choose "
+                         "another --out" % (out, MANIFEST))
+    for sub in ("cells", "eval"):
+        os.makedirs(os.path.join(out, sub), exist_ok=True)
+    if not os.path.exists(manifest):
+        outputs.write_document("--out", manifest, json.dumps(options, sort_keys=True) + "\n")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", required=True, help="the study's directory (resumable)")
@@ -158,17 +229,26 @@ def main(argv=None):
     parser.add_argument("--eval-seeds", default="20", help="evaluation runs per start slot (20)")
     parser.add_argument("--duration", default="800", help="run length, s (800)")
     args = parser.parse_args(argv)
-    for sub in ("cells", "eval"):
-        os.makedirs(os.path.join(args.out, sub), exist_ok=True)
-    robots = [int(n) for n in args.robots.split(",")]
+    try:
+        robots, options = check(args)
+        start(args.out, options)
+    except (UsageError, BadParameter) as e:
+        print("swarm_study: error: %s" % one_line(e), file=sys.stderr)
+        return 2
     log = sys.stderr
     t0 = time.perf_counter()
     results = {}
-    for cell in cells(robots):
-        results[cell] = evaluate(cell, tune(cell, args, log), args, log)
-    text = tables(results, args)
-    with open(os.path.join(args.out, "rq3.md"), "w", encoding="utf-8") as f:
-        f.write(text)
+    try:
+        for cell in cells(robots):
+            results[cell] = evaluate(cell, tune(cell, args, log), args, log)
+        text = tables(results, args)
+        outputs.write_document("--out", os.path.join(args.out, "rq3.md"), text)
+    except Failed as e:
+        print("swarm_study: error: %s" % one_line(e), file=sys.stderr)
+        return e.status
+    except (OSError, ValueError) as e:
+        print("swarm_study: error: %s" % one_line(e), file=sys.stderr)
+        return 1
     sys.stdout.write(text)
     log.write("swarm_study: %d cells in %.0f s\n" % (len(results), time.perf_counter() - t0))
     return 0
