@@ -50,8 +50,8 @@ table            key                 meaning (unit; default)
 
 Every number is checked (finite, in range, coordinates within
 :data:`MAX_COORD_M`); an unknown key, a lamp without a position, two targets, a
-missing profile, a start outside the arena or a ring of random starts that
-misses it is one :class:`~minitaxis.errors.BadParameter` line naming the file
+missing profile, a start outside the arena, a ring of random starts that
+misses it or a target whose zone does not reach the floor is one :class:`~minitaxis.errors.BadParameter` line naming the file
 and the key. Files are read by :func:`minitaxis.files.load_toml`.
 
 API::
@@ -789,9 +789,18 @@ def build(doc, name=None, base_dir=None, source=None, settings=None, description
     if "starts" not in doc:
         raise where.error("the room has no [starts]: expected poses = [[x, y, heading_deg], "
                           "...] or random = true")
-    starts = _starts(where, doc["starts"], arena, lamps[target].peak)
     rc, cr = _zones(where, _apply(where, where.keys("zones", doc.get("zones", {}), ZONE_KEYS),
                                   groups["zones"]))
+    if arena is not None:  # the target's zone must meet the floor, or no run can arrive
+        box, (px, py) = _box(arena), lamps[target].peak
+        gap = math.hypot(max(box[0] - px, 0.0, px - box[2]), max(box[1] - py, 0.0, py - box[3]))
+        if gap >= rc:
+            raise where.error("the target (lamp %d, its peak at (%g, %g)) is %.3g m from where a "
+                              "body of radius %g m can be in the arena %r, not within its "
+                              "capture_radius %g m: no run could arrive; expected the target's "
+                              "zone to reach the floor" % (target + 1, px, py, gap, BODY_RADIUS_M,
+                                                           list(arena), rc))
+    starts = _starts(where, doc["starts"], arena, lamps[target].peak)
     room = Room(name, lamps, target, model, field, starts, arena, rc, cr, description,
                 source=source)
     room.settings = _settings_of(room)

@@ -183,6 +183,10 @@ BAD = [
     (ROOM.replace("[zones]", "") + "[zones]\ncrossing_radius = 2.0\n",
      "expected 0 < crossing <= capture"),
     ("x = [1, 2", "is not valid TOML"),
+    # a target outside the walls: no run could ever arrive (it loaded, every run failed)
+    (ROOM.replace("x = 5.0", "x = 20.0"), "the target (lamp 1, its peak at (20, 5)) is 12.2 m"),
+    (ROOM.replace("x = 5.0", "x = 8.5") + "[zones]\ncapture_radius = 0.5\n",
+     "not within its capture_radius 0.5 m: no run could arrive"),
 ]
 
 
