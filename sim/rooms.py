@@ -146,7 +146,7 @@ class _Where:
         """``value`` if it is a table of ``allowed`` keys only."""
         label = what or ("[[lamp]] %d" % (index + 1) if table == "lamp" else "[%s]" % table)
         if not isinstance(value, dict):
-            raise self.error("%s is %r: expected a table of %s" % (label, value,
+            raise self.error("%s is %s: expected a table of %s" % (label, files.shown(value),
                                                                    ", ".join(allowed)))
         for key in value:
             if key not in allowed:
@@ -402,13 +402,15 @@ def _starts(where, raw, arena, target):
                                   "random = true, not both" % key)
         poses = raw["poses"]
         if not isinstance(poses, list) or not poses or len(poses) > MAX_STARTS:
-            raise where.error("[starts] poses=%r is invalid: expected 1 to %d poses "
-                              "[[x, y, heading_deg], ...]" % (poses, MAX_STARTS))
+            raise where.error("[starts] poses=%s is invalid: expected 1 to %d poses "
+                              "[[x, y, heading_deg], ...]"
+                              % (files.shown(poses) if not isinstance(poses, list) else
+                                 "[...%d poses]" % len(poses), MAX_STARTS))
         out = []
         for i, pose in enumerate(poses):
             if not isinstance(pose, list) or len(pose) != 3:
-                raise where.error("[starts] pose %d is %r: expected [x, y, heading_deg]"
-                                  % (i + 1, pose))
+                raise where.error("[starts] pose %d is %s: expected [x, y, heading_deg]"
+                                  % (i + 1, files.shown(pose)))
             x = where.coordinate("starts", "pose %d x" % (i + 1), pose[0])
             y = where.coordinate("starts", "pose %d y" % (i + 1), pose[1])
             h = where.number("starts", "pose %d heading_deg" % (i + 1), pose[2],
@@ -756,12 +758,14 @@ def build(doc, name=None, base_dir=None, source=None, settings=None, description
         if description is not None and (not isinstance(description, str)
                                         or not description.isprintable()
                                         or len(description) > 200):
-            raise where.error("description=%r is invalid: expected one line of at most 200 "
-                              "printable characters" % (description,))
+            raise where.error("description=%s is invalid: expected one line of at most 200 "
+                              "printable characters" % (files.shown(description),))
     raw_lamps = doc.get("lamp")
     if not isinstance(raw_lamps, list) or not raw_lamps or len(raw_lamps) > MAX_LAMPS:
         raise where.error("the room has %s: expected 1 to %d [[lamp]] tables" % (
-            "no [[lamp]]" if raw_lamps is None else "lamp=%r" % (raw_lamps,), MAX_LAMPS))
+            "no [[lamp]]" if raw_lamps is None else "lamp=%s" % (
+                "[...%d tables]" % len(raw_lamps) if isinstance(raw_lamps, list)
+                else files.shown(raw_lamps)), MAX_LAMPS))
     lamps = [_lamp(where, raw, i, base_dir) for i, raw in enumerate(raw_lamps)]
     target = _target_index(where, lamps)
     groups = _split_settings(where, dict(settings or {}), lamps[target].kind)

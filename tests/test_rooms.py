@@ -673,3 +673,21 @@ def test_profile_writes_the_spread_and_count_that_recorded_noise_reads(tmp_path,
     room = rooms.load(write(tmp_path, '[[lamp]]\nx = 0\ny = 0\nprofile = "p.csv"\n[sensor]\n'
                                       'noise = "recorded"\n[starts]\nposes = [[1, 0, 0]]\n'))
     assert room.sensor_model.recorded[0][2].sds == curve.sds
+
+
+@pytest.mark.parametrize("text, expected", [
+    (ROOM.replace("[[lamp]]\nx = 1.0", "[[lamp]]\nx = 1.0") + "".join(
+        "[[lamp]]\nx = 1.0\ny = 1.0\namplitude = 1.0\ndecay = 1.0\n" for _ in range(64)),
+     "lamp=[...66 tables]"),
+    (ROOM.split("[starts]")[0] + "[starts]\nposes = [%s]\n" % ", ".join(["[1.0, 1.0, 0.0]"] * 1001),
+     "poses=[...1001 poses] is invalid"),
+    (ROOM.split("[starts]")[0] + "[starts]\nposes = [[1.0, 1.0, 0.0, %s]]\n"
+     % ", ".join(["1.0"] * 50000), "pose 1 is [1.0, 1.0, 0.0, 1.0"),
+    ('description = "%s"\n' % ("x" * 100000) + ROOM, "description='xxx"),
+])
+def test_a_huge_value_in_a_room_is_named_in_a_short_line(tmp_path, text, expected):
+    # The loader quoted the whole value: a 50,000-number pose was a 500 KB message (the CLI
+    # cut it; the API, the tuning suite and the tools did not).
+    with pytest.raises(BadParameter) as e:
+        rooms.load(write(tmp_path, text))
+    assert expected in str(e.value) and len(str(e.value)) < 400, str(e.value)[:500]
