@@ -277,6 +277,7 @@ def _digest(path):
     (["--param", "moon.gain=2"], "'moon' is not a controller"),
     (["--trials", "0"], "--trials"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "exclude each other"),
+    (["--out", "STORAGE"], "is the storage's database file"),  # it was written over the studies
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, cli, extra,
                                                                     word):
@@ -295,6 +296,7 @@ def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, c
     if "--trials" in extra:
         argv[argv.index("--trials") + 1] = extra[1]
         extra = []
+    extra = [str(db) if a == "STORAGE" else a for a in extra]
     code, out, err = cli(*argv, *extra)
     assert code == 2
     assert out == "" and len(err.strip().splitlines()) == 1 and word in err, err

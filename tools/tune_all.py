@@ -216,20 +216,19 @@ def check_outputs(args):
     :class:`Usage` on a bad one."""
     from minitaxis import outputs
     from sim import tune
-    from sim.tune.study import _sqlite_file
 
     try:
         paths = [("--presets", outputs.check_document("--presets", args.presets))]
         if args.json:
             paths.append(("--json", outputs.check_document("--json", args.json)))
-        sqlite = _sqlite_file(args.storage) if isinstance(args.storage, str) else None
+        sqlite = tune.storage_file(args.storage)
         if sqlite is None and args.storage.startswith("sqlite:") and (
                 args.storage.rstrip("/") in ("sqlite:", "sqlite:") or ":memory:" in args.storage
                 or "mode=memory" in args.storage):
             raise BadParameter("--storage %r is in memory: expected a database file the tune "
                                "processes share, such as sqlite:///tune-all.db" % args.storage)
         if sqlite is not None:
-            paths.append(("--storage", os.path.realpath(sqlite)))
+            paths.append(("--storage", sqlite))
         for i, (a, pa) in enumerate(paths):
             for b, pb in paths[i + 1:]:
                 if pa == pb or (os.path.exists(pa) and os.path.exists(pb)

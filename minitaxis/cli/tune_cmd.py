@@ -11,6 +11,7 @@ again continues it. See :mod:`sim.tune`.
 """
 
 import argparse
+import os
 import sys
 import textwrap
 import time
@@ -274,9 +275,14 @@ def build(args):
         from minitaxis import outputs
 
         try:
-            outputs.check_document("--out", args.out)
+            real = outputs.check_document("--out", args.out)
         except BadParameter as e:
             raise UsageError(str(e))
+        db = tune.storage_file(args.storage)
+        if db is not None and (real == db or (os.path.exists(real) and os.path.exists(db)
+                                               and os.path.samefile(real, db))):
+            raise UsageError("--out %r is the storage's database file: expected a file of "
+                             "its own (the studies live there)" % (args.out,))
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))

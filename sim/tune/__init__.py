@@ -32,6 +32,7 @@ from sim.tune.objective import (BATCH_MIN_RUNS, BATCH_ROBOTS, DEFAULT_MIN_REACH,
 from sim.tune.space import Dim, build_space, default_space, parse_space, trial_settings
 from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_settings,
                             best_trial, check_storage, close_storage, complete_trials,
+                            storage_file,
                             enqueue_defaults, open_study, optimize, study_meta, violation)
 
 __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "META_KEY",
@@ -39,7 +40,8 @@ __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "M
            "score", "judge", "check_objective", "rank_key", "OBJECTIVES", "DEFAULT_OBJECTIVE",
            "DEFAULT_MIN_REACH", "DEFAULT_MIN_RETENTION", "DIRECTIONS", "STARTS",
            "engine_for", "simulate", "evaluate", "make_task", "Stopped",
-           "StudyMismatch", "study_meta", "check_storage", "close_storage", "open_study",
+           "StudyMismatch", "study_meta", "check_storage", "close_storage", "storage_file",
+           "open_study",
            "optimize", "complete_trials", "enqueue_defaults", "best_trial", "best_settings",
            "violation", "LocalExecutor", "DaskExecutor",
            "BatchExecutor", "BATCH_ROBOTS", "MAX_BATCH_TRIALS", "ENGINES", "batch_trials",

@@ -50,6 +50,7 @@ from sim.tune.space import trial_settings
 
 __all__ = ["DEFAULT_STORAGE", "META_KEY", "HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S",
            "StudyMismatch", "StorageError", "study_meta", "check_storage", "close_storage",
+           "storage_file", "room_contents",
            "open_study", "enqueue_defaults", "complete_trials", "best_trial", "best_settings",
            "violation", "optimize", "Heartbeats", "describe_error"]
 
@@ -173,6 +174,13 @@ def _sqlite_file(url):
     if database.startswith("file:") and query.get("uri") in ("true", "1"):
         return None  # an SQLite URI: its own options; the write probe tells
     return database
+
+
+def storage_file(url):
+    """The resolved path of the SQLite file an Optuna storage URL names, or None (another
+    database, or in memory): no output of a command may be that file."""
+    path = _sqlite_file(url) if isinstance(url, str) else None
+    return None if path is None else os.path.realpath(path)
 
 
 def _check_sqlite_file(url, path):
