@@ -87,6 +87,17 @@ def test_the_api_refuses_bad_bounds_in_one_line(kwargs, expected):
                         **kwargs)
 
 
+def test_a_bound_is_checked_as_every_number_is():
+    # the bounds had their own check: a numpy float32 share was refused, unlike every other
+    # setting (minitaxis.setting.check_number takes numpy scalars)
+    np = pytest.importorskip("numpy")
+    assert tune.check_objective("arrival", np.float32(0.5), np.float64(0.25)) == (
+        "arrival", 0.5, 0.25)
+    for bad in (np.float64("nan"), np.bool_(True), 10 ** 400, float("inf")):
+        with pytest.raises(BadParameter, match="is invalid: expected a share from 0 to 1"):
+            tune.check_objective("arrival", bad)
+
+
 def test_the_defaults_are_the_documented_ones():
     assert tune.check_objective() == ("arrival", 0.95, 0.9)
     assert tune.check_objective("reach-retention") == ("reach-retention", 0.0, 0.0)

@@ -38,12 +38,12 @@ trials' runs as one batch of the batch engine
 robots, at most :data:`MAX_BATCH_TRIALS`).
 """
 
-import math
 import statistics
 import time
 
 from minitaxis import controllers as registry
 from minitaxis.errors import BadParameter
+from minitaxis.setting import check_number, short
 from sim import presets
 
 __all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "BATCH_ROBOTS", "MAX_BATCH_TRIALS",
@@ -77,11 +77,11 @@ class Stopped(Exception):
 def _bound(name, value, default):
     if value is None:
         return default
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or not 0.0 <= value <= 1.0:
-        raise BadParameter("%s%s%r is invalid: expected a share from 0 to 1"
-                           % (name, " " if name.startswith("-") else "=", value))
-    return float(value)
+    try:  # the core's one numeric check: numpy scalars too, never a bool, NaN or infinity
+        return check_number(name, value, 0.0, 1.0)
+    except BadParameter:
+        raise BadParameter("%s%s%s is invalid: expected a share from 0 to 1"
+                           % (name, " " if name.startswith("-") else "=", short(value)))
 
 
 def check_objective(objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=None,
