@@ -278,6 +278,10 @@ def _digest(path):
     (["--trials", "0"], "--trials"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "exclude each other"),
     (["--out", "STORAGE"], "is the storage's database file"),  # it was written over the studies
+    # a range on a fixed setting was dropped, a second range replaced the first: silently
+    (["--space", "active_speed=0.1:0.2", "--param", "active_speed=0.15"],
+     "searches a setting --param/--config fixes"),
+    (["--space", "active_speed=0.1:0.2", "--space", "active_speed=0.1:0.3"], "given twice"),
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, cli, extra,
                                                                     word):

@@ -79,13 +79,23 @@ def parse_space(text):
 
 def build_space(controller, overrides=(), fixed=None):
     """The default space of ``controller`` with ``overrides`` (Dims) replacing or adding
-    dimensions (any own setting name), minus the names ``fixed`` sets."""
+    dimensions (any own setting name, once; not one ``fixed`` sets), minus the names
+    ``fixed`` sets."""
     space = default_space(controller)
     known = registry.get(controller).all_settings()
+    given = set()
     for dim in overrides:
         if dim.name not in known:
             raise BadParameter("unknown space name %r for %s: expected one of %s"
                                % (dim.name, controller, ", ".join(known)))
+        if dim.name in given:  # the second range replaced the first, silently
+            raise BadParameter("--space %s is given twice: expected one range per setting"
+                               % dim.name)
+        given.add(dim.name)
+        if dim.name in (fixed or {}):  # it was fixed, and the range dropped, silently
+            raise BadParameter("--space %s searches a setting --param/--config fixes (%s=%r): "
+                               "expected one of the two" % (dim.name, dim.name,
+                                                            fixed[dim.name]))
         for bound in (dim.low, dim.high):  # a search proposes only values the setting takes
             try:
                 known[dim.name].check(bound)
