@@ -246,6 +246,7 @@ def test_tune_all_refuses_a_bad_option_or_output_in_one_line_before_any_study(tm
         (["--presets", presets, "--jobs", "0"], "--jobs 0 is invalid"),
         (["--presets", presets, "--trials", "0"], "trials=0 is invalid"),
         (["--presets", presets, "--suite", tmp_path / "dir"], "is not a regular file"),
+        (["--presets", suite], "--presets and --suite are the same file"),
     ]
     for argv, expected in cases:
         proc = run_tool("tune_all", *(base + argv))
@@ -253,6 +254,7 @@ def test_tune_all_refuses_a_bad_option_or_output_in_one_line_before_any_study(tm
         assert expected in proc.stderr and proc.stderr.count("\n") == 1, (argv, proc.stderr)
         assert "Traceback" not in proc.stderr, argv
         assert not presets.exists(), argv
+    assert suites.load(suite)["trials"] == 1  # the suite file as it was
     import optuna
 
     if db.exists():  # opened by the storage check at most: no study in it

@@ -212,7 +212,8 @@ def load_suite(args):
 def check_outputs(args):
     """Every output checked before any study runs (:mod:`minitaxis.outputs`: a regular file,
     not a run's, and the presets, the JSON and the storage's file three files); the
-    storage opened once (:func:`sim.tune.check_storage`: its URL, file and writability).
+    storage opened once (:func:`sim.tune.check_storage`: its URL, file and writability); none
+    of them the suite file.
     :class:`Usage` on a bad one."""
     from minitaxis import outputs
     from sim import tune
@@ -229,6 +230,7 @@ def check_outputs(args):
                                "processes share, such as sqlite:///tune-all.db" % args.storage)
         if sqlite is not None:
             paths.append(("--storage", sqlite))
+        paths.append(("--suite", os.path.realpath(args.suite)))  # an input: never written
         for i, (a, pa) in enumerate(paths):
             for b, pb in paths[i + 1:]:
                 if pa == pb or (os.path.exists(pa) and os.path.exists(pb)
