@@ -691,3 +691,22 @@ def test_a_huge_value_in_a_room_is_named_in_a_short_line(tmp_path, text, expecte
     with pytest.raises(BadParameter) as e:
         rooms.load(write(tmp_path, text))
     assert expected in str(e.value) and len(str(e.value)) < 400, str(e.value)[:500]
+
+
+def test_tune_out_never_replaces_its_own_room_file(tmp_path, capsys):
+    # tune --room r.toml --out r.toml wrote the best settings over the room (rc 0): the next
+    # run of the same command could not read its room.
+    from minitaxis.cli import main
+
+    room = tmp_path / "r.toml"
+    room.write_text(open(rooms.shipped("random-starts"), encoding="utf-8").read())
+    before = room.read_text()
+    link = tmp_path / "link.toml"
+    link.symlink_to(room)
+    for out in (room, link):
+        status = main(["tune", "--room", str(room), "--out", str(out), "--trials", "1",
+                       "--seeds", "1", "--duration", "10", "--engine", "scalar",
+                       "--storage", "sqlite:///%s" % (tmp_path / "t.db")])
+        err = capsys.readouterr().err
+        assert status == 2 and "is the --room file of this study" in err, err
+        assert room.read_text() == before

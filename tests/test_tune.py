@@ -282,6 +282,7 @@ def _digest(path):
     (["--space", "active_speed=0.1:0.2", "--param", "active_speed=0.15"],
      "searches a setting --param/--config fixes"),
     (["--space", "active_speed=0.1:0.2", "--space", "active_speed=0.1:0.3"], "given twice"),
+    (["--config", "CONFIG", "--out", "CONFIG"], "is the --config file of this study"),
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, cli, extra,
                                                                     word):
@@ -300,7 +301,9 @@ def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, c
     if "--trials" in extra:
         argv[argv.index("--trials") + 1] = extra[1]
         extra = []
-    extra = [str(db) if a == "STORAGE" else a for a in extra]
+    config = tmp_path / "fixed.toml"
+    config.write_text("turn_rate_max = 1.8\n")
+    extra = [str(db) if a == "STORAGE" else str(config) if a == "CONFIG" else a for a in extra]
     code, out, err = cli(*argv, *extra)
     assert code == 2
     assert out == "" and len(err.strip().splitlines()) == 1 and word in err, err

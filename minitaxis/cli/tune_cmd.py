@@ -279,10 +279,15 @@ def build(args):
         except BadParameter as e:
             raise UsageError(str(e))
         db = tune.storage_file(args.storage)
-        if db is not None and (real == db or (os.path.exists(real) and os.path.exists(db)
-                                               and os.path.samefile(real, db))):
+        if db is not None and _same_file(real, db):
             raise UsageError("--out %r is the storage's database file: expected a file of "
                              "its own (the studies live there)" % (args.out,))
+        inputs = [("--room", p) for p in args.room] + ([("--config", args.config)]
+                                                       if args.config else [])
+        for option, path in inputs:  # the study's own inputs: a rerun must find them as they were
+            if _same_file(real, os.path.realpath(path)):
+                raise UsageError("--out %r is the %s file of this study: expected a file of "
+                                 "its own" % (args.out, option))
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
@@ -331,6 +336,11 @@ def _engine(args, controller, swarm, workers, specs, seeds):
     else:
         batch = 1
     return engine, batch
+
+
+def _same_file(a, b):
+    """Whether the resolved paths ``a`` and ``b`` are one file (one path, or one inode)."""
+    return a == b or (os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b))
 
 
 def share_option(option, text):
