@@ -247,6 +247,7 @@ def test_tune_all_refuses_a_bad_option_or_output_in_one_line_before_any_study(tm
         (["--presets", presets, "--trials", "0"], "trials=0 is invalid"),
         (["--presets", presets, "--suite", tmp_path / "dir"], "is not a regular file"),
         (["--presets", suite], "--presets and --suite are the same file"),
+        (["--presets", rooms.shipped("decoy-window")], "--presets and a room of the suite"),
     ]
     for argv, expected in cases:
         proc = run_tool("tune_all", *(base + argv))

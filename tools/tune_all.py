@@ -209,11 +209,11 @@ def load_suite(args):
     return suite
 
 
-def check_outputs(args):
+def check_outputs(args, suite=None):
     """Every output checked before any study runs (:mod:`minitaxis.outputs`: a regular file,
     not a run's, and the presets, the JSON and the storage's file three files); the
     storage opened once (:func:`sim.tune.check_storage`: its URL, file and writability); none
-    of them the suite file.
+    of them the suite file or one of its rooms.
     :class:`Usage` on a bad one."""
     from minitaxis import outputs
     from sim import tune
@@ -230,7 +230,9 @@ def check_outputs(args):
                                "processes share, such as sqlite:///tune-all.db" % args.storage)
         if sqlite is not None:
             paths.append(("--storage", sqlite))
-        paths.append(("--suite", os.path.realpath(args.suite)))  # an input: never written
+        paths.append(("--suite", os.path.realpath(args.suite)))  # inputs: never written
+        paths += [("a room of the suite", os.path.realpath(p))
+                  for p in (suite or {}).get("rooms", ())]
         for i, (a, pa) in enumerate(paths):
             for b, pb in paths[i + 1:]:
                 if pa == pb or (os.path.exists(pa) and os.path.exists(pb)
@@ -304,7 +306,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         suite = load_suite(args)
-        check_outputs(args)
+        check_outputs(args, suite)
     except Usage as e:
         print("tune_all: error: %s" % one_line(e), file=sys.stderr)
         return 2
