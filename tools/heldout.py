@@ -85,6 +85,35 @@ def check_compare(argv, bootstrap):
     build(command_args(argv, bootstrap))
 
 
+def _check_summary(where, summary):
+    """BadParameter unless ``summary`` holds every held-out room and every controller that
+    runs alone, each cell the counts and medians the tables read."""
+    from minitaxis.controllers import ALONE
+    from minitaxis.errors import BadParameter
+    from minitaxis.setting import as_integer, as_number
+    from sim.rooms import load
+
+    def number_or_none(v):
+        return v is None or as_number(v) is not None
+
+    for name in (load(p).name for p in rooms()):
+        for c in ALONE:
+            cell = summary.get(name, {}).get(c) if isinstance(summary.get(name), dict) else None
+            ok = isinstance(cell, dict)
+            if ok:
+                k, n, ci = as_integer(cell.get("reached")), as_integer(cell.get("runs")), \
+                    cell.get("arrival_ci_s")
+                ok = (k is not None and n is not None and 0 <= k <= n
+                      and number_or_none(cell.get("arrival_median_s"))
+                      and number_or_none(cell.get("retention_median"))
+                      and isinstance(ci, list) and len(ci) == 2
+                      and all(number_or_none(v) for v in ci))
+            if not ok:
+                raise BadParameter("%s: summary[%r][%r] is %s: expected the counts and medians "
+                                   "of an earlier --json" % (where, name, c, "missing" if cell
+                                                             is None else "malformed"))
+
+
 def load_defaults(path, expected_command, seeds):
     """The code defaults' ``(summary, seconds)`` from an earlier ``--json`` of ``heldout.py
     --presets none``; BadParameter (one line) unless it is one, of ``expected_command``."""
@@ -99,6 +128,7 @@ def load_defaults(path, expected_command, seeds):
             or isinstance(doc.get("seconds"), bool):
         raise BadParameter("%s has no summary and seconds: expected the --json of an earlier "
                            "'heldout.py --presets none --seeds %d'" % (where, seeds))
+    _check_summary(where, doc["summary"])
     if doc.get("command") != expected_command:
         theirs = str(doc.get("command")).split(" ")
         mine = expected_command.split(" ")
