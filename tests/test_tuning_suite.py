@@ -176,8 +176,8 @@ def test_heldout_refuses_a_bad_input_or_output_in_one_line_before_any_run(tmp_pa
     keys = write(tmp_path, '{"command": 1}', "keys.json")
     other = write(tmp_path, json.dumps({"command": heldout.shown_command(heldout.compare_argv(
         heldout.rooms(), 1, "batch", "none")), "summary": {}, "seconds": 1.0}), "other.json")
-    empty = write(tmp_path, json.dumps({"command": "x", "summary": {}, "seconds": 1.0}),
-                  "empty.json")
+    empty = write(tmp_path, json.dumps({"command": heldout.shown_command(heldout.compare_argv(
+        heldout.rooms(), 1, "batch", "none")), "summary": {}, "seconds": 1.0}), "empty.json")
     (tmp_path / "dir").mkdir()
     os.mkfifo(str(tmp_path / "fifo"))
     cases = [

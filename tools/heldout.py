@@ -128,7 +128,6 @@ def load_defaults(path, expected_command, seeds):
             or isinstance(doc.get("seconds"), bool):
         raise BadParameter("%s has no summary and seconds: expected the --json of an earlier "
                            "'heldout.py --presets none --seeds %d'" % (where, seeds))
-    _check_summary(where, doc["summary"])
     if doc.get("command") != expected_command:
         theirs = str(doc.get("command")).split(" ")
         mine = expected_command.split(" ")
@@ -138,6 +137,7 @@ def load_defaults(path, expected_command, seeds):
                            "--json of 'heldout.py --presets none' with the same --seeds and "
                            "--engine" % (where, files.shown(" ".join(theirs[max(0, i - 1):i + 1])),
                                          files.shown(" ".join(mine[max(0, i - 1):i + 1]))))
+    _check_summary(where, doc["summary"])
     return doc["summary"], doc["seconds"]
 
 
