@@ -61,7 +61,7 @@ from sim.engine import Job, result_row
 from sim.swarm_world import SwarmWorld, check_apart
 from sim.world import SimPose
 
-__all__ = ["SwarmJob", "swarm_poses", "place", "build_robot", "simulate_swarm", "run_swarm",
+__all__ = ["SwarmJob", "swarm_poses", "check_fit", "place", "build_robot", "simulate_swarm", "run_swarm",
            "run_swarm_jobs", "swarm_row", "ROW_KEYS", "MAX_ROBOTS", "robot_id", "k_of"]
 
 MAX_ROBOTS = 64
@@ -126,6 +126,20 @@ def swarm_poses(room, start_index, seed, n, body_radius=FOOTPRINT_RADIUS_M, star
     count = len(room.starts)
     return place(room, n, seeding.stream(seed, "start").random,
                  [(start_index + k) % count for k in range(count)], body_radius)
+
+
+def check_fit(sjobs, rooms):
+    """``BadParameter`` (one line naming the room, the start slot and the seed) unless every
+    run of ``sjobs`` (:class:`SwarmJob`) places its robots in its room (``rooms``: name ->
+    Room), as the run will place them: the draws of one seed may fit where another's do
+    not, so every run is tried before any runs or writes."""
+    for sjob in sjobs:
+        job = sjob.job
+        try:
+            swarm_poses(rooms[job.scenario], job.start_index, job.seed, sjob.robots,
+                        sjob.body_radius_m, sjob.starts)
+        except BadParameter as e:
+            raise BadParameter("%s (start %d, seed %d)" % (e, job.start_index + 1, job.seed))
 
 
 def place(room, n, uniform, order=None, body_radius=FOOTPRINT_RADIUS_M, ring=None):

@@ -304,3 +304,22 @@ def test_tune_robots_checks_every_runs_placement_before_the_study(tmp_path):
     assert proc.stderr.count("\n") == 1 and "5 robots do not fit apart" in proc.stderr
     assert ", seed 1000" in proc.stderr  # the run it found
     assert optuna.study.get_all_study_names(storage) == []
+
+
+def test_sim_and_compare_check_every_runs_placement_before_writing(cli, tmp_path):
+    # Only the first run of each room was tried: seed 86 of this room cannot place 5 robots,
+    # so sim failed after writing the traces of the runs before it into --out (and compare
+    # after making its directories).
+    room = tmp_path / "tiny.toml"
+    room.write_text('name = "tiny"\n[arena]\nwidth = 1.2\nheight = 1.2\n[[lamp]]\nx = 0.6\n'
+                    'y = 0.6\namplitude = 40.0\ndecay = 0.5\n[starts]\nrandom = true\n'
+                    'count = 2\nmin_distance = 0.2\nmax_distance = 0.5\n', encoding="utf-8")
+    for command in ("sim", "compare"):
+        out = tmp_path / command
+        status, stdout, err = cli(command, "--room", room, "--robots", 5, "--seeds", 50,
+                                  "--duration", 2, "--out", out,
+                                  *(["--controller", "random-walk"] if command == "compare"
+                                    else []))
+        assert status == 2 and stdout == "", err
+        assert err.count("\n") == 1 and "5 robots do not fit apart" in err, err
+        assert "(start 2, seed 86)" in err and not out.exists()

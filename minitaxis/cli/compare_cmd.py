@@ -264,6 +264,10 @@ def handle(args):
             engine = get_engine(args.engine)
         except LookupError as e:
             raise UsageError(str(e))
+    if "robots" in used:  # every run's robots placed before anything is made
+        from minitaxis.cli import swarm_tables
+
+        swarm_tables.check_compare_fit(runs, scenarios, used)
     if not args.out:
         return _compare(args, engine, runs, scenarios, controllers, used)
     from minitaxis import outputs

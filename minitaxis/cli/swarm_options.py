@@ -148,17 +148,12 @@ def swarm_jobs(jobs, team, trace_dir_of=None):
 
 
 def check_fit(jobs, scenarios):
-    """A UsageError when a room cannot hold the robots: too many for its listed starts, or
-    for its random ones (tried on the first job's seed of each room)."""
-    from sim.swarm import swarm_poses
+    """A UsageError when a room cannot hold the robots of one of the runs: too many for its
+    listed starts, or for its random ones (every run tried, :func:`sim.swarm.check_fit`:
+    before any output is written)."""
+    from sim.swarm import check_fit as fits
 
-    seen = set()
-    for sjob in jobs:
-        name = sjob.job.scenario
-        if name in seen:
-            continue
-        seen.add(name)
-        try:
-            swarm_poses(scenarios[name], sjob.job.start_index, sjob.job.seed, sjob.robots)
-        except BadParameter as e:
-            raise UsageError("--robots %d: %s" % (sjob.robots, e))
+    try:
+        fits(jobs, scenarios)
+    except BadParameter as e:
+        raise UsageError("--robots %d: %s" % (jobs[0].robots, e))

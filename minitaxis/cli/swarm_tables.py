@@ -195,6 +195,14 @@ def compare_table(summary, scenarios, used):
     return "\n".join(parts)
 
 
+def check_compare_fit(runs, scenarios, used):
+    """UsageError unless every run of ``compare --robots`` places its robots: before its
+    ``--out`` directory is made."""
+    from minitaxis.cli.swarm_options import check_fit, swarm_jobs
+
+    check_fit(swarm_jobs(runs, _team(used), None), scenarios)
+
+
 def compare_output(args, runs, scenarios, controllers, used, progress, out=None):
     """Run ``compare --robots``, print, write into ``out`` (the held ``--out`` directory, or
     None); the exit status."""

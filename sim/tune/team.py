@@ -34,18 +34,11 @@ def swarm_jobs(task, scens):
 
 def check_fit(task, scens):
     """``BadParameter`` (one line naming the room, the start slot and the seed) unless every
-    run of ``task`` places its robots: checked before a study is touched, since the draws of
-    one seed may fit where another's do not."""
-    from minitaxis.errors import BadParameter
-    from sim.swarm import swarm_poses
+    run of ``task`` places its robots (:func:`sim.swarm.check_fit`): checked before a study
+    is touched."""
+    from sim.swarm import check_fit as fits
 
-    for sjob in swarm_jobs(task, scens):
-        job = sjob.job
-        try:
-            swarm_poses(scens[job.scenario], job.start_index, job.seed, sjob.robots,
-                        sjob.body_radius_m, sjob.starts)
-        except BadParameter as e:
-            raise BadParameter("%s (start %d, seed %d)" % (e, job.start_index + 1, job.seed))
+    fits(swarm_jobs(task, scens), scens)
 
 
 def simulate_team(task, scens, check=None):
