@@ -191,6 +191,9 @@ def test_heldout_refuses_a_bad_input_or_output_in_one_line_before_any_run(tmp_pa
          "'--seeds 1' where this one has '--seeds 2'"),
         (["--json", tmp_path / "dir"], "is a directory"),
         (["--json", tmp_path / "fifo"], "is a FIFO"),
+        (["--json", heldout.rooms()[0]], "is a held-out room file of this suite"),
+        (["--json", os.path.join(ROOT, "sim", "data", "presets.toml")],
+         "is the --presets file of this suite"),
         (["--presets", tmp_path / "missing.toml"], "cannot read presets"),
         (["--bootstrap", "0"], "--bootstrap '0' is out of range"),
     ]

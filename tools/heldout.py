@@ -277,7 +277,18 @@ def main(argv=None):
     try:  # every input and output checked before the first run: a bad one costs nothing
         check_compare(argv_tuned, args.bootstrap)
         if args.json:
-            outputs.check_document("--json", args.json)
+            real = outputs.check_document("--json", args.json)
+            from sim import presets as presets_mod
+
+            inputs = [("a held-out room", p) for p in paths] + [
+                ("--presets", args.presets or presets_mod.PRESETS_PATH)] + (
+                [("--defaults-from", args.defaults_from)] if args.defaults_from else [])
+            for option, p in inputs:  # the suite's own files: never written over
+                if p != "none" and os.path.exists(p) and os.path.exists(real) \
+                        and os.path.samefile(real, p) or os.path.realpath(p) == real:
+                    raise UsageError("--json %r is %s file of this suite: expected a file of "
+                                     "its own" % (args.json, option if option.startswith("a ")
+                                                  else "the " + option))
         if args.defaults_from:
             earlier = load_defaults(args.defaults_from, shown_command(argv_none), args.seeds)
     except (UsageError, BadParameter) as e:
