@@ -99,9 +99,14 @@ class SensorModel:
 
     def max_sd(self, top: float) -> float:
         """A bound on the noise's sd where the light is at most ``top``."""
+        if not (self.shot_noise or self.recorded):  # the ports add noise_sd * a normal
+            return self.noise_sd
         rec = max([max(curve.sds) for _, _, curve in self.recorded] + [0.0])
-        shot = self.shot_noise * math.sqrt(max(top, 0.0))
-        return math.sqrt(self.noise_sd ** 2 + shot ** 2 + len(self.recorded) * rec ** 2)
+        # the variance as the ports form it, by products (a square beyond the float range is
+        # inf, so the bound is too, and the room is refused; ** raised OverflowError)
+        var = (self.noise_sd * self.noise_sd + self.shot_noise * self.shot_noise * max(top, 0.0)
+               + len(self.recorded) * rec * rec)
+        return math.sqrt(var)
 
     def port(self, world, field, rng, offset=None):
         """The scalar engine's sensor port over ``world`` reading ``field`` (the room's

@@ -183,6 +183,11 @@ BAD = [
     (ROOM.replace("[zones]", "") + "[zones]\ncrossing_radius = 2.0\n",
      "expected 0 < crossing <= capture"),
     ("x = [1, 2", "is not valid TOML"),
+    # shot noise whose variance overflows: an OverflowError traceback at 1e300 (with
+    # noise_sd), or a room that loaded and whose first reading was inf (alone)
+    (ROOM.replace("noise_sd = 0.05", "shot_noise = 1e300"), "beyond the float range"),
+    (ROOM.replace("noise_sd = 0.05", "noise_sd = 1e300\nshot_noise = 1.0"),
+     "beyond the float range"),
     # a target outside the walls: no run could ever arrive (it loaded, every run failed)
     (ROOM.replace("x = 5.0", "x = 20.0"), "the target (lamp 1, its peak at (20, 5)) is 12.2 m"),
     (ROOM.replace("x = 5.0", "x = 8.5") + "[zones]\ncapture_radius = 0.5\n",
