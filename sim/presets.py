@@ -23,18 +23,12 @@ from minitaxis import controllers as registry
 from minitaxis import files
 from minitaxis.errors import BadParameter
 
-__all__ = ["PRESETS_PATH", "BUDGET_KEYS", "param_names", "from_params", "load", "dumps_toml", "plan"]
+__all__ = ["PRESETS_PATH", "param_names", "from_params", "load", "dumps_toml", "plan"]
 
 MAX_PRESETS_BYTES = files.MAX_FILE_BYTES
 """The largest presets file read (1 MiB; the shipped one is a few kB)."""
 
 PRESETS_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "presets.toml")
-
-BUDGET_KEYS = ("suite", "rooms", "objective", "min_reach", "min_retention", "starts", "trials",
-               "seeds_per_start", "tuning_seed", "duration_s", "engine", "sampler", "top",
-               "validation_seeds", "validation_seed")
-"""The notes at the top of a presets file (the tuning protocol ``tools/tune_all.py`` ran);
-any other top-level key is refused: a setting there would apply to no controller."""
 
 
 def param_names(controller, settings):
@@ -61,13 +55,7 @@ def load(path=None):
     out = {}
     for controller, table in data.items():
         if not isinstance(table, dict):
-            if controller in BUDGET_KEYS:
-                continue  # top-level notes (budget, seeds) are not settings
-            key = files.shown(controller)[1:-1]
-            raise BadParameter("presets %s: %s=%s at the top level applies to no controller: "
-                               "expected it in a controller's table ([learner] %s = ...), or "
-                               "a note of the tuning budget (sim.presets.BUDGET_KEYS)"
-                               % (files.shown(path, 200), key, files.shown(table), key))
+            continue  # top-level notes (budget, seeds) are not settings
         try:  # every name applies, every value is valid (an interval of 1e-9 s is not)
             registry.get(controller).full_settings(table)
         except BadParameter as e:

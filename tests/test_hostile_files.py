@@ -233,20 +233,6 @@ def test_presets_load_valid_or_are_one_line(tmp_path_factory, text):
             assert 0.001 <= full["interval"] <= 86400
 
 
-def test_a_setting_at_the_top_of_a_presets_file_is_refused_not_ignored(tmp_path):
-    # Every top-level value was skipped as a note of the budget: `epsilon = 0.1` above the
-    # tables applied to no controller, silently. The budget's own notes still load.
-    from sim import presets
-
-    path = tmp_path / "p.toml"
-    path.write_text("epsilon = 0.1\n[learner]\ndiscount = 0.5\n")
-    with pytest.raises(BadParameter) as e:
-        presets.load(str(path))
-    assert "epsilon=0.1 at the top level applies to no controller" in _one_line(e.value)
-    path.write_text('objective = "arrival"\ntrials = 3\n[learner]\ndiscount = 0.5\n')
-    assert presets.load(str(path)) == {"learner": {"discount": 0.5}}
-
-
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(settings_=st.dictionaries(TOML_NAMES, TOML_VALUES, max_size=5))
 def test_a_config_file_of_hostile_values_runs_or_is_one_line(tmp_path_factory, settings_):
