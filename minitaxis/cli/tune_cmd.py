@@ -272,22 +272,7 @@ def build(args):
     except BadParameter as e:
         raise UsageError(str(e))
     if args.out is not None:  # checked now: the trials are not run for a file never written
-        from minitaxis import outputs
-
-        try:
-            real = outputs.check_document("--out", args.out)
-        except BadParameter as e:
-            raise UsageError(str(e))
-        db = tune.storage_file(args.storage)
-        if db is not None and _same_file(real, db):
-            raise UsageError("--out %r is the storage's database file: expected a file of "
-                             "its own (the studies live there)" % (args.out,))
-        inputs = [("--room", p) for p in args.room] + ([("--config", args.config)]
-                                                       if args.config else [])
-        for option, path in inputs:  # the study's own inputs: a rerun must find them as they were
-            if _same_file(real, os.path.realpath(path)):
-                raise UsageError("--out %r is the %s file of this study: expected a file of "
-                                 "its own" % (args.out, option))
+        _check_out(args)
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
@@ -302,6 +287,29 @@ def build(args):
             "storage_url": args.storage, "meta": meta, "study": args.study or controller,
             "engine": engine, "batch": batch, "objective": objective, "min_reach": min_reach,
             "min_retention": min_retention, "starts": args.starts}
+
+
+def _check_out(args):
+    """UsageError unless ``--out`` may be written: a document (:mod:`minitaxis.outputs`),
+    neither the storage's database nor one of the study's inputs."""
+    from minitaxis import outputs
+    from minitaxis.errors import BadParameter
+    from sim import tune
+
+    try:
+        real = outputs.check_document("--out", args.out)
+    except BadParameter as e:
+        raise UsageError(str(e))
+    db = tune.storage_file(args.storage)
+    if db is not None and _same_file(real, db):
+        raise UsageError("--out %r is the storage's database file: expected a file of "
+                         "its own (the studies live there)" % (args.out,))
+    inputs = [("--room", p) for p in args.room] + ([("--config", args.config)]
+                                                   if args.config else [])
+    for option, path in inputs:  # the study's own inputs: a rerun must find them as they were
+        if _same_file(real, os.path.realpath(path)):
+            raise UsageError("--out %r is the %s file of this study: expected a file of "
+                             "its own" % (args.out, option))
 
 
 def _engine(args, controller, swarm, workers, specs, seeds):
