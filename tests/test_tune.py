@@ -410,3 +410,13 @@ def test_a_study_whose_room_file_changed_is_refused_not_continued(tmp_path):
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.count("\n") == 1 and "made in another 'random-starts'" in proc.stderr
     assert _digest(db) == before and len(complete(load(db, "r"))) == 2
+
+
+def test_a_study_made_before_rooms_were_recorded_is_refused_in_one_line(tmp_path):
+    space = tune.default_space("random-walk")
+    meta = tune.study_meta("random-walk", space, [("angled-lamp", {})], 1, 100000, 10.0, {})
+    old = dict((k, v) for k, v in meta.items() if k != "room_contents")
+    tune.open_study(url(tmp_path / "o.db"), "o", old, 100000)
+    with pytest.raises(tune.StudyMismatch) as e:
+        tune.open_study(url(tmp_path / "o.db"), "o", meta, 100000)
+    assert "made before a study recorded what its rooms hold" in str(e.value)

@@ -345,6 +345,10 @@ def open_study(storage, name, meta, seed, meta_key=META_KEY):
             old = meta
         if old != meta:
             diff = sorted(k for k in meta if not isinstance(old, dict) or old.get(k) != meta.get(k))
+            if diff == [ROOM_CONTENTS] and ROOM_CONTENTS not in old:
+                raise StudyMismatch("study %r in this storage was made before a study recorded "
+                                    "what its rooms hold: its trials cannot be told to be of "
+                                    "these rooms; choose another --study" % name)
             if diff == [ROOM_CONTENTS] and isinstance(old.get(ROOM_CONTENTS), dict):
                 changed = sorted(n for n, d in meta[ROOM_CONTENTS].items()
                                  if old[ROOM_CONTENTS].get(n) != d)
