@@ -64,14 +64,17 @@ class Pieces:
     def __init__(self, x0, y0, h0, v, w, dt, px, py, x1, y1):
         n = len(x0)
         self.x0, self.y0, self.h0, self.v, self.w = x0, y0, h0, v, w
-        self.dt = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
+        if isinstance(dt, np.ndarray) and dt.shape == (n,) and dt.dtype == np.float64:
+            self.dt = dt  # the queue's own column (broadcast_to costs more than the rest)
+        else:
+            self.dt = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
         self.px, self.py = px, py
         self.x1, self.y1 = x1, y1
         per_robot = isinstance(px, np.ndarray)
         with np.errstate(divide="ignore", invalid="ignore"):
             self.line = (w == 0.0) | (np.abs(v / w) > _LINE_RADIUS_M)
-        self.li = np.flatnonzero(self.line)
-        self.ai = np.flatnonzero(~self.line)
+        self.li = self.line.nonzero()[0]
+        self.ai = (~self.line).nonzero()[0]
         li, ai = self.li, self.ai
         if len(li):  # d^2(tau) = a2 tau^2 + b1 tau + c0
             h, vv = h0[li], v[li]
@@ -112,15 +115,20 @@ class Pieces:
         length[zero] = np.where(k[zero] >= 0.0, _TWO_PI, 0.0)
         return start, length
 
-    def _sweep(self, start, length):
-        """``(first entry tau or NaN, time inside)`` of each arc's sweep in its periodic set."""
+    def _sweep(self, start, length, need=(True, True)):
+        """``(first entry tau or NaN, time inside)`` of each arc's sweep in its periodic set;
+        ``need`` says which of the two to compute (the other is None)."""
         w = self.wa
         o = np.where(w > 0.0, np.mod(self.phi0 - start, _TWO_PI),
                      np.mod(start + length - self.phi0, _TWO_PI))
         aw = np.abs(w)
         theta = aw * self.dt[self.ai]
-        gap = _TWO_PI - o
-        first = np.where(o <= length, 0.0, np.where(gap <= theta, gap / aw, np.nan))
+        first = None
+        if need[0]:
+            gap = _TWO_PI - o
+            first = np.where(o <= length, 0.0, np.where(gap <= theta, gap / aw, np.nan))
+        if not need[1]:
+            return first, None
 
         def cum(u):
             turns = np.floor(u / _TWO_PI)
@@ -154,7 +162,7 @@ class Pieces:
             tau[self.li] = self._line_roots(radius)[0]
         if len(self.ai):
             start, length = self._disc(radius)
-            first = self._sweep(start, length)[0]
+            first = self._sweep(start, length, (True, False))[0]
             tau[self.ai] = np.where(np.isnan(length), np.nan, first)
         at_start = np.hypot(self.x0 - self.px, self.y0 - self.py) <= radius
         tau[at_start] = 0.0  # decided by the end point itself, not by rounding
@@ -170,7 +178,8 @@ class Pieces:
             out[self.li] = np.where(np.isnan(lo), 0.0, hi - lo)
         if len(self.ai):
             start, length = self._disc(radius)
-            inside = self._sweep(start, np.where(np.isnan(length), 0.0, length))[1]
+            inside = self._sweep(start, np.where(np.isnan(length), 0.0, length),
+                                 (False, True))[1]
             out[self.ai] = np.where(np.isnan(length), 0.0, inside)
         return out
 
@@ -186,7 +195,8 @@ class Pieces:
                 m = np.sqrt(np.maximum(0.0, c - b * b / (4.0 * a)))
             out[li] = np.where(inner, m, out[li])
         if len(ai):
-            first = self._sweep(np.full(len(ai), 1.5 * math.pi), np.zeros(len(ai)))[0]
+            first = self._sweep(np.full(len(ai), 1.5 * math.pi), np.zeros(len(ai)),
+                                (True, False))[0]
             out[ai] = np.where(np.isnan(first), out[ai], np.abs(self.dn - np.abs(self.rr)))
         return out
 
@@ -229,8 +239,8 @@ class BatchMetrics:
         self.inside = np.zeros(self.n)
         self.arrived = ~np.isnan(self.arrival)  # known to have arrived (time maybe queued)
         self.crossed = ~np.isnan(self.crossing)
-        self.all_arrived = bool(self.arrived.all())
-        self.all_crossed = bool(self.crossed.all())
+        self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
+        self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
         self._queue = []  # rows of queued pieces, each with its kinds (bits)
         # False when no piece can turn by pi (the world sets it: |w| dt_max < pi)
         self.may_turn_pi = True
@@ -249,6 +259,8 @@ class BatchMetrics:
         pause after a bump); ``dt`` may be a scalar or an array.
         """
         self._lists = None
+        if idx is not None and not np.count_nonzero(v) and self._standing(idx, d1):
+            return
         if idx is None:
             d0, near, inside = self.d, self.near, self.inside
             arrived, crossed = self.arrived, self.crossed
@@ -271,18 +283,18 @@ class BatchMetrics:
         cand &= length > 0.0
         if turns:
             cand |= (lo < near) & (np.abs(w) * dt >= math.pi) & (length > 0.0)
-        if cand.any():
-            self._closest_candidates(np.flatnonzero(cand), args, length, near)
+        if np.count_nonzero(cand):
+            self._closest_candidates(cand.nonzero()[0], args, length, near)
         np.minimum(near, d1, out=near)
         zone = lo <= self.rc
-        if zone.any():
+        if np.count_nonzero(zone):
             full = lo + length <= self.rc  # wholly inside (a standing piece: when in the zone)
             full &= zone
             cz = None if self.all_crossed else zone & (lo <= self.cr) & ~crossed
             az = None if self.all_arrived else zone & ~arrived
             sure = zone if az is None else zone & arrived
             inside += (full & sure) * dt
-            part = np.flatnonzero(sure & ~full)
+            part = (sure & ~full).nonzero()[0]
             k, kinds = self._entering(cz, az, args, passing, crossed, arrived)
             if len(part):
                 k = np.concatenate([k, part])
@@ -302,13 +314,30 @@ class BatchMetrics:
             self.crossed[idx] = crossed
         self._after_pieces()
 
+    def _standing(self, idx, d1):
+        """Standing pieces of robots ``idx`` (the rest of an interval after a bump) when none
+        of them is in the zone: what :meth:`add_motion` would do for them (no nearest point
+        inside, no entry, no time inside), in a few operations; False (nothing done) when
+        one of them is in the zone."""
+        d0 = self.d[idx]
+        if np.count_nonzero(0.5 * (d0 + d1) <= self.rc):
+            return False
+        self.near[idx] = np.minimum(self.near[idx], d1)
+        if not self.all_arrived:
+            self.arrived[idx] |= d1 <= self.rc
+        if not self.all_crossed:
+            self.crossed[idx] |= d1 <= self.cr
+        self.d[idx] = d1
+        self._after_pieces()
+        return True
+
     def _after_pieces(self):
         """The bookkeeping after a call of :meth:`add_motion`: the all-arrived flags, and the
         queue solved when it is full."""
         if not self.all_arrived:
-            self.all_arrived = bool(self.arrived.all())
+            self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
         if not self.all_crossed:
-            self.all_crossed = bool(self.crossed.all())
+            self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
         if self._queued >= self.queue_limit:
             self.solve()
 
@@ -348,8 +377,8 @@ class BatchMetrics:
             self.t = self.t[:m]
         self.n = m
         self._lists = None
-        self.all_arrived = bool(self.arrived.all())
-        self.all_crossed = bool(self.crossed.all())
+        self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
+        self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
 
     @staticmethod
     def _turns(w, dt):
@@ -364,7 +393,7 @@ class BatchMetrics:
         by pi or more always). Robots that certainly enter (1e-12 m inside) are marked in
         ``crossed`` / ``arrived`` at once: the time is in the queue, later pieces need not be."""
         need = cz if az is None else az if cz is None else cz | az
-        k = _EMPTY if need is None else np.flatnonzero(need)
+        k = _EMPTY if need is None else need.nonzero()[0]
         if not len(k):
             return _EMPTY, _NO_KINDS
         idx, t0, x0, y0, h0, v, w, dt, x1, y1, d0, d1 = args
@@ -372,7 +401,7 @@ class BatchMetrics:
         big = np.abs(w[k]) * dtk >= math.pi
         inner = passing[k] & (v[k] != 0.0) & ~big
         m = np.minimum(d0[k], d1[k])
-        j = np.flatnonzero(inner)
+        j = inner.nonzero()[0]
         if len(j):
             m[j] = np.minimum(m[j], self._nearest(k[j], args))
         kinds = np.zeros(len(k), dtype=np.int8)
@@ -420,7 +449,7 @@ class BatchMetrics:
         idx, t0, x0, y0, h0, v, w, dt, x1, y1, d0, d1 = args
         dtk = dt[k] if isinstance(dt, np.ndarray) else dt
         big = np.abs(w[k]) * dtk >= math.pi
-        if big.any():
+        if np.count_nonzero(big):
             self._push(np.full(int(big.sum()), _CLOSEST, dtype=np.int8), k[big], args)
             k = k[~big]
         near[k] = np.minimum(near[k], self._nearest(k, args))
@@ -445,14 +474,21 @@ class BatchMetrics:
         self._queue = []
         if not rows:
             return None
+        if len(rows) == 1:  # one push since the last solve (the vector environment's step)
+            return dict(zip(self._FIELDS + ("kind",), rows[0]))
         return dict(zip(self._FIELDS + ("kind",), (np.concatenate(c) for c in zip(*rows))))
 
     @classmethod
     def _select(cls, q, bit):
         """The queued pieces of one kind, or None."""
-        k = np.flatnonzero(q["kind"] & bit)
+        if not q["any"] & bit:
+            return None
+        of = q["kind"] & bit
+        k = of.nonzero()[0]
         if not len(k):
             return None
+        if len(k) == len(of):  # all of them: the arrays as they are
+            return dict((f, q[f]) for f in cls._FIELDS)
         return dict((f, q[f][k]) for f in cls._FIELDS)
 
     def _pieces(self, q):
@@ -476,6 +512,7 @@ class BatchMetrics:
         self._queued = 0
         if whole is None:
             return
+        whole["any"] = int(np.bitwise_or.reduce(whole["kind"]))  # the kinds queued at all
         q = self._select(whole, _CLOSEST)
         if q is not None:
             m = self._pieces(q).min_distance(q["d0"], q["d1"])
@@ -486,18 +523,18 @@ class BatchMetrics:
             new = np.isnan(self.crossing) & ~np.isnan(when)
             self.crossing[new] = when[new]
             self.crossed |= new
-            self.all_crossed = bool(self.crossed.all())
+            self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
         q = self._select(whole, _ARRIVE)
         if q is not None:
             when = self._first(q, self.rc)
             new = np.isnan(self.arrival) & ~np.isnan(when)
             self.arrival[new] = when[new]
             self.arrived |= new
-            self.all_arrived = bool(self.arrived.all())
+            self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
             a = self.arrival[q["id"]]
             after = ~np.isnan(a) & (q["t0"] + q["dt"] >= a)  # the arrival piece and later
             gain = np.where(q["full"], q["dt"], 0.0)
-            k = np.flatnonzero(after & ~q["full"])
+            k = (after & ~q["full"]).nonzero()[0]
             if len(k):
                 sub = dict((f, q[f][k]) for f in self._FIELDS)
                 gain[k] = self._pieces(sub).time_within(self.rc)
@@ -521,8 +558,8 @@ class BatchMetrics:
         self.inside[idx] = 0.0
         self.arrived[idx] = d <= self.rc
         self.crossed[idx] = d <= self.cr
-        self.all_arrived = bool(self.arrived.all())
-        self.all_crossed = bool(self.crossed.all())
+        self.all_arrived = np.count_nonzero(self.arrived) == len(self.arrived)
+        self.all_crossed = np.count_nonzero(self.crossed) == len(self.crossed)
 
     def columns(self):
         """``(arrival_s, crossing_s, closest_m, retention)`` as lists over the robots,
@@ -537,7 +574,7 @@ class BatchMetrics:
 
         def listed(values, none):
             out = values.tolist()
-            for i in np.flatnonzero(none).tolist():
+            for i in none.nonzero()[0].tolist():
                 out[i] = None
             return out
 

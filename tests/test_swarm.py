@@ -221,8 +221,8 @@ def test_sim_robots_table_json_and_out(cli, tmp_path):
     (["--controller", "beeclust"], "needs other robots"),
     (["--robots", "2", "--controller", "beeclust", "--share", "best-reading"],
      "does not take --share best-reading"),
-    (["--robots", "2", "--engine", "batch", "--share", "q-best"],
-     "--share q-best runs on the scalar engine"),
+    (["--robots", "2", "--engine", "batch", "--controller", "beeclust", "--share", "q-best"],
+     "does not take --share q-best"),
     (["--controller", "nope"], "unknown controller 'nope'"),
     (["--controller", "run-tumble", "--param", "nope=0.2"], "nope"),
 ])
@@ -261,7 +261,7 @@ def test_tuning_robots_start_on_tunings_ring_never_where_an_evaluation_starts():
     # random starts.
     from sim import tune
     from sim.tune.starts import pose
-    from sim.tune.team import swarm_jobs
+    from sim.tune.team import team_jobs as swarm_jobs
 
     room = scenario("gaussian-orientation")
     swarm = {"robots": 3, "share": "none", "team": {}, "network": {}}

@@ -114,7 +114,7 @@ def test_swarm_study_checks_its_options_and_its_directory_before_anything(tmp_pa
     proc = run_tool("swarm_study", "--out", str(study), "--robots", "1", *small)
     assert proc.returncode == 2 and "holds results without study.json" in proc.stderr
     (study / "study.json").write_text(json.dumps(
-        {"trials": 1, "tune_seeds": 1, "eval_seeds": 1, "duration": 20.0}))
+        {"trials": 1, "tune_seeds": 1, "eval_seeds": 1, "duration": 20.0, "engine": "batch"}))
     proc = run_tool("swarm_study", "--out", str(study), "--robots", "1", *small[:-2],
                     "--duration", "40")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1

@@ -7,6 +7,8 @@ Usage::
 
     python tools/bench_swarm.py                       # 200 runs of 4 robots, 300 s, decoy-window
     python tools/bench_swarm.py --runs 50 --robots 8 --duration 800
+    python tools/bench_swarm.py --share q-average --runs 400      # a sharing mode
+    python tools/bench_swarm.py --controller beeclust             # BEECLUST
 """
 
 import argparse
@@ -19,6 +21,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from minitaxis import controllers  # noqa: E402
 from sim.batch_swarm import run_swarm_jobs as batch_swarm  # noqa: E402
 from sim.engine import Job  # noqa: E402
 from sim.swarm import SwarmJob, run_swarm_jobs as scalar_swarm  # noqa: E402
@@ -37,10 +40,15 @@ def main(argv=None):
     parser.add_argument("--robots", type=int, default=4, help="robots a run (4)")
     parser.add_argument("--duration", type=float, default=300.0, help="run length, s (300)")
     parser.add_argument("--room", default=ROOM, help="room file (decoy-window)")
+    parser.add_argument("--share", default="none", help="sharing mode (none)")
+    parser.add_argument("--controller", default="learner", help="controller (learner)")
     args = parser.parse_args(argv)
     name = Path(args.room).stem
+    interval = controllers.get(args.controller).interval()  # its own, else the loop's
     sjobs = [SwarmJob(Job(name, start_index=i % 5, seed=i, duration_s=args.duration,
-                          scenario_settings={"room": args.room}), robots=args.robots)
+                          interval_s=interval, scenario_settings={"room": args.room},
+                          controller=args.controller),
+                      robots=args.robots, share=args.share)
              for i in range(args.runs)]
     times = {}
     for label, engine in (("scalar", scalar_swarm), ("batch", batch_swarm)):
@@ -49,12 +57,13 @@ def main(argv=None):
         times[label] = time.perf_counter() - t0
         contacts = sum(x["contacts"] for r in rows for x in r["robots"]) / (
             args.runs * args.robots)
+        messages = sum(r["messages"] for r in rows) / args.runs
         print("%-6s %8.2f s  robots at the target %.3f, at a decoy %.3f, contacts per robot "
-              "%.1f" % (label, times[label], _share(rows, "at_target_end"),
-                        _share(rows, "at_decoy_end"), contacts))
-    print("batch / scalar time: %.2f (%d runs of %d robots, %g s, %s; CPython %s)"
+              "%.1f, messages per run %.0f" % (label, times[label], _share(rows, "at_target_end"),
+                                               _share(rows, "at_decoy_end"), contacts, messages))
+    print("batch / scalar time: %.2f (%d runs of %d robots, %g s, %s, %s, share %s; CPython %s)"
           % (times["batch"] / times["scalar"], args.runs, args.robots, args.duration, name,
-             sys.version.split()[0]))
+             args.controller, args.share, sys.version.split()[0]))
     return 0
 
 

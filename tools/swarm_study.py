@@ -29,10 +29,12 @@ so N = 1 runs ``none`` only), and every team-only controller of the registry
    and the cost in messages and kB per robot-hour.
 
 Every step writes its result under ``--out`` and is skipped when the result is
-there already, so a run that stops continues where it stopped. ``OUT/study.json``
-records the budget (``--trials``, ``--tune-seeds``, ``--eval-seeds``,
-``--duration``): continuing with another is refused, never mixed; every option
-is checked before anything is made.
+there already, so a run that stops continues where it stopped. Both steps run on
+the batch swarm (``--engine batch``, the default: tuning evaluates several trials
+per batch, as ``tune`` does for one robot) or on the scalar swarm engine
+(``--engine scalar``). ``OUT/study.json`` records the budget (``--trials``,
+``--tune-seeds``, ``--eval-seeds``, ``--duration``) and the engine: continuing with
+others is refused, never mixed; every option is checked before anything is made.
 """
 
 import argparse
@@ -48,7 +50,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from minitaxis import controllers, files, outputs, sharing  # noqa: E402
-from minitaxis.cli.options import duration_option, int_option, one_line, path_option  # noqa: E402
+from minitaxis.cli.options import (choice_option, duration_option, int_option,  # noqa: E402
+                                   one_line, path_option)
 from minitaxis.errors import BadParameter, UsageError  # noqa: E402
 
 CLI = [sys.executable, "-c", "import sys; from minitaxis.cli import main; sys.exit(main())"]
@@ -102,7 +105,7 @@ def tune(cell, args, log):
             "--share", mode, "--trials", args.trials, "--seeds", args.tune_seeds,
             "--duration", args.duration, "--storage",
             "sqlite:///" + os.path.join(os.path.abspath(args.out), "tune.db"),
-            "--study", name, "--out", path, "--format", "json"]
+            "--study", name, "--out", path, "--format", "json", "--engine", args.engine]
     if mode == sharing.BEST_READING:
         for dim in BEST_READING_SPACE:
             argv += ["--space", dim]
@@ -121,7 +124,8 @@ def evaluate(cell, config, args, log):
     if not os.path.exists(path):
         argv = ["compare", "--controller", controller, "--robots", n, "--share", mode,
                 "--config", config, "--presets", "none", "--seeds", args.eval_seeds,
-                "--duration", args.duration, "--room", TUNING_ROOM, "--format", "json"]
+                "--duration", args.duration, "--room", TUNING_ROOM, "--format", "json",
+                "--engine", args.engine]
         for room in HELDOUT_ROOMS:
             argv += ["--room", room]
         out, took = _cli(argv, log)
@@ -187,7 +191,8 @@ def check(args):
                "tune_seeds": int_option("--tune-seeds", args.tune_seeds, 1),
                "eval_seeds": int_option("--eval-seeds", args.eval_seeds, 1),
                "duration": duration_option("--duration", args.duration,
-                                           default_space(controllers.DEFAULT)["interval"].low)}
+                                           default_space(controllers.DEFAULT)["interval"].low),
+               "engine": choice_option("--engine", args.engine, ("batch", "scalar"))}
     return robots, options
 
 
@@ -228,6 +233,9 @@ def main(argv=None):
     parser.add_argument("--tune-seeds", default="2", help="runs per start slot per trial (2)")
     parser.add_argument("--eval-seeds", default="20", help="evaluation runs per start slot (20)")
     parser.add_argument("--duration", default="800", help="run length, s (800)")
+    parser.add_argument("--engine", default="batch",
+                        help="batch (default: the batch swarm, several trials per batch) or "
+                             "scalar (the reference swarm engine, one run at a time)")
     args = parser.parse_args(argv)
     try:
         robots, options = check(args)

@@ -6,9 +6,11 @@ target's zone times the median retention of those that did, minus the tie
 term. The runs are the single-robot trial's (the same rooms, start slots and
 seeds), each with ``robots`` robots sharing as ``share`` says
 (:func:`sim.swarm.run_swarm`; on the batch engine, :func:`sim.batch_swarm.run_swarm_jobs`,
-all the trial's runs in one batch); robot 1 starts where the single robot would: with
-``starts="random"`` every robot from tuning's ring on its stream (:mod:`sim.tune.starts`),
-never where ``sim``/``compare --robots`` start, with ``listed`` from the room's starts.
+all the trial's runs in one batch, or several trials' together:
+:func:`sim.tune.objective.evaluate_many`); robot 1 starts where the single robot would:
+with ``starts="random"`` every robot from tuning's ring on its stream
+(:mod:`sim.tune.starts`), never where ``sim``/``compare --robots`` start, with
+``listed`` from the room's starts.
 """
 
 from minitaxis import controllers as registry
@@ -16,11 +18,12 @@ from sim import presets
 from sim.swarm import SwarmJob, run_swarm
 from sim.swarm_stats import flat_robots
 
-__all__ = ["simulate_team", "swarm_jobs", "check_fit"]
+__all__ = ["simulate_team", "team_jobs", "check_fit"]
 
 
-def swarm_jobs(task, scens):
-    """The :class:`~sim.swarm.SwarmJob` s of ``task``'s trial in the rooms ``scens``."""
+def team_jobs(task, scens):
+    """The :class:`sim.swarm.SwarmJob` s of ``task``'s trial (``task["swarm"]``: ``robots``,
+    ``share``, ``team``, ``network``) in the rooms ``scens`` (name -> Room)."""
     specs = [(name, dict(s)) for name, s in task["scenarios"]]
     controller = task["controller"]
     own, motion, interval = registry.get(controller).split(task["settings"])
@@ -38,14 +41,14 @@ def check_fit(task, scens):
     is touched."""
     from sim.swarm import check_fit as fits
 
-    fits(swarm_jobs(task, scens), scens)
+    fits(team_jobs(task, scens), scens)
 
 
 def simulate_team(task, scens, check=None):
-    """Every robot's result row of ``task``'s swarm runs (``task["swarm"]``: ``robots``,
-    ``share``, ``team``, ``network``) in the rooms ``scens`` (name -> Room); ``check()``
-    is called before each run (it raises to stop the trial)."""
-    sjobs = swarm_jobs(task, scens)
+    """Every robot's result row of ``task``'s swarm runs (:func:`team_jobs`) in the rooms
+    ``scens`` (name -> Room); ``check()`` is called before each run (it raises to stop the
+    trial)."""
+    sjobs = team_jobs(task, scens)
     if task.get("engine") == "batch":  # every run of the trial in one batch
         from sim.batch_swarm import run_swarm_jobs
 
