@@ -388,7 +388,8 @@ class _TeamForm:
 
 def _robot_jobs(sjob, room):
     job = sjob.job
-    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m)
+    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m,
+                        sjob.starts)
     paths = sjob.trace_paths() or [None] * len(poses)
     return [dataclasses.replace(job, start=(x, y), heading_deg=h, seed=robot_seed(job.seed, k),
                                 trace_path=paths[k], action_bins=False)

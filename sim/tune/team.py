@@ -7,7 +7,10 @@ term. The runs are the single-robot trial's (the same rooms, start slots and
 seeds), each with ``robots`` robots sharing as ``share`` says
 (:func:`sim.swarm.run_swarm`; on the batch engine, :func:`sim.batch_swarm.run_swarm_jobs`,
 all the trial's runs in one batch, or several trials' together:
-:func:`sim.tune.objective.evaluate_many`); robot 1 starts where the single robot would.
+:func:`sim.tune.objective.evaluate_many`); robot 1 starts where the single robot would:
+with ``starts="random"`` every robot from tuning's ring on its stream
+(:mod:`sim.tune.starts`), never where ``sim``/``compare --robots`` start, with
+``listed`` from the room's starts.
 """
 
 from minitaxis import controllers as registry
@@ -15,7 +18,7 @@ from sim import presets
 from sim.swarm import SwarmJob, run_swarm
 from sim.swarm_stats import flat_robots
 
-__all__ = ["simulate_team", "team_jobs"]
+__all__ = ["simulate_team", "team_jobs", "check_fit"]
 
 
 def team_jobs(task, scens):
@@ -27,8 +30,18 @@ def team_jobs(task, scens):
     runs = presets.plan([controller], scens, task["seeds"], task["seed"], task["duration"],
                         interval, None, motion, dict(specs), {controller: own} if own else {})
     team = task["swarm"]
+    rule = "tune" if task.get("starts", "random") == "random" else "room"
     return [SwarmJob(job, team["robots"], team["share"], dict(team["team"]),
-                     dict(team["network"])) for job in runs]
+                     dict(team["network"]), starts=rule) for job in runs]
+
+
+def check_fit(task, scens):
+    """``BadParameter`` (one line naming the room, the start slot and the seed) unless every
+    run of ``task`` places its robots (:func:`sim.swarm.check_fit`): checked before a study
+    is touched."""
+    from sim.swarm import check_fit as fits
+
+    fits(team_jobs(task, scens), scens)
 
 
 def simulate_team(task, scens, check=None):
