@@ -35,8 +35,10 @@ import support  # noqa: E402
 from ros2_helpers import require_tool  # noqa: E402
 from sim import tune  # noqa: E402
 
-# The CLI with the heartbeat shortened (0.5 s, dead after 2 s): the same code, shorter waits.
-FAST_HEARTBEAT = ("import sys, sim.tune.study as s; s.HEARTBEAT_S = 0.5; s.GRACE_S = 2; "
+# The CLI with the heartbeat shortened (0.5 s, dead after 15 s): the same code, shorter waits.
+# The grace keeps a margin: under load, three tuners' SQLite writes and the batch engine's
+# work delayed a live tuner's beats past a 2 s grace, and another tuner failed its trial.
+FAST_HEARTBEAT = ("import sys, sim.tune.study as s; s.HEARTBEAT_S = 0.5; s.GRACE_S = 15; "
                   "from minitaxis.cli import main; sys.exit(main(sys.argv[1:]))")
 CLI = [sys.executable, "-c", FAST_HEARTBEAT]
 SMALL = ["--controller", "random-walk", "--scenario", "gaussian-orientation", "--seeds", "1",
@@ -103,7 +105,7 @@ def test_a_killed_tuners_trial_alone_is_failed_by_two_live_ones(tmp_path):
     victim.wait(30)
     running = trial_states(db).count("RUNNING")  # k of one batch (the batch engine)
     assert running >= 1
-    # it died a minute ago (beyond the 2 s grace): the live ones need not outlast the grace
+    # it died a minute ago (beyond the 15 s grace): the live ones need not outlast the grace
     con = sqlite3.connect(db)
     con.execute("update trial_heartbeats set heartbeat = datetime(heartbeat, '-60 seconds')")
     con.commit()
