@@ -41,7 +41,8 @@ single-robot result row (:func:`sim.engine.result_row`: ``arrival_s``,
 ``at_target_end`` and ``at_decoy_end`` (robots whose run ended in the
 target's zone, in a decoy's); ``messages`` and ``bytes`` (broadcasts and their
 size on the wire); ``comm`` (the network's counts) and ``team`` (messages kept
-and dropped by reason, Q-table merges).
+and dropped by reason, Q-table merges); ``engine`` (``"scalar"`` here, ``"batch"``
+from :mod:`sim.batch_swarm`).
 """
 
 import contextlib
@@ -61,13 +62,13 @@ from sim.engine import Job, result_row
 from sim.swarm_world import SwarmWorld, check_apart
 from sim.world import SimPose
 
-__all__ = ["SwarmJob", "swarm_poses", "place", "build_robot", "simulate_swarm", "run_swarm",
+__all__ = ["SwarmJob", "swarm_poses", "check_fit", "place", "build_robot", "simulate_swarm", "run_swarm",
            "run_swarm_jobs", "swarm_row", "ROW_KEYS", "MAX_ROBOTS", "robot_id", "k_of"]
 
 MAX_ROBOTS = 64
 ROW_KEYS = ("scenario", "start_index", "seed", "controller", "share", "n_robots", "robots",
             "first_arrival_s", "k", "k_arrival_s", "at_target_end", "at_decoy_end",
-            "messages", "bytes", "comm", "team")
+            "messages", "bytes", "comm", "team", "engine")
 _START_TRIES = 1000  # random draws per robot before "they do not fit"
 
 
@@ -103,18 +104,49 @@ def _box(room, radius):
     return None if a is None else (a[0] + radius, a[1] + radius, a[2] - radius, a[3] - radius)
 
 
-def swarm_poses(room, start_index, seed, n, body_radius=FOOTPRINT_RADIUS_M):
+START_RULES = ("room", "tune")
+"""Where a run's robots start: ``room`` (the room's own starts, as ``sim`` and ``compare``
+place them) or ``tune`` (tuning's ring and stream, :mod:`sim.tune.starts`: never where an
+evaluation starts)."""
+
+
+def swarm_poses(room, start_index, seed, n, body_radius=FOOTPRINT_RADIUS_M, starts="room"):
     """The ``n`` start poses ``(x, y, heading_deg)`` of a run, bodies apart (:func:`place`):
     random starts from ``stream(seed, "start")`` (robot 1's is the single-robot run's
-    start); listed starts from ``start_index`` on, in the room's order and round."""
+    start); listed starts from ``start_index`` on, in the room's order and round.
+    ``starts="tune"``: every robot from tuning's ring of the room on its stream
+    (:mod:`sim.tune.starts`; robot 1's is the single-robot tuning run's start)."""
+    if starts == "tune":
+        from sim.tune.starts import STREAM, ring
+
+        return place(room, n, seeding.stream(seed, STREAM).random, None, body_radius,
+                     ring(room))
+    if starts != "room":
+        raise BadParameter("starts=%r is unknown: expected one of %s"
+                           % (starts, ", ".join(START_RULES)))
     count = len(room.starts)
     return place(room, n, seeding.stream(seed, "start").random,
                  [(start_index + k) % count for k in range(count)], body_radius)
 
 
-def place(room, n, uniform, order=None, body_radius=FOOTPRINT_RADIUS_M):
+def check_fit(sjobs, rooms):
+    """``BadParameter`` (one line naming the room, the start slot and the seed) unless every
+    run of ``sjobs`` (:class:`SwarmJob`) places its robots in its room (``rooms``: name ->
+    Room), as the run will place them: the draws of one seed may fit where another's do
+    not, so every run is tried before any runs or writes."""
+    for sjob in sjobs:
+        job = sjob.job
+        try:
+            swarm_poses(rooms[job.scenario], job.start_index, job.seed, sjob.robots,
+                        sjob.body_radius_m, sjob.starts)
+        except BadParameter as e:
+            raise BadParameter("%s (start %d, seed %d)" % (e, job.start_index + 1, job.seed))
+
+
+def place(room, n, uniform, order=None, body_radius=FOOTPRINT_RADIUS_M, ring=None):
     """``n`` start poses in ``room``, bodies of ``body_radius`` apart and clear of the walls:
-    its random starts drawn from ``uniform`` one after the other, a pose whose body would
+    its random starts (or ``ring``'s, a :class:`~sim.rooms.RandomStarts`) drawn from
+    ``uniform`` one after the other, a pose whose body would
     overlap one already placed (or a wall: the room draws for the single robot's smaller
     body) drawn again; or its listed starts in ``order`` (indices; default the room's), each
     skipped when a robot already covers it or it is nearer a wall than the body. Too many
@@ -123,10 +155,11 @@ def place(room, n, uniform, order=None, body_radius=FOOTPRINT_RADIUS_M):
     r2 = 2.0 * body_radius
     box = _box(room, body_radius)
     taken = []
-    if room.random_starts:
+    if ring is not None or room.random_starts:
+        ring = room.starts if ring is None else ring
         for _ in range(n):
             for _ in range(_START_TRIES):
-                p = room.starts.draw(uniform)
+                p = ring.draw(uniform)
                 if _free(p, taken, r2, box):
                     break
             else:
@@ -291,11 +324,12 @@ def _no_team():
 
 
 def swarm_row(scenario, start_index, seed, controller, share, robots, contacts, counts=None,
-              team=None) -> dict:
+              team=None, engine="scalar") -> dict:
     """The row of one several-robot run (the module docstring; both swarm engines build it
     here): ``robots`` each robot's :func:`sim.engine.result_row` (its ``seed`` set to the
     run's), ``contacts`` each robot's contacts with the others, ``counts`` the network's
-    (:class:`sim.comm.Network`; None: nothing sent), ``team`` the views' counts."""
+    (:class:`sim.comm.Network`; None: nothing sent), ``team`` the views' counts, ``engine``
+    the engine that ran it."""
     if counts is None:
         counts = dict((c, 0) for c in comm.COUNTS)
     for i, row in enumerate(robots):
@@ -313,7 +347,7 @@ def swarm_row(scenario, start_index, seed, controller, share, robots, contacts, 
             "at_target_end": sum(1 for r in robots if r["ended_at"] == "target"),
             "at_decoy_end": sum(1 for r in robots if r["ended_at"] == "decoy"),
             "messages": counts["sent"], "bytes": counts["bytes"], "comm": counts,
-            "team": _no_team() if team is None else team}
+            "team": _no_team() if team is None else team, "engine": engine}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -325,7 +359,8 @@ class SwarmJob:
     ``share``, ``team``, ``network``: the sharing mode and its settings
     (:mod:`minitaxis.sharing`, :mod:`sim.comm`; only those that differ from the
     defaults); ``trace_dir``: write each robot's trace CSV there (:func:`trace_name`);
-    ``body_radius_m``: each body's radius (the Create 3's footprint, 0.17 m).
+    ``body_radius_m``: each body's radius (the Create 3's footprint, 0.17 m); ``starts``:
+    where the robots start (:data:`START_RULES`, :func:`swarm_poses`).
     """
 
     job: Job
@@ -335,6 +370,7 @@ class SwarmJob:
     network: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     trace_dir: Optional[str] = None
     body_radius_m: float = FOOTPRINT_RADIUS_M
+    starts: str = "room"
 
     def trace_name(self, i):
         """Robot ``i``'s (0-based) trace file name: ``SCENARIO-startS-seedN-robotK.csv``."""
@@ -355,7 +391,8 @@ def run_swarm(sjob: SwarmJob, room=None) -> dict:
 
     job = sjob.job
     room = job.build_scenario() if room is None else room
-    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m)
+    poses = swarm_poses(room, job.start_index, job.seed, sjob.robots, sjob.body_radius_m,
+                        sjob.starts)
     ctrls = [build_robot(job.controller, job.seed, i, job.controller_settings,
                          job.motion_settings) for i in range(sjob.robots)]
     model = sim_controllers.sensor_model(job.controller)

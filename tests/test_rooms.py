@@ -183,6 +183,15 @@ BAD = [
     (ROOM.replace("[zones]", "") + "[zones]\ncrossing_radius = 2.0\n",
      "expected 0 < crossing <= capture"),
     ("x = [1, 2", "is not valid TOML"),
+    # shot noise whose variance overflows: an OverflowError traceback at 1e300 (with
+    # noise_sd), or a room that loaded and whose first reading was inf (alone)
+    (ROOM.replace("noise_sd = 0.05", "shot_noise = 1e300"), "beyond the float range"),
+    (ROOM.replace("noise_sd = 0.05", "noise_sd = 1e300\nshot_noise = 1.0"),
+     "beyond the float range"),
+    # a target outside the walls: no run could ever arrive (it loaded, every run failed)
+    (ROOM.replace("x = 5.0", "x = 20.0"), "the target (lamp 1, its peak at (20, 5)) is 12.2 m"),
+    (ROOM.replace("x = 5.0", "x = 8.5") + "[zones]\ncapture_radius = 0.5\n",
+     "not within its capture_radius 0.5 m: no run could arrive"),
 ]
 
 
@@ -669,3 +678,40 @@ def test_profile_writes_the_spread_and_count_that_recorded_noise_reads(tmp_path,
     room = rooms.load(write(tmp_path, '[[lamp]]\nx = 0\ny = 0\nprofile = "p.csv"\n[sensor]\n'
                                       'noise = "recorded"\n[starts]\nposes = [[1, 0, 0]]\n'))
     assert room.sensor_model.recorded[0][2].sds == curve.sds
+
+
+@pytest.mark.parametrize("text, expected", [
+    (ROOM.replace("[[lamp]]\nx = 1.0", "[[lamp]]\nx = 1.0") + "".join(
+        "[[lamp]]\nx = 1.0\ny = 1.0\namplitude = 1.0\ndecay = 1.0\n" for _ in range(64)),
+     "lamp=[...66 tables]"),
+    (ROOM.split("[starts]")[0] + "[starts]\nposes = [%s]\n" % ", ".join(["[1.0, 1.0, 0.0]"] * 1001),
+     "poses=[...1001 poses] is invalid"),
+    (ROOM.split("[starts]")[0] + "[starts]\nposes = [[1.0, 1.0, 0.0, %s]]\n"
+     % ", ".join(["1.0"] * 50000), "pose 1 is [1.0, 1.0, 0.0, 1.0"),
+    ('description = "%s"\n' % ("x" * 100000) + ROOM, "description='xxx"),
+])
+def test_a_huge_value_in_a_room_is_named_in_a_short_line(tmp_path, text, expected):
+    # The loader quoted the whole value: a 50,000-number pose was a 500 KB message (the CLI
+    # cut it; the API, the tuning suite and the tools did not).
+    with pytest.raises(BadParameter) as e:
+        rooms.load(write(tmp_path, text))
+    assert expected in str(e.value) and len(str(e.value)) < 400, str(e.value)[:500]
+
+
+def test_tune_out_never_replaces_its_own_room_file(tmp_path, capsys):
+    # tune --room r.toml --out r.toml wrote the best settings over the room (rc 0): the next
+    # run of the same command could not read its room.
+    from minitaxis.cli import main
+
+    room = tmp_path / "r.toml"
+    room.write_text(open(rooms.shipped("random-starts"), encoding="utf-8").read())
+    before = room.read_text()
+    link = tmp_path / "link.toml"
+    link.symlink_to(room)
+    for out in (room, link):
+        status = main(["tune", "--room", str(room), "--out", str(out), "--trials", "1",
+                       "--seeds", "1", "--duration", "10", "--engine", "scalar",
+                       "--storage", "sqlite:///%s" % (tmp_path / "t.db")])
+        err = capsys.readouterr().err
+        assert status == 2 and "is the --room file of this study" in err, err
+        assert room.read_text() == before

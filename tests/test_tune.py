@@ -277,6 +277,12 @@ def _digest(path):
     (["--param", "moon.gain=2"], "'moon' is not a controller"),
     (["--trials", "0"], "--trials"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "exclude each other"),
+    (["--out", "STORAGE"], "is the storage's database file"),  # it was written over the studies
+    # a range on a fixed setting was dropped, a second range replaced the first: silently
+    (["--space", "active_speed=0.1:0.2", "--param", "active_speed=0.15"],
+     "searches a setting --param/--config fixes"),
+    (["--space", "active_speed=0.1:0.2", "--space", "active_speed=0.1:0.3"], "given twice"),
+    (["--config", "CONFIG", "--out", "CONFIG"], "is the --config file of this study"),
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, cli, extra,
                                                                     word):
@@ -295,6 +301,9 @@ def test_bad_input_is_one_line_exit_2_and_leaves_the_study_untouched(tmp_path, c
     if "--trials" in extra:
         argv[argv.index("--trials") + 1] = extra[1]
         extra = []
+    config = tmp_path / "fixed.toml"
+    config.write_text("turn_rate_max = 1.8\n")
+    extra = [str(db) if a == "STORAGE" else str(config) if a == "CONFIG" else a for a in extra]
     code, out, err = cli(*argv, *extra)
     assert code == 2
     assert out == "" and len(err.strip().splitlines()) == 1 and word in err, err
@@ -359,8 +368,8 @@ def test_a_large_trial_runs_on_the_batch_engine_and_a_small_one_on_scalar():
     big = tune.make_task("learner", {}, specs, seeds, 100000, 20.0)
     assert big["engine"] == "batch"
     assert tune.make_task("learner", {}, specs, 1, 100000, 20.0)["engine"] == "scalar"
-    for name in controllers.ALONE:  # every controller that runs alone has a batch form
-        assert controllers.get(name).batch is not None  # (BEECLUST: the scalar swarm's)
+    assert all(c.batch is not None for c in controllers.CONTROLLERS)  # every one has a batch form
+    for name in controllers.ALONE:
         assert tune.make_task(name, {}, specs, seeds, 100000, 20.0)["engine"] == "batch"
     out = tune.evaluate(big)
     assert out["engine"] == "batch"
@@ -376,3 +385,38 @@ def test_the_shipped_presets_cover_every_controller_within_its_space():
         for name, value in table.items():
             assert space[name].low <= value <= space[name].high, (c, name)
         controllers.get(c).full_settings(table)  # and they are valid settings
+
+
+def test_a_study_whose_room_file_changed_is_refused_not_continued(tmp_path):
+    # The study recorded its rooms by path only: after the room file was edited (the lamp
+    # ten times dimmer), the same command continued the study, its old and new trials
+    # judged in two different rooms under one name.
+    room = tmp_path / "room.toml"
+    room.write_text((support.ROOT / "sim" / "data" / "rooms" / "random-starts.toml").read_text(
+        encoding="utf-8"), encoding="utf-8")
+    db = tmp_path / "r.db"
+    argv = CLI + ["tune", "--controller", "random-walk", "--room", str(room), "--seeds", "1",
+                  "--duration", "10", "--engine", "scalar", "--storage", url(db), "--study", "r"]
+
+    def tune_cli(*extra):
+        return subprocess.run(argv + list(extra), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, cwd=str(tmp_path), timeout=120)
+
+    assert tune_cli("--trials", "1").returncode == 0
+    assert tune_cli("--trials", "2").returncode == 0  # unchanged: continued
+    room.write_text(room.read_text().replace("amplitude = 40.0", "amplitude = 4.0"))
+    before = _digest(db)
+    proc = tune_cli("--trials", "3")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.count("\n") == 1 and "made in another 'random-starts'" in proc.stderr
+    assert _digest(db) == before and len(complete(load(db, "r"))) == 2
+
+
+def test_a_study_made_before_rooms_were_recorded_is_refused_in_one_line(tmp_path):
+    space = tune.default_space("random-walk")
+    meta = tune.study_meta("random-walk", space, [("angled-lamp", {})], 1, 100000, 10.0, {})
+    old = dict((k, v) for k, v in meta.items() if k != "room_contents")
+    tune.open_study(url(tmp_path / "o.db"), "o", old, 100000)
+    with pytest.raises(tune.StudyMismatch) as e:
+        tune.open_study(url(tmp_path / "o.db"), "o", meta, 100000)
+    assert "made before a study recorded what its rooms hold" in str(e.value)

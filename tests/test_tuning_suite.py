@@ -154,3 +154,116 @@ def test_a_preset_holds_the_values_its_trial_ran_not_the_samplers_raw_draws(tmp_
     study.tell(trial, 10.0)
     (label, ran, tuned), = tune_all.candidates(db, "run-tumble", 1)
     assert tuned == {"turn_rate_min": 1.3, "turn_rate_max": 1.6} == ran
+
+
+def run_tool(name, *argv, cwd=None):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, os.path.join(ROOT, "tools", name + ".py")]
+                          + [str(a) for a in argv], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True, cwd=cwd or ROOT, timeout=120)
+
+
+def test_heldout_refuses_a_bad_input_or_output_in_one_line_before_any_run(tmp_path):
+    # A malformed or missing --defaults-from, a --json that is a directory or a FIFO and a
+    # missing --presets were tracebacks (or a hang), and only after the whole held-out suite
+    # had run: now each is one line and exit 2 before the first run.
+    import json
+
+    heldout = tool("heldout")
+    bad = write(tmp_path, "{bad", "bad.json")
+    keys = write(tmp_path, '{"command": 1}', "keys.json")
+    other = write(tmp_path, json.dumps({"command": heldout.shown_command(heldout.compare_argv(
+        heldout.rooms(), 1, "batch", "none")), "summary": {}, "seconds": 1.0}), "other.json")
+    empty = write(tmp_path, json.dumps({"command": heldout.shown_command(heldout.compare_argv(
+        heldout.rooms(), 1, "batch", "none")), "summary": {}, "seconds": 1.0}), "empty.json")
+    (tmp_path / "dir").mkdir()
+    os.mkfifo(str(tmp_path / "fifo"))
+    cases = [
+        (["--defaults", "--defaults-from", bad], "is not valid JSON"),
+        (["--defaults", "--defaults-from", empty],
+         "summary['heldout-additive-high']['learner'] is missing"),
+        (["--defaults", "--defaults-from", tmp_path / "missing.json"], "No such file"),
+        (["--defaults", "--defaults-from", keys], "has no summary and seconds"),
+        (["--defaults", "--defaults-from", tmp_path / "fifo"], "not a regular file"),
+        (["--seeds", "2", "--defaults", "--defaults-from", other],
+         "'--seeds 1' where this one has '--seeds 2'"),
+        (["--json", tmp_path / "dir"], "is a directory"),
+        (["--json", tmp_path / "fifo"], "is a FIFO"),
+        (["--json", heldout.rooms()[0]], "is a held-out room file of this suite"),
+        (["--json", os.path.join(ROOT, "sim", "data", "presets.toml")],
+         "is the --presets file of this suite"),
+        (["--presets", tmp_path / "missing.toml"], "cannot read presets"),
+        (["--bootstrap", "0"], "--bootstrap '0' is out of range"),
+    ]
+    for argv, expected in cases:
+        proc = run_tool("heldout", "--seeds", "1", *argv)
+        assert proc.returncode == 2, (argv, proc.stderr)
+        assert expected in proc.stderr and proc.stderr.count("\n") == 1, (argv, proc.stderr)
+        assert "Traceback" not in proc.stderr and proc.stdout == "", argv
+    proc = run_tool("heldout", "--defaults-from", other)
+    assert proc.returncode == 2 and "--defaults-from needs --defaults" in proc.stderr
+
+
+def test_a_heldout_room_under_another_name_file_or_starts_is_still_held_out(tmp_path):
+    # The suite refused a held-out room by its directory or its name only: a copy renamed
+    # (name = "corner-copy") with other starts tuned on the held-out world.
+    corner = os.path.join(suites.HELDOUT_DIR, "corner.toml")
+    text = open(corner, encoding="utf-8").read()
+    copy = text.replace('name = "heldout-corner"', 'name = "corner-copy"').replace(
+        "max_distance = 6.0", "max_distance = 5.0")
+    assert copy != text and "heldout-" not in copy.split("description")[0]
+    write(tmp_path, copy, "corner-copy.toml")
+    os.symlink(corner, str(tmp_path / "link.toml"))
+    for room in ("corner-copy.toml", "link.toml"):
+        with pytest.raises(BadParameter) as e:
+            suites.load(write(tmp_path, 'rooms = ["%s"]\ntrials = 1\nseeds = 1\n' % room))
+        assert "is a held-out room" in str(e.value) and room in str(e.value)
+    # a world of its own is not held out
+    own = copy.replace("x = 1.0\ny = 1.0", "x = 2.0\ny = 2.0")
+    write(tmp_path, own, "own.toml")
+    assert suites.load(write(tmp_path, 'rooms = ["own.toml"]\ntrials = 1\nseeds = 1\n'))[
+        "names"] == ["corner-copy"]
+
+
+def test_tune_all_refuses_a_bad_option_or_output_in_one_line_before_any_study(tmp_path):
+    # Usage errors exited 1; a --presets directory or a --json FIFO was a traceback (or a
+    # hang) after every study had run; --presets or --json on the storage's file replaced
+    # the studies; an in-memory storage lost them before the validation (a traceback); a
+    # team-only controller failed inside its tune process.
+    suite = write(tmp_path, GOOD.replace("trials = 3", "trials = 1"))
+    db = tmp_path / "t.db"
+    storage = "sqlite:///%s" % db
+    (tmp_path / "dir").mkdir()
+    os.mkfifo(str(tmp_path / "fifo"))
+    os.symlink(str(db), str(tmp_path / "db-link"))
+    presets = tmp_path / "p.toml"
+    base = ["--suite", suite, "--controller", "random-walk", "--storage", storage]
+    cases = [
+        (["--presets", tmp_path / "dir"], "--presets %r is a directory" % str(tmp_path / "dir")),
+        (["--presets", presets, "--json", tmp_path / "fifo"], "is a FIFO"),
+        (["--presets", presets, "--json", presets], "--presets and --json are the same file"),
+        (["--presets", db], "--presets and --storage are the same file"),
+        (["--presets", presets, "--json", tmp_path / "db-link"],
+         "--json and --storage are the same file"),
+        (["--presets", presets, "--storage", "sqlite:///:memory:"], "is in memory"),
+        (["--presets", presets, "--storage", "tune.db"], "expected a database URL"),
+        (["--presets", presets, "--controller", "beeclust"], "runs only in a team"),
+        (["--presets", presets, "--jobs", "0"], "--jobs 0 is invalid"),
+        (["--presets", presets, "--trials", "0"], "trials=0 is invalid"),
+        (["--presets", presets, "--suite", tmp_path / "dir"], "is not a regular file"),
+        (["--presets", suite], "--presets and --suite are the same file"),
+        (["--presets", rooms.shipped("decoy-window")], "--presets and a room of the suite"),
+    ]
+    for argv, expected in cases:
+        proc = run_tool("tune_all", *(base + argv))
+        assert proc.returncode == 2, (argv, proc.stderr)
+        assert expected in proc.stderr and proc.stderr.count("\n") == 1, (argv, proc.stderr)
+        assert "Traceback" not in proc.stderr, argv
+        assert not presets.exists(), argv
+    assert suites.load(suite)["trials"] == 1  # the suite file as it was
+    import optuna
+
+    if db.exists():  # opened by the storage check at most: no study in it
+        assert optuna.study.get_all_study_names(storage) == []

@@ -35,19 +35,20 @@ def team_names():
 def add_options(parser, what="each run"):
     """``--robots N`` and ``--share MODE``."""
     from minitaxis import sharing
+    from minitaxis.cli.options import add_group
 
-    g = parser.add_argument_group("several robots in one room")
-    g.add_argument("--robots", metavar="N",
-                   help="put N robots (1..%d) in %s's room, each its own controller and random "
-                        "streams, on one clock; bodies of radius 0.17 m never overlap (a "
-                        "contact is a bump for both); random starts, or one listed pose per "
-                        "robot; on the scalar engine unless --engine batch is given (sharing "
-                        "mode none; the others run on scalar)" % (MAX_ROBOTS, what))
-    g.add_argument("--share", metavar="MODE",
-                   help="what the robots share (with --robots): %s (default none); the team's "
-                        "settings are --param %s" % (", ".join(sharing.MODES),
-                                                      ", ".join(team_names())))
-    return g
+    return add_group(parser, "several robots in one room", (
+        ("--robots", dict(metavar="N", help=(
+            "put N robots (1..%d) in %s's room, each its own controller and random streams, "
+            "on one clock; bodies of radius 0.17 m never overlap (a contact is a bump for "
+            "both); random starts, or one listed pose per robot; --engine batch runs them on "
+            "the batch swarm (every sharing mode and controller; compare's default, sim's "
+            "and tune's on request), the drive watchdog on the scalar one"
+            % (MAX_ROBOTS, what)))),
+        ("--share", dict(metavar="MODE", help=(
+            "what the robots share (with --robots): %s (default none); the team's settings "
+            "are --param %s" % (", ".join(sharing.MODES), ", ".join(team_names()))))),
+    ))
 
 
 class Team:
@@ -148,17 +149,12 @@ def swarm_jobs(jobs, team, trace_dir_of=None):
 
 
 def check_fit(jobs, scenarios):
-    """A UsageError when a room cannot hold the robots: too many for its listed starts, or
-    for its random ones (tried on the first job's seed of each room)."""
-    from sim.swarm import swarm_poses
+    """A UsageError when a room cannot hold the robots of one of the runs: too many for its
+    listed starts, or for its random ones (every run tried, :func:`sim.swarm.check_fit`:
+    before any output is written)."""
+    from sim.swarm import check_fit as fits
 
-    seen = set()
-    for sjob in jobs:
-        name = sjob.job.scenario
-        if name in seen:
-            continue
-        seen.add(name)
-        try:
-            swarm_poses(scenarios[name], sjob.job.start_index, sjob.job.seed, sjob.robots)
-        except BadParameter as e:
-            raise UsageError("--robots %d: %s" % (sjob.robots, e))
+    try:
+        fits(jobs, scenarios)
+    except BadParameter as e:
+        raise UsageError("--robots %d: %s" % (jobs[0].robots, e))

@@ -21,7 +21,7 @@ _ROBOT_KEYS = ("robot", "arrival_s", "crossing_s", "closest_m", "retention", "de
                "bumps", "contacts", "trace")
 _RUN_KEYS = ("scenario", "start_index", "seed", "controller", "share", "n_robots",
              "first_arrival_s", "k", "k_arrival_s", "at_target_end", "at_decoy_end", "messages",
-             "bytes", "comm", "team")
+             "bytes", "comm", "team", "engine")
 _DIGITS = {"arrival_s": 3, "crossing_s": 3, "closest_m": 4, "retention": 4,
            "decoy_arrival_s": 3, "first_arrival_s": 3, "k_arrival_s": 3}
 
@@ -193,6 +193,14 @@ def compare_table(summary, scenarios, used):
                  "target's 1 m zone; arrival medians over all runs (n.r.: more than half never); "
                  "at target/decoy: robots whose run ended in that zone; Wilson 95 % intervals.\n")
     return "\n".join(parts)
+
+
+def check_compare_fit(runs, scenarios, used):
+    """UsageError unless every run of ``compare --robots`` places its robots: before its
+    ``--out`` directory is made."""
+    from minitaxis.cli.swarm_options import check_fit, swarm_jobs
+
+    check_fit(swarm_jobs(runs, _team(used), None), scenarios)
 
 
 def compare_output(args, runs, scenarios, controllers, used, progress, out=None):

@@ -11,6 +11,7 @@ again continues it. See :mod:`sim.tune`.
 """
 
 import argparse
+import os
 import sys
 import textwrap
 import time
@@ -41,8 +42,10 @@ objective (the same for every controller; docs/tuning.md):
     scenarios of (reach share) x (median retention of the runs that
     arrived), minus 0.001 x the mean arrival median / --duration; no
     constraints unless --min-reach/--min-retention are given.
-  The objective, its bounds and --starts are recorded in the study: the
-  same command continues the same study, another one is refused. The first
+  The objective, its bounds, --starts and what each room holds (a digest
+  of its lamps, profile samples, sensor, arena, starts and zones) are
+  recorded in the study: the same command continues the same study,
+  another one, or a room file changed since, is refused. The first
   trial of a new study is the controller's code defaults (with the fixed
   settings), so the best is never worse than them on this objective.
 
@@ -205,15 +208,15 @@ def _fixed_settings(args, controller):
         raise UsageError(str(e))
     specs = [(name, dict(own[name])) for name in names]
     swarm = team.describe() if team.several else None
-    if swarm is not None:
-        from sim.swarm import swarm_poses
+    if swarm is not None:  # every run's robots placed, as the trials will place them
+        from sim import tune
+        from sim.tune.team import check_fit
 
-        for name in names:
-            for i in range(len(built[name].starts)):
-                try:
-                    swarm_poses(built[name], i, seed + i * seeds, team.robots)
-                except BadParameter as e:
-                    raise UsageError("--robots %d: %s" % (team.robots, e))
+        try:
+            check_fit(tune.make_task(controller, fixed, specs, seeds, seed, duration,
+                                     starts=args.starts, swarm=swarm), built)
+        except BadParameter as e:
+            raise UsageError("--robots %d: %s" % (team.robots, e))
     return fixed, specs, seeds, seed, duration, swarm
 
 
@@ -269,12 +272,7 @@ def build(args):
     except BadParameter as e:
         raise UsageError(str(e))
     if args.out is not None:  # checked now: the trials are not run for a file never written
-        from minitaxis import outputs
-
-        try:
-            outputs.check_document("--out", args.out)
-        except BadParameter as e:
-            raise UsageError(str(e))
+        _check_out(args)
     if args.study is not None and not _storable_name(args.study):
         raise UsageError("--study %r is invalid: expected a name of printable UTF-8 text"
                          % (args.study,))
@@ -291,13 +289,35 @@ def build(args):
             "min_retention": min_retention, "starts": args.starts}
 
 
-def _engine(args, controller, swarm, workers, specs, seeds):
-    """``(engine, trials per batch)`` of ``--engine`` and ``--batch-trials`` (several robots:
-    the scalar swarm engine by default; the batch swarm, one trial at a time, on request)."""
+def _check_out(args):
+    """UsageError unless ``--out`` may be written: a document (:mod:`minitaxis.outputs`),
+    neither the storage's database nor one of the study's inputs."""
+    from minitaxis import outputs
     from minitaxis.errors import BadParameter
     from sim import tune
-    engine = ("scalar" if swarm is not None else tune.default_engine()) if args.engine is None \
-        else args.engine
+
+    try:
+        real = outputs.check_document("--out", args.out)
+    except BadParameter as e:
+        raise UsageError(str(e))
+    db = tune.storage_file(args.storage)
+    if db is not None and _same_file(real, db):
+        raise UsageError("--out %r is the storage's database file: expected a file of "
+                         "its own (the studies live there)" % (args.out,))
+    inputs = [("--room", p) for p in args.room] + ([("--config", args.config)]
+                                                   if args.config else [])
+    for option, path in inputs:  # the study's own inputs: a rerun must find them as they were
+        if _same_file(real, os.path.realpath(path)):
+            raise UsageError("--out %r is the %s file of this study: expected a file of "
+                             "its own" % (args.out, option))
+
+
+def _engine(args, controller, swarm, workers, specs, seeds):
+    """``(engine, trials per batch)`` of ``--engine`` and ``--batch-trials`` (several robots:
+    the batch swarm too, its trials' robots counted to fill a batch)."""
+    from minitaxis.errors import BadParameter
+    from sim import tune
+    engine = tune.default_engine() if args.engine is None else args.engine
     choice_option("--engine", engine, tune.ENGINES)
     if swarm is not None and engine == "batch":
         from sim import batch_swarm
@@ -312,17 +332,23 @@ def _engine(args, controller, swarm, workers, specs, seeds):
         except ImportError as e:
             raise UsageError("--engine batch needs numpy: %s (%s)" % (install_hint("sim"), e))
     runs = tune.runs_per_trial(specs, seeds)
+    if swarm is not None:  # a trial's robots fill a batch as a trial's runs do
+        runs *= swarm["robots"]
     if args.batch_trials is not None:
-        if engine != "batch" or workers is not None or args.scheduler is not None \
-                or swarm is not None:
+        if engine != "batch" or workers is not None or args.scheduler is not None:
             raise UsageError("--batch-trials needs --engine batch in this process (no "
-                             "--workers/--scheduler) and one robot a run")
+                             "--workers/--scheduler)")
         batch = int_option("--batch-trials", args.batch_trials, 1)
-    elif engine == "batch" and workers is None and args.scheduler is None and swarm is None:
+    elif engine == "batch" and workers is None and args.scheduler is None:
         batch = tune.batch_trials(runs)
     else:
         batch = 1
     return engine, batch
+
+
+def _same_file(a, b):
+    """Whether the resolved paths ``a`` and ``b`` are one file (one path, or one inode)."""
+    return a == b or (os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b))
 
 
 def share_option(option, text):

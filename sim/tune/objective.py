@@ -38,12 +38,12 @@ trials' runs as one batch of the batch engine
 robots, at most :data:`MAX_BATCH_TRIALS`).
 """
 
-import math
 import statistics
 import time
 
 from minitaxis import controllers as registry
 from minitaxis.errors import BadParameter
+from minitaxis.setting import check_number, short
 from sim import presets
 
 __all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "BATCH_ROBOTS", "MAX_BATCH_TRIALS",
@@ -77,11 +77,11 @@ class Stopped(Exception):
 def _bound(name, value, default):
     if value is None:
         return default
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or not 0.0 <= value <= 1.0:
-        raise BadParameter("%s%s%r is invalid: expected a share from 0 to 1"
-                           % (name, " " if name.startswith("-") else "=", value))
-    return float(value)
+    try:  # the core's one numeric check: numpy scalars too, never a bool, NaN or infinity
+        return check_number(name, value, 0.0, 1.0)
+    except BadParameter:
+        raise BadParameter("%s%s%s is invalid: expected a share from 0 to 1"
+                           % (name, " " if name.startswith("-") else "=", short(value)))
 
 
 def check_objective(objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=None,
@@ -278,16 +278,26 @@ def evaluate_many(tasks, stop=None):
     if stop is not None and stop():
         raise Stopped()
     jobs, spans, plans = [], [], []
+    swarm = any(task.get("swarm") for task in tasks)
+    if swarm:  # several robots in one room: the batch swarm, every robot scored
+        from sim.batch_swarm import run_swarm_jobs as engine
+        from sim.swarm_stats import flat_robots
+        from sim.tune.team import team_jobs
+    else:
+        engine = get_engine("batch")
     for task in tasks:
         specs = [(name, dict(s)) for name, s in task["scenarios"]]
-        runs, _ = plan_trial(task["controller"], task["settings"], specs, task["seeds"],
-                             task["seed"], task["duration"], task["starts"])
+        if swarm:
+            runs = team_jobs(task, _scenarios(specs))
+        else:
+            runs, _ = plan_trial(task["controller"], task["settings"], specs, task["seeds"],
+                                 task["seed"], task["duration"], task["starts"])
         spans.append((len(jobs), len(jobs) + len(runs)))
         plans.append((specs, runs))
         jobs += runs
     failure = None
     try:
-        results = get_engine("batch")(jobs)
+        results = engine(jobs)
     except RunFailed as e:  # only the trials with a failed run fail
         results, failure = e.results, e
     seconds = (time.perf_counter() - t0) / max(1, len(tasks))
@@ -296,7 +306,10 @@ def evaluate_many(tasks, stop=None):
         if any(r is None for r in results[lo:hi]):
             out.append(failure)
             continue
-        mine = [dict(r, controller=job.controller) for r, job in zip(results[lo:hi], runs)]
+        if swarm:
+            mine = flat_robots(results[lo:hi])
+        else:
+            mine = [dict(r, controller=job.controller) for r, job in zip(results[lo:hi], runs)]
         judged = judge(mine, [n for n, _ in specs], task["duration"], task["objective"],
                        task["min_reach"], task["min_retention"])
         out.append({"score": judged["value"], "scenarios": judged["scenarios"],
