@@ -36,9 +36,8 @@ import support  # noqa: E402
 from ros2_helpers import require_tool  # noqa: E402
 from sim import tune  # noqa: E402
 
-# The CLI with the heartbeat shortened (0.5 s, dead after 15 s): the same code, shorter waits.
-# The grace keeps a margin: under load, three tuners' SQLite writes and the batch engine's
-# work delayed a live tuner's beats past a 2 s grace, and another tuner failed its trial.
+# The CLI with the heartbeat shortened (0.5 s, dead after 15 s): the same code, shorter waits,
+# with a margin for a loaded machine.
 FAST_HEARTBEAT = ("import sys, sim.tune.study as s; s.HEARTBEAT_S = 0.5; s.GRACE_S = 15; "
                   "from minitaxis.cli import main; sys.exit(main(sys.argv[1:]))")
 CLI = [sys.executable, "-c", FAST_HEARTBEAT]
@@ -312,3 +311,36 @@ def test_storages_that_cannot_hold_the_study_are_one_line(tmp_path, capsys):
         status, out, err = run_main(capsys, *base, "--storage", storage)
         assert status in (1, 2) and err.count("\n") == 1, err
         assert expected in err, err
+
+
+POP = """
+import sys, optuna
+from sim.tune import study as s
+optuna.logging.set_verbosity(optuna.logging.WARNING)
+study = optuna.load_study(study_name="race", storage=s.check_storage(sys.argv[1]))
+s.claim_waiting_atomically(study)
+print(" ".join(str(study._pop_waiting_trial_id()) for _ in range(int(sys.argv[2]))))
+"""
+
+
+def test_tuners_popping_enqueued_trials_at_once_never_get_the_same_one(tmp_path):
+    """Optuna pops an enqueued trial by reading its state and then writing RUNNING, which
+    on SQLite (no ``SELECT ... FOR UPDATE``) lets two processes both pop it: three tuners
+    started together ran trial 0, the code defaults, twice and dropped one result. Four
+    processes here pop 40 enqueued trials at once; each trial goes to exactly one (on
+    Optuna's own pop, 1 to 15 of them went to two in three tries)."""
+    db = tmp_path / "race.db"
+    storage = tune.check_storage(url(db))
+    try:
+        study = optuna.create_study(study_name="race", storage=storage)
+        for i in range(40):
+            study.enqueue_trial({"x": float(i)})
+    finally:
+        tune.close_storage(storage)
+    procs = [subprocess.Popen([sys.executable, "-c", POP, url(db), "15"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(4)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [err for _, err in outs]
+    popped = [w for out, _ in outs for w in out.split() if w != "None"]
+    assert len(popped) == 40 and len(set(popped)) == 40, sorted(popped)
+    assert trial_states(db, "race") == ["RUNNING"] * 40

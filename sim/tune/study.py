@@ -336,6 +336,51 @@ def fail_stale(study):
             pass  # another tuner (or its own tell) ended it just now
 
 
+def claim_waiting_atomically(study):
+    """Make ``study``'s pop of an enqueued (waiting) trial, such as the code defaults, one
+    conditional UPDATE. Optuna reads the trial's state and then writes RUNNING, relying on
+    ``SELECT ... FOR UPDATE``, which SQLite ignores: two tuners starting together could both
+    pop trial 0, run it, and the second's result was dropped as "ended by another tuner"."""
+    import optuna
+
+    backend = getattr(study._storage, "_backend", study._storage)
+    if not isinstance(backend, optuna.storages.RDBStorage):
+        return
+    waiting = optuna.trial.TrialState.WAITING
+
+    def pop():
+        for trial in study._storage.get_all_trials(study._study_id, deepcopy=False,
+                                                   states=(waiting,)):
+            if claim(backend, trial._trial_id):
+                return trial._trial_id
+        return None
+
+    study._pop_waiting_trial_id = pop
+
+
+def claim(storage, trial_id):
+    """Set the waiting trial ``trial_id`` of RDB ``storage`` running, started now, in one
+    transaction that first takes the write lock: True if this call claimed it, False if it
+    was not waiting (another tuner's by now)."""
+    import datetime
+
+    import optuna
+    from optuna.storages._rdb import models
+    from optuna.storages._rdb.storage import _create_scoped_session
+
+    state = optuna.trial.TrialState
+    with _create_scoped_session(storage.scoped_session, True) as session:
+        claimed = (session.query(models.TrialModel)
+                   .filter(models.TrialModel.trial_id == trial_id,
+                           models.TrialModel.state == state.WAITING)
+                   .update({models.TrialModel.state: state.RUNNING},
+                           synchronize_session=False))
+        if claimed != 1:
+            return False
+        session.get(models.TrialModel, trial_id).datetime_start = datetime.datetime.now()
+    return True
+
+
 def _unbeaten_stale(study, storage):
     """Ids of ``study``'s running trials without a heartbeat that started more than the
     grace period ago (on this machine's clock, as Optuna stamps a trial's start)."""
@@ -396,6 +441,7 @@ def open_study(storage, name, meta, seed, meta_key=META_KEY):
             raise StudyMismatch("study %r in this storage was made with other %s: choose "
                                 "another --study, or the same options" % (name, ", ".join(diff)))
         fail_stale(study)
+        claim_waiting_atomically(study)
         # Optuna takes seeds in [0, 2**32): any tuning seed (negative, or huge) is folded there
         liar = int(meta.get("batch_trials", 1)) > 1
         study.sampler = optuna.samplers.TPESampler(seed=(seed + len(study.trials)) % 2 ** 32,
