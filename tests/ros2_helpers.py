@@ -119,8 +119,10 @@ def domain_id():
 
 
 def env(domain=None):
-    """The environment for a child process: loopback DDS, the domain id, unbuffered output."""
-    out = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_URI, PYTHONUNBUFFERED="1", **LOOPBACK_ENV)
+    """The environment for a child process: loopback DDS, the domain id, unbuffered output,
+    and faulthandler on (a child stopped with SIGABRT prints every thread's stack)."""
+    out = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_URI, PYTHONUNBUFFERED="1",
+               PYTHONFAULTHANDLER="1", **LOOPBACK_ENV)
     out.pop("RMW_IMPLEMENTATION", None)
     if domain is not None:
         out["ROS_DOMAIN_ID"] = str(domain)
@@ -144,6 +146,27 @@ def spawn(*argv, domain):
     return subprocess.Popen([sys.executable, "-c", MAIN] + [str(a) for a in argv],
                             env=env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
+
+
+def communicate_all(procs, timeout):
+    """``[(stdout, stderr)]`` of the spawned ``procs``, each waited for up to ``timeout`` s.
+    A child still running then is stopped with SIGABRT, so that its stderr ends with every
+    thread's stack (faulthandler, :func:`env`), and the test fails with that stack."""
+    outs = []
+    for p in procs:
+        try:
+            outs.append(p.communicate(timeout=timeout))
+        except subprocess.TimeoutExpired:
+            p.send_signal(signal.SIGABRT)
+            try:
+                _, err = p.communicate(timeout=30)
+            finally:
+                for q in procs:
+                    if q.poll() is None:
+                        q.kill()
+            raise AssertionError("%r still ran after %g s; its stderr, with its threads' "
+                                 "stacks:\n%s" % (p.args[3:], timeout, err[-6000:]))
+    return outs
 
 
 def hide(monkeypatch, *packages):

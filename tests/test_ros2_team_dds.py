@@ -44,7 +44,7 @@ def test_three_runs_share_a_topic_across_processes_and_vendors(tmp_path):
         procs = [_run(1, "dds", LONG_S, logs[0], domain),
                  _run(2, "rclpy", LONG_S, logs[1], domain),
                  _run(3, "dds", SHORT_S, logs[2], domain)]
-        outs = [p.communicate(timeout=120) for p in procs]
+        outs = helpers.communicate_all(procs, 120)
         twin.stop()
     for p, (_, err) in zip(procs, outs):
         assert p.returncode == 0, err
