@@ -119,6 +119,21 @@ def check_mode(mode):
     return mode
 
 
+def check_team(mode, robots, names=("share", "robots")):
+    """``mode`` (checked, :func:`check_mode`) unless it shares something (not ``none``) in a
+    team of fewer than two robots, where there is no peer to share with: then
+    ``BadParameter`` naming both. ``names``: how the message names the two (the CLI's
+    ``--share``, ``--robots``)."""
+    check_mode(mode)
+    if mode != NONE and robots < 2:
+        sep = [" " if n.startswith("-") else "=" for n in names]
+        raise BadParameter("%s%s%s needs at least 2 robots: %s%s%d has no peer to share with "
+                           "(expected more robots, or %s%snone)"
+                           % (names[0], sep[0], mode, names[1], sep[1], robots, names[0],
+                              sep[0]))
+    return mode
+
+
 def check_robot_id(robot, what="robot id"):
     """``robot`` if it is a well-formed id (letters, digits, ``_``; not starting with a
     digit; at most 64 characters), else ``BadParameter``."""

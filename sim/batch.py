@@ -70,7 +70,7 @@ from sim.batch_metrics import BatchActionBins, BatchMetrics
 from sim.batch_rng import Normals, Words, keys
 from sim.batch_world import SERIES_FROM, BatchSensor, BatchWorld
 from sim.batch_zones import RoomZones
-from sim.engine import check_job, result_row
+from sim.engine import check_job, describe_run, result_row
 
 __all__ = ["run_jobs", "run_batch", "Recording", "decision_times", "slot_count",
            "MAX_ROBOTS", "RunFailed", "ENGINE"]
@@ -347,9 +347,7 @@ class _Readers:
         return out
 
 
-def _describe(job):
-    return "the run of %s in %s from start %d with seed %d" % (
-        job.controller, job.scenario, job.start_index, job.seed)
+_describe = describe_run  # the scalar engine's words for a run
 
 
 def _name_robot(message, jobs):

@@ -35,6 +35,7 @@ from typing import Any, Callable, Iterable, Mapping, Optional
 
 from minitaxis import controllers as registry
 from minitaxis import limits, outputs
+from minitaxis.errors import BadReading
 from minitaxis.loop import DEFAULT_INTERVAL_S, run_loop
 from minitaxis.seeding import stream
 from minitaxis.trace import CsvTrace, heading_deg
@@ -278,14 +279,26 @@ def run(job: Job, scen: Optional[Room] = None, controller=None, trace=None,
                     watchdog_s=job.watchdog_s, action_bins=job.action_bins)
 
 
+def describe_run(job: Job) -> str:
+    """The words that name ``job``'s run in a message: ``the run of CONTROLLER in SCENARIO
+    from start I with seed S`` (both engines' failures name a run so)."""
+    return "the run of %s in %s from start %d with seed %d" % (
+        job.controller, job.scenario, job.start_index, job.seed)
+
+
 def run_job(job: Job, scen: Optional[Room] = None, controller=None,
             sensor_model=None) -> dict:
-    """:func:`run`, writing the trace CSV to ``job.trace_path`` when it is set."""
-    if not job.trace_path:
-        return run(job, scen, controller=controller, sensor_model=sensor_model)
-    # written whole or not at all, never through a link into another run's file
-    with outputs.replacing("trace", job.trace_path, protect=False) as f:
-        return run(job, scen, controller=controller, trace=f, sensor_model=sensor_model)
+    """:func:`run`, writing the trace CSV to ``job.trace_path`` when it is set. A reading
+    that is not finite (:class:`~minitaxis.errors.BadReading`, a room's sensor model's)
+    is re-raised naming the run (:func:`describe_run`); its trace is not written."""
+    try:
+        if not job.trace_path:
+            return run(job, scen, controller=controller, sensor_model=sensor_model)
+        # written whole or not at all, never through a link into another run's file
+        with outputs.replacing("trace", job.trace_path, protect=False) as f:
+            return run(job, scen, controller=controller, trace=f, sensor_model=sensor_model)
+    except BadReading as e:
+        raise BadReading("%s: %s" % (describe_run(job), e)) from None
 
 
 def check_job(job: Job) -> Job:

@@ -53,12 +53,12 @@ from typing import Any, Callable, Mapping, Optional
 
 from minitaxis import controllers as registry
 from minitaxis import outputs, seeding, sharing
-from minitaxis.errors import BadParameter
+from minitaxis.errors import BadParameter, BadReading
 from minitaxis.motion import Motion
 from minitaxis.robot import FOOTPRINT_RADIUS_M
 from minitaxis.trace import CsvTrace, heading_deg
 from sim import comm
-from sim.engine import Job, result_row
+from sim.engine import Job, describe_run, result_row
 from sim.swarm_world import SwarmWorld, check_apart
 from sim.world import SimPose
 
@@ -276,6 +276,7 @@ def simulate_swarm(room, poses, controllers, seed, duration_s, interval_s, share
     :data:`minitaxis.robot.BODY_RADIUS_M` makes a one-robot swarm the single run).
     """
     n = check_robots(len(poses))
+    sharing.check_team(share, n)
     if len(controllers) != n:
         raise BadParameter("%d controllers for %d robots" % (len(controllers), n))
     team = sharing.settings(team)
@@ -372,6 +373,9 @@ class SwarmJob:
     body_radius_m: float = FOOTPRINT_RADIUS_M
     starts: str = "room"
 
+    def __post_init__(self):
+        sharing.check_team(self.share, self.robots)  # a team of one shares nothing
+
     def trace_name(self, i):
         """Robot ``i``'s (0-based) trace file name: ``SCENARIO-startS-seedN-robotK.csv``."""
         j = self.job
@@ -405,10 +409,14 @@ def run_swarm(sjob: SwarmJob, room=None) -> dict:
 
             def recorders(i, pose):
                 return CsvTrace(files[i], pose=pose, flush=False, team=team)
-        row = simulate_swarm(room, poses, ctrls, job.seed, job.duration_s, job.interval_s,
-                             sjob.share, sjob.team, sjob.network, recorders, model,
-                             start_index=job.start_index, controller_name=job.controller,
-                             body_radius=sjob.body_radius_m)
+        try:
+            row = simulate_swarm(room, poses, ctrls, job.seed, job.duration_s, job.interval_s,
+                                 sjob.share, sjob.team, sjob.network, recorders, model,
+                                 start_index=job.start_index, controller_name=job.controller,
+                                 body_radius=sjob.body_radius_m)
+        except BadReading as e:  # named as a single run's failure is (sim.engine.run_job)
+            raise BadReading("%s (%d robots): %s" % (describe_run(job), sjob.robots, e)) \
+                from None
     if sjob.trace_dir is not None:
         for i, r in enumerate(row["robots"]):
             r["trace"] = sjob.trace_name(i)

@@ -282,3 +282,61 @@ def test_help_takes_scenarios_and_their_settings_from_sim_scenarios(capsys):
     from minitaxis.robot import SENSOR_OFFSET_M
 
     assert "read %g m ahead of the centre" % SENSOR_OFFSET_M in out
+
+
+def test_a_reading_that_is_not_finite_is_one_line_exit_1_naming_the_run_as_compare(
+        capsys, monkeypatch, tmp_path):
+    # A room's sensor model that gave NaN ended sim in a traceback (compare said one line,
+    # exit 1). The sensor is made to fail here: no shipped room's model can give NaN.
+    import math
+
+    from sim import world
+
+    orig = world.SimSensor.read
+    calls = []
+
+    def read(self):
+        calls.append(1)
+        return math.nan if len(calls) > 3 else orig(self)
+
+    monkeypatch.setattr(world.SimSensor, "read", read)
+    argv = ["--scenario", "gaussian-orientation", "--seeds", "1", "--duration", "20",
+            "--engine", "scalar"]
+    status, out, err = sim(capsys, *argv, "--out", tmp_path / "out")
+    assert status == 1 and out == "" and err.count("\n") == 1, err
+    assert err.startswith("minitaxis sim: error: the run of learner in gaussian-orientation "
+                          "from start 0 with seed 0: "), err
+    assert "nan" in err and "Traceback" not in err
+    assert not list((tmp_path / "out").glob("*.csv")) and not (tmp_path / "out" /
+                                                               "summary.json").exists()
+    calls.clear()
+    compared = main(["compare", *argv, "--controller", "learner"])
+    _, cerr = capsys.readouterr()
+    assert compared == status and cerr == err.replace("minitaxis sim:", "minitaxis compare:")
+
+
+def test_a_batch_run_that_fails_is_the_same_one_line_in_sim_as_in_compare(capsys,
+                                                                          monkeypatch):
+    # sim caught OSError and BadParameter only: the batch engine's RunFailed (a BadReading)
+    # was a traceback.
+    import numpy as np
+
+    from sim import batch_world
+
+    monkeypatch.setenv("MINITAXIS_KERNEL", "numpy")
+    orig = batch_world.BatchSensor.read
+
+    def read(self, world, normals):
+        out = orig(self, world, normals).copy()
+        out[1:2] = np.nan  # the second run's sensor fails
+        return out
+
+    monkeypatch.setattr(batch_world.BatchSensor, "read", read)
+    argv = ["--scenario", "gaussian-orientation", "--seeds", "1", "--duration", "20",
+            "--engine", "batch"]
+    status, out, err = sim(capsys, *argv)
+    assert status == 1 and out == "" and err.count("\n") == 1, err
+    assert "the run of learner in gaussian-orientation from start 1 with seed 1" in err, err
+    compared = main(["compare", *argv, "--controller", "learner"])
+    _, cerr = capsys.readouterr()
+    assert compared == status and cerr == err.replace("minitaxis sim:", "minitaxis compare:")

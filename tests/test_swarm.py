@@ -323,3 +323,32 @@ def test_sim_and_compare_check_every_runs_placement_before_writing(cli, tmp_path
         assert status == 2 and stdout == "", err
         assert err.count("\n") == 1 and "5 robots do not fit apart" in err, err
         assert "(start 2, seed 86)" in err and not out.exists()
+
+
+@pytest.mark.parametrize("mode", [m for m in sharing.MODES if m != sharing.NONE])
+def test_sharing_in_a_team_of_one_is_refused_on_every_way_in(tmp_path, cli, mode):
+    # --robots 1 --share q-best ran: a robot alone "shared" with nobody, and its rows said
+    # share q-best. A team of one shares nothing: sim, compare, tune and the API refuse it.
+    db = tmp_path / "t.db"
+    small = ["--scenario", "gaussian-orientation", "--seeds", "1", "--duration", "5"]
+    for command in (["sim", "--out", tmp_path / "out"], ["compare"],
+                    ["tune", "--trials", "1", "--storage", "sqlite:///%s" % db]):
+        status, out, err = cli(*command, *small, "--robots", "1", "--share", mode)
+        assert status == 2 and out == "" and err.count("\n") == 1, (command, err)
+        assert "--share %s needs at least 2 robots: --robots 1 has no peer" % mode in err, err
+    assert not db.exists() and not (tmp_path / "out").exists()
+    job = Job("gaussian-orientation", duration_s=5.0)
+    with pytest.raises(BadParameter, match="share=%s needs at least 2 robots: robots=1" % mode):
+        SwarmJob(job, robots=1, share=mode)
+    from sim import tune
+    from sim.swarm import simulate_swarm
+
+    with pytest.raises(BadParameter, match="needs at least 2 robots"):
+        simulate_swarm(scenario("gaussian-orientation"), [(0.0, 0.0, 0.0)], [None], 0, 5.0,
+                       1.5, share=mode)
+    with pytest.raises(BadParameter, match="needs at least 2 robots"):
+        tune.make_task("random-walk", {}, [("gaussian-orientation", {})], 1, 100000, 5.0,
+                       swarm={"robots": 1, "share": mode, "team": {}, "network": {}})
+    # a team of one sharing nothing is the single run (the engines' equivalence checks)
+    assert SwarmJob(job, robots=1).share == sharing.NONE
+    assert sharing.check_team(mode, 2) == mode

@@ -16,6 +16,7 @@ optuna = pytest.importorskip("optuna")
 
 from minitaxis import controllers  # noqa: E402
 from minitaxis.cli import build_parser  # noqa: E402
+from minitaxis.errors import BadParameter  # noqa: E402
 from minitaxis.motion import Motion  # noqa: E402
 from minitaxis.params import Params  # noqa: E402
 from run_support import CLI  # noqa: E402
@@ -420,3 +421,56 @@ def test_a_study_made_before_rooms_were_recorded_is_refused_in_one_line(tmp_path
     with pytest.raises(tune.StudyMismatch) as e:
         tune.open_study(url(tmp_path / "o.db"), "o", meta, 100000)
     assert "made before a study recorded what its rooms hold" in str(e.value)
+
+
+@pytest.mark.parametrize("seed", ["0", "99999", "-100", "99990"])
+def test_a_tuning_seed_below_the_tuning_range_is_refused_on_every_way_in(tmp_path, cli, seed):
+    # tune --seed 0 tuned on compare's, sim's and the held-out suite's own seeds (they all
+    # start at 0): the tuning suite refused it, tune and the API did not.
+    db = tmp_path / "t.db"
+    status, out, err = cli("tune", *SMALL, "--trials", "1", "--seed", seed,
+                           "--storage", url(db))
+    assert status == 2 and out == "" and err.count("\n") == 1, err
+    assert "--seed %s is invalid: expected a tuning seed from 100000" % seed in err
+    assert not db.exists()
+    specs = [("angled-lamp", {})]
+    for call in (lambda: tune.make_task("run-tumble", {}, specs, 1, int(seed), 10.0),
+                 lambda: tune.simulate("run-tumble", {}, specs, 1, int(seed), 5.0),
+                 lambda: tune.plan_trial("run-tumble", {}, specs, 1, int(seed), 5.0),
+                 lambda: tune.study_meta("run-tumble", tune.default_space("run-tumble"), specs,
+                                         1, int(seed), 10.0, {})):
+        with pytest.raises(BadParameter, match="seed=%s is invalid" % seed):
+            call()
+    assert tune.check_seed(tune.DEFAULT_SEED) == tune.DEFAULT_SEED
+
+
+def test_a_heldout_room_or_a_copy_or_link_of_one_is_refused_as_a_tuning_room(tmp_path, cli):
+    # tune --room sim/data/rooms/heldout/corner.toml tuned on the held-out suite's room.
+    import os
+    import shutil
+
+    from sim.tune import suite as suites
+
+    corner = os.path.join(suites.HELDOUT_DIR, "corner.toml")
+    copy = tmp_path / "mine.toml"  # the same world under another file and name
+    copy.write_text(open(corner).read().replace('name = "heldout-corner"', 'name = "mine"'))
+    link = tmp_path / "link.toml"
+    os.symlink(os.path.join(suites.HELDOUT_DIR, "decoy-dim.toml"), str(link))
+    shutil.copy(corner, str(tmp_path / "renamed.toml"))
+    db = tmp_path / "t.db"
+    for path, which in ((corner, "heldout/corner.toml"), (copy, "a copy of heldout/corner.toml"),
+                        (link, "heldout/decoy-dim.toml"),
+                        (tmp_path / "renamed.toml", "named 'heldout-corner'")):
+        status, out, err = cli("tune", "--room", path, "--seeds", "1", "--duration", "20",
+                               "--trials", "1", "--storage", url(db))
+        assert status == 2 and out == "" and err.count("\n") == 1, err
+        assert "--room %r is a held-out room (%s)" % (str(path), which) in err, err
+        assert "shares no room with tuning" in err
+        assert not db.exists()
+        with pytest.raises(BadParameter, match="room=.* is a held-out room"):
+            tune.make_task("run-tumble", {}, [("r", {"room": str(path)})], 1, 100000, 10.0)
+        with pytest.raises(BadParameter, match="is a held-out room"):
+            tune.simulate("run-tumble", {}, [("r", {"room": str(path)})], 1, 100000, 5.0)
+    # a room of its own (the tuning suite's) is tuned on
+    own = os.path.join(os.path.dirname(suites.HELDOUT_DIR), "tuning", "beam.toml")
+    assert tune.make_task("run-tumble", {}, [("beam", {"room": own})], 1, 100000, 10.0)

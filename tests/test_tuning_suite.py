@@ -267,3 +267,35 @@ def test_tune_all_refuses_a_bad_option_or_output_in_one_line_before_any_study(tm
 
     if db.exists():  # opened by the storage check at most: no study in it
         assert optuna.study.get_all_study_names(storage) == []
+
+
+def test_tune_all_writes_the_shipped_presets_only_with_the_suites_own_protocol(tmp_path):
+    # tune_all --trials 5 (no --presets) wrote a "SMALLER BUDGET" presets file over the
+    # shipped sim/data/presets.toml, the presets compare runs by default.
+    from sim import presets
+
+    before = open(presets.PRESETS_PATH, "rb").read()
+    db = tmp_path / "t.db"
+    storage = ["--storage", "sqlite:///%s" % db]
+    suite = write(tmp_path, GOOD)
+    link = tmp_path / "presets-link.toml"
+    os.symlink(presets.PRESETS_PATH, str(link))
+    shipped = suites.load(SUITE)
+    for argv, named in [(["--trials", "2"], "--trials 2"), (["--seeds", "1"], "--seeds 1"),
+                        (["--engine", "batch" if shipped["engine"] == "scalar" else "scalar"],
+                         "--engine"),
+                        (["--controller", "run-tumble"], "--controller run-tumble"),
+                        (["--suite", suite], "--suite %s" % suite),
+                        (["--presets", str(link), "--trials", "2"], "--trials 2")]:
+        proc = run_tool("tune_all", *(storage + argv))
+        assert proc.returncode == 2, (argv, proc.stderr)
+        assert proc.stderr.count("\n") == 1 and named in proc.stderr, proc.stderr
+        assert "would write the shipped presets" in proc.stderr
+        assert "expected --presets PATH" in proc.stderr
+        assert not db.exists()
+    assert open(presets.PRESETS_PATH, "rb").read() == before
+    # the suite's own budget, given as such, is the protocol
+    tune_all = tool("tune_all")
+    args = tune_all.build_parser().parse_args(["--trials", str(shipped["trials"]),
+                                               "--seeds", str(shipped["seeds"])])
+    tune_all.check_shipped(args, shipped)

@@ -5,6 +5,7 @@ Usage::
 
     python tools/tune_all.py                       # the protocol; writes sim/data/presets.toml
     python tools/tune_all.py --trials 5 --seeds 1 --presets /tmp/p.toml   # a smaller budget
+                                                   # (refused without --presets PATH)
 
 For every controller of ``minitaxis compare`` (the learner with the thesis rule,
 its four variants and the four baselines) it runs ``minitaxis tune`` with the
@@ -27,7 +28,9 @@ studies at once, the machine's cores by default: the studies are independent, so
 their results do not depend on it). ``--engine batch`` (the default where numpy
 is installed) evaluates several trials per batch of the vectorised engine, as
 ``minitaxis tune`` does; ``--engine scalar`` runs the reference engine, one trial
-at a time. ``--trials``/``--seeds`` override the suite's budget (a smaller run: the presets header says so). Each controller's
+at a time. ``--trials``/``--seeds`` override the suite's budget (a smaller run: the presets header
+says so); any run other than the suite's own (those, ``--engine``, ``--suite``, some
+``--controller`` s) needs ``--presets PATH``: the shipped presets are the protocol's. Each controller's
 study lives in ``--storage`` (one per controller): rerunning continues where it
 stopped.
 
@@ -211,6 +214,7 @@ def load_suite(args):
         suite = suites.load(args.suite)
     except BadParameter as e:
         raise Usage(str(e))
+    check_shipped(args, suite)
     if args.engine is not None:
         suite["engine"] = args.engine
     if args.jobs < 1:
@@ -232,6 +236,39 @@ def load_suite(args):
             raise Usage("--controller %s runs only in a team (several robots): expected one of "
                         "%s" % (name, ", ".join(controllers.ALONE)))
     return suite
+
+
+def _same(a, b):
+    a, b = os.path.realpath(a), os.path.realpath(b)
+    return a == b or (os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b))
+
+
+def check_shipped(args, suite):
+    """:class:`Usage` when ``--presets`` is the shipped presets file (:data:`sim.presets.PRESETS_PATH`,
+    the default) and the run is not the suite's own protocol: another suite, a budget or
+    engine other than the suite file's, or only some controllers. The package's presets are
+    what ``compare`` runs by default and what the README's numbers come from; a smaller or
+    other run goes to a file of its own (``--presets PATH``)."""
+    if not _same(args.presets, presets.PRESETS_PATH):
+        return
+    other = []
+    if not _same(args.suite, SUITE_PATH):
+        other.append("--suite %s" % args.suite)
+    for key in ("trials", "seeds", "engine"):
+        value = getattr(args, key)
+        if value is not None and value != suite[key]:
+            other.append("--%s %s" % (key, value))
+    if args.controller:  # the file holds every controller's presets, or none of this run's
+        try:
+            chosen = set(controllers.get(c).name for c in args.controller)
+        except BadParameter:
+            chosen = set()
+        if chosen != set(controllers.ALONE):
+            other.append("--controller %s" % args.controller[0])
+    if other:
+        raise Usage("%s is not the suite's own protocol: it would write the shipped presets "
+                    "(sim/data/presets.toml) that compare runs by default: expected --presets "
+                    "PATH for a file of its own" % " ".join(other))
 
 
 def check_outputs(args, suite=None):

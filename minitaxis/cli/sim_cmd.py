@@ -15,7 +15,7 @@ import textwrap
 from minitaxis import outputs
 from minitaxis.cli.options import (MAX_RUNS, add_room_option, add_setting_options,
                                    choice_option, dumps, gather_settings, plan_study)
-from minitaxis.errors import BadParameter, UsageError
+from minitaxis.errors import BadParameter, BadReading, UsageError
 from minitaxis.limits import MAX_DECISIONS
 from minitaxis.loop import MIN_INTERVAL_S
 
@@ -427,7 +427,8 @@ def _study(args, engine, jobs, scenarios, used, out):
     try:
         results = compare.run_comparison(jobs, scenarios, progress=progress,
                                          engine=None if args.engine == "scalar" else engine)
-    except (OSError, BadParameter) as e:  # a trace the disk refused, or that became a run's
+    except (OSError, BadReading, BadParameter) as e:  # a trace the disk refused, or that
+        # became a run's; a reading that is not finite (named with its run, as compare says it)
         print("minitaxis sim: error: %s" % e, file=sys.stderr)
         return 1
     doc = report(results, scenarios)

@@ -100,6 +100,11 @@ def plan(args, settings):
     if robots is None and (share is not None or mine):
         given = "--share %s" % share if share is not None else "--param %s" % sorted(mine)[0]
         raise UsageError("%s applies to several robots in one room: give --robots N" % given)
+    if robots is not None and share is not None:
+        try:  # a team of one has no peer to share with
+            sharing.check_team(share, robots, ("--share", "--robots"))
+        except BadParameter as e:
+            raise UsageError(str(e))
     team = dict((k, v) for k, v in mine.items() if k in sharing.NAMES)
     network = dict((k, v) for k, v in mine.items() if k in comm.NAMES)
     try:

@@ -124,8 +124,9 @@ def register(subparsers):
     parser.add_argument("--seeds", metavar="N", default="2",
                         help="seeded runs per start per trial (default 2)")
     parser.add_argument("--seed", metavar="S", default=str(tune.DEFAULT_SEED),
-                        help="first tuning seed (default %d, far from the evaluation seeds "
-                             "0 on)" % tune.DEFAULT_SEED)
+                        help="first tuning seed, at least %d (the default): the evaluation "
+                             "seeds 0 to %d are never tuned on" % (tune.DEFAULT_SEED,
+                                                                   tune.DEFAULT_SEED - 1))
     parser.add_argument("--duration", metavar="S", default="800",
                         help="length of each run in simulated seconds (default 800)")
     parser.add_argument("--objective", metavar="NAME", default=tune.DEFAULT_OBJECTIVE,
@@ -194,6 +195,15 @@ def _fixed_settings(args, controller):
     unused = settings_use.controller_clauses(controller, kinds, prefixed, entry=entry)
     names, seeds, seed, duration, groups, _, built, own = plan_study(args, plain, unused)
     settings_use.note("tune", unused)
+    from sim import tune
+    from sim.tune.suite import check_tuning_room
+
+    try:  # tuning shares no seed and no room with an evaluation (sim.tune.check_seed)
+        tune.check_seed(seed, "--seed")
+        for path in args.room or []:
+            check_tuning_room(path, "--room")
+    except BadParameter as e:
+        raise UsageError(str(e))
     fixed = dict(prefixed.get(controller, {}))
     if entry.plain:
         fixed.update(groups["learner"])
@@ -209,7 +219,6 @@ def _fixed_settings(args, controller):
     specs = [(name, dict(own[name])) for name in names]
     swarm = team.describe() if team.several else None
     if swarm is not None:  # every run's robots placed, as the trials will place them
-        from sim import tune
         from sim.tune.team import check_fit
 
         try:

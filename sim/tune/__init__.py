@@ -26,7 +26,8 @@ from sim.tune.executors import BatchExecutor, DaskExecutor, LocalExecutor
 from sim.tune.objective import (BATCH_MIN_RUNS, BATCH_ROBOTS, DEFAULT_MIN_REACH,
                                 DEFAULT_MIN_RETENTION, DEFAULT_OBJECTIVE, DEFAULT_SEED, DIRECTIONS,
                                 ENGINES, MAX_BATCH_TRIALS, OBJECTIVES, STARTS, TIE_WEIGHT, Stopped,
-                                batch_trials, check_objective, default_engine, engine_for,
+                                batch_trials, check_objective, check_rooms,
+                                check_seed, default_engine, engine_for,
                                 evaluate, evaluate_many, judge, make_task, plan_trial, rank_key,
                                 runs_per_trial, score, simulate)
 from sim.tune.space import Dim, build_space, default_space, parse_space, trial_settings
@@ -37,7 +38,7 @@ from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_setti
 
 __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "META_KEY",
            "SCALES", "Dim", "default_space", "parse_space", "build_space", "trial_settings",
-           "score", "judge", "check_objective", "rank_key", "OBJECTIVES", "DEFAULT_OBJECTIVE",
+           "score", "judge", "check_objective", "check_seed", "check_rooms", "rank_key", "OBJECTIVES", "DEFAULT_OBJECTIVE",
            "DEFAULT_MIN_REACH", "DEFAULT_MIN_RETENTION", "DIRECTIONS", "STARTS",
            "engine_for", "simulate", "evaluate", "make_task", "Stopped",
            "StudyMismatch", "study_meta", "check_storage", "close_storage", "storage_file",

@@ -49,10 +49,11 @@ from sim import presets
 __all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "BATCH_ROBOTS", "MAX_BATCH_TRIALS",
            "ENGINES", "OBJECTIVES", "DEFAULT_OBJECTIVE", "DEFAULT_MIN_REACH",
            "DEFAULT_MIN_RETENTION", "DIRECTIONS", "STARTS", "Stopped", "score", "judge",
-           "check_objective", "rank_key", "engine_for", "default_engine", "batch_trials",
+           "check_objective", "check_seed", "check_rooms", "rank_key", "engine_for", "default_engine", "batch_trials",
            "runs_per_trial", "plan_trial", "simulate", "evaluate", "evaluate_many", "make_task"]
 
 DEFAULT_SEED = 100000  # tuning seeds: far from the study's evaluation seeds (0 on)
+MAX_SEED = 2 ** 62  # the largest first tuning seed: its runs' seeds stay within 64 bits
 TIE_WEIGHT = 0.001
 BATCH_MIN_RUNS = 200  # learner runs per trial from which the batch engine is faster (bench_tune)
 BATCH_ROBOTS = 1000  # robots per batch of trials: the engine's cost per robot is flat from here
@@ -98,6 +99,33 @@ def check_objective(objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=N
     return (objective,
             _bound(names[1], min_reach, DEFAULT_MIN_REACH if arrival else 0.0),
             _bound(names[2], min_retention, DEFAULT_MIN_RETENTION if arrival else 0.0))
+
+
+def check_seed(seed, name="seed"):
+    """``seed`` as a first tuning seed, :data:`DEFAULT_SEED` to :data:`MAX_SEED`, else a
+    :class:`BadParameter` naming it: every evaluation (``compare``, ``sim``,
+    ``tools/heldout.py``) runs seeds from 0, so tuning runs none below :data:`DEFAULT_SEED`
+    and no tuned setting was chosen on an evaluation's own runs. The one check of every way
+    in (``tune --seed``, the tuning suite's ``seed`` and ``validation_seed``, the API);
+    ``name``: how the message names it."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not DEFAULT_SEED <= seed <= MAX_SEED:
+        raise BadParameter("%s%s%s is invalid: expected a tuning seed from %d to %d (the "
+                           "evaluation seeds 0 to %d are never tuned on)"
+                           % (name, " " if name.startswith("-") else "=", short(seed),
+                              DEFAULT_SEED, MAX_SEED, DEFAULT_SEED - 1))
+    return seed
+
+
+def check_rooms(scenario_specs, name="room"):
+    """:class:`BadParameter` when a scenario of ``scenario_specs`` (``[(name, settings)]``)
+    is a room file of the held-out suite (:func:`sim.tune.suite.check_tuning_room`): the
+    held-out suite shares nothing with tuning. ``name``: how the message names the file."""
+    from sim.scenarios import ROOM
+    from sim.tune.suite import check_tuning_room
+
+    for _, settings in scenario_specs:
+        if ROOM in settings:
+            check_tuning_room(settings[ROOM], name)
 
 
 def score(results, scenario_names, duration):
@@ -203,6 +231,8 @@ def plan_trial(controller, settings, scenario_specs, seeds, seed, duration, star
     ``"listed"`` (the rooms' own starts, as ``compare`` runs them) or ``"random"`` (each run
     from :func:`sim.tune.starts.pose` of its seed: never an evaluation's start)."""
     _check_starts(starts)
+    check_seed(seed)
+    check_rooms(scenario_specs)
     scens = _scenarios(scenario_specs)
     own, motion, interval = registry.get(controller).split(settings)
     runs = presets.plan([controller], scens, seeds, seed, duration, interval, None, motion,
@@ -328,7 +358,12 @@ def make_task(controller, settings, scenario_specs, seeds, seed, duration, engin
     placed as ``sim --robots`` places them; ``engine`` None: the scalar swarm engine)."""
     objective, min_reach, min_retention = check_objective(objective, min_reach, min_retention)
     _check_starts(starts)
+    check_seed(seed)
+    check_rooms(scenario_specs)
     if swarm:
+        from minitaxis.sharing import check_team
+
+        check_team(swarm["share"], swarm["robots"])
         engine = engine or "scalar"
     elif engine is None:
         engine = engine_for(controller, runs_per_trial(scenario_specs, seeds))

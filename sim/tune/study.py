@@ -48,7 +48,7 @@ import time
 
 from minitaxis.errors import BadParameter
 from sim.tune.objective import (DEFAULT_OBJECTIVE, DIRECTIONS, Stopped, check_objective,
-                                rank_key)
+                                check_rooms, check_seed, rank_key)
 from sim.tune.space import trial_settings
 
 __all__ = ["DEFAULT_STORAGE", "META_KEY", "HEARTBEAT_S", "GRACE_S", "SQLITE_BUSY_S",
@@ -87,6 +87,8 @@ def study_meta(controller, space, scenario_specs, seeds, seed, duration, fixed, 
     change what a seed gives; the same command again finds the same study, another
     objective, bound, start rule or engine is refused (:class:`StudyMismatch`)."""
     objective, min_reach, min_retention = check_objective(objective, min_reach, min_retention)
+    check_seed(seed)  # a study's runs: never an evaluation's seeds or rooms
+    check_rooms(scenario_specs)
     return {"controller": controller, "space": [d.as_list() for d in space.values()],
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
             "seed": seed, "duration_s": float(duration), "fixed": dict(fixed),

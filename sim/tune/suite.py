@@ -29,14 +29,16 @@ one is one :class:`~minitaxis.errors.BadParameter` line naming the file and
 the key.
 """
 
+import functools
 import math
 import os
 
 from minitaxis import files
 from minitaxis.errors import BadParameter
-from sim.tune.objective import DEFAULT_SEED, STARTS, check_objective
+from sim.tune.objective import DEFAULT_SEED, STARTS, check_objective, check_seed
 
-__all__ = ["load", "KEYS", "HELDOUT_PREFIX", "HELDOUT_DIR", "heldout_rooms", "is_heldout"]
+__all__ = ["load", "KEYS", "HELDOUT_PREFIX", "HELDOUT_DIR", "heldout_rooms", "is_heldout",
+           "heldout_match", "check_tuning_room"]
 
 KEYS = ("rooms", "objective", "min_reach", "min_retention", "starts", "trials", "seeds",
         "seed", "duration", "top", "validation_seeds", "validation_seed", "engine")
@@ -64,17 +66,51 @@ def _world(room):
     return repr((d["lamp"], d["sensor"], d.get("arena")))
 
 
-def is_heldout(path, room):
-    """Whether ``room`` (loaded from ``path``) belongs to the held-out suite: a file under a
+def heldout_match(path, room):
+    """Which held-out room ``room`` (loaded from ``path``) is, in a few words
+    (``heldout/corner.toml``, ``a copy of heldout/corner.toml``), or None: a file under a
     ``heldout`` directory (links resolved), a name ``heldout-*``, or the world (lamps,
     sensor, arena) of a room of :data:`HELDOUT_DIR` under another name or file."""
+    parts = os.path.realpath(path).split(os.sep)
+    if "heldout" in parts[:-1]:
+        return "/".join(parts[-2:])
+    if room.name.startswith(HELDOUT_PREFIX):
+        return "named %r" % room.name
+    world = _world(room)
+    for p, held in _heldout_worlds():
+        if held == world:
+            return "a copy of heldout/%s" % os.path.basename(p)
+    return None
+
+
+@functools.lru_cache(maxsize=1)
+def _heldout_worlds():
+    """``((path, world), ...)`` of the held-out rooms, read once a process (every trial's
+    check compares with them; the package's files do not change under it)."""
     from sim import rooms as rooms_mod
 
-    parts = os.path.realpath(path).split(os.sep)
-    if "heldout" in parts[:-1] or room.name.startswith(HELDOUT_PREFIX):
-        return True
-    world = _world(room)
-    return any(_world(rooms_mod.load(p)) == world for p in heldout_rooms())
+    return tuple((p, _world(rooms_mod.load(p))) for p in heldout_rooms())
+
+
+def is_heldout(path, room):
+    """Whether ``room`` (loaded from ``path``) belongs to the held-out suite
+    (:func:`heldout_match`)."""
+    return heldout_match(path, room) is not None
+
+
+def check_tuning_room(path, name="room"):
+    """:class:`BadParameter` (one line naming the file and the held-out room) when the room
+    file ``path`` belongs to the held-out suite (:func:`heldout_match`): tuning never runs
+    in a room the held-out suite evaluates in. ``name``: how the message names the file
+    (``--room``, ``room``). A bad file is its own one line (:func:`sim.rooms.load`)."""
+    from sim import rooms as rooms_mod
+
+    why = heldout_match(path, rooms_mod.load(path))
+    if why is not None:
+        raise BadParameter("%s%s%r is a held-out room (%s): the held-out suite "
+                           "(tools/heldout.py) shares no room with tuning: expected a room of "
+                           "your own or of sim/data/rooms/tuning/"
+                           % (name, " " if name.startswith("-") else "=", path, why))
 
 
 def _int(where, key, value, low, high):
@@ -82,6 +118,13 @@ def _int(where, key, value, low, high):
         raise BadParameter("%s: %s=%r is invalid: expected an integer %d to %d"
                            % (where, key, value, low, high))
     return value
+
+
+def _seed(where, key, value):
+    try:  # the one check of a tuning seed (tune --seed, the API)
+        return check_seed(value, key)
+    except BadParameter as e:
+        raise BadParameter("%s: %s" % (where, e))
 
 
 def load(path):
@@ -109,9 +152,10 @@ def load(path):
     for rel in listed:
         full = rel if os.path.isabs(rel) else os.path.join(base, rel)
         room = rooms_mod.load(full)  # a bad room is its own one line
-        if is_heldout(full, room):
-            raise BadParameter("%s: room %r is a held-out room: the tuning suite is never the "
-                               "evaluation suite" % (where, rel))
+        why = heldout_match(full, room)
+        if why is not None:
+            raise BadParameter("%s: room %r is a held-out room (%s): the tuning suite is never "
+                               "the evaluation suite" % (where, rel, why))
         if room.name in names:
             raise BadParameter("%s: two rooms are named %r" % (where, room.name))
         paths.append(full)
@@ -127,7 +171,7 @@ def load(path):
                            % (where, starts, ", ".join(STARTS)))
     trials = _int(where, "trials", doc["trials"], 1, MAX_TRIALS)
     seeds = _int(where, "seeds", doc["seeds"], 1, MAX_SEEDS)
-    seed = _int(where, "seed", doc.get("seed", DEFAULT_SEED), DEFAULT_SEED, 2 ** 62)
+    seed = _seed(where, "seed", doc.get("seed", DEFAULT_SEED))
     duration = doc.get("duration", 800.0)
     if isinstance(duration, bool) or not isinstance(duration, (int, float)) \
             or not math.isfinite(duration) or not 0 < duration <= MAX_DURATION_S:
@@ -139,8 +183,7 @@ def load(path):
                            % (where, engine, ", ".join(ENGINES)))
     top = _int(where, "top", doc.get("top", 5), 1, 50)
     vseeds = _int(where, "validation_seeds", doc.get("validation_seeds", 8), 1, MAX_SEEDS)
-    vseed = _int(where, "validation_seed", doc.get("validation_seed", 2 * DEFAULT_SEED),
-                 DEFAULT_SEED, 2 ** 62)
+    vseed = _seed(where, "validation_seed", doc.get("validation_seed", 2 * DEFAULT_SEED))
     slots = max(len(rooms_mod.load(p).starts) for p in paths)
     if vseed < seed + slots * seeds and seed < vseed + slots * vseeds:
         raise BadParameter("%s: validation seeds %d+ overlap the trials' seeds %d to %d: "
