@@ -347,15 +347,12 @@ class _Readers:
         return out
 
 
-_describe = describe_run  # the scalar engine's words for a run
-
-
 def _name_robot(message, jobs):
     """``message`` with "robot i" replaced by the job it runs (controller, scenario, start,
     seed)."""
     import re
 
-    return re.sub(r"robot (\d+)", lambda m: _describe(jobs[int(m.group(1))]), message, count=1)
+    return re.sub(r"robot (\d+)", lambda m: describe_run(jobs[int(m.group(1))]), message, count=1)
 
 
 def _scenarios_of(jobs, scen=None, cache=None):
@@ -657,7 +654,7 @@ class _Batch:
                 self.failed[lo + i] = ("%s %r of %s is not finite: expected a finite float; "
                                        "the run was stopped"
                                        % (what, value if isinstance(value, tuple)
-                                          else float(value), _describe(self.jobs[lo + i])))
+                                          else float(value), describe_run(self.jobs[lo + i])))
         self.dead[lo:lo + len(bad)] |= bad
 
     # -- runs that end -------------------------------------------------------------------

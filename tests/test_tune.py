@@ -449,13 +449,13 @@ def test_a_heldout_room_or_a_copy_or_link_of_one_is_refused_as_a_tuning_room(tmp
     import os
     import shutil
 
-    from sim.tune import suite as suites
+    from sim.tune import heldout
 
-    corner = os.path.join(suites.HELDOUT_DIR, "corner.toml")
+    corner = os.path.join(heldout.HELDOUT_DIR, "corner.toml")
     copy = tmp_path / "mine.toml"  # the same world under another file and name
     copy.write_text(open(corner).read().replace('name = "heldout-corner"', 'name = "mine"'))
     link = tmp_path / "link.toml"
-    os.symlink(os.path.join(suites.HELDOUT_DIR, "decoy-dim.toml"), str(link))
+    os.symlink(os.path.join(heldout.HELDOUT_DIR, "decoy-dim.toml"), str(link))
     shutil.copy(corner, str(tmp_path / "renamed.toml"))
     db = tmp_path / "t.db"
     for path, which in ((corner, "heldout/corner.toml"), (copy, "a copy of heldout/corner.toml"),
@@ -472,5 +472,5 @@ def test_a_heldout_room_or_a_copy_or_link_of_one_is_refused_as_a_tuning_room(tmp
         with pytest.raises(BadParameter, match="is a held-out room"):
             tune.simulate("run-tumble", {}, [("r", {"room": str(path)})], 1, 100000, 5.0)
     # a room of its own (the tuning suite's) is tuned on
-    own = os.path.join(os.path.dirname(suites.HELDOUT_DIR), "tuning", "beam.toml")
+    own = os.path.join(os.path.dirname(heldout.HELDOUT_DIR), "tuning", "beam.toml")
     assert tune.make_task("run-tumble", {}, [("beam", {"room": own})], 1, 100000, 10.0)

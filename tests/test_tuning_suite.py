@@ -12,6 +12,7 @@ from minitaxis import controllers
 from minitaxis.errors import BadParameter
 from sim import rooms
 from sim.tune import starts as tune_starts
+from sim.tune import heldout as heldout_mod
 from sim.tune import suite as suites
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -209,7 +210,7 @@ def test_heldout_refuses_a_bad_input_or_output_in_one_line_before_any_run(tmp_pa
 def test_a_heldout_room_under_another_name_file_or_starts_is_still_held_out(tmp_path):
     # The suite refused a held-out room by its directory or its name only: a copy renamed
     # (name = "corner-copy") with other starts tuned on the held-out world.
-    corner = os.path.join(suites.HELDOUT_DIR, "corner.toml")
+    corner = os.path.join(heldout_mod.HELDOUT_DIR, "corner.toml")
     text = open(corner, encoding="utf-8").read()
     copy = text.replace('name = "heldout-corner"', 'name = "corner-copy"').replace(
         "max_distance = 6.0", "max_distance = 5.0")

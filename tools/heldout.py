@@ -43,13 +43,13 @@ from minitaxis.cli.options import one_line  # noqa: E402
 from minitaxis.controllers import NAMES  # noqa: E402
 from minitaxis.errors import BadParameter, UsageError  # noqa: E402
 from sim.intervals import format_count, wilson_interval  # noqa: E402
-from sim.tune.suite import heldout_rooms  # noqa: E402
+from sim.tune.heldout import heldout_rooms  # noqa: E402
 
 SEEDS = 40  # 5 start slots x 40 seeds: 200 runs per cell
 
 
 def rooms():
-    """The held-out room files, sorted (:func:`sim.tune.suite.heldout_rooms`)."""
+    """The held-out room files, sorted (:func:`sim.tune.heldout.heldout_rooms`)."""
     return heldout_rooms()
 
 

@@ -28,11 +28,11 @@ studies at once, the machine's cores by default: the studies are independent, so
 their results do not depend on it). ``--engine batch`` (the default where numpy
 is installed) evaluates several trials per batch of the vectorised engine, as
 ``minitaxis tune`` does; ``--engine scalar`` runs the reference engine, one trial
-at a time. ``--trials``/``--seeds`` override the suite's budget (a smaller run: the presets header
-says so); any run other than the suite's own (those, ``--engine``, ``--suite``, some
-``--controller`` s) needs ``--presets PATH``: the shipped presets are the protocol's. Each controller's
-study lives in ``--storage`` (one per controller): rerunning continues where it
-stopped.
+at a time. ``--trials``/``--seeds`` override the suite's budget (a smaller run:
+the presets header says so); any run other than the suite's own (those,
+``--engine``, ``--suite``, some ``--controller`` s) needs ``--presets PATH``: the
+shipped presets are the protocol's. Each controller's study lives in
+``--storage`` (one per controller): rerunning continues where it stopped.
 
 The presets file holds the suite, the budget and the time each study took (its
 trials' own times, summed: the same whether it ran in one call or several) at
@@ -244,8 +244,8 @@ def _same(a, b):
 
 
 def check_shipped(args, suite):
-    """:class:`Usage` when ``--presets`` is the shipped presets file (:data:`sim.presets.PRESETS_PATH`,
-    the default) and the run is not the suite's own protocol: another suite, a budget or
+    """:class:`Usage` when ``--presets`` is the shipped presets file
+    (:data:`sim.presets.PRESETS_PATH`, the default) and the run is not the suite's own protocol: another suite, a budget or
     engine other than the suite file's, or only some controllers. The package's presets are
     what ``compare`` runs by default and what the README's numbers come from; a smaller or
     other run goes to a file of its own (``--presets PATH``)."""

@@ -124,9 +124,8 @@ def register(subparsers):
     parser.add_argument("--seeds", metavar="N", default="2",
                         help="seeded runs per start per trial (default 2)")
     parser.add_argument("--seed", metavar="S", default=str(tune.DEFAULT_SEED),
-                        help="first tuning seed, at least %d (the default): the evaluation "
-                             "seeds 0 to %d are never tuned on" % (tune.DEFAULT_SEED,
-                                                                   tune.DEFAULT_SEED - 1))
+                        help="first tuning seed, at least %d (the default; evaluations run "
+                             "seeds 0 on)" % tune.DEFAULT_SEED)
     parser.add_argument("--duration", metavar="S", default="800",
                         help="length of each run in simulated seconds (default 800)")
     parser.add_argument("--objective", metavar="NAME", default=tune.DEFAULT_OBJECTIVE,
@@ -196,7 +195,7 @@ def _fixed_settings(args, controller):
     names, seeds, seed, duration, groups, _, built, own = plan_study(args, plain, unused)
     settings_use.note("tune", unused)
     from sim import tune
-    from sim.tune.suite import check_tuning_room
+    from sim.tune.heldout import check_tuning_room
 
     try:  # tuning shares no seed and no room with an evaluation (sim.tune.check_seed)
         tune.check_seed(seed, "--seed")

@@ -10,6 +10,7 @@ module          job
 ``objective``   the runs of one trial and how they are judged (the objective and its
                 constraints), the same for every controller
 ``starts``      tuning's random starts: never an evaluation's
+``heldout``     the held-out suite's rooms: never a tuning room
 ``study``       the Optuna study: seeded TPE, ask and tell, a storage that resumes and
                 that concurrent tuners share (heartbeats)
 ``executors``   where trials run: this process (one at a time, or k as one batch of the
@@ -38,7 +39,8 @@ from sim.tune.study import (DEFAULT_STORAGE, META_KEY, StudyMismatch, best_setti
 
 __all__ = ["DEFAULT_SEED", "DEFAULT_STORAGE", "TIE_WEIGHT", "BATCH_MIN_RUNS", "META_KEY",
            "SCALES", "Dim", "default_space", "parse_space", "build_space", "trial_settings",
-           "score", "judge", "check_objective", "check_seed", "check_rooms", "rank_key", "OBJECTIVES", "DEFAULT_OBJECTIVE",
+           "score", "judge", "check_objective", "check_seed", "check_rooms", "rank_key",
+           "OBJECTIVES", "DEFAULT_OBJECTIVE",
            "DEFAULT_MIN_REACH", "DEFAULT_MIN_RETENTION", "DIRECTIONS", "STARTS",
            "engine_for", "simulate", "evaluate", "make_task", "Stopped",
            "StudyMismatch", "study_meta", "check_storage", "close_storage", "storage_file",

@@ -49,7 +49,8 @@ from sim import presets
 __all__ = ["DEFAULT_SEED", "TIE_WEIGHT", "BATCH_MIN_RUNS", "BATCH_ROBOTS", "MAX_BATCH_TRIALS",
            "ENGINES", "OBJECTIVES", "DEFAULT_OBJECTIVE", "DEFAULT_MIN_REACH",
            "DEFAULT_MIN_RETENTION", "DIRECTIONS", "STARTS", "Stopped", "score", "judge",
-           "check_objective", "check_seed", "check_rooms", "rank_key", "engine_for", "default_engine", "batch_trials",
+           "check_objective", "check_seed", "check_rooms", "rank_key", "engine_for",
+           "default_engine", "batch_trials",
            "runs_per_trial", "plan_trial", "simulate", "evaluate", "evaluate_many", "make_task"]
 
 DEFAULT_SEED = 100000  # tuning seeds: far from the study's evaluation seeds (0 on)
@@ -118,10 +119,10 @@ def check_seed(seed, name="seed"):
 
 def check_rooms(scenario_specs, name="room"):
     """:class:`BadParameter` when a scenario of ``scenario_specs`` (``[(name, settings)]``)
-    is a room file of the held-out suite (:func:`sim.tune.suite.check_tuning_room`): the
+    is a room file of the held-out suite (:func:`sim.tune.heldout.check_tuning_room`): the
     held-out suite shares nothing with tuning. ``name``: how the message names the file."""
     from sim.scenarios import ROOM
-    from sim.tune.suite import check_tuning_room
+    from sim.tune.heldout import check_tuning_room
 
     for _, settings in scenario_specs:
         if ROOM in settings:
@@ -280,6 +281,9 @@ def evaluate(task, stop=None):
     if task.get("swarm"):  # several robots in one room: every robot scored
         from sim.tune.team import simulate_team
 
+        check_seed(task["seed"])  # as plan_trial checks a single robot's trial
+        check_rooms(specs)
+
         def check():
             if stop is not None and stop():
                 raise Stopped()
@@ -318,6 +322,8 @@ def evaluate_many(tasks, stop=None):
     for task in tasks:
         specs = [(name, dict(s)) for name, s in task["scenarios"]]
         if swarm:
+            check_seed(task["seed"])  # as plan_trial checks a single robot's trial
+            check_rooms(specs)
             runs = team_jobs(task, _scenarios(specs))
         else:
             runs, _ = plan_trial(task["controller"], task["settings"], specs, task["seeds"],

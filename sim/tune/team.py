@@ -24,11 +24,7 @@ __all__ = ["simulate_team", "team_jobs", "check_fit"]
 def team_jobs(task, scens):
     """The :class:`sim.swarm.SwarmJob` s of ``task``'s trial (``task["swarm"]``: ``robots``,
     ``share``, ``team``, ``network``) in the rooms ``scens`` (name -> Room)."""
-    from sim.tune.objective import check_rooms, check_seed
-
     specs = [(name, dict(s)) for name, s in task["scenarios"]]
-    check_seed(task["seed"])  # the tuning's seeds and rooms, as every trial's (plan_trial)
-    check_rooms(specs)
     controller = task["controller"]
     own, motion, interval = registry.get(controller).split(task["settings"])
     runs = presets.plan([controller], scens, task["seeds"], task["seed"], task["duration"],
