@@ -46,7 +46,8 @@ def add_options(parser, what="each run"):
             "and tune's on request), the drive watchdog on the scalar one"
             % (MAX_ROBOTS, what)))),
         ("--share", dict(metavar="MODE", help=(
-            "what the robots share (with --robots): %s (default none); the team's settings "
+            "what the robots share (with --robots, 2 or more but for none): %s (default "
+            "none); the team's settings "
             "are --param %s" % (", ".join(sharing.MODES), ", ".join(team_names()))))),
     ))
 
