@@ -182,9 +182,30 @@ def run_page(page, tmp_path):
                 page, line, result.returncode, script, result.stderr[-4000:])
 
 
-@pytest.mark.parametrize("page", [p for p in PAGES if command_blocks(p)])
+# The pages whose blocks run longest, each set run from a file of its own, so that the two
+# test workers (one file at a time each) share them; every other page runs here.
+SHARDS = {"test_doc_commands_robot.py": ("docs/robot.md", "docs/swarm.md"),
+          "test_doc_commands_study.py": ("docs/study.md", "docs/tuning.md")}
+
+
+def runnable_pages(shard=None):
+    """The pages with command blocks that run from the file ``shard`` (None: this one)."""
+    runnable = [p for p in PAGES if command_blocks(p)]
+    if shard is not None:
+        return [p for p in runnable if p in SHARDS[shard]]
+    elsewhere = {p for pages in SHARDS.values() for p in pages}
+    return [p for p in runnable if p not in elsewhere]
+
+
+@pytest.mark.parametrize("page", runnable_pages())
 def test_the_pages_command_blocks_run(page, tmp_path):
     run_page(page, tmp_path)
+
+
+def test_every_page_with_commands_runs_from_one_file():
+    runs = [p for shard in [None, *SHARDS] for p in runnable_pages(shard)]
+    assert sorted(runs) == sorted(p for p in PAGES if command_blocks(p))
+    assert all((ROOT / "tests" / shard).is_file() for shard in SHARDS)
 
 
 @pytest.mark.parametrize("page", PAGES)
