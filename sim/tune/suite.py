@@ -18,7 +18,9 @@ key               meaning (default)
 ``top``           candidates the validation re-runs: the study's best ``top`` trials and
                   the code defaults, 1 to 50 (5)
 ``validation_seeds`` runs per start slot of the validation, 1 to 1000 (8)
-``engine``        ``scalar`` (one trial at a time) or ``batch`` (k trials a batch) ("scalar")
+``engine``        ``scalar`` (one trial at a time) or ``batch`` (k trials a batch); the
+                  default is ``minitaxis tune``'s (:func:`sim.tune.objective.default_engine`:
+                  ``batch`` where numpy is installed)
 ``validation_seed`` its first seed, at least :data:`sim.tune.objective.DEFAULT_SEED`, its runs apart
                   from the trials' (200000)
 ================= ======================================================================
@@ -133,7 +135,11 @@ def load(path):
             or not math.isfinite(duration) or not 0 < duration <= MAX_DURATION_S:
         raise BadParameter("%s: duration=%r is invalid: expected seconds above 0, at most %g"
                            % (where, duration, MAX_DURATION_S))
-    engine = doc.get("engine", "scalar")
+    engine = doc.get("engine")
+    if engine is None:
+        from sim.tune.objective import default_engine
+
+        engine = default_engine()
     if engine not in ENGINES:
         raise BadParameter("%s: engine=%r is unknown: expected one of %s"
                            % (where, engine, ", ".join(ENGINES)))
