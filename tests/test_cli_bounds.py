@@ -238,9 +238,13 @@ def test_tune_refuses_what_its_storage_cannot_hold(tmp_path, cli):
             "gaussian-orientation", "--storage", "sqlite:///%s" % (tmp_path / "t.db")]
     one_line_2(base + ["--study", "caf\udce9"], cli, "--study 'caf\\udce9' is invalid")
     one_line_2(base + ["--study", " "], cli, "is invalid")
-    for seed in ("-1", str(2 ** 40)):  # Optuna's sampler takes [0, 2**32): folded there
-        status, out, err = cli(*base + ["--seed", seed, "--study", "s" + seed])
-        assert status == 0 and "Traceback" not in err, err
+    # Optuna's sampler takes [0, 2**32): a tuning seed beyond it is folded there
+    status, out, err = cli(*base + ["--seed", str(2 ** 40), "--study", "big"])
+    assert status == 0 and "Traceback" not in err, err
+    # below the tuning seeds (the evaluation seeds 0 to 99999) or beyond 2**62: refused
+    for seed in ("-1", str(2 ** 62 + 1)):
+        one_line_2(base + ["--seed", seed], cli, "--seed %s is invalid: expected a tuning seed"
+                   % seed)
 
 
 def test_profile_and_ros_commands_refuse_bad_values_in_one_line(tmp_path, cli):
