@@ -7,13 +7,14 @@ heading-only cosine) or sim.fields' Gaussian.
 
 import math
 import random
+import struct
 
 import pytest
 from hypothesis import given, settings, strategies as st
 
 from minitaxis import BadParameter, BadReading, Motion, run_loop
 from minitaxis import controllers
-from minitaxis.baselines.braitenberg import Braitenberg2b, PairReading, PairSensor
+from minitaxis.baselines.braitenberg import BRAKE_FLOOR, Braitenberg2b, PairReading, PairSensor
 from minitaxis.baselines.extremum import ExtremumSeeking
 from minitaxis.baselines.random_walk import RandomWalk
 from minitaxis.baselines.run_tumble import RunAndTumble
@@ -286,6 +287,69 @@ def test_braitenberg_needs_a_pair_reading():
         PairSensor(object())
     with pytest.raises(BadParameter, match="speed"):
         Braitenberg2b(speed=MAX_LINEAR_M_S + 0.1)
+
+
+# -- Braitenberg's brake (vehicle 3's inhibitory speed) ------------------------------------
+
+def _driven(b, pairs):
+    out = []
+    for pair in pairs:
+        b.act(PairReading(*pair))
+        out.append((b.linear, b.angular))
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(min_value=0.0, max_value=1e4),
+                          st.floats(min_value=0.0, max_value=1e4)), min_size=1, max_size=8))
+def test_braitenberg_brake_zero_is_2b_bit_for_bit(pairs):
+    plain, braked = Braitenberg2b(speed=0.2, gain=3.0), Braitenberg2b(speed=0.2, gain=3.0,
+                                                                       brake=0.0)
+    assert Braitenberg2b().brake == 0.0
+    got, want = _driven(braked, pairs), _driven(plain, pairs)
+    assert [(struct.pack("<dd", *c)) for c in got] == [(struct.pack("<dd", *c)) for c in want]
+
+
+def test_braitenberg_brake_slows_with_more_light_and_keeps_the_floor():
+    b = Braitenberg2b(speed=0.25, gain=2.0, brake=0.5)
+    b.act(PairReading(0.0, 0.0))  # no light yet: no reference, full speed
+    assert b.linear == 0.25 and b._ref is None
+    speeds = [v for v, _ in _driven(b, [(2.0, 2.0), (1.0, 1.0), (3.0, 3.0), (6.0, 6.0),
+                                        (20.0, 20.0), (1e6, 1e6)])]
+    assert speeds[:2] == [0.25, 0.25]  # at or below the first light: full speed
+    assert speeds[2] == pytest.approx(0.25 / (1.0 + 0.5 * 0.5))  # m/m0 = 1.5
+    assert speeds[2] > speeds[3] > speeds[4] > speeds[5]
+    assert speeds[5] == BRAKE_FLOOR * 0.25  # never stops dead
+    # the brake scales both wheels: the turning radius is 2b's until w clips
+    free, braked = Braitenberg2b(speed=0.25, gain=0.5), Braitenberg2b(speed=0.25, gain=0.5,
+                                                                       brake=1.0)
+    for c in (free, braked):
+        c.act(PairReading(1.0, 1.0))
+        c.act(PairReading(2.2, 1.8))
+    assert braked.linear == pytest.approx(0.125)
+    assert braked.linear / braked.angular == pytest.approx(free.linear / free.angular)
+    # the reference is the run's: reset forgets it, a checkpoint keeps it
+    again = Braitenberg2b.from_dict(braked.to_dict())
+    assert again._ref == 1.0 and _driven(again, [(3.0, 2.0)]) == _driven(braked, [(3.0, 2.0)])
+    braked.reset()
+    braked.act(PairReading(4.0, 4.0))
+    assert braked._ref == 4.0 and braked.linear == 0.25
+
+
+def test_braitenberg_bad_brake_is_refused_in_one_line():
+    for bad in (-0.1, float("nan"), float("inf"), "1", True, None):
+        with pytest.raises(BadParameter, match="brake") as caught:
+            Braitenberg2b(brake=bad)
+        assert "\n" not in str(caught.value)
+    state = Braitenberg2b(brake=1.0).to_dict()
+    for ref in (0.0, -1.0, float("nan"), "x"):
+        state["state"]["reference"] = ref
+        with pytest.raises(BadParameter, match="reference") as caught:
+            Braitenberg2b.from_dict(state)
+        assert "\n" not in str(caught.value)
+    del state["state"]["reference"]
+    with pytest.raises(BadParameter, match="reference"):
+        Braitenberg2b.from_dict(state)
 
 
 def test_stereo_sensor_geometry():

@@ -42,8 +42,11 @@ def own_settings(name, rng):
                 "relative": int(rng.integers(0, 2)),
                 "interval": float(rng.choice([0.1, 0.2]))}
     if name == "braitenberg":
-        return {"speed": float(rng.uniform(0.05, 0.3)), "gain": float(rng.uniform(0.1, 20.0)),
-                "interval": float(rng.choice([0.3, 0.5]))}
+        own = {"speed": float(rng.uniform(0.05, 0.3)), "gain": float(rng.uniform(0.1, 20.0)),
+               "interval": float(rng.choice([0.3, 0.5]))}
+        if rng.uniform() < 0.5:  # the vehicle-3 brake (a batch mixes braking and plain 2b)
+            own["brake"] = float(10.0 ** rng.uniform(-2.0, 1.0))
+        return own
     return {}
 
 
@@ -139,14 +142,17 @@ CASES = [("learner", "gaussian-orientation"), ("learner:active-penalty", "light-
          ("learner:filter", "gaussian-orientation"), ("learner:decay", "angled-lamp"),
          ("learner:stay-explore", "light-profile"), ("run-tumble", "gaussian-position"),
          ("random-walk", "angled-lamp"), ("extremum-seeking", "light-profile"),
-         ("braitenberg", "gaussian-orientation")]
+         ("braitenberg", "gaussian-orientation"), ("braitenberg", "light-profile")]
+# per case, own settings over the variant's: Braitenberg's brake at a non-default value
+OWN = {("braitenberg", "light-profile"): {"speed": 0.25, "brake": 1.0}}
 
 
 def _jobs(name, scenario):
     entry = registry.get(name)
     duration = SHORTER_S.get(name, DURATION_S)
+    own = entry.merged(OWN.get((name, scenario)))
     return [Job(scenario, start_index=i % 5, seed=i, duration_s=duration,
-                interval_s=entry.interval(None, 1.5), controller_settings=entry.merged(),
+                interval_s=entry.interval(own, 1.5), controller_settings=own,
                 controller=name) for i in range(RUNS)]
 
 

@@ -22,12 +22,27 @@ opposite sensor's share (``wheel_left = 2*V*n_R``): textbook 2b with
 normalised sensors. ``w`` is clipped to the Create 3 limit. When
 ``L + R <= 0`` (no light at all) it drives straight.
 
+The brake (vehicle 3's inhibitory speed: the more light, the slower). A
+constant-speed 2b must choose between arriving soon (fast) and staying at the
+light (slow). With ``brake > 0`` both wheels are scaled by ``s``, which falls
+as the mean reading ``m = (L + R)/2`` rises above ``m0``, the first positive
+mean reading of the run (where the vehicle started, so the law does not
+depend on the reading's unit either)::
+
+    s = 1 / (1 + brake * (m/m0 - 1))   when m > m0, else 1;   s >= BRAKE_FLOOR
+    v = s * V,   w = s * 2*V*gain*(n_L - n_R) / WHEEL_BASE_M   (then clipped)
+
+so the turning radius is 2b's (until ``w`` clips) while the vehicle slows to
+``BRAKE_FLOOR * V`` at the least (it never stops dead). ``brake = 0`` (the
+default) is 2b exactly, bit for bit.
+
 ============ ======= ===== ================================================
 setting      default unit  meaning
 ============ ======= ===== ================================================
 ``speed``    0.25    m/s   V, forward speed
 ``gain``     2.0     -     steering gain on the share difference
 ``interval`` 0.5     s     this controller's decision interval
+``brake``    0.0     -     slowing per unit of light gained (``m/m0 - 1``)
 ============ ======= ===== ================================================
 
 The defaults were chosen by measurement (``docs/study.md``): ``gain`` in
@@ -57,12 +72,18 @@ from minitaxis.robot import MAX_ANGULAR_RAD_S, MAX_LINEAR_M_S, WHEEL_BASE_M, cli
 from minitaxis.setting import Setting, apply, values
 from minitaxis.statecheck import CHOICE, READING, controller_state
 
+BRAKE_FLOOR = 0.1  # the brake's least share of the full speed: the vehicle never stops dead
 SETTINGS = (
     Setting("speed", 0.25, 0.0, MAX_LINEAR_M_S, "m/s", "V, forward speed"),
     Setting("gain", 2.0, 0.0, 1e6, "(dimensionless)", "steering gain on the share difference"),
     Setting("interval", 0.5, 1e-3, 10.0, "s", "this controller's own decision interval"),
+    Setting("brake", 0.0, 0.0, 1e6, "(dimensionless)",
+            "vehicle-3 slowing: both wheels scaled by 1/(1 + brake (m/m0 - 1)) once the mean "
+            "reading m exceeds m0, the run's first positive one (no unit); at least "
+            "%r of full speed; 0 = plain 2b" % BRAKE_FLOOR),
 )
-_STATE = (("previous_reading", READING, None), ("state", CHOICE, (2, 3)))
+_STATE = (("previous_reading", READING, None), ("state", CHOICE, (2, 3)),
+          ("reference", READING, None))
 
 # Search space of ``minitaxis tune``: ``(name, low, high, scale)``; the angular command is
 # clipped to the Create 3 limit as always.
@@ -70,7 +91,18 @@ SPACE = (
     ("speed", 0.05, MAX_LINEAR_M_S, "linear"),
     ("gain", 0.1, 20.0, "log"),
     ("interval", 0.1, 2.0, "log"),
+    ("brake", 0.0, 5.0, "linear"),  # 0: plain 2b (the code defaults) is inside the space
 )
+
+
+def brake_share(brake, mean, reference):
+    """The brake's speed share ``s`` (see the module docstring): 1 while ``brake`` is 0, no
+    reference is held or ``mean <= reference``; else ``1/(1 + brake (mean/reference - 1))``,
+    at least :data:`BRAKE_FLOOR`. The batch form repeats these operations in this order."""
+    if brake > 0.0 and reference is not None and mean > reference:
+        s = 1.0 / (1.0 + brake * (mean / reference - 1.0))
+        return s if s > BRAKE_FLOOR else BRAKE_FLOOR
+    return 1.0
 
 
 class PairReading(float):
@@ -128,9 +160,10 @@ class Braitenberg2b:
         return cls(**dict(settings or {}))
 
     def reset(self):
-        """Forget the previous reading."""
+        """Forget the previous reading and the brake's reference."""
         self.state = 2
         self._prev = None
+        self._ref = None
 
     def act(self, reading):
         """One decision from a two-sensor reading (``.left``, ``.right``)."""
@@ -150,12 +183,15 @@ class Braitenberg2b:
         else:
             diff = 0.0
         w = 2.0 * self.speed * self.gain * diff / WHEEL_BASE_M
-        w = clip(w, MAX_ANGULAR_RAD_S)
         mean = 0.5 * left + 0.5 * right
+        if self._ref is None and mean > 0.0:
+            self._ref = mean
+        s = brake_share(self.brake, mean, self._ref)
+        w = clip(w * s, MAX_ANGULAR_RAD_S)
         prev = self._prev
         self.state = 3 if (prev is not None and mean > prev) else 2
         self._prev = mean
-        self.linear = self.speed
+        self.linear = self.speed * s
         self.angular = w
 
     def settings(self):
@@ -163,9 +199,11 @@ class Braitenberg2b:
         return values(self, SETTINGS)
 
     def to_dict(self):
-        """The checkpoint state: its settings and the last mean reading (JSON-compatible)."""
+        """The checkpoint state: its settings, the last mean reading and the brake's
+        reference (JSON-compatible)."""
         return {"format": 1, "controller": self.name, "settings": values(self, SETTINGS),
-                "state": {"previous_reading": self._prev, "state": self.state}}
+                "state": {"previous_reading": self._prev, "state": self.state,
+                          "reference": self._ref}}
 
     @classmethod
     def from_dict(cls, d, rng=None, motion=None):
@@ -173,6 +211,10 @@ class Braitenberg2b:
         names = tuple(s.name for s in SETTINGS)
         settings, state = controller_state(d, cls.name, "Braitenberg2b.to_dict()", _STATE,
                                            names)
+        ref = state[2]
+        if ref is not None and not ref > 0.0:
+            raise BadParameter("%s state: reference=%r is invalid: expected null or a mean "
+                               "reading > 0" % (cls.name, ref))
         c = cls(**settings)
-        c._prev, c.state = state
+        c._prev, c.state, c._ref = state
         return c
