@@ -445,3 +445,17 @@ def test_a_damaged_baseline_state_is_one_line(entry):
         assert "\n" not in str(e.value) and entry.name in str(e.value), str(e.value)
     with pytest.raises(BadParameter, match="expected a dict"):
         entry.restore([1, 2])
+
+
+def test_a_braitenberg_checkpoint_of_0_1_0_resumes_as_plain_2b():
+    """0.1.0 had no brake and kept no reference: its checkpoint resumes; one with a brake
+    but no reference is not one of 0.1.0's, and is refused in one line."""
+    old = {"format": 1, "controller": "braitenberg",
+           "settings": {"speed": 0.2, "gain": 3.0, "interval": 0.5},
+           "state": {"previous_reading": 4.5, "state": 3}}
+    c = Braitenberg2b.from_dict(old)
+    assert (c.brake, c._prev, c.state, c._ref) == (0.0, 4.5, 3, None)
+    assert Braitenberg2b.from_dict(c.to_dict()).to_dict() == c.to_dict()
+    braking = dict(old, settings=dict(old["settings"], brake=1.0))
+    with pytest.raises(BadParameter, match="reference"):
+        Braitenberg2b.from_dict(braking)

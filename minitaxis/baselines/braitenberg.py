@@ -207,8 +207,14 @@ class Braitenberg2b:
 
     @classmethod
     def from_dict(cls, d, rng=None, motion=None):
-        """A controller restored from :meth:`to_dict`, every field checked (one line)."""
+        """A controller restored from :meth:`to_dict`, every field checked (one line); a
+        checkpoint of 0.1.0 (no brake, so no ``reference``) resumes as plain 2b."""
         names = tuple(s.name for s in SETTINGS)
+        state = d.get("state") if isinstance(d, dict) else None
+        old = d.get("settings") if isinstance(d, dict) else None
+        if isinstance(state, dict) and "reference" not in state and isinstance(old, dict) \
+                and "brake" not in old:
+            d = dict(d, state=dict(state, reference=None))  # 0.1.0's layout
         settings, state = controller_state(d, cls.name, "Braitenberg2b.to_dict()", _STATE,
                                            names)
         ref = state[2]
