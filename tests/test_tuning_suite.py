@@ -14,6 +14,7 @@ from sim import rooms
 from sim.tune import starts as tune_starts
 from sim.tune import heldout as heldout_mod
 from sim.tune import suite as suites
+from sim.tune.dominance import dominated
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SUITE = os.path.join(ROOT, "sim", "data", "tuning-suite.toml")
@@ -122,20 +123,39 @@ def test_the_protocol_writes_presets_that_say_their_budget(tmp_path):
     assert set(presets.load(str(out))) == {"run-tumble"}
 
 
+def _summary(reached, lo, hi, retention=1.0):
+    return {"reached": reached, "arrival_ci_s": [lo, hi], "retention_median": retention,
+            "retention_ci": [retention - 0.01, retention]}
+
+
 def test_a_preset_is_dominated_only_when_the_defaults_reach_as_often_and_arrive_sooner():
-    heldout = tool("heldout")
-
-    def s(reached, lo, hi, retention=1.0):
-        return {"reached": reached, "arrival_ci_s": [lo, hi], "retention_median": retention,
-                "retention_ci": [retention - 0.01, retention]}
-
-    assert heldout.dominated(s(200, 150, 170), s(200, 40, 50))
-    assert not heldout.dominated(s(200, 150, 170), s(199, 40, 50))  # reaches less often
-    assert not heldout.dominated(s(200, 45, 170), s(200, 40, 50))   # intervals overlap
-    assert not heldout.dominated(s(10, None, None), s(50, 400, None))  # may never arrive
-    assert heldout.dominated(s(10, None, None), s(150, 300, 420))
+    s = _summary
+    assert dominated(s(200, 150, 170), s(200, 40, 50))
+    assert not dominated(s(200, 150, 170), s(199, 40, 50))  # reaches less often
+    assert not dominated(s(200, 45, 170), s(200, 40, 50))   # intervals overlap
+    assert not dominated(s(10, None, None), s(50, 400, None))  # may never arrive
+    assert dominated(s(10, None, None), s(150, 300, 420))
     # faster but it does not stay (Braitenberg's code defaults): not dominating
-    assert not heldout.dominated(s(200, 66, 74), s(200, 15, 17, retention=0.07))
+    assert not dominated(s(200, 66, 74), s(200, 15, 17, retention=0.07))
+    assert tool("heldout").dominated is dominated  # the held-out check is the same rule
+
+
+def test_the_validation_passes_over_a_candidate_its_code_defaults_dominate():
+    """The best-ranked trial loses to the defaults in one room: the next one is the preset;
+    when every trial is dominated, the code defaults are."""
+    choose = tool("tune_all").choose
+    s = _summary
+    defaults = {"a": s(40, 20, 30), "b": s(30, 50, 70)}
+    fast = {"a": s(40, 60, 80), "b": s(30, 55, 65)}    # slower in a beyond both intervals
+    slow = {"a": s(40, 25, 35), "b": s(35, 80, 120)}  # reaches b more often: not dominated
+    scored = [((0, 10.0), "trial 3", {}, {"summaries": fast}),
+              ((0, 30.0), "code defaults (trial 0)", {}, {"summaries": defaults}),
+              ((0, 20.0), "trial 7", {}, {"summaries": slow})]
+    best, beaten = choose(scored)
+    assert best[1] == "trial 7"
+    assert beaten == {"trial 3": ["a"], "trial 7": [], "code defaults (trial 0)": []}
+    best, _ = choose([scored[0], scored[1]])
+    assert best[1] == "code defaults (trial 0)"
 
 
 def test_a_preset_holds_the_values_its_trial_ran_not_the_samplers_raw_draws(tmp_path):

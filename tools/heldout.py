@@ -43,6 +43,7 @@ from minitaxis.cli.options import one_line  # noqa: E402
 from minitaxis.controllers import NAMES  # noqa: E402
 from minitaxis.errors import BadParameter, UsageError  # noqa: E402
 from sim.intervals import format_count, wilson_interval  # noqa: E402
+from sim.tune.dominance import dominated  # noqa: E402
 from sim.tune.heldout import heldout_rooms  # noqa: E402
 
 SEEDS = 40  # 5 start slots x 40 seeds: 200 runs per cell
@@ -215,24 +216,6 @@ def pooled_table(summary, names, scens):
             c, format_count(k, n), good, len(names), span,
             format_count(dk, dn) if dn else "-"))
     return "\n".join(lines) + "\n"
-
-
-def dominated(preset, defaults):
-    """Whether the code defaults dominate the preset in one room: they reach at least as
-    often, hold the zone about as well (their retention median no lower than the preset's
-    interval) and arrive sooner beyond both arrival intervals."""
-    if defaults["reached"] < preset["reached"]:
-        return False
-    p_ret, d_ret = preset.get("retention_ci", [None])[0], defaults.get("retention_median")
-    if p_ret is not None and (d_ret is None or d_ret < p_ret):
-        return False  # faster, but it does not stay: not better
-    d_hi = defaults["arrival_ci_s"][1]
-    p_lo = preset["arrival_ci_s"][0]
-    if d_hi is None:  # the defaults' interval reaches 'never arrived'
-        return False
-    if p_lo is None:
-        return True
-    return d_hi < p_lo
 
 
 def dominance_table(tuned, defaults, names):

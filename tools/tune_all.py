@@ -21,9 +21,11 @@ first trial. Then a **validation** on the same rooms and fresh seeds
 (``validation_seed``, 200000 on; ``validation_seeds`` per start slot) re-runs
 the study's ``top`` best trials and the code defaults, and the preset is the
 candidate that ranks first there (feasible first, then the least shortfall,
-then the objective): a best trial that was only lucky on its 80 runs does
-not become a preset, and no preset is worse than its code defaults on the
-validation runs. The same command gives the same presets (``--jobs N`` runs N
+then the objective) of those its code defaults dominate in no room
+(:mod:`sim.tune.dominance`: the defaults reach as often, hold the zone as well
+and arrive sooner beyond both intervals): a best trial that was only lucky on
+its 80 runs does not become a preset, and no preset is worse than its code
+defaults on the validation runs, by the rank or room by room. The same command gives the same presets (``--jobs N`` runs N
 studies at once, the machine's cores by default: the studies are independent, so
 their results do not depend on it). ``--engine batch`` (the default where numpy
 is installed) evaluates several trials per batch of the vectorised engine, as
@@ -144,6 +146,19 @@ def candidates(storage, controller, top):
              dict((k, t.user_attrs["settings"][k]) for k in t.params)) for t in chosen]
 
 
+def choose(scored):
+    """``(best, {label: rooms})`` of the validation's candidates ``scored``, a list of
+    ``(rank key, label, tuned values, outcome with "summaries")`` holding the code defaults
+    (label ``code defaults ...``): the best-ranked candidate its code defaults dominate in
+    no room, and for each candidate the rooms where they do."""
+    from sim.tune.dominance import dominated_rooms
+
+    scored = sorted(scored, key=lambda x: x[0])
+    defaults = next(x[3]["summaries"] for x in scored if x[1].startswith("code defaults"))
+    beaten = {x[1]: dominated_rooms(x[3]["summaries"], defaults) for x in scored}
+    return next(x for x in scored if not beaten[x[1]]), beaten  # never the defaults
+
+
 def validate(controller, suite, storage, log):
     """The candidate that ranks first on the validation runs: ``(label, tuned values,
     [(label, outcome)])``."""
@@ -154,7 +169,8 @@ def validate(controller, suite, storage, log):
     tasks = [tune.make_task(controller, settings, specs, suite["validation_seeds"],
                             suite["validation_seed"], suite["duration"], suite["engine"],
                             objective=suite["objective"], min_reach=suite["min_reach"],
-                            min_retention=suite["min_retention"], starts=suite["starts"])
+                            min_retention=suite["min_retention"], starts=suite["starts"],
+                            summaries=True)
              for _, settings, _ in chosen]
     if suite["engine"] == "batch":  # every candidate's runs in one batch (the same results)
         outs = tune.evaluate_many(tasks)
@@ -169,13 +185,15 @@ def validate(controller, suite, storage, log):
         seconds += out["seconds"]
         scored.append((tune.rank_key(tune.DIRECTIONS[suite["objective"]], out["score"],
                                      out["violation"]), label, tuned, out))
-    scored.sort(key=lambda x: x[0])
-    best = scored[0]
-    log.write("%s: validation picks %s (objective %.4g%s) of %s\n" % (
+    best, beaten = choose(scored)
+    log.write("%s: validation picks %s (objective %.4g%s) of %s%s\n" % (
         controller, best[1], best[3]["score"], "" if not best[3]["violation"] else
-        ", infeasible by %.3f" % best[3]["violation"], ", ".join(x[1] for x in scored)))
+        ", infeasible by %.3f" % best[3]["violation"], ", ".join(x[1] for x in scored),
+        "".join("; %s dominated by the code defaults in %s" % (label, ", ".join(rooms))
+                for label, rooms in beaten.items() if rooms)))
     log.flush()
-    return best[1], best[2], [(x[1], {"score": x[3]["score"], "violation": x[3]["violation"]})
+    return best[1], best[2], [(x[1], {"score": x[3]["score"], "violation": x[3]["violation"],
+                                      "dominated_in": beaten[x[1]]})
                               for x in scored], seconds
 
 
@@ -357,11 +375,17 @@ def header(suite, args, docs, total):
         "%d+) chose: %s." % (suite["top"], 5 * len(suite["rooms"]) * suite["validation_seeds"],
                              suite["validation_seed"], ", ".join(
                                  "%s %s (%.4g%s)" % (c, d["validation"]["chosen"],
-                                                    d["validation"]["ranking"][0][1]["score"],
-                                                    "" if not d["validation"]["ranking"][0][1]
-                                                    ["violation"] else ", infeasible")
+                                                    _chosen(d)["score"],
+                                                    "" if not _chosen(d)["violation"]
+                                                    else ", infeasible")
                                  for c, d in docs.items()))]
     return budget, comments
+
+
+def _chosen(doc):
+    """The validation's outcome of the candidate it chose (not always the first ranked:
+    a candidate its code defaults dominate is passed over)."""
+    return dict(doc["validation"]["ranking"])[doc["validation"]["chosen"]]
 
 
 def study(controller, suite, storage):

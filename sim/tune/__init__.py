@@ -11,6 +11,7 @@ module          job
                 constraints), the same for every controller
 ``starts``      tuning's random starts: never an evaluation's
 ``heldout``     the held-out suite's rooms: never a tuning room
+``dominance``   when a controller's code defaults dominate a preset, room by room
 ``study``       the Optuna study: seeded TPE, ask and tell, a storage that resumes and
                 that concurrent tuners share (heartbeats)
 ``executors``   where trials run: this process (one at a time, or k as one batch of the

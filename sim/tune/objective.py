@@ -295,9 +295,23 @@ def evaluate(task, stop=None):
                            task["starts"])
     out = judge(results, [n for n, _ in specs], task["duration"], task["objective"],
                 task["min_reach"], task["min_retention"])
-    return {"score": out["value"], "scenarios": out["scenarios"],
-            "constraints": out["constraints"], "violation": out["violation"],
-            "seconds": time.perf_counter() - t0, "engine": task["engine"]}
+    return _with_summaries(task, results, specs, {
+        "score": out["value"], "scenarios": out["scenarios"],
+        "constraints": out["constraints"], "violation": out["violation"],
+        "seconds": time.perf_counter() - t0, "engine": task["engine"]})
+
+
+def _with_summaries(task, results, specs, out):
+    """``out``, and with ``task["summaries"]`` each room's :func:`sim.compare.summarize` of the
+    trial's runs (its intervals: what the validation's dominance check needs) as
+    ``out["summaries"]``."""
+    if task.get("summaries"):
+        from sim.compare import summarize
+
+        out["summaries"] = {
+            name: summarize([r for r in results if r["scenario"] == name], task["seed"], name,
+                            task["controller"]) for name, _ in specs}
+    return out
 
 
 def evaluate_many(tasks, stop=None):
@@ -348,20 +362,22 @@ def evaluate_many(tasks, stop=None):
             mine = [dict(r, controller=job.controller) for r, job in zip(results[lo:hi], runs)]
         judged = judge(mine, [n for n, _ in specs], task["duration"], task["objective"],
                        task["min_reach"], task["min_retention"])
-        out.append({"score": judged["value"], "scenarios": judged["scenarios"],
-                    "constraints": judged["constraints"], "violation": judged["violation"],
-                    "seconds": seconds, "engine": "batch"})
+        out.append(_with_summaries(task, mine, specs, {
+            "score": judged["value"], "scenarios": judged["scenarios"],
+            "constraints": judged["constraints"], "violation": judged["violation"],
+            "seconds": seconds, "engine": "batch"}))
     return out
 
 
 def make_task(controller, settings, scenario_specs, seeds, seed, duration, engine=None,
               objective=DEFAULT_OBJECTIVE, min_reach=None, min_retention=None, starts="random",
-              swarm=None):
+              swarm=None, summaries=False):
     """The plain dict :func:`evaluate` takes (picklable, sent to workers); ``engine`` None:
     :func:`engine_for` the trial's size; the objective and its bounds are checked
     (:func:`check_objective`); ``swarm``: several robots in one room
     (``{"robots", "share", "team", "network"}``, :mod:`sim.tune.team`, whose robots are
-    placed as ``sim --robots`` places them; ``engine`` None: the scalar swarm engine)."""
+    placed as ``sim --robots`` places them; ``engine`` None: the scalar swarm engine);
+    ``summaries``: the outcome also holds each room's summary with its intervals."""
     objective, min_reach, min_retention = check_objective(objective, min_reach, min_retention)
     _check_starts(starts)
     check_seed(seed)
@@ -377,4 +393,5 @@ def make_task(controller, settings, scenario_specs, seeds, seed, duration, engin
             "scenarios": [[n, dict(s)] for n, s in scenario_specs], "seeds": seeds,
             "seed": seed, "duration": float(duration), "engine": engine,
             "objective": objective, "min_reach": min_reach, "min_retention": min_retention,
-            "starts": starts, "swarm": dict(swarm) if swarm else None}
+            "starts": starts, "swarm": dict(swarm) if swarm else None,
+            "summaries": bool(summaries)}
