@@ -185,6 +185,7 @@ def validate(controller, suite, storage, log):
         seconds += out["seconds"]
         scored.append((tune.rank_key(tune.DIRECTIONS[suite["objective"]], out["score"],
                                      out["violation"]), label, tuned, out))
+    scored.sort(key=lambda x: x[0])
     best, beaten = choose(scored)
     log.write("%s: validation picks %s (objective %.4g%s) of %s%s\n" % (
         controller, best[1], best[3]["score"], "" if not best[3]["violation"] else
