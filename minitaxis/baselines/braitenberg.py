@@ -86,12 +86,14 @@ _STATE = (("previous_reading", READING, None), ("state", CHOICE, (2, 3)),
           ("reference", READING, None))
 
 # Search space of ``minitaxis tune``: ``(name, low, high, scale)``; the angular command is
-# clipped to the Create 3 limit as always.
+# clipped to the Create 3 limit as always. ``brake`` is not in it: on the tuning suite it
+# cost arrival time at every value tried (the ratio m/m0 rises long before the 1 m zone, so
+# the vehicle slows on the way in), and the protocol's study with it found a best trial of
+# 204 s against 42 s without it; ``--space brake=0:5`` tunes it.
 SPACE = (
     ("speed", 0.05, MAX_LINEAR_M_S, "linear"),
     ("gain", 0.1, 20.0, "log"),
     ("interval", 0.1, 2.0, "log"),
-    ("brake", 0.0, 5.0, "linear"),  # 0: plain 2b (the code defaults) is inside the space
 )
 
 
