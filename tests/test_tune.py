@@ -257,7 +257,7 @@ def test_out_of_a_baseline_loads_in_compare(tmp_path, cli):
     from minitaxis.cli.options import load_config
 
     want = presets.from_params("braitenberg", load_config(str(toml)))
-    assert sorted(want) == ["gain", "interval", "speed"]
+    assert sorted(want) == ["brake", "gain", "interval", "speed"]  # every setting it ran with
     assert run.controller_settings == want and run.interval_s == want["interval"]
 
 
