@@ -125,6 +125,9 @@ def check_team(mode, robots, names=("share", "robots")):
     ``BadParameter`` naming both. ``names``: how the message names the two (the CLI's
     ``--share``, ``--robots``)."""
     check_mode(mode)
+    if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
+        raise BadParameter("%s%s%r is invalid: expected a whole number of robots >= 1"
+                           % (names[1], " " if names[1].startswith("-") else "=", robots))
     if mode != NONE and robots < 2:
         sep = [" " if n.startswith("-") else "=" for n in names]
         raise BadParameter("%s%s%s needs at least 2 robots: %s%s%d has no peer to share with "

@@ -454,8 +454,14 @@ def test_a_braitenberg_checkpoint_of_0_1_0_resumes_as_plain_2b():
            "settings": {"speed": 0.2, "gain": 3.0, "interval": 0.5},
            "state": {"previous_reading": 4.5, "state": 3}}
     c = Braitenberg2b.from_dict(old)
-    assert (c.brake, c._prev, c.state, c._ref) == (0.0, 4.5, 3, None)
+    assert (c.brake, c._prev, c.state, c._ref) == (0.0, 4.5, 3, 4.5)
     assert Braitenberg2b.from_dict(c.to_dict()).to_dict() == c.to_dict()
     braking = dict(old, settings=dict(old["settings"], brake=1.0))
     with pytest.raises(BadParameter, match="reference"):
         Braitenberg2b.from_dict(braking)
+    # the new layout: a positive reading seen means the reference is held
+    lost = dict(braking, state=dict(old["state"], reference=None))
+    with pytest.raises(BadParameter, match="reference=null with previous_reading=4.5"):
+        Braitenberg2b.from_dict(lost)
+    assert Braitenberg2b.from_dict(dict(lost, state=dict(lost["state"], reference=2.0)))._ref \
+        == 2.0

@@ -185,7 +185,8 @@ def run_page(page, tmp_path):
 # The pages whose blocks run longest, each set run from a file of its own, so that the two
 # test workers (one file at a time each) share them; every other page runs here.
 SHARDS = {"test_doc_commands_robot.py": ("docs/robot.md", "docs/swarm.md"),
-          "test_doc_commands_study.py": ("docs/study.md", "docs/tuning.md")}
+          "test_doc_commands_study.py": ("docs/study.md",),
+          "test_doc_commands_tuning.py": ("docs/tuning.md",)}
 
 
 def runnable_pages(shard=None):

@@ -1,5 +1,7 @@
-"""The command blocks of the robot and swarm pages (docs/robot.md, docs/swarm.md) run, as :mod:`test_doc_commands` runs every
-other page's: a file of their own, so the test workers share the longest pages."""
+"""The command blocks of the robot and swarm pages
+(docs/robot.md, docs/swarm.md) run, as :mod:`test_doc_commands` runs
+every other page's, from a file of their own so that the test workers share the longest
+pages."""
 
 import pathlib
 

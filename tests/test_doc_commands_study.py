@@ -1,5 +1,6 @@
-"""The command blocks of the study and tuning pages (docs/study.md, docs/tuning.md) run, as :mod:`test_doc_commands` runs every
-other page's: a file of their own, so the test workers share the longest pages."""
+"""The command blocks of the study page (docs/study.md) run, as :mod:`test_doc_commands` runs
+every other page's, from a file of their own so that the test workers share the longest
+pages."""
 
 import pathlib
 

@@ -352,3 +352,6 @@ def test_sharing_in_a_team_of_one_is_refused_on_every_way_in(tmp_path, cli, mode
     # a team of one sharing nothing is the single run (the engines' equivalence checks)
     assert SwarmJob(job, robots=1).share == sharing.NONE
     assert sharing.check_team(mode, 2) == mode
+    for bad in ("2", 2.0, True, 0, None):  # a count that is not one: the same one line
+        with pytest.raises(BadParameter, match="expected a whole number of robots"):
+            SwarmJob(job, robots=bad, share=mode)

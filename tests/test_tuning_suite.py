@@ -121,6 +121,33 @@ def test_the_protocol_writes_presets_that_say_their_budget(tmp_path):
     from sim import presets
 
     assert set(presets.load(str(out))) == {"run-tumble"}
+    # a study holding more trials than a later run's budget: refused before any work, in
+    # one line (tune would run none, and the presets would come from the larger budget)
+    proc = run_tool("tune_all", "--suite", suite, "--controller", "run-tumble", "--seeds",
+                    "1", "--trials", "1", "--storage", db, "--presets", str(tmp_path / "q.toml"))
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "holds 2 complete trials, more than the 1 of this run's budget" in proc.stderr
+    assert not (tmp_path / "q.toml").exists()
+
+
+def test_the_code_defaults_are_a_candidate_when_their_trial_did_not_complete(tmp_path):
+    """A study stopped in its first batch has no complete code-defaults trial; the
+    validation still compares with the code defaults (else: no candidate to judge by)."""
+    import optuna
+
+    from minitaxis import controllers as registry
+
+    db = "sqlite:///%s" % (tmp_path / "t.db")
+    study = optuna.create_study(study_name="run-tumble", storage=db)
+    settings = dict(registry.get("run-tumble").full_settings(), active_speed=0.2)
+    study.add_trial(optuna.trial.create_trial(
+        params={"active_speed": 0.2},
+        distributions={"active_speed": optuna.distributions.FloatDistribution(0.05, 0.3)},
+        value=50.0, user_attrs={"settings": settings}))
+    got = tool("tune_all").candidates(db, "run-tumble", 5)
+    assert [c[0] for c in got] == ["trial 0", "code defaults"]
+    full = registry.get("run-tumble").full_settings()
+    assert got[1][1] == full and got[1][2] and all(full[k] == v for k, v in got[1][2].items())
 
 
 def _summary(reached, lo, hi, retention=1.0):
@@ -173,8 +200,9 @@ def test_a_preset_holds_the_values_its_trial_ran_not_the_samplers_raw_draws(tmp_
     settings = tune.trial_settings(space, {}, trial)
     trial.set_user_attr("settings", settings)
     study.tell(trial, 10.0)
-    (label, ran, tuned), = tune_all.candidates(db, "run-tumble", 1)
+    (label, ran, tuned), defaults = tune_all.candidates(db, "run-tumble", 1)
     assert tuned == {"turn_rate_min": 1.3, "turn_rate_max": 1.6} == ran
+    assert defaults[0] == "code defaults"  # no code-defaults trial in this study: added
 
 
 def run_tool(name, *argv, cwd=None):

@@ -120,7 +120,7 @@ def tune_one(controller, suite, storage, log):
 def candidates(storage, controller, top):
     """``[(label, own settings, tuned values)]``: the ``top`` best complete trials of
     ``controller``'s study (:func:`sim.tune.best_trial`'s order) and its code-defaults
-    trial."""
+    trial (the code defaults themselves when that trial did not complete)."""
     import optuna
 
     from sim import tune
@@ -141,9 +141,18 @@ def candidates(storage, controller, top):
     chosen += [t for t in trials if t.user_attrs.get("code_defaults") and t not in chosen]
     # the tuned values as the trial ran them (its settings: a drawn turn_rate_min above
     # turn_rate_max was swapped), not the sampler's raw params
-    return [("code defaults (trial %d)" % t.number if t.user_attrs.get("code_defaults")
-             else "trial %d" % t.number, dict(t.user_attrs["settings"]),
-             dict((k, t.user_attrs["settings"][k]) for k in t.params)) for t in chosen]
+    out = [("code defaults (trial %d)" % t.number if t.user_attrs.get("code_defaults")
+            else "trial %d" % t.number, dict(t.user_attrs["settings"]),
+            dict((k, t.user_attrs["settings"][k]) for k in t.params)) for t in chosen]
+    if not any(t.user_attrs.get("code_defaults") for t in chosen):
+        # its code-defaults trial did not complete (stopped in the first batch, say): the
+        # defaults are still a candidate, and the one the dominance rule compares with
+        from minitaxis import controllers as registry
+
+        full = registry.get(controller).full_settings()
+        out.append(("code defaults", full, dict((k, full[k]) for k in
+                                                tune.default_space(controller) if k in full)))
+    return out
 
 
 def choose(scored):
@@ -260,6 +269,34 @@ def load_suite(args):
 def _same(a, b):
     a, b = os.path.realpath(a), os.path.realpath(b)
     return a == b or (os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b))
+
+
+def check_budget(storage, names, trials):
+    """:class:`Usage` when a study of ``names`` in ``storage`` already holds more complete
+    trials than the budget's ``trials``: tune would run none, and the presets would come
+    from a larger budget than the header states (and than the other controllers had)."""
+    import optuna
+
+    from sim import tune
+
+    path = tune.storage_file(storage)
+    if path is not None and not os.path.exists(path):
+        return  # a new SQLite file: no study yet
+    opened = optuna.storages.RDBStorage(storage)
+    try:
+        held = dict((s.study_name, s) for s in optuna.get_all_study_summaries(opened))
+        for name in names:
+            if name not in held:
+                continue
+            study = optuna.load_study(study_name=name, storage=opened)
+            done = len(tune.complete_trials(study))
+            if done > trials:
+                raise Usage("study %r in %s holds %d complete trials, more than the %d of "
+                            "this run's budget: every controller gets the same budget; "
+                            "expected another --storage (or --trials %d)"
+                            % (name, storage, done, trials, done))
+    finally:
+        tune.close_storage(opened)
 
 
 def check_shipped(args, suite):
@@ -412,6 +449,11 @@ def main(argv=None):
         print("tune_all: error: %s" % one_line(e), file=sys.stderr)
         return 2
     names = args.controller or list(controllers.ALONE)
+    try:
+        check_budget(args.storage, names, suite["trials"])
+    except Usage as e:
+        print("tune_all: error: %s" % one_line(e), file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     jobs = min(args.jobs, len(names))
     try:

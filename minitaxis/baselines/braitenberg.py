@@ -89,7 +89,7 @@ _STATE = (("previous_reading", READING, None), ("state", CHOICE, (2, 3)),
 # clipped to the Create 3 limit as always. ``brake`` is not in it: on the tuning suite it
 # cost arrival time at every value tried (the ratio m/m0 rises long before the 1 m zone, so
 # the vehicle slows on the way in), and the protocol's study with it found a best trial of
-# 204 s against 42 s without it; ``--space brake=0:5`` tunes it.
+# 204 s against 7.3 s without it; ``--space brake=0:5`` tunes it.
 SPACE = (
     ("speed", 0.05, MAX_LINEAR_M_S, "linear"),
     ("gain", 0.1, 20.0, "log"),
@@ -214,15 +214,24 @@ class Braitenberg2b:
         names = tuple(s.name for s in SETTINGS)
         state = d.get("state") if isinstance(d, dict) else None
         old = d.get("settings") if isinstance(d, dict) else None
-        if isinstance(state, dict) and "reference" not in state and isinstance(old, dict) \
-                and "brake" not in old:
-            d = dict(d, state=dict(state, reference=None))  # 0.1.0's layout
+        legacy = isinstance(state, dict) and "reference" not in state \
+            and isinstance(old, dict) and "brake" not in old
+        if legacy:  # 0.1.0's layout: no brake, so the reference changes nothing; it is the
+            # last positive reading, as a state the new layout can hold
+            prev = state.get("previous_reading")
+            positive = isinstance(prev, (int, float)) and not isinstance(prev, bool) \
+                and prev > 0.0
+            d = dict(d, state=dict(state, reference=prev if positive else None))
         settings, state = controller_state(d, cls.name, "Braitenberg2b.to_dict()", _STATE,
                                            names)
-        ref = state[2]
+        prev, ref = state[0], state[2]
         if ref is not None and not ref > 0.0:
             raise BadParameter("%s state: reference=%r is invalid: expected null or a mean "
                                "reading > 0" % (cls.name, ref))
+        if ref is None and prev is not None and prev > 0.0:
+            raise BadParameter("%s state: reference=null with previous_reading=%r is "
+                               "invalid: expected the run's first positive mean reading, "
+                               "held once one was seen" % (cls.name, prev))
         c = cls(**settings)
         c._prev, c.state, c._ref = state
         return c
