@@ -80,7 +80,7 @@ REWRITES = (
      "serves the learner's machine: here in the background, for 5 s"),
     (r"^(minitaxis twin\b(?:(?!--duration)[^&])*)$", r"\1 --duration 2",
      "a twin in the foreground serves until Ctrl-C"),
-    (r"(python tools/heldout\.py)\b", r"\1 --seeds 1", "small arguments"),
+    (r"(python tools/heldout\.py)\b", r"\1 --seeds 1 --duration 20", "small arguments"),
     (r"(python tools/hostile_examples\.py)\b", r"\1 --only 'a run folder that was moved'",
      "one example of the pass (each has its own test)"),
     (r"(python tools/(?:sweep|bench_tune)\.py)\b", r"\1 --quick", "small arguments"),

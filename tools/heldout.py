@@ -5,6 +5,7 @@ Usage::
 
     python tools/heldout.py                   # 200 runs per cell (--seeds 40), every room
     python tools/heldout.py --seeds 4         # a quick look (20 runs per cell)
+    python tools/heldout.py --seeds 1 --duration 20   # a smoke test of the tool
     python tools/heldout.py --defaults        # also the code defaults: is a preset dominated?
 
 The suite is the rooms under ``sim/data/rooms/heldout/`` (additive noise at two
@@ -54,9 +55,12 @@ def rooms():
     return heldout_rooms()
 
 
-def compare_argv(paths, seeds, engine, presets=None):
-    """The one ``minitaxis compare`` command of the suite."""
+def compare_argv(paths, seeds, engine, presets=None, duration=None):
+    """The one ``minitaxis compare`` command of the suite (``duration`` None: the runs' own
+    length, 800 s)."""
     argv = ["compare", "--seeds", str(seeds), "--engine", engine]
+    if duration is not None:
+        argv += ["--duration", repr(duration)]
     if presets is not None:
         argv += ["--presets", presets]
     for p in paths:
@@ -238,6 +242,9 @@ def main(argv=None):
     parser.add_argument("--engine", choices=("scalar", "batch"), default="batch",
                         help="the engine (batch, the default: numpy)")
     parser.add_argument("--presets", help="presets file (default the shipped one)")
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="seconds per run (default 800, the suite's: a shorter run is a "
+                             "smoke test, not the study)")
     parser.add_argument("--defaults", action="store_true",
                         help="also run the code defaults (--presets none) and check that no "
                              "preset is dominated by them")
@@ -254,8 +261,8 @@ def main(argv=None):
     if args.defaults_from and not args.defaults:
         parser.error("--defaults-from needs --defaults")
     paths = rooms()
-    argv_tuned = compare_argv(paths, args.seeds, args.engine, args.presets)
-    argv_none = compare_argv(paths, args.seeds, args.engine, "none")
+    argv_tuned = compare_argv(paths, args.seeds, args.engine, args.presets, args.duration)
+    argv_none = compare_argv(paths, args.seeds, args.engine, "none", args.duration)
     earlier = None
     try:  # every input and output checked before the first run: a bad one costs nothing
         check_compare(argv_tuned, args.bootstrap)
