@@ -45,11 +45,12 @@ def _temp_on_tmpfs():
 _temp_on_tmpfs()
 
 # The files that take longest (``--junitxml`` times summed per file, a 2-core machine).
-LONGEST_FIRST = ("test_doc_commands_study.py", "test_fuzz_cli.py", "test_doc_commands_robot.py",
-                 "test_doc_commands_tuning.py", "test_tune_shared.py", "test_report.py",
-                 "test_tune.py", "test_ros2_cross_vendor.py", "test_tuning_suite.py",
-                 "test_run_controllers.py", "test_twin_run.py", "test_run_bag.py",
-                 "test_doc_commands.py", "test_micropython_int.py", "test_intlearner.py")
+LONGEST_FIRST = ("test_fuzz_cli.py", "test_doc_commands_robot.py", "test_tune.py",
+                 "test_tune_shared.py", "test_report.py", "test_doc_commands_tuning.py",
+                 "test_ros2_cross_vendor.py", "test_doc_commands_study.py",
+                 "test_tuning_suite.py", "test_run_controllers.py", "test_doc_commands.py",
+                 "test_twin_run.py", "test_run_bag.py", "test_micropython_int.py",
+                 "test_intlearner.py")
 
 
 def pytest_collection_modifyitems(session, config, items):
