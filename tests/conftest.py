@@ -12,10 +12,6 @@
 - ``board``: a directory holding only the board's copy of the core
   (``micropython_support.BOARD_FILES``), as ``mpremote cp`` would put it on a board.
 
-The test files of :data:`LONGEST_FIRST` are collected first, in that order: the two workers
-take one file at a time in collection order, so the longest start first and the short ones
-fill in around them (a long file taken last would run on one worker while the other idles).
-
 Temporary files (``tmp_path``, ``tempfile``, in this process and in the processes the
 tests start) go to a tmpfs (``/dev/shm``) when ``$TMPDIR`` is unset and one exists: the
 code under test fsyncs what it writes (SQLite studies, checkpoints, logs, bags), about
@@ -43,21 +39,6 @@ def _temp_on_tmpfs():
 
 
 _temp_on_tmpfs()
-
-# The files that take longest (``--junitxml`` times summed per file, a 2-core machine).
-LONGEST_FIRST = ("test_fuzz_cli.py", "test_doc_commands_robot.py", "test_tune.py",
-                 "test_tune_shared.py", "test_report.py", "test_doc_commands_tuning.py",
-                 "test_ros2_cross_vendor.py", "test_doc_commands_study.py",
-                 "test_tuning_suite.py", "test_run_controllers.py", "test_doc_commands.py",
-                 "test_twin_run.py", "test_run_bag.py", "test_micropython_int.py",
-                 "test_intlearner.py")
-
-
-def pytest_collection_modifyitems(session, config, items):
-    """:data:`LONGEST_FIRST`'s files first, each file's tests in their own order."""
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable
-
 
 @pytest.fixture
 def cli(capsys):
